@@ -1,0 +1,15 @@
+"""sawblade: vibration and active control of bandsaw blades and axially moving materials."""
+
+from .blade import Actuator, Blade, Discretisation, Disturbance, Load, Material, Operation, Sensor
+from .errors import NumericalError, SawbladeWarning, StudyError
+from .model import ParametricSystem, SecondOrderSystem, build_model
+from .modes import Modes, critical_speed, eigenmodes
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Actuator", "Blade", "Discretisation", "Disturbance", "Load", "Material", "Operation", "Sensor",
+    "NumericalError", "SawbladeWarning", "StudyError",
+    "ParametricSystem", "SecondOrderSystem", "build_model",
+    "Modes", "critical_speed", "eigenmodes",
+]

@@ -1,0 +1,368 @@
+"""One-dimensional Ritz trial functions on a span ``0 <= x <= l``.
+
+Every function of a basis vanishes at both ends (the geometric boundary
+conditions of a simply supported band); the natural conditions (``w_xx = 0``
+for a pinned beam) are left to the variational principle.
+
+Two families:
+
+* :class:`SineBasis`: ``sin(n pi x / l)``, the stationary string's modes, with
+  closed-form integrals. Exact at rest, but converges only algebraically once
+  the band moves or a point load kinks the mode.
+* :class:`PiecewisePolynomialBasis`: Legendre polynomials on elements between
+  breakpoints (the load points and region ends), joined with continuous value
+  (strings) or value and slope (beams). Evaluated by the three-term recurrence
+  and orthonormalised by an SVD null space of the joining conditions, it stays
+  accurate at any number of terms and converges spectrally for point loads.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .errors import StudyError
+
+__all__ = ["Basis", "SineBasis", "PiecewisePolynomialBasis", "legendre_derivatives", "make_basis"]
+
+
+def legendre_derivatives(xi, degree, derivatives):
+    """Legendre polynomials and their derivatives by recurrence.
+
+    Parameters
+    ----------
+    xi : array_like
+        Points in ``[-1, 1]``.
+    degree : int
+        Highest polynomial degree p.
+    derivatives : int
+        Highest derivative order d.
+
+    Returns
+    -------
+    ndarray, shape (d + 1, len(xi), p + 1)
+        ``out[k, i, n]`` is the k-th derivative of ``P_n`` at ``xi[i]``.
+
+    Notes
+    -----
+    ``(n + 1) P_{n+1} = (2n + 1) xi P_n - n P_{n-1}`` for the values and
+    ``P^{(k)}_{n+1} = P^{(k)}_{n-1} + (2n + 1) P^{(k-1)}_n`` for derivatives;
+    both are stable, unlike power-series coefficients.
+    """
+    xi = np.asarray(xi, dtype=float)
+    out = np.zeros((derivatives + 1, xi.size, degree + 1))
+    out[0, :, 0] = 1.0
+    if degree >= 1:
+        out[0, :, 1] = xi
+    for n in range(1, degree):
+        out[0, :, n + 1] = ((2 * n + 1) * xi * out[0, :, n] - n * out[0, :, n - 1]) / (n + 1)
+    for k in range(1, derivatives + 1):
+        for n in range(0, degree):
+            previous = out[k, :, n - 1] if n >= 1 else 0.0
+            out[k, :, n + 1] = previous + (2 * n + 1) * out[k - 1, :, n]
+    return out
+
+
+class Basis:
+    """Trial functions on ``[0, span]`` vanishing at both ends.
+
+    Subclasses provide :meth:`evaluate` and the number of Gauss points per
+    piece that integrates products of two functions exactly (or to rounding).
+
+    Attributes
+    ----------
+    span : float
+        Length l [m].
+    size : int
+        Number of functions (the degrees of freedom).
+    breakpoints : ndarray
+        Sorted points ``0 = x_0 < ... < x_E = l`` where derivatives may jump [m].
+    """
+
+    span: float
+    size: int
+    breakpoints: np.ndarray
+    quadrature_points: int
+
+    def evaluate(self, x, derivative=0):
+        """Values of the functions or a derivative at points.
+
+        Parameters
+        ----------
+        x : array_like
+            Points in ``[0, span]`` [m].
+        derivative : int
+            Order of the x-derivative.
+
+        Returns
+        -------
+        ndarray, shape (len(x), size)
+            At a breakpoint, a derivative that jumps is the mean of its one-sided
+            limits (what a global Galerkin model converges to).
+        """
+        raise NotImplementedError
+
+    def quadrature(self, x1=0.0, x2=None, splits=()):
+        """Gauss-Legendre nodes and weights on ``[x1, x2]``.
+
+        The interval is cut at the basis breakpoints and at ``splits`` (where an
+        integrand weight has a kink or a jump), so integrals of products of basis
+        functions times piecewise-linear weights are exact.
+
+        Returns
+        -------
+        nodes, weights : ndarray
+        """
+        x2 = self.span if x2 is None else x2
+        cuts = np.concatenate(([x1, x2], self.breakpoints, np.asarray(splits, dtype=float)))
+        cuts = np.unique(cuts[(cuts >= x1) & (cuts <= x2)])
+        xi, wi = np.polynomial.legendre.leggauss(self.quadrature_points)
+        a, b = cuts[:-1], cuts[1:]
+        keep = b - a > 1e-14 * self.span
+        a, b = a[keep], b[keep]
+        nodes = (0.5 * (a + b))[:, None] + (0.5 * (b - a))[:, None] * xi[None, :]
+        weights = (0.5 * (b - a))[:, None] * wi[None, :]
+        return nodes.ravel(), weights.ravel()
+
+    def closed_form(self, i, j):
+        """The whole-span integral of ``phi^(i) phi^(j)`` in closed form, or None."""
+        return None
+
+
+class SineBasis(Basis):
+    """``phi_n(x) = sin(n pi x / l)``, ``n = 1 .. terms``.
+
+    Parameters
+    ----------
+    span : float
+        Length l [m].
+    terms : int
+        Number of functions.
+    """
+
+    def __init__(self, span, terms):
+        self.span = float(span)
+        self.size = int(terms)
+        self.breakpoints = np.array([0.0, self.span])
+        self.quadrature_points = 2 * self.size + 24
+        self.wavenumbers = np.arange(1, self.size + 1) * np.pi / self.span
+
+    def __repr__(self):
+        return f"SineBasis(span={self.span:g}, terms={self.size})"
+
+    def evaluate(self, x, derivative=0):
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        k = self.wavenumbers
+        return k**derivative * np.sin(np.outer(x, k) + 0.5 * np.pi * derivative)
+
+    def closed_form(self, i, j):
+        n = np.arange(1, self.size + 1)
+        half = 0.5 * self.span
+        if i == j:
+            return np.diag(half * self.wavenumbers ** (2 * i))
+        if (i, j) in ((0, 1), (1, 0)):
+            m, nn = np.meshgrid(n, n, indexing="ij")
+            odd = (m + nn) % 2 == 1
+            g = np.zeros((self.size, self.size))
+            g[odd] = 2.0 * m[odd] * nn[odd] / (m[odd] ** 2 - nn[odd] ** 2)
+            return g if (i, j) == (0, 1) else g.T
+        return None
+
+
+class PiecewisePolynomialBasis(Basis):
+    """Spectral elements: Legendre polynomials on elements between breakpoints.
+
+    Parameters
+    ----------
+    span : float
+        Length l [m].
+    terms : int
+        Degrees of freedom of the whole span.
+    breakpoints : sequence of float
+        Interior points where the true mode may have a kink [m]; elements end
+        there. Empty for one global polynomial element.
+    continuity : {0, 1}
+        0 joins values (strings), 1 joins values and slopes (beams).
+
+    Notes
+    -----
+    On each element functions are combinations of Legendre polynomials,
+    evaluated by recurrence. The global functions are hierarchical: nodal
+    functions (hats for strings; Hermite cubics for the value and slope of
+    beams) and, in each element, interior functions of rising degree that vanish
+    at its ends (with their slope, for beams). Householder QR orthonormalises
+    them in order of degree, so the bare band's mass matrix is the identity and
+    the lowest modes are resolved by low-degree functions at any number of
+    terms. Degrees are shared out in proportion to element length.
+    """
+
+    def __init__(self, span, terms, breakpoints=(), continuity=0):
+        self.span = float(span)
+        self.continuity = int(continuity)
+        interior = np.sort(np.asarray(breakpoints, dtype=float).ravel())
+        interior = interior[(interior > 1e-9 * self.span) & (interior < self.span * (1 - 1e-9))]
+        merged = []
+        for x in interior:
+            if not merged or x - merged[-1] > 1e-9 * self.span:
+                merged.append(x)
+        self.breakpoints = np.array([0.0, *merged, self.span])
+        lengths = np.diff(self.breakpoints)
+        elements = lengths.size
+        constraints = 2 + (elements - 1) * (self.continuity + 1)
+        minimum_local = 2 * self.continuity + 2
+        minimum_terms = elements * minimum_local - constraints
+        if terms < max(minimum_terms, 1):
+            raise StudyError(
+                f"discretisation.terms = {terms}: the piecewise polynomial basis with "
+                f"{elements} elements needs at least {max(minimum_terms, 1)} terms"
+            )
+        counts = np.full(elements, minimum_local)
+        for _ in range(terms + constraints - counts.sum()):
+            counts[np.argmax(lengths / counts)] += 1
+        self.degrees = counts - 1
+        self.size = int(terms)
+        self.lengths = lengths
+        self.offsets = np.concatenate(([0], np.cumsum(counts)))
+        self.quadrature_points = int(self.degrees.max()) + 2
+        self.transform = self._hierarchical()
+
+    def __repr__(self):
+        return (f"PiecewisePolynomialBasis(span={self.span:g}, terms={self.size}, "
+                f"elements={self.lengths.size}, degrees={self.degrees.tolist()})")
+
+    def _local(self, element, xi, derivative):
+        """Derivative ``derivative`` of element's orthonormal Legendre functions."""
+        p = self.degrees[element]
+        h = self.lengths[element]
+        table = legendre_derivatives(xi, p, derivative)[derivative]
+        scale = np.sqrt((2 * np.arange(p + 1) + 1) / h) * (2.0 / h) ** derivative
+        return table * scale
+
+    def _legendre_to_local(self, element, coefficients):
+        """Coefficients on ``P_k`` to coefficients on the orthonormal local functions."""
+        k = np.arange(coefficients.size)
+        return coefficients * np.sqrt(self.lengths[element] / (2 * k + 1))
+
+    def _end_fit(self, element, values):
+        """Legendre coefficients of the lowest-degree polynomial with given end data.
+
+        ``values`` lists ``w(-1), w(+1)`` (continuity 0) or
+        ``w(-1), w_x(-1), w(+1), w_x(+1)`` (continuity 1, slopes in 1/m).
+        """
+        d = self.continuity
+        order = 2 * d + 2
+        h = self.lengths[element]
+        ends = legendre_derivatives(np.array([-1.0, 1.0]), order - 1, d)
+        rows = [ends[k, side] * (2.0 / h) ** k for side in (0, 1) for k in range(d + 1)]
+        return np.linalg.solve(np.array(rows), np.asarray(values, dtype=float))
+
+    def _bubble(self, degree):
+        """Legendre coefficients of the interior function of a given degree.
+
+        Continuity 0: ``P_n - P_{n-2}`` (vanishes at both ends). Continuity 1:
+        ``int (P_{m+1} - P_{m-1}) = (P_{m+2} - P_m)/(2m+3) - (P_m - P_{m-2})/(2m-1)``
+        with ``m = n - 2`` (vanishes with its slope at both ends).
+        """
+        c = np.zeros(degree + 1)
+        if self.continuity == 0:
+            c[degree], c[degree - 2] = 1.0, -1.0
+        else:
+            m = degree - 2
+            c[m + 2] += 1.0 / (2 * m + 3)
+            c[m] -= 1.0 / (2 * m + 3) + 1.0 / (2 * m - 1)
+            c[m - 2] += 1.0 / (2 * m - 1)
+        return c
+
+    def _hierarchical(self):
+        """Global functions as columns of local coefficients, low degree first.
+
+        Nodal functions (hats, or Hermite cubics for value and slope) come first,
+        then the interior functions of each element in rising degree. A
+        Householder QR then orthonormalises them in that order, so each function
+        keeps a bounded degree and the low modes never rest on cancellations
+        between high-degree functions.
+        """
+        total = self.offsets[-1]
+        elements = self.lengths.size
+        d = self.continuity
+        columns = []
+
+        def put(column, element, legendre):
+            local = self._legendre_to_local(element, legendre)
+            column[self.offsets[element]:self.offsets[element] + local.size] += local
+
+        # Nodal data: at interior nodes value (and slope); at the two ends slope only.
+        for node in range(elements + 1):
+            kinds = ([0] if 0 < node < elements else []) + ([1] if d == 1 else [])
+            for kind in kinds:
+                column = np.zeros(total)
+                for element, side in ((node - 1, 1), (node, 0)):
+                    if 0 <= element < elements:
+                        data = np.zeros(2 * d + 2)
+                        data[side * (d + 1) + kind] = 1.0
+                        put(column, element, self._end_fit(element, data))
+                columns.append((0, node, column))
+        for element in range(elements):
+            for degree in range(2 * d + 2, self.degrees[element] + 1):
+                column = np.zeros(total)
+                put(column, element, self._bubble(degree))
+                columns.append((degree, element, column))
+        columns.sort(key=lambda item: (item[0], item[1]))
+        T = np.column_stack([c for _, _, c in columns])
+        Q, R = scipy.linalg.qr(T, mode="economic")
+        Q *= np.sign(np.diag(R))[None, :]
+        return Q
+
+    def element_of(self, x):
+        """Index of the element containing each point (right-continuous)."""
+        idx = np.searchsorted(self.breakpoints, x, side="right") - 1
+        return np.clip(idx, 0, self.lengths.size - 1)
+
+    def _evaluate_one_sided(self, x, derivative, element):
+        out = np.zeros((x.size, self.size))
+        for e in np.unique(element):
+            mask = element == e
+            a, b = self.breakpoints[e], self.breakpoints[e + 1]
+            xi = np.clip(2.0 * (x[mask] - a) / (b - a) - 1.0, -1.0, 1.0)
+            local = self._local(e, xi, derivative)
+            out[mask] = local @ self.transform[self.offsets[e]:self.offsets[e + 1]]
+        return out
+
+    def evaluate(self, x, derivative=0):
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        right = self.element_of(x)
+        values = self._evaluate_one_sided(x, derivative, right)
+        if derivative > self.continuity:
+            # At an interior breakpoint take the mean of both one-sided limits.
+            tol = 1e-12 * self.span
+            at_break = np.zeros(x.size, dtype=bool)
+            interior = self.breakpoints[1:-1]
+            if interior.size:
+                at_break = np.min(np.abs(x[:, None] - interior[None, :]), axis=1) < tol
+            if at_break.any():
+                left = self._evaluate_one_sided(x[at_break], derivative, right[at_break] - 1)
+                values[at_break] = 0.5 * (values[at_break] + left)
+        return values
+
+
+def make_basis(kind, span, terms, breakpoints=(), continuity=0):
+    """Build a basis by name.
+
+    Parameters
+    ----------
+    kind : {"polynomial", "sine"}
+        Basis family (see :class:`~sawblade.blade.Discretisation`).
+    span : float
+        Length l [m].
+    terms : int
+        Degrees of freedom.
+    breakpoints : sequence of float
+        Interior points where a polynomial basis puts element ends [m].
+    continuity : {0, 1}
+        Joining order for the polynomial basis.
+    """
+    if kind == "sine":
+        return SineBasis(span, terms)
+    if kind == "polynomial":
+        return PiecewisePolynomialBasis(span, terms, breakpoints, continuity)
+    raise StudyError(f"discretisation.basis = {kind!r}: allowed values are 'polynomial', 'sine'")

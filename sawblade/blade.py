@@ -1,0 +1,345 @@
+"""The physical description of a blade, its operation and what acts on it.
+
+Everything here is a frozen dataclass in SI units. Field names are the keys of
+the study file (``../shared/CONFIG.md``), and each class checks its own ranges
+so that a bad value fails where it is made, with the key, the value and the
+allowed range in the message.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .errors import StudyError
+
+__all__ = [
+    "Material",
+    "Blade",
+    "Operation",
+    "Discretisation",
+    "Load",
+    "Actuator",
+    "Sensor",
+    "Disturbance",
+    "check_range",
+]
+
+BLADE_MODELS = ("string", "beam", "plate")
+LOAD_KINDS = ("spring", "damper", "follower", "mass")
+FOLLOWER_COMPONENTS = ("both", "lateral", "inline")
+BASES = ("polynomial", "sine")
+
+
+def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
+    """Return ``float(value)`` if it is finite and within the range, else raise.
+
+    Parameters
+    ----------
+    key : str
+        Dotted name of the quantity, used in the message (``"blade.thickness"``).
+    value : float
+        The value to check.
+    low, high : float
+        Bounds of the allowed range.
+    low_open, high_open : bool
+        Whether the bound itself is excluded.
+
+    Raises
+    ------
+    StudyError
+        If the value is not a real number, is NaN or infinite, or is out of range.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StudyError(f"{key} = {value!r}: expected a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise StudyError(f"{key} = {value}: must be a finite number")
+    below = value <= low if low_open else value < low
+    above = value >= high if high_open else value > high
+    if below or above:
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}")
+    return value
+
+
+def _check_choice(key, value, choices):
+    if value not in choices:
+        allowed = ", ".join(repr(c) for c in choices)
+        raise StudyError(f"{key} = {value!r}: allowed values are {allowed}")
+    return value
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic elastic material.
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        Young's modulus E [Pa].
+    density : float
+        Density rho [kg/m^3].
+    poisson_ratio : float
+        Poisson's ratio nu [-], in (-1, 0.5).
+    """
+
+    youngs_modulus: float = 200e9
+    density: float = 7850.0
+    poisson_ratio: float = 0.3
+
+    def __post_init__(self):
+        _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, low_open=True))
+        _set(self, "density", check_range("material.density", self.density, 0.0, low_open=True))
+        _set(self, "poisson_ratio", check_range("material.poisson_ratio", self.poisson_ratio, -1.0, 0.5, low_open=True, high_open=True))
+
+
+@dataclass(frozen=True)
+class Blade:
+    """Geometry of one span of band between its simple supports.
+
+    Parameters
+    ----------
+    model : {"string", "beam", "plate"}
+        ``"string"`` ignores bending stiffness; ``"beam"`` is Euler-Bernoulli.
+    span : float
+        Length between the supports l [m].
+    width : float
+        Band width b [m].
+    thickness : float
+        Band thickness h [m].
+    material : Material
+        The band's material.
+    """
+
+    model: str = "beam"
+    span: float = 0.9
+    width: float = 0.03
+    thickness: float = 0.9e-3
+    material: Material = field(default_factory=Material)
+
+    def __post_init__(self):
+        _check_choice("blade.model", self.model, BLADE_MODELS)
+        _set(self, "span", check_range("blade.span", self.span, 0.0, low_open=True))
+        _set(self, "width", check_range("blade.width", self.width, 0.0, low_open=True))
+        _set(self, "thickness", check_range("blade.thickness", self.thickness, 0.0, low_open=True))
+
+    @property
+    def area(self):
+        """Cross-section area A = b h [m^2]."""
+        return self.width * self.thickness
+
+    @property
+    def mass_per_length(self):
+        """Mass per unit length rho A [kg/m]."""
+        return self.material.density * self.area
+
+    @property
+    def second_moment(self):
+        """Second moment of area I = b h^3 / 12 [m^4]."""
+        return self.width * self.thickness**3 / 12.0
+
+    @property
+    def bending_stiffness(self):
+        """Flexural rigidity E I [N m^2]; zero for a string."""
+        if self.model == "string":
+            return 0.0
+        return self.material.youngs_modulus * self.second_moment
+
+    @property
+    def plate_rigidity(self):
+        """Plate flexural rigidity D = E h^3 / (12 (1 - nu^2)) [N m]."""
+        m = self.material
+        return m.youngs_modulus * self.thickness**3 / (12.0 * (1.0 - m.poisson_ratio**2))
+
+
+@dataclass(frozen=True)
+class Operation:
+    """Operating point.
+
+    Parameters
+    ----------
+    tension : float
+        Static strain force R0 [N].
+    speed : float
+        Band speed c [m/s].
+    eta : float
+        Tension rise with speed, as a fraction of rho A c^2 [-]
+        (1: hanging counterweight, 0: fixed wheels).
+    xi : float
+        Fall of the upstream tension per unit in-line follower load [-]
+        (0: hanging weight, 1: fixed wheels).
+    """
+
+    tension: float = 0.0
+    speed: float = 0.0
+    eta: float = 1.0
+    xi: float = 0.0
+
+    def __post_init__(self):
+        _set(self, "tension", check_range("operation.tension", self.tension))
+        _set(self, "speed", check_range("operation.speed", self.speed, 0.0))
+        _set(self, "eta", check_range("operation.eta", self.eta, 0.0, 1.0))
+        _set(self, "xi", check_range("operation.xi", self.xi, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """Ritz discretisation.
+
+    Parameters
+    ----------
+    basis : {"polynomial", "sine"}
+        ``"polynomial"``: piecewise Legendre polynomials with breakpoints at
+        every point load and region end (spectral elements; one element when
+        nothing breaks the span), converging spectrally. ``"sine"``: the
+        stationary string's modes, closed-form integrals, algebraic convergence
+        once the band moves or a point load acts.
+    terms : int
+        Degrees of freedom of the whole span.
+    """
+
+    basis: str = "polynomial"
+    terms: int = 12
+
+    def __post_init__(self):
+        _check_choice("discretisation.basis", self.basis, BASES)
+        if isinstance(self.terms, bool) or not isinstance(self.terms, int) or self.terms < 1:
+            raise StudyError(f"discretisation.terms = {self.terms!r}: must be an integer >= 1")
+
+
+@dataclass(frozen=True)
+class Load:
+    """An exogenous lateral influence on the band.
+
+    Point loads have ``at``; distributed loads have ``region`` (or neither,
+    meaning the whole span).
+
+    Parameters
+    ----------
+    kind : {"spring", "damper", "follower", "mass"}
+        Lateral spring (-k_s w), viscous damper (-k_d w_t), follower force
+        (lateral part -k_f w_x, in-line part changing the tension), added mass.
+    value : float
+        Magnitude: point loads in N/m, N s/m, N, kg; distributed loads per metre.
+    at : float, optional
+        Position of a point load x_d [m].
+    region : tuple of float, optional
+        Extent ``(x1, x2)`` of a distributed load [m].
+    components : {"both", "lateral", "inline"}
+        Which parts of a follower force act.
+    """
+
+    kind: str
+    value: float
+    at: float | None = None
+    region: tuple[float, float] | None = None
+    components: str = "both"
+    name: str = "load"
+
+    def __post_init__(self):
+        _check_choice(f"{self.name}.kind", self.kind, LOAD_KINDS)
+        _set(self, "value", check_range(f"{self.name}.value", self.value))
+        if self.kind in ("spring", "damper", "mass") and self.value < 0:
+            raise StudyError(f"{self.name}.value = {self.value:g}: a {self.kind} must be >= 0")
+        _check_choice(f"{self.name}.components", self.components, FOLLOWER_COMPONENTS)
+        if self.components != "both" and self.kind != "follower":
+            raise StudyError(f"{self.name}.components = {self.components!r}: only follower loads have components")
+        if self.at is not None and self.region is not None:
+            raise StudyError(f"{self.name}: give either 'at' (a point load) or 'region' (distributed), not both")
+        if self.region is not None:
+            region = tuple(self.region)
+            if len(region) != 2:
+                raise StudyError(f"{self.name}.region = {self.region!r}: expected [x1, x2]")
+            x1 = check_range(f"{self.name}.region[0]", region[0])
+            x2 = check_range(f"{self.name}.region[1]", region[1])
+            if not x1 < x2:
+                raise StudyError(f"{self.name}.region = [{x1:g}, {x2:g}]: x1 must be less than x2")
+            _set(self, "region", (x1, x2))
+        if self.at is not None:
+            _set(self, "at", check_range(f"{self.name}.at", self.at))
+
+    @property
+    def is_point(self):
+        """True for a point load."""
+        return self.at is not None
+
+    def extent(self, span):
+        """The interval ``(x1, x2)`` the load covers [m]; a point load gives ``(x_d, x_d)``."""
+        if self.at is not None:
+            return (self.at, self.at)
+        if self.region is not None:
+            return self.region
+        return (0.0, span)
+
+    def validate_on(self, span):
+        """Raise :class:`StudyError` if the load lies outside ``[0, span]``."""
+        x1, x2 = self.extent(span)
+        key = f"{self.name}.at" if self.is_point else f"{self.name}.region"
+        if self.is_point:
+            check_range(key, x1, 0.0, span, low_open=True, high_open=True)
+        else:
+            check_range(f"{key}[0]", x1, 0.0, span)
+            check_range(f"{key}[1]", x2, 0.0, span)
+
+    @property
+    def inline(self):
+        """True if the in-line (tension) part of a follower acts."""
+        return self.kind == "follower" and self.components in ("both", "inline")
+
+    @property
+    def lateral(self):
+        """True if the lateral part of a follower acts."""
+        return self.kind == "follower" and self.components in ("both", "lateral")
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """A point force input u [N] acting laterally at ``at`` [m].
+
+    Parameters
+    ----------
+    at : float
+        Position x_a [m].
+    model : str
+        ``"force"``: an ideal force. Dynamic models are added by the control layer.
+    """
+
+    at: float
+    model: str = "force"
+    name: str = "actuator"
+
+    def __post_init__(self):
+        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _check_choice(f"{self.name}.model", self.model, ("force",))
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A point sensor of lateral position [m] or velocity [m/s] at ``at`` [m]."""
+
+    at: float
+    measures: str = "position"
+    name: str = "sensor"
+
+    def __post_init__(self):
+        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _check_choice(f"{self.name}.measures", self.measures, ("position", "velocity"))
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A lateral disturbance force [N] at ``at`` [m]."""
+
+    at: float
+    kind: str = "impulse"
+    name: str = "disturbance"
+
+    def __post_init__(self):
+        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _check_choice(f"{self.name}.kind", self.kind, ("impulse", "sinusoid", "random"))
+
+
+def _set(obj, name, value):
+    object.__setattr__(obj, name, value)

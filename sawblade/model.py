@@ -1,0 +1,462 @@
+"""Blade and loads to a parametric second-order system.
+
+The Ritz model of the translating band is
+
+    M(p) q'' + (D(p) + G(p)) q' + K(p) q = B u,     y = C_q q + C_v q'
+
+with every parameter ``p`` (speed, tension, eta, xi, each load's magnitude)
+entering through scalar coefficients of matrices assembled once
+(MODEL.md section 1):
+
+    M = rho A M0 + sum m_j M_j
+    G = 2 rho A c G0                                  (skew)
+    D = sum k_d,j D_j
+    K = (R0 + (eta - 1) rho A c^2 - xi sum F_j) K0 + E I K2
+        + sum k_s,j K_s,j + sum k_f,j (K_f,j + K_ft,j)
+
+:class:`ParametricSystem` holds those terms; :meth:`ParametricSystem.at`
+combines them into a :class:`SecondOrderSystem` at one parameter point, which
+gives eigenvalues, a state-space model and frequency responses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from . import operators
+from .basis import make_basis
+from .blade import Blade, Discretisation, Operation
+from .errors import NumericalError, SawbladeWarning, StudyError
+
+__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model"]
+
+
+@dataclass(frozen=True)
+class Term:
+    """One affine term ``coefficient(p) * matrix`` of a system matrix.
+
+    Attributes
+    ----------
+    name : str
+        What the term models (``"tension"``, ``"load.0"``...).
+    matrix : ndarray
+        The matrix for unit coefficient.
+    coefficient : callable
+        Maps the parameter dictionary to the scalar multiplier.
+    """
+
+    name: str
+    matrix: np.ndarray
+    coefficient: object
+
+    def value(self, p):
+        return self.coefficient(p)
+
+
+def _combine(terms, p, size):
+    out = np.zeros((size, size))
+    for term in terms:
+        c = term.coefficient(p)
+        if c != 0.0:
+            out += c * term.matrix
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class SecondOrderSystem:
+    """``M q'' + (D + G) q' + K q = B u``, ``y = C_q q + C_v q'`` at one point.
+
+    Attributes
+    ----------
+    mass : ndarray
+        ``M``, symmetric positive definite [kg-like, in Ritz coordinates].
+    damping : ndarray
+        ``D``, viscous damping [N s/m-like].
+    gyroscopic : ndarray
+        ``G``, skew-symmetric Coriolis matrix [N s/m-like].
+    stiffness : ndarray
+        ``K``; non-symmetric with lateral follower loads.
+    input_matrix : ndarray, shape (n, inputs)
+        ``B``: column ``a`` is ``phi(x_a)`` for a unit force at actuator a [-].
+    position_output : ndarray, shape (outputs, n)
+        ``C_q``: rows ``phi(x_s)`` for position sensors, zero for velocity ones.
+    velocity_output : ndarray, shape (outputs, n)
+        ``C_v``: rows ``phi(x_s)`` for velocity sensors.
+    shape_functions : callable
+        ``shape_functions(x, derivative)`` gives the trial functions of these
+        coordinates at points, shape (len(x), n).
+    parameters : dict
+        The parameter values of this point.
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    gyroscopic: np.ndarray
+    stiffness: np.ndarray
+    input_matrix: np.ndarray
+    position_output: np.ndarray
+    velocity_output: np.ndarray
+    shape_functions: object
+    parameters: dict = field(default_factory=dict)
+    input_names: tuple = ()
+    output_names: tuple = ()
+
+    @property
+    def size(self):
+        """Number of generalised coordinates n."""
+        return self.mass.shape[0]
+
+    @property
+    def velocity_matrix(self):
+        """``D + G``, the whole coefficient of ``q'``."""
+        return self.damping + self.gyroscopic
+
+    @property
+    def is_gyroscopic_conservative(self):
+        """True when undamped with symmetric stiffness (no lateral follower)."""
+        return not self.damping.any() and np.array_equal(self.stiffness, self.stiffness.T)
+
+    def state_matrices(self):
+        """First-order matrices for ``x = [q, q']``.
+
+        Returns
+        -------
+        A, B, C, D : ndarray
+            ``A = [[0, I], [-M^-1 K, -M^-1 (D + G)]]``, ``B = [[0], [M^-1 B]]``,
+            ``C = [C_q, C_v]``, ``D = 0``.
+        """
+        n = self.size
+        factor = scipy.linalg.cho_factor(self.mass)
+        solved = scipy.linalg.cho_solve(factor, np.hstack([self.stiffness, self.velocity_matrix, self.input_matrix]))
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -solved[:, :n]
+        A[n:, n:] = -solved[:, n:2 * n]
+        B = np.vstack([np.zeros((n, self.input_matrix.shape[1])), solved[:, 2 * n:]])
+        C = np.hstack([self.position_output, self.velocity_output])
+        D = np.zeros((C.shape[0], B.shape[1]))
+        return A, B, C, D
+
+    def state_space(self):
+        """The model as a ``control.StateSpace`` from actuator forces [N] to sensors."""
+        import control
+
+        A, B, C, D = self.state_matrices()
+        n = self.size
+        states = [f"q{i}" for i in range(n)] + [f"dq{i}" for i in range(n)]
+        return control.ss(A, B, C, D, inputs=list(self.input_names) or None,
+                          outputs=list(self.output_names) or None, states=states)
+
+    def modes(self, count=None, method="auto"):
+        """Eigenvalues and complex mode shapes; see :func:`sawblade.modes.eigenmodes`."""
+        from .modes import eigenmodes
+
+        return eigenmodes(self, count=count, method=method)
+
+    def frequency_response(self, omega, inputs=None, outputs=None):
+        """Frequency response from actuator forces to sensor outputs.
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies [rad/s].
+        inputs, outputs : sequence of int, optional
+            Which actuators and sensors (all by default).
+
+        Returns
+        -------
+        ndarray, shape (len(omega), outputs, inputs)
+            ``H(i omega) = (C_q + i omega C_v) (K - omega^2 M + i omega (D + G))^-1 B``
+            [m/N or m/(N s)].
+        """
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        B = self.input_matrix if inputs is None else self.input_matrix[:, list(inputs)]
+        rows = slice(None) if outputs is None else list(outputs)
+        Cq, Cv = self.position_output[rows], self.velocity_output[rows]
+        V = self.velocity_matrix
+        out = np.empty((omega.size, Cq.shape[0], B.shape[1]), dtype=complex)
+        for k, w in enumerate(omega):
+            dynamic = self.stiffness - w**2 * self.mass + 1j * w * V
+            out[k] = (Cq + 1j * w * Cv) @ np.linalg.solve(dynamic, B)
+        return out
+
+
+class ParametricSystem:
+    """Affine parametric Ritz model of one translating span.
+
+    Parameters
+    ----------
+    blade : Blade
+        Geometry and material.
+    operation : Operation
+        Default operating point.
+    loads : sequence of Load
+        Springs, dampers, followers and masses.
+    actuators, sensors : sequence of Actuator, Sensor
+        Inputs (forces) and outputs (positions or velocities).
+    discretisation : Discretisation
+        Basis family and number of terms.
+    breakpoints : sequence of float
+        Extra points where the polynomial basis should end elements [m].
+
+    Notes
+    -----
+    The affine parameters are ``speed`` [m/s], ``tension`` [N], ``eta``,
+    ``xi`` and ``load.K.value`` for each load ``K``. Everything else (geometry,
+    positions, terms) needs a new model.
+    """
+
+    def __init__(self, blade: Blade, operation: Operation = Operation(), loads=(), actuators=(), sensors=(),
+                 discretisation: Discretisation = Discretisation(), breakpoints=()):
+        if blade.model == "plate":
+            raise StudyError("blade.model = 'plate': plates are not supported by the string/beam model")
+        self.blade = blade
+        self.operation = operation
+        self.loads = tuple(loads)
+        self.actuators = tuple(actuators)
+        self.sensors = tuple(sensors)
+        self.discretisation = discretisation
+        span = blade.span
+        for item in (*self.loads,):
+            item.validate_on(span)
+        for item in (*self.actuators, *self.sensors):
+            from .blade import check_range
+
+            check_range(f"{item.name}.at", item.at, 0.0, span)
+        points = [p for load in self.loads for p in (load.extent(span) if load.region or load.is_point else ())]
+        points += [a.at for a in self.actuators] + list(breakpoints)
+        continuity = 0 if blade.model == "string" else 1
+        self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity)
+        self.parameters = {"speed": operation.speed, "tension": operation.tension,
+                           "eta": operation.eta, "xi": operation.xi}
+        for k, load in enumerate(self.loads):
+            self.parameters[f"load.{k}.value"] = load.value
+        self._assemble()
+
+    # -- assembly ---------------------------------------------------------
+    def _assemble(self):
+        b, blade = self.basis, self.blade
+        rho_a = blade.mass_per_length
+        ei = blade.bending_stiffness
+        self.mass_per_length = rho_a
+        k0 = operators.slope_matrix(b)
+        mass = [Term("band", rho_a * operators.mass_matrix(b), lambda p: 1.0)]
+        gyro = [Term("coriolis", 2.0 * rho_a * operators.gyroscopic_matrix(b), lambda p: p["speed"])]
+        damping = []
+        stiffness = [
+            Term("tension", k0, lambda p: p["tension"]),
+            Term("speed", rho_a * k0, lambda p: (p["eta"] - 1.0) * p["speed"] ** 2),
+        ]
+        if ei > 0.0:
+            stiffness.append(Term("bending", ei * operators.curvature_matrix(b), lambda p: 1.0))
+        for k, load in enumerate(self.loads):
+            key = f"load.{k}.value"
+            coef = _magnitude(key)
+            if load.kind == "mass":
+                mass.append(Term(f"load.{k}", operators.load_matrix(b, load), coef))
+            elif load.kind == "damper":
+                damping.append(Term(f"load.{k}", operators.load_matrix(b, load), coef))
+            elif load.kind == "spring":
+                stiffness.append(Term(f"load.{k}", operators.load_matrix(b, load), coef))
+            else:
+                if load.lateral:
+                    stiffness.append(Term(f"load.{k}.lateral", operators.load_matrix(b, load, 0, 1), coef))
+                if load.inline:
+                    profile, total = operators.tension_profile_matrix(b, load)
+                    stiffness.append(Term(f"load.{k}.inline", profile, coef))
+                    stiffness.append(Term(f"load.{k}.strain", -total * k0, _strain_response(key)))
+        self.mass_terms = tuple(mass)
+        self.gyroscopic_terms = tuple(gyro)
+        self.damping_terms = tuple(damping)
+        self.stiffness_terms = tuple(stiffness)
+        n = b.size
+        self.input_matrix = (np.column_stack([b.evaluate([a.at])[0] for a in self.actuators])
+                             if self.actuators else np.zeros((n, 0)))
+        rows_q, rows_v = [], []
+        for s in self.sensors:
+            phi = b.evaluate([s.at])[0]
+            rows_q.append(phi if s.measures == "position" else np.zeros(n))
+            rows_v.append(phi if s.measures == "velocity" else np.zeros(n))
+        self.position_output = np.array(rows_q).reshape(len(self.sensors), n)
+        self.velocity_output = np.array(rows_v).reshape(len(self.sensors), n)
+        self.transform = None  # coordinates are the basis coefficients
+
+    @property
+    def size(self):
+        """Number of generalised coordinates."""
+        return self.mass_terms[0].matrix.shape[0]
+
+    def shape_functions(self, x, derivative=0):
+        """Trial functions of this model's coordinates at points, shape (len(x), size)."""
+        phi = self.basis.evaluate(x, derivative)
+        return phi if self.transform is None else phi @ self.transform
+
+    # -- parameters -------------------------------------------------------
+    def resolve(self, **overrides):
+        """The full parameter dictionary with ``overrides`` applied.
+
+        Raises
+        ------
+        StudyError
+            For a name that is not an affine parameter of this model.
+        """
+        p = dict(self.parameters)
+        for name, value in overrides.items():
+            key = name.replace("__", ".")
+            key = {"operation.speed": "speed", "operation.tension": "tension",
+                   "operation.eta": "eta", "operation.xi": "xi"}.get(key, key)
+            if key not in p:
+                allowed = ", ".join(self.parameters)
+                raise StudyError(f"{name}: not a parameter of this model (allowed: {allowed})")
+            p[key] = float(value)
+        return p
+
+    def at(self, **overrides):
+        """The :class:`SecondOrderSystem` at a parameter point.
+
+        Parameters
+        ----------
+        **overrides : float
+            ``speed`` [m/s], ``tension`` [N], ``eta``, ``xi``; load magnitudes as
+            ``load__K__value`` or via ``at(**{"load.K.value": v})``.
+        """
+        p = self.resolve(**overrides)
+        return self._at(p)
+
+    def _at(self, p):
+        n = self.size
+        return SecondOrderSystem(
+            mass=_combine(self.mass_terms, p, n),
+            damping=_combine(self.damping_terms, p, n),
+            gyroscopic=_combine(self.gyroscopic_terms, p, n),
+            stiffness=_combine(self.stiffness_terms, p, n),
+            input_matrix=self.input_matrix,
+            position_output=self.position_output,
+            velocity_output=self.velocity_output,
+            shape_functions=self.shape_functions,
+            parameters=p,
+            input_names=tuple(f"u{k}" for k in range(len(self.actuators))),
+            output_names=tuple(f"y{k}" for k in range(len(self.sensors))),
+        )
+
+    def modes(self, count=None, method="auto", **overrides):
+        """Eigenmodes at a parameter point; see :func:`sawblade.modes.eigenmodes`."""
+        return self.at(**overrides).modes(count=count, method=method)
+
+    def state_space(self, **overrides):
+        """``control.StateSpace`` at a parameter point (actuator forces to sensors)."""
+        return self.at(**overrides).state_space()
+
+    plant = state_space
+
+    def frequency_response(self, omega, inputs=None, outputs=None, **overrides):
+        """See :meth:`SecondOrderSystem.frequency_response`."""
+        return self.at(**overrides).frequency_response(omega, inputs, outputs)
+
+    def critical_speed(self, **overrides):
+        """Divergence speed: see :func:`sawblade.modes.critical_speed`."""
+        from .modes import critical_speed
+
+        return critical_speed(self, **overrides)
+
+    def analytic_critical_speed(self, **overrides):
+        """Closed-form divergence speed of the bare band [m/s], or None.
+
+        ``c_cr^2 = (R0 + E I (pi/l)^2) / (rho A (1 - eta))``; it holds when no
+        load adds stiffness (masses and dampers do not change ``K``). Infinite
+        for ``eta = 1``.
+        """
+        if any(load.kind in ("spring", "follower") and load.value != 0.0 for load in self.loads):
+            return None
+        p = self.resolve(**overrides)
+        if p["eta"] >= 1.0:
+            return math.inf
+        stiff = p["tension"] + self.blade.bending_stiffness * (math.pi / self.blade.span) ** 2
+        if stiff <= 0.0:
+            return 0.0
+        return math.sqrt(stiff / (self.mass_per_length * (1.0 - p["eta"])))
+
+    def sweep(self, parameter, values, count=None, progress=None):
+        """Eigenvalues over one affine parameter, modes tracked; see :func:`sawblade.sweep.sweep_model`."""
+        from .sweep import sweep_model
+
+        return sweep_model(self, parameter, values, count=count, progress=progress)
+
+    # -- coordinate changes ------------------------------------------------
+    def project(self, basis_vectors):
+        """A model in the coordinates ``q = V r`` (Galerkin projection ``V^T X V``).
+
+        Parameters
+        ----------
+        basis_vectors : ndarray, shape (size, r)
+            Columns spanning the retained subspace.
+        """
+        V = np.asarray(basis_vectors, dtype=float)
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        for name in ("mass_terms", "gyroscopic_terms", "damping_terms", "stiffness_terms"):
+            terms = getattr(self, name)
+            setattr(new, name, tuple(dataclasses.replace(t, matrix=_congruence(V, t.matrix)) for t in terms))
+        new.input_matrix = V.T @ self.input_matrix
+        new.position_output = self.position_output @ V
+        new.velocity_output = self.velocity_output @ V
+        new.transform = V if self.transform is None else self.transform @ V
+        return new
+
+    def stationary_modes(self, count=None, **overrides):
+        """Mass-normalised modes of the stationary, undamped, symmetric part.
+
+        Returns
+        -------
+        omega : ndarray
+            Stationary natural frequencies [rad/s] (NaN where ``K`` is indefinite).
+        E : ndarray, shape (size, count)
+            Eigenvectors with ``E^T M E = I``.
+        """
+        p = self.resolve(**overrides)
+        p["speed"] = 0.0
+        system = self._at(p)
+        K = 0.5 * (system.stiffness + system.stiffness.T)
+        lam, E = scipy.linalg.eigh(K, system.mass)
+        count = self.size if count is None else min(int(count), self.size)
+        with np.errstate(invalid="ignore"):
+            omega = np.sqrt(lam[:count])
+        return omega, E[:, :count]
+
+    def modal(self, count=None, **overrides):
+        """Modal truncation on the first ``count`` stationary modes.
+
+        The transformed model has ``M = I`` at the operating point's loads
+        (Damaren & Le-Ngoc 2000); the affine structure is kept.
+        """
+        _, E = self.stationary_modes(count, **overrides)
+        return self.project(E)
+
+
+def _congruence(V, X):
+    out = V.T @ X @ V
+    if np.array_equal(X, X.T):
+        out = 0.5 * (out + out.T)
+    elif np.array_equal(X, -X.T):
+        out = 0.5 * (out - out.T)
+    return out
+
+
+def _magnitude(key):
+    return lambda p: p[key]
+
+
+def _strain_response(key):
+    return lambda p: p["xi"] * p[key]
+
+
+def build_model(blade, operation=Operation(), loads=(), actuators=(), sensors=(), discretisation=Discretisation(),
+                breakpoints=()):
+    """Build a :class:`ParametricSystem` (convenience alias of the constructor)."""
+    return ParametricSystem(blade, operation, loads, actuators, sensors, discretisation, breakpoints)

@@ -1,0 +1,311 @@
+"""Eigen-analysis: eigenvalues, complex modes, stability, critical speed.
+
+A mode is represented by one eigenvalue ``lambda = sigma + i omega`` of its
+conjugate pair, the one with ``omega > 0``; a mode that has diverged
+(a real pair ``+-sigma``) by the larger of the two.
+
+Gyroscopic conservative systems (no damping, symmetric ``K`` positive
+definite) are solved in a Hermitian form, which gives exactly real frequencies
+from a symmetric solver: with ``x = [q', q]``,
+
+    [[M, 0], [0, K]] x' + [[G, K], [-K, 0]] x = 0,
+
+and with ``M = L_M L_M^T``, ``K = L_K L_K^T`` the eigenvalues are ``i omega``
+with ``1/omega`` the eigenvalues of a Hermitian matrix built from the Cholesky
+factors (:func:`hermitian_matrix`; Meirovitch 1974). Otherwise the inverse of
+the state matrix is solved by balanced QR (QZ when ``K`` is singular). Both solve for ``1/lambda``, so that the lowest modes
+are accurate to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .errors import NumericalError
+
+__all__ = ["Modes", "eigenmodes", "critical_speed", "STABLE", "DIVERGENCE", "FLUTTER"]
+
+STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
+STABILITY_NAMES = {STABLE: "stable", DIVERGENCE: "divergence", FLUTTER: "flutter"}
+
+
+@dataclass(frozen=True, eq=False)
+class Modes:
+    """Eigenvalues and mode shapes of one system, ascending in frequency.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray of complex
+        ``sigma + i omega`` [1/s, rad/s], one per mode.
+    vectors : ndarray of complex, shape (n, modes)
+        Mode shapes in the model's coordinates, unit Euclidean norm.
+    shape_functions : callable
+        ``shape_functions(x, derivative)`` of the model's coordinates.
+    """
+
+    eigenvalues: np.ndarray
+    vectors: np.ndarray
+    shape_functions: object = None
+
+    def __len__(self):
+        return self.eigenvalues.size
+
+    @property
+    def frequencies_rad_s(self):
+        """Damped natural frequencies ``omega = Im(lambda)`` [rad/s]."""
+        return self.eigenvalues.imag
+
+    @property
+    def frequencies_hz(self):
+        """``omega / 2 pi`` [Hz]."""
+        return self.eigenvalues.imag / (2.0 * math.pi)
+
+    @property
+    def growth_rates(self):
+        """``sigma = Re(lambda)`` [1/s]; positive is unstable."""
+        return self.eigenvalues.real
+
+    @property
+    def damping_ratios(self):
+        """``zeta = -sigma / |lambda|`` [-] (0 for a zero eigenvalue)."""
+        mag = np.abs(self.eigenvalues)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+
+    @property
+    def stability(self):
+        """Per mode: ``STABLE``, ``DIVERGENCE`` (real eigenvalue > 0) or ``FLUTTER`` (complex, growing)."""
+        return classify(self.eigenvalues)
+
+    @property
+    def stable(self):
+        """True if no mode grows."""
+        return bool(np.all(self.stability == STABLE))
+
+    def shapes(self, x, derivative=0):
+        """Complex mode shapes ``w(x)`` at points, shape (len(x), modes).
+
+        Each column is scaled so its largest magnitude is 1 and that point is real
+        positive; real and imaginary parts are then the two standing components
+        90 degrees apart in time.
+        """
+        w = self.shape_functions(np.asarray(x, dtype=float), derivative) @ self.vectors
+        return _normalise_shapes(w, self.shape_functions(np.asarray(x, dtype=float), 0) @ self.vectors)
+
+    def motion(self, x, mode=0, steps=16):
+        """Travelling-wave motion ``Re(w(x) exp(i omega t))`` over one period.
+
+        Returns
+        -------
+        t : ndarray
+            Times over one period [s] (phases if the mode does not oscillate).
+        w : ndarray, shape (steps, len(x))
+            Deflection at each time, peak 1.
+        """
+        shape = self.shapes(x)[:, mode]
+        omega = self.frequencies_rad_s[mode]
+        phase = np.linspace(0.0, 2.0 * math.pi, steps, endpoint=False)
+        t = phase / omega if omega > 0 else phase
+        return t, np.real(shape[None, :] * np.exp(1j * phase)[:, None])
+
+
+def _normalise_shapes(w, reference):
+    idx = np.argmax(np.abs(reference), axis=0)
+    peak = reference[idx, np.arange(reference.shape[1])]
+    peak = np.where(np.abs(peak) > 0, peak, 1.0)
+    return w / peak[None, :]
+
+
+def classify(eigenvalues, tolerance=None):
+    """Stability codes of eigenvalues (see :attr:`Modes.stability`)."""
+    lam = np.asarray(eigenvalues)
+    scale = np.max(np.abs(lam)) if lam.size else 1.0
+    tol = 1e-9 * max(scale, 1.0) if tolerance is None else tolerance
+    codes = np.full(lam.shape, STABLE)
+    growing = lam.real > tol
+    codes[growing & (np.abs(lam.imag) <= tol)] = DIVERGENCE
+    codes[growing & (np.abs(lam.imag) > tol)] = FLUTTER
+    return codes
+
+
+def eigenmodes(system, count=None, method="auto", with_vectors=True):
+    """Eigenmodes of a second-order system, ascending in frequency.
+
+    Parameters
+    ----------
+    system : SecondOrderSystem
+        The system at one parameter point.
+    count : int, optional
+        Number of modes (all ``n`` by default).
+    method : {"auto", "hermitian", "general"}
+        ``"auto"`` uses the Hermitian form when the system is gyroscopic
+        conservative with ``K`` positive definite, the general one otherwise.
+    with_vectors : bool
+        Also return mode shapes.
+
+    Returns
+    -------
+    Modes
+    """
+    n = system.size
+    count = n if count is None else max(1, min(int(count), n))
+    if method not in ("auto", "hermitian", "general"):
+        raise ValueError(f"method = {method!r}: use 'auto', 'hermitian' or 'general'")
+    if method != "general" and system.is_gyroscopic_conservative:
+        result = _hermitian(system, count)
+        if result is not None:
+            return result
+        if method == "hermitian":
+            raise NumericalError("the Hermitian form needs K positive definite (the speed is at or above critical)")
+    elif method == "hermitian":
+        raise NumericalError("the Hermitian form needs an undamped system with symmetric stiffness")
+    return _general(system, count)
+
+
+def hermitian_matrix(mass_factor, gyroscopic, stiffness):
+    """The Hermitian matrix whose eigenvalues are the inverse frequencies ``1/omega`` [s/rad].
+
+    Parameters
+    ----------
+    mass_factor : ndarray
+        Lower Cholesky factor ``L_M`` of ``M``.
+    gyroscopic, stiffness : ndarray
+        ``G`` (skew) and ``K`` (symmetric).
+
+    Returns
+    -------
+    ndarray or None
+        ``i [[0, Q^T], [-Q, -L_K^-1 G L_K^-T]]`` with ``Q = L_K^-1 L_M``; None if
+        ``K`` is not positive definite.
+
+    Notes
+    -----
+    This is the inverse of ``-i L^-1 B L^-T`` (``L = diag(L_M, L_K)``) for the
+    pencil of the module docstring. Working with the inverse makes the lowest
+    frequencies accurate to rounding relative to themselves, not to the
+    highest frequency of the model (which grows like the fourth power of the
+    polynomial degree for a beam).
+    """
+    try:
+        lk = scipy.linalg.cholesky(stiffness, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    n = stiffness.shape[0]
+    solve = scipy.linalg.solve_triangular
+    g_hat = solve(lk, solve(lk, gyroscopic, lower=True, check_finite=False).T, lower=True, check_finite=False).T
+    q = solve(lk, mass_factor, lower=True, check_finite=False)
+    H = np.empty((2 * n, 2 * n), dtype=complex)
+    H[:n, :n] = 0.0
+    H[:n, n:] = 1j * q.T
+    H[n:, :n] = -1j * q
+    H[n:, n:] = -1j * g_hat
+    return H
+
+
+def _hermitian(system, count):
+    n = system.size
+    lm = scipy.linalg.cholesky(system.mass, lower=True, check_finite=False)
+    H = hermitian_matrix(lm, system.gyroscopic, system.stiffness)
+    if H is None:
+        return None
+    inverse, y = scipy.linalg.eigh(H, subset_by_index=[2 * n - count, 2 * n - 1], driver="evr", check_finite=False)
+    inverse, y = inverse[::-1], y[:, ::-1]
+    # q' = L_M^-T y_1 and q = q' / (i omega): keep the shape, drop the scale.
+    q = -1j * scipy.linalg.solve_triangular(lm, y[:n], lower=True, trans="T", check_finite=False)
+    q /= np.linalg.norm(q, axis=0, keepdims=True)
+    return Modes(1j / inverse, q, system.shape_functions)
+
+
+def _general(system, count):
+    n = system.size
+    V, K, M = system.velocity_matrix, system.stiffness, system.mass
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(V)) and np.all(np.isfinite(M))):
+        raise NumericalError("the system matrices have non-finite entries")
+    # Solve for 1/lambda so that the lowest eigenvalues are the accurate ones:
+    # A^-1 = [[-K^-1 (D + G), -K^-1 M], [I, 0]] for x = [q, q'] (balanced QR).
+    lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
+    pivots = np.abs(np.diag(lu))
+    if pivots.min() > 1e-13 * pivots.max():
+        solved = scipy.linalg.lu_solve((lu, piv), np.hstack([V, M]), check_finite=False)
+        inverse_state = np.block([[-solved[:, :n], -solved[:, n:]], [np.eye(n), np.zeros((n, n))]])
+        inverse, X = scipy.linalg.eig(inverse_state, check_finite=False)
+    else:
+        # K (nearly) singular: the pencil lambda E x = F x by QZ copes with it.
+        E = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+        F = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -V]])
+        inverse, X = scipy.linalg.eig(E, F, check_finite=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = 1.0 / inverse
+    lam[~np.isfinite(lam)] = 0.0
+    keep = select_modes(lam, n)
+    lam, q = lam[keep], X[:n, keep]
+    norms = np.linalg.norm(q, axis=0)
+    q = q / np.where(norms > 0, norms, 1.0)
+    return Modes(lam[:count], q[:, :count], system.shape_functions)
+
+
+def select_modes(eigenvalues, n):
+    """Indices of one eigenvalue per mode, ascending by frequency.
+
+    Complex pairs give their member with positive imaginary part; the real
+    eigenvalues left (diverged or over-damped modes) are taken largest first,
+    one per mode, so that a divergence ``+sigma`` is always reported.
+    """
+    lam = np.asarray(eigenvalues)
+    scale = max(np.max(np.abs(lam)), 1.0)
+    tol = 1e-10 * scale
+    positive = np.flatnonzero(lam.imag > tol)
+    real = np.flatnonzero(np.abs(lam.imag) <= tol)
+    real = real[np.argsort(-lam[real].real)][: max(n - positive.size, 0)]
+    chosen = np.concatenate([real, positive])
+    order = np.lexsort((-lam[chosen].real, np.where(np.abs(lam[chosen].imag) <= tol, 0.0, lam[chosen].imag)))
+    return chosen[order][:n]
+
+
+def critical_speed(model, **overrides):
+    """The lowest speed at which the stiffness becomes singular (divergence) [m/s].
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The model; the other parameters are held at their values.
+    **overrides : float
+        Parameter values (``tension``, ``eta``...).
+
+    Returns
+    -------
+    float
+        ``inf`` if ``K`` does not depend on speed (``eta = 1``) or never turns
+        singular; 0 if it is singular or indefinite at rest.
+
+    Notes
+    -----
+    At zero frequency the gyroscopic terms vanish, so divergence is
+    ``det(K_a + c^2 K_b) = 0``: the smallest positive real ``mu = c^2`` of the
+    generalised problem ``K_a v = mu (-K_b) v``, found as the largest
+    ``nu = 1 / mu`` of ``-K_b v = nu K_a v``.
+    """
+    p = model.resolve(**overrides)
+    p0 = dict(p, speed=0.0)
+    p1 = dict(p, speed=1.0)
+    Ka = model._at(p0).stiffness
+    Kb = model._at(p1).stiffness - Ka
+    if not np.any(Kb):
+        return math.inf
+    at_rest = scipy.linalg.eigvals(Ka)
+    rest_scale = max(np.max(np.abs(at_rest)), 1e-300)
+    if np.any((np.abs(at_rest.imag) <= 1e-9 * rest_scale) & (at_rest.real <= 1e-12 * rest_scale)):
+        return 0.0
+    # Largest nu = 1 / c^2 of -K_b v = nu K_a v: accurate relative to itself.
+    nu = scipy.linalg.eigvals(-Kb, Ka)
+    nu = nu[np.isfinite(nu)]
+    scale = np.max(np.abs(nu)) if nu.size else 0.0
+    real = nu[np.abs(nu.imag) <= 1e-9 * scale].real if scale > 0 else np.array([])
+    positive = real[real > 0.0]
+    if not positive.size:
+        return math.inf
+    return float(1.0 / math.sqrt(np.max(positive)))

@@ -222,6 +222,7 @@ class ParametricSystem:
         self.actuators = tuple(actuators)
         self.sensors = tuple(sensors)
         self.discretisation = discretisation
+        self.extra_breakpoints = tuple(breakpoints)
         span = blade.span
         for item in (*self.loads,):
             item.validate_on(span)
@@ -308,14 +309,35 @@ class ParametricSystem:
         """
         p = dict(self.parameters)
         for name, value in overrides.items():
-            key = name.replace("__", ".")
-            key = {"operation.speed": "speed", "operation.tension": "tension",
-                   "operation.eta": "eta", "operation.xi": "xi"}.get(key, key)
-            if key not in p:
-                allowed = ", ".join(self.parameters)
-                raise StudyError(f"{name}: not a parameter of this model (allowed: {allowed})")
-            p[key] = float(value)
+            p[self.parameter_key(name)] = float(value)
         return p
+
+    def parameter_key(self, name):
+        """The canonical name of an affine parameter.
+
+        ``operation.speed`` and ``speed`` are the same; ``load__0__value``
+        (usable as a keyword) is ``load.0.value``.
+
+        Raises
+        ------
+        StudyError
+            If the name is not an affine parameter of this model.
+        """
+        key = name.replace("__", ".")
+        if key.startswith("operation."):
+            key = key[len("operation."):]
+        if key not in self.parameters:
+            allowed = ", ".join(self.parameters)
+            raise StudyError(f"{name}: not an affine parameter of this model (allowed: {allowed})")
+        return key
+
+    def is_affine(self, name):
+        """True if ``name`` is a parameter that recombines precomputed matrices."""
+        try:
+            self.parameter_key(name)
+        except StudyError:
+            return False
+        return True
 
     def at(self, **overrides):
         """The :class:`SecondOrderSystem` at a parameter point.
@@ -387,6 +409,18 @@ class ParametricSystem:
         from .sweep import sweep_model
 
         return sweep_model(self, parameter, values, count=count, progress=progress)
+
+    def with_discretisation(self, basis=None, terms=None):
+        """The same band and loads with another basis or number of terms.
+
+        The parameter values of this model (not only its operation) carry over.
+        """
+        d = self.discretisation
+        new_d = Discretisation(basis=d.basis if basis is None else basis, terms=d.terms if terms is None else int(terms))
+        new = ParametricSystem(self.blade, self.operation, self.loads, self.actuators, self.sensors, new_d,
+                               self.extra_breakpoints)
+        new.parameters = dict(self.parameters)
+        return new
 
     # -- coordinate changes ------------------------------------------------
     def project(self, basis_vectors):

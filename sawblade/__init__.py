@@ -4,6 +4,7 @@ from .blade import Actuator, Blade, Discretisation, Disturbance, Load, Material,
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .model import ParametricSystem, SecondOrderSystem, build_model
 from .modes import Modes, critical_speed, eigenmodes
+from .study import Study, load_study, parse_study
 
 __version__ = "0.1.0"
 
@@ -12,4 +13,5 @@ __all__ = [
     "NumericalError", "SawbladeWarning", "StudyError",
     "ParametricSystem", "SecondOrderSystem", "build_model",
     "Modes", "critical_speed", "eigenmodes",
+    "Study", "load_study", "parse_study",
 ]

@@ -457,11 +457,16 @@ class ParametricSystem:
         p["speed"] = 0.0
         system = self._at(p)
         K = 0.5 * (system.stiffness + system.stiffness.T)
-        lam, E = scipy.linalg.eigh(K, system.mass)
         count = self.size if count is None else min(int(count), self.size)
-        with np.errstate(invalid="ignore"):
-            omega = np.sqrt(lam[:count])
-        return omega, E[:, :count]
+        try:
+            # 1/omega^2 from M v = mu K v: the low modes accurate to rounding.
+            mu, V = scipy.linalg.eigh(system.mass, K)
+            mu, V = mu[::-1][:count], V[:, ::-1][:, :count]
+            return 1.0 / np.sqrt(mu), V / np.sqrt(mu)[None, :]
+        except np.linalg.LinAlgError:
+            lam, E = scipy.linalg.eigh(K, system.mass)
+            with np.errstate(invalid="ignore"):
+                return np.sqrt(lam[:count]), E[:, :count]
 
     def modal(self, count=None, **overrides):
         """Modal truncation on the first ``count`` stationary modes.

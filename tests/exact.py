@@ -641,109 +641,158 @@ def refine_eigenvalue(band, loads, guess, tol=1e-13, maxiter=60, series=False, s
 
 
 # --------------------------------------------------------------------------- collocation route
-def _cheb(n, order):
-    """Chebyshev points on [-1, 1] (ascending) and derivative matrices 1..order."""
-    j = np.arange(n + 1)
-    th = np.pi * j / n
+def _cheb_integration(n, kmax):
+    """Chebyshev points on [-1, 1] (ascending) and k-fold integration matrices.
+
+    ``J[k] @ f`` gives, at the points, the k-fold integral from -1 of the
+    degree-``n`` interpolant of ``f`` (exact in coefficient space); the
+    second return value holds the same integrals evaluated at t = 1.
+    """
+    th = np.pi * np.arange(n + 1) / n
     t = -np.cos(th)
-    diff = 2.0 * np.sin(0.5 * (th[:, None] + th[None, :])) * np.sin(0.5 * (th[:, None] - th[None, :]))
-    np.fill_diagonal(diff, 1.0)
-    z = 1.0 / diff
-    np.fill_diagonal(z, 0.0)
-    w = (-1.0) ** j
-    w[[0, -1]] *= 0.5
-    cm = w[None, :] / w[:, None]
-    d = np.eye(n + 1)
-    out = []
-    for ell in range(1, order + 1):
-        d = ell * z * (cm * np.diag(d)[:, None] - d)
-        np.fill_diagonal(d, 0.0)
-        np.fill_diagonal(d, -d.sum(axis=1))
-        out.append(d.copy())
-    return t, w, out
 
+    def cheb_at(x, deg):
+        return np.cos(np.arange(deg + 1)[None, :] * np.arccos(np.clip(x, -1, 1))[:, None])
 
-def _resample(t, w, count):
-    """Barycentric interpolation from Chebyshev points ``t`` to ``count`` first-kind points."""
-    y = -np.cos(np.pi * (2 * np.arange(count) + 1) / (2 * count))
-    dif = y[:, None] - t[None, :]
-    hit = abs(dif) < 1e-15
-    dif[hit] = 1.0
-    p = w[None, :] / dif
-    p /= p.sum(axis=1, keepdims=True)
-    for i, jj in zip(*np.nonzero(hit)):
-        p[i] = 0.0
-        p[i, jj] = 1.0
-    return p
+    w = np.ones(n + 1)
+    w[[0, -1]] = 0.5
+    to_coef = (2.0 / n) * cheb_at(t, n).T * w[None, :]
+    to_coef[[0, -1]] *= 0.5
+
+    def icoef(deg):   # coefficients of int_{-1}^t T_j, j = 0..deg
+        out = np.zeros((deg + 2, deg + 1))
+        out[0, 0] = out[1, 0] = 1.0
+        if deg >= 1:
+            out[2, 1], out[0, 1] = 0.25, -0.25
+        for j in range(2, deg + 1):
+            out[j + 1, j] += 1.0 / (2 * (j + 1))
+            out[j - 1, j] -= 1.0 / (2 * (j - 1))
+            out[0, j] -= (-1) ** (j + 1) / (2 * (j + 1)) - (-1) ** (j - 1) / (2 * (j - 1))
+        return out
+
+    jm, jend = [np.eye(n + 1)], [None]
+    coef = to_coef
+    for k in range(1, kmax + 1):
+        coef = icoef(n + k - 1) @ coef
+        jm.append(cheb_at(t, n + k) @ coef)
+        jend.append(coef.sum(axis=0))
+    return t, jm, jend
 
 
 def _collocation_all(lay, n):
+    """Collocation discretisation as a quadratic pencil (:class:`_Pencil`).
+
+    Integrated formulation: in each piece the unknowns are the nodal values
+    of ``u = W^(m)`` (m = 4 beam, 2 string) plus ``W^(q)(x_a)``, q < m; lower
+    derivatives follow by spectral integration, which avoids the
+    ill-conditioning of high-order differentiation matrices.
+    """
     b = lay.band
     rho, c, ei = b.mass_per_length, b.speed, b.bending_stiffness
     m = lay.order
-    t, w, dm = _cheb(n, m)
-    res = _resample(t, w, n + 1 - m)
-    npc = n + 1
+    t, jm, jend = _cheb_integration(n, m)
+    npc = n + 1 + m
     ntot = npc * len(lay.pieces)
     mats = [np.zeros((ntot, ntot)) for _ in range(3)]
+    ends = []
     r = 0
-    dphys = []
     for i, p in enumerate(lay.pieces):
-        sc = 2.0 / p.length
-        ds = [np.eye(npc)] + [dq * sc ** (q + 1) for q, dq in enumerate(dm)]
-        dphys.append(ds)
-        x = p.xa + 0.5 * p.length * (t + 1.0)
-        op0 = (rho * c * c - p.tension(x))[:, None] * ds[2] + (p.follower - p.slope) * ds[1] + p.spring * ds[0]
+        h = 0.5 * p.length
+        x = p.xa + h * (t + 1.0)
+        g = []
+        left, right = np.zeros((m, npc)), np.zeros((m, npc))
+        for q in range(m + 1):
+            gq = np.zeros((n + 1, npc))
+            gq[:, :n + 1] = jm[m - q] * h ** (m - q)
+            for rr in range(q, m):
+                gq[:, n + 1 + rr] = (x - p.xa) ** (rr - q) / math.factorial(rr - q)
+            g.append(gq)
+            if q < m:
+                left[q, n + 1 + q] = 1.0
+                right[q, :n + 1] = jend[m - q] * h ** (m - q)
+                for rr in range(q, m):
+                    right[q, n + 1 + rr] = p.length ** (rr - q) / math.factorial(rr - q)
+        ends.append((left, right))
+        op0 = (rho * c * c - p.tension(x))[:, None] * g[2] + (p.follower - p.slope) * g[1] + p.spring * g[0]
         if lay.beam:
-            op0 = op0 + ei * ds[4]
-        op1 = 2 * rho * c * ds[1] + p.damper * ds[0]
-        op2 = (rho + p.mass) * ds[0]
+            op0 = op0 + ei * g[4]
+        op1 = 2 * rho * c * g[1] + p.damper * g[0]
+        op2 = (rho + p.mass) * g[0]
         cols = slice(i * npc, (i + 1) * npc)
         for mat, op in zip(mats, (op0, op1, op2)):
-            mat[r:r + n + 1 - m, cols] = res @ op
-        r += n + 1 - m
+            mat[r:r + n + 1, cols] = op
+        r += n + 1
 
-    def put(k, piece, end, vec):
-        mats[k][r, piece * npc:(piece + 1) * npc] += vec[0 if end == "l" else -1]
+    def put(k, piece, side, vec):
+        mats[k][r, piece * npc:(piece + 1) * npc] += vec
 
     bc = (0, 2) if lay.beam else (0,)
     last = len(lay.pieces) - 1
     for q in bc:
-        put(0, 0, "l", dphys[0][q])
+        put(0, 0, 0, ends[0][0][q])
         r += 1
     for i, jt in enumerate(lay.joints):
-        L, R = dphys[i], dphys[i + 1]
+        L, R = ends[i][1], ends[i + 1][0]
         for q in range(m - 1):
-            put(0, i, "r", L[q])
-            put(0, i + 1, "l", -R[q])
+            put(0, i, 1, L[q])
+            put(0, i + 1, 0, -R[q])
             r += 1
         if lay.beam:
             dr = jt.r_right - jt.r_left
-            put(0, i + 1, "l", ei * R[3] - 0.5 * (dr - jt.follower) * R[1])
-            put(0, i, "r", -ei * L[3] - 0.5 * (dr - jt.follower) * L[1] + jt.spring * L[0])
-            put(1, i, "r", jt.damper * L[0])
-            put(2, i, "r", jt.mass * L[0])
+            put(0, i + 1, 0, ei * R[3] - 0.5 * (dr - jt.follower) * R[1])
+            put(0, i, 1, -ei * L[3] - 0.5 * (dr - jt.follower) * L[1] + jt.spring * L[0])
+            put(1, i, 1, jt.damper * L[0])
+            put(2, i, 1, jt.mass * L[0])
         else:
             ep, em = jt.r_right - rho * c * c, jt.r_left - rho * c * c
-            put(0, i + 1, "l", (ep - 0.5 * jt.follower) * R[1])
-            put(0, i, "r", -(em + 0.5 * jt.follower) * L[1] - jt.spring * L[0])
-            put(1, i, "r", -jt.damper * L[0])
-            put(2, i, "r", -jt.mass * L[0])
+            put(0, i + 1, 0, (ep - 0.5 * jt.follower) * R[1])
+            put(0, i, 1, -(em + 0.5 * jt.follower) * L[1] - jt.spring * L[0])
+            put(1, i, 1, -jt.damper * L[0])
+            put(2, i, 1, -jt.mass * L[0])
         r += 1
     for q in bc:
-        put(0, last, "r", dphys[last][q])
+        put(0, last, 1, ends[last][1][q])
         r += 1
     assert r == ntot
     s = lay.omega_scale()
     a0, a1, a2 = mats[0], mats[1] * s, mats[2] * s * s
     rn = np.maximum(np.maximum(abs(a0).max(axis=1), abs(a1).max(axis=1)), abs(a2).max(axis=1))
-    a0, a1, a2 = a0 / rn[:, None], a1 / rn[:, None], a2 / rn[:, None]
-    eye, zero = np.eye(ntot), np.zeros((ntot, ntot))
-    big_a = np.block([[zero, eye], [-a0, -a1]])
-    big_b = np.block([[eye, zero], [zero, a2]])
-    alpha, beta = sla.eig(big_a, big_b, right=False, homogeneous_eigvals=True)
-    fin = abs(beta) > 1e-10 * abs(alpha)
-    return s * alpha[fin] / beta[fin]
+    return _Pencil(a0 / rn[:, None], a1 / rn[:, None], a2 / rn[:, None], s)
+
+
+class _Pencil:
+    """``Q(mu) = mu^2 A2 + mu A1 + A0`` with ``lam = s mu``."""
+
+    def __init__(self, a0, a1, a2, s):
+        self.a0, self.a1, self.a2, self.s = a0, a1, a2, s
+
+    def eigenvalues(self):
+        """All finite eigenvalues ``lam`` by QZ on the first companion linearisation."""
+        n = self.a0.shape[0]
+        eye, zero = np.eye(n), np.zeros((n, n))
+        big_a = np.block([[zero, eye], [-self.a0, -self.a1]])
+        big_b = np.block([[eye, zero], [zero, self.a2]])
+        alpha, beta = sla.eig(big_a, big_b, right=False, homogeneous_eigvals=True)
+        fin = abs(beta) > 1e-10 * abs(alpha)
+        return self.s * alpha[fin] / beta[fin]
+
+    def newton(self, lam, maxiter=30):
+        """Polish an eigenvalue of the pencil (Newton on log det Q); None if it fails."""
+        mu = complex(lam) / self.s
+        for _ in range(maxiter):
+            q = mu * mu * self.a2 + mu * self.a1 + self.a0
+            dq = 2 * mu * self.a2 + self.a1
+            try:
+                tr = np.trace(np.linalg.solve(q, dq))
+            except np.linalg.LinAlgError:
+                return self.s * mu
+            if tr == 0 or not np.isfinite(tr):
+                return None
+            step = 1.0 / tr
+            mu -= step
+            if abs(step) <= 1e-12 * abs(mu):   # at the rounding floor (quadratic convergence)
+                return self.s * mu
+        return None
 
 
 def _select(lams):
@@ -762,6 +811,14 @@ _CACHE = {}
 def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True):
     """Eigenvalues by Chebyshev collocation, independent of the determinant.
 
+    In each piece the unknowns are the Chebyshev nodal values of the highest
+    derivative (``W''''`` beam, ``W''`` string) plus the left-end values of
+    the lower derivatives; the equation of motion is collocated at every
+    node in integrated form, the pieces are coupled by the interface
+    conditions, and the quadratic eigenvalue problem is solved by QZ on a
+    companion linearisation.  Each wanted eigenvalue is then polished by
+    Newton's method on the discretised problem itself.
+
     Parameters
     ----------
     band : Band
@@ -771,27 +828,53 @@ def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True
     points_per_piece : int, optional
         Chebyshev polynomial degree per piece.
     verify : bool, optional
-        Keep only eigenvalues reproduced to 1e-8 relative by a second, finer
-        grid (``points_per_piece + 12``), which discards spurious ones.
+        Check each returned eigenvalue against a finer grid
+        (``points_per_piece + 12``) to 1e-11 relative; raise if it fails.
 
     Returns
     -------
     ndarray of complex
         Real eigenvalues first (ascending), then those with positive
         imaginary part ascending by imaginary part.
+
+    Raises
+    ------
+    RefinementError
+        Too few resolved eigenvalues, or one not converged in the grid.
     """
     key = (band, tuple(loads), count, points_per_piece, verify)
     if key in _CACHE:
         return _CACHE[key].copy()
     lay = _Layout(band, loads)
-    lams = _select(_collocation_all(lay, points_per_piece))
-    if verify:
-        fine = _collocation_all(lay, points_per_piece + 12)
-        near = np.array([np.min(abs(fine - v)) for v in lams])
-        lams = lams[near <= 1e-8 * np.maximum(abs(lams), 1e-2 * lay.omega_scale())]
-    if len(lams) < count:
-        raise RefinementError(f"only {len(lams)} converged collocation eigenvalues; raise points_per_piece")
-    out = lams[:count]
+    n = int(points_per_piece)
+    coarse = _collocation_all(lay, n)
+    fine = _collocation_all(lay, n + 12) if verify else None
+    b = lay.band
+    k_res = n / max(p.length for p in lay.pieces)
+    rmax = max(max(abs(p.ra), abs(p.rb)) for p in lay.pieces)
+    cutoff = 10.0 * (abs(b.speed) * k_res
+                     + math.sqrt((rmax * k_res ** 2 + b.bending_stiffness * k_res ** 4) / b.mass_per_length))
+    raw = coarse.eigenvalues()
+    cand = _select(raw[abs(raw) <= cutoff])
+    out = []
+    floor = 1e-2 * lay.omega_scale()
+    for lam in cand:
+        pol = coarse.newton(lam)
+        if pol is None or abs(pol - lam) > 1e-6 * max(abs(lam), floor):
+            continue
+        if any(abs(pol - v) <= 1e-9 * max(abs(pol), floor) for v in out):
+            continue
+        if verify:
+            chk = fine.newton(pol)
+            if chk is None or abs(chk - pol) > 1e-11 * max(abs(pol), floor):
+                raise RefinementError(f"collocation eigenvalue {pol} not converged "
+                                      f"(finer grid: {chk}); raise points_per_piece")
+        out.append(pol)
+        if len(out) == count:
+            break
+    if len(out) < count:
+        raise RefinementError(f"only {len(out)} resolved collocation eigenvalues; raise points_per_piece")
+    out = _select_keep(np.array(out))
     _CACHE[key] = out.copy()
     return out
 

@@ -1,0 +1,264 @@
+"""The ``sawblade`` command: a thin layer over the library.
+
+Exit status: 0 success, 2 bad study file or arguments (one line on standard
+error naming the problem), 1 numerical failure (with its reason). With
+``--json`` a command prints exactly one JSON object on standard output;
+progress bars and warnings go to standard error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+
+import numpy as np
+
+from .errors import NumericalError, SawbladeWarning, StudyError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise StudyError(f"{self.prog}: {message}")
+
+
+def _parser():
+    p = _Parser(prog="sawblade", description="Vibration analysis and control of bandsaw blades and moving bands.")
+    p.add_argument("--version", action="version", version=f"sawblade {_version()}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def command(name, help_text):
+        c = sub.add_parser(name, help=help_text, description=help_text)
+        c.add_argument("file", help="study file (TOML)")
+        c.add_argument("--json", action="store_true", help="print one JSON object on standard output")
+        return c
+
+    c = command("modes", "Eigenvalues, frequencies and damping at the operating point.")
+    c.add_argument("--modes", type=int, default=6, help="number of modes (default 6)")
+    c.add_argument("--error-estimate", action="store_true",
+                   help="add a relative error estimate per mode (against a model with more terms)")
+
+    c = command("sweep", "Eigenvalues over a parameter, with modes tracked through crossings.")
+    c.add_argument("--over", required=True, metavar="NAME=START:STOP:COUNT",
+                   help="parameter and range: speed, tension, eta, xi, load.K.value or any numeric dotted key")
+    c.add_argument("--modes", type=int, default=6, help="number of tracked modes (default 6)")
+    c.add_argument("--out", help="write the results as NetCDF")
+    c.add_argument("--plot", help="write a Campbell diagram (PNG)")
+
+    c = command("converge", "Eigenvalues against the number of terms, for each basis.")
+    c.add_argument("--terms", required=True, metavar="A:B[:STEP]", help="range of numbers of terms")
+    c.add_argument("--modes", type=int, default=6, help="number of modes (default 6)")
+    c.add_argument("--bases", default="polynomial,sine", help="comma-separated bases (default polynomial,sine)")
+    c.add_argument("--out", help="write the results as NetCDF")
+    c.add_argument("--plot", help="write a convergence plot (PNG)")
+
+    command("plant", "The open-loop plant from actuator forces to sensor outputs (state space).")
+
+    c = command("run", "Run every analysis the study lists; write NetCDF, PNG figures and an HTML report.")
+    c.add_argument("--out", default="sawblade-report", help="output folder (default sawblade-report)")
+    return p
+
+
+def _version():
+    from . import __version__
+
+    return __version__
+
+
+def _emit(args, payload, text):
+    if args.json:
+        json.dump(payload, sys.stdout, allow_nan=False, default=_jsonable)
+        sys.stdout.write("\n")
+    else:
+        print(text)
+
+
+def _jsonable(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _clean(value):
+    """Replace non-finite floats by None so the JSON stays valid."""
+    if isinstance(value, float):
+        return value if np.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _positive(name, value):
+    if value < 1:
+        raise StudyError(f"--{name} = {value}: must be >= 1")
+    return value
+
+
+def _cmd_modes(args, study):
+    from .studies import modes_summary
+
+    summary, _ = modes_summary(study.model(), _positive("modes", args.modes), args.error_estimate)
+    lines = [f"{'mode':>4} {'freq [Hz]':>12} {'freq [rad/s]':>13} {'growth [1/s]':>13} {'zeta':>10}  stability"
+             + ("  error est." if args.error_estimate else "")]
+    for k in range(len(summary["frequencies_hz"])):
+        line = (f"{k + 1:4d} {summary['frequencies_hz'][k]:12.6g} {summary['frequencies_rad_s'][k]:13.6g} "
+                f"{summary['growth_rates'][k]:13.4g} {summary['damping_ratios'][k]:10.4g}  {summary['stability'][k]}")
+        if args.error_estimate:
+            line += f"  {summary['error_estimate'][k]:.2e}"
+        lines.append(line)
+    crit = summary["critical_speed_m_s"]
+    lines.append("critical speed: " + ("none" if crit is None else f"{crit:.6g} m/s"))
+    return summary, "\n".join(lines)
+
+
+def _parse_over(text):
+    from .studies import parse_range
+
+    if "=" not in text:
+        raise StudyError(f"--over {text!r}: expected NAME=START:STOP:COUNT")
+    name, rng = text.split("=", 1)
+    numbers = parse_range(rng, "--over")
+    if len(numbers) != 3 or numbers[2] != int(numbers[2]) or numbers[2] < 2:
+        raise StudyError(f"--over {text!r}: expected NAME=START:STOP:COUNT with COUNT an integer >= 2")
+    return name.strip(), np.linspace(numbers[0], numbers[1], int(numbers[2]))
+
+
+def _cmd_sweep(args, study):
+    from .studies import sweep_study
+    from .sweep import eigenvalues_of
+
+    name, values = _parse_over(args.over)
+    ds = sweep_study(study, name, values, _positive("modes", args.modes), progress=None)
+    if args.out:
+        ds.to_netcdf(args.out, engine="h5netcdf")
+    if args.plot:
+        from .plots import campbell, save
+
+        save(campbell(ds, title=f"{name} sweep"), args.plot)
+    lam = eigenvalues_of(ds)
+    key = ds.attrs["parameter"]
+    payload = {
+        "parameter": name,
+        "units": ds[key].attrs.get("units"),
+        "values": values.tolist(),
+        "eigenvalues": [[[float(z.real), float(z.imag)] for z in row] for row in lam],
+        "frequencies_rad_s": lam.imag.tolist(),
+        "frequencies_hz": (lam.imag / (2 * np.pi)).tolist(),
+        "instability": ds["instability"].values.tolist(),
+    }
+    rows = [f"{name:>14} " + " ".join(f"{'mode ' + str(m) + ' [Hz]':>13}" for m in ds["mode"].values)]
+    for v, row in zip(values, lam):
+        rows.append(f"{v:14.6g} " + " ".join(f"{z.imag / (2 * np.pi):13.6g}" for z in row))
+    return payload, "\n".join(rows)
+
+
+def _cmd_converge(args, study):
+    from .convergence import convergence
+    from .studies import parse_range
+
+    numbers = parse_range(args.terms, "--terms", integer=True)
+    if len(numbers) not in (2, 3) or numbers[0] < 1 or numbers[1] < numbers[0]:
+        raise StudyError(f"--terms {args.terms!r}: expected A:B[:STEP] with 1 <= A <= B")
+    step = numbers[2] if len(numbers) == 3 else 1
+    if step < 1:
+        raise StudyError(f"--terms {args.terms!r}: STEP must be >= 1")
+    terms = list(range(numbers[0], numbers[1] + 1, step))
+    bases = tuple(b.strip() for b in args.bases.split(",") if b.strip())
+    for b in bases:
+        if b not in ("polynomial", "sine"):
+            raise StudyError(f"--bases: {b!r} is not a basis (allowed: polynomial, sine)")
+    ds = convergence(study.model(), terms, bases, _positive("modes", args.modes))
+    if args.out:
+        ds.to_netcdf(args.out, engine="h5netcdf")
+    if args.plot:
+        from .plots import convergence_plot, save
+
+        save(convergence_plot(ds), args.plot)
+    payload = {
+        "terms": ds["terms"].values.tolist(),
+        "bases": list(bases),
+        "reference_terms": int(ds.attrs["reference_terms"]),
+        "reference_frequencies_rad_s": ds["reference_frequency"].values.tolist(),
+        "frequencies_rad_s": {b: ds["frequency"].sel(basis=b).values.tolist() for b in bases},
+        "relative_error": {b: ds["relative_error"].sel(basis=b).values.tolist() for b in bases},
+    }
+    rows = []
+    for b in bases:
+        rows.append(f"{b}: relative error of modes 1..{ds.sizes['mode']}")
+        for n in ds["terms"].values:
+            err = ds["relative_error"].sel(basis=b, terms=n).values
+            rows.append(f"  {n:5d} " + " ".join(f"{e:9.2e}" for e in err))
+    return payload, "\n".join(rows)
+
+
+def _cmd_plant(args, study):
+    model = study.model()
+    if not study.actuators or not study.sensors:
+        raise StudyError(f"{study.source}: the plant needs at least one [[actuator]] and one [[sensor]]")
+    A, B, C, D = model.at().state_matrices()
+    payload = {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist(),
+               "inputs": [f"actuator[{k}] force [N]" for k in range(len(study.actuators))],
+               "outputs": [f"sensor[{k}] {s.measures} [{'m' if s.measures == 'position' else 'm/s'}]"
+                           for k, s in enumerate(study.sensors)],
+               "states": A.shape[0]}
+    text = (f"plant: {A.shape[0]} states, {B.shape[1]} inputs, {C.shape[0]} outputs\n"
+            f"inputs: {', '.join(payload['inputs'])}\noutputs: {', '.join(payload['outputs'])}")
+    return payload, text
+
+
+def _cmd_run(args, study):
+    from .studies import run_study
+
+    result = run_study(study, args.out)
+    text = f"report: {result['report']}\n" + "\n".join(f"  {f}" for f in result["files"])
+    return result, text
+
+
+COMMANDS = {"modes": _cmd_modes, "sweep": _cmd_sweep, "converge": _cmd_converge, "plant": _cmd_plant, "run": _cmd_run}
+
+
+def main(argv=None):
+    """Entry point of the ``sawblade`` command; returns the exit status."""
+    collected = []
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        collected.append(str(message))
+        print(f"warning: {message}", file=sys.stderr)
+
+    try:
+        args = _parser().parse_args(argv)
+        from .study import load_study
+
+        study = load_study(args.file)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", SawbladeWarning)
+            old = warnings.showwarning
+            warnings.showwarning = show
+            try:
+                payload, text = COMMANDS[args.command](args, study)
+            finally:
+                warnings.showwarning = old
+        if collected and isinstance(payload, dict):
+            payload.setdefault("warnings", [])
+            payload["warnings"] = list(dict.fromkeys(payload["warnings"] + collected))
+        _emit(args, _clean(payload), text)
+        return 0
+    except StudyError as err:
+        print(f"sawblade: error: {err}", file=sys.stderr)
+        return 2
+    except (NumericalError, np.linalg.LinAlgError, FloatingPointError) as err:
+        print(f"sawblade: numerical failure: {err}", file=sys.stderr)
+        return 1
+    except SystemExit as exc:  # --help, --version
+        return int(exc.code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,246 @@
+"""Study-level analyses: what a study file asks for, end to end.
+
+These functions join the pieces (model, modes, sweeps, convergence, figures,
+report) for the command line and for scripts; each returns plain data or
+writes files, and none re-implements a computation found elsewhere.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .convergence import convergence, error_estimate
+from .errors import SawbladeWarning
+from .modes import STABILITY_NAMES
+from .sweep import modes_dataset, sweep_points
+
+__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "SHAPE_GRID"]
+
+#: points along the span where mode shapes are compared when a sweep rebuilds the model
+SHAPE_GRID = 241
+
+
+def parse_range(text, name="--over", integer=False):
+    """Parse ``START:STOP[:COUNT]`` into numbers.
+
+    Raises
+    ------
+    StudyError
+        With a one-line message naming the option.
+    """
+    from .errors import StudyError
+
+    parts = text.split(":")
+    try:
+        numbers = [int(p) if integer else float(p) for p in parts]
+    except ValueError:
+        raise StudyError(f"{name} {text!r}: expected START:STOP{'' if integer else ':COUNT'} with numbers") from None
+    if not all(math.isfinite(v) for v in numbers):
+        raise StudyError(f"{name} {text!r}: values must be finite")
+    return numbers
+
+
+def speed_warnings(model, critical):
+    """Warnings for an operating speed at or above the critical speed."""
+    speed = model.parameters["speed"]
+    if math.isfinite(critical) and speed >= critical:
+        return [f"speed {speed:g} m/s is at or above the critical (divergence) speed {critical:.6g} m/s: "
+                "the linear model is outside its range and predicts instability"]
+    return []
+
+
+def modes_summary(model, count=6, with_error_estimate=False):
+    """Eigen-analysis at the model's operating point as a JSON-ready dict.
+
+    Keys follow CONFIG.md: ``eigenvalues`` (``[re, im]`` pairs), ``frequencies_rad_s``,
+    ``frequencies_hz``, ``damping_ratios``, ``critical_speed_m_s`` (null when
+    infinite), plus ``growth_rates``, ``stability``, ``analytic_critical_speed_m_s``,
+    ``warnings`` and, if asked, ``error_estimate``.
+    """
+    modes = model.modes(count)
+    critical = model.critical_speed()
+    analytic = model.analytic_critical_speed()
+    notes = speed_warnings(model, critical)
+    for text in notes:
+        warnings.warn(text, SawbladeWarning, stacklevel=2)
+    lam = modes.eigenvalues
+    out = {
+        "eigenvalues": [[float(z.real), float(z.imag)] for z in lam],
+        "frequencies_rad_s": modes.frequencies_rad_s.tolist(),
+        "frequencies_hz": modes.frequencies_hz.tolist(),
+        "damping_ratios": modes.damping_ratios.tolist(),
+        "growth_rates": modes.growth_rates.tolist(),
+        "stability": [STABILITY_NAMES[int(k)] for k in modes.stability],
+        "critical_speed_m_s": _finite(critical),
+        "analytic_critical_speed_m_s": None if analytic is None else _finite(analytic),
+        "basis": model.discretisation.basis,
+        "terms": model.discretisation.terms,
+        "warnings": notes,
+    }
+    if with_error_estimate:
+        out["error_estimate"] = error_estimate(model, count, modes=modes).tolist()
+    return out, modes
+
+
+def _finite(value):
+    return float(value) if math.isfinite(value) else None
+
+
+def sweep_study(study, parameter, values, count=6, progress=None):
+    """Eigenvalues over any numeric parameter of a study, modes tracked.
+
+    Affine parameters (speed, tension, eta, xi, load magnitudes) recombine the
+    assembled matrices; any other dotted path (``blade.thickness``,
+    ``load.0.at``, ``discretisation.terms``...) rebuilds the model at each
+    value and tracks modes through their shapes on a fixed grid.
+
+    Returns
+    -------
+    xarray.Dataset
+        See :func:`sawblade.sweep.modes_dataset`.
+    """
+    model = study.model()
+    count = min(int(count), model.size)
+    if model.is_affine(parameter):
+        return model.sweep(parameter, values, count=count, progress=progress)
+    span = study.blade.span
+    grid = np.linspace(0.0, span, SHAPE_GRID)
+
+    def solve(value):
+        m = study.replace(parameter, float(value)).model()
+        if not np.isclose(m.blade.span, span):
+            local = np.linspace(0.0, m.blade.span, SHAPE_GRID)
+        else:
+            local = grid
+        modes = m.modes(min(m.size, count + max(4, count // 2)))
+        return modes.eigenvalues, m.shape_functions(local) @ modes.vectors
+
+    eigenvalues = sweep_points(solve, values, count, parameter, progress)
+    units = study.parameter_units(parameter)
+    return modes_dataset(parameter, values, eigenvalues, units, parameter)
+
+
+def _figure(path, fig):
+    from .plots import save
+
+    save(fig, path)
+    return path.name
+
+
+def run_study(study, out_dir, progress=None, log=sys.stderr):
+    """Run every analysis a study lists and write data, figures and a report.
+
+    Parameters
+    ----------
+    study : Study
+        A loaded study (:func:`sawblade.load_study`).
+    out_dir : path
+        Folder for ``report.html``, NetCDF files and PNG figures (created).
+    progress : bool, optional
+        Progress bars on standard error.
+
+    Returns
+    -------
+    dict
+        ``{"report": path, "files": [paths]}``.
+    """
+    from . import plots
+    from .report import Report, software_versions
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    analysis = study.analysis
+    files = []
+    model = study.model()
+    report = Report(f"sawblade study: {Path(study.source).name}")
+
+    # -- model and modes ---------------------------------------------------
+    summary, modes = modes_summary(model, analysis.modes, analysis.error_estimate)
+    sec = report.section("Model and modes at the operating point")
+    b, op = study.blade, study.operation
+    sec.text(f"{b.model.capitalize()} of span {b.span:g} m, width {b.width:g} m, thickness {b.thickness:g} m; "
+             f"tension {op.tension:g} N, speed {op.speed:g} m/s, eta = {op.eta:g}, xi = {op.xi:g}; "
+             f"{summary['basis']} basis with {summary['terms']} terms; {len(study.loads)} loads, "
+             f"{len(study.actuators)} actuators, {len(study.sensors)} sensors.")
+    crit = summary["critical_speed_m_s"]
+    analytic = summary["analytic_critical_speed_m_s"]
+    sec.text("Critical (divergence) speed: " + ("none (stiffness independent of speed)" if crit is None else f"{crit:.6g} m/s")
+             + ("" if analytic is None else f"; closed form {analytic:.6g} m/s"))
+    for text in summary["warnings"]:
+        sec.text("Warning: " + text, "warning")
+    header = ["mode", "frequency [Hz]", "frequency [rad/s]", "growth rate [1/s]", "damping ratio", "stability"]
+    if "error_estimate" in summary:
+        header.append("relative error estimate")
+    rows = []
+    for k in range(len(modes)):
+        row = [k + 1, summary["frequencies_hz"][k], summary["frequencies_rad_s"][k], summary["growth_rates"][k],
+               summary["damping_ratios"][k], summary["stability"][k]]
+        if "error_estimate" in summary:
+            row.append(summary["error_estimate"][k])
+        rows.append(row)
+    sec.table(header, rows)
+    if analysis.mode_shapes:
+        name = _figure(out / "mode_shapes.png", plots.mode_shapes(modes, b.span, analysis.mode_shapes))
+        files.append(out / name)
+        sec.figure(name, "Complex mode shapes: real and imaginary parts, 90 degrees apart in time.")
+        name = _figure(out / "travelling_wave.png", plots.travelling_wave(modes, b.span, 0))
+        files.append(out / name)
+        sec.figure(name, "The first mode over one period: on a moving band the wave travels against the band.")
+
+    # -- sweeps ------------------------------------------------------------
+    for k, spec in enumerate(analysis.sweeps):
+        values = np.linspace(spec.start, spec.stop, spec.count)
+        ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, progress)
+        stem = f"sweep_{k}_{spec.over.replace('.', '_')}"
+        ds.to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
+        files.append(out / f"{stem}.nc")
+        sec = report.section(f"Campbell diagram over {spec.over}")
+        name = _figure(out / f"{stem}.png", plots.campbell(ds, title=f"{spec.over} sweep"))
+        files.append(out / name)
+        sec.figure(name, "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
+        unstable = (ds["instability"] > 0).any("mode").values
+        if unstable.any():
+            first = float(ds[spec.over].values[np.argmax(unstable)])
+            sec.text(f"First unstable value: {spec.over} = {first:.6g}.")
+        sec.text(f"Data: {stem}.nc")
+
+    # -- convergence -------------------------------------------------------
+    if analysis.converge is not None:
+        spec = analysis.converge
+        terms = np.unique(np.linspace(spec.terms[0], spec.terms[1], min(12, spec.terms[1] - spec.terms[0] + 1)).astype(int))
+        ds = convergence(model, terms, tuple(spec.bases), spec.modes or analysis.modes)
+        ds.to_netcdf(out / "convergence.nc", engine="h5netcdf")
+        files.append(out / "convergence.nc")
+        sec = report.section("Convergence in the number of terms")
+        name = _figure(out / "convergence.png", plots.convergence_plot(ds))
+        files.append(out / name)
+        sec.figure(name, "Relative eigenvalue error against the number of terms for each basis.")
+        rows = [[str(basis), int(n)] + [float(v) for v in ds["relative_error"].sel(basis=basis, terms=n).values]
+                for basis in ds["basis"].values for n in ds["terms"].values]
+        sec.table(["basis", "terms"] + [f"mode {m}" for m in ds["mode"].values], rows,
+                  caption="relative eigenvalue error")
+
+    # -- frequency response ------------------------------------------------
+    spec = analysis.frequency_response
+    if spec is not None and study.actuators and study.sensors:
+        omega = 2 * np.pi * np.geomspace(spec.lowest_hz, spec.highest_hz, spec.points)
+        H = model.frequency_response(omega, inputs=[spec.input], outputs=[spec.output])[:, 0, 0]
+        sec = report.section("Frequency response")
+        name = _figure(out / "bode.png", plots.bode(omega, H, [f"sensor {spec.output} / actuator {spec.input}"]))
+        files.append(out / name)
+        sec.figure(name, "Frequency response from the actuator force to the sensor output.")
+
+    # -- settings ------------------------------------------------------------
+    sec = report.section("Settings and software")
+    try:
+        sec.preformatted(Path(study.source).read_text())
+    except OSError:
+        pass
+    sec.table(["software", "version"], software_versions())
+    path = report.write(out / "report.html")
+    return {"report": str(path), "files": [str(f) for f in files]}

@@ -1,0 +1,896 @@
+"""Study files: TOML to validated, frozen objects.
+
+A study file (``../shared/CONFIG.md``) describes a blade, its loads, actuators,
+sensors and disturbances, a controller and what ``sawblade run`` computes.
+:func:`load_study` reads one into a :class:`Study`: every key is checked, so a
+typo is an error naming the key and the file, never silently ignored; every
+value with a dimension may be a unit string (``"0.9 mm"``), converted to SI;
+and out-of-range values fail in the dataclasses of :mod:`sawblade.blade`,
+whose messages name the key, the value and the allowed range.
+
+A :class:`Study` keeps the raw table it was read from, so that
+:meth:`Study.replace` can change one value and read the table again with
+every check.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Load, Material, Operation,
+                    Sensor, check_range)
+from .errors import StudyError
+from .units import to_si
+
+__all__ = [
+    "Study",
+    "Analysis",
+    "SweepSpec",
+    "ConvergeSpec",
+    "FrequencyResponseSpec",
+    "load_study",
+    "parse_study",
+    "load_unit",
+]
+
+SECTIONS = ("blade", "material", "operation", "discretisation", "load", "guide", "actuator", "sensor",
+            "disturbance", "controller", "analysis")
+ARRAY_SECTIONS = ("load", "guide", "actuator", "sensor", "disturbance")
+
+BLADE_UNITS = {"span": "m", "width": "m", "thickness": "m"}
+MATERIAL_UNITS = {"youngs_modulus": "Pa", "density": "kg/m**3", "poisson_ratio": "1"}
+OPERATION_UNITS = {"tension": "N", "speed": "m/s", "eta": "1", "xi": "1"}
+OPERATION_ALIASES = tuple(OPERATION_UNITS)  # "speed" means "operation.speed"
+
+KEYS = {
+    "blade": ("model", "span", "width", "thickness"),
+    "material": tuple(MATERIAL_UNITS),
+    "operation": tuple(OPERATION_UNITS),
+    "discretisation": ("basis", "terms"),
+    "load": ("kind", "value", "at", "region", "components", "edge"),
+    "guide": ("at", "model", "pad", "stiffness"),
+    "actuator": ("at", "model"),
+    "sensor": ("at", "measures"),
+    "disturbance": ("at", "kind"),
+    "analysis": ("modes", "error_estimate", "mode_shapes", "sweep", "converge", "frequency_response"),
+    "analysis.sweep": ("over", "start", "stop", "count", "modes"),
+    "analysis.converge": ("terms", "bases", "modes"),
+    "analysis.frequency_response": ("input", "output", "lowest_hz", "highest_hz", "points"),
+}
+
+# Load magnitudes: at a point, per length (beam regions, plate edges), per area (plate regions).
+_LOAD_UNITS = {
+    "point": {"spring": "N/m", "damper": "N*s/m", "follower": "N", "mass": "kg"},
+    "length": {"spring": "N/m**2", "damper": "N*s/m**2", "follower": "N/m", "mass": "kg/m"},
+    "area": {"spring": "N/m**3", "damper": "N*s/m**3", "follower": "N/m**2", "mass": "kg/m**2"},
+}
+PLATE_EDGES = ("cutting", "back")
+GUIDE_MODELS = ("constraint", "springs")
+
+_REQUIRED = object()
+
+
+def load_unit(kind, geometry="point"):
+    """SI unit of a load's ``value``.
+
+    Parameters
+    ----------
+    kind : {"spring", "damper", "follower", "mass"}
+        The load's kind.
+    geometry : {"point", "length", "area"}
+        A point load, a load per length (a beam's region or whole span, a
+        plate's edge) or per area (a plate's region or whole surface).
+
+    Returns
+    -------
+    str
+        For instance ``"N/m"`` for a point spring, ``"N*s/m**2"`` for a damper
+        distributed along a beam.
+    """
+    try:
+        return _LOAD_UNITS[geometry][kind]
+    except KeyError:
+        raise StudyError(f"no unit for a {geometry} load of kind {kind!r}") from None
+
+
+# -- analysis -----------------------------------------------------------------
+def _integer(key, value, low=None, high=None):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise StudyError(f"{key} = {value!r}: expected an integer")
+    if (low is not None and value < low) or (high is not None and value > high):
+        if high is None:
+            raise StudyError(f"{key} = {value}: must be an integer >= {low}")
+        raise StudyError(f"{key} = {value}: allowed range is [{low}, {high}]")
+    return value
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """One ``[[analysis.sweep]]``: eigenvalues over a parameter.
+
+    Parameters
+    ----------
+    over : str
+        Dotted path of a numeric parameter (:meth:`Study.numeric_parameters`).
+    start, stop : float
+        Ends of the sweep in the parameter's SI unit (:meth:`Study.parameter_units`).
+    count : int
+        Number of values, >= 2, evenly spaced.
+    modes : int, optional
+        Modes to track (the analysis' ``modes`` when omitted).
+    name : str
+        Key used in messages.
+    """
+
+    over: str
+    start: float
+    stop: float
+    count: int = 51
+    modes: int | None = None
+    name: str = "analysis.sweep"
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", check_range(f"{self.name}.start", self.start))
+        object.__setattr__(self, "stop", check_range(f"{self.name}.stop", self.stop))
+        _integer(f"{self.name}.count", self.count, 2)
+        if self.modes is not None:
+            _integer(f"{self.name}.modes", self.modes, 1)
+
+    @property
+    def values(self):
+        """The swept values, ``numpy.linspace(start, stop, count)``."""
+        import numpy as np
+
+        return np.linspace(self.start, self.stop, self.count)
+
+
+@dataclass(frozen=True)
+class ConvergeSpec:
+    """``[analysis.converge]``: results against the number of terms.
+
+    Parameters
+    ----------
+    terms : (int, int)
+        Smallest and largest number of terms, ``1 <= A < B``.
+    bases : tuple of str
+        Basis families to compare (``"polynomial"``, ``"sine"``).
+    modes : int, optional
+        Modes to compare (the analysis' ``modes`` when omitted).
+    """
+
+    terms: tuple[int, int]
+    bases: tuple[str, ...] = BASES
+    modes: int | None = None
+
+    def __post_init__(self):
+        key = "analysis.converge"
+        terms = self.terms
+        if isinstance(terms, (str, bytes)) or not hasattr(terms, "__len__") or len(terms) != 2:
+            raise StudyError(f"{key}.terms = {terms!r}: expected [A, B]")
+        a = _integer(f"{key}.terms[0]", terms[0], 1)
+        b = _integer(f"{key}.terms[1]", terms[1], 1)
+        if not a < b:
+            raise StudyError(f"{key}.terms = [{a}, {b}]: A must be less than B")
+        object.__setattr__(self, "terms", (a, b))
+        bases = tuple(self.bases)
+        if not bases:
+            raise StudyError(f"{key}.bases = []: give at least one of {', '.join(map(repr, BASES))}")
+        for k, basis in enumerate(bases):
+            if basis not in BASES:
+                raise StudyError(f"{key}.bases[{k}] = {basis!r}: allowed values are {', '.join(map(repr, BASES))}")
+        if len(set(bases)) != len(bases):
+            raise StudyError(f"{key}.bases = {list(bases)!r}: a basis is listed twice")
+        object.__setattr__(self, "bases", bases)
+        if self.modes is not None:
+            _integer(f"{key}.modes", self.modes, 1)
+
+    @property
+    def term_counts(self):
+        """``range(A, B + 1)``."""
+        return range(self.terms[0], self.terms[1] + 1)
+
+
+@dataclass(frozen=True)
+class FrequencyResponseSpec:
+    """``[analysis.frequency_response]``: from one actuator to one sensor.
+
+    Parameters
+    ----------
+    input : int
+        Actuator index (``[[actuator]]`` counting from 0).
+    output : int
+        Sensor index.
+    lowest_hz, highest_hz : float, optional
+        Frequency range [Hz], ``0 < lowest < highest``; chosen from the modes
+        when omitted.
+    points : int
+        Number of frequencies, >= 2 (logarithmically spaced).
+    """
+
+    input: int = 0
+    output: int = 0
+    lowest_hz: float | None = None
+    highest_hz: float | None = None
+    points: int = 400
+
+    def __post_init__(self):
+        key = "analysis.frequency_response"
+        _integer(f"{key}.input", self.input, 0)
+        _integer(f"{key}.output", self.output, 0)
+        _integer(f"{key}.points", self.points, 2)
+        for name in ("lowest_hz", "highest_hz"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, check_range(f"{key}.{name}", value, 0.0, low_open=True))
+        if self.lowest_hz is not None and self.highest_hz is not None and not self.lowest_hz < self.highest_hz:
+            raise StudyError(f"{key}: lowest_hz = {self.lowest_hz:g} must be less than highest_hz = {self.highest_hz:g}")
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """``[analysis]``: what ``sawblade run`` computes.
+
+    Parameters
+    ----------
+    modes : int
+        Modes to report, >= 1.
+    error_estimate : bool
+        Whether to estimate the discretisation error (a run with more terms).
+    mode_shapes : int
+        Mode shapes to plot, >= 0.
+    sweeps : tuple of SweepSpec
+        Parameter sweeps.
+    converge : ConvergeSpec, optional
+        A convergence study.
+    frequency_response : FrequencyResponseSpec, optional
+        A frequency response.
+    """
+
+    modes: int = 6
+    error_estimate: bool = True
+    mode_shapes: int = 4
+    sweeps: tuple[SweepSpec, ...] = ()
+    converge: ConvergeSpec | None = None
+    frequency_response: FrequencyResponseSpec | None = None
+
+    def __post_init__(self):
+        _integer("analysis.modes", self.modes, 1)
+        _integer("analysis.mode_shapes", self.mode_shapes, 0)
+        if not isinstance(self.error_estimate, bool):
+            raise StudyError(f"analysis.error_estimate = {self.error_estimate!r}: expected true or false")
+        object.__setattr__(self, "sweeps", tuple(self.sweeps))
+
+
+# -- the study ----------------------------------------------------------------
+@dataclass(frozen=True)
+class Study:
+    """A validated study file, in SI units.
+
+    Attributes
+    ----------
+    source : str
+        Where it was read from (a path, or ``"<study>"``), used in messages.
+    blade : Blade
+        Geometry and material.
+    operation : Operation
+        Operating point.
+    discretisation : Discretisation
+        Basis and number of terms (plates: ``terms = (terms_x, terms_y)``).
+    loads, actuators, sensors, disturbances : tuple
+        :class:`~sawblade.blade.Load`, :class:`~sawblade.blade.Actuator`,
+        :class:`~sawblade.blade.Sensor`, :class:`~sawblade.blade.Disturbance`,
+        named ``load[0]``, ``actuator[0]``... in messages.
+    guides : tuple of dict
+        ``[[guide]]`` tables (plates only), lengths in m.
+    controller : dict or None
+        The ``[controller]`` table as written.
+    analysis : Analysis
+        What ``sawblade run`` computes.
+    data : dict
+        The raw table, for :meth:`replace`.
+    """
+
+    source: str
+    blade: Blade
+    operation: Operation
+    discretisation: Discretisation
+    loads: tuple = ()
+    actuators: tuple = ()
+    sensors: tuple = ()
+    disturbances: tuple = ()
+    guides: tuple = ()
+    controller: dict | None = None
+    analysis: Analysis = field(default_factory=Analysis)
+    data: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def material(self):
+        """The blade's :class:`~sawblade.blade.Material`."""
+        return self.blade.material
+
+    @property
+    def is_plate(self):
+        """True for ``blade.model = "plate"``."""
+        return self.blade.model == "plate"
+
+    # -- the model --------------------------------------------------------
+    def model(self, *, discretisation=None, terms=None, basis=None, breakpoints=()):
+        """The :class:`~sawblade.model.ParametricSystem` of this study.
+
+        Parameters
+        ----------
+        discretisation : Discretisation, optional
+            Replaces the study's discretisation.
+        terms : int, optional
+            Number of terms (overrides ``discretisation``'s).
+        basis : {"polynomial", "sine"}, optional
+            Basis family (overrides ``discretisation``'s).
+        breakpoints : sequence of float
+            Extra element ends for the polynomial basis [m].
+        """
+        from .model import build_model
+
+        disc = self.discretisation if discretisation is None else discretisation
+        if terms is not None or basis is not None:
+            disc = Discretisation(basis=disc.basis if basis is None else basis,
+                                  terms=disc.terms if terms is None else terms)
+        return build_model(self.blade, self.operation, self.loads, self.actuators, self.sensors, disc,
+                           breakpoints=breakpoints)
+
+    # -- parameters -------------------------------------------------------
+    def numeric_parameters(self):
+        """Every dotted path :meth:`replace` accepts with a number.
+
+        ``speed``, ``tension``, ``eta`` and ``xi`` (also as ``operation.*``),
+        the blade's dimensions and material, ``discretisation.terms`` (beams and
+        strings), and for each item ``K``: ``load.K.value``, ``load.K.at`` or
+        ``load.K.region.0``/``.1``, ``actuator.K.at``, ``sensor.K.at``,
+        ``disturbance.K.at``, ``guide.K.at``... (plates: ``at.0``/``at.1``).
+
+        Returns
+        -------
+        list of str
+        """
+        names = list(OPERATION_ALIASES)
+        names += [f"operation.{k}" for k in OPERATION_UNITS]
+        names += [f"blade.{k}" for k in BLADE_UNITS]
+        names += [f"material.{k}" for k in MATERIAL_UNITS]
+        if isinstance(self.discretisation.terms, int):
+            names.append("discretisation.terms")
+        for k, load in enumerate(self.loads):
+            names.append(f"load.{k}.value")
+            if load.at is not None:
+                names += _position_paths(f"load.{k}.at", load.at)
+            elif load.region is not None:
+                names += [f"load.{k}.region.0", f"load.{k}.region.1"]
+        for group, items in (("actuator", self.actuators), ("sensor", self.sensors),
+                             ("disturbance", self.disturbances)):
+            for k, item in enumerate(items):
+                names += _position_paths(f"{group}.{k}.at", item.at)
+        for k, guide in enumerate(self.guides):
+            names.append(f"guide.{k}.at")
+            if "pad" in guide:
+                names += [f"guide.{k}.pad.0", f"guide.{k}.pad.1"]
+            if "stiffness" in guide:
+                names.append(f"guide.{k}.stiffness")
+        return names
+
+    def parameter_units(self, path):
+        """SI unit of a numeric parameter, for labels and unit strings.
+
+        Parameters
+        ----------
+        path : str
+            A name from :meth:`numeric_parameters` (``load[0].value`` also works).
+
+        Returns
+        -------
+        str
+            For instance ``"m/s"`` for ``speed``, ``"N/m"`` for a point spring's
+            ``load.K.value``, ``"1"`` for dimensionless ones.
+        """
+        parts = self._resolve(path).split(".")
+        section = parts[0]
+        if section == "operation":
+            return OPERATION_UNITS[parts[1]]
+        if section == "blade":
+            return BLADE_UNITS[parts[1]]
+        if section == "material":
+            return MATERIAL_UNITS[parts[1]]
+        if section == "discretisation":
+            return "1"
+        if section == "load" and parts[2] == "value":
+            load = self.loads[int(parts[1])]
+            return load_unit(load.kind, _load_geometry(load, self.is_plate))
+        if section == "guide" and parts[2] == "stiffness":
+            return "N/m**3"
+        return "m"
+
+    def value(self, path):
+        """Current SI value of a numeric parameter (see :meth:`numeric_parameters`)."""
+        parts = self._resolve(path).split(".")
+        section = parts[0]
+        if section == "operation":
+            return getattr(self.operation, parts[1])
+        if section == "blade":
+            return getattr(self.blade, parts[1])
+        if section == "material":
+            return getattr(self.material, parts[1])
+        if section == "discretisation":
+            return self.discretisation.terms
+        if section == "guide":
+            item = self.guides[int(parts[1])][parts[2]]
+        else:
+            group = {"load": self.loads, "actuator": self.actuators, "sensor": self.sensors,
+                     "disturbance": self.disturbances}[section]
+            item = getattr(group[int(parts[1])], parts[2])
+        return item[int(parts[3])] if len(parts) > 3 else item
+
+    def replace(self, path, value):
+        """A new study with one numeric value changed, every check run again.
+
+        Parameters
+        ----------
+        path : str
+            A name from :meth:`numeric_parameters`: ``"speed"``, ``"blade.thickness"``,
+            ``"load.0.value"`` (or ``"load[0].value"``)...
+        value : float or str
+            The new value, SI or a unit string (``"30 m/s"``).
+
+        Returns
+        -------
+        Study
+
+        Raises
+        ------
+        StudyError
+            For an unknown path, or a value the study file would reject.
+        """
+        return parse_study(self._edited(path, value), self.source)
+
+    def _edited(self, path, value, drop_analysis=False):
+        key = self._resolve(path)
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise StudyError(f"{key} = {value!r}: expected a number")
+        if key == "discretisation.terms" and isinstance(value, float) and value.is_integer():
+            value = int(value)
+        data = copy.deepcopy(self.data)
+        if drop_analysis:
+            data.pop("analysis", None)
+        parts = key.split(".")
+        node = data
+        for part in parts[:-1]:
+            node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
+        if isinstance(node, list):
+            node[int(parts[-1])] = value
+        else:
+            node[parts[-1]] = value
+        return data
+
+    def _resolve(self, path):
+        if not isinstance(path, str):
+            raise StudyError(f"{path!r}: a parameter is named by a dotted path such as 'speed'")
+        key = re.sub(r"\[(\d+)\]", r".\1", path.strip())
+        if key in OPERATION_ALIASES:
+            key = f"operation.{key}"
+        if key not in self.numeric_parameters():
+            raise StudyError(f"unknown parameter {path!r} (numeric parameters: {', '.join(self.numeric_parameters())})")
+        return key
+
+
+def _position_paths(prefix, at):
+    if isinstance(at, tuple):
+        return [f"{prefix}.{i}" for i in range(len(at))]
+    return [prefix]
+
+
+def _load_geometry(load, plate):
+    if load.at is not None:
+        return "point"
+    if not plate or getattr(load, "edge", None) is not None:
+        return "length"
+    return "area"
+
+
+# -- reading ------------------------------------------------------------------
+def load_study(path):
+    """Read a study file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A TOML file (``../shared/CONFIG.md``).
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+        If the file cannot be read, is not valid TOML, or fails any check; the
+        message names the file and the key (or line).
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as stream:
+            data = tomllib.load(stream)
+    except FileNotFoundError:
+        raise StudyError(f"{path}: no such study file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{path}: invalid TOML: {error}") from None
+    except UnicodeDecodeError as error:
+        raise StudyError(f"{path}: not a UTF-8 text file ({error.reason})") from None
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read the study file ({error.strerror or error})") from None
+    return parse_study(data, source=str(path))
+
+
+def parse_study(data, source="<study>"):
+    """Validate a study table (as from ``tomllib``) into a :class:`Study`.
+
+    Parameters
+    ----------
+    data : dict
+        The study file's table; plain numbers are SI, strings with units are
+        converted.
+    source : str
+        Where it came from, named in messages.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+        ``"SOURCE: KEY ..."``, naming the first problem found.
+    """
+    try:
+        if not isinstance(data, dict):
+            raise StudyError(f"expected a table of sections, got {type(data).__name__}")
+        data = _plain(data)
+        core = _parse_core(data, source)
+        analysis = _parse_analysis(data.get("analysis", {}), core)
+        return dataclasses.replace(core, analysis=analysis)
+    except StudyError as error:
+        raise StudyError(f"{source}: {error}") from None
+
+
+def _plain(value):
+    """A deep copy with tuples as lists, so that :meth:`Study.replace` can edit it."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return copy.deepcopy(value)
+
+
+def _check_keys(table, name, allowed):
+    for key in table:
+        if key not in allowed:
+            dotted = f"{name}.{key}" if name else str(key)
+            message = f"unknown key {dotted!r} (allowed: {', '.join(allowed)})"
+            close = difflib.get_close_matches(str(key), allowed, n=1)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
+            raise StudyError(message)
+
+
+def _table(table, name, allowed):
+    """``table`` (a section or sub-table, ``{}`` if absent) with its keys checked."""
+    if not isinstance(table, dict):
+        kind = "an array of tables" if isinstance(table, list) else type(table).__name__
+        raise StudyError(f"{name}: expected a table [{name}], got {kind}")
+    _check_keys(table, name, allowed)
+    return table
+
+
+def _items(data, name):
+    """The tables of an array ``[[name]]`` with their keys checked, as ``(label, table)``."""
+    items = data.get(name, [])
+    if isinstance(items, dict):
+        raise StudyError(f"{name}: expected an array of tables [[{name}]], got a single table [{name}]")
+    if not isinstance(items, list):
+        raise StudyError(f"{name} = {items!r}: expected an array of tables [[{name}]]")
+    out = []
+    for k, table in enumerate(items):
+        label = f"{name}[{k}]"
+        if not isinstance(table, dict):
+            raise StudyError(f"{label} = {table!r}: expected a table")
+        _check_keys(table, label, KEYS[name])
+        out.append((label, table))
+    return out
+
+
+def _number(table, name, key, unit, default=_REQUIRED):
+    if key not in table:
+        if default is _REQUIRED:
+            raise StudyError(f"{name}.{key}: missing (required)")
+        return default
+    return to_si(table[key], unit, f"{name}.{key}")
+
+
+def _string(table, name, key, default=_REQUIRED):
+    if key not in table:
+        if default is _REQUIRED:
+            raise StudyError(f"{name}.{key}: missing (required)")
+        return default
+    value = table[key]
+    if not isinstance(value, str):
+        raise StudyError(f"{name}.{key} = {value!r}: expected a string")
+    return value
+
+
+def _pair(table, name, key, unit):
+    value = table[key]
+    if not isinstance(value, list) or len(value) != 2:
+        raise StudyError(f"{name}.{key} = {value!r}: expected a pair [a, b]")
+    return tuple(to_si(v, unit, f"{name}.{key}[{i}]") for i, v in enumerate(value))
+
+
+def _position(table, name, blade, required=True):
+    """``at`` in m: a number along the span, or ``[x, y]`` on a plate."""
+    if "at" not in table:
+        if required:
+            raise StudyError(f"{name}.at: missing (required)")
+        return None
+    value = table["at"]
+    if blade.model == "plate":
+        if not isinstance(value, list):
+            raise StudyError(f"{name}.at = {value!r}: plates take a point as [x, y] (m)")
+        return _pair(table, name, "at", "m")
+    if isinstance(value, list):
+        raise StudyError(f"{name}.at = {value!r}: expected a number, the position x along the span (m)"
+                         f" ([x, y] is for plates)")
+    return to_si(value, "m", f"{name}.at")
+
+
+def _check_point(name, at, blade):
+    """Actuators, sensors, disturbances: on the blade, supports included."""
+    if isinstance(at, tuple):
+        check_range(f"{name}.at[0]", at[0], 0.0, blade.span)
+        check_range(f"{name}.at[1]", at[1], 0.0, blade.width)
+    else:
+        check_range(f"{name}.at", at, 0.0, blade.span)
+
+
+def _construct(cls, **kwargs):
+    """``cls(**kwargs)``, tolerating plate extras the class does not take yet.
+
+    Keys that are not fields of ``cls`` (a load's ``edge``), and a position
+    pair ``at = (x, y)`` that the class rejects, are set on the made object, so
+    plate studies keep them until the plate model's classes take them.
+    """
+    names = {f.name for f in dataclasses.fields(cls)}
+    extras = {k: kwargs.pop(k) for k in list(kwargs) if k not in names}
+    at = kwargs.get("at")
+    if isinstance(at, tuple):
+        try:
+            obj = cls(**kwargs)
+        except (StudyError, TypeError):
+            obj = cls(**{**kwargs, "at": at[0]})
+            extras["at"] = at
+    else:
+        obj = cls(**kwargs)
+    for key, value in extras.items():
+        object.__setattr__(obj, key, value)
+    return obj
+
+
+def _parse_core(data, source):
+    """Everything but ``[analysis]``."""
+    _check_keys_sections(data)
+
+    table = _table(data.get("material", {}), "material", KEYS["material"])
+    material = Material(**{k: _number(table, "material", k, u) for k, u in MATERIAL_UNITS.items() if k in table})
+
+    if "blade" not in data:
+        raise StudyError("missing section [blade] (with span, width and thickness)")
+    table = _table(data["blade"], "blade", KEYS["blade"])
+    model = _string(table, "blade", "model", "beam")
+    if model not in BLADE_MODELS:
+        raise StudyError(f"blade.model = {model!r}: allowed values are {', '.join(map(repr, BLADE_MODELS))}")
+    blade = Blade(model=model, material=material, **{k: _number(table, "blade", k, u) for k, u in BLADE_UNITS.items()})
+    plate = model == "plate"
+
+    table = _table(data.get("operation", {}), "operation", KEYS["operation"])
+    operation = Operation(**{k: _number(table, "operation", k, u) for k, u in OPERATION_UNITS.items() if k in table})
+
+    discretisation = _parse_discretisation(_table(data.get("discretisation", {}), "discretisation",
+                                                               KEYS["discretisation"]), plate)
+
+    loads = tuple(_parse_load(label, table, blade) for label, table in _items(data, "load"))
+
+    actuators, sensors, disturbances = [], [], []
+    for group, cls, key, out in (("actuator", Actuator, "model", actuators), ("sensor", Sensor, "measures", sensors),
+                                 ("disturbance", Disturbance, "kind", disturbances)):
+        for label, table in _items(data, group):
+            at = _position(table, label, blade)
+            _check_point(label, at, blade)
+            kwargs = {"at": at, "name": label}
+            if key in table:
+                kwargs[key] = _string(table, label, key)
+            out.append(_construct(cls, **kwargs))
+
+    guides = tuple(_parse_guide(label, table, blade) for label, table in _items(data, "guide"))
+
+    controller = data.get("controller")
+    if controller is not None:
+        if not isinstance(controller, dict):
+            raise StudyError(f"controller = {controller!r}: expected a table [controller]")
+        if "kind" in controller and not isinstance(controller["kind"], str):
+            raise StudyError(f"controller.kind = {controller['kind']!r}: expected a string")
+        controller = copy.deepcopy(controller)
+
+    return Study(source=source, blade=blade, operation=operation, discretisation=discretisation, loads=loads,
+                 actuators=tuple(actuators), sensors=tuple(sensors), disturbances=tuple(disturbances),
+                 guides=guides, controller=controller, analysis=Analysis(), data=data)
+
+
+def _check_keys_sections(data):
+    for key in data:
+        if key in SECTIONS:
+            continue
+        what = "section" if isinstance(data[key], (dict, list)) else "top-level key"
+        message = f"unknown {what} {key!r} (allowed sections: {', '.join(SECTIONS)})"
+        owners = [s for s in SECTIONS if key in KEYS.get(s, ())]
+        close = difflib.get_close_matches(str(key), SECTIONS, n=1)
+        if owners:
+            message += f"; {key!r} belongs in [{owners[0]}]"
+        elif close:
+            message += f"; did you mean {close[0]!r}?"
+        raise StudyError(message)
+
+
+def _parse_discretisation(table, plate):
+    basis = _string(table, "discretisation", "basis", "polynomial")
+    terms = table.get("terms", 12)
+    if plate and isinstance(terms, list):
+        if len(terms) != 2:
+            raise StudyError(f"discretisation.terms = {terms!r}: plates take [terms_x, terms_y]")
+        pair = tuple(_integer(f"discretisation.terms[{i}]", t, 1) for i, t in enumerate(terms))
+        try:
+            return Discretisation(basis=basis, terms=pair)
+        except StudyError:  # the beam's Discretisation takes one count; keep the pair
+            disc = Discretisation(basis=basis, terms=pair[0])
+            object.__setattr__(disc, "terms", pair)
+            return disc
+    if isinstance(terms, list):
+        raise StudyError(f"discretisation.terms = {terms!r}: expected an integer >= 1 ([terms_x, terms_y] is for plates)")
+    return Discretisation(basis=basis, terms=terms)
+
+
+def _parse_load(name, table, blade):
+    plate = blade.model == "plate"
+    kind = _string(table, name, "kind")
+    if kind not in LOAD_KINDS:
+        raise StudyError(f"{name}.kind = {kind!r}: allowed values are {', '.join(map(repr, LOAD_KINDS))}")
+    at = _position(table, name, blade, required=False)
+    region = _pair(table, name, "region", "m") if "region" in table else None
+    edge = _string(table, name, "edge", None)
+    if edge is not None:
+        if not plate:
+            raise StudyError(f"{name}.edge = {edge!r}: only plates have edges (blade.model = {blade.model!r});"
+                             f" use 'at' or 'region'")
+        if edge not in PLATE_EDGES:
+            raise StudyError(f"{name}.edge = {edge!r}: allowed values are {', '.join(map(repr, PLATE_EDGES))}")
+        if at is not None:
+            raise StudyError(f"{name}: give either 'at' (a point load) or 'edge', not both")
+    geometry = "point" if at is not None else ("length" if edge is not None or not plate else "area")
+    if "value" not in table:
+        raise StudyError(f"{name}.value: missing (required, in {load_unit(kind, geometry)})")
+    value = to_si(table["value"], load_unit(kind, geometry), f"{name}.value")
+    kwargs = {"kind": kind, "value": value, "at": at, "region": region, "name": name}
+    if "components" in table:
+        kwargs["components"] = _string(table, name, "components")
+    if edge is not None:
+        kwargs["edge"] = edge
+    load = _construct(Load, **kwargs)
+    if isinstance(load.at, tuple):
+        check_range(f"{name}.at[0]", load.at[0], 0.0, blade.span, low_open=True, high_open=True)
+        check_range(f"{name}.at[1]", load.at[1], 0.0, blade.width)
+    else:
+        load.validate_on(blade.span)
+    return load
+
+
+def _parse_guide(name, table, blade):
+    if blade.model != "plate":
+        raise StudyError(f"{name}: guides need blade.model = 'plate' (this is {blade.model!r})")
+    guide = {"at": _number(table, name, "at", "m"), "model": _string(table, name, "model", "constraint")}
+    check_range(f"{name}.at", guide["at"], 0.0, blade.span)
+    if guide["model"] not in GUIDE_MODELS:
+        raise StudyError(f"{name}.model = {guide['model']!r}: allowed values are {', '.join(map(repr, GUIDE_MODELS))}")
+    if "pad" in table:
+        y1, y2 = _pair(table, name, "pad", "m")
+        check_range(f"{name}.pad[0]", y1, 0.0, blade.width)
+        check_range(f"{name}.pad[1]", y2, 0.0, blade.width)
+        if not y1 < y2:
+            raise StudyError(f"{name}.pad = [{y1:g}, {y2:g}]: the first must be less than the second")
+        guide["pad"] = (y1, y2)
+    if "stiffness" in table:
+        if guide["model"] != "springs":
+            raise StudyError(f"{name}.stiffness: only guides with model = 'springs' have a stiffness")
+        guide["stiffness"] = check_range(f"{name}.stiffness", _number(table, name, "stiffness", "N/m**3"),
+                                         0.0, low_open=True)
+    return guide
+
+
+def _parse_analysis(table, core):
+    table = _table(table, "analysis", KEYS["analysis"])
+    kwargs = {}
+    for key in ("modes", "mode_shapes", "error_estimate"):
+        if key in table:
+            kwargs[key] = table[key]
+
+    sweeps = table.get("sweep", [])
+    if not isinstance(sweeps, list):
+        raise StudyError(f"analysis.sweep = {sweeps!r}: expected an array of tables [[analysis.sweep]]")
+    kwargs["sweeps"] = tuple(_parse_sweep(f"analysis.sweep[{k}]", s, core) for k, s in enumerate(sweeps))
+
+    if "converge" in table:
+        key = "analysis.converge"
+        sub = _table(table["converge"], key, KEYS[key])
+        if "terms" not in sub:
+            raise StudyError(f"{key}.terms: missing (required, [A, B])")
+        terms = sub["terms"]
+        if not isinstance(terms, list):
+            raise StudyError(f"{key}.terms = {terms!r}: expected [A, B]")
+        bases = sub.get("bases", list(BASES))
+        if not isinstance(bases, list):
+            raise StudyError(f"{key}.bases = {bases!r}: expected a list such as ['polynomial', 'sine']")
+        kwargs["converge"] = ConvergeSpec(terms=tuple(terms), bases=tuple(bases), modes=sub.get("modes"))
+
+    if "frequency_response" in table:
+        key = "analysis.frequency_response"
+        sub = _table(table["frequency_response"], key, KEYS[key])
+        spec = FrequencyResponseSpec(
+            input=sub.get("input", 0), output=sub.get("output", 0), points=sub.get("points", 400),
+            lowest_hz=_number(sub, key, "lowest_hz", "Hz", None),
+            highest_hz=_number(sub, key, "highest_hz", "Hz", None))
+        for index, group, items in (("input", "actuator", core.actuators), ("output", "sensor", core.sensors)):
+            count = len(items)
+            if count == 0:
+                raise StudyError(f"{key} needs at least one [[{group}]]")
+            value = getattr(spec, index)
+            if value >= count:
+                raise StudyError(f"{key}.{index} = {value}: allowed range is [0, {count - 1}]"
+                                 f" (the {group}s counting from 0)")
+        kwargs["frequency_response"] = spec
+    return Analysis(**kwargs)
+
+
+def _parse_sweep(name, table, core):
+    if not isinstance(table, dict):
+        raise StudyError(f"{name} = {table!r}: expected a table")
+    _check_keys(table, name, KEYS["analysis.sweep"])
+    over = _string(table, name, "over")
+    try:
+        unit = core.parameter_units(over)
+    except StudyError:
+        raise StudyError(f"{name}.over = {over!r}: not a numeric parameter"
+                         f" (allowed: {', '.join(core.numeric_parameters())})") from None
+    over = core._resolve(over)
+    if over.startswith("operation."):
+        over = over.split(".", 1)[1]  # the short names the model's parameters use
+    ends = {}
+    for key in ("start", "stop"):
+        ends[key] = _number(table, name, key, unit)
+        try:  # the value must be one the study file accepts
+            _parse_core(core._edited(over, ends[key], drop_analysis=True), core.source)
+        except StudyError as error:
+            raise StudyError(f"{name}.{key}: {error}") from None
+    if "count" not in table:
+        raise StudyError(f"{name}.count: missing (required, an integer >= 2)")
+    if ends["start"] == ends["stop"]:
+        raise StudyError(f"{name}: start and stop are both {ends['start']:g}")
+    return SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"],
+                     modes=table.get("modes"), name=name)
+

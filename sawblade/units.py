@@ -1,0 +1,141 @@
+"""Values with units to SI numbers.
+
+A study file holds plain numbers, which are SI, or strings with a unit
+(``"0.9 mm"``, ``"40 kN"``, ``"3000 ft/min"``) that :func:`to_si` converts with
+pint. Nothing past the study file sees a unit object: the model works in SI
+floats, and units are stated in docstrings and data attributes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from .errors import StudyError
+
+__all__ = ["to_si", "registry", "describe_unit"]
+
+_REGISTRY = None
+
+# What a quantity in each SI unit is, for messages; others are "a quantity in UNIT".
+_DESCRIPTIONS = {
+    "m": "a length",
+    "kg": "a mass",
+    "s": "a time",
+    "N": "a force",
+    "Pa": "a pressure",
+    "m/s": "a speed",
+    "Hz": "a frequency",
+    "rad/s": "an angular frequency",
+    "kg/m**3": "a density",
+    "kg/m": "a mass per length",
+    "kg/m**2": "a mass per area",
+    "N/m": "a force per length",
+    "N/m**2": "a force per area",
+    "N/m**3": "a stiffness per area",
+    "N*s/m": "a damping coefficient",
+    "N*s/m**2": "a damping coefficient per length",
+    "N*s/m**3": "a damping coefficient per area",
+    "1": "a dimensionless number",
+}
+
+# A unit string must start with its number: "0.9 mm", not "mm".
+_LEADING_NUMBER = re.compile(r"^\s*[-+]?(\d|\.\d)")
+
+
+def registry():
+    """The module's pint ``UnitRegistry``, created on first use.
+
+    It computes with exact fractions, so that ``"0.9 mm"`` is the float
+    nearest 0.9e-3 and ``"3000 ft/min"`` exactly 15.24 m/s.
+    """
+    global _REGISTRY
+    if _REGISTRY is None:
+        from fractions import Fraction
+
+        import pint
+
+        _REGISTRY = pint.UnitRegistry(non_int_type=Fraction)
+    return _REGISTRY
+
+
+def describe_unit(unit):
+    """A phrase for messages: ``"a length (m)"`` for ``"m"``."""
+    if unit == "1":
+        return _DESCRIPTIONS["1"]
+    return f"{_DESCRIPTIONS.get(unit, 'a quantity')} ({unit})"
+
+
+def to_si(value, unit, key):
+    """Convert a study-file value to a float in the SI unit ``unit``.
+
+    Parameters
+    ----------
+    value : int, float or str
+        A plain number (taken as already SI) or a string with a unit such as
+        ``"0.9 mm"``.
+    unit : str
+        The SI unit to convert to, in pint's syntax (``"m"``, ``"N*s/m"``,
+        ``"kg/m**3"``; ``"1"`` for a dimensionless number).
+    key : str
+        Dotted name of the value, used in messages (``"blade.thickness"``).
+
+    Returns
+    -------
+    float
+        The value in ``unit``.
+
+    Raises
+    ------
+    StudyError
+        For a value that is not a number or a string, a string that is not a
+        number with a unit, an unknown unit, a quantity of another dimension,
+        or a result that is NaN or infinite.
+
+    Examples
+    --------
+    >>> from sawblade.units import to_si
+    >>> to_si("0.9 mm", "m", "blade.thickness")
+    0.0009
+    >>> to_si(300, "N", "operation.tension")
+    300.0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise StudyError(f"{key} = {value!r}: expected a number")
+    if isinstance(value, str):
+        result = _convert(value, unit, key)
+    else:
+        result = float(value)
+    if not math.isfinite(result):
+        raise StudyError(f"{key} = {value!r}: must be a finite number")
+    return result
+
+
+def _convert(text, unit, key):
+    import pint
+
+    if not _LEADING_NUMBER.match(text):
+        raise StudyError(f"{key} = {text!r}: expected a number, or a number with a unit such as '0.9 mm'")
+    ureg = registry()
+    try:
+        quantity = ureg.Quantity(text)
+    except pint.UndefinedUnitError as error:
+        names = ", ".join(repr(n) for n in getattr(error, "unit_names", ()) or ())
+        raise StudyError(f"{key} = {text!r}: unknown unit {names}".rstrip()) from None
+    except Exception:  # pint's parser raises assorted errors on malformed text
+        raise StudyError(f"{key} = {text!r}: cannot read this as a number with a unit") from None
+    target = ureg.dimensionless if unit == "1" else ureg.Unit(unit)
+    if not isinstance(quantity, ureg.Quantity):  # a bare number
+        quantity = ureg.Quantity(quantity)
+    try:
+        magnitude = quantity.to(target).magnitude
+    except pint.DimensionalityError:
+        raise StudyError(f"{key} = {text!r}: expected {describe_unit(unit)}") from None
+    except Exception:  # offset units (degC) and the like
+        raise StudyError(f"{key} = {text!r}: cannot convert this to {unit}") from None
+    try:
+        return float(magnitude)
+    except OverflowError:
+        raise StudyError(f"{key} = {text!r}: must be a finite number") from None
+    except (TypeError, ValueError):
+        raise StudyError(f"{key} = {text!r}: expected a number") from None

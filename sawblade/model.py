@@ -231,7 +231,7 @@ class ParametricSystem:
 
             check_range(f"{item.name}.at", item.at, 0.0, span)
         points = [p for load in self.loads for p in (load.extent(span) if load.region or load.is_point else ())]
-        points += [a.at for a in self.actuators] + list(breakpoints)
+        points += list(breakpoints)
         continuity = 0 if blade.model == "string" else 1
         self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity)
         self.parameters = {"speed": operation.speed, "tension": operation.tension,

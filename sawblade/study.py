@@ -23,8 +23,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Load, Material, Operation,
-                    Sensor, check_range)
+from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Load, Material,
+                    Operation, Sensor, check_range)
 from .errors import StudyError
 from .units import to_si
 
@@ -202,21 +202,20 @@ class FrequencyResponseSpec:
 
     Parameters
     ----------
+    lowest_hz, highest_hz : float
+        Frequency range [Hz], ``0 < lowest < highest``.
     input : int
         Actuator index (``[[actuator]]`` counting from 0).
     output : int
         Sensor index.
-    lowest_hz, highest_hz : float, optional
-        Frequency range [Hz], ``0 < lowest < highest``; chosen from the modes
-        when omitted.
     points : int
         Number of frequencies, >= 2 (logarithmically spaced).
     """
 
+    lowest_hz: float
+    highest_hz: float
     input: int = 0
     output: int = 0
-    lowest_hz: float | None = None
-    highest_hz: float | None = None
     points: int = 400
 
     def __post_init__(self):
@@ -225,11 +224,10 @@ class FrequencyResponseSpec:
         _integer(f"{key}.output", self.output, 0)
         _integer(f"{key}.points", self.points, 2)
         for name in ("lowest_hz", "highest_hz"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, check_range(f"{key}.{name}", value, 0.0, low_open=True))
-        if self.lowest_hz is not None and self.highest_hz is not None and not self.lowest_hz < self.highest_hz:
-            raise StudyError(f"{key}: lowest_hz = {self.lowest_hz:g} must be less than highest_hz = {self.highest_hz:g}")
+            object.__setattr__(self, name, check_range(f"{key}.{name}", getattr(self, name), 0.0, low_open=True))
+        if not self.lowest_hz < self.highest_hz:
+            raise StudyError(f"{key}: lowest_hz = {self.lowest_hz:g} must be less than"
+                             f" highest_hz = {self.highest_hz:g}")
 
 
 @dataclass(frozen=True)
@@ -480,7 +478,8 @@ class Study:
         if key in OPERATION_ALIASES:
             key = f"operation.{key}"
         if key not in self.numeric_parameters():
-            raise StudyError(f"unknown parameter {path!r} (numeric parameters: {', '.join(self.numeric_parameters())})")
+            allowed = ", ".join(self.numeric_parameters())
+            raise StudyError(f"unknown parameter {path!r} (numeric parameters: {allowed})")
         return key
 
 
@@ -697,7 +696,8 @@ def _parse_core(data, source):
     model = _string(table, "blade", "model", "beam")
     if model not in BLADE_MODELS:
         raise StudyError(f"blade.model = {model!r}: allowed values are {', '.join(map(repr, BLADE_MODELS))}")
-    blade = Blade(model=model, material=material, **{k: _number(table, "blade", k, u) for k, u in BLADE_UNITS.items()})
+    sizes = {k: _number(table, "blade", k, u) for k, u in BLADE_UNITS.items()}
+    blade = Blade(model=model, material=material, **sizes)
     plate = model == "plate"
 
     table = _table(data.get("operation", {}), "operation", KEYS["operation"])
@@ -763,7 +763,8 @@ def _parse_discretisation(table, plate):
             object.__setattr__(disc, "terms", pair)
             return disc
     if isinstance(terms, list):
-        raise StudyError(f"discretisation.terms = {terms!r}: expected an integer >= 1 ([terms_x, terms_y] is for plates)")
+        raise StudyError(f"discretisation.terms = {terms!r}: expected an integer >= 1"
+                         f" ([terms_x, terms_y] is for plates)")
     return Discretisation(basis=basis, terms=terms)
 
 
@@ -807,7 +808,8 @@ def _parse_guide(name, table, blade):
     guide = {"at": _number(table, name, "at", "m"), "model": _string(table, name, "model", "constraint")}
     check_range(f"{name}.at", guide["at"], 0.0, blade.span)
     if guide["model"] not in GUIDE_MODELS:
-        raise StudyError(f"{name}.model = {guide['model']!r}: allowed values are {', '.join(map(repr, GUIDE_MODELS))}")
+        allowed = ", ".join(map(repr, GUIDE_MODELS))
+        raise StudyError(f"{name}.model = {guide['model']!r}: allowed values are {allowed}")
     if "pad" in table:
         y1, y2 = _pair(table, name, "pad", "m")
         check_range(f"{name}.pad[0]", y1, 0.0, blade.width)
@@ -853,8 +855,7 @@ def _parse_analysis(table, core):
         sub = _table(table["frequency_response"], key, KEYS[key])
         spec = FrequencyResponseSpec(
             input=sub.get("input", 0), output=sub.get("output", 0), points=sub.get("points", 400),
-            lowest_hz=_number(sub, key, "lowest_hz", "Hz", None),
-            highest_hz=_number(sub, key, "highest_hz", "Hz", None))
+            lowest_hz=_number(sub, key, "lowest_hz", "Hz"), highest_hz=_number(sub, key, "highest_hz", "Hz"))
         for index, group, items in (("input", "actuator", core.actuators), ("output", "sensor", core.sensors)):
             count = len(items)
             if count == 0:

@@ -136,7 +136,7 @@ def test_full_file_round_trip(full, tmp_path):
         sweeps=(SweepSpec("speed", 0.0, 60.0, 7, name="analysis.sweep[0]"),
                 SweepSpec("load.0.value", 0.0, 5000.0, 3, modes=2, name="analysis.sweep[1]")),
         converge=ConvergeSpec((4, 12), ("sine",)),
-        frequency_response=FrequencyResponseSpec(0, 0, 1.0, 1000.0, 50))
+        frequency_response=FrequencyResponseSpec(1.0, 1000.0, input=0, output=0, points=50))
     np.testing.assert_allclose(full.analysis.sweeps[0].values, np.linspace(0.0, 60.0, 7))
     assert list(full.analysis.converge.term_counts) == list(range(4, 13))
     assert full.data["blade"]["thickness"] == "0.9 mm"  # the raw table is kept
@@ -226,14 +226,11 @@ def test_not_a_number(value):
     ("material", "youngs", "youngs_modulus, density, poisson_ratio"),
     ("operation", "sped", "tension, speed, eta, xi"),
     ("discretisation", "term", "basis, terms"),
-    ("controller", None, None),
     ("analysis", "mode", "modes, error_estimate"),
 ])
 def test_unknown_key_in_a_table(tmp_path, section, key, allowed):
     text = FULL.replace(f"[{section}]\n", f"[{section}]\n{key} = 1\n")
     path = write(tmp_path, text)
-    if key is None:  # [controller] is free-form for now
-        return
     with pytest.raises(StudyError, match=rf"study\.toml: unknown key '{section}\.{key}' \(allowed: {allowed}"):
         sb.load_study(path)
 
@@ -246,6 +243,11 @@ def test_unknown_key_in_an_array(section, key):
              "sensor": {"at": 0.3}, "disturbance": {"at": 0.3}}
     with pytest.raises(StudyError, match=rf"^study\.toml: unknown key '{section}\[0\]\.{key}' \(allowed: "):
         study(**{section: [{**items[section], key: 1.0}]})
+
+
+def test_controller_is_free_form():
+    s = study(controller={"kind": "lqg", "anything": [1, 2], "weights": {"q": 1.0}})
+    assert s.controller == {"kind": "lqg", "anything": [1, 2], "weights": {"q": 1.0}}
 
 
 def test_unknown_keys_in_analysis_subtables():
@@ -303,7 +305,8 @@ def test_missing_required():
      r"load\[0\]\.region = \[0\.1, 0\.2, 0\.3\]: expected a pair"),
     ({"load": [{"kind": "spring", "value": 1.0, "region": [0.1, "1 kg"]}]},
      r"load\[0\]\.region\[1\] = '1 kg': expected a length \(m\)"),
-    ({"load": [{"kind": "follower", "value": "3 N/m", "at": 0.4}]}, r"load\[0\]\.value = '3 N/m': expected a force \(N\)"),
+    ({"load": [{"kind": "follower", "value": "3 N/m", "at": 0.4}]},
+     r"load\[0\]\.value = '3 N/m': expected a force \(N\)"),
     ({"actuator": [{"at": 0.3, "model": "magnet"}]}, r"actuator\[0\]\.model = 'magnet': allowed values"),
     ({"sensor": [{"at": 0.3, "measures": 1}]}, r"sensor\[0\]\.measures = 1: expected a string"),
     ({"controller": "lqg"}, r"controller = 'lqg': expected a table \[controller\]"),
@@ -360,12 +363,14 @@ def test_region_reversed():
 
 @pytest.mark.parametrize("terms", [0, 1.5, "12", True, [6, 4]])
 def test_bad_terms(terms):
-    with pytest.raises(StudyError, match=r"^study\.toml: discretisation\.terms = .*: (must be|expected) an integer >= 1"):
+    pattern = r"^study\.toml: discretisation\.terms = .*: (must be|expected) an integer >= 1"
+    with pytest.raises(StudyError, match=pattern):
         study(discretisation={"terms": terms})
 
 
 def test_bad_basis():
-    with pytest.raises(StudyError, match=r"discretisation\.basis = 'fourier': allowed values are 'polynomial', 'sine'"):
+    pattern = r"discretisation\.basis = 'fourier': allowed values are 'polynomial', 'sine'"
+    with pytest.raises(StudyError, match=pattern):
         study(discretisation={"basis": "fourier"})
 
 
@@ -413,7 +418,8 @@ def test_plate_keeps_pairs_edges_and_guides():
 
 
 def test_edge_and_guides_need_a_plate():
-    with pytest.raises(StudyError, match=r"load\[0\]\.edge = 'cutting': only plates have edges \(blade\.model = 'beam'\)"):
+    pattern = r"load\[0\]\.edge = 'cutting': only plates have edges \(blade\.model = 'beam'\)"
+    with pytest.raises(StudyError, match=pattern):
         study(load=[{"kind": "follower", "value": 1.0, "edge": "cutting"}])
     with pytest.raises(StudyError, match=r"guide\[0\]: guides need blade\.model = 'plate'"):
         study(guide=[{"at": 0.3}])
@@ -438,10 +444,17 @@ def test_edge_and_guides_need_a_plate():
     ({"converge": {"terms": [5, 5]}}, r"analysis\.converge\.terms = \[5, 5\]: A must be less than B"),
     ({"converge": {"terms": [0, 5]}}, r"analysis\.converge\.terms\[0\] = 0: must be an integer >= 1"),
     ({"converge": {"terms": [2, 5], "bases": ["fourier"]}}, r"analysis\.converge\.bases\[0\] = 'fourier'"),
-    ({"frequency_response": {"input": 1}}, r"analysis\.frequency_response\.input = 1: allowed range is \[0, 0\]"),
-    ({"frequency_response": {"lowest_hz": 10, "highest_hz": 1}}, r"analysis\.frequency_response: lowest_hz = 10 must be less than highest_hz = 1"),
-    ({"frequency_response": {"lowest_hz": 0}}, r"analysis\.frequency_response\.lowest_hz = 0: allowed range is \(0"),
-    ({"frequency_response": {"points": 1}}, r"analysis\.frequency_response\.points = 1: must be an integer >= 2"),
+    ({"frequency_response": {"input": 1, "lowest_hz": 1, "highest_hz": 10}},
+     r"analysis\.frequency_response\.input = 1: allowed range is \[0, 0\]"),
+    ({"frequency_response": {"lowest_hz": 1}}, r"analysis\.frequency_response\.highest_hz: missing \(required\)"),
+    ({"frequency_response": {"lowest_hz": "1 kHz", "highest_hz": "1 kg"}},
+     r"analysis\.frequency_response\.highest_hz = '1 kg': expected a frequency \(Hz\)"),
+    ({"frequency_response": {"lowest_hz": 10, "highest_hz": 1}},
+     r"analysis\.frequency_response: lowest_hz = 10 must be less than highest_hz = 1"),
+    ({"frequency_response": {"lowest_hz": 0, "highest_hz": 1}},
+     r"analysis\.frequency_response\.lowest_hz = 0: allowed range is \(0"),
+    ({"frequency_response": {"points": 1, "lowest_hz": 1, "highest_hz": 10}},
+     r"analysis\.frequency_response\.points = 1: must be an integer >= 2"),
 ])
 def test_bad_analysis(analysis, pattern):
     with pytest.raises(StudyError, match=rf"^study\.toml: {pattern}"):
@@ -450,7 +463,7 @@ def test_bad_analysis(analysis, pattern):
 
 def test_frequency_response_needs_transducers():
     with pytest.raises(StudyError, match=r"analysis\.frequency_response needs at least one \[\[actuator\]\]"):
-        study(analysis={"frequency_response": {}})
+        study(analysis={"frequency_response": {"lowest_hz": 1, "highest_hz": 10}})
 
 
 def test_sweep_over_an_alias_and_a_path():
@@ -499,7 +512,8 @@ def test_replace_defaults_and_terms():
 
 
 def test_replace_unknown_path(full):
-    with pytest.raises(StudyError, match=r"unknown parameter 'sped' \(numeric parameters: tension, speed, .*load\.0\.value"):
+    pattern = r"unknown parameter 'sped' \(numeric parameters: tension, speed, .*load\.0\.value"
+    with pytest.raises(StudyError, match=pattern):
         full.replace("sped", 1.0)
     with pytest.raises(StudyError, match=r"unknown parameter 'load\.3\.value'"):
         full.replace("load.3.value", 1.0)

@@ -1,0 +1,157 @@
+"""The command line: JSON contracts, exit codes, files written."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from sawblade.cli import main
+
+STUDY = """
+[blade]
+model = "beam"
+span = 0.8
+width = "30 mm"
+thickness = "0.9 mm"
+
+[operation]
+tension = 300.0
+speed = {speed}
+eta = 0.0
+
+[discretisation]
+terms = 20
+
+[[actuator]]
+at = 0.3
+
+[[sensor]]
+at = 0.3
+"""
+
+
+@pytest.fixture
+def study(tmp_path):
+    def write(speed=20.0, extra=""):
+        path = tmp_path / f"study_{speed}.toml"
+        path.write_text(STUDY.format(speed=speed) + extra)
+        return str(path)
+
+    return write
+
+
+def run(capsys, *argv):
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_modes_json_contract(capsys, study):
+    status, out, err = run(capsys, "modes", study(), "--json", "--modes", "4")
+    assert status == 0
+    data = json.loads(out)
+    assert len(data["eigenvalues"]) == 4 and len(data["eigenvalues"][0]) == 2
+    f = np.array(data["frequencies_rad_s"])
+    assert np.all(np.diff(f) > 0)
+    assert np.allclose(np.array(data["frequencies_hz"]) * 2 * math.pi, f)
+    assert data["damping_ratios"] == [0.0] * 4
+    rho_a, ei = 7850 * 0.03 * 0.9e-3, 200e9 * 0.03 * 0.9e-3**3 / 12
+    assert data["critical_speed_m_s"] == pytest.approx(math.sqrt((300 + ei * (math.pi / 0.8) ** 2) / rho_a), rel=1e-8)
+    assert data["warnings"] == []
+
+
+def test_modes_error_estimate(capsys, study):
+    status, out, _ = run(capsys, "modes", study(), "--json", "--error-estimate")
+    est = json.loads(out)["error_estimate"]
+    assert len(est) == 6 and max(est) < 1e-6
+
+
+def test_speed_above_critical_warns_but_computes(capsys, study):
+    status, out, err = run(capsys, "modes", study(speed=45.0), "--json")
+    assert status == 0
+    data = json.loads(out)
+    assert data["warnings"] and "critical" in data["warnings"][0]
+    assert "critical" in err
+    assert "divergence" in data["stability"] or "flutter" in data["stability"]
+
+
+def test_sweep_json_netcdf_and_plot(capsys, study, tmp_path):
+    nc, png = tmp_path / "s.nc", tmp_path / "s.png"
+    status, out, _ = run(capsys, "sweep", study(), "--over", "speed=0:30:7", "--json", "--modes", "3",
+                         "--out", str(nc), "--plot", str(png))
+    assert status == 0
+    data = json.loads(out)
+    assert data["parameter"] == "speed" and len(data["values"]) == 7
+    assert np.array(data["eigenvalues"]).shape == (7, 3, 2)
+    f = np.array(data["frequencies_rad_s"])
+    assert np.all(np.diff(f[:, 0]) < 0)  # frequencies fall with speed
+    ds = xr.open_dataset(nc, engine="h5netcdf")
+    assert ds["speed"].attrs["units"] == "m/s" and ds["frequency"].attrs["units"] == "rad/s"
+    assert np.allclose(ds["frequency"].values, f)
+    assert png.stat().st_size > 1000
+
+
+def test_sweep_over_a_non_affine_parameter(capsys, study):
+    status, out, _ = run(capsys, "sweep", study(), "--over", "blade.thickness=0.8e-3:1.0e-3:3", "--json")
+    assert status == 0
+    f = np.array(json.loads(out)["frequencies_rad_s"])
+    import sawblade as sb
+
+    for h, row in zip((0.8e-3, 0.9e-3, 1.0e-3), f):
+        blade = sb.Blade("beam", 0.8, 0.03, h)
+        direct = sb.build_model(blade, sb.Operation(300.0, 20.0, 0.0), discretisation=sb.Discretisation(terms=20))
+        assert np.allclose(row, direct.modes(6).frequencies_rad_s, rtol=1e-12)
+
+
+def test_converge_json(capsys, study):
+    status, out, _ = run(capsys, "converge", study(), "--terms", "6:24:6", "--json", "--modes", "3")
+    assert status == 0
+    data = json.loads(out)
+    assert data["terms"] == [6, 12, 18, 24]
+    poly = np.array(data["relative_error"]["polynomial"])
+    assert poly[-1].max() < 1e-10 < poly[0].max()
+
+
+def test_plant_json(capsys, study):
+    status, out, _ = run(capsys, "plant", study(), "--json")
+    data = json.loads(out)
+    assert np.array(data["A"]).shape == (40, 40) and np.array(data["B"]).shape == (40, 1)
+    assert np.array(data["C"]).shape == (1, 40) and data["D"] == [[0.0]]
+
+
+def test_run_writes_report(capsys, study, tmp_path):
+    extra = "\n[analysis]\nmodes = 3\nmode_shapes = 2\n[[analysis.sweep]]\nover = 'speed'\nstart = 0\nstop = 30\ncount = 5\n"
+    out_dir = tmp_path / "out"
+    status, out, _ = run(capsys, "run", study(extra=extra), "--out", str(out_dir), "--json")
+    assert status == 0
+    data = json.loads(out)
+    report = Path(data["report"])
+    assert report.exists() and "Campbell" in report.read_text()
+    assert (out_dir / "sweep_0_speed.nc").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["modes", "missing.toml"], "no such study file"),
+    (["sweep", "{study}", "--over", "speed"], "NAME=START:STOP:COUNT"),
+    (["sweep", "{study}", "--over", "colour=0:1:3"], "colour"),
+    (["converge", "{study}", "--terms", "9:3"], "--terms"),
+    (["modes", "{study}", "--modes", "0"], "--modes"),
+    (["modes", "{study}", "--bogus"], "unrecognized"),
+])
+def test_bad_arguments_exit_2_with_one_line(capsys, study, argv, message):
+    argv = [a.replace("{study}", study()) for a in argv]
+    status, out, err = run(capsys, *argv)
+    assert status == 2
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
+
+
+def test_bad_study_file_exit_2(capsys, study, tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(STUDY.format(speed=10.0).replace("terms = 20", "terms = 20\nterns = 3"))
+    status, _, err = run(capsys, "modes", str(path))
+    assert status == 2 and "terns" in err and len(err.strip().splitlines()) == 1

@@ -42,16 +42,27 @@ Two independent routes are provided:
   coalescing wavenumbers).  A piece whose tension varies linearly (a
   distributed in-line follower) is handled by exact power series on short
   sub-intervals (the coefficients are polynomial in ``x``).
-* :func:`collocation_eigenvalues`: rectangular Chebyshev collocation per
-  piece (Driscoll & Hale row resampling), coupled by the same interface
-  conditions and solved as a linearised quadratic eigenvalue problem.
+* :func:`collocation_eigenvalues`: Chebyshev collocation per piece in
+  integrated form (unknowns: nodal values of the highest derivative plus
+  the end values of the lower ones, so no ill-conditioned ``D^4``), coupled
+  by the same interface conditions; the quadratic eigenvalue problem is
+  solved by QZ on a companion linearisation, then each eigenvalue is
+  polished by Newton's method and checked on a finer grid.
 
 :func:`exact_eigenvalues` takes converged collocation eigenvalues as guesses
 and refines each on the determinant.
+
+Note: for a string, the point follower acts on the arithmetic mean of the
+one-sided slopes (the stated convention).  Shrinking a distributed lateral
+follower onto a point gives instead ``W'+ = exp(k_f / (R - rhoA c^2)) W'-``
+(its log-mean), so the two differ at O((k_f / (R - rhoA c^2))^3) in the jump.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -72,6 +83,52 @@ COMPONENTS = ("lateral", "inline", "both")
 
 class RefinementError(RuntimeError):
     """An eigenvalue could not be located or verified to the requested accuracy."""
+
+
+# --------------------------------------------------------------------------- BLAS threads
+@functools.lru_cache(maxsize=1)
+def _openblas_controls():
+    """(get, set) pairs of the OpenBLAS libraries loaded in this process (may be empty)."""
+    out = []
+    try:
+        with open("/proc/self/maps") as fh:
+            paths = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and "/" in ln})
+    except OSError:
+        return out
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for stem in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", ""):
+                get = getattr(lib, f"{stem}_get_num_threads{suffix}", None)
+                put = getattr(lib, f"{stem}_set_num_threads{suffix}", None)
+                if get is not None and put is not None:
+                    get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
+                    out.append((get, put))
+                    break
+            else:
+                continue
+            break
+    return out
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """Run small dense linear algebra single-threaded (threads only cost time here)."""
+    saved = []
+    try:
+        for get, put in _openblas_controls():
+            saved.append((put, get()))
+            put(1)
+    except Exception:   # pragma: no cover - best effort only
+        pass
+    try:
+        yield
+    finally:
+        for put, n in saved:
+            put(n)
 
 
 # --------------------------------------------------------------------------- problem description
@@ -629,7 +686,7 @@ def refine_eigenvalue(band, loads, guess, tol=1e-13, maxiter=60, series=False, s
         if abs(x1 - x0) <= tol * scale:
             converged = True
             break
-    if not converged:
+    if not converged or not np.isfinite(x1):
         raise RefinementError(f"secant iteration did not converge from {guess} (last {x1})")
     root = x1
     d0 = abs(det(root))
@@ -641,6 +698,7 @@ def refine_eigenvalue(band, loads, guess, tol=1e-13, maxiter=60, series=False, s
 
 
 # --------------------------------------------------------------------------- collocation route
+@functools.lru_cache(maxsize=64)
 def _cheb_integration(n, kmax):
     """Chebyshev points on [-1, 1] (ascending) and k-fold integration matrices.
 
@@ -679,7 +737,7 @@ def _cheb_integration(n, kmax):
     return t, jm, jend
 
 
-def _collocation_all(lay, n):
+def _collocation_all(lay, degrees):
     """Collocation discretisation as a quadratic pencil (:class:`_Pencil`).
 
     Integrated formulation: in each piece the unknowns are the nodal values
@@ -690,13 +748,16 @@ def _collocation_all(lay, n):
     b = lay.band
     rho, c, ei = b.mass_per_length, b.speed, b.bending_stiffness
     m = lay.order
-    t, jm, jend = _cheb_integration(n, m)
-    npc = n + 1 + m
-    ntot = npc * len(lay.pieces)
+    degrees = [int(d) for d in degrees]
+    offs = np.concatenate([[0], np.cumsum([d + 1 + m for d in degrees])])
+    ntot = offs[-1]
     mats = [np.zeros((ntot, ntot)) for _ in range(3)]
     ends = []
     r = 0
     for i, p in enumerate(lay.pieces):
+        n = degrees[i]
+        t, jm, jend = _cheb_integration(n, m)
+        npc = n + 1 + m
         h = 0.5 * p.length
         x = p.xa + h * (t + 1.0)
         g = []
@@ -718,40 +779,40 @@ def _collocation_all(lay, n):
             op0 = op0 + ei * g[4]
         op1 = 2 * rho * c * g[1] + p.damper * g[0]
         op2 = (rho + p.mass) * g[0]
-        cols = slice(i * npc, (i + 1) * npc)
+        cols = slice(offs[i], offs[i + 1])
         for mat, op in zip(mats, (op0, op1, op2)):
             mat[r:r + n + 1, cols] = op
         r += n + 1
 
-    def put(k, piece, side, vec):
-        mats[k][r, piece * npc:(piece + 1) * npc] += vec
+    def put(k, piece, vec):
+        mats[k][r, offs[piece]:offs[piece + 1]] += vec
 
     bc = (0, 2) if lay.beam else (0,)
     last = len(lay.pieces) - 1
     for q in bc:
-        put(0, 0, 0, ends[0][0][q])
+        put(0, 0, ends[0][0][q])
         r += 1
     for i, jt in enumerate(lay.joints):
         L, R = ends[i][1], ends[i + 1][0]
         for q in range(m - 1):
-            put(0, i, 1, L[q])
-            put(0, i + 1, 0, -R[q])
+            put(0, i, L[q])
+            put(0, i + 1, -R[q])
             r += 1
         if lay.beam:
             dr = jt.r_right - jt.r_left
-            put(0, i + 1, 0, ei * R[3] - 0.5 * (dr - jt.follower) * R[1])
-            put(0, i, 1, -ei * L[3] - 0.5 * (dr - jt.follower) * L[1] + jt.spring * L[0])
-            put(1, i, 1, jt.damper * L[0])
-            put(2, i, 1, jt.mass * L[0])
+            put(0, i + 1, ei * R[3] - 0.5 * (dr - jt.follower) * R[1])
+            put(0, i, -ei * L[3] - 0.5 * (dr - jt.follower) * L[1] + jt.spring * L[0])
+            put(1, i, jt.damper * L[0])
+            put(2, i, jt.mass * L[0])
         else:
             ep, em = jt.r_right - rho * c * c, jt.r_left - rho * c * c
-            put(0, i + 1, 0, (ep - 0.5 * jt.follower) * R[1])
-            put(0, i, 1, -(em + 0.5 * jt.follower) * L[1] - jt.spring * L[0])
-            put(1, i, 1, -jt.damper * L[0])
-            put(2, i, 1, -jt.mass * L[0])
+            put(0, i + 1, (ep - 0.5 * jt.follower) * R[1])
+            put(0, i, -(em + 0.5 * jt.follower) * L[1] - jt.spring * L[0])
+            put(1, i, -jt.damper * L[0])
+            put(2, i, -jt.mass * L[0])
         r += 1
     for q in bc:
-        put(0, last, 1, ends[last][1][q])
+        put(0, last, ends[last][1][q])
         r += 1
     assert r == ntot
     s = lay.omega_scale()
@@ -776,9 +837,14 @@ class _Pencil:
         fin = abs(beta) > 1e-10 * abs(alpha)
         return self.s * alpha[fin] / beta[fin]
 
-    def newton(self, lam, maxiter=30):
-        """Polish an eigenvalue of the pencil (Newton on log det Q); None if it fails."""
+    def newton(self, lam, floor=0.0, maxiter=30):
+        """Polish an eigenvalue (Newton on log det Q); None if it does not converge.
+
+        Converged when the step is below ``1e-12 max(|lam|, floor)``, which
+        quadratic convergence reaches at the rounding floor.
+        """
         mu = complex(lam) / self.s
+        fl = floor / self.s
         for _ in range(maxiter):
             q = mu * mu * self.a2 + mu * self.a1 + self.a0
             dq = 2 * mu * self.a2 + self.a1
@@ -790,25 +856,42 @@ class _Pencil:
                 return None
             step = 1.0 / tr
             mu -= step
-            if abs(step) <= 1e-12 * abs(mu):   # at the rounding floor (quadratic convergence)
+            if abs(step) <= 1e-12 * max(abs(mu), fl):
                 return self.s * mu
         return None
 
 
-def _select(lams):
-    lams = lams[np.isfinite(lams)]
-    tolim = 1e-9 * abs(lams)
-    lams = lams[lams.imag > -tolim]
+def _order(lams):
+    """Real eigenvalues first (ascending), then the rest ascending by imaginary part."""
     real = abs(lams.imag) <= 1e-9 * abs(lams)
-    key = np.where(real, 0.0, 1.0)
-    order = np.lexsort((np.where(real, lams.real, lams.imag), key))
-    return lams[order]
+    return lams[np.lexsort((np.where(real, lams.real, lams.imag), np.where(real, 0.0, 1.0)))]
+
+
+def _select(lams):
+    """Finite eigenvalues with non-negative imaginary part, ordered."""
+    lams = lams[np.isfinite(lams)]
+    return _order(lams[lams.imag >= -1e-9 * abs(lams)])
 
 
 _CACHE = {}
 
 
-def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True):
+_MAX_DEGREE = 160
+
+
+def _degrees_needed(lay, lams):
+    """Chebyshev degree per piece that resolves the travelling waves at ``lams``."""
+    need = []
+    for p in lay.pieces:
+        kmax = math.pi / lay.band.span
+        for lam in lams:
+            for r in (p.ra, p.rb):
+                kmax = max(kmax, np.max(abs(_roots(lay.poly(p, lam, tension=r)))))
+        need.append(min(_MAX_DEGREE, math.ceil(24 + 0.6 * kmax * p.length)))
+    return np.array(need)
+
+
+def collocation_eigenvalues(band, loads, count, points_per_piece=None, verify=True):
     """Eigenvalues by Chebyshev collocation, independent of the determinant.
 
     In each piece the unknowns are the Chebyshev nodal values of the highest
@@ -817,7 +900,9 @@ def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True
     node in integrated form, the pieces are coupled by the interface
     conditions, and the quadratic eigenvalue problem is solved by QZ on a
     companion linearisation.  Each wanted eigenvalue is then polished by
-    Newton's method on the discretised problem itself.
+    Newton's method on the discretised problem and re-solved on a grid 12
+    degrees finer: values that move by more than 1e-3 are discarded as
+    spurious, the others must agree to 1e-11 (relative).
 
     Parameters
     ----------
@@ -826,10 +911,12 @@ def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True
     count : int
         Number of eigenvalues returned.
     points_per_piece : int, optional
-        Chebyshev polynomial degree per piece.
+        Chebyshev degree in every piece.  By default each piece gets a
+        degree from the largest wavenumber it must carry
+        (``24 + 0.6 |k|_max L_piece``, at most 160), raised until converged.
     verify : bool, optional
-        Check each returned eigenvalue against a finer grid
-        (``points_per_piece + 12``) to 1e-11 relative; raise if it fails.
+        Raise if a returned eigenvalue is not reproduced to 1e-11 by the
+        finer grid.
 
     Returns
     -------
@@ -845,41 +932,66 @@ def collocation_eigenvalues(band, loads, count, points_per_piece=60, verify=True
     key = (band, tuple(loads), count, points_per_piece, verify)
     if key in _CACHE:
         return _CACHE[key].copy()
-    lay = _Layout(band, loads)
-    n = int(points_per_piece)
-    coarse = _collocation_all(lay, n)
-    fine = _collocation_all(lay, n + 12) if verify else None
-    b = lay.band
-    k_res = n / max(p.length for p in lay.pieces)
-    rmax = max(max(abs(p.ra), abs(p.rb)) for p in lay.pieces)
-    cutoff = 10.0 * (abs(b.speed) * k_res
-                     + math.sqrt((rmax * k_res ** 2 + b.bending_stiffness * k_res ** 4) / b.mass_per_length))
-    raw = coarse.eigenvalues()
-    cand = _select(raw[abs(raw) <= cutoff])
-    out = []
-    floor = 1e-2 * lay.omega_scale()
-    for lam in cand:
-        pol = coarse.newton(lam)
-        if pol is None or abs(pol - lam) > 1e-6 * max(abs(lam), floor):
-            continue
-        if any(abs(pol - v) <= 1e-9 * max(abs(pol), floor) for v in out):
-            continue
-        if verify:
-            chk = fine.newton(pol)
-            if chk is None or abs(chk - pol) > 1e-11 * max(abs(pol), floor):
-                raise RefinementError(f"collocation eigenvalue {pol} not converged "
-                                      f"(finer grid: {chk}); raise points_per_piece")
-        out.append(pol)
-        if len(out) == count:
-            break
-    if len(out) < count:
-        raise RefinementError(f"only {len(out)} resolved collocation eigenvalues; raise points_per_piece")
-    out = _select_keep(np.array(out))
+    with _one_blas_thread():
+        out = _collocation_search(band, loads, count, points_per_piece, verify)
     _CACHE[key] = out.copy()
     return out
 
 
-def exact_eigenvalues(band, loads, count, points_per_piece=60, series=False):
+def _collocation_search(band, loads, count, points_per_piece, verify):
+    lay = _Layout(band, loads)
+    b = lay.band
+    floor = 1e-2 * lay.omega_scale()
+    if points_per_piece is None:
+        k = (count + 1) * math.pi / b.span
+        deg = _degrees_needed(lay, [1j * k * math.sqrt((abs(b.tension) + b.bending_stiffness * k * k)
+                                                       / b.mass_per_length)])
+    else:
+        deg = np.full(len(lay.pieces), int(points_per_piece))
+    rmax = max(max(abs(p.ra), abs(p.rb)) for p in lay.pieces)
+    while True:
+        coarse, fine = _collocation_all(lay, deg), _collocation_all(lay, deg + 12)
+        k_res = min(d / p.length for d, p in zip(deg, lay.pieces))
+        cutoff = 10.0 * (abs(b.speed) * k_res + math.sqrt(
+            (rmax * k_res ** 2 + b.bending_stiffness * k_res ** 4) / b.mass_per_length))
+        raw = coarse.eigenvalues()
+        out, bad = [], None
+        for lam in _select(raw[abs(raw) <= cutoff]):
+            if len(out) == count:
+                break
+            tol = max(abs(lam), floor)
+            pol = coarse.newton(lam, floor)
+            if pol is None or abs(pol - lam) > 1e-6 * tol:
+                continue
+            chk = fine.newton(pol, floor)
+            if chk is None or abs(chk - pol) > 1e-3 * tol:   # moves with the grid: spurious
+                continue
+            if pol.imag < -1e-9 * tol:   # real coefficients: take the conjugate partner
+                pol, chk = pol.conjugate(), chk.conjugate()
+            if any(abs(pol - v) <= 1e-9 * tol for v in out):
+                continue
+            if abs(chk - pol) > 1e-11 * tol and bad is None:
+                bad = (pol, chk)
+            out.append(pol)
+        done = bad is None and len(out) == count
+        if points_per_piece is not None:
+            break
+        need = _degrees_needed(lay, out) if out else deg
+        if done and np.all(need <= deg):
+            break
+        new = np.minimum(np.maximum(need, deg if done else np.ceil(1.5 * deg)), _MAX_DEGREE).astype(int)
+        if np.all(new <= deg):
+            break
+        deg = np.maximum(new, deg)
+    if len(out) < count:
+        raise RefinementError(f"only {len(out)} resolved collocation eigenvalues (degrees {deg.tolist()})")
+    if verify and bad is not None:
+        raise RefinementError(f"collocation eigenvalue {bad[0]} not converged (finer grid: {bad[1]}, "
+                              f"degrees {deg.tolist()})")
+    return _order(np.array(out))
+
+
+def exact_eigenvalues(band, loads, count, points_per_piece=None, series=False):
     """First ``count`` exact eigenvalues, without outside guesses.
 
     Converged collocation eigenvalues are refined on the characteristic
@@ -891,7 +1003,7 @@ def exact_eigenvalues(band, loads, count, points_per_piece=60, series=False):
     loads : sequence of PointLoad or RegionLoad
     count : int
     points_per_piece : int, optional
-        Collocation degree used for the starting values.
+        Collocation degree for the starting values (adaptive by default).
     series : bool, optional
         See :func:`characteristic_determinant`.
 
@@ -903,25 +1015,19 @@ def exact_eigenvalues(band, loads, count, points_per_piece=60, series=False):
     Raises
     ------
     RefinementError
-        If a refinement fails, moves by more than 1e-6 relative, or two
-        guesses converge to the same eigenvalue.
+        If a refinement fails, differs from its (converged) collocation
+        value by more than 1e-9 relative, or two converge to the same root.
     """
     guesses = collocation_eigenvalues(band, loads, count, points_per_piece)
-    scale = max(np.max(abs(guesses)), 1e-2 * _Layout(band, loads).omega_scale())
+    floor = 1e-2 * _Layout(band, loads).omega_scale()
     out = []
     for g in guesses:
-        root = refine_eigenvalue(band, loads, g, series=series, scale=max(abs(g), 1e-3 * scale))
-        if abs(root - g) > 1e-6 * max(abs(g), 1e-3 * scale):
-            raise RefinementError(f"determinant root {root} far from collocation value {g}")
+        root = refine_eigenvalue(band, loads, g, series=series)
+        if abs(root - g) > 1e-9 * max(abs(g), floor):
+            raise RefinementError(f"determinant root {root} differs from collocation value {g}")
         out.append(root)
     out = np.array(out)
     for i, j in itertools.combinations(range(len(out)), 2):
-        if abs(out[i] - out[j]) <= 1e-9 * scale:
+        if abs(out[i] - out[j]) <= 1e-9 * max(abs(out[i]), floor):
             raise RefinementError("two starting values converged to the same eigenvalue")
-    return _select_keep(out)
-
-
-def _select_keep(lams):
-    real = abs(lams.imag) <= 1e-9 * abs(lams)
-    order = np.lexsort((np.where(real, lams.real, lams.imag), np.where(real, 0.0, 1.0)))
-    return lams[order]
+    return _order(out)

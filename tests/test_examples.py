@@ -1,0 +1,157 @@
+"""The examples in examples/: each thesis chapter-2 study runs and gets its physics right.
+
+Every ``examples/thesis_*.py`` is imported from its file and its ``main()``
+run once (with few points; the key numbers do not depend on them), and each
+study file in ``examples/`` goes through ``sawblade run``.
+"""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from sawblade import cli
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def load_example(name):
+    """Import ``examples/<name>.py`` as a module."""
+    path = EXAMPLES / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"sawblade_example_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_RESULTS = {}
+
+
+def run(name, **kwargs):
+    """``main(**kwargs)`` of an example, computed once per test session."""
+    key = (name, tuple(sorted(kwargs.items())))
+    if key not in _RESULTS:
+        _RESULTS[key] = load_example(name).main(**kwargs)
+    return _RESULTS[key]
+
+
+def test_every_example_is_tested():
+    tested = {"thesis_fig2_4_string_speed", "thesis_fig2_5_spurious_flutter", "thesis_fig2_6_distributed_damping",
+              "thesis_fig2_8_lateral_follower_beam", "thesis_fig2_10_follower_tensioned_beam",
+              "thesis_fig2_11_point_spring_damper_string", "thesis_fig2_12_point_follower_string"}
+    assert {p.stem for p in EXAMPLES.glob("*.py")} == tested
+
+
+def test_fig2_4_string_frequencies_against_speed():
+    r = run("thesis_fig2_4_string_speed", points=11)
+    err = r["max_relative_error"]
+    assert err["polynomial-40"] < 1e-10                     # the default model is exact
+    assert r["max_relative_error_moving"]["sine-4"] > 1e-6  # few sines are not, once the band moves
+    assert err["sine-8"] < err["sine-4"] and err["polynomial-8"] < err["polynomial-4"]
+    assert r["max_relative_error_per_mode"]["sine-4"][0] < 1e-2  # the lowest mode is good already
+    for name, c in r["critical_speed_m_s"].items():          # all diverge together at a
+        assert c == pytest.approx(r["wave_speed_m_s"], rel=1e-9), name
+
+
+def test_fig2_5_spurious_flutter_moves_to_the_critical_speed():
+    r = run("thesis_fig2_5_spurious_flutter", points=31)
+    for basis, by_terms in r["flutter_onset_over_a"].items():
+        assert all(r["stable_below_a"][basis].values()), basis   # nothing grows below a
+        terms = sorted(by_terms)
+        onsets = [by_terms[t] for t in terms]
+        assert all(v is not None and v > 1.0 for v in onsets), basis
+        assert all(hi < lo for lo, hi in zip(onsets, onsets[1:])), (basis, onsets)
+        assert onsets[0] > 1.05 and onsets[-1] < 1.02, (basis, onsets)
+
+
+def test_fig2_6_distributed_damping_against_the_closed_form():
+    r = run("thesis_fig2_6_distributed_damping", points=6)
+    err = r["max_relative_error"]
+    for speed in ("0 m/s", "20 m/s"):
+        assert err[speed]["polynomial-40"] < 1e-10
+        assert r["max_damping_ratio_error"][speed]["polynomial-40"] < 1e-10
+    assert err["0 m/s"]["sine-10"] < 1e-12          # damping proportional to mass: sines exact at rest
+    for name in ("sine-10", "polynomial-10"):       # moving: 10 terms make visible, modest errors
+        assert 1e-5 < err["20 m/s"][name] < 2e-2
+    zeta = r["damping_ratio_mode1_at_max"]          # the damping ratio does not depend on speed
+    assert zeta["0 m/s"] == pytest.approx(zeta["20 m/s"], rel=1e-10)
+    assert zeta["20 m/s"] == pytest.approx(r["exact_damping_ratio_mode1_at_max"], rel=1e-10)
+
+
+def test_fig2_8_lateral_follower_flutter_of_the_untensioned_beam():
+    r = run("thesis_fig2_8_lateral_follower_beam")
+    onset = r["flutter_onset"]
+    assert 0.0 < onset < 2000.0
+    assert r["onset_convergence"] < 1e-6
+    for kf in r["flutter_onset_N_m"]["polynomial"].values():
+        assert kf == pytest.approx(onset, rel=1e-6)
+    assert r["flutter_onset_N_m"]["sine"][40] == pytest.approx(onset, rel=1e-6)
+    # an independent finite-difference model puts k_f l^3 / EI between 343.3 and 343.5
+    assert 343.3 < r["flutter_onset_dimensionless"] < 343.5
+    assert r["mode1_stiffening"] > 2.0 and r["mode2_softening"] < 1.0
+    macs = [r["mac_modes_1_2"][f] for f in sorted(r["mac_modes_1_2"])]
+    assert macs[0] < 1e-8 and macs[-1] > 0.99                   # orthogonal at rest, coalescing at onset
+    assert all(b > a for a, b in zip(macs, macs[1:]))
+
+
+def test_fig2_10_follower_components_on_the_tensioned_beam():
+    r = run("thesis_fig2_10_follower_tensioned_beam", points=11)
+    lateral, inline, both = r["lateral"], r["inline"], r["both"]
+    assert lateral["kind"] == "flutter"
+    assert inline["kind"] == "divergence" and both["kind"] == "divergence"
+    assert inline["onset_N_m"] < both["onset_N_m"] < lateral["onset_N_m"]
+    for case in (lateral, inline, both):
+        assert case["onset_convergence"] < 1e-6
+        assert case["basis_difference"] < 1e-2
+    assert lateral["f1_ratio_half_onset"] > 1.0                  # the lateral part stiffens mode 1
+    assert inline["f1_ratio_half_onset"] < 1.0 and inline["f2_ratio_half_onset"] < 1.0  # destiffening
+    # xi = 1: the upstream tension R0 - k_f l is already compressive when the beam buckles
+    assert inline["upstream_tension_at_onset_N"] < 0.0
+    assert inline["upstream_tension_at_onset_N"] == pytest.approx(150.0 - 0.8 * inline["onset_N_m"])
+
+
+def test_fig2_11_point_loads_need_the_breakpoint():
+    r = run("thesis_fig2_11_point_spring_damper_string", points=6)
+    spring, damper = r["spring"], r["damper"]
+    assert spring["reference_convergence"] < 1e-10 and damper["reference_convergence"] < 1e-10
+    diff = spring["difference_at_max"]
+    assert diff["sine-40"] > 1e-3                        # the kink: 40 sines still visibly off
+    assert 3.0 < diff["sine-10"] / diff["sine-40"] < 5.5  # error ~ 1/N
+    assert spring["two_span_difference"] < 2e-3          # a stiff spring splits the span in two
+    assert damper["difference_at_max"]["sine-40"] < damper["difference_at_max"]["sine-10"]
+    assert damper["max_damping_ratio_mode1"] == pytest.approx(1.0)  # mode 1 becomes overdamped
+
+
+def test_fig2_12_point_follower_halves_the_critical_speed():
+    r = run("thesis_fig2_12_point_follower_string", points=11)
+    a = r["wave_speed_m_s"]
+    assert r["critical_speed_bare_m_s"] == pytest.approx(a, rel=1e-9)
+    assert r["critical_speed_ratio"] < 0.7
+    assert r["critical_speed_ratio"] == pytest.approx(0.5, rel=1e-8)
+    assert r["critical_speed_follower_m_s"] == pytest.approx(r["analytic_critical_speed_follower_m_s"], rel=1e-8)
+    assert r["critical_speed_follower_sine_m_s"] == pytest.approx(r["analytic_critical_speed_follower_m_s"], rel=1e-8)
+    assert r["max_growth_rate_below_critical"] < 1e-9 and r["max_growth_rate_moving"] < 0.0
+    assert r["unstable_above_critical"]
+    assert r["stationary_frequency_ratio"][2] == pytest.approx(2.0 / 3.0, rel=1e-9)
+    assert all(ratio < 0.75 for ratio in r["stationary_frequency_ratio"])
+
+
+@pytest.mark.parametrize("name, figures", [
+    ("thesis_fig2_4_string_speed", ["fig2_4_string_speed.png"]),
+    ("thesis_fig2_12_point_follower_string", ["fig2_12_point_follower_string.png"]),
+])
+def test_examples_write_their_figures(tmp_path, name, figures):
+    load_example(name).main(tmp_path, points=6)
+    for figure in figures:
+        path = tmp_path / figure
+        assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))
+def test_study_files_run(tmp_path, study):
+    out = tmp_path / "report"
+    assert cli.main(["run", str(EXAMPLES / study), "--out", str(out)]) == 0
+    assert (out / "report.html").is_file()
+    assert any(out.glob("sweep_*.png"))

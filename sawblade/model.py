@@ -477,6 +477,45 @@ class ParametricSystem:
         _, E = self.stationary_modes(count, **overrides)
         return self.project(E)
 
+    def speed_parts(self, **overrides):
+        """The speed dependence split off the system matrices, for speed sweeps.
+
+        With the other parameters at their values (``overrides`` applied),
+        ``K(c) = K_a + c^2 K_b`` and ``G(c) = c G_1``, while ``M`` and ``D``
+        do not depend on the speed ``c``.
+
+        Returns
+        -------
+        tuple of ndarray or None
+            ``(K_a, K_b, G_1)``; None if a term depends on speed in any other
+            way (then combine the terms point by point with :meth:`at`).
+        """
+        p = self.resolve(**overrides)
+        n = self.size
+        probes = [dict(p, speed=s) for s in (0.0, 1.0, 2.0, -1.0)]
+
+        def split(terms, power):
+            fixed, scaled = np.zeros((n, n)), np.zeros((n, n))
+            for term in terms:
+                c0, c1, c2, cm = (term.coefficient(q) for q in probes)
+                if c0 == c1 == c2 == cm:
+                    if c0 != 0.0:
+                        fixed += c0 * term.matrix
+                elif power and c0 == 0.0 and c2 == 2.0**power * c1 and cm == (-1.0) ** power * c1:
+                    scaled += c1 * term.matrix
+                else:
+                    return None
+            return fixed, scaled
+
+        parts = [split(self.mass_terms, 0), split(self.damping_terms, 0),
+                 split(self.stiffness_terms, 2), split(self.gyroscopic_terms, 1)]
+        if any(part is None for part in parts):
+            return None
+        (k_a, k_b), (g_0, g_1) = parts[2], parts[3]
+        if g_0.any():
+            return None
+        return k_a, k_b, g_1
+
 
 def _congruence(V, X):
     out = V.T @ X @ V

@@ -20,6 +20,7 @@ are accurate to rounding.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,13 +175,13 @@ def hermitian_matrix(mass_factor, gyroscopic, stiffness):
     mass_factor : ndarray
         Lower Cholesky factor ``L_M`` of ``M``.
     gyroscopic, stiffness : ndarray
-        ``G`` (skew) and ``K`` (symmetric).
+        ``G`` (skew) and ``K`` (symmetric), real.
 
     Returns
     -------
     ndarray or None
-        ``i [[0, Q^T], [-Q, -L_K^-1 G L_K^-T]]`` with ``Q = L_K^-1 L_M``; None if
-        ``K`` is not positive definite.
+        ``i [[0, Q^T], [-Q, -L_K^-1 G L_K^-T]]`` with ``Q = L_K^-1 L_M``, in
+        Fortran order; None if ``K`` is not positive definite.
 
     Notes
     -----
@@ -189,33 +190,50 @@ def hermitian_matrix(mass_factor, gyroscopic, stiffness):
     frequencies accurate to rounding relative to themselves, not to the
     highest frequency of the model (which grows like the fourth power of the
     polynomial degree for a beam).
+
+    Any square factor ``K = F F^T`` in place of ``L_K`` gives a unitarily
+    similar matrix (``F = L_K U``), so the same eigenvalues and the same
+    ``q``; a speed sweep uses one that costs no factorisation per point
+    (:func:`sawblade.sweep.sweep_model`).
+
+    The factor and the triangular solves call LAPACK and BLAS directly: the
+    checks of the high-level wrappers cost about as much as the arithmetic at
+    the sizes of a Ritz model.
     """
-    try:
-        lk = scipy.linalg.cholesky(stiffness, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
+    trsm = scipy.linalg.blas.dtrsm
+    lk, info = scipy.linalg.lapack.dpotrf(stiffness, lower=1, clean=0)
+    if info != 0:
         return None
-    n = stiffness.shape[0]
-    solve = scipy.linalg.solve_triangular
-    g_hat = solve(lk, solve(lk, gyroscopic, lower=True, check_finite=False).T, lower=True, check_finite=False).T
-    q = solve(lk, mass_factor, lower=True, check_finite=False)
-    H = np.empty((2 * n, 2 * n), dtype=complex)
-    H[:n, :n] = 0.0
-    H[:n, n:] = 1j * q.T
-    H[n:, :n] = -1j * q
-    H[n:, n:] = -1j * g_hat
+    n = lk.shape[0]
+    # L_K^-1 G L_K^-T by a left then a right triangular solve (only the lower
+    # triangle of lk is read).
+    g_hat = trsm(1.0, lk, trsm(1.0, lk, gyroscopic, lower=1), side=1, lower=1, trans_a=1, overwrite_b=1)
+    q = trsm(1.0, lk, mass_factor, lower=1)
+    H = np.zeros((2 * n, 2 * n), dtype=complex, order="F")
+    imag = H.imag
+    imag[:n, n:] = q.T
+    np.negative(q, out=imag[n:, :n])
+    np.negative(g_hat, out=imag[n:, n:])
     return H
 
 
-def _hermitian(system, count):
-    n = system.size
-    lm = scipy.linalg.cholesky(system.mass, lower=True, check_finite=False)
-    H = hermitian_matrix(lm, system.gyroscopic, system.stiffness)
+def _hermitian(system, count, mass_factor=None, matrix=None):
+    """Modes of a gyroscopic conservative system in the Hermitian form, or None.
+
+    ``mass_factor`` is ``L_M`` if already known; ``matrix`` the Hermitian
+    matrix if already built (then ``mass_factor`` is needed and only
+    ``system.shape_functions`` is read). None when ``K`` is not positive
+    definite.
+    """
+    lm = scipy.linalg.cholesky(system.mass, lower=True, check_finite=False) if mass_factor is None else mass_factor
+    H = hermitian_matrix(lm, system.gyroscopic, system.stiffness) if matrix is None else matrix
     if H is None:
         return None
+    n = lm.shape[0]
     inverse, y = scipy.linalg.eigh(H, subset_by_index=[2 * n - count, 2 * n - 1], driver="evr", check_finite=False)
     inverse, y = inverse[::-1], y[:, ::-1]
     # q' = L_M^-T y_1 and q = q' / (i omega): keep the shape, drop the scale.
-    q = -1j * scipy.linalg.solve_triangular(lm, y[:n], lower=True, trans="T", check_finite=False)
+    q = scipy.linalg.blas.ztrsm(-1j, lm.astype(complex), y[:n], lower=1, trans_a=1, overwrite_b=1)
     q /= np.linalg.norm(q, axis=0, keepdims=True)
     return Modes(1j / inverse, q, system.shape_functions)
 
@@ -227,7 +245,10 @@ def _general(system, count):
         raise NumericalError("the system matrices have non-finite entries")
     # Solve for 1/lambda so that the lowest eigenvalues are the accurate ones:
     # A^-1 = [[-K^-1 (D + G), -K^-1 M], [I, 0]] for x = [q, q'] (balanced QR).
-    lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
+    with warnings.catch_warnings():
+        # an exactly singular K is expected at the critical speed: handled below
+        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+        lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
     pivots = np.abs(np.diag(lu))
     if pivots.min() > 1e-13 * pivots.max():
         solved = scipy.linalg.lu_solve((lu, piv), np.hstack([V, M]), check_finite=False)

@@ -16,10 +16,11 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
-from .modes import STABILITY_NAMES, eigenmodes
+from .modes import STABILITY_NAMES, _hermitian, eigenmodes
 
 __all__ = ["track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO"]
 
@@ -35,8 +36,8 @@ PARAMETER_INFO = {
 PROGRESS_THRESHOLD = 200
 
 
-def track(previous, candidates, count=None):
-    """Match tracked modes to new candidates by eigenvector correlation.
+def track(previous, candidates, predicted=None, eigenvalues=None):
+    """Match tracked modes to new candidates.
 
     Parameters
     ----------
@@ -44,16 +45,36 @@ def track(previous, candidates, count=None):
         Signatures (eigenvectors or sampled shapes) of the tracked modes.
     candidates : ndarray, shape (n, k), k >= m
         Signatures of the modes at the new point.
+    predicted : ndarray of complex, shape (m,), optional
+        Eigenvalues the tracked modes are expected to have (extrapolated).
+    eigenvalues : ndarray of complex, shape (k,), optional
+        Eigenvalues of the candidates.
 
     Returns
     -------
     ndarray of int, shape (m,)
         For each tracked mode, the index of its candidate.
+
+    Notes
+    -----
+    The cost of pairing tracked mode ``i`` with candidate ``j`` is
+    ``(1 - MAC_ij) + |lambda_j - lambda_pred_i| / s_i``, with ``MAC`` the
+    normalised eigenvector correlation and ``s_i`` the distance from the
+    prediction to its second-nearest candidate. Vectors decide where modes are
+    well separated; where they are nearly degenerate (a crossing, whose
+    eigenvectors are arbitrary mixtures) or strongly non-normal (damped modes
+    past divergence) the extrapolated eigenvalue decides. The optimal
+    assignment is found by the Hungarian algorithm.
     """
-    a = previous / np.maximum(np.linalg.norm(previous, axis=0, keepdims=True), 1e-300)
-    b = candidates / np.maximum(np.linalg.norm(candidates, axis=0, keepdims=True), 1e-300)
-    correlation = np.abs(a.conj().T @ b)
-    rows, cols = scipy.optimize.linear_sum_assignment(-correlation)
+    correlation = np.abs(previous.conj().T @ candidates)
+    correlation /= np.maximum(np.linalg.norm(previous, axis=0), 1e-300)[:, None]
+    correlation /= np.maximum(np.linalg.norm(candidates, axis=0), 1e-300)[None, :]
+    cost = 1.0 - correlation
+    if predicted is not None and eigenvalues is not None and eigenvalues.size > 1:
+        distance = np.abs(np.asarray(eigenvalues)[None, :] - np.asarray(predicted)[:, None])
+        second = np.partition(distance, 1, axis=1)[:, 1]
+        cost = cost + distance / (second + 1e-12 * (np.abs(predicted) + 1.0))[:, None]
+    rows, cols = scipy.optimize.linear_sum_assignment(cost)
     out = np.empty(previous.shape[1], dtype=int)
     out[rows] = cols
     return out
@@ -69,8 +90,9 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None):
     Parameters
     ----------
     solve : callable
-        ``solve(value, candidates)`` returns ``(eigenvalues, signatures)`` for
-        at least ``candidates`` modes, ascending in frequency.
+        ``solve(value)`` returns ``(eigenvalues, signatures)`` for at least
+        ``count`` modes (a few more let tracking pick up a mode crossing in
+        from above), ascending in frequency.
     values : array_like
         Parameter values.
     count : int
@@ -99,10 +121,18 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None):
         if previous is None:
             order = np.arange(count)
         else:
-            order = track(previous, signatures)
+            order = track(previous, signatures, _extrapolate(values, out, i), lam)
         out[i] = lam[order]
         previous = signatures[:, order]
     return out
+
+
+def _extrapolate(values, tracked, i):
+    """Linear prediction of the tracked eigenvalues at point ``i``."""
+    if i < 2 or values[i - 1] == values[i - 2]:
+        return tracked[i - 1]
+    ratio = (values[i] - values[i - 1]) / (values[i - 1] - values[i - 2])
+    return tracked[i - 1] + ratio * (tracked[i - 1] - tracked[i - 2])
 
 
 def sweep_model(model, parameter, values, count=None, progress=None):
@@ -135,6 +165,52 @@ def sweep_model(model, parameter, values, count=None, progress=None):
         p[key] = float(value)
         modes = eigenmodes(model._at(p), count=candidates)
         return modes.eigenvalues, modes.vectors
+
+    # A speed sweep of a gyroscopic conservative model: M, D, K_a, K_b, G_1
+    # are fixed (K = K_a + c^2 K_b, G = c G_1). With K_a positive definite,
+    # Phi^T K_a Phi = I and Phi^T K_b Phi = diag(beta) once for the sweep
+    # give the factor K = F F^T, F = Phi^-T diag(1 + c^2 beta)^(1/2), whose
+    # Hermitian matrix (see hermitian_matrix) needs no factorisation per point:
+    # Q = F^-1 L_M = diag(s) Phi^T L_M, F^-1 G F^-T = c diag(s) Phi^T G_1 Phi
+    # diag(s), s = (1 + c^2 beta)^(-1/2). It is unitarily similar to the
+    # Cholesky-based one, so eigenvalues and mode shapes are the same to
+    # rounding. Where K is not positive definite (some 1 + c^2 beta <= 0, at
+    # or past the critical speed) the point goes to the general solver, as in
+    # eigenmodes.
+    parts = model.speed_parts(**p) if key == "speed" else None
+    rest = model._at(p) if parts is not None else None
+    if rest is not None and not rest.damping.any() and all(np.array_equal(k, k.T) for k in parts[:2]):
+        k_a, k_b, g_1 = parts
+        try:
+            beta, phi = scipy.linalg.eigh(k_b, k_a, check_finite=False)
+        except np.linalg.LinAlgError:  # K_a not positive definite: point by point
+            beta = None
+    else:
+        beta = None
+    if beta is not None:
+        n = model.size
+        mass_factor = scipy.linalg.cholesky(rest.mass, lower=True, check_finite=False)
+        minus_p = np.asfortranarray(-(phi.T @ mass_factor))
+        gamma = phi.T @ g_1 @ phi
+        minus_gamma = np.asfortranarray(0.5 * (gamma.T - gamma))
+        matrix = np.zeros((2 * n, 2 * n), dtype=complex, order="F")
+        upper, lower, corner = matrix.imag[:n, n:], matrix.imag[n:, :n], matrix.imag[n:, n:]
+        d = np.empty(n)
+
+        def solve(value):
+            c = float(value)
+            np.multiply(beta, c * c, out=d)
+            np.add(d, 1.0, out=d)
+            if d.min() > 0.0:
+                s = 1.0 / np.sqrt(d)
+                np.multiply(minus_p, s[:, None], out=lower)
+                np.negative(lower.T, out=upper)
+                np.multiply(minus_gamma, np.multiply.outer(c * s, s), out=corner)
+                modes = _hermitian(rest, candidates, mass_factor=mass_factor, matrix=matrix)
+            else:
+                p[key] = c
+                modes = eigenmodes(model._at(p), count=candidates, method="general")
+            return modes.eigenvalues, modes.vectors
 
     eigenvalues = sweep_points(solve, values, count, key, progress)
     units, long_name = parameter_info(model, key)

@@ -1,0 +1,75 @@
+"""Sweeps: modes keep their columns through crossings; datasets carry units."""
+
+import math
+
+import numpy as np
+
+import sawblade as sb
+from sawblade.sweep import track
+
+BLADE = sb.Blade(model="string", span=0.8, width=0.03, thickness=0.9e-3)
+
+
+def test_track_follows_vectors_not_order():
+    a = np.eye(4)[:, :2]
+    b = np.eye(4)[:, [1, 0, 2, 3]] * np.array([1.0, -1j, 1.0, 1.0])
+    assert track(a, b).tolist() == [1, 0]
+
+
+def test_crossing_of_two_span_modes_keeps_columns():
+    """A very stiff spring at x_d splits the string into spans x_d and l - x_d
+    whose fundamentals pi a / x_d and pi a / (l - x_d) cross at mid-span as the
+    spring moves. Sorting by frequency would swap them at the crossing; tracking
+    keeps each on its own span."""
+    study = sb.parse_study({
+        "blade": {"model": "string", "span": 0.8, "width": 0.03, "thickness": 0.9e-3},
+        "operation": {"tension": 300.0, "speed": 0.0, "eta": 0.0},
+        "discretisation": {"terms": 30},
+        "load": [{"kind": "spring", "value": 1e9, "at": 0.3}],
+    })
+    from sawblade.studies import sweep_study
+
+    positions = np.linspace(0.3, 0.5, 21)
+    ds = sweep_study(study, "load.0.at", positions, count=2)
+    f = ds["frequency"].values
+    a = math.sqrt(300.0 / BLADE.mass_per_length)
+    right_span = math.pi * a / (0.8 - positions)   # the lowest mode at x_d = 0.3
+    left_span = math.pi * a / positions
+    assert np.allclose(f[:, 0], right_span, rtol=1e-4)
+    assert np.allclose(f[:, 1], left_span, rtol=1e-4)
+    assert f[0, 0] < f[0, 1] and f[-1, 0] > f[-1, 1]     # they did cross
+    assert ds["load.0.at"].attrs["units"] == "m"
+
+
+def test_flutter_coalescence_keeps_both_columns():
+    """Lateral follower on the stationary untensioned beam (thesis fig. 2.8):
+    modes 1 and 2 coalesce; after it one column grows and the other decays at
+    the same frequency."""
+    beam = sb.Blade(model="beam", span=0.8, width=0.03, thickness=0.9e-3)
+    loads = (sb.Load("follower", 0.0, components="lateral"),)
+    model = sb.build_model(beam, sb.Operation(tension=0.0), loads, discretisation=sb.Discretisation(terms=24))
+    ds = model.sweep("load.0.value", np.linspace(0.0, 4000.0, 201), count=3)
+    lam = ds["growth_rate"].values + 1j * ds["frequency"].values
+    flutter = ds["instability"].values[:, :2] == 2
+    assert flutter.any() and not flutter[0].any()
+    after = np.flatnonzero(flutter.any(axis=1))
+    pair = lam[after][:, :2]
+    assert np.allclose(pair[:, 0].imag, pair[:, 1].imag, rtol=1e-8)
+    assert np.allclose(pair[:, 0].real, -pair[:, 1].real, atol=1e-6 * np.abs(pair).max())
+    # before coalescing the two columns stay ordered and continuous
+    before = lam[: after[0], :2].imag
+    assert np.all(before[:, 0] < before[:, 1])
+    assert np.all(np.diff(before[:, 0]) > 0) and np.all(np.diff(before[:, 1]) < 0)  # they approach
+
+
+def test_sweep_equals_pointwise_and_flags_instability():
+    beam = sb.Blade(model="beam", span=0.8, width=0.03, thickness=0.9e-3)
+    model = sb.build_model(beam, sb.Operation(tension=300.0, eta=0.0), discretisation=sb.Discretisation(terms=24))
+    speeds = np.linspace(0.0, 45.0, 46)
+    ds = model.sweep("speed", speeds, count=3)
+    c_cr = model.critical_speed()
+    below = speeds < c_cr
+    for c, row in zip(speeds[below][::9], ds["frequency"].values[below][::9]):
+        assert np.allclose(row, model.modes(3, speed=c).frequencies_rad_s, rtol=1e-12)
+    unstable = ds["instability"].values.any(axis=1)
+    assert not unstable[below].any() and unstable[~below][0]

@@ -1,0 +1,107 @@
+"""The speed-sweep fast path: same numbers as point-by-point solves, modes tracked."""
+
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.sweep import eigenvalues_of
+
+BEAM = sb.Blade(span=0.8, width=0.03, thickness=0.9e-3)
+STRING = sb.Blade(model="string", span=0.8, width=0.03, thickness=0.9e-3)
+
+
+def beam(eta=0.0, terms=40, loads=()):
+    return sb.build_model(BEAM, sb.Operation(tension=300.0, eta=eta), loads,
+                          discretisation=sb.Discretisation("polynomial", terms))
+
+
+def count_at(model, monkeypatch):
+    """Count the model's point-by-point recombinations."""
+    calls = []
+    original = model._at
+
+    def spy(p):
+        calls.append(p["speed"])
+        return original(p)
+
+    monkeypatch.setattr(model, "_at", spy)
+    return calls
+
+
+@pytest.mark.parametrize("eta, top", [(0.0, None), (1.0, 60.0)])
+def test_fast_sweep_equals_pointwise_modes(eta, top, monkeypatch):
+    model = beam(eta)
+    c_cr = model.critical_speed()
+    speeds = np.linspace(0.0, 0.99 * c_cr if top is None else top, 61)
+    calls = count_at(model, monkeypatch)
+    ds = model.sweep("speed", speeds, count=6, progress=False)
+    assert len(calls) <= 1                    # no per-point rebuild: the fast path ran
+    monkeypatch.undo()
+    f = ds["frequency"].values
+    assert np.all(ds["growth_rate"].values == 0.0)   # Hermitian form: exactly real frequencies
+    for c, row in zip(speeds, f):
+        ref = model.modes(6, speed=c).frequencies_rad_s
+        assert np.allclose(row, ref, rtol=1e-12, atol=0.0), c
+
+
+def test_fast_sweep_equals_generic_sweep_past_critical(monkeypatch):
+    """Through and past the critical speed (general solver there), the fast path
+    gives the sweep of the point-by-point route, tracking included."""
+    model = beam(0.0, terms=24)
+    speeds = np.linspace(0.0, 50.0, 101)
+    fast = eigenvalues_of(model.sweep("speed", speeds, count=6, progress=False))
+    monkeypatch.setattr(model, "speed_parts", lambda **p: None)
+    slow = eigenvalues_of(model.sweep("speed", speeds, count=6, progress=False))
+    scale = np.abs(slow).max()
+    assert np.allclose(fast, slow, rtol=1e-12, atol=1e-12 * scale)
+    assert (fast.real > 1e-9 * scale).any()       # it did diverge past critical
+
+
+def test_speed_parts_recombine_the_terms():
+    model = beam(0.3, terms=12, loads=(sb.Load("spring", 2e3, at=0.3), sb.Load("mass", 0.05, at=0.5)))
+    k_a, k_b, g_1 = model.speed_parts()
+    for c in (0.0, 7.0, 21.0):
+        system = model.at(speed=c)
+        scale = np.abs(system.stiffness).max()
+        assert np.allclose(k_a + c**2 * k_b, system.stiffness, rtol=0.0, atol=1e-14 * scale)
+        assert np.array_equal(c * g_1, system.gyroscopic)
+
+
+def test_damped_speed_sweep_takes_the_general_route(monkeypatch):
+    model = beam(0.0, terms=16, loads=(sb.Load("damper", 5.0, at=0.3),))
+    speeds = np.linspace(0.0, 30.0, 7)
+    calls = count_at(model, monkeypatch)
+    ds = model.sweep("speed", speeds, count=3, progress=False)
+    assert len(calls) >= speeds.size
+    monkeypatch.undo()
+    for c, row in zip(speeds, eigenvalues_of(ds)):
+        assert np.allclose(row, model.modes(3, speed=c).eigenvalues, rtol=1e-12)
+
+
+def test_fast_sweep_tracks_modes_through_a_crossing():
+    """A very stiff spring splits a string into a left span (0.35 m, with an
+    added stationary mass) and a right span (0.45 m). The left fundamental is
+    the lower at rest, the higher near the critical speed: the two curves
+    cross, and each tracked column must stay on its own span."""
+    rho_a = STRING.mass_per_length
+    split = 0.35
+    loads = (sb.Load("spring", 1e9, at=split), sb.Load("mass", rho_a, region=(0.0, split)))
+    model = sb.build_model(STRING, sb.Operation(tension=300.0, eta=0.0), loads, discretisation=sb.Discretisation(terms=30))
+    speeds = np.linspace(0.0, 0.95 * model.critical_speed(), 96)
+    f = model.sweep("speed", speeds, count=2, progress=False)["frequency"].values
+
+    def span(blade, loads):
+        return sb.build_model(blade, sb.Operation(tension=300.0, eta=0.0), loads,
+                              discretisation=sb.Discretisation(terms=20))
+
+    left = span(sb.Blade(model="string", span=split, width=0.03, thickness=0.9e-3),
+                (sb.Load("mass", rho_a, region=(0.0, split)),))
+    right = span(sb.Blade(model="string", span=0.8 - split, width=0.03, thickness=0.9e-3), ())
+    f_left = np.array([left.modes(1, speed=c).frequencies_rad_s[0] for c in speeds])
+    f_right = np.array([right.modes(1, speed=c).frequencies_rad_s[0] for c in speeds])
+    assert f_left[0] < f_right[0] and f_left[-1] > f_right[-1]        # they cross
+    assert np.allclose(f[:, 0], f_left, rtol=1e-4)
+    assert np.allclose(f[:, 1], f_right, rtol=1e-4)
+    # and each column is continuous: steps small against the gap at the ends
+    gap = min(abs(f[0, 1] - f[0, 0]), abs(f[-1, 1] - f[-1, 0]))
+    assert np.abs(np.diff(np.diff(f, axis=0), axis=0)).max() < 0.05 * gap

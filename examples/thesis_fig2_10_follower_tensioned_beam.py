@@ -37,7 +37,6 @@ from pathlib import Path
 import numpy as np
 
 import sawblade as sb
-from sawblade.modes import FLUTTER, STABLE
 
 BLADE = sb.Blade(model="beam", span=0.8, width=0.03, thickness=0.9e-3)
 OPERATION = sb.Operation(tension=150.0, speed=0.0, xi=1.0)
@@ -52,23 +51,9 @@ def model(components, basis="polynomial", terms=20):
     return sb.build_model(BLADE, OPERATION, loads=[load], discretisation=sb.Discretisation(basis, terms))
 
 
-def _stability(m, kf):
-    return m.modes(6, **{KEY: kf}).stability
-
-
 def first_instability(m, high, points=41, rtol=1e-10):
     """The lowest k_f [N/m] at which a mode grows, and whether it flutters or diverges."""
-    grid = np.linspace(0.0, high, points)
-    first = next(i for i, kf in enumerate(grid) if np.any(_stability(m, kf) != STABLE))
-    lo, hi = grid[first - 1], grid[first]
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if np.any(_stability(m, mid) != STABLE):
-            hi = mid
-        else:
-            lo = mid
-    kind = "flutter" if np.any(_stability(m, hi) == FLUTTER) else "divergence"
-    return float(hi), kind
+    return sb.instability_onset(m, KEY, 0.0, high, points, count=6, rtol=rtol)
 
 
 def main(out_dir=None, points=41):

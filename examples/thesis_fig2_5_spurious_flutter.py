@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 import sawblade as sb
-from sawblade.modes import FLUTTER, STABLE
+from sawblade.modes import STABLE
 
 BLADE = sb.Blade(model="string", span=0.8, width=0.03, thickness=0.9e-3)
 OPERATION = sb.Operation(tension=300.0, eta=0.0)
@@ -47,30 +47,9 @@ def wave_speed():
     return math.sqrt(OPERATION.tension / BLADE.mass_per_length)
 
 
-def _flutters(model, speed):
-    return bool(np.any(model.modes(speed=speed).stability == FLUTTER))
-
-
 def flutter_onset(model, low, high, points=60, rtol=1e-9):
-    """Lowest speed in ``[low, high]`` at which a mode of ``model`` flutters [m/s], or None.
-
-    A grid of ``points`` speeds brackets the first flutter, bisection refines it.
-    """
-    grid = np.linspace(low, high, points)
-    hits = [i for i, c in enumerate(grid) if _flutters(model, c)]
-    if not hits:
-        return None
-    first = hits[0]
-    if first == 0:
-        return float(grid[0])
-    lo, hi = grid[first - 1], grid[first]
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if _flutters(model, mid):
-            hi = mid
-        else:
-            lo = mid
-    return float(hi)
+    """Lowest speed in ``[low, high]`` at which a mode of ``model`` flutters [m/s], or None."""
+    return sb.instability_onset(model, "speed", low, high, points, kind="flutter", rtol=rtol)[0]
 
 
 def main(out_dir=None, points=61):

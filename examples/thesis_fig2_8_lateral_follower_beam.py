@@ -50,23 +50,9 @@ def model(basis="polynomial", terms=20):
     return sb.build_model(BLADE, OPERATION, loads=[LOAD], discretisation=sb.Discretisation(basis, terms))
 
 
-def _growing(m, kf, tol=1e-8):
-    modes = m.modes(4, **{KEY: kf})
-    return modes.growth_rates.max() > tol * abs(modes.eigenvalues[0])
-
-
 def flutter_onset(m, high=2000.0, points=41, rtol=1e-12):
     """The lowest k_f [N/m] at which a mode of ``m`` grows, by bracketing then bisection."""
-    grid = np.linspace(0.0, high, points)
-    first = next(i for i, kf in enumerate(grid) if _growing(m, kf))
-    lo, hi = grid[first - 1], grid[first]
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if _growing(m, mid):
-            hi = mid
-        else:
-            lo = mid
-    return float(hi)
+    return sb.instability_onset(m, KEY, 0.0, high, points, count=4, rtol=rtol)[0]
 
 
 def mac(a, b):

@@ -3,7 +3,7 @@
 from .blade import Actuator, Blade, Discretisation, Disturbance, Load, Material, Operation, Sensor
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .model import ParametricSystem, SecondOrderSystem, build_model
-from .modes import Modes, critical_speed, eigenmodes
+from .modes import Modes, critical_speed, eigenmodes, instability_onset
 from .study import Study, load_study, parse_study
 
 __version__ = "0.1.0"
@@ -12,6 +12,6 @@ __all__ = [
     "Actuator", "Blade", "Discretisation", "Disturbance", "Load", "Material", "Operation", "Sensor",
     "NumericalError", "SawbladeWarning", "StudyError",
     "ParametricSystem", "SecondOrderSystem", "build_model",
-    "Modes", "critical_speed", "eigenmodes",
+    "Modes", "critical_speed", "eigenmodes", "instability_onset",
     "Study", "load_study", "parse_study",
 ]

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,7 +31,7 @@ import scipy.linalg
 from . import operators
 from .basis import make_basis
 from .blade import Blade, Discretisation, Operation
-from .errors import NumericalError, SawbladeWarning, StudyError
+from .errors import StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model"]
 

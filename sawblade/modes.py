@@ -28,7 +28,7 @@ import scipy.linalg
 
 from .errors import NumericalError
 
-__all__ = ["Modes", "eigenmodes", "critical_speed", "STABLE", "DIVERGENCE", "FLUTTER"]
+__all__ = ["Modes", "eigenmodes", "critical_speed", "instability_onset", "STABLE", "DIVERGENCE", "FLUTTER"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
 STABILITY_NAMES = {STABLE: "stable", DIVERGENCE: "divergence", FLUTTER: "flutter"}
@@ -330,3 +330,55 @@ def critical_speed(model, **overrides):
     if not positive.size:
         return math.inf
     return float(1.0 / math.sqrt(np.max(positive)))
+
+
+def instability_onset(model, parameter, low, high, samples=41, kind="any", count=None, rtol=1e-10):
+    """The lowest value of a parameter at which the model turns unstable.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The model; other parameters stay at their values.
+    parameter : str
+        An affine parameter (``speed``, ``tension``, ``load.K.value``...).
+    low, high : float
+        The interval searched [SI units of the parameter].
+    samples : int
+        Points of the grid that brackets the first instability (so that a
+        stable window between two unstable ranges is not jumped over).
+    kind : {"any", "flutter", "divergence"}
+        Which instability counts.
+    count : int, optional
+        Modes examined (all by default).
+    rtol : float
+        Relative width of the final bisection bracket.
+
+    Returns
+    -------
+    onset : float or None
+        The first unstable value (the upper end of the final bracket), ``low``
+        if already unstable there, None if stable over the whole interval.
+    found : str or None
+        ``"flutter"`` or ``"divergence"``: what happens at the onset.
+    """
+    wanted = {"any": (DIVERGENCE, FLUTTER), "flutter": (FLUTTER,), "divergence": (DIVERGENCE,)}
+    if kind not in wanted:
+        raise ValueError(f"kind = {kind!r}: use 'any', 'flutter' or 'divergence'")
+
+    def unstable(value):
+        return np.isin(model.modes(count, **{parameter: value}).stability, wanted[kind]).any()
+
+    grid = np.linspace(low, high, samples)
+    hits = [i for i, value in enumerate(grid) if unstable(value)]
+    if not hits:
+        return None, None
+    first = hits[0]
+    if first == 0:
+        lo = hi = float(grid[0])
+    else:
+        lo, hi = float(grid[first - 1]), float(grid[first])
+    while hi - lo > rtol * max(abs(hi), abs(lo), 1e-300):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
+    codes = model.modes(count, **{parameter: hi}).stability
+    return hi, STABILITY_NAMES[FLUTTER if np.any(codes == FLUTTER) else DIVERGENCE]

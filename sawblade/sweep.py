@@ -161,23 +161,35 @@ def sweep_model(model, parameter, values, count=None, progress=None):
     key = model.parameter_key(parameter)
     candidates = _candidates(count, model.size)
 
-    def solve(value):
+    def solve_each(value):
         p[key] = float(value)
         modes = eigenmodes(model._at(p), count=candidates)
         return modes.eigenvalues, modes.vectors
 
-    # A speed sweep of a gyroscopic conservative model: M, D, K_a, K_b, G_1
-    # are fixed (K = K_a + c^2 K_b, G = c G_1). With K_a positive definite,
-    # Phi^T K_a Phi = I and Phi^T K_b Phi = diag(beta) once for the sweep
-    # give the factor K = F F^T, F = Phi^-T diag(1 + c^2 beta)^(1/2), whose
-    # Hermitian matrix (see hermitian_matrix) needs no factorisation per point:
-    # Q = F^-1 L_M = diag(s) Phi^T L_M, F^-1 G F^-T = c diag(s) Phi^T G_1 Phi
-    # diag(s), s = (1 + c^2 beta)^(-1/2). It is unitarily similar to the
-    # Cholesky-based one, so eigenvalues and mode shapes are the same to
-    # rounding. Where K is not positive definite (some 1 + c^2 beta <= 0, at
-    # or past the critical speed) the point goes to the general solver, as in
-    # eigenmodes.
-    parts = model.speed_parts(**p) if key == "speed" else None
+    solve = (_speed_solver(model, p, candidates) if key == "speed" else None) or solve_each
+    eigenvalues = sweep_points(solve, values, count, key, progress)
+    units, long_name = parameter_info(model, key)
+    return modes_dataset(key, values, eigenvalues, units, long_name)
+
+
+def _speed_solver(model, p, candidates):
+    """A fast ``solve(speed)`` for speed sweeps of gyroscopic conservative models, or None.
+
+    Notes
+    -----
+    A speed sweep of a gyroscopic conservative model: M, D, K_a, K_b, G_1
+    are fixed (K = K_a + c^2 K_b, G = c G_1). With K_a positive definite,
+    Phi^T K_a Phi = I and Phi^T K_b Phi = diag(beta) once for the sweep
+    give the factor K = F F^T, F = Phi^-T diag(1 + c^2 beta)^(1/2), whose
+    Hermitian matrix (see hermitian_matrix) needs no factorisation per point:
+    Q = F^-1 L_M = diag(s) Phi^T L_M, F^-1 G F^-T = c diag(s) Phi^T G_1 Phi
+    diag(s), s = (1 + c^2 beta)^(-1/2). It is unitarily similar to the
+    Cholesky-based one, so eigenvalues and mode shapes are the same to
+    rounding. Where K is not positive definite (some 1 + c^2 beta <= 0, at
+    or past the critical speed) the point goes to the general solver, as in
+    eigenmodes.
+    """
+    parts = model.speed_parts(**p)
     rest = model._at(p) if parts is not None else None
     if rest is not None and not rest.damping.any() and all(np.array_equal(k, k.T) for k in parts[:2]):
         k_a, k_b, g_1 = parts
@@ -208,13 +220,12 @@ def sweep_model(model, parameter, values, count=None, progress=None):
                 np.multiply(minus_gamma, np.multiply.outer(c * s, s), out=corner)
                 modes = _hermitian(rest, candidates, mass_factor=mass_factor, matrix=matrix)
             else:
-                p[key] = c
+                p["speed"] = c
                 modes = eigenmodes(model._at(p), count=candidates, method="general")
             return modes.eigenvalues, modes.vectors
 
-    eigenvalues = sweep_points(solve, values, count, key, progress)
-    units, long_name = parameter_info(model, key)
-    return modes_dataset(key, values, eigenvalues, units, long_name)
+        return solve
+    return None
 
 
 def parameter_info(model, key):

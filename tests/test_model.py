@@ -189,3 +189,19 @@ def test_lateral_follower_on_untensioned_stationary_beam_flutters():
 def test_positions_outside_the_span_are_rejected():
     with pytest.raises(sb.StudyError, match=r"load.at = 0.9"):
         model(BEAM, loads=(sb.Load("spring", 1.0, at=0.9),))
+
+
+def test_beam_sines_converge_like_inverse_fifth_power_when_moving():
+    """Sines are exact for the stationary pinned beam but only algebraic once it
+    moves (about 5e-6 at 40 terms at 30 m/s on a 0.8 m blade); the default
+    polynomial basis is at rounding there."""
+    reference = model(BEAM, speed=30.0, terms=40).modes(6).eigenvalues
+    errors = []
+    for n in (20, 40, 80):
+        lam = model(BEAM, speed=30.0, basis="sine", terms=n).modes(6).eigenvalues
+        errors.append(np.abs(lam / reference - 1).max())
+    assert 1e-6 < errors[1] < 1e-5
+    rate = np.log2(errors[1] / errors[2])
+    assert 4.5 < rate < 5.5, rate
+    stationary = model(BEAM, basis="sine", terms=6).modes(6).eigenvalues
+    assert np.allclose(stationary, model(BEAM, terms=40).modes(6).eigenvalues, rtol=1e-13)

@@ -22,11 +22,16 @@ __all__ = [
     "Actuator",
     "Sensor",
     "Disturbance",
+    "Guide",
+    "Stress",
     "check_range",
+    "check_position",
 ]
 
 BLADE_MODELS = ("string", "beam", "plate")
-LOAD_KINDS = ("spring", "damper", "follower", "mass")
+LOAD_KINDS = ("spring", "damper", "follower", "mass", "feed")
+EDGES = ("cutting", "back")
+GUIDE_MODELS = ("constraint", "springs")
 FOLLOWER_COMPONENTS = ("both", "lateral", "inline")
 BASES = ("polynomial", "sine")
 
@@ -62,6 +67,20 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
         right = ")" if high_open else "]"
         raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}")
     return value
+
+
+def check_position(key, value):
+    """A position: a number x [m], or a pair (x, y) [m] on a plate."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise StudyError(f"{key} = {value!r}: expected x or [x, y]")
+        return (check_range(f"{key}[0]", value[0]), check_range(f"{key}[1]", value[1]))
+    return check_range(key, value)
+
+
+def position_x(at):
+    """The x coordinate of a position [m]."""
+    return at[0] if isinstance(at, tuple) else at
 
 
 def _check_choice(key, value, choices):
@@ -201,12 +220,15 @@ class Discretisation:
     """
 
     basis: str = "polynomial"
-    terms: int = 12
+    terms: int | tuple[int, int] = 12
 
     def __post_init__(self):
         _check_choice("discretisation.basis", self.basis, BASES)
-        if isinstance(self.terms, bool) or not isinstance(self.terms, int) or self.terms < 1:
-            raise StudyError(f"discretisation.terms = {self.terms!r}: must be an integer >= 1")
+        terms = tuple(self.terms) if isinstance(self.terms, (list, tuple)) else (self.terms,)
+        if len(terms) not in (1, 2) or any(isinstance(t, bool) or not isinstance(t, int) or t < 1 for t in terms):
+            raise StudyError(f"discretisation.terms = {self.terms!r}: must be an integer >= 1 "
+                             "(plates: [terms_x, terms_y])")
+        _set(self, "terms", terms[0] if len(terms) == 1 else terms)
 
 
 @dataclass(frozen=True)
@@ -229,14 +251,20 @@ class Load:
         Extent ``(x1, x2)`` of a distributed load [m].
     components : {"both", "lateral", "inline"}
         Which parts of a follower force act.
+    edge : {"cutting", "back"}, optional
+        Plates: the load acts along the edge ``y = 0`` (cutting) or ``y = b``
+        over ``region`` (per metre) instead of over an area (per m^2).
+        ``kind = "feed"`` (an in-plane normal traction on the cutting edge,
+        N/m) exists only on the cutting edge.
     """
 
     kind: str
     value: float
-    at: float | None = None
+    at: float | tuple[float, float] | None = None
     region: tuple[float, float] | None = None
     components: str = "both"
     name: str = "load"
+    edge: str | None = None
 
     def __post_init__(self):
         _check_choice(f"{self.name}.kind", self.kind, LOAD_KINDS)
@@ -258,7 +286,13 @@ class Load:
                 raise StudyError(f"{self.name}.region = [{x1:g}, {x2:g}]: x1 must be less than x2")
             _set(self, "region", (x1, x2))
         if self.at is not None:
-            _set(self, "at", check_range(f"{self.name}.at", self.at))
+            _set(self, "at", check_position(f"{self.name}.at", self.at))
+        if self.edge is not None:
+            _check_choice(f"{self.name}.edge", self.edge, EDGES)
+            if self.at is not None:
+                raise StudyError(f"{self.name}: give either 'at' (a point load) or 'edge', not both")
+        if self.kind == "feed" and self.edge != "cutting":
+            raise StudyError(f"{self.name}.kind = 'feed': a feed traction acts on edge = 'cutting' only")
 
     @property
     def is_point(self):
@@ -268,17 +302,29 @@ class Load:
     def extent(self, span):
         """The interval ``(x1, x2)`` the load covers [m]; a point load gives ``(x_d, x_d)``."""
         if self.at is not None:
-            return (self.at, self.at)
+            x = position_x(self.at)
+            return (x, x)
         if self.region is not None:
             return self.region
         return (0.0, span)
 
-    def validate_on(self, span):
-        """Raise :class:`StudyError` if the load lies outside ``[0, span]``."""
+    def validate_on(self, span, width=None):
+        """Raise :class:`StudyError` if the load lies outside the blade.
+
+        ``width`` [m] is given for plates, whose point loads need ``[x, y]``.
+        """
         x1, x2 = self.extent(span)
         key = f"{self.name}.at" if self.is_point else f"{self.name}.region"
+        if width is None and (isinstance(self.at, tuple) or self.edge is not None or self.kind == "feed"):
+            raise StudyError(f"{self.name}: [x, y] positions, edges and feed loads need blade.model = 'plate'")
         if self.is_point:
-            check_range(key, x1, 0.0, span, low_open=True, high_open=True)
+            if width is not None:
+                if not isinstance(self.at, tuple):
+                    raise StudyError(f"{key} = {self.at!r}: a point on a plate needs [x, y]")
+                check_range(f"{key}[0]", x1, 0.0, span, low_open=True, high_open=True)
+                check_range(f"{key}[1]", self.at[1], 0.0, width)
+            else:
+                check_range(key, x1, 0.0, span, low_open=True, high_open=True)
         else:
             check_range(f"{key}[0]", x1, 0.0, span)
             check_range(f"{key}[1]", x2, 0.0, span)
@@ -306,12 +352,12 @@ class Actuator:
         ``"force"``: an ideal force. Dynamic models are added by the control layer.
     """
 
-    at: float
+    at: float | tuple[float, float]
     model: str = "force"
     name: str = "actuator"
 
     def __post_init__(self):
-        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _set(self, "at", check_position(f"{self.name}.at", self.at))
         _check_choice(f"{self.name}.model", self.model, ("force",))
 
 
@@ -319,12 +365,12 @@ class Actuator:
 class Sensor:
     """A point sensor of lateral position [m] or velocity [m/s] at ``at`` [m]."""
 
-    at: float
+    at: float | tuple[float, float]
     measures: str = "position"
     name: str = "sensor"
 
     def __post_init__(self):
-        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _set(self, "at", check_position(f"{self.name}.at", self.at))
         _check_choice(f"{self.name}.measures", self.measures, ("position", "velocity"))
 
 
@@ -332,13 +378,92 @@ class Sensor:
 class Disturbance:
     """A lateral disturbance force [N] at ``at`` [m]."""
 
-    at: float
+    at: float | tuple[float, float]
     kind: str = "impulse"
     name: str = "disturbance"
 
     def __post_init__(self):
-        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _set(self, "at", check_position(f"{self.name}.at", self.at))
         _check_choice(f"{self.name}.kind", self.kind, ("impulse", "sinusoid", "random"))
+
+
+@dataclass(frozen=True)
+class Guide:
+    """A guide holding a plate laterally across (part of) its width at ``at``.
+
+    Parameters
+    ----------
+    at : float
+        Position along the band x_g [m].
+    model : {"constraint", "springs"}
+        ``"constraint"``: ``w = 0`` at points across the pad (exact, removes
+        degrees of freedom by an SVD null space); ``"springs"``: a restoring
+        pressure ``stiffness * w`` over the pad area.
+    pad : tuple of float, optional
+        Extent ``(y1, y2)`` across the width [m]; the whole width if omitted.
+    stiffness : float
+        Pad pressure per deflection for ``"springs"`` [N/m^3].
+    length : float
+        Pad length along the band for ``"springs"`` [m].
+    """
+
+    at: float
+    model: str = "constraint"
+    pad: tuple[float, float] | None = None
+    stiffness: float = 1e9
+    length: float = 0.02
+    name: str = "guide"
+
+    def __post_init__(self):
+        _set(self, "at", check_range(f"{self.name}.at", self.at))
+        _check_choice(f"{self.name}.model", self.model, GUIDE_MODELS)
+        _set(self, "stiffness", check_range(f"{self.name}.stiffness", self.stiffness, 0.0, low_open=True))
+        _set(self, "length", check_range(f"{self.name}.length", self.length, 0.0, low_open=True))
+        if self.pad is not None:
+            pad = tuple(self.pad)
+            if len(pad) != 2:
+                raise StudyError(f"{self.name}.pad = {self.pad!r}: expected [y1, y2]")
+            y1 = check_range(f"{self.name}.pad[0]", pad[0])
+            y2 = check_range(f"{self.name}.pad[1]", pad[1])
+            if not y1 < y2:
+                raise StudyError(f"{self.name}.pad = [{y1:g}, {y2:g}]: y1 must be less than y2")
+            _set(self, "pad", (y1, y2))
+
+    def validate_on(self, span, width):
+        """Raise :class:`StudyError` if the guide lies outside the blade."""
+        check_range(f"{self.name}.at", self.at, 0.0, span, low_open=True, high_open=True)
+        if self.pad is not None:
+            check_range(f"{self.name}.pad[0]", self.pad[0], 0.0, width)
+            check_range(f"{self.name}.pad[1]", self.pad[1], 0.0, width)
+        if self.model == "springs":
+            check_range(f"{self.name}.length", self.length, 0.0, 2 * min(self.at, span - self.at), low_open=True)
+
+
+@dataclass(frozen=True)
+class Stress:
+    """Plates: in-plane stress beyond the uniform strain, each part linear in its magnitude.
+
+    Parameters
+    ----------
+    tilt : float
+        Wheel tilt: linear ``N_x`` across the width with zero net force,
+        ``+tilt`` at the cutting edge and ``-tilt`` at the back [N/m].
+    crown : float
+        Wheel crown: parabolic ``N_x`` across the width with zero net force,
+        ``+crown`` at the middle [N/m].
+    tensioning : float
+        Roll tensioning: the self-equilibrated parabola (zero net force and
+        moment) with ``+tensioning`` at both edges and ``-tensioning/2`` in the
+        middle [N/m].
+    """
+
+    tilt: float = 0.0
+    crown: float = 0.0
+    tensioning: float = 0.0
+
+    def __post_init__(self):
+        for name in ("tilt", "crown", "tensioning"):
+            _set(self, name, check_range(f"stress.{name}", getattr(self, name)))
 
 
 def _set(obj, name, value):

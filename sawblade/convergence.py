@@ -16,7 +16,13 @@ __all__ = ["convergence", "error_estimate", "match_eigenvalues", "refined_terms"
 
 
 def refined_terms(terms):
-    """Terms of the richer model used for error estimates: ``max(terms + 8, 1.5 terms)``."""
+    """Terms of the richer model used for error estimates: ``max(terms + 8, 1.5 terms)``.
+
+    A plate's ``(nx, ny)`` refines both: ``(max(nx + 8, 1.5 nx), max(ny + 4, 1.5 ny))``.
+    """
+    if isinstance(terms, (tuple, list)):
+        nx, ny = terms
+        return (int(max(nx + 8, round(1.5 * nx))), int(max(ny + 4, round(1.5 * ny))))
     return int(max(terms + 8, round(1.5 * terms)))
 
 

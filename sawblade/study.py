@@ -23,8 +23,10 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Load, Material,
-                    Operation, Sensor, check_range)
+from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Guide, Load,
+                    Material, Operation, Sensor, Stress, check_range)
+
+
 from .errors import StudyError
 from .units import to_si
 
@@ -39,7 +41,7 @@ __all__ = [
     "load_unit",
 ]
 
-SECTIONS = ("blade", "material", "operation", "discretisation", "load", "guide", "actuator", "sensor",
+SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "load", "guide", "actuator", "sensor",
             "disturbance", "controller", "analysis")
 ARRAY_SECTIONS = ("load", "guide", "actuator", "sensor", "disturbance")
 
@@ -54,7 +56,8 @@ KEYS = {
     "operation": tuple(OPERATION_UNITS),
     "discretisation": ("basis", "terms"),
     "load": ("kind", "value", "at", "region", "components", "edge"),
-    "guide": ("at", "model", "pad", "stiffness"),
+    "stress": ("tilt", "crown", "tensioning"),
+    "guide": ("at", "model", "pad", "stiffness", "length"),
     "actuator": ("at", "model"),
     "sensor": ("at", "measures"),
     "disturbance": ("at", "kind"),
@@ -67,11 +70,12 @@ KEYS = {
 # Load magnitudes: at a point, per length (beam regions, plate edges), per area (plate regions).
 _LOAD_UNITS = {
     "point": {"spring": "N/m", "damper": "N*s/m", "follower": "N", "mass": "kg"},
-    "length": {"spring": "N/m**2", "damper": "N*s/m**2", "follower": "N/m", "mass": "kg/m"},
+    "length": {"spring": "N/m**2", "damper": "N*s/m**2", "follower": "N/m", "mass": "kg/m", "feed": "N/m"},
     "area": {"spring": "N/m**3", "damper": "N*s/m**3", "follower": "N/m**2", "mass": "kg/m**2"},
 }
 PLATE_EDGES = ("cutting", "back")
 GUIDE_MODELS = ("constraint", "springs")
+STRESS_KEYS = ("tilt", "crown", "tensioning")
 
 _REQUIRED = object()
 
@@ -303,6 +307,7 @@ class Study:
     sensors: tuple = ()
     disturbances: tuple = ()
     guides: tuple = ()
+    stress: Stress = field(default_factory=Stress)
     controller: dict | None = None
     analysis: Analysis = field(default_factory=Analysis)
     data: dict = field(default_factory=dict, repr=False)
@@ -338,6 +343,12 @@ class Study:
         if terms is not None or basis is not None:
             disc = Discretisation(basis=disc.basis if basis is None else basis,
                                   terms=disc.terms if terms is None else terms)
+        if self.is_plate:
+            from .plate import PlateSystem
+
+            guides = tuple(Guide(name=f"guide[{k}]", **g) for k, g in enumerate(self.guides))
+            return PlateSystem(self.blade, self.operation, self.loads, self.actuators, self.sensors, disc,
+                               breakpoints, guides, self.stress)
         return build_model(self.blade, self.operation, self.loads, self.actuators, self.sensors, disc,
                            breakpoints=breakpoints)
 
@@ -371,8 +382,12 @@ class Study:
                              ("disturbance", self.disturbances)):
             for k, item in enumerate(items):
                 names += _position_paths(f"{group}.{k}.at", item.at)
+        if self.is_plate:
+            names += [f"stress.{k}" for k in STRESS_KEYS]
         for k, guide in enumerate(self.guides):
             names.append(f"guide.{k}.at")
+            if "length" in guide:
+                names.append(f"guide.{k}.length")
             if "pad" in guide:
                 names += [f"guide.{k}.pad.0", f"guide.{k}.pad.1"]
             if "stiffness" in guide:
@@ -408,6 +423,8 @@ class Study:
             return load_unit(load.kind, _load_geometry(load, self.is_plate))
         if section == "guide" and parts[2] == "stiffness":
             return "N/m**3"
+        if section == "stress":
+            return "N/m"
         return "m"
 
     def value(self, path):
@@ -422,6 +439,8 @@ class Study:
             return getattr(self.material, parts[1])
         if section == "discretisation":
             return self.discretisation.terms
+        if section == "stress":
+            return getattr(self.stress, parts[1])
         if section == "guide":
             item = self.guides[int(parts[1])][parts[2]]
         else:
@@ -661,26 +680,8 @@ def _check_point(name, at, blade):
 
 
 def _construct(cls, **kwargs):
-    """``cls(**kwargs)``, tolerating plate extras the class does not take yet.
-
-    Keys that are not fields of ``cls`` (a load's ``edge``), and a position
-    pair ``at = (x, y)`` that the class rejects, are set on the made object, so
-    plate studies keep them until the plate model's classes take them.
-    """
-    names = {f.name for f in dataclasses.fields(cls)}
-    extras = {k: kwargs.pop(k) for k in list(kwargs) if k not in names}
-    at = kwargs.get("at")
-    if isinstance(at, tuple):
-        try:
-            obj = cls(**kwargs)
-        except (StudyError, TypeError):
-            obj = cls(**{**kwargs, "at": at[0]})
-            extras["at"] = at
-    else:
-        obj = cls(**kwargs)
-    for key, value in extras.items():
-        object.__setattr__(obj, key, value)
-    return obj
+    """``cls(**kwargs)``: the dataclasses check their own ranges."""
+    return cls(**kwargs)
 
 
 def _parse_core(data, source):
@@ -721,6 +722,13 @@ def _parse_core(data, source):
 
     guides = tuple(_parse_guide(label, table, blade) for label, table in _items(data, "guide"))
 
+    stress = Stress()
+    if "stress" in data:
+        if not plate:
+            raise StudyError(f"[stress]: in-plane stress fields need blade.model = 'plate' (this is {model!r})")
+        table = _table(data["stress"], "stress", KEYS["stress"])
+        stress = Stress(**{k: _number(table, "stress", k, "N/m") for k in STRESS_KEYS if k in table})
+
     controller = data.get("controller")
     if controller is not None:
         if not isinstance(controller, dict):
@@ -731,7 +739,7 @@ def _parse_core(data, source):
 
     return Study(source=source, blade=blade, operation=operation, discretisation=discretisation, loads=loads,
                  actuators=tuple(actuators), sensors=tuple(sensors), disturbances=tuple(disturbances),
-                 guides=guides, controller=controller, analysis=Analysis(), data=data)
+                 guides=guides, stress=stress, controller=controller, analysis=Analysis(), data=data)
 
 
 def _check_keys_sections(data):
@@ -756,12 +764,7 @@ def _parse_discretisation(table, plate):
         if len(terms) != 2:
             raise StudyError(f"discretisation.terms = {terms!r}: plates take [terms_x, terms_y]")
         pair = tuple(_integer(f"discretisation.terms[{i}]", t, 1) for i, t in enumerate(terms))
-        try:
-            return Discretisation(basis=basis, terms=pair)
-        except StudyError:  # the beam's Discretisation takes one count; keep the pair
-            disc = Discretisation(basis=basis, terms=pair[0])
-            object.__setattr__(disc, "terms", pair)
-            return disc
+        return Discretisation(basis=basis, terms=pair)
     if isinstance(terms, list):
         raise StudyError(f"discretisation.terms = {terms!r}: expected an integer >= 1"
                          f" ([terms_x, terms_y] is for plates)")
@@ -794,11 +797,7 @@ def _parse_load(name, table, blade):
     if edge is not None:
         kwargs["edge"] = edge
     load = _construct(Load, **kwargs)
-    if isinstance(load.at, tuple):
-        check_range(f"{name}.at[0]", load.at[0], 0.0, blade.span, low_open=True, high_open=True)
-        check_range(f"{name}.at[1]", load.at[1], 0.0, blade.width)
-    else:
-        load.validate_on(blade.span)
+    load.validate_on(blade.span, blade.width if plate else None)
     return load
 
 
@@ -822,6 +821,11 @@ def _parse_guide(name, table, blade):
             raise StudyError(f"{name}.stiffness: only guides with model = 'springs' have a stiffness")
         guide["stiffness"] = check_range(f"{name}.stiffness", _number(table, name, "stiffness", "N/m**3"),
                                          0.0, low_open=True)
+    if "length" in table:
+        if guide["model"] != "springs":
+            raise StudyError(f"{name}.length: only guides with model = 'springs' have a pad length")
+        guide["length"] = _number(table, name, "length", "m")
+    Guide(name=name, **guide).validate_on(blade.span, blade.width)
     return guide
 
 

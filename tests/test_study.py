@@ -398,7 +398,7 @@ PLATE = {"blade": {"model": "plate", "span": 0.9, "width": 0.2, "thickness": 1e-
          "discretisation": {"terms": [8, 6]},
          "load": [{"kind": "follower", "value": "100 N/m", "edge": "cutting", "region": [0.2, 0.7]},
                   {"kind": "spring", "value": 10.0, "at": [0.3, "5 cm"]}],
-         "guide": [{"at": 0.0, "model": "springs", "pad": ["5 cm", 0.2], "stiffness": 1e9}],
+         "guide": [{"at": 0.6, "model": "springs", "pad": ["5 cm", 0.2], "stiffness": 1e9}],
          "sensor": [{"at": [0.3, 0.1]}]}
 
 
@@ -409,7 +409,7 @@ def test_plate_keeps_pairs_edges_and_guides():
     assert s.loads[0].edge == "cutting" and s.loads[0].value == 100.0
     assert s.loads[1].at == (0.3, 0.05)
     assert s.sensors[0].at == (0.3, 0.1)
-    assert s.guides == ({"at": 0.0, "model": "springs", "pad": (0.05, 0.2), "stiffness": 1e9},)
+    assert s.guides == ({"at": 0.6, "model": "springs", "pad": (0.05, 0.2), "stiffness": 1e9},)
     assert s.parameter_units("load.0.value") == "N/m"  # edge loads are per length
     assert "sensor.0.at.1" in s.numeric_parameters() and "discretisation.terms" not in s.numeric_parameters()
     assert s.replace("sensor.0.at.1", 0.05).sensors[0].at == (0.3, 0.05)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["campbell", "mode_shapes", "travelling_wave", "convergence_plot", "bode", "save"]
+__all__ = ["campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save"]
 
 
 def _pyplot():
@@ -126,8 +126,13 @@ def mode_shapes(modes, span, count=4, points=201, title=None):
     return fig
 
 
-def travelling_wave(modes, span, mode=0, steps=12, points=201):
+def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None):
     """Snapshots of one complex mode over a period: the wave travels against the band.
+
+    Parameters
+    ----------
+    edge_y : float, optional
+        For a plate: the line ``y = edge_y`` [m] along which the motion is drawn.
 
     Returns
     -------
@@ -135,7 +140,8 @@ def travelling_wave(modes, span, mode=0, steps=12, points=201):
     """
     plt = _pyplot()
     x = np.linspace(0.0, span, points)
-    t, w = modes.motion(x, mode=mode, steps=steps)
+    where = x if edge_y is None else np.column_stack([x, np.full_like(x, edge_y)])
+    t, w = modes.motion(where, mode=mode, steps=steps)
     fig, ax = plt.subplots(figsize=(7, 3))
     colours = plt.cm.viridis(np.linspace(0, 1, steps))
     for k in range(steps):
@@ -144,6 +150,52 @@ def travelling_wave(modes, span, mode=0, steps=12, points=201):
     ax.set_ylabel("w / max|w|")
     ax.set_title(f"mode {mode + 1} over one period ({modes.frequencies_hz[mode]:.2f} Hz), dark to light")
     ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
+    """Contour plots of complex plate modes: real part, imaginary part, nodal lines.
+
+    Parameters
+    ----------
+    modes : Modes
+        Eigenmodes of a plate model (shape functions of ``(x, y)`` points).
+    span, width : float
+        Plate size l, b [m].
+    count : int
+        Number of modes (rows).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        For each mode, the real and the imaginary parts (90 degrees apart in
+        time) with their zero contours (nodal lines) in black.
+    """
+    plt = _pyplot()
+    count = min(count, len(modes))
+    x, y = np.linspace(0.0, span, nx), np.linspace(0.0, width, ny)
+    gx, gy = np.meshgrid(x, y, indexing="ij")
+    w = modes.shapes(np.column_stack([gx.ravel(), gy.ravel()]))
+    aspect = max(width / span, 0.12)
+    fig, axes = plt.subplots(count, 2, figsize=(9, (1.1 + 3.6 * aspect) * count + 0.5), squeeze=False,
+                             sharex=True, sharey=True)
+    for k in range(count):
+        shape = w[:, k].reshape(gx.shape)
+        for j, (part, label) in enumerate(((shape.real, "real"), (shape.imag, "imaginary"))):
+            ax = axes[k, j]
+            levels = np.linspace(-1.0, 1.0, 21)
+            ax.contourf(gx, gy, np.clip(part, -1, 1), levels=levels, cmap="RdBu_r")
+            if np.ptp(part) > 1e-6:
+                ax.contour(gx, gy, part, levels=[0.0], colors="k", linewidths=0.8)
+            ax.set_aspect("equal")
+            ax.set_title(f"mode {k + 1}, {label} part ({modes.frequencies_hz[k]:.2f} Hz)", fontsize="small")
+    for ax in axes[-1]:
+        ax.set_xlabel("x [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y [m]")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     return fig
 

@@ -164,7 +164,8 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
     sec = report.section("Model and modes at the operating point")
     b, op = study.blade, study.operation
     sec.text(f"{b.model.capitalize()} of span {b.span:g} m, width {b.width:g} m, thickness {b.thickness:g} m; "
-             f"tension {op.tension:g} N, speed {op.speed:g} m/s, eta = {op.eta:g}, xi = {op.xi:g}; "
+             + (f"{len(study.guides)} guides; " if study.guides else "")
+             + f"tension {op.tension:g} N, speed {op.speed:g} m/s, eta = {op.eta:g}, xi = {op.xi:g}; "
              f"{summary['basis']} basis with {summary['terms']} terms; {len(study.loads)} loads, "
              f"{len(study.actuators)} actuators, {len(study.sensors)} sensors.")
     crit = summary["critical_speed_m_s"]
@@ -185,10 +186,17 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
         rows.append(row)
     sec.table(header, rows)
     if analysis.mode_shapes:
-        name = _figure(out / "mode_shapes.png", plots.mode_shapes(modes, b.span, analysis.mode_shapes))
+        if study.is_plate:
+            fig = plots.plate_mode_shapes(modes, b.span, b.width, analysis.mode_shapes)
+            caption = "Complex plate modes: real and imaginary parts with nodal lines (black)."
+        else:
+            fig = plots.mode_shapes(modes, b.span, analysis.mode_shapes)
+            caption = "Complex mode shapes: real and imaginary parts, 90 degrees apart in time."
+        name = _figure(out / "mode_shapes.png", fig)
         files.append(out / name)
-        sec.figure(name, "Complex mode shapes: real and imaginary parts, 90 degrees apart in time.")
-        name = _figure(out / "travelling_wave.png", plots.travelling_wave(modes, b.span, 0))
+        sec.figure(name, caption)
+        edge = 0.0 if study.is_plate else None
+        name = _figure(out / "travelling_wave.png", plots.travelling_wave(modes, b.span, 0, edge_y=edge))
         files.append(out / name)
         sec.figure(name, "The first mode over one period: on a moving band the wave travels against the band.")
 

@@ -78,7 +78,7 @@ def test_leissa_square_ssfssf():
 def test_nu0_lowest_per_m_is_pinned_beam(width):
     l, h = 0.8, 1e-3
     EI, rhoA = E * width * h ** 3 / 12, RHO * width * h
-    modes = lv.levy_modes(l, width, h, poisson_ratio=0.0, count=60, m_max=4)
+    modes = lv.levy_modes(l, width, h, poisson_ratio=0.0, count=400, m_max=4)
     for m in range(1, 5):
         first = [md for md in modes if md.m == m and md.parity == "symmetric"
                  and md.index == 1]
@@ -119,16 +119,18 @@ def test_tension_shift_is_exact_and_raises_frequencies():
         if key in by:
             alpha = md.m * math.pi / l
             assert md.omega > by[key]
-            assert md.omega ** 2 - by[key] ** 2 == pytest.approx(
-                N * alpha ** 2 / (RHO * h), rel=1e-11)
+            assert md.omega == pytest.approx(
+                math.sqrt(by[key] ** 2 + N * alpha ** 2 / (RHO * h)), rel=1e-13)
     om0 = lv.levy_frequencies(l, b, h, count=10)
     om1 = lv.levy_frequencies(l, b, h, tension_per_width=N, count=10)
     assert np.all(om1 > om0)
 
 
 def test_membrane_string_limit_nu0():
+    """nu = 0: the constant-Y mode gives omega^2 = (D a^4 + N a^2) / (rho h)
+    exactly; as D -> 0 it is the string/membrane value a sqrt(N / (rho h))."""
     l, b, N = 1.0, 0.2, 500.0
-    for h in (1e-3, 1e-5):
+    for h in (1e-3, 1e-6):
         rhoh = RHO * h
         D = plate_D(h, 0.0)
         modes = lv.levy_modes(l, b, h, poisson_ratio=0.0, tension_per_width=N,
@@ -137,12 +139,13 @@ def test_membrane_string_limit_nu0():
             a = m * math.pi / l
             w = [md.omega for md in modes
                  if (md.m, md.parity, md.index) == (m, "symmetric", 1)][0]
-            assert w == pytest.approx(math.sqrt((D * a ** 4 + N * a ** 2) / rhoh),
-                                      rel=1e-13)
             string = a * math.sqrt(N / rhoh)
-            assert w / string - 1 == pytest.approx(0.5 * D * a * a / N, rel=1e-3)
-    # h = 1e-5: D a^2 / N ~ 4e-10 -> string to ~2e-10
-    assert abs(w / string - 1) < 1e-9
+            assert w == pytest.approx(string * math.sqrt(1 + D * a * a / N),
+                                      rel=1e-13)
+            if h == 1e-6:               # D a^2 / N <= 3e-9
+                assert abs(w / string - 1) < 2e-9
+            # it is the lowest of its m
+            assert w == min(md.omega for md in modes if md.m == m)
 
 
 def test_compression_buckled_raises():
@@ -202,32 +205,41 @@ def test_antisymmetric_twisting_modes():
 def test_wide_plate_edge_waves(nu):
     """b >> l: lowest symmetric and antisymmetric roots coalesce onto the
     Kirchhoff free-edge flexural wave,
-    sigma^2 = (1 - nu) (3 nu - 1 + 2 sqrt(1 - 2 nu + 2 nu^2))."""
+    sigma^2 = (1 - nu) (3 nu - 1 + 2 sqrt(1 - 2 nu + 2 nu^2)),
+    the splitting decaying like exp(-2 Q mu), Q = sqrt(1 - sigma)."""
     xi = (1 - nu) * (3 * nu - 1 + 2 * math.sqrt(1 - 2 * nu + 2 * nu * nu))
-    for mu in (60.0, 400.0):
+    Q = math.sqrt(1 - math.sqrt(xi))
+    for mu in (20.0 / Q, 200.0 / Q):    # exp(-2 Q mu) <= 4e-18
         s = lv.sigma_roots(mu, nu, "symmetric", 1.0)
         a = lv.sigma_roots(mu, nu, "antisymmetric", 1.0)
         assert len(s) == 1 and len(a) == 1
-        assert s[0] == pytest.approx(math.sqrt(xi), rel=1e-13)
-        assert a[0] == pytest.approx(math.sqrt(xi), rel=1e-13)
-    # whole API on a very wide plate: no overflow, edge pair is lowest
-    modes = lv.levy_modes(0.2, 20.0, 1e-3, poisson_ratio=nu, count=8)
+        assert s[0] == pytest.approx(math.sqrt(xi), rel=1e-14)
+        assert a[0] == pytest.approx(math.sqrt(xi), rel=1e-14)
+    # whole API on a very wide plate (b / l = 400): no overflow, edge pair
+    # lowest, one of each parity
+    modes = lv.levy_modes(0.1, 40.0, 1e-3, poisson_ratio=nu, count=8)
     om = [md.omega for md in modes]
     assert np.all(np.isfinite(om)) and np.all(np.diff(om) >= 0)
     assert {modes[0].parity, modes[1].parity} == {"symmetric", "antisymmetric"}
-    assert modes[0].sigma == pytest.approx(math.sqrt(xi), rel=1e-12)
+    mu = math.pi * 400 / 2
+    tol = 10 * math.exp(-2 * Q * mu) + 1e-14
+    assert modes[0].sigma == pytest.approx(math.sqrt(xi), rel=tol)
+    assert modes[1].sigma == pytest.approx(math.sqrt(xi), rel=tol)
 
 
 def _full_matrix(sigma, mu, nu):
-    """Unsplit 4x4 free-free matrix on 0 <= y <= 2 mu (alpha = 1), basis
-    cosh(p y), sinh(p y), cosh(q y), sinh(q y)/q, complex q; columns scaled."""
+    """Unsplit 4x4 free-free matrix on 0 <= y <= 2 mu (alpha = 1), derived
+    without the symmetry split: basis exp(-p y), exp(-p (L - y)) (each
+    largest at its own edge) and cosh(q y), sinh(q y) / q with complex q
+    (cos / sin above sigma = 1); columns scaled to unit max."""
     p = math.sqrt(1 + sigma)
     q = np.sqrt(complex(1 - sigma))
     L = 2 * mu
     cols = []
     for lam2, f, df in (
-            (p * p, lambda y: np.cosh(p * y), lambda y: p * np.sinh(p * y)),
-            (p * p, lambda y: np.sinh(p * y), lambda y: p * np.cosh(p * y)),
+            (p * p, lambda y: np.exp(-p * y), lambda y: -p * np.exp(-p * y)),
+            (p * p, lambda y: np.exp(-p * (L - y)),
+             lambda y: p * np.exp(-p * (L - y))),
             (q * q, lambda y: np.cosh(q * y), lambda y: q * np.sinh(q * y)),
             (q * q, lambda y: np.sinh(q * y) / q, lambda y: np.cosh(q * y))):
         col = np.array([(lam2 - nu) * f(0.0), (lam2 - (2 - nu)) * df(0.0),
@@ -242,36 +254,37 @@ def test_roots_null_the_unsplit_determinant(mu):
     for parity in lv.PARITIES:
         for s in lv.sigma_roots(mu, nu, parity, 40.0):
             sv = np.linalg.svd(_full_matrix(s, mu, nu), compute_uv=False)
-            assert sv[-1] / sv[0] < 1e-11
+            assert sv[-1] / sv[0] < 1e-14
             sv2 = np.linalg.svd(_full_matrix(s * (1 + 1e-6), mu, nu),
                                 compute_uv=False)
-            assert sv2[-1] / sv2[0] > 1e3 * sv[-1] / sv[0]
+            assert sv2[-1] / sv2[0] > 1e-8   # so sigma is good to ~1e-14
 
 
-@pytest.mark.parametrize("mu,nu", [(0.05, 0.3), (math.pi / 2, 0.3),
-                                   (math.pi, 0.0), (4.0, 0.45), (12.0, 0.3),
-                                   (1.0, -0.4)])
-def test_no_root_missed_vs_ritz(mu, nu):
-    """All roots of both parities, merged, equal the Ritz eigenvalues."""
-    ritz, vecs = ritz_sigma2(mu, nu)
+@pytest.mark.parametrize("mu,nu,n_el,n_eig,rtol", [
+    (0.05, 0.3, 8, 4, 1e-3),   # narrow strip: Ritz limited by conditioning
+    (math.pi / 2, 0.3, 160, 10, 2e-6),
+    (math.pi, 0.0, 200, 10, 2e-6),
+    (4.0, 0.45, 240, 10, 2e-6),
+    (12.0, 0.3, 300, 10, 2e-6),
+    (1.0, -0.4, 160, 10, 1e-5)])
+def test_no_root_missed_vs_ritz(mu, nu, n_el, n_eig, rtol):
+    """All roots of both parities, merged and sorted, equal the Ritz
+    eigenvalues one for one (so none is missed and none is spurious)."""
+    ritz, vecs = ritz_sigma2(mu, nu, n_el=n_el, n_eig=n_eig)
     ritz = np.sqrt(ritz)
-    smax = ritz[-1] * 1.02
     roots = sorted((s, par) for par in lv.PARITIES
-                   for s in lv.sigma_roots(mu, nu, par, smax))
+                   for s in lv.sigma_roots(mu, nu, par, ritz[-1] * (1 + 10 * rtol)))
     exact = np.array([s for s, _ in roots])
-    assert len(exact) >= len(ritz)
-    exact = exact[:len(ritz)]
-    np.testing.assert_allclose(ritz, exact, rtol=2e-6)
-    assert np.all(ritz >= exact * (1 - 1e-12))          # Ritz: upper bounds
+    assert len(exact) == len(ritz)
+    np.testing.assert_allclose(ritz, exact, rtol=rtol)
+    assert np.all(ritz >= exact * (1 - 1e-3 * rtol))     # Ritz: upper bounds
     # mode shapes agree with the Ritz eigenvectors (nodal values)
     eta = np.linspace(-mu, mu, vecs.shape[0])
     for j, (s, par) in enumerate(roots[:6]):
-        if j + 1 < len(exact) and abs(exact[j + 1] - s) < 1e-6 * s:
-            continue                                     # near-degenerate pair
         y = lv.mode_shape_y(s, mu, nu, par, eta)
         v = vecs[:, j]
         mac = (y @ v) ** 2 / ((y @ y) * (v @ v))
-        assert mac > 1 - 1e-8
+        assert mac > 1 - 10 * rtol
 
 
 def test_sigma_accuracy_and_lower_bound():

@@ -1,15 +1,17 @@
 """sawblade: vibration and active control of bandsaw blades and axially moving materials."""
 
-from .blade import Actuator, Blade, Discretisation, Disturbance, Load, Material, Operation, Sensor
+from .blade import Actuator, Blade, Discretisation, Disturbance, Guide, Load, Material, Operation, Sensor, Stress
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .model import ParametricSystem, SecondOrderSystem, build_model
+from .plate import PlateSystem
 from .modes import Modes, critical_speed, eigenmodes, instability_onset
 from .study import Study, load_study, parse_study
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Actuator", "Blade", "Discretisation", "Disturbance", "Load", "Material", "Operation", "Sensor",
+    "Actuator", "Blade", "Discretisation", "Disturbance", "Guide", "Load", "Material", "Operation", "Sensor",
+    "Stress", "PlateSystem",
     "NumericalError", "SawbladeWarning", "StudyError",
     "ParametricSystem", "SecondOrderSystem", "build_model",
     "Modes", "critical_speed", "eigenmodes", "instability_onset",

@@ -357,11 +357,17 @@ class PlateSystem(ParametricSystem):
     def analytic_critical_speed(self, **overrides):
         """Closed-form divergence speed [m/s] of the bare, uniformly strained plate, or None.
 
-        With zero frequency the gyroscopic terms vanish and the y-uniform
-        mode diverges first: ``c_cr^2 = (R0 / b + D (pi/l)^2) / (rho h (1 - eta))``.
+        At zero frequency the gyroscopic terms vanish; with ``nu = 0`` the
+        y-uniform mode is exact and diverges first:
+        ``c_cr^2 = (R0 / b + D (pi/l)^2) / (rho h (1 - eta))``. For ``nu != 0``
+        free edges curl (anticlastic bending) and the speed is
+        ``c_cr^2 = (R0 / (b rho h) + (omega_0 l / pi)^2) / (1 - eta)`` with
+        ``omega_0`` the lowest Levy frequency of the untensioned plate: no
+        closed form, so None.
         """
         p = self.resolve(**overrides)
-        if self.loads or self.guides or any(p[f"stress.{k}"] for k in ("tilt", "crown", "tensioning")):
+        if (self.loads or self.guides or self.blade.material.poisson_ratio != 0.0
+                or any(p[f"stress.{k}"] for k in ("tilt", "crown", "tensioning"))):
             return None
         if p["eta"] >= 1.0:
             return math.inf

@@ -70,6 +70,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from skfem import Basis, BilinearForm, ElementTriArgyris, MeshTri
+from skfem.element import DiscreteField
 
 __all__ = [
     "PlateSystem",
@@ -85,8 +86,9 @@ __all__ = [
     "uniform_strain",
 ]
 
-#: Default mesh: elements per metre of width (``ny = ceil(width * this)``),
-#: with ``nx`` chosen so the cells are close to square.  See ``plate_mesh``.
+#: Default number of rectangular cells across the width (each cut in two
+#: triangles), with ``nx`` chosen so the cells are close to square.  See
+#: :func:`plate_mesh`.
 DEFAULT_CELLS_ACROSS = 6
 
 #: Quadrature order: exact for the quintic mass matrix and for stress
@@ -158,11 +160,15 @@ def combined_stress(*profiles):
 def plate_mesh(span, width, nx=None, ny=None, refine=0):
     """Structured triangulation of ``[0, span] x [0, width]``.
 
-    ``nx x ny`` rectangles, each cut in two triangles, then ``refine``
-    uniform refinements (each splits a triangle in four, halving the mesh
-    size).  By default ``ny = max(2, ceil(DEFAULT_CELLS_ACROSS * width / 0.25))``
-    ... scaled so that a 0.25 m wide band gets ``DEFAULT_CELLS_ACROSS`` cells
-    across, and ``nx = ceil(ny * span / width)`` (near-square cells).
+    ``nx x ny`` rectangles, each cut in two triangles along the same
+    diagonal, then ``refine`` uniform refinements (each splits every triangle
+    in four, halving the mesh size).  By default ``ny = DEFAULT_CELLS_ACROSS``
+    and ``nx = ceil(ny * span / width)`` (near-square cells); given only
+    ``nx``, ``ny = ceil(nx * width / span)``.
+
+    The default resolves the lowest six modes of a band of aspect ratio
+    about 4 (``span / width``) to ~1e-7 relative; a plate whose low modes have
+    more waves across (e.g. a square plate) needs a finer ``ny``.
     """
     if ny is None:
         if nx is not None:
@@ -201,6 +207,7 @@ class CentredArgyris(ElementTriArgyris):
         edges = corners - np.roll(corners, 1, axis=1)
         self._size = np.sqrt((edges ** 2).sum(axis=0)).max(axis=0)
         self._cells = slice(None)
+        self._cache = None
 
     def _frame(self, x):
         xc, yc = self._centre[0][self._cells], self._centre[1][self._cells]
@@ -232,15 +239,30 @@ class CentredArgyris(ElementTriArgyris):
             self._cells = saved
 
     def gbasis(self, mapping, X, i, tind=None):
+        # Same result as ElementGlobal.gbasis, but the monomials (and their
+        # first and second derivatives) at the points are evaluated once and
+        # reused for all 21 basis functions, which scikit-fem requests one at
+        # a time.
         if self.V is None:
             self._pbasis_init(self.maxdeg, self.dim, self.derivatives, self.tensorial_basis)
             self.V = np.linalg.inv(self._eval_dofs(mapping.mesh))
-        saved = self._cells
-        self._cells = slice(None) if tind is None else tind
-        try:
-            return super().gbasis(mapping, X, i, tind)
-        finally:
-            self._cells = saved
+        cached = self._cache
+        if cached is None or cached[0] is not X or cached[1] is not tind or cached[2] is not mapping:
+            saved = self._cells
+            self._cells = slice(None) if tind is None else tind
+            try:
+                x = mapping.F(X, tind=tind)
+                values = {diff: np.array([f(*x) for f in funcs])
+                          for diff, funcs in self._pbasis.items()}
+            finally:
+                self._cells = saved
+            cached = self._cache = (X, tind, mapping, values)
+        values = cached[3]
+        coef = self.V[slice(None) if tind is None else tind][:, :, i]     # (ncells, N)
+        comb = {diff: np.einsum("en,ne...->e...", coef, val) for diff, val in values.items()}
+        grad = np.array([comb[(0,)], comb[(1,)]])
+        hess = np.array([[comb[(0, 0)], comb[(0, 1)]], [comb[(1, 0)], comb[(1, 1)]]])
+        return (DiscreteField(value=comb[()], grad=grad, hess=hess),)
 
 
 @dataclass
@@ -411,7 +433,7 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     n = M.shape[0]
     M = sp.csr_matrix(M)
     G = sp.csr_matrix(G)
-    lu = spla.splu(sp.csc_matrix(K))
+    lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A")
 
     def matvec(z):
         z = np.asarray(z).ravel()

@@ -84,8 +84,6 @@ certainly included.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.optimize import brentq
 
@@ -94,26 +92,27 @@ ANTISYMMETRIC = "antisymmetric"
 PARITIES = (SYMMETRIC, ANTISYMMETRIC)
 
 
-@dataclass(frozen=True)
-class LevyMode:
-    """One Levy mode: ``omega`` [rad/s], ``m`` (half-waves along ``x``),
-    ``parity`` about ``y = b/2``, ``index`` (1-based root index within
-    ``(m, parity)``) and the dimensionless root ``sigma``."""
+class LevyMode(tuple):
+    """One Levy mode, a 4-tuple ``(omega, m, parity, index)``: ``omega``
+    [rad/s], ``m`` half-waves along ``x``, ``parity`` about ``y = b/2``
+    (``"symmetric"`` / ``"antisymmetric"``), ``index`` the 1-based root
+    number within ``(m, parity)``.  The dimensionless root is ``.sigma``
+    (``omega^2 = (D alpha^4 sigma^2 + N_x alpha^2) / (rho h)``)."""
 
-    omega: float
-    m: int
-    parity: str
-    index: int
-    sigma: float
+    def __new__(cls, omega, m, parity, index, sigma):
+        self = super().__new__(cls, (float(omega), int(m), str(parity),
+                                     int(index)))
+        self.sigma = float(sigma)
+        return self
 
-    def __iter__(self):  # unpack as (omega, m, parity, index)
-        return iter((self.omega, self.m, self.parity, self.index))
+    omega = property(lambda self: self[0])
+    m = property(lambda self: self[1])
+    parity = property(lambda self: self[2])
+    index = property(lambda self: self[3])
 
-    def __getitem__(self, i):
-        return (self.omega, self.m, self.parity, self.index)[i]
-
-    def __len__(self):
-        return 4
+    def __repr__(self):
+        return (f"LevyMode(omega={self[0]!r}, m={self[1]}, parity={self[2]!r}, "
+                f"index={self[3]}, sigma={self.sigma!r})")
 
 
 def _tanhc(x):
@@ -255,9 +254,9 @@ def levy_modes(span, width, thickness, youngs_modulus=200e9, density=7850.0,
                 for parity in PARITIES:
                     key = (m, parity)
                     if key not in cache or cache[key][0] < smax:
-                        # scan a little beyond so later caps can reuse it
-                        cache[key] = (smax * 1.25,
-                                      sigma_roots(mu, nu, parity, smax * 1.25))
+                        # scan beyond (cap doubling ~ sigma x 4) for reuse
+                        cache[key] = (smax * 4.5,
+                                      sigma_roots(mu, nu, parity, smax * 4.5))
                     sig = cache[key][1]
                     sig = sig[sig <= smax]
                     for j, s in enumerate(sig):
@@ -320,6 +319,7 @@ def mode_shape_y(sigma, mu, nu, parity, eta):
     A = np.array([[(P * P - nu) * f1(mu), (L2 - nu) * f2(mu)],
                   [(P * P - (2.0 - nu)) * d1(mu), (L2 - (2.0 - nu)) * d2(mu)]])
     scale = np.max(np.abs(A), axis=0)
+    scale[scale == 0] = 1.0                # a function satisfying both alone
     coef = np.linalg.svd(A / scale)[2][-1] / scale
     y = coef[0] * f1(eta) + coef[1] * f2(eta)
     return y / y.flat[np.argmax(np.abs(y))]

@@ -78,7 +78,7 @@ def test_leissa_square_ssfssf():
 def test_nu0_lowest_per_m_is_pinned_beam(width):
     l, h = 0.8, 1e-3
     EI, rhoA = E * width * h ** 3 / 12, RHO * width * h
-    modes = lv.levy_modes(l, width, h, poisson_ratio=0.0, count=400, m_max=4)
+    modes = lv.levy_modes(l, width, h, poisson_ratio=0.0, count=80, m_max=4)
     for m in range(1, 5):
         first = [md for md in modes if md.m == m and md.parity == "symmetric"
                  and md.index == 1]
@@ -130,22 +130,27 @@ def test_membrane_string_limit_nu0():
     """nu = 0: the constant-Y mode gives omega^2 = (D a^4 + N a^2) / (rho h)
     exactly; as D -> 0 it is the string/membrane value a sqrt(N / (rho h))."""
     l, b, N = 1.0, 0.2, 500.0
-    for h in (1e-3, 1e-6):
-        rhoh = RHO * h
-        D = plate_D(h, 0.0)
-        modes = lv.levy_modes(l, b, h, poisson_ratio=0.0, tension_per_width=N,
-                              count=40, m_max=3)
-        for m in (1, 2, 3):
-            a = m * math.pi / l
-            w = [md.omega for md in modes
-                 if (md.m, md.parity, md.index) == (m, "symmetric", 1)][0]
-            string = a * math.sqrt(N / rhoh)
-            assert w == pytest.approx(string * math.sqrt(1 + D * a * a / N),
-                                      rel=1e-13)
-            if h == 1e-6:               # D a^2 / N <= 3e-9
-                assert abs(w / string - 1) < 2e-9
-            # it is the lowest of its m
-            assert w == min(md.omega for md in modes if md.m == m)
+    h = 1e-3
+    rhoh, D = RHO * h, plate_D(h, 0.0)
+    modes = lv.levy_modes(l, b, h, poisson_ratio=0.0, tension_per_width=N,
+                          count=40, m_max=3)
+    for m in (1, 2, 3):
+        a = m * math.pi / l
+        fam = [md for md in modes if md.m == m]
+        w = fam[0].omega
+        assert (fam[0].parity, fam[0].index) == ("symmetric", 1)
+        string = a * math.sqrt(N / rhoh)
+        assert w == pytest.approx(string * math.sqrt(1 + D * a * a / N), rel=1e-13)
+    # D -> 0 (h = 1e-6: D a^2 / N ~ 3e-10): the string value; every
+    # y-shape of m = 1 then crowds just above it (free-edge membrane)
+    h = 1e-6
+    modes = lv.levy_modes(l, b, h, poisson_ratio=0.0, tension_per_width=N,
+                          count=5)
+    string = math.pi / l * math.sqrt(N / (RHO * h))
+    assert (modes[0].m, modes[0].parity, modes[0].index) == (1, "symmetric", 1)
+    assert abs(modes[0].omega / string - 1) < 1e-9
+    assert all(md.m == 1 for md in modes)
+    assert modes[-1].omega / string - 1 < 1e-3
 
 
 def test_compression_buckled_raises():
@@ -183,17 +188,16 @@ def test_aspect_ratios(ratio):
 
 
 def test_antisymmetric_twisting_modes():
-    """Twisting modes exist; for a narrow strip the first is St Venant torsion:
-    omega^2 rho I_p = GJ alpha^2 with GJ = G b h^3 / 3, I_p = rho h b^3 / 12
-    -> sigma^2 -> 24 (1 - nu) / (alpha b)^2 ... (Kirchhoff, b/l -> 0)."""
+    """Twisting modes exist; for a narrow strip the first antisymmetric root
+    of each m is St Venant torsion of the Kirchhoff strip, Y ~ eta:
+    sigma^2 alpha^4 int eta^2 = 2 (1 - nu) alpha^2 int 1, i.e.
+    sigma -> sqrt(24 (1 - nu)) / (alpha b)   (GJ = G b h^3 / 3)."""
     nu, l, b, h = 0.3, 1.0, 0.01, 1e-4
     modes = lv.levy_modes(l, b, h, poisson_ratio=nu, count=30, m_max=3)
     anti = [md for md in modes if md.parity == "antisymmetric" and md.index == 1]
     assert {md.m for md in anti} == {1, 2, 3}
     for md in anti:
         a = md.m * math.pi / l
-        # Kirchhoff strip: D (2 (1 - nu) alpha^2 int Y'^2 + ...) / int Y^2 with
-        # Y = eta: sigma^2 alpha^4 ~ 2 (1 - nu) alpha^2 / (b^2 / 12)
         est = math.sqrt(24 * (1 - nu)) / (a * b)
         assert md.sigma == pytest.approx(est, rel=2e-3)
 
@@ -260,14 +264,15 @@ def test_roots_null_the_unsplit_determinant(mu):
             assert sv2[-1] / sv2[0] > 1e-8   # so sigma is good to ~1e-14
 
 
-@pytest.mark.parametrize("mu,nu,n_el,n_eig,rtol", [
-    (0.05, 0.3, 8, 4, 1e-3),   # narrow strip: Ritz limited by conditioning
-    (math.pi / 2, 0.3, 160, 10, 2e-6),
-    (math.pi, 0.0, 200, 10, 2e-6),
-    (4.0, 0.45, 240, 10, 2e-6),
-    (12.0, 0.3, 300, 10, 2e-6),
-    (1.0, -0.4, 160, 10, 1e-5)])
-def test_no_root_missed_vs_ritz(mu, nu, n_el, n_eig, rtol):
+@pytest.mark.parametrize("mu,nu,n_el,n_eig,rtol,slack", [
+    # element count kept modest: the Ritz pencil loses ~eps * 720 / L^4
+    (0.05, 0.3, 8, 4, 1e-3, 1e-5),
+    (math.pi / 2, 0.3, 52, 10, 1e-4, 1e-7),
+    (math.pi, 0.0, 60, 10, 1e-4, 1e-7),
+    (4.0, 0.45, 130, 10, 1e-4, 1e-7),
+    (12.0, 0.3, 200, 10, 1e-4, 1e-7),
+    (1.0, -0.4, 34, 10, 1e-3, 1e-7)])
+def test_no_root_missed_vs_ritz(mu, nu, n_el, n_eig, rtol, slack):
     """All roots of both parities, merged and sorted, equal the Ritz
     eigenvalues one for one (so none is missed and none is spurious)."""
     ritz, vecs = ritz_sigma2(mu, nu, n_el=n_el, n_eig=n_eig)
@@ -277,7 +282,8 @@ def test_no_root_missed_vs_ritz(mu, nu, n_el, n_eig, rtol):
     exact = np.array([s for s, _ in roots])
     assert len(exact) == len(ritz)
     np.testing.assert_allclose(ritz, exact, rtol=rtol)
-    assert np.all(ritz >= exact * (1 - 1e-3 * rtol))     # Ritz: upper bounds
+    assert np.all(np.diff(exact) > 10 * rtol * exact[1:])   # match is one-to-one
+    assert np.all(ritz >= exact * (1 - slack))   # Ritz: upper bounds (+ round-off)
     # mode shapes agree with the Ritz eigenvectors (nodal values)
     eta = np.linspace(-mu, mu, vecs.shape[0])
     for j, (s, par) in enumerate(roots[:6]):
@@ -303,3 +309,14 @@ def test_runtime():
     for ratio in (0.1, 0.5, 1, 2, 3, 4, 10, 50):
         lv.levy_frequencies(1.0, 1.0 / ratio, 1e-3, count=20)
     assert time.perf_counter() - t < 2.0
+
+
+def test_mode_records_and_m_max():
+    modes = lv.levy_modes(1.0, 0.5, 1e-3, count=6, m_max=1)
+    assert all(md.m == 1 for md in modes)
+    omega, m, parity, index = modes[0]
+    assert modes[0] == (omega, m, parity, index) and len(modes[0]) == 4
+    assert isinstance(modes[0].sigma, float)
+    om_all = lv.levy_frequencies(1.0, 0.5, 1e-3, count=6)
+    assert om_all[0] == omega and np.all(om_all <= [md.omega for md in modes])
+    assert lv.levy_frequencies(1.0, 0.5, 1e-3, count=0).shape == (0,)

@@ -1,0 +1,131 @@
+"""Translating plates: structure, closed forms, guides, loads."""
+
+import math
+
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.plate import PlateSystem
+
+WIDE = sb.Blade(model="plate", span=1.0, width=0.25, thickness=1.5e-3)
+RHO_H = 7850.0 * 1.5e-3
+
+
+def plate(blade=WIDE, tension=40e3, speed=0.0, eta=0.0, terms=(16, 8), loads=(), guides=(), stress=sb.Stress(),
+          basis="polynomial", **kw):
+    return PlateSystem(blade, sb.Operation(tension=tension, speed=speed, eta=eta), loads,
+                       discretisation=sb.Discretisation(basis, terms), guides=guides, stress=stress, **kw)
+
+
+def test_square_plate_matches_leissa():
+    """SS-F-SS-F square plate, nu = 0.3: omega a^2 sqrt(rho h / D) (Leissa 1969)."""
+    blade = sb.Blade(model="plate", span=1.0, width=1.0, thickness=0.01)
+    m = plate(blade, tension=0.0, terms=(20, 14))
+    D = blade.plate_rigidity
+    lam = m.modes(6).frequencies_rad_s * np.sqrt(7850.0 * 0.01 / D)
+    assert np.allclose(lam, [9.631, 16.135, 36.726, 38.945, 46.738, 70.740], rtol=1e-4)
+
+
+def test_narrow_plate_with_zero_poisson_ratio_is_the_beam():
+    steel0 = sb.Material(poisson_ratio=0.0)
+    narrow = sb.Blade(model="plate", span=0.8, width=0.03, thickness=0.9e-3, material=steel0)
+    beam = sb.Blade(model="beam", span=0.8, width=0.03, thickness=0.9e-3, material=steel0)
+    op = sb.Operation(tension=300.0, speed=20.0, eta=0.0)
+    p = PlateSystem(narrow, op, discretisation=sb.Discretisation(terms=(30, 3)))
+    b = sb.build_model(beam, op, discretisation=sb.Discretisation(terms=30))
+    assert np.allclose(p.modes(4).frequencies_rad_s, b.modes(4).frequencies_rad_s, rtol=1e-12)
+
+
+def test_narrow_plate_bending_modes_near_the_beam():
+    """With nu = 0.3 the plate is stiffer by about 1 / (1 - nu^2) in bending for
+    its y-uniform modes: the plate/beam difference lies between 0 and that."""
+    narrow = sb.Blade(model="plate", span=0.8, width=0.03, thickness=0.9e-3)
+    beam = sb.Blade(model="beam", span=0.8, width=0.03, thickness=0.9e-3)
+    op = sb.Operation(tension=0.0)
+    p = PlateSystem(narrow, op, discretisation=sb.Discretisation(terms=(30, 4))).modes(3).frequencies_rad_s
+    b = sb.build_model(beam, op, discretisation=sb.Discretisation(terms=30)).modes(3).frequencies_rad_s
+    ratio = p / b
+    assert np.all(ratio > 1.0) and np.all(ratio < 1.0 / math.sqrt(1 - 0.3**2) + 1e-9)
+
+
+def test_structure_and_conservative_spectrum():
+    m = plate(speed=30.0, stress=sb.Stress(tensioning=2e4, tilt=3e3, crown=1e3),
+              loads=(sb.Load("spring", 1e5, region=(0.2, 0.5), edge="cutting"), sb.Load("mass", 0.05, at=(0.4, 0.1))))
+    s = m.at()
+    assert np.array_equal(s.mass, s.mass.T) and np.linalg.eigvalsh(s.mass).min() > 0
+    assert np.array_equal(s.gyroscopic, -s.gyroscopic.T)
+    assert np.array_equal(s.stiffness, s.stiffness.T)
+    lam = m.modes(8, method="general").eigenvalues
+    assert np.abs(lam.real).max() < 1e-9 * np.abs(lam).max()
+    assert np.allclose(m.modes(8).frequencies_rad_s, lam.imag, rtol=1e-10)
+
+
+def test_divergence_speed_closed_form_with_zero_poisson_ratio():
+    """With nu = 0 the y-uniform mode is exact (no anticlastic bending) and
+    diverges at c^2 = (R0 / b + D (pi / l)^2) / (rho h)."""
+    blade = sb.Blade(model="plate", span=1.0, width=0.25, thickness=1.5e-3, material=sb.Material(poisson_ratio=0.0))
+    m = plate(blade, terms=(20, 6))
+    expected = math.sqrt((40e3 / 0.25 + blade.plate_rigidity * math.pi**2) / RHO_H)
+    assert m.analytic_critical_speed() == pytest.approx(expected, rel=1e-14)
+    assert m.critical_speed() == pytest.approx(expected, rel=1e-8)
+    # just below, stable; just above, the y-uniform mode diverges
+    assert m.modes(4, speed=0.999 * expected).stable
+    assert m.modes(4, speed=1.001 * expected).stability[0] == sb.modes.DIVERGENCE
+
+
+def test_stiff_full_width_guide_splits_into_spans():
+    """A constraint guide across the whole width holds w = 0 on the line x = x_g;
+    the band stays continuous over it (slope and moment carry across). With the
+    guide at mid-span, every mode of a single simply supported span of length
+    l/2 is a mode of the guided plate (antisymmetric about the guide, so the
+    moment there vanishes); the others are those with zero slope at the guide.
+    """
+    guided = plate(tension=20e3, terms=(40, 6), guides=(sb.Guide(0.5),))
+    f = guided.modes(12).frequencies_rad_s
+    half = plate(sb.Blade("plate", 0.5, 0.25, 1.5e-3), tension=20e3, terms=(20, 6)).modes(4).frequencies_rad_s
+    nearest = f[np.argmin(np.abs(f[None, :] - half[:, None]), axis=1)]
+    assert np.allclose(nearest, half, rtol=1e-9)
+    # the guide really holds the line: the shapes vanish along it
+    modes = guided.modes(6)
+    on_line = guided.shape_functions(np.column_stack([np.full(9, 0.5), np.linspace(0, 0.25, 9)])) @ modes.vectors
+    _, _, grid = guided.grid()
+    everywhere = guided.shape_functions(grid) @ modes.vectors
+    assert np.abs(on_line).max() < 1e-12 * np.abs(everywhere).max()
+    # the pad-spring model tends to the constraint as the pad stiffens
+    errors = []
+    for k in (1e10, 1e11):
+        springs = plate(tension=20e3, terms=(40, 6), guides=(sb.Guide(0.5, "springs", stiffness=k, length=0.005),))
+        errors.append(np.abs(springs.modes(2).frequencies_rad_s / f[:2] - 1).max())
+    assert errors[1] < errors[0] < 0.05
+
+
+def test_guide_constraints_that_remove_everything_are_an_error():
+    with pytest.raises(sb.StudyError, match="no degrees of freedom"):
+        plate(terms=(3, 2), basis="sine", guides=(sb.Guide(0.2), sb.Guide(0.5), sb.Guide(0.7), sb.Guide(0.9)))
+
+
+def test_tensioning_parameter_is_affine_and_raises_torsion():
+    """Roll tensioning puts more tension at the edges, which stiffens the
+    twisting mode (the rotation across the width) more than the bending one."""
+    m = plate(terms=(16, 8))
+    ds = m.sweep("stress.tensioning", np.linspace(0.0, 4e4, 5), count=2)
+    f = ds["frequency"].values
+    direct = plate(terms=(16, 8), stress=sb.Stress(tensioning=4e4)).modes(2).frequencies_rad_s
+    assert np.allclose(f[-1], direct, rtol=1e-12)
+    rise = f[-1] / f[0]
+    assert rise[1] > rise[0] > 0.99
+
+
+def test_cutting_edge_follower_is_circulatory():
+    load = sb.Load("follower", 200.0, region=(0.3, 0.7), edge="cutting", components="lateral")
+    m = plate(loads=(load,), terms=(12, 6))
+    K = m.at().stiffness
+    assert np.abs(K - K.T).max() > 1e-6 * np.abs(K).max()
+
+
+def test_plate_points_need_pairs():
+    with pytest.raises(sb.StudyError, match=r"needs \[x, y\]"):
+        plate(loads=(sb.Load("spring", 1.0, at=0.3),))
+    with pytest.raises(sb.StudyError, match=r"load.at\[1\] = 0.3"):
+        plate(loads=(sb.Load("spring", 1.0, at=(0.3, 0.3)),))

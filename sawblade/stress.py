@@ -100,7 +100,8 @@ __all__ = [
 COMPONENTS = ("N_x", "N_xy", "N_y")
 EQUILIBRIUM_TOLERANCE = 1e-9
 DEFAULT_PERIOD_PAD = 10.0   # period = span + DEFAULT_PERIOD_PAD * width
-DEFAULT_RESOLUTION = 32.0   # default terms: k_N b = 2 pi DEFAULT_RESOLUTION
+ACCELERATED_DECAY = 48.0    # accelerated default terms: k_N b = 48
+SERIES_RESOLUTION = 256.0   # plain-series default terms: k_N b = 2 pi 256
 _CHUNK = 2_000_000          # complex entries per evaluation block
 
 
@@ -174,9 +175,9 @@ class _Cutting:
 
     separable = False
 
-    def __init__(self, span, width, x1, x2, part, terms, period):
+    def __init__(self, span, width, x1, x2, part, terms, period, accelerated):
         self.span, self.width, self.x1, self.x2 = span, width, x1, x2
-        self.part, self.terms, self.period = part, terms, period
+        self.part, self.terms, self.period, self.accelerated = part, terms, period, accelerated
         b, L = width, period
         length = x2 - x1
         n = np.arange(1, terms + 1)
@@ -195,12 +196,17 @@ class _Cutting:
             np.stack([-E, (1.0 - beta) * E, one, -one], -1),
         ], -2).astype(complex)
         rhs = np.zeros((terms, 4), dtype=complex)
+        half = np.zeros((terms, 4), dtype=complex)
         if part == "tangential":      # N_xy(x, 0) = -i k Phi'(0) = c
             rhs[:, 1] = 1j * c / k**2
+            half[:, 1] = 1j * c
         else:                         # N_y(x, 0) = -k^2 Phi(0) = -c
             rhs[:, 0] = c / k**2
-        # stress amplitudes: k^2 (A, B, C, D)
+            half[:, 0] = half[:, 1] = c
+        # stress amplitudes k^2 (A, B, C, D) of each term, and what is left of them
+        # once the half-plane part (the same traction, no back edge) is taken out
         self.coefficients = np.linalg.solve(matrix, rhs[..., None])[..., 0] * (k**2)[:, None]
+        self.remainder = self.coefficients - half
         # mean traction: polynomial solution, constants from the window's mean resultants
         xa = -0.5 * (L - span)
         xb = xa + L
@@ -219,10 +225,10 @@ class _Cutting:
 
     def __repr__(self):
         return (f"cutting_{self.part}(x1={self.x1:g}, x2={self.x2:g}, terms={self.terms}, "
-                f"period={self.period:g})")
+                f"period={self.period:g}, accelerated={self.accelerated})")
 
-    # the n = 0 part
     def _polynomial(self, x, y):
+        """The n = 0 part: beam theory of the mean traction."""
         b = self.width
         eta = y / b
         if self.part == "tangential":
@@ -237,6 +243,23 @@ class _Cutting:
         nxy = 6.0 * shear * eta * (1.0 - eta) / b
         ny = -p0 * (1.0 - 3.0 * eta**2 + 2.0 * eta**3)
         return nx, nxy, ny
+
+    def _half_plane(self, x, y):
+        """All terms' half-plane parts summed in closed form (periodic, singular at the segment ends).
+
+        With ``z_j = exp(2 pi i (x - x_j + i y) / L)``: ``sum z^n / n = -log(1 - z)``
+        and ``sum z^n = z / (1 - z)``.
+        """
+        L = self.period
+        P = 0.0
+        Q = 0.0
+        for xj, sign in ((self.x1, 1.0), (self.x2, -1.0)):
+            one_minus_z = -np.expm1(2j * np.pi * ((x - xj) + 1j * y) / L)
+            P = P - sign * np.log(one_minus_z) / (2j * np.pi)
+            Q = Q + sign * (y / (1j * L)) * (1.0 - one_minus_z) / one_minus_z
+        if self.part == "tangential":
+            return 2.0 * (1j * (Q - 2.0 * P)).real, 2.0 * (P - Q).real, 2.0 * (-1j * Q).real
+        return 2.0 * (Q - P).real, 2.0 * (1j * Q).real, -2.0 * (P + Q).real
 
     def _across(self, y, k, a):
         """Complex amplitudes of N_x, N_xy, N_y of each term at y: three (len(y), terms) arrays."""
@@ -254,21 +277,29 @@ class _Cutting:
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         shape = x.shape
         x, y = x.ravel(), y.ravel()
-        out = [np.asarray(v, dtype=float).copy() for v in self._polynomial(x, y)]
+        out = [np.array(v, dtype=float) for v in self._polynomial(x, y)]
+        if self.accelerated:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                for j, v in enumerate(self._half_plane(x, y)):
+                    out[j] += v
+            amplitudes = self.remainder
+        else:
+            amplitudes = self.coefficients
         ux, ix = np.unique(x, return_inverse=True)
         uy, iy = np.unique(y, return_inverse=True)
         grid = ux.size * uy.size <= 4 * max(x.size, 1)
         block = max(1, _CHUNK // max(ux.size + uy.size if grid else x.size, 1))
         for start in range(0, self.terms, block):
             k = self.k[start:start + block]
-            a = self.coefficients[start:start + block]
+            a = amplitudes[start:start + block]
             if grid:
                 wave = np.exp(1j * np.outer(ux, k))
                 for j, amp in enumerate(self._across(uy, k, a)):
                     out[j] += 2.0 * (wave @ amp.T).real[ix, iy]
             else:
-                for lo in range(0, x.size, max(1, _CHUNK // k.size)):
-                    sl = slice(lo, lo + max(1, _CHUNK // k.size))
+                step = max(1, _CHUNK // k.size)
+                for lo in range(0, x.size, step):
+                    sl = slice(lo, lo + step)
                     wave = np.exp(1j * np.outer(x[sl], k))
                     for j, amp in enumerate(self._across(y[sl], k, a)):
                         out[j][sl] += 2.0 * np.einsum("pn,pn->p", wave, amp).real
@@ -627,8 +658,8 @@ def thermal_tensioning(width, temperature, thickness, youngs_modulus=200e9, expa
 
 
 # -- cutting --------------------------------------------------------------------
-def default_cutting_terms(span, width, period=None):
-    """Default number of Fourier terms: the last wavelength is ``b / 32``.
+def default_cutting_terms(span, width, period=None, accelerated=True):
+    """Default number of Fourier terms of a cutting field.
 
     Parameters
     ----------
@@ -636,33 +667,44 @@ def default_cutting_terms(span, width, period=None):
         l and b [m].
     period : float, optional
         Period L [m]; ``l + 10 b`` if omitted.
+    accelerated : bool
+        Whether the half-plane parts are summed in closed form.
 
     Returns
     -------
     int
-        ``ceil(32 L / b)``.
+        Accelerated: ``ceil(48 L / (2 pi b))``, so that the last term's
+        remainder, ``~ exp(-k_N b)``, is below 1e-19. Plain series:
+        ``ceil(256 L / b)`` (shortest wavelength ``b / 256``: converged to about
+        1e-7 for ``y >= b / 100``, like ``1/N`` on the loaded edge).
     """
     period = span + DEFAULT_PERIOD_PAD * width if period is None else period
-    return int(math.ceil(DEFAULT_RESOLUTION * period / width))
+    if accelerated:
+        return int(math.ceil(ACCELERATED_DECAY * period / (2.0 * np.pi * width)))
+    return int(math.ceil(SERIES_RESOLUTION * period / width))
 
 
-def _cutting_part(part, span, width, x1, x2, terms, period):
+def _segment(span, width, x1, x2):
     l = _number("span", span, 0.0, low_open=True)
     b = _width(width)
     x1 = _number("x1", x1, 0.0, l)
     x2 = _number("x2", x2, 0.0, l)
     if x1 >= x2:
         raise StudyError(f"x1 = {x1:g}, x2 = {x2:g}: the cutting segment needs x1 < x2")
+    return l, b, x1, x2
+
+
+def _cutting_part(part, span, width, x1, x2, terms, period, accelerated):
+    l, b, x1, x2 = _segment(span, width, x1, x2)
     if period is None:
         period = l + DEFAULT_PERIOD_PAD * b
     period = _number("period", period, l, low_open=True)
-    terms = default_cutting_terms(l, b, period) if terms is None else _terms(terms)
-    return StressField(b, l, ((1.0, _Cutting(l, b, x1, x2, part, terms, period)),))
+    accelerated = bool(accelerated)
+    terms = default_cutting_terms(l, b, period, accelerated) if terms is None else _terms(terms)
+    return StressField(b, l, ((1.0, _Cutting(l, b, x1, x2, part, terms, period, accelerated)),))
 
 
-def cutting_tangential(span, width, x1, x2, terms=None, period=None):
-    """Plane-stress field of a unit tangential cutting traction on ``x1 <= x <= x2``.
-
+_CUTTING_PARAMETERS = """
     Parameters
     ----------
     span : float
@@ -675,7 +717,20 @@ def cutting_tangential(span, width, x1, x2, terms=None, period=None):
         Fourier terms (default :func:`default_cutting_terms`).
     period : float, optional
         Period L > l of the Fourier series [m] (default ``l + 10 b``).
+    accelerated : bool
+        Sum every term's half-plane part in closed form (default): the loaded
+        edge's traction is then exact (no Gibbs overshoot) and the remaining
+        series converges like ``exp(-2 pi b N / L)``. False: the plain
+        truncated series, as in the thesis.
+"""
 
+
+def cutting_tangential(span, width, x1, x2, terms=None, period=None, accelerated=True):
+    return _cutting_part("tangential", span, width, x1, x2, terms, period, accelerated)
+
+
+cutting_tangential.__doc__ = """Plane-stress field of a unit tangential cutting traction on ``x1 <= x <= x2``.
+""" + _CUTTING_PARAMETERS + """
     Returns
     -------
     StressField
@@ -691,80 +746,61 @@ def cutting_tangential(span, width, x1, x2, terms=None, period=None):
 
     Notes
     -----
-    For the full span (``x1 = 0, x2 = l``) away from the ends the field is the
+    For the full span (``x1 = 0, x2 = l``), away from the ends, the field is the
     elementary one: ``N_x = x (4 - 6 y/b) / b``,
-    ``N_xy = 1 - 4 y/b + 3 y^2/b^2``, ``N_y = 0``. Method: module docstring.
-    """
-    return _cutting_part("tangential", span, width, x1, x2, terms, period)
+    ``N_xy = 1 - 4 y/b + 3 y^2/b^2``, ``N_y = 0``. ``N_x`` is logarithmically
+    singular at the segment's ends on the edge. Method: module docstring.
+"""
 
 
-def cutting_normal(span, width, x1, x2, terms=None, period=None):
-    """Plane-stress field of a unit feed traction pushing the cutting edge into the blade.
+def cutting_normal(span, width, x1, x2, terms=None, period=None, accelerated=True):
+    return _cutting_part("normal", span, width, x1, x2, terms, period, accelerated)
 
-    Parameters
-    ----------
-    span : float
-        Span l [m].
-    width : float
-        Blade width b [m].
-    x1, x2 : float
-        The loaded segment of the cutting edge, ``0 <= x1 < x2 <= l`` [m].
-    terms : int, optional
-        Fourier terms (default :func:`default_cutting_terms`).
-    period : float, optional
-        Period L > l of the Fourier series [m] (default ``l + 10 b``).
 
+cutting_normal.__doc__ = """Plane-stress field of a unit feed traction pushing the cutting edge into the blade.
+""" + _CUTTING_PARAMETERS + """
     Returns
     -------
     StressField
         The stress [N/m per N/m] of ``q_n = 1`` in ``+y`` on ``y = 0``
         (``N_y(x, 0) = -1`` on the segment). Downstream the band carries the
         shear ``V = -(x2 - x1)`` and the moment ``M = -(x2 - x1)(x - x_c)``
-        (``x_c = (x1 + x2)/2``), a cantilever held at the drive wheel.
+        (``x_c = (x1 + x2)/2``): a cantilever held at the drive wheel, the
+        cutting edge in tension.
 
     Raises
     ------
     StudyError
         If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names them).
-    """
-    return _cutting_part("normal", span, width, x1, x2, terms, period)
+"""
 
 
-def cutting(span, width, x1, x2, tangential=1.0, normal=0.0, terms=None, period=None):
-    """The cutting load's field: ``tangential * cutting_tangential + normal * cutting_normal``.
+def cutting(span, width, x1, x2, tangential=1.0, normal=0.0, terms=None, period=None, accelerated=True):
+    return_field = StressField(*_segment(span, width, x1, x2)[1::-1])
+    q_t = _number("tangential", tangential)
+    q_n = _number("normal", normal)
+    for q, part in ((q_t, "tangential"), (q_n, "normal")):
+        if q != 0.0:
+            return_field = return_field + q * _cutting_part(part, span, width, x1, x2, terms, period, accelerated)
+    return return_field
 
-    Parameters
-    ----------
-    span, width : float
-        l and b [m].
-    x1, x2 : float
-        Loaded segment of the cutting edge [m], ``0 <= x1 < x2 <= l``.
-    tangential : float
+
+cutting.__doc__ = """The cutting load's field: ``tangential * cutting_tangential + normal * cutting_normal``.
+""" + _CUTTING_PARAMETERS + """    tangential : float
         ``q_t`` [N/m], acting on the band against its travel (``-x``).
     normal : float
         ``q_n`` [N/m], the feed pushing the edge into the blade (``+y``).
-    terms : int, optional
-        Fourier terms (default :func:`default_cutting_terms`).
-    period : float, optional
-        Period of the Fourier series [m] (default ``l + 10 b``).
 
     Returns
     -------
     StressField
         [N/m]. A part whose magnitude is zero is left out.
-    """
-    q_t = _number("tangential", tangential)
-    q_n = _number("normal", normal)
-    field = StressField(_width(width), _number("span", span, 0.0, low_open=True))
-    parts = [(q_t, cutting_tangential), (q_n, cutting_normal)]
-    checked = False
-    for q, make in parts:
-        if q != 0.0 or (not checked and q_n == 0.0 and q_t == 0.0):
-            piece = make(span, width, x1, x2, terms, period)   # validates x1, x2 even for a zero load
-            checked = True
-            if q != 0.0:
-                field = field + q * piece
-    return field
+
+    Raises
+    ------
+    StudyError
+        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names them).
+"""
 
 
 # -- convergence in the number of terms --------------------------------------------

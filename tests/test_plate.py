@@ -92,12 +92,13 @@ def test_stiff_full_width_guide_splits_into_spans():
     _, _, grid = guided.grid()
     everywhere = guided.shape_functions(grid) @ modes.vectors
     assert np.abs(on_line).max() < 1e-12 * np.abs(everywhere).max()
-    # the pad-spring model tends to the constraint as the pad stiffens
-    errors = []
-    for k in (1e10, 1e11):
-        springs = plate(tension=20e3, terms=(40, 6), guides=(sb.Guide(0.5, "springs", stiffness=k, length=0.005),))
-        errors.append(np.abs(springs.modes(2).frequencies_rad_s / f[:2] - 1).max())
-    assert errors[1] < errors[0] < 0.05
+    # The pad-spring model converges as the pad stiffens, to a limit above the
+    # line constraint: a stiff pad of finite length also holds the slope.
+    springs = [plate(tension=20e3, terms=(40, 6), guides=(sb.Guide(0.5, "springs", stiffness=k, length=0.01),))
+               .modes(2).frequencies_rad_s for k in (1e9, 1e10, 1e11, 1e12)]
+    steps = [np.abs(b / a - 1).max() for a, b in zip(springs, springs[1:])]
+    assert steps[2] < steps[1] < steps[0]
+    assert np.all(springs[-1] > f[:2])
 
 
 def test_guide_constraints_that_remove_everything_are_an_error():

@@ -100,7 +100,7 @@ __all__ = [
 COMPONENTS = ("N_x", "N_xy", "N_y")
 EQUILIBRIUM_TOLERANCE = 1e-9
 DEFAULT_PERIOD_PAD = 10.0   # period = span + DEFAULT_PERIOD_PAD * width
-ACCELERATED_DECAY = 48.0    # accelerated default terms: k_N b = 48
+ACCELERATED_DECAY = 40.0    # accelerated default terms: k_N b = 40
 SERIES_RESOLUTION = 256.0   # plain-series default terms: k_N b = 2 pi 256
 _CHUNK = 2_000_000          # complex entries per evaluation block
 
@@ -673,8 +673,8 @@ def default_cutting_terms(span, width, period=None, accelerated=True):
     Returns
     -------
     int
-        Accelerated: ``ceil(48 L / (2 pi b))``, so that the last term's
-        remainder, ``~ exp(-k_N b)``, is below 1e-19. Plain series:
+        Accelerated: ``ceil(40 L / (2 pi b))``, so that the last term's
+        remainder, ``~ exp(-k_N b)``, is below 1e-17. Plain series:
         ``ceil(256 L / b)`` (shortest wavelength ``b / 256``: converged to about
         1e-7 for ``y >= b / 100``, like ``1/N`` on the loaded edge).
     """
@@ -704,7 +704,9 @@ def _cutting_part(part, span, width, x1, x2, terms, period, accelerated):
     return StressField(b, l, ((1.0, _Cutting(l, b, x1, x2, part, terms, period, accelerated)),))
 
 
-_CUTTING_PARAMETERS = """
+def cutting_tangential(span, width, x1, x2, terms=None, period=None, accelerated=True):
+    """Plane-stress field of a unit tangential cutting traction on ``x1 <= x <= x2``.
+
     Parameters
     ----------
     span : float
@@ -719,18 +721,10 @@ _CUTTING_PARAMETERS = """
         Period L > l of the Fourier series [m] (default ``l + 10 b``).
     accelerated : bool
         Sum every term's half-plane part in closed form (default): the loaded
-        edge's traction is then exact (no Gibbs overshoot) and the remaining
-        series converges like ``exp(-2 pi b N / L)``. False: the plain
+        edge's tractions are then exact (no Gibbs overshoot) and the rest of
+        the series converges like ``exp(-2 pi b N / L)``. False: the plain
         truncated series, as in the thesis.
-"""
 
-
-def cutting_tangential(span, width, x1, x2, terms=None, period=None, accelerated=True):
-    return _cutting_part("tangential", span, width, x1, x2, terms, period, accelerated)
-
-
-cutting_tangential.__doc__ = """Plane-stress field of a unit tangential cutting traction on ``x1 <= x <= x2``.
-""" + _CUTTING_PARAMETERS + """
     Returns
     -------
     StressField
@@ -742,7 +736,8 @@ cutting_tangential.__doc__ = """Plane-stress field of a unit tangential cutting 
     Raises
     ------
     StudyError
-        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names them).
+        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names
+        them), or another argument is out of range.
 
     Notes
     -----
@@ -750,15 +745,38 @@ cutting_tangential.__doc__ = """Plane-stress field of a unit tangential cutting 
     elementary one: ``N_x = x (4 - 6 y/b) / b``,
     ``N_xy = 1 - 4 y/b + 3 y^2/b^2``, ``N_y = 0``. ``N_x`` is logarithmically
     singular at the segment's ends on the edge. Method: module docstring.
-"""
+
+    Examples
+    --------
+    >>> import sawblade.stress as st
+    >>> field = st.cutting_tangential(1.0, 0.05, 0.0, 1.0)
+    >>> [round(float(v), 9) for v in field(0.5, 0.0)]
+    [40.0, 1.0, 0.0]
+    """
+    return _cutting_part("tangential", span, width, x1, x2, terms, period, accelerated)
 
 
 def cutting_normal(span, width, x1, x2, terms=None, period=None, accelerated=True):
-    return _cutting_part("normal", span, width, x1, x2, terms, period, accelerated)
+    """Plane-stress field of a unit feed traction pushing the cutting edge into the blade.
 
+    Parameters
+    ----------
+    span : float
+        Span l [m].
+    width : float
+        Blade width b [m].
+    x1, x2 : float
+        The loaded segment of the cutting edge, ``0 <= x1 < x2 <= l`` [m].
+    terms : int, optional
+        Fourier terms (default :func:`default_cutting_terms`).
+    period : float, optional
+        Period L > l of the Fourier series [m] (default ``l + 10 b``).
+    accelerated : bool
+        Sum every term's half-plane part in closed form (default): the loaded
+        edge's tractions are then exact (no Gibbs overshoot) and the rest of
+        the series converges like ``exp(-2 pi b N / L)``. False: the plain
+        truncated series, as in the thesis.
 
-cutting_normal.__doc__ = """Plane-stress field of a unit feed traction pushing the cutting edge into the blade.
-""" + _CUTTING_PARAMETERS + """
     Returns
     -------
     StressField
@@ -771,25 +789,36 @@ cutting_normal.__doc__ = """Plane-stress field of a unit feed traction pushing t
     Raises
     ------
     StudyError
-        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names them).
-"""
+        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names
+        them), or another argument is out of range.
+    """
+    return _cutting_part("normal", span, width, x1, x2, terms, period, accelerated)
 
 
 def cutting(span, width, x1, x2, tangential=1.0, normal=0.0, terms=None, period=None, accelerated=True):
-    return_field = StressField(*_segment(span, width, x1, x2)[1::-1])
-    q_t = _number("tangential", tangential)
-    q_n = _number("normal", normal)
-    for q, part in ((q_t, "tangential"), (q_n, "normal")):
-        if q != 0.0:
-            return_field = return_field + q * _cutting_part(part, span, width, x1, x2, terms, period, accelerated)
-    return return_field
+    """The cutting load's field: ``tangential * cutting_tangential + normal * cutting_normal``.
 
-
-cutting.__doc__ = """The cutting load's field: ``tangential * cutting_tangential + normal * cutting_normal``.
-""" + _CUTTING_PARAMETERS + """    tangential : float
+    Parameters
+    ----------
+    span : float
+        Span l [m].
+    width : float
+        Blade width b [m].
+    x1, x2 : float
+        The loaded segment of the cutting edge, ``0 <= x1 < x2 <= l`` [m].
+    tangential : float
         ``q_t`` [N/m], acting on the band against its travel (``-x``).
     normal : float
         ``q_n`` [N/m], the feed pushing the edge into the blade (``+y``).
+    terms : int, optional
+        Fourier terms (default :func:`default_cutting_terms`).
+    period : float, optional
+        Period L > l of the Fourier series [m] (default ``l + 10 b``).
+    accelerated : bool
+        Sum every term's half-plane part in closed form (default): the loaded
+        edge's tractions are then exact (no Gibbs overshoot) and the rest of
+        the series converges like ``exp(-2 pi b N / L)``. False: the plain
+        truncated series, as in the thesis.
 
     Returns
     -------
@@ -799,8 +828,17 @@ cutting.__doc__ = """The cutting load's field: ``tangential * cutting_tangential
     Raises
     ------
     StudyError
-        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names them).
-"""
+        If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names
+        them), or another argument is out of range.
+    """
+    l, b, x1, x2 = _segment(span, width, x1, x2)
+    q_t = _number("tangential", tangential)
+    q_n = _number("normal", normal)
+    field = StressField(b, l)
+    for q, part in ((q_t, "tangential"), (q_n, "normal")):
+        if q != 0.0:
+            field = field + q * _cutting_part(part, l, b, x1, x2, terms, period, accelerated)
+    return field
 
 
 # -- convergence in the number of terms --------------------------------------------

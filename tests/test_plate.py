@@ -130,3 +130,29 @@ def test_plate_points_need_pairs():
         plate(loads=(sb.Load("spring", 1.0, at=0.3),))
     with pytest.raises(sb.StudyError, match=r"load.at\[1\] = 0.3"):
         plate(loads=(sb.Load("spring", 1.0, at=(0.3, 0.3)),))
+
+
+@pytest.mark.parametrize("aspect", [1.0, 2.0, 3.0, 4.0])
+@pytest.mark.parametrize("tension_per_width", [0.0, 1.6e5])
+def test_stationary_plate_against_levy(aspect, tension_per_width):
+    """SS-F-SS-F plates, l / b = 1..4, untensioned and under uniform N_x: the
+    first 6 frequencies against the exact Levy solution (tests/levy.py)."""
+    import levy
+
+    span, width, h = 1.0, 1.0 / aspect, 1.5e-3
+    blade = sb.Blade(model="plate", span=span, width=width, thickness=h)
+    m = plate(blade, tension=tension_per_width * width, terms=(30, 16))
+    exact = levy.levy_frequencies(span, width, h, tension_per_width=tension_per_width, count=6)
+    assert np.abs(m.modes(6).frequencies_rad_s / exact - 1).max() < 1e-5
+
+
+def test_divergence_speed_against_levy():
+    """With free edges (nu = 0.3) the divergence speed is
+    c_cr^2 = N_x / (rho h) + (omega_0 l / pi)^2, omega_0 the lowest Levy
+    frequency (m = 1) of the untensioned plate: at zero frequency the
+    gyroscopic terms vanish and speed only lowers the tension."""
+    import levy
+
+    omega0 = min(mode.omega for mode in levy.levy_modes(1.0, 0.25, 1.5e-3, count=6) if mode.m == 1)
+    expected = math.sqrt(40e3 / 0.25 / RHO_H + (omega0 * 1.0 / math.pi) ** 2)
+    assert plate(terms=(20, 10)).critical_speed() == pytest.approx(expected, rel=1e-8)

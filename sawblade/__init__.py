@@ -1,6 +1,6 @@
 """sawblade: vibration and active control of bandsaw blades and axially moving materials."""
 
-from .blade import Actuator, Blade, Discretisation, Disturbance, Guide, Load, Material, Operation, Sensor, Stress
+from .blade import Actuator, Blade, Damping, Discretisation, Disturbance, Guide, Load, Material, Operation, Sensor, Stress
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .model import ParametricSystem, SecondOrderSystem, build_model
 from .plate import PlateSystem
@@ -10,7 +10,7 @@ from .study import Study, load_study, parse_study
 __version__ = "0.1.0"
 
 __all__ = [
-    "Actuator", "Blade", "Discretisation", "Disturbance", "Guide", "Load", "Material", "Operation", "Sensor",
+    "Actuator", "Blade", "Damping", "Discretisation", "Disturbance", "Guide", "Load", "Material", "Operation", "Sensor",
     "Stress", "PlateSystem",
     "NumericalError", "SawbladeWarning", "StudyError",
     "ParametricSystem", "SecondOrderSystem", "build_model",

@@ -24,6 +24,7 @@ __all__ = [
     "Disturbance",
     "Guide",
     "Stress",
+    "Damping",
     "check_range",
     "check_position",
 ]
@@ -464,6 +465,47 @@ class Stress:
     def __post_init__(self):
         for name in ("tilt", "crown", "tensioning"):
             _set(self, name, check_range(f"stress.{name}", getattr(self, name)))
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Damping beyond discrete and distributed dampers (thesis 3.6).
+
+    Parameters
+    ----------
+    rayleigh_mass : float
+        alpha in ``D = alpha M + beta K`` [1/s].
+    rayleigh_stiffness : float
+        beta [s]; multiplies the stiffness at rest (bending, tension, springs,
+        stress fields; not the speed term or the circulatory follower part).
+    modal : float or tuple of float
+        Damping ratios of the stationary modes [-], lowest first; one number
+        damps every mode alike. ``D = M E diag(2 zeta_k omega_k) E^T M`` with
+        ``E^T M E = I`` at the operating point.
+    structural : float
+        Loss factor gamma of complex stiffness ``K (1 + i gamma)`` [-]; used in
+        frequency responses only (it has no time-domain meaning).
+    """
+
+    rayleigh_mass: float = 0.0
+    rayleigh_stiffness: float = 0.0
+    modal: float | tuple = 0.0
+    structural: float = 0.0
+
+    def __post_init__(self):
+        _set(self, "rayleigh_mass", check_range("damping.rayleigh[0]", self.rayleigh_mass, 0.0))
+        _set(self, "rayleigh_stiffness", check_range("damping.rayleigh[1]", self.rayleigh_stiffness, 0.0))
+        _set(self, "structural", check_range("damping.structural", self.structural, 0.0))
+        if isinstance(self.modal, (list, tuple)):
+            _set(self, "modal", tuple(check_range(f"damping.modal[{k}]", z, 0.0) for k, z in enumerate(self.modal)))
+        else:
+            _set(self, "modal", check_range("damping.modal", self.modal, 0.0))
+
+    @property
+    def any(self):
+        """True if any damping is set."""
+        modal = any(self.modal) if isinstance(self.modal, tuple) else self.modal > 0
+        return bool(self.rayleigh_mass or self.rayleigh_stiffness or modal or self.structural)
 
 
 def _set(obj, name, value):

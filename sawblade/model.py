@@ -30,7 +30,7 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import Blade, Discretisation, Operation
+from .blade import Blade, Damping, Discretisation, Operation
 from .errors import StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model"]
@@ -105,6 +105,7 @@ class SecondOrderSystem:
     parameters: dict = field(default_factory=dict)
     input_names: tuple = ()
     output_names: tuple = ()
+    structural_damping: float = 0.0
 
     @property
     def size(self):
@@ -171,8 +172,8 @@ class SecondOrderSystem:
         Returns
         -------
         ndarray, shape (len(omega), outputs, inputs)
-            ``H(i omega) = (C_q + i omega C_v) (K - omega^2 M + i omega (D + G))^-1 B``
-            [m/N or m/(N s)].
+            ``H(i omega) = (C_q + i omega C_v) (K (1 + i gamma) - omega^2 M + i omega (D + G))^-1 B``
+            [m/N or m/(N s)], with gamma the structural loss factor.
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         B = self.input_matrix if inputs is None else self.input_matrix[:, list(inputs)]
@@ -181,7 +182,7 @@ class SecondOrderSystem:
         V = self.velocity_matrix
         out = np.empty((omega.size, Cq.shape[0], B.shape[1]), dtype=complex)
         for k, w in enumerate(omega):
-            dynamic = self.stiffness - w**2 * self.mass + 1j * w * V
+            dynamic = (1.0 + 1j * self.structural_damping) * self.stiffness - w**2 * self.mass + 1j * w * V
             out[k] = (Cq + 1j * w * Cv) @ np.linalg.solve(dynamic, B)
         return out
 
@@ -212,7 +213,7 @@ class ParametricSystem:
     """
 
     def __init__(self, blade: Blade, operation: Operation = Operation(), loads=(), actuators=(), sensors=(),
-                 discretisation: Discretisation = Discretisation(), breakpoints=()):
+                 discretisation: Discretisation = Discretisation(), breakpoints=(), damping: Damping = Damping()):
         if blade.model == "plate":
             raise StudyError("blade.model = 'plate': plates are not supported by the string/beam model")
         self.blade = blade
@@ -222,6 +223,7 @@ class ParametricSystem:
         self.sensors = tuple(sensors)
         self.discretisation = discretisation
         self.extra_breakpoints = tuple(breakpoints)
+        self.damping = damping
         span = blade.span
         for item in (*self.loads,):
             item.validate_on(span)
@@ -238,6 +240,7 @@ class ParametricSystem:
         for k, load in enumerate(self.loads):
             self.parameters[f"load.{k}.value"] = load.value
         self._assemble()
+        self._add_damping()
 
     # -- assembly ---------------------------------------------------------
     def _assemble(self):
@@ -286,6 +289,27 @@ class ParametricSystem:
         self.position_output = np.array(rows_q).reshape(len(self.sensors), n)
         self.velocity_output = np.array(rows_v).reshape(len(self.sensors), n)
         self.transform = None  # coordinates are the basis coefficients
+
+    def _add_damping(self):
+        """Rayleigh and modal damping terms (see :class:`~sawblade.blade.Damping`)."""
+        d = self.damping
+        extra = []
+        if d.rayleigh_mass:
+            extra += [Term(f"rayleigh.{t.name}", d.rayleigh_mass * t.matrix, t.coefficient) for t in self.mass_terms]
+        if d.rayleigh_stiffness:
+            extra += [Term(f"rayleigh.{t.name}", d.rayleigh_stiffness * t.matrix, t.coefficient)
+                      for t in self.stiffness_terms
+                      if t.name != "speed" and np.array_equal(t.matrix, t.matrix.T)]
+        ratios = d.modal if isinstance(d.modal, tuple) else (d.modal,) * self.size
+        if any(ratios):
+            omega, E = self.stationary_modes()
+            zeta = np.zeros(self.size)
+            zeta[:min(len(ratios), self.size)] = ratios[:self.size]
+            M = self.at(speed=0.0).mass
+            ME = M @ E
+            modal = ME @ np.diag(2.0 * zeta * np.nan_to_num(omega)) @ ME.T
+            extra.append(Term("modal", 0.5 * (modal + modal.T), lambda p: 1.0))
+        self.damping_terms = tuple(self.damping_terms) + tuple(extra)
 
     @property
     def size(self):
@@ -364,6 +388,7 @@ class ParametricSystem:
             parameters=p,
             input_names=tuple(f"u{k}" for k in range(len(self.actuators))),
             output_names=tuple(f"y{k}" for k in range(len(self.sensors))),
+            structural_damping=self.damping.structural,
         )
 
     def modes(self, count=None, method="auto", **overrides):
@@ -417,7 +442,7 @@ class ParametricSystem:
         d = self.discretisation
         new_d = Discretisation(basis=d.basis if basis is None else basis, terms=d.terms if terms is None else int(terms))
         new = ParametricSystem(self.blade, self.operation, self.loads, self.actuators, self.sensors, new_d,
-                               self.extra_breakpoints)
+                               self.extra_breakpoints, self.damping)
         new.parameters = dict(self.parameters)
         return new
 
@@ -534,6 +559,6 @@ def _strain_response(key):
 
 
 def build_model(blade, operation=Operation(), loads=(), actuators=(), sensors=(), discretisation=Discretisation(),
-                breakpoints=()):
+                breakpoints=(), damping=Damping()):
     """Build a :class:`ParametricSystem` (convenience alias of the constructor)."""
-    return ParametricSystem(blade, operation, loads, actuators, sensors, discretisation, breakpoints)
+    return ParametricSystem(blade, operation, loads, actuators, sensors, discretisation, breakpoints, damping)

@@ -29,7 +29,7 @@ import scipy.linalg
 
 from . import operators
 from .basis import legendre_derivatives, make_basis
-from .blade import Blade, Discretisation, Operation, Stress, check_range
+from .blade import Blade, Damping, Discretisation, Operation, Stress, check_range
 from .errors import StudyError
 from .model import ParametricSystem, Term
 
@@ -174,7 +174,7 @@ class PlateSystem(ParametricSystem):
 
     def __init__(self, blade: Blade, operation: Operation = Operation(), loads=(), actuators=(), sensors=(),
                  discretisation: Discretisation = Discretisation(terms=(12, 6)), breakpoints=(), guides=(),
-                 stress: Stress = Stress(), cutting_terms=None):
+                 stress: Stress = Stress(), cutting_terms=None, damping: Damping = Damping()):
         if blade.model != "plate":
             raise StudyError(f"blade.model = {blade.model!r}: PlateSystem needs a plate")
         terms = discretisation.terms
@@ -185,6 +185,7 @@ class PlateSystem(ParametricSystem):
         self.guides, self.stress = tuple(guides), stress
         self.extra_breakpoints = tuple(breakpoints)
         self.cutting_terms = cutting_terms
+        self.damping = damping
         span, width = blade.span, blade.width
         for load in self.loads:
             load.validate_on(span, width)
@@ -210,6 +211,7 @@ class PlateSystem(ParametricSystem):
             self.parameters[f"load.{k}.value"] = load.value
         self.mass_per_length = blade.material.density * blade.thickness * width
         self._assemble()
+        self._add_damping()
 
     # -- assembly ---------------------------------------------------------
     def _assemble(self):
@@ -392,7 +394,7 @@ class PlateSystem(ParametricSystem):
             new_terms = (int(terms), max(2, int(round(ny * int(terms) / nx))))
         new = PlateSystem(self.blade, self.operation, self.loads, self.actuators, self.sensors,
                           Discretisation(basis=d.basis if basis is None else basis, terms=new_terms),
-                          self.extra_breakpoints, self.guides, self.stress, self.cutting_terms)
+                          self.extra_breakpoints, self.guides, self.stress, self.cutting_terms, self.damping)
         new.parameters = dict(self.parameters)
         return new
 

@@ -47,25 +47,40 @@ a cantilever held at the drive wheel. (Other in-plane supports are a
 traction-free :func:`beam_field` added to this.)
 
 The plane-stress problem is solved with an Airy stress function ``phi``
-(``N_x = phi_yy``, ``N_y = phi_xx``, ``N_xy = -phi_xy``, ``del^4 phi = 0``) on
-the band made periodic with a period ``L`` longer than the span (default
-``l + 10 b``), centred on it. The edge tractions' Fourier series
-``sum_n c_n exp(i k_n x)``, ``k_n = 2 pi n / L``, gives for every term the
-exact strip solution ``phi = Phi_n(y) exp(i k_n x)`` with
-``Phi = (A + B k y) e^{-k y} + (C + D k (b - y)) e^{-k (b - y)}`` (the classical
-hyperbolic solution, written with decaying exponentials so that it stays well
-conditioned for large ``k``), whose four constants meet the tractions on both
-edges. The mean traction (``n = 0``), which no periodic term can carry, is the
-polynomial (beam-theory) solution of a uniform edge traction plus a
-Saint-Venant beam field; its constants make the section resultants on the
-period window equal those of the single load. The field of the load images
-one period away decays like ``exp(-4.21 d / b)`` (the first Papkovich-Fadle
-root), ``d >= 10 b``, so it is below 1e-15 over the span. Every term is an
-exact solution: the equilibrium equations and the free back edge hold to
-rounding for any number of terms; only the loaded edge's tractions are a
-truncated Fourier series (with the Gibbs overshoot at ``x1`` and ``x2``).
-Inside the strip the terms decay like ``exp(-k_n y)``, so the field converges
-exponentially at a distance from the loaded edge and like ``1/N`` on it.
+(``N_x = phi_yy``, ``N_y = phi_xx``, ``N_xy = -phi_xy``, ``del^4 phi = 0``; the
+elastic constants drop out) on the band made periodic with a period ``L``
+longer than the span (default ``l + 10 b``), centred on it:
+
+- The mean traction (``n = 0``), which no periodic term can carry, gives the
+  polynomial (beam-theory) solution of a uniform edge traction plus a
+  Saint-Venant beam field, its constants chosen so that the section
+  resultants on the period window equal those of the single load.
+- Every Fourier term ``c_n exp(i k_n x)`` of the edge traction,
+  ``k_n = 2 pi n / L``, has the exact strip solution
+  ``phi = Phi_n(y) exp(i k_n x)``,
+  ``Phi = (A + B k y) e^{-k y} + (C + D k (b - y)) e^{-k (b - y)}`` (the
+  classical hyperbolic solution, written with decaying exponentials so that it
+  stays well conditioned for large ``k``), whose four constants meet the
+  tractions on both edges.
+- Accelerated summation (the default): the part of each term that the loaded
+  edge alone would give (``C = D = 0``, the half-plane solution) is summed
+  over all ``n`` in closed form, with ``sum z^n / n = -log(1 - z)`` and
+  ``sum z^n = z / (1 - z)``, ``z = exp(i k_1 (x - x_j + i y))``. What is left of
+  each term is of order ``exp(-k_n b)``, so the series converges like
+  ``exp(-2 pi b N / L)`` everywhere, including the loaded edge, whose
+  tractions are then exact. With ``accelerated=False`` the plain truncated
+  series is used, as in the thesis: it converges like ``exp(-2 pi y N / L)`` at
+  a distance ``y`` from the loaded edge and like ``1/N`` on it, with the Gibbs
+  overshoot at ``x1`` and ``x2``.
+
+Every term is an exact solution, so the equilibrium equations and the free
+back edge hold to rounding for any number of terms in the plain series (the
+accelerated one meets the back edge to its truncation). The load's images one
+period away add a field that decays like ``exp(-4.21 d / b)`` (the first
+Papkovich-Fadle root) with ``d >= 10 b``: below 1e-15 over the span, and below
+1e-9 over the whole period window ``[l/2 - L/2, l/2 + L/2]``, where the field
+is valid. On the cutting edge ``N_x`` is logarithmically singular at ``x1`` and
+``x2`` (as for any step in an edge traction); there the field is not finite.
 """
 
 from __future__ import annotations
@@ -594,19 +609,30 @@ def tensioning_profile(width, profile, *, label="tensioning"):
     Returns
     -------
     StressField
-        ``N_x = profile(y)``, ``N_xy = N_y = 0``.
+        ``N_x = profile(y)``, ``N_xy = N_y = 0``: separable.
 
     Raises
     ------
     StudyError
         If the profile carries a net force or a moment: ``|int f dy|`` or
         ``|int f (y - b/2) dy| / (b/2)`` above ``1e-9 int |f| dy`` (adaptive
-        quadrature), or if it is not callable or not finite.
+        quadrature, so kinks are fine), or if it is not callable or not finite.
+
+    Examples
+    --------
+    >>> import numpy as np, sawblade.stress as st
+    >>> field = st.tensioning_profile(0.2, lambda y: np.cos(2 * np.pi * y / 0.2))
+    >>> field.is_separable
+    True
     """
-    b = _width(width)
+    return _equilibrated(_width(width), profile, label, 0.0)
+
+
+def _equilibrated(b, profile, label, reference):
     if not callable(profile):
         raise StudyError(f"tensioning profile = {profile!r}: expected a callable f(y)")
     force, moment, size = _moments(b, profile)
+    size = max(size, reference)
     limit = EQUILIBRIUM_TOLERANCE * size
     if abs(force) > limit:
         raise StudyError(f"tensioning profile is not self-equilibrated: net force int N_x dy = {force:.3e} N "
@@ -647,14 +673,15 @@ def thermal_tensioning(width, temperature, thickness, youngs_modulus=200e9, expa
     alpha = _number("expansion", expansion, 0.0)
     if not callable(temperature):
         raise StudyError(f"temperature = {temperature!r}: expected a callable T(y)")
-    mean, first, _ = _moments(b, temperature)
-    mean, slope = mean / b, 12.0 * first / b**3
+    total, first, size = _moments(b, temperature)
+    mean, slope = total / b, 12.0 * first / b**3
 
     def f(y):
         y = np.asarray(y, dtype=float)
         return -E * h * alpha * (_call_profile(temperature, y) - mean - slope * (y - 0.5 * b))
 
-    return tensioning_profile(b, f, label="thermal_tensioning")
+    # a linear temperature leaves rounding only: judge it against the temperature's own size
+    return _equilibrated(b, f, "thermal_tensioning", 1e-3 * E * h * alpha * size)
 
 
 # -- cutting --------------------------------------------------------------------
@@ -791,6 +818,13 @@ def cutting_normal(span, width, x1, x2, terms=None, period=None, accelerated=Tru
     StudyError
         If x1 or x2 is outside ``[0, l]`` or ``x1 >= x2`` (the message names
         them), or another argument is out of range.
+
+    Notes
+    -----
+    Other in-plane supports add a traction-free :func:`beam_field`: held in
+    the plane at ``x = 0`` and ``x = l`` (moment-free there) instead,
+    ``cutting_normal(...) + beam_field(b, shear=(x2 - x1) (l - x_c) / l)``
+    over the span.
     """
     return _cutting_part("normal", span, width, x1, x2, terms, period, accelerated)
 
@@ -844,41 +878,60 @@ def cutting(span, width, x1, x2, tangential=1.0, normal=0.0, terms=None, period=
 # -- convergence in the number of terms --------------------------------------------
 @dataclass(frozen=True)
 class FourierConvergence:
-    """Errors of a truncated cutting field against one with many more terms.
+    """Errors of truncated cutting fields against a converged one.
 
     Attributes
     ----------
     terms : ndarray
         Numbers of Fourier terms.
     interior : ndarray
-        Max error of ``(N_x, N_xy, N_y)`` for ``y >= y_min``, relative to the
-        largest ``|N|`` there.
+        Max error of ``(N_x, N_xy, N_y)`` on a grid with ``y >= y_min``,
+        relative to the largest ``|N|`` there.
     edge : ndarray
-        Max error of the edge traction on ``y = 0`` (``N_xy`` tangential, ``N_y``
-        normal) at least ``gap`` from ``x1, x2``, relative to the load.
+        Max error of the loaded edge's traction (``N_xy`` tangential, ``-N_y``
+        normal) at least ``gap`` from ``x1, x2``, per unit load.
+    back : ndarray
+        Max ``|N_xy|, |N_y|`` on the free back edge ``y = b``, per unit load.
     force : ndarray
         Max error of the section resultants ``F, V`` (over ``b`` times the load)
         and ``M`` (over ``b^2`` times the load).
+    accelerated : bool
+        Whether the fields summed the half-plane parts in closed form.
     reference_terms : int
-        Terms of the reference field.
+        Terms of the reference: the accelerated field, converged to about 1e-16.
     """
 
     terms: np.ndarray
     interior: np.ndarray
     edge: np.ndarray
+    back: np.ndarray
     force: np.ndarray
+    accelerated: bool
     reference_terms: int
 
     def rate(self, name="edge"):
-        """Least-squares slope of ``log error`` against ``log terms`` (``-1``: like 1/N)."""
+        """Least-squares slope of ``log error`` against ``log terms`` (``-1``: like 1/N).
+
+        Errors at rounding level (below 1e-13) are left out.
+        """
         err = np.asarray(getattr(self, name), dtype=float)
-        keep = err > 0
+        keep = err > 1e-13
+        if keep.sum() < 2:
+            return float("nan")
         return float(np.polyfit(np.log(self.terms[keep]), np.log(err[keep]), 1)[0])
+
+    def exponential_rate(self, name="interior"):
+        """Least-squares slope of ``ln error`` against ``terms`` (accelerated: ``-2 pi b / L``)."""
+        err = np.asarray(getattr(self, name), dtype=float)
+        keep = err > 1e-13
+        if keep.sum() < 2:
+            return float("nan")
+        return float(np.polyfit(self.terms[keep], np.log(err[keep]), 1)[0])
 
 
 def fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 800), part="tangential",
-                        reference=None, y_min=None, gap=None, period=None, points=(81, 21)):
-    """Convergence of the cutting field in the number of Fourier terms.
+                        accelerated=False, y_min=None, gap=None, period=None, points=(81, 21)):
+    """Convergence of a cutting field in the number of Fourier terms (thesis figure 3.14).
 
     Parameters
     ----------
@@ -890,8 +943,8 @@ def fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 800),
         Numbers of terms to compare.
     part : {'tangential', 'normal'}
         Which traction.
-    reference : int, optional
-        Terms of the reference (default ``4 max(terms)``).
+    accelerated : bool
+        Study the accelerated series (True) or the plain one (False).
     y_min : float, optional
         Interior points have ``y >= y_min`` [m] (default ``b/10``).
     gap : float, optional
@@ -904,34 +957,37 @@ def fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 800),
     Returns
     -------
     FourierConvergence
+        The plain series converges exponentially in the interior (like
+        ``exp(-2 pi y_min N / L)``) and like ``1/N`` on the loaded edge; the
+        accelerated one exponentially everywhere (like ``exp(-2 pi b N / L)``).
     """
     if part not in ("tangential", "normal"):
         raise StudyError(f"part = {part!r}: allowed values are 'tangential', 'normal'")
     terms = np.array([_terms(int(n)) for n in terms])
-    reference = int(4 * terms.max()) if reference is None else _terms(reference)
     make = cutting_tangential if part == "tangential" else cutting_normal
     y_min = 0.1 * width if y_min is None else y_min
     gap = 0.05 * span if gap is None else gap
     xs = np.linspace(0.0, span, points[0])
-    ys = np.linspace(y_min, width, points[1])
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    gx, gy = np.meshgrid(xs, np.linspace(y_min, width, points[1]), indexing="ij")
     xe = np.linspace(0.0, span, 4 * points[0])
     xe = xe[(np.abs(xe - x1) >= gap) & (np.abs(xe - x2) >= gap)]
     load = ((xe >= x1) & (xe <= x2)).astype(float)
-    ref = make(span, width, x1, x2, reference, period)
+    ref = make(span, width, x1, x2, None, period)
+    reference_terms = ref.parts[0][1].terms
     ref_inside = np.array(ref(gx, gy))
     ref_res = np.array(ref.resultants(xs))
     scale = np.abs(ref_inside).max()
-    interior, edge, force = [], [], []
+    interior, edge, back, force = [], [], [], []
     for n in terms:
-        field = make(span, width, x1, x2, int(n), period)
+        field = make(span, width, x1, x2, int(n), period, accelerated)
         interior.append(np.abs(np.array(field(gx, gy)) - ref_inside).max() / scale)
         _, nxy, ny = field(xe, 0.0)
-        traction = nxy if part == "tangential" else -ny
-        edge.append(np.abs(traction - load).max())
+        edge.append(np.abs((nxy if part == "tangential" else -ny) - load).max())
+        back.append(np.abs(np.array(field(xs, width)[1:])).max())
         res = np.array(field.resultants(xs)) - ref_res
         force.append(max(np.abs(res[:2]).max() / width, np.abs(res[2]).max() / width**2))
-    return FourierConvergence(terms, np.array(interior), np.array(edge), np.array(force), reference)
+    return FourierConvergence(terms, np.array(interior), np.array(edge), np.array(back), np.array(force),
+                              bool(accelerated), reference_terms)
 
 
 # -- figures ----------------------------------------------------------------------
@@ -963,38 +1019,39 @@ def plot_stress(field, span, width, components=COMPONENTS, points=(161, 61), lev
     -------
     matplotlib.figure.Figure
         One filled-contour panel per component [N/m], x along the band
-        (travel to the right), y across (cutting edge at the bottom).
+        (travel to the right), y across (cutting edge at the bottom). The grid
+        stays clear of the cutting edge's singular points.
 
     Examples
     --------
-    Figure 3.11, cutting from ``0.3 l`` to ``0.8 l`` with a feed load:
+    Figure 3.11, cutting from ``0.3 l`` to ``0.8 l``, with a feed load:
 
     >>> import sawblade.stress as st
-    >>> f = st.cutting(1.0, 0.25, 0.3, 0.8, tangential=1.0, normal=0.5)
-    >>> fig = st.plot_stress(f, 1.0, 0.25)
+    >>> field = st.cutting(1.0, 0.25, 0.3, 0.8, tangential=1.0, normal=0.5)
+    >>> fig = st.plot_stress(field, 1.0, 0.25)
     """
     for c in components:
         if c not in COMPONENTS:
             raise StudyError(f"components: {c!r} is not one of {', '.join(COMPONENTS)}")
     plt = _pyplot()
-    xs = np.linspace(0.0, span, points[0])
+    # cell centres along x: never exactly on a segment end
+    xs = (np.arange(points[0]) + 0.5) * span / points[0]
     ys = np.linspace(0.0, width, points[1])
     gx, gy = np.meshgrid(xs, ys, indexing="xy")
     values = dict(zip(COMPONENTS, field(gx, gy)))
     fig, axes = plt.subplots(len(components), 1, sharex=True, squeeze=False,
-                             figsize=(7.5, 2.0 + 1.6 * len(components)))
+                             figsize=(7.5, 1.0 + 2.0 * len(components)))
     for ax, c in zip(axes[:, 0], components):
-        z = values[c]
-        top = np.abs(z).max()
-        if top == 0.0 or np.ptp(z) < 1e-12 * max(top, 1e-300):
-            z = z + 0.0 * gx
-            shown = ax.contourf(gx, gy, z + 1e-300 * gy, levels=levels, cmap="RdBu_r")
+        z = np.where(np.isfinite(values[c]), values[c], np.nan)
+        top = np.nanmax(np.abs(z)) if np.isfinite(z).any() else 0.0
+        if top == 0.0 or np.nanmax(z) - np.nanmin(z) <= 1e-12 * top:
+            shown = ax.pcolormesh(gx, gy, z, cmap="RdBu_r", vmin=-max(top, 1e-300), vmax=max(top, 1e-300))
         else:
+            symmetric = np.nanmin(z) < 0.0 < np.nanmax(z)
             shown = ax.contourf(gx, gy, z, levels=levels, cmap="RdBu_r",
-                                vmin=-top if z.min() < 0 else None, vmax=top if z.min() < 0 else None)
+                                vmin=-top if symmetric else None, vmax=top if symmetric else None)
         fig.colorbar(shown, ax=ax, label=f"{c} [N/m]")
         ax.set_ylabel("y [m]")
-        ax.set_aspect("auto")
         ax.set_title(c, fontsize="medium")
     axes[-1, 0].set_xlabel("x [m]")
     if title:
@@ -1018,7 +1075,7 @@ def plot_fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 
     part : {'tangential', 'normal'}
         Which traction.
     shown : sequence of int
-        Numbers of terms whose edge traction is drawn.
+        Numbers of terms whose edge traction (plain series) is drawn.
     period : float, optional
         Period L [m] (default ``l + 10 b``).
     title : str, optional
@@ -1027,27 +1084,29 @@ def plot_fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 
     Returns
     -------
     matplotlib.figure.Figure
-        Left: the traction on the cutting edge from the series with ``shown``
-        terms against the uniform segment load (the Gibbs overshoot at its
-        ends). Right: the errors of :func:`fourier_convergence` against the
-        number of terms, log-log, with the fitted rates.
+        Left: the traction on the cutting edge from the plain series with
+        ``shown`` terms against the uniform segment load (the Gibbs overshoot at
+        its ends). Right: the errors of :func:`fourier_convergence` against the
+        number of terms, log-log, for the plain series (interior, loaded edge,
+        resultants, with fitted algebraic rates) and the accelerated one.
     """
     plt = _pyplot()
     make = cutting_tangential if part == "tangential" else cutting_normal
-    data = fourier_convergence(span, width, x1, x2, terms, part=part, period=period)
+    plain = fourier_convergence(span, width, x1, x2, terms, part=part, period=period)
+    fast = fourier_convergence(span, width, x1, x2, terms, part=part, period=period, accelerated=True)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
     xs = np.linspace(0.0, span, 1201)
     for n in shown:
-        _, nxy, ny = make(span, width, x1, x2, int(n), period)(xs, 0.0)
+        _, nxy, ny = make(span, width, x1, x2, int(n), period, False)(xs, 0.0)
         left.plot(xs, nxy if part == "tangential" else -ny, lw=1.0, label=f"{n} terms")
     left.plot(xs, ((xs >= x1) & (xs <= x2)).astype(float), "k--", lw=0.8, label="applied")
     left.set_xlabel("x [m]")
-    left.set_ylabel("edge traction [per unit load]")
+    left.set_ylabel("edge traction per unit load")
     left.legend(fontsize="small")
-    for name, label in (("interior", f"interior, y >= b/10"), ("edge", "edge traction"),
-                        ("force", "resultants")):
-        err = getattr(data, name)
-        right.loglog(data.terms, np.maximum(err, 1e-17), "o-", label=f"{label} (slope {data.rate(name):.1f})")
+    for name, label in (("interior", "interior, y >= b/10"), ("edge", "loaded edge"), ("force", "resultants")):
+        err = np.maximum(getattr(plain, name), 1e-17)
+        right.loglog(plain.terms, err, "o-", label=f"{label} (slope {plain.rate(name):.1f})")
+    right.loglog(fast.terms, np.maximum(fast.interior, 1e-17), "k^--", label="accelerated, interior")
     right.set_xlabel("Fourier terms")
     right.set_ylabel("relative error")
     right.grid(True, which="both", alpha=0.3)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Guide, Load,
-                    Material, Operation, Sensor, Stress, check_range)
+                    Material, Operation, Sensor, Stress, Damping, check_range)
 
 
 from .errors import StudyError
@@ -41,7 +41,7 @@ __all__ = [
     "load_unit",
 ]
 
-SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "load", "guide", "actuator", "sensor",
+SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "actuator", "sensor",
             "disturbance", "controller", "analysis")
 ARRAY_SECTIONS = ("load", "guide", "actuator", "sensor", "disturbance")
 
@@ -57,6 +57,7 @@ KEYS = {
     "discretisation": ("basis", "terms"),
     "load": ("kind", "value", "at", "region", "components", "edge"),
     "stress": ("tilt", "crown", "tensioning"),
+    "damping": ("rayleigh", "modal", "structural"),
     "guide": ("at", "model", "pad", "stiffness", "length"),
     "actuator": ("at", "model"),
     "sensor": ("at", "measures"),
@@ -308,6 +309,7 @@ class Study:
     disturbances: tuple = ()
     guides: tuple = ()
     stress: Stress = field(default_factory=Stress)
+    damping: Damping = field(default_factory=Damping)
     controller: dict | None = None
     analysis: Analysis = field(default_factory=Analysis)
     data: dict = field(default_factory=dict, repr=False)
@@ -348,9 +350,9 @@ class Study:
 
             guides = tuple(Guide(name=f"guide[{k}]", **g) for k, g in enumerate(self.guides))
             return PlateSystem(self.blade, self.operation, self.loads, self.actuators, self.sensors, disc,
-                               breakpoints, guides, self.stress)
+                               breakpoints, guides, self.stress, damping=self.damping)
         return build_model(self.blade, self.operation, self.loads, self.actuators, self.sensors, disc,
-                           breakpoints=breakpoints)
+                           breakpoints=breakpoints, damping=self.damping)
 
     # -- parameters -------------------------------------------------------
     def numeric_parameters(self):
@@ -739,7 +741,8 @@ def _parse_core(data, source):
 
     return Study(source=source, blade=blade, operation=operation, discretisation=discretisation, loads=loads,
                  actuators=tuple(actuators), sensors=tuple(sensors), disturbances=tuple(disturbances),
-                 guides=guides, stress=stress, controller=controller, analysis=Analysis(), data=data)
+                 guides=guides, stress=stress, damping=_parse_damping(data.get("damping", {})),
+                 controller=controller, analysis=Analysis(), data=data)
 
 
 def _check_keys_sections(data):
@@ -799,6 +802,23 @@ def _parse_load(name, table, blade):
     load = _construct(Load, **kwargs)
     load.validate_on(blade.span, blade.width if plate else None)
     return load
+
+
+def _parse_damping(table):
+    table = _table(table, "damping", KEYS["damping"])
+    kwargs = {}
+    if "rayleigh" in table:
+        value = table["rayleigh"]
+        if not isinstance(value, list) or len(value) != 2:
+            raise StudyError(f"damping.rayleigh = {value!r}: expected [alpha (1/s), beta (s)]")
+        kwargs["rayleigh_mass"] = to_si(value[0], "1/s", "damping.rayleigh[0]")
+        kwargs["rayleigh_stiffness"] = to_si(value[1], "s", "damping.rayleigh[1]")
+    if "modal" in table:
+        modal = table["modal"]
+        kwargs["modal"] = tuple(modal) if isinstance(modal, list) else modal
+    if "structural" in table:
+        kwargs["structural"] = table["structural"]
+    return Damping(**kwargs)
 
 
 def _parse_guide(name, table, blade):

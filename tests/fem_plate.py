@@ -64,7 +64,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -73,6 +72,7 @@ from skfem import Basis, BilinearForm, ElementTriArgyris, MeshTri
 from skfem.element import DiscreteField
 
 __all__ = [
+    "CentredArgyris",
     "PlateSystem",
     "assemble_plate",
     "combined_stress",
@@ -94,9 +94,6 @@ DEFAULT_CELLS_ACROSS = 6
 #: Quadrature order: exact for the quintic mass matrix and for stress
 #: resultants up to quadratic in ``x, y``.
 DEFAULT_INTORDER = 10
-
-Stress = Callable[[np.ndarray, np.ndarray], tuple]
-
 
 # --------------------------------------------------------------------------- material / stress
 def flexural_rigidity(youngs_modulus, thickness, poisson_ratio):
@@ -202,6 +199,7 @@ class CentredArgyris(ElementTriArgyris):
 
     def __init__(self, mesh):
         super().__init__()
+        self._mesh = mesh
         corners = mesh.p[:, mesh.t]                     # (2, 3, ncells)
         self._centre = corners.mean(axis=1)             # (2, ncells)
         edges = corners - np.roll(corners, 1, axis=1)
@@ -243,6 +241,8 @@ class CentredArgyris(ElementTriArgyris):
         # first and second derivatives) at the points are evaluated once and
         # reused for all 21 basis functions, which scikit-fem requests one at
         # a time.
+        if mapping.mesh is not self._mesh:
+            raise ValueError("CentredArgyris instance used on a mesh it was not built for")
         if self.V is None:
             self._pbasis_init(self.maxdeg, self.dim, self.derivatives, self.tensorial_basis)
             self.V = np.linalg.inv(self._eval_dofs(mapping.mesh))
@@ -362,6 +362,8 @@ def assemble_plate(span, width, thickness, speed, stress, youngs_modulus=200e9,
     mesh = plate_mesh(span, width, nx=nx, ny=ny, refine=refine)
     element = CentredArgyris(mesh) if centred else ElementTriArgyris()
     basis = Basis(mesh, element, intorder=intorder)
+    if centred:
+        element._cache = None       # the basis keeps its own evaluated fields
 
     rho_h = density * thickness
     d = flexural_rigidity(youngs_modulus, thickness, poisson_ratio)
@@ -433,7 +435,7 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     n = M.shape[0]
     M = sp.csr_matrix(M)
     G = sp.csr_matrix(G)
-    lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A")
+    lu = spla.splu(sp.csc_matrix(K))
 
     def matvec(z):
         z = np.asarray(z).ravel()

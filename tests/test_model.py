@@ -205,3 +205,32 @@ def test_beam_sines_converge_like_inverse_fifth_power_when_moving():
     assert 4.5 < rate < 5.5, rate
     stationary = model(BEAM, basis="sine", terms=6).modes(6).eigenvalues
     assert np.allclose(stationary, model(BEAM, terms=40).modes(6).eigenvalues, rtol=1e-13)
+
+
+def test_rayleigh_modal_and_structural_damping():
+    """Rayleigh damping gives zeta = alpha / (2 omega) + beta omega / 2 at rest;
+    modal damping gives the asked ratios exactly at rest; the structural loss
+    factor scales the stiffness in the frequency response only."""
+    alpha, beta = 2.0, 1e-5
+    m = model(BEAM, terms=20, damping=sb.Damping(rayleigh_mass=alpha, rayleigh_stiffness=beta))
+    lam = m.modes(4).eigenvalues
+    w = np.abs(lam)
+    assert np.allclose(-lam.real / w, alpha / (2 * w) + beta * w / 2, rtol=1e-10)
+    ratios = (0.01, 0.02, 0.03)
+    m = model(BEAM, terms=20, damping=sb.Damping(modal=ratios))
+    assert np.allclose(m.modes(3).damping_ratios, ratios, rtol=1e-10)
+    assert m.modes(5).damping_ratios[4] == pytest.approx(0.0, abs=1e-12)
+    # moving: the modal damping matrix is fixed, the gyroscopic coupling mixes it
+    assert np.all(m.modes(3, speed=20.0).damping_ratios > 0)
+    gamma = 0.02
+    m = model(BEAM, terms=20, damping=sb.Damping(structural=gamma), actuators=[sb.Actuator(0.3)],
+              sensors=[sb.Sensor(0.3)])
+    w1 = m.modes(1).frequencies_rad_s[0]
+    peak = abs(m.frequency_response([w1])[0, 0, 0])
+    static = abs(m.frequency_response([0.0])[0, 0, 0])
+    # at resonance |H| = (mode 1's share of the static compliance) / gamma
+    share = 1.0
+    assert 0.5 * share / gamma < peak / static < 1.05 * share / gamma
+    assert m.modes(2).stable  # no effect on the eigenvalues
+    with pytest.raises(sb.StudyError, match="damping.modal"):
+        sb.Damping(modal=-0.1)

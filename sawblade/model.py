@@ -428,11 +428,11 @@ class ParametricSystem:
             return 0.0
         return math.sqrt(stiff / (self.mass_per_length * (1.0 - p["eta"])))
 
-    def sweep(self, parameter, values, count=None, progress=None):
+    def sweep(self, parameter, values, count=None, progress=None, workers=1):
         """Eigenvalues over one affine parameter, modes tracked; see :func:`sawblade.sweep.sweep_model`."""
         from .sweep import sweep_model
 
-        return sweep_model(self, parameter, values, count=count, progress=progress)
+        return sweep_model(self, parameter, values, count=count, progress=progress, workers=workers)
 
     def with_discretisation(self, basis=None, terms=None):
         """The same band and loads with another basis or number of terms.
@@ -466,6 +466,42 @@ class ParametricSystem:
         new.velocity_output = self.velocity_output @ V
         new.transform = V if self.transform is None else self.transform @ V
         return new
+
+    def reduced(self, samples, count=None, parameter="speed", tolerance=1e-10, **overrides):
+        """A model projected on eigenvectors computed at a few sample values.
+
+        Parameters
+        ----------
+        samples : sequence of float
+            Values of ``parameter`` where the modes are computed (e.g. three
+            speeds across the range of a sweep).
+        count : int, optional
+            Modes kept at each sample (default: twice the 6 usually tracked).
+        parameter : str
+            The affine parameter the samples vary.
+        tolerance : float
+            Relative singular-value cut when orthonormalising.
+        **overrides : float
+            The other parameters.
+
+        Returns
+        -------
+        ParametricSystem
+            The Galerkin projection on the span of the real and imaginary parts
+            of the sampled mode shapes (orthonormalised by SVD): moving-band modes
+            are complex, so both parts are needed. With vectors from a few
+            speeds it reproduces the full model's low modes over the whole range
+            far better than as many stationary modes (MODEL.md section 1).
+        """
+        count = 12 if count is None else int(count)
+        columns = []
+        for value in samples:
+            vectors = self.modes(min(count, self.size), **{**overrides, parameter: value}).vectors
+            columns += [vectors.real, vectors.imag]
+        S = np.hstack(columns)
+        U, sigma, _ = np.linalg.svd(S, full_matrices=False)
+        keep = sigma > tolerance * sigma[0]
+        return self.project(U[:, keep])
 
     def stationary_modes(self, count=None, **overrides):
         """Mass-normalised modes of the stationary, undamped, symmetric part.

@@ -583,13 +583,14 @@ def _moments(width, function):
             raise StudyError(f"tensioning profile: f({t:g}) = {value}: must be finite")
         return value
 
+    # tolerances well inside the 1e-9 test, loose enough for QUADPACK not to stop on roundoff
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IntegrationWarning)
-        size = quad(lambda t: abs(f(t)), 0.0, width, limit=400, epsabs=0.0, epsrel=1e-12)[0]
-        tol = 1e-14 * size
-        force = quad(f, 0.0, width, limit=400, epsabs=tol, epsrel=1e-13)[0]
+        size = quad(lambda t: abs(f(t)), 0.0, width, limit=400, epsabs=0.0, epsrel=1e-10)[0]
+        tol = 1e-12 * size
+        force = quad(f, 0.0, width, limit=400, epsabs=tol, epsrel=1e-11)[0]
         moment = quad(lambda t: f(t) * (t - 0.5 * width), 0.0, width, limit=400,
-                      epsabs=tol * width, epsrel=1e-13)[0]
+                      epsabs=tol * width, epsrel=1e-11)[0]
     return force, moment, size
 
 
@@ -777,7 +778,7 @@ def cutting_tangential(span, width, x1, x2, terms=None, period=None, accelerated
     --------
     >>> import sawblade.stress as st
     >>> field = st.cutting_tangential(1.0, 0.05, 0.0, 1.0)
-    >>> [round(float(v), 9) for v in field(0.5, 0.0)]
+    >>> [round(float(v), 9) + 0.0 for v in field(0.5, 0.0)]
     [40.0, 1.0, 0.0]
     """
     return _cutting_part("tangential", span, width, x1, x2, terms, period, accelerated)
@@ -1103,10 +1104,17 @@ def plot_fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 
     left.set_xlabel("x [m]")
     left.set_ylabel("edge traction per unit load")
     left.legend(fontsize="small")
-    for name, label in (("interior", "interior, y >= b/10"), ("edge", "loaded edge"), ("force", "resultants")):
+    right.loglog(plain.terms, np.maximum(plain.interior, 1e-17), "o-",
+                 label=f"interior, y >= b/10 (~exp({plain.exponential_rate('interior'):.3f} N))")
+    for name, label in (("edge", "loaded edge"), ("force", "resultants")):
         err = np.maximum(getattr(plain, name), 1e-17)
-        right.loglog(plain.terms, err, "o-", label=f"{label} (slope {plain.rate(name):.1f})")
+        right.loglog(plain.terms, err, "o-", label=f"{label} (~N^{plain.rate(name):.1f})")
     right.loglog(fast.terms, np.maximum(fast.interior, 1e-17), "k^--", label="accelerated, interior")
+    from matplotlib.ticker import NullFormatter
+
+    right.set_xticks(list(plain.terms))
+    right.set_xticklabels([str(n) for n in plain.terms])
+    right.xaxis.set_minor_formatter(NullFormatter())
     right.set_xlabel("Fourier terms")
     right.set_ylabel("relative error")
     right.grid(True, which="both", alpha=0.3)

@@ -84,7 +84,7 @@ def _candidates(count, size):
     return min(size, count + max(4, count // 2))
 
 
-def sweep_points(solve, values, count, parameter="parameter", progress=None):
+def sweep_points(solve, values, count, parameter="parameter", progress=None, workers=1):
     """Tracked eigenvalues from a function that solves each point.
 
     Parameters
@@ -92,7 +92,9 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None):
     solve : callable
         ``solve(value)`` returns ``(eigenvalues, signatures)`` for at least
         ``count`` modes (a few more let tracking pick up a mode crossing in
-        from above), ascending in frequency.
+        from above), ascending in frequency. With ``workers > 1``, a factory
+        ``solve()`` returning such a function instead (one per worker, so
+        that each may keep its own buffers).
     values : array_like
         Parameter values.
     count : int
@@ -101,6 +103,9 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None):
         Name shown on the progress bar.
     progress : bool, optional
         Show a progress bar on standard error (default: for long sweeps).
+    workers : int
+        Threads solving contiguous chunks of the sweep at once (LAPACK
+        releases the GIL); tracking then runs through the points in order.
 
     Returns
     -------
@@ -109,21 +114,41 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None):
     values = np.asarray(values, dtype=float)
     if progress is None:
         progress = values.size >= PROGRESS_THRESHOLD
-    iterator = values
+    bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        iterator = tqdm(values, desc=f"sweep {parameter}", file=sys.stderr, unit="pt", leave=False)
+        bar = tqdm(total=values.size, desc=f"sweep {parameter}", file=sys.stderr, unit="pt", leave=False)
+    workers = max(1, min(int(workers), values.size))
+    if workers == 1:
+        solved = _solve_chunk(solve, values, bar)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        chunks = np.array_split(values, workers)
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(lambda chunk: _solve_chunk(solve(), chunk, bar), chunks))
+        solved = [item for part in parts for item in part]
+    if bar is not None:
+        bar.close()
     out = np.empty((values.size, count), dtype=complex)
     previous = None
-    for i, v in enumerate(iterator):
-        lam, signatures = solve(v)
+    for i, (lam, signatures) in enumerate(solved):
         if previous is None:
             order = np.arange(count)
         else:
             order = track(previous, signatures, _extrapolate(values, out, i), lam)
         out[i] = lam[order]
         previous = signatures[:, order]
+    return out
+
+
+def _solve_chunk(solve, values, bar):
+    out = []
+    for v in values:
+        out.append(solve(v))
+        if bar is not None:
+            bar.update(1)
     return out
 
 
@@ -135,7 +160,7 @@ def _extrapolate(values, tracked, i):
     return tracked[i - 1] + ratio * (tracked[i - 1] - tracked[i - 2])
 
 
-def sweep_model(model, parameter, values, count=None, progress=None):
+def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     """Sweep one affine parameter of a :class:`~sawblade.model.ParametricSystem`.
 
     Parameters
@@ -150,6 +175,8 @@ def sweep_model(model, parameter, values, count=None, progress=None):
         Modes to track (default 6).
     progress : bool, optional
         Progress bar on standard error.
+    workers : int
+        Threads solving parts of the sweep at once.
 
     Returns
     -------
@@ -157,17 +184,21 @@ def sweep_model(model, parameter, values, count=None, progress=None):
         See :func:`modes_dataset`.
     """
     count = min(6 if count is None else int(count), model.size)
-    p = model.resolve()
     key = model.parameter_key(parameter)
     candidates = _candidates(count, model.size)
 
-    def solve_each(value):
-        p[key] = float(value)
-        modes = eigenmodes(model._at(p), count=candidates)
-        return modes.eigenvalues, modes.vectors
+    def make_solver():
+        p = model.resolve()
 
-    solve = (_speed_solver(model, p, candidates) if key == "speed" else None) or solve_each
-    eigenvalues = sweep_points(solve, values, count, key, progress)
+        def solve_each(value):
+            p[key] = float(value)
+            modes = eigenmodes(model._at(p), count=candidates)
+            return modes.eigenvalues, modes.vectors
+
+        return (_speed_solver(model, p, candidates) if key == "speed" else None) or solve_each
+
+    solve = make_solver if workers > 1 else make_solver()
+    eigenvalues = sweep_points(solve, values, count, key, progress, workers)
     units, long_name = parameter_info(model, key)
     return modes_dataset(key, values, eigenvalues, units, long_name)
 

@@ -368,7 +368,7 @@ def assemble_plate(span, width, thickness, speed, stress, youngs_modulus=200e9,
     rho_h = density * thickness
     d = flexural_rigidity(youngs_modulus, thickness, poisson_ratio)
 
-    x, y = basis.global_coordinates().value
+    x, y = np.asarray(basis.global_coordinates())
     n_x, n_xy, n_y = _stress_fields(stress, x, y)
 
     m0 = _mass_form.assemble(basis)
@@ -454,11 +454,25 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     order = np.argsort(lam.imag)[:count]
     if order.size < count:
         raise RuntimeError("ARPACK returned fewer modes than requested")
-    omega = lam.imag[order]
-    if not return_modes:
-        return omega
     q = vecs[n:, order]
-    return omega, q / np.linalg.norm(q, axis=0)
+    q = q / np.linalg.norm(q, axis=0)
+    # Rayleigh-quotient polish: the quadratic problem is Hermitian at lam = i omega
+    # (-omega^2 M + omega (i G) + K, with i G Hermitian), so for each ARPACK
+    # vector the scalar equation -omega^2 m + omega g + k = 0 gives omega with
+    # an error quadratic in that of the vector.  ARPACK's own values lose some
+    # digits to the non-normality of B^{-1} A (M and K have very different scales).
+    omega = lam.imag[order]
+    m = np.real(np.einsum("ij,ij->j", q.conj(), M @ q))
+    g = np.real(np.einsum("ij,ij->j", q.conj(), 1j * (G @ q)))
+    kq = np.real(np.einsum("ij,ij->j", q.conj(), K @ q))
+    disc = np.sqrt(np.maximum(g * g + 4.0 * m * kq, 0.0))
+    roots = np.array([(g + disc) / (2.0 * m), (g - disc) / (2.0 * m)])
+    pick = np.argmin(np.abs(roots - omega), axis=0)
+    polished = roots[pick, np.arange(omega.size)]
+    omega = np.where(np.abs(polished - omega) <= 1e-6 * omega, polished, omega)
+    order = np.argsort(omega)
+    omega, q = omega[order], q[:, order]
+    return (omega, q) if return_modes else omega
 
 
 def moving_plate_frequencies(span, width, thickness, speed, stress, count=6,

@@ -105,3 +105,25 @@ def test_fast_sweep_tracks_modes_through_a_crossing():
     # and each column is continuous: steps small against the gap at the ends
     gap = min(abs(f[0, 1] - f[0, 0]), abs(f[-1, 1] - f[-1, 0]))
     assert np.abs(np.diff(np.diff(f, axis=0), axis=0)).max() < 0.05 * gap
+
+
+def test_reduced_basis_from_sample_speeds_reproduces_the_full_sweep():
+    """Eigenvectors at three sample speeds (real and imaginary parts) span the
+    low modes over the whole speed range (MODEL.md section 1); stationary modes
+    alone do far worse."""
+    import sawblade as sb
+    from sawblade.plate import PlateSystem
+
+    blade = sb.Blade(model="plate", span=1.0, width=0.25, thickness=1.5e-3)
+    m = PlateSystem(blade, sb.Operation(tension=40e3, eta=0.0), discretisation=sb.Discretisation(terms=(16, 6)),
+                    stress=sb.Stress(tensioning=2e4))
+    speeds = np.linspace(0.0, 60.0, 13)
+    full = m.sweep("speed", speeds, 6)["frequency"].values
+    reduced = m.reduced([0.0, 30.0, 60.0], 12)
+    assert reduced.size < m.size
+    fast = reduced.sweep("speed", speeds, 6)["frequency"].values
+    assert np.abs(fast / full - 1).max() < 1e-8
+    parallel = reduced.sweep("speed", speeds, 6, workers=2)["frequency"].values
+    assert np.array_equal(parallel, fast)
+    modal = m.modal(reduced.size).sweep("speed", speeds, 6)["frequency"].values
+    assert np.abs(modal / full - 1).max() > 100 * np.abs(fast / full - 1).max()

@@ -10,7 +10,7 @@ field of a *unit* magnitude; the plate model scales and sums them
 (``R0 * strain(b) + k_f * cutting_tangential(...)``).
 
 ==========================  =============================================  ============
-function                    ``N_x`` across the width (``eta = y / b``)     unit of 1
+function                    ``N_x`` across the width (``eta = y / b``)     magnitude
 ==========================  =============================================  ============
 :func:`strain`              ``1 / b``                                      N (force)
 :func:`tilt`                ``1 - 2 eta``: +1 cutting edge, -1 back        N/m
@@ -309,8 +309,9 @@ class _Cutting:
             a = amplitudes[start:start + block]
             if grid:
                 wave = np.exp(1j * np.outer(ux, k))
-                for j, amp in enumerate(self._across(uy, k, a)):
-                    out[j] += 2.0 * (wave @ amp.T).real[ix, iy]
+                table = (wave @ np.concatenate(self._across(uy, k, a)).T).real
+                for j in range(3):
+                    out[j] += 2.0 * table[ix, j * uy.size + iy]
             else:
                 step = max(1, _CHUNK // k.size)
                 for lo in range(0, x.size, step):

@@ -43,14 +43,17 @@ linearised in the symmetric/skew (Hamiltonian) form::
 
     lam [M 0; 0 K] z + [G K; -K 0] z = 0,     z = [lam Q; Q],
 
-i.e. ``lam A z + B z = 0`` with ``A`` symmetric positive definite and ``B``
+i.e. ``lam P z + S z = 0`` with ``P`` symmetric positive definite and ``S``
 skew.  Shift-invert about 0 needs only a factorisation of ``K``::
 
-    B^{-1} A [z1; z2] = [-z2; K^{-1} (M z1 + G z2)] = theta [z1; z2],
+    S^{-1} P [z1; z2] = [-z2; K^{-1} (M z1 + G z2)] = theta [z1; z2],
     theta = -1 / lam = +- i / omega,
 
 so ARPACK (``scipy.sparse.linalg.eigs``, largest ``|theta|``) returns the
-lowest modes first, in complex-conjugate pairs.  The stationary case
+lowest modes first, in complex-conjugate pairs.  Each frequency is then
+polished with the Rayleigh quotient of the (Hermitian at ``lam = i omega``)
+quadratic problem, which recovers the digits ARPACK loses to the
+non-normality of ``S^{-1} P``.  The stationary case
 (``c = 0``) is the symmetric generalised problem ``K Q = omega^2 M Q``
 solved with ``eigsh`` in shift-invert mode.
 
@@ -79,6 +82,7 @@ __all__ = [
     "flexural_rigidity",
     "gyroscopic_frequencies",
     "moving_plate_frequencies",
+    "moving_plate_frequency_sweep",
     "plate_mesh",
     "roll_tensioning",
     "stationary_plate_frequencies",
@@ -277,6 +281,8 @@ class PlateSystem:
     Kb, Ks, Kxx : scipy.sparse.csr_matrix
         Bending, stress and ``int phi_x phi_x^T`` parts
         (``K = Kb + Ks - rho h c^2 Kxx``).
+    A : scipy.sparse.csr_matrix
+        ``int phi phi_x^T`` (``G = rho h c (A - A^T)``).
     basis : skfem.Basis
         The Argyris basis (all degrees of freedom).
     free : ndarray of int
@@ -291,10 +297,17 @@ class PlateSystem:
     Kb: sp.csr_matrix
     Ks: sp.csr_matrix
     Kxx: sp.csr_matrix
+    A: sp.csr_matrix
     basis: Basis
     free: np.ndarray
     rho_h: float
     speed: float
+
+    def at_speed(self, speed):
+        """``(M, G, K)`` at another transport speed (same mesh, stress and material)."""
+        g = sp.csr_matrix(self.rho_h * speed * (self.A - self.A.T))
+        k = self.Kb + self.Ks - self.rho_h * speed ** 2 * self.Kxx
+        return self.M, g, sp.csr_matrix(0.5 * (k + k.T))
 
     def expand(self, q):
         """Full Argyris coefficient vector(s) from reduced ``q`` (zeros on the supports)."""
@@ -387,21 +400,20 @@ def assemble_plate(span, width, thickness, speed, stress, youngs_modulus=200e9,
         return sp.csr_matrix(mat[free][:, free])
 
     m0, a, kxx, kb, ks = (reduce(t) for t in (m0, a, kxx, kb, ks))
-    m = rho_h * m0
-    g = rho_h * speed * (a - a.T)
-    k = kb + ks - rho_h * speed ** 2 * kxx
     # Remove round-off asymmetry so the solvers see exactly symmetric/skew data.
-    m = sp.csr_matrix(0.5 * (m + m.T))
-    k = sp.csr_matrix(0.5 * (k + k.T))
-    return PlateSystem(M=m, G=sp.csr_matrix(g), K=k, Kb=kb, Ks=ks, Kxx=kxx,
-                       basis=basis, free=free, rho_h=rho_h, speed=float(speed))
+    m = sp.csr_matrix(0.5 * rho_h * (m0 + m0.T))
+    out = PlateSystem(M=m, G=None, K=None, Kb=kb, Ks=ks, Kxx=kxx, A=a,
+                      basis=basis, free=free, rho_h=rho_h, speed=float(speed))
+    _, out.G, out.K = out.at_speed(speed)
+    return out
 
 
 # --------------------------------------------------------------------------- eigen-solvers
 def symmetric_frequencies(M, K, count, return_modes=False):
     """Lowest ``count`` ``omega`` of ``K Q = omega^2 M Q`` (shift-invert about 0)."""
     k = min(count, M.shape[0] - 2)
-    vals, vecs = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=0.0, which="LM", tol=0.0)
+    v0 = np.random.default_rng(0).standard_normal(M.shape[0])    # reproducible runs
+    vals, vecs = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=0.0, which="LM", tol=0.0, v0=v0)
     order = np.argsort(vals)
     vals, vecs = vals[order], vecs[:, order]
     if np.any(vals <= 0.0):
@@ -414,7 +426,7 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     """Lowest ``count`` frequencies of ``(lam^2 M + lam G + K) Q = 0``, ``lam = i omega``.
 
     Uses the symmetric/skew linearisation described in the module docstring
-    and ARPACK on ``B^{-1} A`` (only ``K`` is factorised).
+    and ARPACK on ``S^{-1} P`` (only ``K`` is factorised).
 
     Parameters
     ----------
@@ -445,7 +457,8 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     op = spla.LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
     k = min(2 * count + 2, 2 * n - 2)
     ncv = min(2 * n, max(2 * k + 1, 40))
-    theta, vecs = spla.eigs(op, k=k, which="LM", tol=0.0, ncv=ncv)
+    v0 = np.random.default_rng(0).standard_normal(2 * n)         # reproducible runs
+    theta, vecs = spla.eigs(op, k=k, which="LM", tol=0.0, ncv=ncv, v0=v0)
     lam = -1.0 / theta
     if np.any(np.abs(lam.real) > imag_tol * np.abs(lam)):
         raise ValueError("eigenvalues off the imaginary axis: speed at or above a critical speed")
@@ -460,7 +473,7 @@ def gyroscopic_frequencies(M, G, K, count, return_modes=False, imag_tol=1e-8):
     # (-omega^2 M + omega (i G) + K, with i G Hermitian), so for each ARPACK
     # vector the scalar equation -omega^2 m + omega g + k = 0 gives omega with
     # an error quadratic in that of the vector.  ARPACK's own values lose some
-    # digits to the non-normality of B^{-1} A (M and K have very different scales).
+    # digits to the non-normality of S^{-1} P (M and K have very different scales).
     omega = lam.imag[order]
     m = np.real(np.einsum("ij,ij->j", q.conj(), M @ q))
     g = np.real(np.einsum("ij,ij->j", q.conj(), 1j * (G @ q)))
@@ -504,6 +517,27 @@ def moving_plate_frequencies(span, width, thickness, speed, stress, count=6,
     if speed == 0.0:
         return symmetric_frequencies(sys_.M, sys_.K, count)
     return gyroscopic_frequencies(sys_.M, sys_.G, sys_.K, count)
+
+
+def moving_plate_frequency_sweep(span, width, thickness, speeds, stress, count=6,
+                                 youngs_modulus=200e9, density=7850.0, poisson_ratio=0.3,
+                                 refine=0, nx=None, ny=None):
+    """:func:`moving_plate_frequencies` at several speeds, assembling once.
+
+    Returns
+    -------
+    ndarray, shape (len(speeds), count)
+        ``omega`` [rad/s]; row ``i`` agrees (to round-off) with
+        ``moving_plate_frequencies(..., speeds[i], ...)``.
+    """
+    sys_ = assemble_plate(span, width, thickness, 0.0, stress, youngs_modulus, density,
+                          poisson_ratio, refine=refine, nx=nx, ny=ny)
+    rows = []
+    for c in speeds:
+        m, g, k = sys_.at_speed(c)
+        rows.append(symmetric_frequencies(m, k, count) if c == 0.0
+                    else gyroscopic_frequencies(m, g, k, count))
+    return np.array(rows)
 
 
 def stationary_plate_frequencies(span, width, thickness, stress=None, count=6,

@@ -281,7 +281,10 @@ def test_moving_tensioned_band_converges_under_refinement():
         # the default call is the default mesh
         np.testing.assert_allclose(
             fp.moving_plate_frequencies(SPAN, WIDTH, THICK, c, band_stress()),
-            omega[fp.DEFAULT_CELLS_ACROSS], rtol=1e-10)
+            omega[fp.DEFAULT_CELLS_ACROSS], rtol=1e-12)
+        np.testing.assert_allclose(
+            fp.moving_plate_frequency_sweep(SPAN, WIDTH, THICK, [c], band_stress())[0],
+            omega[fp.DEFAULT_CELLS_ACROSS], rtol=1e-12)
         if previous is not None:
             assert np.all(ref < previous)         # frequencies fall with speed
         previous = ref

@@ -156,3 +156,20 @@ def test_divergence_speed_against_levy():
     omega0 = min(mode.omega for mode in levy.levy_modes(1.0, 0.25, 1.5e-3, count=6) if mode.m == 1)
     expected = math.sqrt(40e3 / 0.25 / RHO_H + (omega0 * 1.0 / math.pi) ** 2)
     assert plate(terms=(20, 10)).critical_speed() == pytest.approx(expected, rel=1e-8)
+
+
+def test_moving_tensioned_plate_against_finite_elements():
+    """A moving plate with a parabolic roll-tensioning profile (no closed form)
+    against the independent Argyris finite-element model (tests/fem_plate.py):
+    first 6 frequencies at 0, 30 and 50 m/s, fixed wheels."""
+    import fem_plate
+
+    tension, tensioning = 40e3, 3e4
+    m = plate(tension=tension, terms=(24, 10), stress=sb.Stress(tensioning=tensioning))
+    stress = fem_plate.combined_stress(fem_plate.uniform_strain(tension, 0.25),
+                                       fem_plate.roll_tensioning(tensioning, 0.25))
+    speeds = [0.0, 30.0, 50.0]
+    fe = fem_plate.moving_plate_frequency_sweep(1.0, 0.25, 1.5e-3, speeds=speeds, stress=stress, count=6)
+    for c, reference in zip(speeds, fe):
+        ritz = m.modes(6, speed=c).frequencies_rad_s
+        assert np.abs(ritz / reference - 1).max() < 1e-6, c

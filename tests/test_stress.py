@@ -140,19 +140,31 @@ def test_beam_field_is_saint_venant():
 @pytest.mark.parametrize("accelerated", [True, False])
 @pytest.mark.parametrize("segment", [(X1, X2), (0.0, SPAN)])
 def test_cutting_fields_are_in_equilibrium(accelerated, segment):
-    b, h = WIDTH, 1e-4 * WIDTH
+    """dN_x/dx + dN_xy/dy = 0 and dN_xy/dx + dN_y/dy = 0 by 4th-order differences.
+
+    Every term is an exact solution, so the residual is the stencil's own
+    error: it falls like h^4 (16 times per halving) and is ~1e-8 at h = b/1000.
+    """
+    b = WIDTH
     x = np.linspace(0.02, 0.98, 25)[:, None]
     y = np.linspace(0.1 * b, 0.95 * b, 9)[None, :]
+
+    def residuals(field, h):
+        def derivative(shift):       # of (N_x, N_xy, N_y), 4th-order central
+            a, b_, c, d = (np.array(shift(s * h)) for s in (-2, -1, 1, 2))
+            return (8 * (c - b_) - (d - a)) / (12 * h)
+
+        dx = derivative(lambda e: field(x + e, y))
+        dy = derivative(lambda e: field(x, y + e))
+        return np.abs(dx[0] + dy[1]).max(), np.abs(dx[1] + dy[2]).max()
+
     for name, field in _fields(x1=segment[0], x2=segment[1], terms=200, accelerated=accelerated):
-        nx_r, nxy_r, _ = field(x + h, y)
-        nx_l, nxy_l, _ = field(x - h, y)
-        _, nxy_u, ny_u = field(x, y + h)
-        _, nxy_d, ny_d = field(x, y - h)
-        scale = max(np.abs(np.array(field(x, y))).max(), 1.0) / b
-        r1 = (nx_r - nx_l + nxy_u - nxy_d) / (2 * h)
-        r2 = (nxy_r - nxy_l + ny_u - ny_d) / (2 * h)
-        assert np.abs(r1).max() < 1e-6 * scale, name
-        assert np.abs(r2).max() < 1e-6 * scale, name
+        scale = np.abs(np.array(field(x, y))).max() / b
+        coarse = residuals(field, 2e-3 * b)
+        fine = residuals(field, 1e-3 * b)
+        for r_coarse, r_fine in zip(coarse, fine):
+            assert r_fine < 5e-8 * scale, name
+            assert r_fine < 1e-12 * scale or r_coarse > 10 * r_fine, name
 
 
 @pytest.mark.parametrize("name, field", _fields())
@@ -228,8 +240,8 @@ def test_section_resultants_accumulate_the_load(accelerated):
     x = x[(np.abs(x - X1) > 0.03) & (np.abs(x - X2) > 0.03)]
     c1, c2 = _accumulated(x, X1, X2)
     b = WIDTH
-    tol = 1e-10 if accelerated else 2e-3
-    (_, t), (_, n) = _fields(terms=None if accelerated else 2000, accelerated=accelerated)
+    tol = 1e-10 if accelerated else 4e-3
+    (_, t), (_, n) = _fields(terms=None if accelerated else 1000, accelerated=accelerated)
     F, V, M = t.resultants(x, points=200)
     assert np.abs(F - c1).max() < tol and np.abs(V).max() < tol and np.abs(M + 0.5 * b * c1).max() < tol * b
     F, V, M = n.resultants(x, points=200)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import StudyError
 
 __all__ = [
@@ -456,15 +458,33 @@ class Stress:
         Roll tensioning: the self-equilibrated parabola (zero net force and
         moment) with ``+tensioning`` at both edges and ``-tensioning/2`` in the
         middle [N/m].
+    profile : tuple of (float, float)
+        A measured or designed tensioning profile: points ``(y, N_x)``
+        [m, N/m] joined linearly across the width. It must be
+        self-equilibrated (zero net force and moment: tensioning only
+        redistributes the strain); the model checks it.
     """
 
     tilt: float = 0.0
     crown: float = 0.0
     tensioning: float = 0.0
+    profile: tuple = ()
 
     def __post_init__(self):
         for name in ("tilt", "crown", "tensioning"):
             _set(self, name, check_range(f"stress.{name}", getattr(self, name)))
+        points = tuple((check_range(f"stress.profile[{k}][0]", y), check_range(f"stress.profile[{k}][1]", n))
+                       for k, (y, n) in enumerate(self.profile))
+        if points and (len(points) < 2 or any(b[0] <= a[0] for a, b in zip(points, points[1:]))):
+            raise StudyError("stress.profile: needs at least two points [y, N_x] with increasing y")
+        _set(self, "profile", points)
+
+    def profile_function(self):
+        """The piecewise-linear tensioning profile ``N_x(y)`` [N/m], or None."""
+        if not self.profile:
+            return None
+        y, n = np.array(self.profile).T
+        return lambda at: np.interp(at, y, n)
 
 
 @dataclass(frozen=True)

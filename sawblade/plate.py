@@ -238,6 +238,21 @@ class PlateSystem(ParametricSystem):
         for name, profile in _profiles(b).items():
             key = f"stress.{name}"
             stiffness.append(Term(key, kron_terms(K1x, by.integral(0, 0, weight=profile)), _magnitude(key)))
+        measured = self.stress.profile_function()
+        if measured is not None:
+            from .stress import tensioning_profile
+
+            ys = np.array([y for y, _ in self.stress.profile])
+            if ys[0] > 1e-12 * b or ys[-1] < b * (1 - 1e-12):
+                raise StudyError(f"stress.profile: must span the width [0, {b:g}] m (it covers [{ys[0]:g}, {ys[-1]:g}])")
+            try:
+                tensioning_profile(b, measured, label="stress.profile")
+            except StudyError as error:
+                raise StudyError(f"stress.profile: {error}") from None
+            # exact integral of the piecewise-linear weight: Gauss on each linear piece
+            weight = sum((by.integral(0, 0, weight=measured, region=(a, c)) for a, c in zip(ys[:-1], ys[1:])),
+                         np.zeros((by.size, by.size)))
+            stiffness.append(Term("stress.profile", kron_terms(K1x, weight), lambda p: 1.0))
         for k, load in enumerate(self.loads):
             self._load_terms(k, load, mass, damping, stiffness, slope_x)
         for guide in self.guides:

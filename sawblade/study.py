@@ -56,7 +56,7 @@ KEYS = {
     "operation": tuple(OPERATION_UNITS),
     "discretisation": ("basis", "terms"),
     "load": ("kind", "value", "at", "region", "components", "edge"),
-    "stress": ("tilt", "crown", "tensioning"),
+    "stress": ("tilt", "crown", "tensioning", "profile"),
     "damping": ("rayleigh", "modal", "structural"),
     "guide": ("at", "model", "pad", "stiffness", "length"),
     "actuator": ("at", "model"),
@@ -729,7 +729,14 @@ def _parse_core(data, source):
         if not plate:
             raise StudyError(f"[stress]: in-plane stress fields need blade.model = 'plate' (this is {model!r})")
         table = _table(data["stress"], "stress", KEYS["stress"])
-        stress = Stress(**{k: _number(table, "stress", k, "N/m") for k in STRESS_KEYS if k in table})
+        kwargs = {k: _number(table, "stress", k, "N/m") for k in STRESS_KEYS if k in table}
+        if "profile" in table:
+            points = table["profile"]
+            if not isinstance(points, list) or not all(isinstance(p, list) and len(p) == 2 for p in points):
+                raise StudyError(f"stress.profile = {points!r}: expected a list of [y, N_x] pairs")
+            kwargs["profile"] = tuple((to_si(y, "m", f"stress.profile[{k}][0]"), to_si(n, "N/m", f"stress.profile[{k}][1]"))
+                                      for k, (y, n) in enumerate(points))
+        stress = Stress(**kwargs)
 
     controller = data.get("controller")
     if controller is not None:

@@ -173,3 +173,31 @@ def test_moving_tensioned_plate_against_finite_elements():
     for c, reference in zip(speeds, fe):
         ritz = m.modes(6, speed=c).frequencies_rad_s
         assert np.abs(ritz / reference - 1).max() < 1e-6, c
+
+
+def test_measured_tensioning_profile_must_be_self_equilibrated(tmp_path):
+    from sawblade.cli import main
+
+    base = {"blade": {"model": "plate", "span": 1.0, "width": 0.25, "thickness": 1.5e-3},
+            "operation": {"tension": 40e3}, "discretisation": {"terms": [12, 6]}}
+    # zero net force and moment: a symmetric profile with a + 2 c + d = 0
+    good = [[0.0, 2e4], [0.0625, -5e3], [0.125, -1e4], [0.1875, -5e3], [0.25, 2e4]]
+    m = sb.parse_study(dict(base, stress={"profile": good})).model()
+    bare = sb.parse_study(base).model()
+    rise = m.modes(2).frequencies_rad_s / bare.modes(2).frequencies_rad_s
+    assert rise[1] > rise[0]  # edge tension stiffens the twisting mode most
+    bad = tmp_path / "bad.toml"
+    bad.write_text("""
+[blade]
+model = "plate"
+span = 1.0
+width = 0.25
+thickness = 1.5e-3
+[operation]
+tension = 40e3
+[discretisation]
+terms = [12, 6]
+[stress]
+profile = [[0.0, 2e4], [0.25, 1e4]]
+""")
+    assert main(["modes", str(bad)]) == 2

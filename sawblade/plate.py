@@ -350,6 +350,39 @@ class PlateSystem(ParametricSystem):
             raise StudyError("guide: the guide constraints leave no degrees of freedom")
         return null
 
+    def stress_field(self, **overrides):
+        """The in-plane stress field at a parameter point, as a :class:`~sawblade.stress.StressField`.
+
+        The strain (with the speed term ``eta rho h c^2``), tilt, crown, roll
+        tensioning, a measured profile and the plane-stress fields of the
+        cutting (in-line follower) and feed loads on the cutting edge, each at
+        its magnitude [N/m]. Follower loads away from the cutting edge and the
+        ``xi`` response are uniform across the width and included in the strain.
+        """
+        from . import stress as st
+
+        p = self.resolve(**overrides)
+        b, span = self.blade.width, self.blade.span
+        rho_h = self.blade.material.density * self.blade.thickness
+        strain = p["tension"] + p["eta"] * rho_h * b * p["speed"] ** 2
+        field = strain * st.strain(b)
+        for name, unit in (("tilt", st.tilt), ("crown", st.crown), ("tensioning", st.roll_tensioning)):
+            if p[f"stress.{name}"]:
+                field = field + p[f"stress.{name}"] * unit(b)
+        measured = self.stress.profile_function()
+        if measured is not None:
+            field = field + st.tensioning_profile(b, measured, label="stress.profile")
+        kwargs = {} if self.cutting_terms is None else {"terms": self.cutting_terms}
+        for k, load in enumerate(self.loads):
+            value = p[f"load.{k}.value"]
+            x1, x2 = load.extent(span)
+            if load.kind == "feed":
+                field = field + value * st.cutting_normal(span, b, x1, x2, **kwargs)
+            elif load.kind == "follower" and load.inline and load.edge == "cutting":
+                field = field + value * st.cutting_tangential(span, b, x1, x2, **kwargs)
+                field = field + (-p["xi"] * value * (x2 - x1)) * st.strain(b)
+        return field
+
     # -- what differs from a beam -------------------------------------------
     def shape_functions(self, points, derivative=0):
         """Trial functions at points ``(x, y)`` [m], shape (len(points), size).

@@ -17,7 +17,7 @@ import numpy as np
 from .convergence import convergence, error_estimate
 from .errors import SawbladeWarning
 from .modes import STABILITY_NAMES
-from .sweep import modes_dataset, sweep_points
+from .sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 
 __all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "SHAPE_GRID"]
 
@@ -107,6 +107,8 @@ def sweep_study(study, parameter, values, count=6, progress=None):
     model = study.model()
     count = min(int(count), model.size)
     if model.is_affine(parameter):
+        if model.size > REDUCE_ABOVE:
+            return sweep_reduced(model, parameter, values, count, progress=progress)
         return model.sweep(parameter, values, count=count, progress=progress)
     span = study.blade.span
     grid = np.linspace(0.0, span, SHAPE_GRID)
@@ -199,6 +201,17 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
         name = _figure(out / "travelling_wave.png", plots.travelling_wave(modes, b.span, 0, edge_y=edge))
         files.append(out / name)
         sec.figure(name, "The first mode over one period: on a moving band the wave travels against the band.")
+
+    # -- in-plane stress (plates) -------------------------------------------
+    if study.is_plate:
+        from .stress import plot_stress
+
+        sec = report.section("In-plane stress")
+        sec.text("Stress resultants N_x, N_xy, N_y [N/m] from the strain, the wheel and tensioning profiles "
+                 "and the cutting and feed loads on the cutting edge (y = 0), at the operating point.")
+        name = _figure(out / "stress.png", plot_stress(model.stress_field(), b.span, b.width))
+        files.append(out / name)
+        sec.figure(name, "In-plane stress field (tensile positive).")
 
     # -- sweeps ------------------------------------------------------------
     for k, spec in enumerate(analysis.sweeps):

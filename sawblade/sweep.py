@@ -325,3 +325,68 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None):
 def eigenvalues_of(dataset):
     """Complex tracked eigenvalues from a sweep dataset, shape (values, modes)."""
     return dataset["growth_rate"].values + 1j * dataset["frequency"].values
+
+
+#: models with more coordinates than this are swept on an adaptive reduced basis by default
+REDUCE_ABOVE = 150
+
+
+def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=None, workers=1, max_rounds=4):
+    """Sweep an affine parameter on a reduced basis grown until it is accurate.
+
+    The model is projected on the real and imaginary parts of its mode shapes
+    at the two ends and the middle of the range
+    (:meth:`~sawblade.model.ParametricSystem.reduced`); the reduced sweep is
+    then checked against full solves half-way between samples, and every
+    point that misses ``tolerance`` becomes a sample of the next round.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The full model.
+    parameter : str
+        Affine parameter.
+    values : array_like
+        Its values.
+    count : int
+        Tracked modes.
+    tolerance : float
+        Largest relative eigenvalue error accepted at the check points.
+    progress, workers
+        As for :func:`sweep_model`.
+    max_rounds : int
+        Most enrichment rounds before giving up (the last result is returned
+        with its measured error).
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`sweep_model`, with attributes ``reduced_size`` and
+        ``reduction_error`` (the largest relative error found at the checks).
+    """
+    values = np.asarray(values, dtype=float)
+    key = model.parameter_key(parameter)
+    keep = min(model.size, max(12, 2 * count))
+    grid = np.unique(np.round(np.linspace(0, values.size - 1, 3)).astype(int))
+    samples = list(values[grid])
+    for _ in range(max_rounds):
+        reduced = model.reduced(samples, keep, parameter=key)
+        ds = sweep_model(reduced, key, values, count, progress, workers)
+        lam = ds["growth_rate"].values + 1j * ds["frequency"].values
+        # check half-way between neighbouring samples
+        order = np.sort(np.searchsorted(values, samples))
+        checks = np.unique(((order[:-1] + order[1:]) // 2))
+        worst, misses = 0.0, []
+        for i in checks:
+            full = model.modes(min(model.size, count + 6), **{key: values[i]}).eigenvalues
+            scale = np.maximum(np.abs(full), 1e-300)
+            err = np.array([np.min(np.abs(full - z) / scale) for z in lam[i]])
+            worst = max(worst, float(err.max()))
+            if err.max() > tolerance:
+                misses.append(values[i])
+        if not misses:
+            break
+        samples = sorted(set(samples) | set(misses))
+    ds.attrs["reduced_size"] = reduced.size
+    ds.attrs["reduction_error"] = worst
+    return ds

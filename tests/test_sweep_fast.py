@@ -127,3 +127,23 @@ def test_reduced_basis_from_sample_speeds_reproduces_the_full_sweep():
     assert np.array_equal(parallel, fast)
     modal = m.modal(reduced.size).sweep("speed", speeds, 6)["frequency"].values
     assert np.abs(modal / full - 1).max() > 100 * np.abs(fast / full - 1).max()
+
+
+def test_adaptive_reduced_sweep_of_a_circulatory_plate():
+    """A cutting-load sweep (non-symmetric, general eigensolver) on the adaptive
+    reduced basis agrees with full solves at every point checked."""
+    import sawblade as sb
+    from sawblade.plate import PlateSystem
+    from sawblade.sweep import sweep_reduced
+
+    blade = sb.Blade(model="plate", span=0.8, width=0.25, thickness=1.5e-3)
+    load = sb.Load("follower", 0.0, region=(0.2, 0.6), edge="cutting", components="lateral")
+    m = PlateSystem(blade, sb.Operation(tension=37.5e3, speed=40.0, eta=1.0), (load,),
+                    discretisation=sb.Discretisation(terms=(14, 6)))
+    values = np.linspace(0.0, 3e4, 16)
+    ds = sweep_reduced(m, "load.0.value", values, 4, tolerance=1e-9)
+    assert ds.attrs["reduced_size"] < m.size and ds.attrs["reduction_error"] < 1e-9
+    lam = ds["growth_rate"].values + 1j * ds["frequency"].values
+    for i in (1, 6, 11, 15):
+        full = m.modes(10, **{"load.0.value": values[i]}).eigenvalues
+        assert max(np.min(np.abs(full - z)) / abs(z) for z in lam[i]) < 1e-8

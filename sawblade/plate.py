@@ -191,6 +191,14 @@ class PlateSystem(ParametricSystem):
             load.validate_on(span, width)
         for guide in self.guides:
             guide.validate_on(span, width)
+        if len(self.guides) >= 2:
+            # a multispan blade: the cutting span lies between the outermost guides
+            first, last = min(g.at for g in self.guides), max(g.at for g in self.guides)
+            for load in self.loads:
+                x1, x2 = load.extent(span)
+                if load.edge == "cutting" and (x1 < first or x2 > last):
+                    raise StudyError(f"{load.name}.region = [{x1:g}, {x2:g}]: cutting loads act on the cutting span "
+                                     f"between the guides, [{first:g}, {last:g}] m")
         for item in (*self.actuators, *self.sensors):
             if not isinstance(item.at, tuple):
                 raise StudyError(f"{item.name}.at = {item.at!r}: a point on a plate needs [x, y]")

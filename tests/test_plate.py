@@ -201,3 +201,53 @@ terms = [12, 6]
 profile = [[0.0, 2e4], [0.25, 1e4]]
 """)
     assert main(["modes", str(bad)]) == 2
+
+
+def test_multispan_cutting_loads_stay_on_the_cutting_span():
+    blade = sb.Blade(model="plate", span=2.0, width=0.25, thickness=1.5e-3)
+    guides = (sb.Guide(0.6), sb.Guide(1.4))
+    with pytest.raises(sb.StudyError, match=r"cutting span between the guides, \[0.6, 1.4\]"):
+        PlateSystem(blade, sb.Operation(tension=37.5e3), (sb.Load("follower", 1e3, region=(0.5, 1.0), edge="cutting"),),
+                    discretisation=sb.Discretisation(terms=(20, 4)), guides=guides)
+
+
+def test_plate_through_the_command_line(tmp_path, capsys):
+    import json
+
+    from sawblade.cli import main
+
+    path = tmp_path / "plate.toml"
+    path.write_text("""
+[blade]
+model = "plate"
+span = 0.8
+width = "250 mm"
+thickness = "1.5 mm"
+[operation]
+tension = "37.5 kN"
+speed = 40.0
+eta = 0.0
+[stress]
+tensioning = 2e4
+[discretisation]
+terms = [12, 6]
+[[load]]
+kind = "follower"
+value = 500.0
+edge = "cutting"
+region = [0.2, 0.6]
+[[actuator]]
+at = [0.3, 0.0]
+[[sensor]]
+at = [0.3, 0.0]
+""")
+    assert main(["modes", str(path), "--json", "--error-estimate"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["frequencies_hz"]) == 6 and max(data["error_estimate"]) < 1e-2
+    assert main(["sweep", str(path), "--over", "stress.tensioning=0:4e4:5", "--json"]) == 0
+    sweep = json.loads(capsys.readouterr().out)
+    assert np.array(sweep["frequencies_rad_s"]).shape == (5, 6)
+    assert main(["converge", str(path), "--terms", "6:12:6", "--json", "--modes", "3"]) == 0
+    assert main(["plant", str(path), "--json"]) == 0
+    plant = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert np.array(plant["A"]).shape == (144, 144)

@@ -345,36 +345,110 @@ class Load:
 
 @dataclass(frozen=True)
 class Actuator:
-    """A point force input u [N] acting laterally at ``at`` [m].
+    """A lateral force input acting at ``at``.
 
     Parameters
     ----------
-    at : float
-        Position x_a [m].
-    model : str
-        ``"force"``: an ideal force. Dynamic models are added by the control layer.
+    at : float or (float, float)
+        Position x_a [m] (plates: ``(x, y)``).
+    model : {"force", "second_order", "electromagnet"}
+        ``"force"``: the command is the force [N]. ``"second_order"``: the force
+        follows the command through ``w_a^2 / (s^2 + 2 zeta_a w_a s + w_a^2)``.
+        ``"electromagnet"``: an E-core magnet (or differential pair) with force
+        law ``F = k_m (i / g)^2``, linearised about ``bias_current`` and ``gap``;
+        its negative stiffness enters ``K``; the command is a current [A]
+        (current driver of finite ``bandwidth``) or a voltage [V] (coil with
+        ``inductance`` and ``resistance``, back-EMF included).
+    natural_frequency : float
+        w_a [rad/s] of the second-order model.
+    damping_ratio : float
+        zeta_a [-] of the second-order model.
+    force_constant : float
+        k_m [N m^2 / A^2].
+    bias_current : float
+        i0 [A].
+    gap : float
+        Nominal air gap g0 [m].
+    arrangement : {"differential", "single"}
+        A pair of opposed magnets (biased at ``i0 +- i``) or one magnet.
+    drive : {"current", "voltage"}
+        What the command is.
+    bandwidth : float
+        Current-driver bandwidth [rad/s] (``inf``: ideal).
+    inductance, resistance : float
+        Coil L [H] and R [Ohm] for voltage drive.
+    force_limit, current_limit : float
+        Saturation used in time simulations [N], [A] (``inf``: none).
     """
 
     at: float | tuple[float, float]
     model: str = "force"
     name: str = "actuator"
+    natural_frequency: float = 2 * math.pi * 1000.0
+    damping_ratio: float = 0.7
+    force_constant: float = 1e-5
+    bias_current: float = 1.0
+    gap: float = 1e-3
+    arrangement: str = "differential"
+    drive: str = "current"
+    bandwidth: float = math.inf
+    inductance: float = 10e-3
+    resistance: float = 2.0
+    force_limit: float = math.inf
+    current_limit: float = math.inf
 
     def __post_init__(self):
         _set(self, "at", check_position(f"{self.name}.at", self.at))
-        _check_choice(f"{self.name}.model", self.model, ("force",))
+        _check_choice(f"{self.name}.model", self.model, ("force", "second_order", "electromagnet"))
+        _check_choice(f"{self.name}.arrangement", self.arrangement, ("differential", "single"))
+        _check_choice(f"{self.name}.drive", self.drive, ("current", "voltage"))
+        for key in ("natural_frequency", "force_constant", "bias_current", "gap", "inductance", "resistance"):
+            _set(self, key, check_range(f"{self.name}.{key}", getattr(self, key), 0.0, low_open=True))
+        _set(self, "damping_ratio", check_range(f"{self.name}.damping_ratio", self.damping_ratio, 0.0))
+        for key in ("bandwidth", "force_limit", "current_limit"):
+            value = getattr(self, key)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
+                    and not math.isnan(value)):
+                raise StudyError(f"{self.name}.{key} = {value!r}: must be a positive number (or inf)")
+            _set(self, key, float(value))
 
 
 @dataclass(frozen=True)
 class Sensor:
-    """A point sensor of lateral position [m] or velocity [m/s] at ``at`` [m]."""
+    """A non-contacting sensor of lateral position [m] or velocity [m/s] at ``at``.
+
+    Parameters
+    ----------
+    at : float or (float, float)
+        Position [m] (plates: ``(x, y)``).
+    measures : {"position", "velocity"}
+        The measured quantity.
+    gain : float
+        Output per measured unit (e.g. V/m) [-].
+    bandwidth : float
+        First-order bandwidth [rad/s] (``inf``: ideal).
+    noise : float
+        Intensity of white measurement noise, two-sided spectral density of the
+        output [unit^2 s] (used by LQG and by time simulations).
+    """
 
     at: float | tuple[float, float]
     measures: str = "position"
     name: str = "sensor"
+    gain: float = 1.0
+    bandwidth: float = math.inf
+    noise: float = 0.0
 
     def __post_init__(self):
         _set(self, "at", check_position(f"{self.name}.at", self.at))
         _check_choice(f"{self.name}.measures", self.measures, ("position", "velocity"))
+        _set(self, "gain", check_range(f"{self.name}.gain", self.gain))
+        if self.gain == 0.0:
+            raise StudyError(f"{self.name}.gain = 0: a sensor needs a non-zero gain")
+        if not (isinstance(self.bandwidth, (int, float)) and self.bandwidth > 0):
+            raise StudyError(f"{self.name}.bandwidth = {self.bandwidth!r}: must be a positive number (or inf)")
+        _set(self, "bandwidth", float(self.bandwidth))
+        _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0))
 
 
 @dataclass(frozen=True)

@@ -199,17 +199,21 @@ def _cmd_converge(args, study):
 
 
 def _cmd_plant(args, study):
-    model = study.model()
+    from .plant import plant
+
     if not study.actuators or not study.sensors:
         raise StudyError(f"{study.source}: the plant needs at least one [[actuator]] and one [[sensor]]")
-    A, B, C, D = model.at().state_matrices()
-    payload = {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist(),
-               "inputs": [f"actuator[{k}] force [N]" for k in range(len(study.actuators))],
-               "outputs": [f"sensor[{k}] {s.measures} [{'m' if s.measures == 'position' else 'm/s'}]"
-                           for k, s in enumerate(study.sensors)],
-               "states": A.shape[0]}
-    text = (f"plant: {A.shape[0]} states, {B.shape[1]} inputs, {C.shape[0]} outputs\n"
-            f"inputs: {', '.join(payload['inputs'])}\noutputs: {', '.join(payload['outputs'])}")
+    P = plant(study.model())
+    units = {"force": "N", "second_order": "N", "electromagnet": None}
+    inputs = []
+    for k, a in enumerate(study.actuators):
+        unit = units[a.model] or ("A" if a.drive == "current" else "V")
+        inputs.append(f"actuator[{k}] {a.model} command [{unit}]")
+    outputs = [f"sensor[{k}] {s.measures} x gain {s.gain:g}" for k, s in enumerate(study.sensors)]
+    payload = {"A": P.A.tolist(), "B": P.B.tolist(), "C": P.C.tolist(), "D": P.D.tolist(),
+               "inputs": inputs, "outputs": outputs, "states": P.nstates}
+    text = (f"plant: {P.nstates} states, {P.ninputs} inputs, {P.noutputs} outputs\n"
+            f"inputs: {', '.join(inputs)}\noutputs: {', '.join(outputs)}")
     return payload, text
 
 

@@ -240,6 +240,7 @@ class ParametricSystem:
         for k, load in enumerate(self.loads):
             self.parameters[f"load.{k}.value"] = load.value
         self._assemble()
+        self._add_transducer_terms()
         self._add_damping()
 
     # -- assembly ---------------------------------------------------------
@@ -289,6 +290,18 @@ class ParametricSystem:
         self.position_output = np.array(rows_q).reshape(len(self.sensors), n)
         self.velocity_output = np.array(rows_v).reshape(len(self.sensors), n)
         self.transform = None  # coordinates are the basis coefficients
+
+    def _add_transducer_terms(self):
+        """The negative stiffness ``-k_w phi(x_a) phi(x_a)^T`` of each electromagnet."""
+        from .transducers import linearise_electromagnet
+
+        extra = []
+        for k, a in enumerate(self.actuators):
+            if a.model == "electromagnet":
+                _, k_w = linearise_electromagnet(a.force_constant, a.bias_current, a.gap, a.arrangement)
+                b = self.input_matrix[:, k]
+                extra.append(Term(f"{a.name}.negative_stiffness", -k_w * np.outer(b, b), lambda p: 1.0))
+        self.stiffness_terms = tuple(self.stiffness_terms) + tuple(extra)
 
     def _add_damping(self):
         """Rayleigh and modal damping terms (see :class:`~sawblade.blade.Damping`)."""

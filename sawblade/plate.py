@@ -219,6 +219,7 @@ class PlateSystem(ParametricSystem):
             self.parameters[f"load.{k}.value"] = load.value
         self.mass_per_length = blade.material.density * blade.thickness * width
         self._assemble()
+        self._add_transducer_terms()
         self._add_damping()
 
     # -- assembly ---------------------------------------------------------

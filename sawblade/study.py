@@ -59,8 +59,9 @@ KEYS = {
     "stress": ("tilt", "crown", "tensioning", "profile"),
     "damping": ("rayleigh", "modal", "structural"),
     "guide": ("at", "model", "pad", "stiffness", "length"),
-    "actuator": ("at", "model"),
-    "sensor": ("at", "measures"),
+    "actuator": ("at", "model", "natural_frequency", "damping_ratio", "force_constant", "bias_current", "gap",
+                 "arrangement", "drive", "bandwidth", "inductance", "resistance", "force_limit", "current_limit"),
+    "sensor": ("at", "measures", "gain", "bandwidth", "noise"),
     "disturbance": ("at", "kind"),
     "analysis": ("modes", "error_estimate", "mode_shapes", "sweep", "converge", "frequency_response"),
     "analysis.sweep": ("over", "start", "stop", "count", "modes"),
@@ -77,6 +78,12 @@ _LOAD_UNITS = {
 PLATE_EDGES = ("cutting", "back")
 GUIDE_MODELS = ("constraint", "springs")
 STRESS_KEYS = ("tilt", "crown", "tensioning")
+TRANSDUCER_UNITS = {
+    "actuator": {"natural_frequency": "rad/s", "damping_ratio": "1", "force_constant": "N*m**2/A**2",
+                 "bias_current": "A", "gap": "m", "arrangement": "text", "drive": "text", "bandwidth": "rad/s",
+                 "inductance": "H", "resistance": "ohm", "force_limit": "N", "current_limit": "A"},
+    "sensor": {"gain": "1", "bandwidth": "rad/s", "noise": "1"},
+}
 
 _REQUIRED = object()
 
@@ -720,6 +727,14 @@ def _parse_core(data, source):
             kwargs = {"at": at, "name": label}
             if key in table:
                 kwargs[key] = _string(table, label, key)
+            for extra, unit in TRANSDUCER_UNITS.get(group, {}).items():
+                if extra in table:
+                    if unit == "text":
+                        kwargs[extra] = _string(table, label, extra)
+                    elif table[extra] == "inf":
+                        kwargs[extra] = float("inf")
+                    else:
+                        kwargs[extra] = to_si(table[extra], unit, f"{label}.{extra}")
             out.append(_construct(cls, **kwargs))
 
     guides = tuple(_parse_guide(label, table, blade) for label, table in _items(data, "guide"))

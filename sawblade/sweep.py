@@ -14,6 +14,7 @@ the model, and modes are then compared through their shapes on a fixed grid.
 from __future__ import annotations
 
 import sys
+import threading
 
 import numpy as np
 import scipy.linalg
@@ -104,8 +105,10 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     progress : bool, optional
         Show a progress bar on standard error (default: for long sweeps).
     workers : int
-        Threads solving contiguous chunks of the sweep at once (LAPACK
-        releases the GIL); tracking then runs through the points in order.
+        Threads solving contiguous chunks of the sweep at once; tracking then
+        runs through the points in order. They run in parallel only where the
+        solver releases the GIL: the fast speed path does
+        (:func:`_speed_solver`), ``scipy.linalg`` calls do not.
 
     Returns
     -------
@@ -125,9 +128,16 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     else:
         from concurrent.futures import ThreadPoolExecutor
 
+        def work(chunk):
+            _worker.active = True  # solvers made here may release the GIL (see _speed_solver)
+            try:
+                return _solve_chunk(solve(), chunk, bar)
+            finally:
+                _worker.active = False
+
         chunks = np.array_split(values, workers)
         with ThreadPoolExecutor(workers) as pool:
-            parts = list(pool.map(lambda chunk: _solve_chunk(solve(), chunk, bar), chunks))
+            parts = list(pool.map(work, chunks))
         solved = [item for part in parts for item in part]
     if bar is not None:
         bar.close()
@@ -141,6 +151,10 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
         out[i] = lam[order]
         previous = signatures[:, order]
     return out
+
+
+#: ``_worker.active`` is true in a worker thread of :func:`sweep_points`
+_worker = threading.local()
 
 
 def _solve_chunk(solve, values, bar):
@@ -203,6 +217,73 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     return modes_dataset(key, values, eigenvalues, units, long_name)
 
 
+class _UnlockedTopEigenpairs:
+    """The ``count`` largest eigenpairs of ``size x size`` Hermitian matrices, without the GIL.
+
+    The same LAPACK routine (``zheevr``, lower triangle, ``range = "I"``,
+    ``abstol = 0``) with the same workspace as ``scipy.linalg.eigh(H,
+    subset_by_index=[size - count, size - 1], driver="evr")``, so the same
+    numbers to the bit; but called through scipy's Cython LAPACK API by
+    ``ctypes``, which releases the GIL (scipy's own wrappers hold it), so that
+    the worker threads of :func:`sweep_points` run at once. Each instance owns
+    its buffers: one per thread.
+    """
+
+    _routine = None
+
+    @classmethod
+    def available(cls):
+        """True if scipy's Cython LAPACK API could be reached (else use ``scipy.linalg.eigh``)."""
+        if cls._routine is None:
+            try:
+                import ctypes
+
+                from scipy.linalg import cython_lapack
+
+                capsule = cython_lapack.__pyx_capi__["zheevr"]
+                api = ctypes.pythonapi
+                get_name = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(("PyCapsule_GetName", api))
+                get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+                    ("PyCapsule_GetPointer", api))
+                # every argument of a Fortran routine is a pointer; CFUNCTYPE calls release the GIL
+                cls._routine = ctypes.CFUNCTYPE(None, *[ctypes.c_void_p] * 23)(
+                    get_pointer(capsule, get_name(capsule)))
+            except Exception:  # noqa: BLE001 - any failure: fall back to scipy.linalg.eigh
+                cls._routine = False
+        return cls._routine is not False
+
+    def __init__(self, size, count):
+        from scipy.linalg import lapack
+
+        lwork, lrwork, liwork, info = lapack.zheevr_lwork(size, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"zheevr workspace query failed (info = {info})")
+        lwork, lrwork, liwork = int(np.real(lwork)), int(lrwork), int(liwork)
+        self.a = np.zeros((size, size), dtype=complex, order="F")
+        self.w = np.zeros(size)
+        self.z = np.zeros((size, count), dtype=complex, order="F")
+        self._buffers = (np.zeros(2 * count, dtype=np.intc), np.zeros(lwork, dtype=complex), np.zeros(lrwork),
+                         np.zeros(liwork, dtype=np.intc))
+        # n, lda, il, iu, m (out), ldz, lwork, lrwork, liwork, info (out)
+        self.ints = np.array([size, size, size - count + 1, size, 0, size, lwork, lrwork, liwork, 0], dtype=np.intc)
+        self.reals = np.zeros(3)  # vl, vu (not read for range "I"), abstol
+        self.chars = np.frombuffer(b"VIL", dtype=np.uint8).copy()  # jobz, range, uplo
+        c, i, r, s = self.chars.ctypes.data, self.ints.ctypes.data, self.reals.ctypes.data, self.ints.itemsize
+        isuppz, work, rwork, iwork = (b.ctypes.data for b in self._buffers)
+        self._arguments = (c, c + 1, c + 2, i, self.a.ctypes.data, i + s, r, r + 8, i + 2 * s, i + 3 * s,
+                           r + 16, i + 4 * s, self.w.ctypes.data, self.z.ctypes.data, i + 5 * s, isuppz, work,
+                           i + 6 * s, rwork, i + 7 * s, iwork, i + 8 * s, i + 9 * s)
+
+    def __call__(self, matrix):
+        """Eigenvalues ascending and eigenvectors, as ``scipy.linalg.eigh`` returns them."""
+        self.a[...] = matrix
+        self._routine(*self._arguments)
+        if self.ints[9] != 0:
+            raise np.linalg.LinAlgError("Internal Error.")
+        m = int(self.ints[4])
+        return self.w[:m].copy(), self.z[:, :m].copy()
+
+
 def _speed_solver(model, p, candidates):
     """A fast ``solve(speed)`` for speed sweeps of gyroscopic conservative models, or None.
 
@@ -219,6 +300,10 @@ def _speed_solver(model, p, candidates):
     rounding. Where K is not positive definite (some 1 + c^2 beta <= 0, at
     or past the critical speed) the point goes to the general solver, as in
     eigenmodes.
+
+    Made in a worker thread of :func:`sweep_points`, the solver calls LAPACK
+    without holding the GIL (:class:`_UnlockedTopEigenpairs`), with the same
+    numbers to the bit as the single-threaded one.
     """
     parts = model.speed_parts(**p)
     rest = model._at(p) if parts is not None else None
@@ -239,6 +324,19 @@ def _speed_solver(model, p, candidates):
         matrix = np.zeros((2 * n, 2 * n), dtype=complex, order="F")
         upper, lower, corner = matrix.imag[:n, n:], matrix.imag[n:, :n], matrix.imag[n:, n:]
         d = np.empty(n)
+        unlocked = None
+        if getattr(_worker, "active", False) and _UnlockedTopEigenpairs.available():
+            unlocked = _UnlockedTopEigenpairs(2 * n, candidates)
+            complex_factor = mass_factor.astype(complex)
+            ztrsm = scipy.linalg.blas.ztrsm
+
+        def unlocked_modes():
+            # _hermitian's steps, with the eigenproblem solved without the GIL
+            inverse, y = unlocked(matrix)
+            inverse, y = inverse[::-1], y[:, ::-1]
+            q = ztrsm(-1j, complex_factor, y[:n], lower=1, trans_a=1, overwrite_b=1)
+            q /= np.linalg.norm(q, axis=0, keepdims=True)
+            return 1j / inverse, q
 
         def solve(value):
             c = float(value)
@@ -249,6 +347,8 @@ def _speed_solver(model, p, candidates):
                 np.multiply(minus_p, s[:, None], out=lower)
                 np.negative(lower.T, out=upper)
                 np.multiply(minus_gamma, np.multiply.outer(c * s, s), out=corner)
+                if unlocked is not None:
+                    return unlocked_modes()
                 modes = _hermitian(rest, candidates, mass_factor=mass_factor, matrix=matrix)
             else:
                 p["speed"] = c

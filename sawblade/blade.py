@@ -72,6 +72,18 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
     return value
 
 
+def check_interval(key, value, names=("x1", "x2")):
+    """An interval ``(a, b)`` of finite numbers with ``a < b`` [m]."""
+    pair = tuple(value) if isinstance(value, (list, tuple)) else (value,)
+    if len(pair) != 2:
+        raise StudyError(f"{key} = {value!r}: expected [{names[0]}, {names[1]}]")
+    a = check_range(f"{key}[0]", pair[0])
+    b = check_range(f"{key}[1]", pair[1])
+    if not a < b:
+        raise StudyError(f"{key} = [{a:g}, {b:g}]: {names[0]} must be less than {names[1]}")
+    return (a, b)
+
+
 def check_position(key, value):
     """A position: a number x [m], or a pair (x, y) [m] on a plate."""
     if isinstance(value, (list, tuple)):
@@ -280,14 +292,7 @@ class Load:
         if self.at is not None and self.region is not None:
             raise StudyError(f"{self.name}: give either 'at' (a point load) or 'region' (distributed), not both")
         if self.region is not None:
-            region = tuple(self.region)
-            if len(region) != 2:
-                raise StudyError(f"{self.name}.region = {self.region!r}: expected [x1, x2]")
-            x1 = check_range(f"{self.name}.region[0]", region[0])
-            x2 = check_range(f"{self.name}.region[1]", region[1])
-            if not x1 < x2:
-                raise StudyError(f"{self.name}.region = [{x1:g}, {x2:g}]: x1 must be less than x2")
-            _set(self, "region", (x1, x2))
+            _set(self, "region", check_interval(f"{self.name}.region", self.region))
         if self.at is not None:
             _set(self, "at", check_position(f"{self.name}.at", self.at))
         if self.edge is not None:
@@ -497,14 +502,7 @@ class Guide:
         _set(self, "stiffness", check_range(f"{self.name}.stiffness", self.stiffness, 0.0, low_open=True))
         _set(self, "length", check_range(f"{self.name}.length", self.length, 0.0, low_open=True))
         if self.pad is not None:
-            pad = tuple(self.pad)
-            if len(pad) != 2:
-                raise StudyError(f"{self.name}.pad = {self.pad!r}: expected [y1, y2]")
-            y1 = check_range(f"{self.name}.pad[0]", pad[0])
-            y2 = check_range(f"{self.name}.pad[1]", pad[1])
-            if not y1 < y2:
-                raise StudyError(f"{self.name}.pad = [{y1:g}, {y2:g}]: y1 must be less than y2")
-            _set(self, "pad", (y1, y2))
+            _set(self, "pad", check_interval(f"{self.name}.pad", self.pad, ("y1", "y2")))
 
     def validate_on(self, span, width):
         """Raise :class:`StudyError` if the guide lies outside the blade."""

@@ -17,3 +17,11 @@ __all__ = [
     "Modes", "critical_speed", "eigenmodes", "instability_onset",
     "Study", "load_study", "parse_study",
 ]
+
+from .control import loopshape  # noqa: E402
+
+__all__ += ["loopshape"]
+
+from .robust import nugap, stability_margin  # noqa: E402
+
+__all__ += ["nugap", "stability_margin"]

@@ -12,5 +12,9 @@ This subpackage is called ``sawblade.control``; inside it, ``import control``
 from __future__ import annotations
 
 from .loopshape import LoopShapingResult, loopshape
+from .reduce import ControllerReduction, PlantReduction, reduce_controller, reduce_plant
+from .discrete import discretise, export_c_header, export_json, load_json, simulate_sampled
 
 __all__ = ["loopshape", "LoopShapingResult"]
+__all__ += ["reduce_plant", "reduce_controller", "PlantReduction", "ControllerReduction"]
+__all__ += ["discretise", "export_json", "load_json", "export_c_header", "simulate_sampled"]

@@ -58,15 +58,19 @@ feedback ``u = F x_hat``: its output is applied to the plant as it is, i.e.
 ``u = +K_pos y``.  We therefore return ``K_inf = -K_pos`` (output matrix
 ``-B^T X``, feedthrough ``+D^T``), and ``K = W1 K_inf W2``, both for
 ``u = -K y``.  The margin ``b(G_s, K_inf)`` lies between ``1/gamma`` and
-``1/gamma_min``; it is recomputed here independently of the Riccati solutions
-from the closed-loop map above and checked.
+``1/gamma_min``; it is recomputed independently of the Riccati solutions from
+the closed-loop map above (a frequency sweep refined at its peaks and checked
+against SLICOT's AB13DD), checked against those bounds, and reported as
+:func:`sawblade.robust.stability_margin` gives it where that module exists.
 
 Numerics
 --------
 Blade plants have lightly damped modes from 1e2 to 1e4 rad/s and gains of
-order 1e-4, and the Riccati equations of such realisations are badly scaled.
-Before solving, the shaped plant is put in real modal form (when its
-eigenvector matrix is well conditioned) and its state is balanced by a diagonal
+order 1e-4, and the Riccati equations of such realisations are badly scaled
+(unscaled Schur solvers give a wrong ``gamma_min``, or none).  Before solving,
+the shaped plant is put in real modal form (when its eigenvector matrix is well
+conditioned) with each mode scaled so that its rows of ``B`` and columns of
+``C`` have equal norms; otherwise its state is balanced by a diagonal
 similarity (SLICOT TB01ID) so that the rows of ``[A B]`` and the columns of
 ``[A; C]`` have comparable norms.  Each Riccati equation is solved by scipy's
 balanced Schur method (python-control's ``care`` as a fallback), refined by
@@ -261,25 +265,33 @@ def _evaluate(A, B, C, D, s):
 
 
 def _real_modal_transform(A):
-    """A real transform to block-diagonal modal form, or None if ill conditioned."""
+    """A real transform ``T`` to block-diagonal modal form and its blocks, or None if ill conditioned.
+
+    A complex pair ``lambda = sigma + i omega`` with eigenvector ``v = x + i y``
+    gives the columns ``x, y`` and the block ``[[sigma, omega], [-omega, sigma]]``;
+    the phase of ``v`` is chosen so that ``x`` and ``y`` are orthogonal.
+    """
     n = A.shape[0]
     lam, V = scipy.linalg.eig(A)
     if not np.all(np.isfinite(lam)):
         return None
     order = np.argsort(np.abs(lam), kind="stable")
-    columns = []
+    columns, blocks = [], []
     for k in order:
+        v = V[:, k] / np.linalg.norm(V[:, k])
         if lam[k].imag > 0:
-            columns += [V[:, k].real, V[:, k].imag]
+            v = v * np.exp(-0.5j * np.angle(v @ v))
+            blocks.append((len(columns), 2))
+            columns += [v.real, v.imag]
         elif lam[k].imag == 0:
-            columns.append(V[:, k].real)
+            blocks.append((len(columns), 1))
+            columns.append(v.real)
     if len(columns) != n:
         return None
     T = np.column_stack(columns)
-    T /= np.linalg.norm(T, axis=0)
     if not np.all(np.isfinite(T)) or np.linalg.cond(T) > MODAL_CONDITION_LIMIT:
         return None
-    return T
+    return T, blocks
 
 
 def _balance(A, B, C):
@@ -296,15 +308,28 @@ def _balance(A, B, C):
 
 
 def _conditioned(A, B, C):
-    """An equivalent realisation in real modal form (if well conditioned), balanced."""
+    """An equivalent, better scaled realisation.
+
+    Real modal form when the eigenvectors are well conditioned, each mode's
+    block scaled by one factor so that its rows of ``B`` and its columns of
+    ``C`` have equal norms (which leaves the block of ``A`` unchanged); else a
+    diagonal balancing of ``[A B; C 0]``.
+    """
     if A.shape[0] == 0:
         return A, B, C
-    T = _real_modal_transform(A)
-    if T is not None:
-        A = np.linalg.solve(T, A @ T)
-        B = np.linalg.solve(T, B)
-        C = C @ T
-    return _balance(A, B, C)
+    modal = _real_modal_transform(A)
+    if modal is None:
+        return _balance(A, B, C)
+    T, blocks = modal
+    A = np.linalg.solve(T, A @ T)
+    B = np.linalg.solve(T, B)
+    C = C @ T
+    d = np.ones(A.shape[0])
+    for start, size in blocks:
+        nb, nc = np.linalg.norm(B[start:start + size]), np.linalg.norm(C[:, start:start + size])
+        if nb > 0 and nc > 0:
+            d[start:start + size] = math.sqrt(nb / nc)
+    return A * d[None, :] / d[:, None], B / d[:, None], C * d[None, :]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -312,7 +337,7 @@ def _conditioned(A, B, C):
 
 
 def _check_stabilisable(A, B, what: str, words: tuple[str, str]):
-    """PBH test on the modes on or right of the imaginary axis."""
+    """PBH test on the modes on or right of the imaginary axis (diagnosis of a failed Riccati solve)."""
     n = A.shape[0]
     if n == 0:
         return
@@ -335,34 +360,31 @@ def _residual(A, G, Q, X):
 
 def _solve_are(A, B, C, name: str):
     """Stabilising solution of ``A^T X + X A - X B B^T X + C^T C = 0``, checked."""
-    n, m = B.shape
+    m = B.shape[1]
     G, Q = B @ B.T, C.T @ C
-    candidates, failures = [], []
-    try:
-        candidates.append(scipy.linalg.solve_continuous_are(A, B, Q, np.eye(m), balanced=True))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        failures.append(f"Schur method: {exc}")
-    try:
-        candidates.append(np.asarray(ct.care(A, B, Q, np.eye(m))[0], dtype=float))
-    except Exception as exc:  # slycot raises its own error types
-        failures.append(f"SLICOT: {exc}")
-
-    best, best_reason = None, None
-    for X in candidates:
+    solvers = (
+        ("Schur method", lambda: scipy.linalg.solve_continuous_are(A, B, Q, np.eye(m), balanced=True)),
+        ("SLICOT SB02MD", lambda: np.asarray(ct.care(A, B, Q, np.eye(m))[0], dtype=float)),
+    )
+    reasons = []
+    for label, solve in solvers:
+        try:
+            X = solve()
+        except Exception as exc:  # scipy's LinAlgError/ValueError, slycot's own error types
+            reasons.append(f"{label}: {exc}")
+            continue
         X, reason = _refine(A, G, Q, X)
         if reason is None:
             return X
-        best, best_reason = X, reason
-    if best_reason is None:
-        best_reason = "; ".join(failures)
+        reasons.append(f"{label}: {reason}")
     H = np.block([[A, -G], [-Q, -A.T]])
     hev = np.linalg.eigvals(H)
     hscale = max(np.linalg.norm(H, 2), np.finfo(float).tiny)
     if np.min(np.abs(hev.real)) <= 1e-10 * hscale:
-        best_reason = ("its Hamiltonian has eigenvalues on the imaginary axis (a mode of the shaped plant on the "
-                       "imaginary axis is uncontrollable or unobservable)")
+        reasons.insert(0, "its Hamiltonian has eigenvalues on the imaginary axis (a mode of the shaped plant on "
+                          "or near the imaginary axis is uncontrollable or unobservable, or nearly so)")
     raise NumericalError(f"the {name} Riccati equation of the shaped plant has no accurate stabilising solution: "
-                         f"{best_reason}")
+                         + "; ".join(reasons))
 
 
 def _refine(A, G, Q, X, steps: int = 4):
@@ -377,7 +399,9 @@ def _refine(A, G, Q, X, steps: int = 4):
         Acl = A - G @ X
         R = A.T @ X + X @ A - X @ G @ X + Q
         try:
-            dX = scipy.linalg.solve_continuous_lyapunov(Acl.T, -R)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # a failure shows in the residual
+                dX = scipy.linalg.solve_continuous_lyapunov(Acl.T, -R)
         except (np.linalg.LinAlgError, ValueError):
             break
         Xn = X + 0.5 * (dX + dX.T)
@@ -391,7 +415,7 @@ def _refine(A, G, Q, X, steps: int = 4):
     if ev.size and ev[0] < -1e-8 * max(1.0, abs(ev[-1])):
         return X, f"the solution is not positive semidefinite (eigenvalue {ev[0]:.3g})"
     poles = np.linalg.eigvals(A - G @ X)
-    if poles.size and np.max(poles.real) >= 0:
+    if poles.size and np.max(poles.real) >= -1e-13 * max(1.0, float(np.max(np.abs(poles)))):
         return X, f"the solution is not stabilising (closed-loop eigenvalue {_fmt([poles[np.argmax(poles.real)]])})"
     return X, None
 
@@ -416,10 +440,16 @@ def _ncf_riccati(A, B, C, D):
     Ar = A - B @ np.linalg.solve(S, D.T @ C)
     Br = B @ _inverse_sqrt(S)
     Cr = _inverse_sqrt(R) @ C
-    _check_stabilisable(Ar, Br, "stabilisable", ("uncontrollable from", "inputs"))
-    _check_stabilisable(Ar.T, Cr.T, "detectable", ("unobservable at", "outputs"))
-    X = _solve_are(Ar, Br, Cr, "control")
-    Z = _solve_are(Ar.T, Cr.T, Br.T, "filter")
+    try:
+        X = _solve_are(Ar, Br, Cr, "control")
+    except NumericalError:
+        _check_stabilisable(Ar, Br, "stabilisable", ("uncontrollable from", "inputs"))
+        raise
+    try:
+        Z = _solve_are(Ar.T, Cr.T, Br.T, "filter")
+    except NumericalError:
+        _check_stabilisable(Ar.T, Cr.T, "detectable", ("unobservable at", "outputs"))
+        raise
     return X, Z
 
 
@@ -439,7 +469,7 @@ def _loop_matrices(P, K):
     """State-space matrices of ``[I; K] (I + P K)^-1 [I, P]`` (negative feedback)."""
     Ap, Bp, Cp, Dp = _matrices(P)
     Ak, Bk, Ck, Dk = _matrices(K)
-    n, nk, p, m = Ap.shape[0], Ak.shape[0], Cp.shape[0], Bp.shape[1]
+    n, p, m = Ap.shape[0], Cp.shape[0], Bp.shape[1]
     if K.ninputs != p or K.noutputs != m:
         raise StudyError(f"the controller must be {m} x {p} (inputs x outputs of the plant); it is "
                          f"{K.noutputs} x {K.ninputs}")
@@ -460,13 +490,26 @@ def _loop_matrices(P, K):
     return Acl, Bcl, Ccl, Dcl
 
 
-def _sigma_max(A, B, C, D, w):
-    """Largest singular value of ``C (j w I - A)^-1 B + D`` at each frequency."""
+def _sigma_max(A, B, C, D, w, modal=None):
+    """Largest singular value of ``C (j w I - A)^-1 B + D`` at each frequency.
+
+    With ``modal = (lam, CV, VinvB)`` from a well-conditioned eigendecomposition
+    the response is summed over the modes; otherwise it is solved per frequency.
+    """
     w = np.atleast_1d(np.asarray(w, dtype=float))
     n = A.shape[0]
     if n == 0:
         return np.full(w.shape, np.linalg.norm(D, 2) if D.size else 0.0)
     out = np.empty(w.shape)
+    if modal is not None:
+        lam, CV, VinvB = modal
+        chunk = max(1, int(2e6 // (n * max(CV.shape[0], VinvB.shape[1]))))
+        for start in range(0, w.size, chunk):
+            ws = w[start:start + chunk]
+            resolvent = 1.0 / (1j * ws[:, None] - lam[None, :])
+            G = np.einsum("pk,fk,km->fpm", CV, resolvent, VinvB) + D[None]
+            out[start:start + ws.size] = np.linalg.svd(G, compute_uv=False)[:, 0]
+        return out
     chunk = max(1, int(4e6 // (n * n)))
     eye = np.eye(n)
     for start in range(0, w.size, chunk):
@@ -475,6 +518,16 @@ def _sigma_max(A, B, C, D, w):
         G = C[None] @ np.linalg.solve(M, np.broadcast_to(B, (ws.size,) + B.shape)) + D[None]
         out[start:start + ws.size] = np.linalg.svd(G, compute_uv=False)[:, 0]
     return out
+
+
+def _modal_data(A, B, C):
+    """``(eigenvalues, C V, V^-1 B)`` if the eigenvectors are well conditioned, else None."""
+    if A.shape[0] == 0:
+        return None
+    lam, V = scipy.linalg.eig(A)
+    if not np.all(np.isfinite(lam)) or np.linalg.cond(V) > 1e6:
+        return None
+    return lam, C @ V, np.linalg.solve(V, B)
 
 
 def _frequency_grid(poles):
@@ -503,22 +556,24 @@ def _hinf_norm(A, B, C, D) -> tuple[float, float]:
     """
     poles = np.linalg.eigvals(A) if A.size else np.zeros(0, dtype=complex)
     w = _frequency_grid(poles)
-    s = _sigma_max(A, B, C, D, w)
+    modal = _modal_data(A, B, C)
+    s = _sigma_max(A, B, C, D, w, modal)
     best, wbest = float(np.max(s)), float(w[np.argmax(s)])
     at_inf = float(np.linalg.norm(D, 2)) if D.size else 0.0
     if at_inf > best:
         best, wbest = at_inf, math.inf
-    # local maxima of the sweep, highest first
+    # local maxima of the sweep, highest first, refined on the modal response
     interior = np.flatnonzero((s[1:-1] >= s[:-2]) & (s[1:-1] >= s[2:])) + 1
-    peaks = sorted(interior.tolist() + [0, len(w) - 1], key=lambda i: -s[i])[:8]
+    peaks = sorted(interior.tolist() + [0, len(w) - 1], key=lambda i: -s[i])[:6]
     for i in peaks:
         a, b = w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]
         if not b > a:
             continue
-        r = scipy.optimize.minimize_scalar(lambda x: -_sigma_max(A, B, C, D, [x])[0], bounds=(a, b),
-                                           method="bounded", options={"xatol": 1e-12 * max(b, 1e-300)})
-        if -r.fun > best:
-            best, wbest = float(-r.fun), float(r.x)
+        r = scipy.optimize.minimize_scalar(lambda x: -_sigma_max(A, B, C, D, [x], modal)[0], bounds=(a, b),
+                                           method="bounded", options={"xatol": 1e-10 * b})
+        value = float(_sigma_max(A, B, C, D, [r.x])[0])  # confirmed by a direct solve
+        if value > best:
+            best, wbest = value, float(r.x)
     try:
         peak, fpeak = ct.linfnorm(ct.ss(A, B, C, D), tol=1e-10)
         peak, fpeak = float(peak), float(fpeak)
@@ -545,13 +600,13 @@ def _margin_and_poles(P, K):
     return 1.0 / norm, poles, True
 
 
-def _stability_margin(P, K) -> float:
-    """``b(P, K)`` for negative feedback; :func:`sawblade.robust.stability_margin` where it exists."""
+def _external_stability_margin():
+    """:func:`sawblade.robust.stability_margin` where that module exists, else None."""
     try:
         from ..robust import stability_margin
     except ImportError:
-        return _margin_and_poles(P, K)[0]
-    return float(stability_margin(P, K, sign=-1))
+        return None
+    return stability_margin
 
 
 # ----------------------------------------------------------------------------------------------
@@ -633,11 +688,13 @@ def loopshape(G, W1=None, W2=None, factor: float = 1.1) -> LoopShapingResult:
     if margin > (1.0 + 1e-6) / gamma_min:
         raise NumericalError(
             f"b(Gs, K_inf) = {margin:.6g} exceeds the optimum 1/gamma_min = {1 / gamma_min:.6g}: gamma_min is wrong")
-    external = _stability_margin(Gs, K_inf)
-    if abs(external - margin) > 1e-6 * max(margin, 1e-12):
-        warnings.warn(f"b(Gs, K_inf): sawblade.robust gives {external:.9g}, the local computation {margin:.9g}",
-                      SawbladeWarning, stacklevel=2)
-    margin = external
+    external = _external_stability_margin()
+    if external is not None:
+        value = float(external(Gs, K_inf, sign=-1))
+        if abs(value - margin) > 1e-4 * margin:
+            warnings.warn(f"b(Gs, K_inf): sawblade.robust gives {value:.9g}, the local computation {margin:.9g}",
+                          SawbladeWarning, stacklevel=2)
+        margin = value
 
     K = W1 * K_inf * W2
     Ak, Bk, Ck, Dk = _matrices(K)

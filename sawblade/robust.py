@@ -1,0 +1,831 @@
+"""Robustness measures: the nu-gap, the generalised stability margin, H-infinity norms.
+
+Every function takes python-control systems (``StateSpace`` or
+``TransferFunction``, continuous time, SISO or MIMO) and returns plain floats.
+
+* :func:`hinf_norm` -- the H-infinity norm of a stable system and the
+  frequency of its peak, by a Hamiltonian iteration of the
+  Boyd-Balakrishnan / Bruinsma-Steinbuch kind on a state-scaled realization,
+  checked against a frequency sweep refined around its peaks and against
+  SLICOT's ``AB13DD`` (through ``control.linfnorm``); every value is confirmed
+  by evaluating the frequency response where it is attained.
+* :func:`stability_margin` -- the generalised stability margin ``b(P, K)``.
+* :func:`nugap` -- the Vinnicombe nu-gap ``delta_nu(P1, P2)``.
+* :func:`robustly_stable` -- the robust stability test
+  ``delta_nu(P0, P) < b(P0, K)``.
+* :func:`chordal_distance` -- the pointwise chordal distance behind the nu-gap.
+
+Frequencies are in rad/s throughout.
+
+Notes
+-----
+Three numerical precautions matter on blade models (natural frequencies of
+1e2-1e4 rad/s, compliances of order 1e-4 m/N, very light damping):
+
+* the state is scaled by a diagonal similarity (powers of two, so exactly)
+  that balances the rows and columns of ``[[A, B], [C, 0]]`` before any
+  eigenvalue problem, and the output is scaled so that the gains are of
+  order one before the Hamiltonian iteration;
+* frequency responses are evaluated from a complex Schur form of ``A``
+  (backward stable), never from a modal decomposition;
+* sweeps contain every pole's and zero's frequency, with points a few
+  half-bandwidths either side of each lightly damped one, and are refined
+  where the swept quantity changes fast and around each local maximum.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from .errors import SawbladeWarning
+
+__all__ = ["hinf_norm", "stability_margin", "nugap", "robustly_stable", "chordal_distance", "RobustStability"]
+
+# An eigenvalue lam counts as on the imaginary axis when
+#   |Re lam| <= _AXIS_RTOL * |lam| + _AXIS_ATOL * ||A||,
+# with ||A|| the 1-norm of the (state-scaled) matrix it came from.
+_AXIS_RTOL = 1e-9
+_AXIS_ATOL = 1e3 * np.finfo(float).eps
+_CHUNK = 512  # frequencies per block in the vectorised frequency response
+
+
+# ----------------------------------------------------------------------------------------------
+# State-space data
+
+
+def _matrices(sys, name="system"):
+    """``(A, B, C, D)`` as float arrays of a continuous-time LTI system (or a static gain)."""
+    import control as ct
+
+    if isinstance(sys, ct.LTI):
+        dt = sys.dt
+        if dt not in (0, None):
+            raise ValueError(f"{name} is a discrete-time system (dt = {dt}); only continuous time is supported")
+        ss = sys if isinstance(sys, ct.StateSpace) else ct.ss(sys)
+        A, B, C, D = (np.array(M, dtype=float) for M in (ss.A, ss.B, ss.C, ss.D))
+        n = A.shape[0]
+        return (A.reshape(n, n), B.reshape(n, ss.ninputs), C.reshape(ss.noutputs, n),
+                D.reshape(ss.noutputs, ss.ninputs))
+    D = np.atleast_2d(np.asarray(sys, dtype=float))
+    if D.ndim != 2:
+        raise ValueError(f"{name} must be a python-control system or a gain matrix")
+    p, m = D.shape
+    return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
+
+
+def _balance(A, B, C):
+    """Diagonal state scaling (by powers of two) balancing rows and columns of ``[[A, B], [C, 0]]``.
+
+    Returns ``T^-1 A T, T^-1 B, C T``. The scaling is exact in floating point and
+    leaves every transfer function and eigenvalue unchanged.
+    """
+    n = A.shape[0]
+    if n == 0:
+        return A, B, C
+    A, B, C = A.copy(), B.copy(), C.copy()
+    radix = 2.0
+    for _ in range(200):
+        changed = False
+        for i in range(n):
+            c = math.sqrt(max(float(A[:, i] @ A[:, i]) - A[i, i] ** 2, 0.0) + float(C[:, i] @ C[:, i]))
+            r = math.sqrt(max(float(A[i, :] @ A[i, :]) - A[i, i] ** 2, 0.0) + float(B[i, :] @ B[i, :]))
+            if c == 0.0 or r == 0.0:
+                continue
+            f = radix ** round(0.5 * math.log(r / c, radix))
+            if f != 1.0 and (c * f + r / f) < 0.95 * (c + r):
+                A[:, i] *= f
+                C[:, i] *= f
+                A[i, :] /= f
+                B[i, :] /= f
+                changed = True
+        if not changed:
+            break
+    return A, B, C
+
+
+def _axis_band(eigs, scale):
+    """Half-width of the band around the imaginary axis in which eigenvalues count as on it."""
+    return _AXIS_RTOL * np.abs(eigs) + _AXIS_ATOL * max(scale, np.finfo(float).tiny)
+
+
+def _norm1(A):
+    return float(np.linalg.norm(A, 1)) if A.size else 0.0
+
+
+class _Realization:
+    """A state-scaled realization with a complex Schur form for frequency responses."""
+
+    def __init__(self, A, B, C, D):
+        self.A, self.B, self.C = _balance(A, B, C)
+        self.D = np.asarray(D, dtype=float)
+        self.n = self.A.shape[0]
+        self.p, self.m = self.D.shape
+        self.scale = _norm1(self.A)
+        if self.n:
+            T, Z = scipy.linalg.schur(self.A, output="complex")
+            self._T, self._Bt, self._Ct = T, Z.conj().T @ self.B, self.C @ Z
+            self._diag = np.diag(T).copy()
+            self.poles = self._diag.copy()
+        else:
+            self.poles = np.zeros(0, dtype=complex)
+
+    def response(self, omega):
+        """``G(j omega)``, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``.
+
+        A frequency that falls exactly on a pole on the imaginary axis is moved by
+        a relative 1e-10 (the chordal distance is continuous there).
+        """
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        out = np.empty((w.size, self.p, self.m), dtype=complex)
+        finite = np.isfinite(w)
+        out[~finite] = self.D
+        if self.n == 0:
+            out[finite] = self.D
+            return out
+        idx = np.flatnonzero(finite)
+        T, Bt, Ct, d = self._T, self._Bt, self._Ct, self._diag
+        floor = 1e-10 * max(self.scale, 1.0)
+        for start in range(0, idx.size, _CHUNK):
+            sel = idx[start:start + _CHUNK]
+            s = 1j * w[sel]
+            gap = np.min(np.abs(s[:, None] - d[None, :]), axis=1)
+            close = gap <= 1e-14 * (np.abs(w[sel]) + self.scale)
+            if np.any(close):
+                s[close] = 1j * (w[sel][close] * (1 + 1e-10) + floor)
+            N = sel.size
+            X = np.empty((self.n, N, self.m), dtype=complex)
+            for i in range(self.n - 1, -1, -1):
+                rhs = np.broadcast_to(Bt[i], (N, self.m))
+                if i < self.n - 1:
+                    rhs = rhs + np.tensordot(T[i, i + 1:], X[i + 1:], axes=(0, 0))
+                X[i] = rhs / (s - d[i])[:, None]
+            out[sel] = np.einsum("pk,knm->npm", Ct, X) + self.D
+        return out
+
+    def sigma_max(self, omega):
+        """Largest singular value of ``G(j omega)``."""
+        return _sigma_max(self.response(omega))
+
+
+def _sigma_max(G):
+    if G.shape[1] == 1 or G.shape[2] == 1:
+        return np.sqrt(np.sum(np.abs(G) ** 2, axis=(1, 2)))
+    return np.linalg.svd(G, compute_uv=False)[:, 0]
+
+
+def _is_stable(poles, scale):
+    """All poles in the open left half plane, outside the imaginary-axis band."""
+    if poles.size == 0:
+        return True
+    return bool(np.all(poles.real < -_axis_band(poles, scale)))
+
+
+# ----------------------------------------------------------------------------------------------
+# Frequency sweeps
+
+
+def _characteristic_frequencies(eigs):
+    """Frequencies at and around a set of poles/zeros: |lam|, |Im lam| and +-k half-bandwidths."""
+    eigs = np.asarray(eigs, dtype=complex).ravel()
+    eigs = eigs[np.isfinite(eigs)]
+    out = [np.abs(eigs), np.abs(eigs.imag)]
+    light = (eigs.imag != 0) & (np.abs(eigs.real) < 0.5 * np.abs(eigs.imag))
+    if np.any(light):
+        offsets = np.array([-8, -4, -2, -1, -0.5, -0.25, 0.25, 0.5, 1, 2, 4, 8])
+        out.append((np.abs(eigs[light].imag)[:, None] + np.abs(eigs[light].real)[:, None] * offsets).ravel())
+    w = np.concatenate(out) if out else np.zeros(0)
+    return w[np.isfinite(w) & (w >= 0)]
+
+
+def _sweep_grid(eigs, points_per_decade=30):
+    """A logarithmic grid over the span of ``eigs`` (two decades either side), plus 0 and the eigs' own."""
+    eigs = np.asarray(eigs, dtype=complex).ravel()
+    eigs = eigs[np.isfinite(eigs)]
+    mags = np.abs(eigs)
+    mags = mags[mags > 0]
+    if mags.size:
+        lo, hi = mags.min() / 100.0, mags.max() * 100.0
+    else:
+        lo, hi = 1e-3, 1e3
+    decades = max(math.log10(hi / lo), 1.0)
+    grid = np.concatenate([[0.0], np.geomspace(lo, hi, int(points_per_decade * decades) + 1),
+                           _characteristic_frequencies(eigs)])
+    return np.unique(grid)
+
+
+def _maximise(f, grid, jump=0.02, peaks=12, passes=10):
+    """Supremum over ``omega >= 0`` of ``f`` (vectorised in omega): sweep, refine, polish.
+
+    The sweep is refined (geometric midpoints) wherever neighbouring values
+    differ by more than ``jump`` times the largest value, then each of the
+    ``peaks`` highest local maxima is polished by bounded Brent search between
+    its neighbours. Returns ``(value, omega)``.
+    """
+    w = np.unique(np.asarray(grid, dtype=float))
+    v = np.asarray(f(w), dtype=float)
+    for _ in range(passes):
+        top = max(float(np.max(v)), 1e-300)
+        steep = np.abs(np.diff(v)) > jump * top
+        if not np.any(steep):
+            break
+        lo, hi = w[:-1][steep], w[1:][steep]
+        new = np.where(lo > 0, np.sqrt(lo * np.maximum(hi, lo)), 0.5 * (lo + hi))
+        new = new[(new > lo) & (new < hi)]
+        if new.size == 0:
+            break
+        w = np.concatenate([w, new])
+        v = np.concatenate([v, f(new)])
+        order = np.argsort(w, kind="stable")
+        w, v = w[order], v[order]
+    k = np.argmax(v)
+    best, wbest = float(v[k]), float(w[k])
+    if w.size < 3:
+        return best, wbest
+    inner = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
+    candidates = np.concatenate([inner, [0, w.size - 1]])
+    candidates = candidates[np.argsort(-v[candidates], kind="stable")][:peaks]
+
+    def negative(x):
+        return -float(f(np.array([x]))[0])
+
+    for i in candidates:
+        a, b = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        if not b > a:
+            continue
+        res = scipy.optimize.minimize_scalar(negative, bounds=(a, b), method="bounded",
+                                             options={"xatol": 1e-11 * b, "maxiter": 200})
+        if -res.fun > best:
+            best, wbest = float(-res.fun), float(res.x)
+    return best, wbest
+
+
+# ----------------------------------------------------------------------------------------------
+# H-infinity norm
+
+
+def _imaginary_crossings(A, B, C, D, gamma):
+    """Frequencies ``omega >= 0`` at which ``gamma`` is a singular value of ``G(j omega)``.
+
+    They are the imaginary-axis eigenvalues ``j omega`` of the Hamiltonian (``gamma``
+    above the largest singular value of ``D``)
+
+        H = [[A - B R^-1 D^T C,    -gamma B R^-1 B^T      ],
+             [gamma C^T S^-1 C,    -A^T + C^T D R^-1 B^T  ]],
+        R = D^T D - gamma^2 I,  S = D D^T - gamma^2 I.
+    """
+    m, p = B.shape[1], C.shape[0]
+    R = D.T @ D - gamma ** 2 * np.eye(m)
+    S = D @ D.T - gamma ** 2 * np.eye(p)
+    RiDtC = np.linalg.solve(R, D.T @ C)
+    RiBt = np.linalg.solve(R, B.T)
+    H = np.block([[A - B @ RiDtC, -gamma * B @ RiBt],
+                  [gamma * C.T @ np.linalg.solve(S, C), -A.T + (C.T @ D) @ RiBt]])
+    ev = scipy.linalg.eigvals(H)
+    ev = ev[np.isfinite(ev)]
+    on_axis = np.abs(ev.real) <= 1e-6 * np.abs(ev) + 1e-11 * max(_norm1(H), 1e-300)
+    w = np.sort(np.abs(ev[on_axis & (ev.imag >= 0)].imag))
+    if w.size > 1:  # merge duplicates
+        keep = np.concatenate([[True], np.diff(w) > 1e-12 * np.maximum(w[1:], 1e-300)])
+        w = w[keep]
+    return w
+
+
+def _hinf_hamiltonian(real, gamma_lb, w_lb, tol, max_iter=60):
+    """Bruinsma-Steinbuch iteration from a lower bound; returns ``(lower, omega, upper)``."""
+    A, B, C, D = real.A, real.B, real.C, real.D
+    for _ in range(max_iter):
+        gamma = (1.0 + 2.0 * tol) * gamma_lb
+        w = _imaginary_crossings(A, B, C, D, gamma)
+        if w.size == 0:
+            return gamma_lb, w_lb, gamma
+        mids = [w]
+        if w.size > 1:
+            lo, hi = w[:-1], w[1:]
+            mids.append(0.5 * (lo + hi))
+            pos = lo > 0
+            mids.append(np.sqrt(lo[pos] * hi[pos]))
+        mids = np.concatenate(mids)
+        s = real.sigma_max(mids)
+        k = int(np.argmax(s))
+        if s[k] <= gamma:
+            # the candidate eigenvalues were not genuine crossings of a peak above gamma
+            return gamma_lb, w_lb, gamma
+        gamma_lb, w_lb = float(s[k]), float(mids[k])
+    warnings.warn("the Hamiltonian iteration for the H-infinity norm did not converge; using its lower bound",
+                  SawbladeWarning, stacklevel=3)
+    return gamma_lb, w_lb, math.inf
+
+
+def _hinf(A, B, C, D, tol=1e-8):
+    """H-infinity norm of ``(A, B, C, D)``; ``(inf, omega)`` if unstable. See :func:`hinf_norm`."""
+    import control as ct
+
+    real = _Realization(A, B, C, D)
+    d_norm = float(np.linalg.norm(real.D, 2)) if real.D.size else 0.0
+    if real.n == 0:
+        return d_norm, 0.0
+    poles = real.poles
+    if not _is_stable(poles, real.scale):
+        k = int(np.argmax(poles.real))
+        return math.inf, float(abs(poles[k].imag))
+
+    # lower bound: omega = 0, infinity and the poles' frequencies
+    w0 = np.unique(np.concatenate([[0.0], np.abs(poles), np.abs(poles.imag)]))
+    s0 = real.sigma_max(w0)
+    k = int(np.argmax(s0))
+    gamma0, wgamma0 = float(s0[k]), float(w0[k])
+    if d_norm >= gamma0:
+        gamma0, wgamma0 = d_norm, math.inf
+    scale = gamma0 if gamma0 > 0 else 1.0
+    scaled = _Realization(A, B, C / scale, D / scale)  # gains of order one, state scaling redone
+    candidates = [(gamma0 / scale, wgamma0)]  # (value, omega): confirmed sigma_max(G(j omega)), scaled
+
+    # 1. Hamiltonian iteration
+    if gamma0 > 0:
+        h_lb, h_w, h_ub = _hinf_hamiltonian(scaled, 1.0, wgamma0, tol)
+        candidates.append((h_lb, h_w))
+    else:
+        h_ub = math.inf
+
+    # 2. sweep, refined around its peaks
+    grid = _sweep_grid(poles)
+    sweep_value, sweep_w = _maximise(scaled.sigma_max, grid, jump=0.05)
+    candidates.append((sweep_value, sweep_w))
+
+    # 3. SLICOT AB13DD through python-control, confirmed by the frequency response
+    try:
+        peak, fpeak = ct.linfnorm(ct.ss(scaled.A, scaled.B, scaled.C, scaled.D), tol=min(1e-10, tol))
+        fpeak = float(fpeak)
+        if np.isfinite(peak):
+            check = float(scaled.sigma_max([fpeak])[0]) if np.isfinite(fpeak) else d_norm / scale
+            candidates.append((check, fpeak))
+    except Exception:  # slycot missing or AB13DD failure: the two routes above remain
+        pass
+
+    # polish the best one locally
+    value, omega = max(candidates, key=lambda c: c[0])
+    if np.isfinite(omega) and omega > 0:
+        a, b = omega * (1 - 1e-3), omega * (1 + 1e-3)
+        res = scipy.optimize.minimize_scalar(lambda x: -float(scaled.sigma_max([x])[0]), bounds=(a, b),
+                                             method="bounded", options={"xatol": 1e-12 * b})
+        if -res.fun > value:
+            value, omega = float(-res.fun), float(res.x)
+    if value > h_ub * (1.0 + 1e-6):
+        warnings.warn(f"H-infinity norm: the frequency response reaches {value * scale:.9g} at {omega:.6g} rad/s, "
+                      f"above the Hamiltonian bound {h_ub * scale:.9g}; using the larger value",
+                      SawbladeWarning, stacklevel=3)
+    return value * scale, omega
+
+
+def hinf_norm(sys, tol=1e-8):
+    """H-infinity norm of a stable continuous-time system and the frequency of its peak.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous-time system, SISO or MIMO.
+    tol : float
+        Relative accuracy of the Hamiltonian iteration: the true norm is at most
+        ``(1 + 2 tol)`` times the value returned (barring a peak the iteration and
+        both cross-checks miss).
+
+    Returns
+    -------
+    norm : float
+        ``sup_omega sigma_max(G(j omega))``; ``inf`` if ``sys`` has a pole in the
+        closed right half plane (the imaginary axis included, within a relative
+        1e-9 of the pole's magnitude).
+    omega : float
+        Frequency [rad/s] of the peak (``inf`` for a peak at infinite frequency,
+        0 for a static gain); for an unstable system, ``|Im|`` of its rightmost pole.
+
+    Notes
+    -----
+    The state is scaled (a diagonal similarity) and the output normalised by a
+    first lower bound, the largest singular value at 0, at infinity and at the
+    poles' frequencies. Then ``gamma`` is a singular value of ``G(j omega)`` iff
+    ``j omega`` is an eigenvalue of the Hamiltonian
+
+        H(gamma) = [[A - B R^-1 D^T C, -gamma B R^-1 B^T], [gamma C^T S^-1 C, -A^T + C^T D R^-1 B^T]],
+
+    ``R = D^T D - gamma^2 I``, ``S = D D^T - gamma^2 I`` (Boyd, Balakrishnan & Kabamba
+    1989). The iteration of Bruinsma & Steinbuch (1990) tests ``gamma = (1 + 2 tol)``
+    times the lower bound; if ``H`` has imaginary-axis eigenvalues, the largest
+    singular value at the midpoints between them is the new lower bound, else
+    ``gamma`` is an upper bound. Independently, a sweep through every pole's
+    frequency (with points either side of lightly damped poles), refined around
+    its peaks, and SLICOT's AB13DD (``control.linfnorm``) give more candidates;
+    each is confirmed by evaluating the frequency response at its frequency, and
+    the largest is returned. A warning (:class:`sawblade.SawbladeWarning`) says so
+    if it exceeds the Hamiltonian upper bound.
+
+    References: S. Boyd, V. Balakrishnan, P. Kabamba, Math. Control Signals Systems
+    2 (1989) 207-219; N. A. Bruinsma, M. Steinbuch, Systems Control Lett. 14 (1990)
+    287-293.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from sawblade.robust import hinf_norm
+    >>> zeta, wn = 1e-3, 1e3
+    >>> norm, omega = hinf_norm(ct.tf([wn**2], [1, 2 * zeta * wn, wn**2]))
+    >>> round(norm, 3), round(omega, 3)
+    (500.0, 999.999)
+    """
+    return _hinf(*_matrices(sys), tol=tol)
+
+
+# ----------------------------------------------------------------------------------------------
+# Generalised stability margin
+
+
+def _loop_matrices(P, K, sign):
+    """State space of ``[w1; w2] -> [y; u]`` for ``y = P (u + w2) + w1``, ``u = sign K y``."""
+    Ap, Bp, Cp, Dp = _matrices(P, "P")
+    Ak, Bk, Ck, Dk = _matrices(K, "K")
+    p, m = Dp.shape
+    if Dk.shape != (m, p):
+        raise ValueError(f"K must have {p} inputs and {m} outputs for a plant with {m} inputs and {p} outputs; "
+                         f"it has {Dk.shape[1]} and {Dk.shape[0]}")
+    npl = Ap.shape[0]
+    s = float(sign)
+    Ew = np.eye(p) - s * Dp @ Dk
+    if np.linalg.cond(Ew) > 1e12:
+        return None  # ill-posed loop: I - sign Dp Dk singular
+    Yx = np.linalg.solve(Ew, np.hstack([Cp, s * Dp @ Ck]))
+    Yw = np.linalg.solve(Ew, np.hstack([np.eye(p), Dp]))
+    Ux = np.hstack([np.zeros((m, npl)), s * Ck]) + s * Dk @ Yx
+    Uw = s * Dk @ Yw
+    A = scipy.linalg.block_diag(Ap, Ak) + np.vstack([Bp @ Ux, Bk @ Yx])
+    B = np.vstack([Bp @ Uw + np.hstack([np.zeros((npl, p)), Bp]), Bk @ Yw])
+    C = np.vstack([Yx, Ux])
+    D = np.vstack([Yw, Uw])
+    return A, B, C, D
+
+
+def stability_margin(P, K, sign=-1):
+    """Generalised stability margin ``b(P, K)`` of a feedback loop, in ``[0, 1]``.
+
+    Parameters
+    ----------
+    P : control.StateSpace or control.TransferFunction
+        Plant, ``m`` inputs (actuator commands) and ``p`` outputs (measurements).
+    K : control.StateSpace or control.TransferFunction
+        Controller, ``p`` inputs and ``m`` outputs.
+    sign : {-1, +1}
+        Feedback sign: ``-1`` (default) is negative feedback ``u = -K y``, the
+        convention of every controller in :mod:`sawblade.control`; ``+1`` is
+        ``u = +K y``.
+
+    Returns
+    -------
+    float
+        ``b(P, K) = 1 / || [I; K] (I - sign P K)^-1 [I, P] ||_inf`` if the loop is
+        internally stable, else 0.0 (also for an ill-posed loop, ``I - sign D_P D_K``
+        singular).
+
+    Notes
+    -----
+    With loop inputs ``w1`` (added to the measurement) and ``w2`` (added to the
+    plant input), ``y = P (u + w2) + w1`` and ``u = sign K y`` give
+
+        [y; u] = [I; sign K] (I - sign P K)^-1 [I, P] [w1; w2],
+
+    whose norm is that of ``[I; K] (I - sign P K)^-1 [I, P]`` (flipping the sign
+    of an output is unitary). Internal stability is read from the poles of this
+    map's realization with the states of both ``P`` and ``K`` (so hidden unstable
+    modes count), and the norm is computed by :func:`hinf_norm`. For SISO loops
+    ``b(P, K) = inf_omega kappa(P(j omega), -sign/K(j omega))`` with ``kappa``
+    the chordal distance, and ``b(P, K) = b(K, P)``. A controller stabilises every
+    plant ``P1`` with ``delta_nu(P, P1) < b(P, K)`` (Vinnicombe 2001, see
+    :func:`nugap`); ``b(P, K) <= 1 / gamma`` is what Glover-McFarlane loop shaping
+    guarantees (McFarlane & Glover 1990).
+
+    Examples
+    --------
+    Vinnicombe's example: ``P = 4 / (s - 0.001)`` with ``K = 1`` and ``K = 10``.
+
+    >>> import control as ct, sawblade as sb
+    >>> P = ct.tf([4.0], [1.0, -0.001])
+    >>> round(sb.stability_margin(P, ct.tf(1.0, 1.0)), 4), round(sb.stability_margin(P, ct.tf(10.0, 1.0)), 4)
+    (0.7069, 0.0995)
+    """
+    if sign not in (-1, 1):
+        raise ValueError(f"sign must be -1 (u = -K y) or +1 (u = +K y), not {sign!r}")
+    loop = _loop_matrices(P, K, sign)
+    if loop is None:
+        return 0.0
+    norm, _ = _hinf(*loop)
+    if not np.isfinite(norm) or norm <= 0:
+        return 0.0
+    return float(min(1.0, 1.0 / norm))
+
+
+# ----------------------------------------------------------------------------------------------
+# Chordal distance and the nu-gap
+
+
+def _kappa(G1, G2):
+    """Chordal distance for stacked frequency responses ``(N, p, m)``."""
+    if G1.shape[1] == 1 and G1.shape[2] == 1:
+        a, b = G1[:, 0, 0], G2[:, 0, 0]
+        with np.errstate(invalid="ignore", over="ignore"):
+            k = np.abs(b - a) / (np.sqrt(1.0 + np.abs(a) ** 2) * np.sqrt(1.0 + np.abs(b) ** 2))
+        return np.clip(np.nan_to_num(k, nan=1.0), 0.0, 1.0)
+    N, p, m = G1.shape
+    # sine of the largest principal angle between the graphs range[P1; I] and range[P2; I]:
+    # sigma_max of (orthonormal basis of the complement of graph 2)^H (orthonormal basis of graph 1)
+    X1 = np.concatenate([G1, np.broadcast_to(np.eye(m), (N, m, m))], axis=1)
+    Y2 = np.concatenate([np.broadcast_to(np.eye(p), (N, p, p)), -np.conj(np.swapaxes(G2, 1, 2))], axis=1)
+    Q1 = np.linalg.qr(X1)[0]
+    Q2 = np.linalg.qr(Y2)[0]
+    k = np.linalg.svd(np.conj(np.swapaxes(Q2, 1, 2)) @ Q1, compute_uv=False)[:, 0]
+    return np.clip(k, 0.0, 1.0)
+
+
+def chordal_distance(P1, P2, omega):
+    """Pointwise chordal distance ``kappa(P1(j omega), P2(j omega))``, in ``[0, 1]``.
+
+    Parameters
+    ----------
+    P1, P2 : control.StateSpace or control.TransferFunction
+        Continuous-time systems of the same shape.
+    omega : float or array_like
+        Frequencies [rad/s]; ``inf`` evaluates the direct feedthrough.
+
+    Returns
+    -------
+    ndarray
+        ``sigma_max((I + P2 P2^*)^-1/2 (P2 - P1) (I + P1^* P1)^-1/2)`` at each frequency,
+        the sine of the largest principal angle between the graphs of ``P1(j omega)``
+        and ``P2(j omega)`` (for SISO, ``|P2 - P1| / sqrt((1 + |P1|^2)(1 + |P2|^2))``).
+    """
+    R1, R2 = _Realization(*_matrices(P1, "P1")), _Realization(*_matrices(P2, "P2"))
+    if R1.D.shape != R2.D.shape:
+        raise ValueError(f"P1 is {R1.p}x{R1.m} and P2 is {R2.p}x{R2.m}: the shapes must agree")
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    return _kappa(R1.response(w), R2.response(w)).reshape(np.shape(omega))
+
+
+def _minimal(A, B, C, D):
+    """A minimal realization (SLICOT TB01PD), kept only if its frequency response agrees."""
+    n = A.shape[0]
+    if n == 0:
+        return A, B, C
+    try:
+        from slycot import tb01pd
+    except ImportError:  # pragma: no cover - slycot is a dependency; without it assume minimality
+        return A, B, C
+    p, m = C.shape[0], B.shape[1]
+    Bw = np.zeros((n, max(m, p, 1)))
+    Bw[:, :m] = B
+    Cw = np.zeros((max(m, p, 1), n))
+    Cw[:p, :] = C
+    try:
+        Ar, Br, Cr, nr = tb01pd(n, m, p, A.copy(), Bw, Cw, job="M", equil="S", tol=1e-10)
+    except Exception:  # pragma: no cover
+        return A, B, C
+    if nr == n:
+        return A, B, C
+    Ar, Br, Cr = Ar[:nr, :nr], Br[:nr, :m], Cr[:p, :nr]
+    full, reduced = _Realization(A, B, C, D), _Realization(Ar, Br, Cr, D)
+    w = np.unique(np.concatenate([_characteristic_frequencies(full.poles), [0.0, 1.0]]))
+    G, Gr = full.response(w), reduced.response(w)
+    err = np.abs(G - Gr).max(axis=(1, 2))
+    ref = 1.0 + np.abs(G).max(axis=(1, 2))
+    if np.all(err <= 1e-6 * ref):
+        return Ar, Br, Cr
+    warnings.warn(f"nu-gap: the minimal realization (order {nr} of {n}) does not reproduce the frequency "
+                  "response; the full realization is used for the winding-number condition",
+                  SawbladeWarning, stacklevel=4)
+    return A, B, C
+
+
+class _Winding(NamedTuple):
+    holds: bool          # the winding-number condition (given no zero of det on the axis)
+    axis_zero: float     # frequency where det(I + P2^* P1) vanishes on the axis (nan: none)
+    zeros: np.ndarray    # zeros of det(I + P2^~ P1), for the sweep
+
+
+def _winding_condition(M1, M2):
+    """Vinnicombe's winding-number condition for ``(P1, P2)`` from their realizations.
+
+    ``g(s) = det(I + P2^~(s) P1(s))``, ``P2^~(s) = P2(-s)^T``. With ``(A1, B1, C1, D1)``
+    and ``(A2, B2, C2, D2)`` minimal, ``P2^~ P1`` is realized by
+
+        Ag = [[A1, 0], [C2^T C1, -A2^T]],  Bg = [B1; C2^T D1],  Cg = [D2^T C1, -B2^T],
+        Dg = I + D2^T D1,
+
+    and ``g(s) = det(Dg) det(sI - Az) / det(sI - Ag)`` with ``Az = Ag - Bg Dg^-1 Cg``.
+    On the contour indented to the right of imaginary-axis poles, the argument
+    principle gives ``wno g = Z - P`` (zeros minus poles of ``g`` in the open right half
+    plane), and the poles there are ``eig(A1)`` in the RHP and the mirror images of
+    the LHP ``eig(A2)``: ``P = eta(P1) + n2 - eta(P2) - eta0(P2)``. So
+    ``wno g + eta(P1) - eta(P2) - eta0(P2) = 0`` iff ``Z = n2``, the McMillan degree
+    of ``P2`` -- the count of eigenvalues of ``Az`` in the open RHP (those on the axis,
+    cancelling poles on it, excluded). An eigenvalue of ``Az`` on the axis that no
+    eigenvalue of ``Ag`` cancels is a zero of ``g`` on the axis.
+    """
+    A1, B1, C1, D1 = M1
+    A2, B2, C2, D2 = M2
+    A1, B1, C1 = _minimal(A1, B1, C1, D1)
+    A2, B2, C2 = _minimal(A2, B2, C2, D2)
+    A1, B1, C1 = _balance(A1, B1, C1)
+    A2, B2, C2 = _balance(A2, B2, C2)
+    n1, n2, m = A1.shape[0], A2.shape[0], D1.shape[1]
+    Dg = np.eye(m) + D2.T @ D1
+    if np.linalg.cond(Dg) > 1e12:  # det(I + P2^* P1) vanishes at infinite frequency
+        return _Winding(False, math.inf, np.zeros(0, dtype=complex))
+    if n1 + n2 == 0:
+        return _Winding(True, math.nan, np.zeros(0, dtype=complex))
+    Ag = np.block([[A1, np.zeros((n1, n2))], [C2.T @ C1, -A2.T]])
+    Bg = np.vstack([B1, C2.T @ D1])
+    Cg = np.hstack([D2.T @ C1, -B2.T])
+    Az = Ag - Bg @ np.linalg.solve(Dg, Cg)
+    z = scipy.linalg.eigvals(Az)
+    poles = np.concatenate([np.linalg.eigvals(A1) if n1 else [], -np.linalg.eigvals(A2) if n2 else []])
+    scale = max(_norm1(Az), _norm1(Ag), 1e-300)
+    band_z = _axis_band(z, scale)
+    on_axis = np.abs(z.real) <= band_z
+    rhp = int(np.count_nonzero(z.real > band_z))
+    axis_zero = math.nan
+    if np.any(on_axis):
+        pool = list(poles[np.abs(poles.real) <= _axis_band(poles, scale)])
+        for zi in z[on_axis]:
+            if pool:
+                d = np.abs(np.asarray(pool) - zi)
+                j = int(np.argmin(d))
+                if d[j] <= 1e-6 * (abs(zi) + 1e-6 * scale):
+                    pool.pop(j)
+                    continue
+            axis_zero = float(abs(zi.imag))
+            break
+    return _Winding(rhp == n2, axis_zero, z)
+
+
+def _system_zeros(A, B, C, D):
+    """Invariant zeros of a realization (for the sweep only; empty if they cannot be computed)."""
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=complex)
+    p, m = D.shape
+    if p != m:
+        return np.zeros(0, dtype=complex)
+    pencil_a = np.block([[A, B], [C, D]])
+    pencil_b = scipy.linalg.block_diag(np.eye(n), np.zeros((p, m)))
+    try:
+        z = scipy.linalg.eigvals(pencil_a, pencil_b)
+    except (np.linalg.LinAlgError, ValueError):  # pragma: no cover
+        return np.zeros(0, dtype=complex)
+    z = z[np.isfinite(z)]
+    return z[np.abs(z) < 1e12 * max(_norm1(A), 1.0)]
+
+
+def nugap(P1, P2, return_frequency=False):
+    """Vinnicombe nu-gap ``delta_nu(P1, P2)`` between two plants, in ``[0, 1]``.
+
+    Parameters
+    ----------
+    P1, P2 : control.StateSpace or control.TransferFunction
+        Continuous-time plants of the same shape (SISO or MIMO); poles on the
+        imaginary axis (undamped modes, integrators) are allowed.
+    return_frequency : bool
+        Also return the frequency at which the supremum is attained.
+
+    Returns
+    -------
+    gap : float
+        The nu-gap.
+    omega : float
+        Only with ``return_frequency``: the frequency [rad/s] of the supremum of the
+        chordal distance (``inf`` at infinite frequency); where the gap is 1 because
+        the winding-number condition fails, ``nan``.
+
+    Notes
+    -----
+    Vinnicombe (2001, chapter 3; 1993) defines
+
+        delta_nu(P1, P2) = sup_omega kappa(P1(j omega), P2(j omega))
+                           if det(I + P2^* P1)(j omega) != 0 for all omega (infinity included)
+                           and wno det(I + P2^~ P1) + eta(P1) - eta(P2) - eta0(P2) = 0,
+        delta_nu(P1, P2) = 1 otherwise,
+
+    with the chordal distance ``kappa(P1, P2) = sigma_max((I + P2 P2^*)^-1/2 (P2 - P1)
+    (I + P1^* P1)^-1/2)``, ``P2^~(s) = P2(-s)^T``, ``eta(P)`` the number of open
+    right-half-plane poles of ``P``, ``eta0(P)`` the number of its imaginary-axis
+    poles, and ``wno g`` the winding number about the origin of ``g(s)`` as ``s``
+    follows the Nyquist contour, indented into the right half plane around the
+    imaginary-axis poles of ``P1`` and ``P2`` -- by the argument principle, the number
+    of zeros minus the number of poles of ``g`` inside it. For minimal realizations
+    the condition is equivalent to: ``g`` has as many zeros in the open right half
+    plane as ``P2`` has states (its McMillan degree), and it is counted that way,
+    exactly, from the eigenvalues of a realization of ``(I + P2^~ P1)^-1``, without
+    tracking a phase (hidden modes are removed first with SLICOT's TB01PD). The supremum is attained on a sweep
+    through every pole's and zero's frequency of ``P1``, ``P2`` and of
+    ``det(I + P2^~ P1)``, refined where ``kappa`` changes fast and polished around
+    each local maximum. ``kappa`` is computed as the sine of the largest principal
+    angle between the two graph subspaces, which stays accurate near poles. A
+    supremum within 1e-10 of 1 is reported as 1: ``det(I + P2^* P1)`` then vanishes
+    on the axis to rounding, and the winding number cannot be trusted.
+
+    The nu-gap is symmetric, ``delta_nu(k1, k2) = |k1 - k2| / sqrt((1 + k1^2)(1 + k2^2))``
+    for static gains, and a controller ``K`` that stabilises ``P1`` stabilises every
+    ``P2`` with ``delta_nu(P1, P2) < b(P1, K)`` (:func:`stability_margin`).
+
+    References: G. Vinnicombe, *Uncertainty and Feedback: H-infinity loop-shaping
+    and the nu-gap metric*, Imperial College Press, 2001; G. Vinnicombe, Frequency
+    domain uncertainty and the graph topology, IEEE Trans. Automat. Control 38
+    (1993) 1371-1383.
+
+    Examples
+    --------
+    A stable and an unstable plant that are close (MATLAB's ``gapmetric`` example),
+    and a low-gain pair that is not:
+
+    >>> import control as ct, sawblade as sb
+    >>> round(sb.nugap(ct.tf(1, [1, -0.001]), ct.tf(1, [1, 0.001])), 6)
+    0.002
+    >>> sb.nugap(ct.tf(0.1, [1, 1]), ct.tf(0.1, [1, -1]))
+    1.0
+    """
+    M1, M2 = _matrices(P1, "P1"), _matrices(P2, "P2")
+    if M1[3].shape != M2[3].shape:
+        raise ValueError(f"P1 is {M1[3].shape[0]}x{M1[3].shape[1]} and P2 is {M2[3].shape[0]}x{M2[3].shape[1]}: "
+                         "the shapes must agree")
+    R1, R2 = _Realization(*M1), _Realization(*M2)
+    winding = _winding_condition(M1, M2)
+
+    def kappa(w):
+        return _kappa(R1.response(w), R2.response(w))
+
+    if not math.isnan(winding.axis_zero):
+        gap, omega = 1.0, winding.axis_zero
+    else:
+        eigs = np.concatenate([R1.poles, R2.poles, _system_zeros(R1.A, R1.B, R1.C, R1.D),
+                               _system_zeros(R2.A, R2.B, R2.C, R2.D), winding.zeros])
+        gap, omega = _maximise(kappa, _sweep_grid(eigs, points_per_decade=40), jump=0.01)
+        at_inf = float(kappa([math.inf])[0])
+        if at_inf > gap:
+            gap, omega = at_inf, math.inf
+        if gap >= 1.0 - 1e-10:  # det(I + P2^* P1) vanishes on the axis to rounding
+            gap = 1.0
+        elif not winding.holds:
+            gap, omega = 1.0, math.nan
+    gap = float(min(max(gap, 0.0), 1.0))
+    return (gap, float(omega)) if return_frequency else gap
+
+
+# ----------------------------------------------------------------------------------------------
+# Robust stability
+
+
+class RobustStability(NamedTuple):
+    """Outcome of :func:`robustly_stable`."""
+
+    robust: bool
+    """``gap < margin``: ``K`` is guaranteed to stabilise ``P``."""
+    gap: float
+    """``delta_nu(P0, P)``."""
+    margin: float
+    """``b(P0, K)``."""
+
+
+def robustly_stable(P0, P, K, sign=-1):
+    """The nu-gap robust stability test ``delta_nu(P0, P) < b(P0, K)``.
+
+    Parameters
+    ----------
+    P0 : control.StateSpace or control.TransferFunction
+        Nominal plant (the design model).
+    P : control.StateSpace or control.TransferFunction
+        Perturbed plant (another operating point, a refined model).
+    K : control.StateSpace or control.TransferFunction
+        Controller.
+    sign : {-1, +1}
+        Feedback sign, ``-1`` for ``u = -K y`` (default), ``+1`` for ``u = +K y``.
+
+    Returns
+    -------
+    RobustStability
+        A named tuple ``(robust, gap, margin)``: ``robust`` is ``gap < margin`` with
+        ``gap = delta_nu(P0, P)`` (:func:`nugap`) and ``margin = b(P0, K)``
+        (:func:`stability_margin`). ``robust`` True guarantees that ``K`` stabilises
+        ``P`` (Vinnicombe 2001); False guarantees nothing either way.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from sawblade.robust import robustly_stable
+    >>> res = robustly_stable(ct.tf(4, [1, -0.001]), ct.tf(4.2, [1, -0.002]), ct.tf(1, 1))
+    >>> res.robust, round(res.gap, 4), round(res.margin, 4)
+    (True, 0.0244, 0.7069)
+    """
+    margin = stability_margin(P0, K, sign=sign)
+    gap = nugap(P0, P)
+    return RobustStability(bool(gap < margin), gap, margin)

@@ -1,0 +1,580 @@
+r"""Implementation: discretisation, export and sampled-loop simulation.
+
+Feedback sign
+-------------
+Controllers are for negative feedback, ``u = -K y``, in continuous and in
+discrete time. A discrete controller ``Kd = (A, B, C, D, dt)`` runs as
+
+    x[k+1] = A x[k] + B y[k],    u[k] = -(C x[k] + D y[k]),
+
+with ``y[k]`` the sensor outputs sampled at ``t = k dt`` and ``u[k]`` the
+actuator commands held over ``[k dt, (k+1) dt)`` (zero-order hold), with no
+computational delay.
+
+Discretisation
+--------------
+:func:`discretise` uses :func:`control.sample_system`. Tustin's map
+``s = (2/T) (z - 1)/(z + 1)`` sends ``s = i w`` to ``z = exp(i w_d T)`` with
+``w = (2/T) tan(w_d T / 2)``: the frequency axis is warped. With
+``prewarp = w0`` the map becomes ``s = (w0 / tan(w0 T/2)) (z - 1)/(z + 1)``,
+so that ``Kd(exp(i w0 T)) = K(i w0)`` exactly.
+
+Sampled-loop simulation
+-----------------------
+:func:`simulate_sampled` integrates the continuous plant exactly over fine
+steps ``h = T / m`` (zero-order-hold discretisation ``exp([[A, B], [0, 0]] h)``,
+exact for inputs held constant over each step), updates the controller every
+``m`` steps, clips the command to the actuator limits and adds seeded white
+sensor noise of two-sided spectral density ``Phi`` (the sensors' ``noise``) as
+samples of variance ``Phi / T`` (the average of the noise over a sample period).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import warnings
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import SawbladeWarning, StudyError
+
+__all__ = ["discretise", "export_json", "load_json", "export_c_header", "simulate_sampled"]
+
+SIGN = "u = -K y"
+
+
+def _continuous(K, name="K"):
+    import control as ct
+
+    if isinstance(K, ct.TransferFunction):
+        K = ct.ss(K)
+    if not isinstance(K, ct.StateSpace):
+        raise StudyError(f"{name}: expected a control.StateSpace or TransferFunction, got {type(K).__name__}")
+    if not K.isctime():
+        raise StudyError(f"{name}: expected a continuous-time controller (dt = 0), got dt = {K.dt!r}")
+    return K
+
+
+def _discrete(Kd, name="Kd"):
+    import control as ct
+
+    if isinstance(Kd, ct.TransferFunction):
+        Kd = ct.ss(Kd)
+    if not isinstance(Kd, ct.StateSpace):
+        raise StudyError(f"{name}: expected a discrete-time control.StateSpace, got {type(Kd).__name__}")
+    dt = Kd.dt
+    if dt is None or dt is True or isinstance(dt, bool) or not float(dt) > 0:
+        raise StudyError(f"{name}: expected a discrete-time system with a numeric sample period, got dt = {dt!r} "
+                         "(discretise it first)")
+    return Kd
+
+
+def _positive(name, value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise StudyError(f"{name} = {value!r}: must be a positive number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise StudyError(f"{name} = {value!r}: must be a positive finite number")
+    return value
+
+
+def _matrices(sys):
+    return tuple(np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+
+
+# ----------------------------------------------------------------------------------------------
+# Discretisation
+
+
+def discretise(K, sample_rate, method="tustin", prewarp=None):
+    """A continuous controller in discrete time.
+
+    Parameters
+    ----------
+    K : control.StateSpace or control.TransferFunction
+        Continuous-time controller (for ``u = -K y``).
+    sample_rate : float
+        Sample rate ``1 / T`` [Hz].
+    method : {"tustin", "zoh"}
+        Tustin (bilinear) or zero-order-hold equivalent.
+    prewarp : float, optional
+        Tustin only: frequency ``w0`` [rad/s], below the Nyquist frequency
+        ``pi / T``, at which the discrete response equals the continuous one.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete-time, ``dt = 1 / sample_rate``, same inputs and outputs, still
+        for ``u = -Kd y``.
+    """
+    import control as ct
+
+    K = _continuous(K)
+    fs = _positive("sample_rate", sample_rate)
+    if method not in ("tustin", "zoh"):
+        raise StudyError(f"method = {method!r}: must be 'tustin' or 'zoh'")
+    T = 1.0 / fs
+    if prewarp is not None:
+        if method != "tustin":
+            raise StudyError("prewarp: only for method 'tustin'")
+        prewarp = _positive("prewarp", prewarp)
+        if prewarp >= math.pi * fs:
+            raise StudyError(f"prewarp = {prewarp:g} rad/s: must lie below the Nyquist frequency "
+                             f"pi * sample_rate = {math.pi * fs:g} rad/s")
+    poles = K.poles()
+    if poles.size and np.max(np.abs(poles)) > math.pi * fs:
+        warnings.warn(f"the controller has poles up to {np.max(np.abs(poles)):.4g} rad/s, above the Nyquist "
+                      f"frequency {math.pi * fs:.4g} rad/s: the discrete controller will differ much from it",
+                      SawbladeWarning, stacklevel=2)
+    return ct.sample_system(K, T, method="bilinear" if method == "tustin" else "zoh", prewarp_frequency=prewarp)
+
+
+# ----------------------------------------------------------------------------------------------
+# Export
+
+
+def _listed(M):
+    return np.asarray(M, dtype=float).tolist()
+
+
+def _plain(value, where="settings"):
+    """JSON-ready copy (numpy scalars and arrays to Python); raises StudyError on other objects."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, where) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist(), where)
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise StudyError(f"{where}: {type(value).__name__} {value!r} cannot be written to JSON")
+
+
+def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prewarp=None):
+    """Write a controller as ``K.json``.
+
+    Parameters
+    ----------
+    K : control.StateSpace or control.TransferFunction
+        Continuous-time controller, from sensor outputs to actuator commands,
+        for ``u = -K y``.
+    path : str or os.PathLike
+        File to write.
+    kind : str
+        Design method (``"rate"``, ``"lqg"``, ``"h2"``, ``"hinf"``,
+        ``"hinf_loopshaping"``...).
+    settings : dict
+        The settings it was made with (JSON-serialisable; numpy values allowed).
+    sample_rate : float, optional
+        [Hz]; if given, the discrete form from :func:`discretise` is added.
+    method : {"tustin", "zoh"}
+        Discretisation method.
+    prewarp : float, optional
+        Tustin prewarping frequency [rad/s].
+
+    Returns
+    -------
+    dict
+        What was written: ``{"A", "B", "C", "D", "inputs", "outputs", "order",
+        "kind", "settings", "sign": "u = -K y"}`` and, with a sample rate,
+        ``"discrete": {"A", "B", "C", "D", "dt", "method", "prewarp"}``
+        (``dt`` [s], ``prewarp`` [rad/s] or null).
+    """
+    K = _continuous(K)
+    if not isinstance(kind, str) or not kind:
+        raise StudyError(f"kind = {kind!r}: must be a non-empty string")
+    A, B, C, D = _matrices(K)
+    data = {"A": _listed(A), "B": _listed(B), "C": _listed(C), "D": _listed(D),
+            "inputs": list(K.input_labels), "outputs": list(K.output_labels), "order": int(A.shape[0]),
+            "kind": kind, "settings": _plain(dict(settings or {})), "sign": SIGN}
+    if sample_rate is not None:
+        Kd = discretise(K, sample_rate, method, prewarp)
+        Ad, Bd, Cd, Dd = _matrices(Kd)
+        data["discrete"] = {"A": _listed(Ad), "B": _listed(Bd), "C": _listed(Cd), "D": _listed(Dd),
+                            "dt": float(Kd.dt), "method": method,
+                            "prewarp": None if prewarp is None else float(prewarp)}
+    with open(os.fspath(path), "w", encoding="utf-8") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+    return data
+
+
+def _read_matrices(block, where):
+    try:
+        D = np.array(block["D"], dtype=float)
+        if D.ndim != 2:
+            raise ValueError
+        p, m = D.shape
+        n = len(block["A"])
+        A = np.array(block["A"], dtype=float).reshape(n, n)
+        B = np.array(block["B"], dtype=float).reshape(n, m)
+        C = np.array(block["C"], dtype=float).reshape(p, n)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise StudyError(f"{where}: A, B, C, D missing or of inconsistent sizes ({exc})") from None
+    return A, B, C, D
+
+
+def load_json(path):
+    """Read a ``K.json`` written by :func:`export_json`.
+
+    Returns
+    -------
+    dict
+        The file's content, with ``"K"`` (continuous ``control.StateSpace``)
+        and, if present, ``"Kd"`` (discrete) added; both for ``u = -K y``.
+    """
+    import control as ct
+
+    path = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = json.load(f)
+    except json.JSONDecodeError as exc:
+        raise StudyError(f"{path}: not valid JSON ({exc})") from None
+    if data.get("sign", SIGN) != SIGN:
+        raise StudyError(f"{path}: sign = {data.get('sign')!r}, expected {SIGN!r}")
+    A, B, C, D = _read_matrices(data, path)
+    names = {k: data[k] for k in ("inputs", "outputs") if k in data}
+    data["K"] = ct.ss(A, B, C, D, **names)
+    if "discrete" in data:
+        Ad, Bd, Cd, Dd = _read_matrices(data["discrete"], f"{path}: discrete")
+        dt = _positive(f"{path}: discrete.dt", data["discrete"].get("dt"))
+        data["Kd"] = ct.ss(Ad, Bd, Cd, Dd, dt, **names)
+    return data
+
+
+def _c_array(values, indent="    ", per_line=4):
+    flat = [repr(float(v)) for v in np.ravel(values)] or ["0.0"]
+    lines = [", ".join(flat[i:i + per_line]) for i in range(0, len(flat), per_line)]
+    return "{\n" + ",\n".join(indent + line for line in lines) + "\n}"
+
+
+def export_c_header(Kd, path, name="sawblade_controller"):
+    """Write a discrete controller as a self-contained C99 header.
+
+    Parameters
+    ----------
+    Kd : control.StateSpace
+        Discrete-time controller (numeric ``dt``), for ``u = -Kd y``.
+    path : str or os.PathLike
+        Header file to write.
+    name : str
+        C identifier prefix of everything the header defines.
+
+    Returns
+    -------
+    str
+        The header text.
+
+    Notes
+    -----
+    The header defines ``NAME_NX``, ``NAME_NY``, ``NAME_NU`` (states, inputs =
+    sensor outputs, outputs = actuator commands) and ``NAME_DT`` [s], the
+    row-major coefficient arrays ``static const double NAME_A[]``, ``NAME_B``,
+    ``NAME_C``, ``NAME_D`` (one-element dummies where a dimension is 0) and
+
+        static inline void NAME_step(double x[NAME_NX], const double y[NAME_NY],
+                                     double u[NAME_NU]);
+
+    which, once per sample, computes ``u = -(C x + D y)`` from the current state
+    and then updates ``x <- A x + B y`` in place. Start with ``x`` all zeros.
+    """
+    Kd = _discrete(Kd)
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise StudyError(f"name = {name!r}: must be a C identifier")
+    A, B, C, D = _matrices(Kd)
+    nx, ny, nu = A.shape[0], D.shape[1], D.shape[0]
+    up = name.upper()
+    dt = float(Kd.dt)
+    text = f"""/*
+ * {name}: discrete-time controller generated by sawblade.
+ *
+ * Negative feedback, once every {up}_DT seconds ({1.0 / dt:.10g} Hz):
+ *
+ *     u[k]   = -(C x[k] + D y[k])
+ *     x[k+1] =   A x[k] + B y[k]
+ *
+ * y: the {ny} sensor output(s) sampled at t = k dt (sensor units, e.g. m);
+ * u: the {nu} actuator command(s) (N, A or V), held until the next sample;
+ * x: the {nx} controller state(s), zero at start.
+ * Matrices are row major: A[i * {up}_NX + j] is A(i, j).
+ * Sensor inputs:    {", ".join(map(str, Kd.input_labels))}
+ * Actuator outputs: {", ".join(map(str, Kd.output_labels))}
+ */
+#ifndef {up}_H
+#define {up}_H
+
+#define {up}_NX {nx}
+#define {up}_NY {ny}
+#define {up}_NU {nu}
+#define {up}_DT {dt!r}
+
+static const double {name}_A[{max(nx * nx, 1)}] = {_c_array(A)};
+static const double {name}_B[{max(nx * ny, 1)}] = {_c_array(B)};
+static const double {name}_C[{max(nu * nx, 1)}] = {_c_array(C)};
+static const double {name}_D[{max(nu * ny, 1)}] = {_c_array(D)};
+
+/* One sample: u = -(C x + D y), then x <- A x + B y (x updated in place). */
+static inline void {name}_step(double *x, const double *y, double *u)
+{{
+    double next[{up}_NX > 0 ? {up}_NX : 1];
+    int i, j;
+    for (i = 0; i < {up}_NU; ++i) {{
+        double acc = 0.0;
+        for (j = 0; j < {up}_NX; ++j) acc += {name}_C[i * {up}_NX + j] * x[j];
+        for (j = 0; j < {up}_NY; ++j) acc += {name}_D[i * {up}_NY + j] * y[j];
+        u[i] = -acc;
+    }}
+    for (i = 0; i < {up}_NX; ++i) {{
+        double acc = 0.0;
+        for (j = 0; j < {up}_NX; ++j) acc += {name}_A[i * {up}_NX + j] * x[j];
+        for (j = 0; j < {up}_NY; ++j) acc += {name}_B[i * {up}_NY + j] * y[j];
+        next[i] = acc;
+    }}
+    for (i = 0; i < {up}_NX; ++i) x[i] = next[i];
+}}
+
+#endif /* {up}_H */
+"""
+    with open(os.fspath(path), "w", encoding="utf-8") as f:
+        f.write(text)
+    return text
+
+
+# ----------------------------------------------------------------------------------------------
+# Sampled-loop simulation
+
+
+def _per_channel(name, value, size):
+    values = np.broadcast_to(np.asarray(value, dtype=float), (size,)).copy() if np.ndim(value) == 0 else \
+        np.asarray(value, dtype=float).ravel()
+    if values.size != size:
+        raise StudyError(f"{name}: expected 1 or {size} values, got {values.size}")
+    return values
+
+
+def _actuator_limit(actuator):
+    """Command limit and command unit of one actuator."""
+    from ..transducers import linearise_electromagnet
+
+    if actuator.model in ("force", "second_order"):
+        return actuator.force_limit, "N"
+    k_i, _ = linearise_electromagnet(actuator.force_constant, actuator.bias_current, actuator.gap,
+                                     actuator.arrangement)
+    if actuator.drive == "current":
+        return min(actuator.current_limit, actuator.force_limit / k_i), "A"
+    if math.isfinite(actuator.current_limit) or math.isfinite(actuator.force_limit):
+        warnings.warn(f"{actuator.name}: a voltage-driven magnet's current or force limit is not applied to its "
+                      "voltage command in simulate_sampled", SawbladeWarning, stacklevel=3)
+    return math.inf, "V"
+
+
+def _sensor_unit(sensor):
+    base = "m" if sensor.measures == "position" else "m/s"
+    return base if sensor.gain == 1.0 else f"{sensor.gain:g} x {base}"
+
+
+def _zoh(A, B, h):
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * h)
+    return E[:n, :n], E[:n, n:]
+
+
+def simulate_sampled(model_or_plant, Kd, duration, dt_sim=None, disturbance=None, noise_seed=None,
+                     force_limit=None, x0=None, noise_intensity=None, **parameters):
+    """Time simulation of the continuous plant under a sampled controller.
+
+    Parameters
+    ----------
+    model_or_plant : ParametricSystem or control.StateSpace
+        A blade model with actuators and sensors (its plant from
+        :func:`sawblade.plant.plant` at ``parameters``; actuator limits and
+        sensor noise taken from it), or a continuous plant.
+    Kd : control.StateSpace
+        Discrete controller (numeric ``dt = T``), for ``u = -Kd y``.
+    duration : float
+        Simulated time [s]; rounded to a whole number of sample periods.
+    dt_sim : float, optional
+        Fine integration step [s]; must divide ``T`` (within 1e-9). Default:
+        ``T / m`` with ``m`` the smallest integer giving at least 20 steps per
+        period of the plant's fastest pole.
+    disturbance : callable or array_like, optional
+        Added to the (clipped) commands at the plant inputs, in command units (a
+        force [N] for force actuators): ``disturbance(t) -> (nu,)`` evaluated at
+        the start of each fine step, or samples of shape ``(steps,)`` or
+        ``(steps, nu)`` on the fine grid (``steps = number of fine steps``),
+        each held over its step.
+    noise_seed : int or numpy.random.Generator, optional
+        Seed of the sensor noise; the same seed gives the same noise.
+    force_limit : float or sequence, optional
+        Command limit per actuator [command units], replacing the actuators'
+        ``force_limit`` / ``current_limit`` (for a current-driven magnet the
+        tighter of ``current_limit`` and ``force_limit / k_i``).
+    x0 : array_like, optional
+        Initial plant state (the controller starts at zero).
+    noise_intensity : float or sequence, optional
+        Two-sided spectral density of each sensor's noise [unit^2 s],
+        replacing the sensors' ``noise``.
+    **parameters : float
+        Operating point for a model (``speed``, ``tension``...).
+
+    Returns
+    -------
+    xarray.Dataset
+        Coordinates ``time`` [s] (the fine grid, ``0 ... N T``), ``sensor`` and
+        ``actuator`` (the plant's output and input names). Variables:
+        ``outputs`` (time, sensor): plant outputs without noise;
+        ``measurements`` (time, sensor): the noisy samples the controller saw,
+        held over each period; ``commands`` (time, actuator): the applied
+        (clipped) commands, held; ``requested`` (time, actuator): the
+        controller's commands before clipping; ``disturbance`` (time, actuator).
+        Attributes: ``sample_period`` [s], ``dt_sim`` [s], ``substeps``,
+        ``limits``, ``noise_intensity``, ``saturated`` (whether any command was
+        clipped), ``sign`` ``"u = -K y"``.
+    """
+    import xarray as xr
+
+    Kd = _discrete(Kd)
+    if hasattr(model_or_plant, "actuators") and hasattr(model_or_plant, "sensors"):
+        from ..plant import plant as make_plant
+
+        P = make_plant(model_or_plant, **parameters)
+        actuators, sensors = list(model_or_plant.actuators), list(model_or_plant.sensors)
+    else:
+        if parameters:
+            raise StudyError(f"operating-point parameters {sorted(parameters)} need a model, not a plant")
+        P = _continuous(model_or_plant, "plant")
+        actuators, sensors = None, None
+    A, B, C, D = _matrices(P)
+    Ak, Bk, Ck, Dk = _matrices(Kd)
+    n, nu, ny = A.shape[0], B.shape[1], C.shape[0]
+    if Dk.shape != (nu, ny):
+        raise StudyError(f"Kd: expected {ny} inputs and {nu} outputs for a plant with {nu} inputs and {ny} "
+                         f"outputs, got {Dk.shape[1]} inputs and {Dk.shape[0]} outputs")
+    if np.any(D) and np.any(Dk):
+        raise StudyError("simulate_sampled: plant and controller both have feedthrough (an algebraic loop at "
+                         "each sample)")
+    T = float(Kd.dt)
+    duration = _positive("duration", duration)
+    periods = int(round(duration / T))
+    if periods < 1:
+        raise StudyError(f"duration = {duration:g} s: shorter than one sample period {T:g} s")
+    if dt_sim is None:
+        poles = np.linalg.eigvals(A) if n else np.zeros(0)
+        fastest = float(np.max(np.abs(poles))) if poles.size else 0.0
+        m = max(1, math.ceil(T * fastest * 20.0 / (2.0 * math.pi)))
+    else:
+        dt_sim = _positive("dt_sim", dt_sim)
+        m = int(round(T / dt_sim))
+        if m < 1 or abs(m * dt_sim - T) > 1e-9 * T:
+            raise StudyError(f"dt_sim = {dt_sim:g} s: must divide the sample period {T:g} s a whole number of times")
+    h = T / m
+    steps = periods * m
+
+    # limits, units and noise
+    actuator_limits = [_actuator_limit(a) for a in actuators] if actuators is not None else None
+    if force_limit is not None:
+        limits = _per_channel("force_limit", force_limit, nu)
+        if np.any(~(limits > 0)):
+            raise StudyError(f"force_limit = {force_limit!r}: must be positive (or inf)")
+    elif actuators is not None:
+        limits = np.array([limit for limit, _ in actuator_limits])
+    else:
+        limits = np.full(nu, math.inf)
+    command_units = [unit for _, unit in actuator_limits] if actuators is not None else ["1"] * nu
+    output_units = [_sensor_unit(s) for s in sensors] if sensors is not None else ["1"] * ny
+    if noise_intensity is not None:
+        intensity = _per_channel("noise_intensity", noise_intensity, ny)
+        if np.any(intensity < 0):
+            raise StudyError(f"noise_intensity = {noise_intensity!r}: must be >= 0")
+    elif sensors is not None:
+        intensity = np.array([s.noise for s in sensors], dtype=float)
+    else:
+        intensity = np.zeros(ny)
+    rng = noise_seed if isinstance(noise_seed, np.random.Generator) else np.random.default_rng(noise_seed)
+    noise = rng.standard_normal((periods, ny)) * np.sqrt(intensity / T) if np.any(intensity) \
+        else np.zeros((periods, ny))
+
+    # disturbance on the fine grid
+    time = np.arange(steps + 1) * h
+    if disturbance is None:
+        dist = np.zeros((steps, nu))
+    elif callable(disturbance):
+        dist = np.array([np.broadcast_to(np.asarray(disturbance(t), dtype=float).ravel(), (nu,)) for t in time[:-1]])
+    else:
+        dist = np.asarray(disturbance, dtype=float)
+        if dist.ndim == 1 and nu == 1:
+            dist = dist[:, None]
+        if dist.shape != (steps, nu):
+            raise StudyError(f"disturbance: expected shape ({steps}, {nu}) (one row per fine step of {h:g} s), "
+                             f"got {dist.shape}")
+
+    Ad, Bd = _zoh(A, B, h)
+    x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).ravel().copy()
+    if x.shape != (n,):
+        raise StudyError(f"x0: expected {n} values, got {x.size}")
+    xk = np.zeros(Ak.shape[0])
+    outputs = np.empty((steps + 1, ny))
+    measured = np.empty((steps + 1, ny))
+    applied = np.empty((steps + 1, nu))
+    requested = np.empty((steps + 1, nu))
+    for k in range(periods):
+        j0 = k * m
+        y = C @ x + D @ dist[j0] if np.any(D) else C @ x
+        ym = y + noise[k]
+        u = -(Ck @ xk + Dk @ ym) + 0.0   # (+ 0.0: no negative zeros)
+        xk = Ak @ xk + Bk @ ym
+        ua = np.clip(u, -limits, limits)
+        requested[j0:j0 + m], applied[j0:j0 + m], measured[j0:j0 + m] = u, ua, ym
+        for j in range(j0, j0 + m):
+            outputs[j] = C @ x + D @ (ua + dist[j])
+            x = Ad @ x + Bd @ (ua + dist[j])
+    # last point: the state at N T, under the last command
+    outputs[steps] = C @ x + D @ (applied[steps - 1] + dist[steps - 1])
+    requested[steps], applied[steps], measured[steps] = requested[steps - 1], applied[steps - 1], measured[steps - 1]
+    dist_full = np.vstack([dist, dist[-1:]])
+
+    sensor_names, actuator_names = list(P.output_labels), list(P.input_labels)
+
+    def units(values):
+        return values[0] if len(set(values)) == 1 else ", ".join(values)
+
+    ds = xr.Dataset(
+        {
+            "outputs": (("time", "sensor"), outputs,
+                        {"units": units(output_units), "long_name": "sensor outputs (without noise)"}),
+            "measurements": (("time", "sensor"), measured,
+                             {"units": units(output_units), "long_name": "sampled sensor outputs with noise, held"}),
+            "commands": (("time", "actuator"), applied,
+                         {"units": units(command_units), "long_name": "applied actuator commands (clipped), held"}),
+            "requested": (("time", "actuator"), requested,
+                          {"units": units(command_units), "long_name": "controller commands before clipping"}),
+            "disturbance": (("time", "actuator"), dist_full,
+                            {"units": units(command_units), "long_name": "input disturbance at the plant inputs"}),
+        },
+        coords={
+            "time": ("time", time, {"units": "s", "long_name": "time"}),
+            "sensor": ("sensor", sensor_names, {"long_name": "sensor output"}),
+            "actuator": ("actuator", actuator_names, {"long_name": "actuator command"}),
+            "sensor_units": ("sensor", output_units, {"long_name": "unit of each sensor output"}),
+            "actuator_units": ("actuator", command_units, {"long_name": "unit of each actuator command"}),
+        },
+        attrs={
+            "sample_period": T, "sample_rate": 1.0 / T, "dt_sim": h, "substeps": m,
+            "limits": limits.tolist(), "noise_intensity": intensity.tolist(),
+            "noise_seed": "" if noise_seed is None or isinstance(noise_seed, np.random.Generator) else str(noise_seed),
+            "saturated": int(bool(np.any(applied != requested))), "sign": SIGN,
+        },
+    )
+    return ds

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .errors import NumericalError
+from .errors import NumericalError, SawbladeWarning
 
 __all__ = ["Modes", "eigenmodes", "critical_speed", "instability_onset", "STABLE", "DIVERGENCE", "FLUTTER"]
 
@@ -230,12 +230,22 @@ def _hermitian(system, count, mass_factor=None, matrix=None):
     if H is None:
         return None
     n = lm.shape[0]
-    inverse, y = scipy.linalg.eigh(H, subset_by_index=[2 * n - count, 2 * n - 1], driver="evr", check_finite=False)
-    inverse, y = inverse[::-1], y[:, ::-1]
+    wanted = min(max(count, 2), n)
+    inverse, y = scipy.linalg.eigh(H, subset_by_index=[2 * n - wanted, 2 * n - 1], driver="evr", check_finite=False)
+    inverse, y = inverse[::-1][:count], y[:, ::-1][:, :count]
+    if wanted > 1 and inverse[0] > 1e6 * abs(_second(H, n, wanted, inverse)):
+        return None  # K nearly singular (at a divergence): the huge 1/omega swamps the rest
     # q' = L_M^-T y_1 and q = q' / (i omega): keep the shape, drop the scale.
     q = scipy.linalg.blas.ztrsm(-1j, lm.astype(complex), y[:n], lower=1, trans_a=1, overwrite_b=1)
     q /= np.linalg.norm(q, axis=0, keepdims=True)
     return Modes(1j / inverse, q, system.shape_functions)
+
+
+def _second(H, n, wanted, top):
+    """The second-largest 1/omega (already computed when count >= 2)."""
+    if top.size >= 2:
+        return top[1]
+    return scipy.linalg.eigh(H, subset_by_index=[2 * n - 2, 2 * n - 2], eigvals_only=True, check_finite=False)[0]
 
 
 def _general(system, count):
@@ -250,17 +260,25 @@ def _general(system, count):
         warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
         lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
     pivots = np.abs(np.diag(lu))
+    inverse = None
     if pivots.min() > 1e-13 * pivots.max():
         solved = scipy.linalg.lu_solve((lu, piv), np.hstack([V, M]), check_finite=False)
         inverse_state = np.block([[-solved[:, :n], -solved[:, n:]], [np.eye(n), np.zeros((n, n))]])
         inverse, X = scipy.linalg.eig(inverse_state, check_finite=False)
-    else:
-        # K (nearly) singular: the pencil lambda E x = F x by QZ copes with it.
+        size = np.sort(np.abs(inverse))[::-1]
+        # a (near) divergence: 1/lambda so large that rounding swamps the rest
+        # (a spurious value or two may sit just below it, so look further down)
+        if size.size > 4 and size[0] > 1e6 * size[4]:
+            inverse = None
+    if inverse is None:
+        # K (nearly) singular, at a divergence boundary: its inverse would swamp
+        # every other eigenvalue, so solve the forward pencil lambda E x = F x by QZ.
         E = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
         F = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -V]])
-        inverse, X = scipy.linalg.eig(E, F, check_finite=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = 1.0 / inverse
+        lam, X = scipy.linalg.eig(F, E, check_finite=False)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = 1.0 / inverse
     lam[~np.isfinite(lam)] = 0.0
     keep = select_modes(lam, n)
     lam, q = lam[keep], X[:n, keep]
@@ -370,6 +388,15 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
 
     grid = np.linspace(low, high, samples)
     hits = [i for i, value in enumerate(grid) if unstable(value)]
+    divergence = None
+    if kind != "flutter" and model.parameter_key(parameter) == "speed":
+        # a divergence window narrower than the grid would be jumped over: the
+        # stiffness's singular speed bounds the onset
+        c = critical_speed(model)
+        if low < c <= high and (not hits or c < grid[hits[0]]):
+            divergence = c
+    if divergence is not None and (not hits or divergence <= grid[max(hits[0] - 1, 0)]):
+        return float(divergence), STABILITY_NAMES[DIVERGENCE]
     if not hits:
         return None, None
     first = hits[0]
@@ -380,5 +407,13 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
     while hi - lo > rtol * max(abs(hi), abs(lo), 1e-300):
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
-    codes = model.modes(count, **{parameter: hi}).stability
-    return hi, STABILITY_NAMES[FLUTTER if np.any(codes == FLUTTER) else DIVERGENCE]
+    if hi - low <= 1e-6 * (high - low):
+        warnings.warn(f"{parameter}: unstable from (nearly) the lower end {low:g} of the range; an undamped "
+                      "gyroscopic system under a circulatory load flutters at any load, so add damping "
+                      "or widen the range", SawbladeWarning, stacklevel=2)
+    # judge the kind just past the onset, where the growing eigenvalue has left the double root
+    probe = model.modes(count, **{parameter: hi + rtol * max(abs(hi), 1.0) * 100}).eigenvalues
+    growing = probe[probe.real > 0]
+    fastest = growing[np.argmax(growing.real)] if growing.size else probe[np.argmax(probe.real)]
+    is_flutter = abs(fastest.imag) > 1e-6 * abs(fastest)
+    return hi, STABILITY_NAMES[FLUTTER if is_flutter else DIVERGENCE]

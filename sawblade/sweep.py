@@ -255,6 +255,8 @@ class _UnlockedTopEigenpairs:
     def __init__(self, size, count):
         from scipy.linalg import lapack
 
+        if not self.available():
+            raise RuntimeError("scipy's Cython LAPACK API is not reachable")
         lwork, lrwork, liwork, info = lapack.zheevr_lwork(size, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"zheevr workspace query failed (info = {info})")
@@ -342,7 +344,7 @@ def _speed_solver(model, p, candidates):
             c = float(value)
             np.multiply(beta, c * c, out=d)
             np.add(d, 1.0, out=d)
-            if d.min() > 0.0:
+            if d.min() > 1e-10:  # else K is (nearly) singular: a divergence
                 s = 1.0 / np.sqrt(d)
                 np.multiply(minus_p, s[:, None], out=lower)
                 np.negative(lower.T, out=upper)

@@ -41,7 +41,7 @@ def test_every_example_is_tested():
     tested = {"thesis_fig2_4_string_speed", "thesis_fig2_5_spurious_flutter", "thesis_fig2_6_distributed_damping",
               "thesis_fig2_8_lateral_follower_beam", "thesis_fig2_10_follower_tensioned_beam",
               "thesis_fig2_11_point_spring_damper_string", "thesis_fig2_12_point_follower_string"}
-    assert {p.stem for p in EXAMPLES.glob("*.py")} == tested
+    assert {p.stem for p in EXAMPLES.glob("thesis_fig2*.py")} == tested   # chapter 3: test_examples_plate.py
 
 
 def test_fig2_4_string_frequencies_against_speed():

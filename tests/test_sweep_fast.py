@@ -147,3 +147,20 @@ def test_adaptive_reduced_sweep_of_a_circulatory_plate():
     for i in (1, 6, 11, 15):
         full = m.modes(10, **{"load.0.value": values[i]}).eigenvalues
         assert max(np.min(np.abs(full - z)) / abs(z) for z in lam[i]) < 1e-8
+
+
+def test_gil_free_lapack_call_equals_scipy_eigh():
+    import scipy.linalg
+
+    from sawblade.sweep import _UnlockedTopEigenpairs
+
+    if not _UnlockedTopEigenpairs.available():
+        pytest.skip("scipy's Cython LAPACK API is not reachable here")
+    rng = np.random.default_rng(3)
+    X = rng.standard_normal((30, 30)) + 1j * rng.standard_normal((30, 30))
+    H = X + X.conj().T
+    solver = _UnlockedTopEigenpairs(30, 5)
+    w, v = solver(np.asfortranarray(H))
+    w_ref, v_ref = scipy.linalg.eigh(H, subset_by_index=[25, 29], driver="evr")
+    assert np.allclose(w, w_ref, rtol=1e-13)
+    assert np.allclose(np.abs(v.conj().T @ v_ref), np.eye(5), atol=1e-10)

@@ -59,6 +59,17 @@ def _parser():
 
     c = command("run", "Run every analysis the study lists; write NetCDF, PNG figures and an HTML report.")
     c.add_argument("--out", default="sawblade-report", help="output folder (default sawblade-report)")
+
+    c = command("design", "Synthesise the study's [controller] (u = -K y); print its order, gamma, closed-loop "
+                          "poles and stability margin b(P, K).")
+    c.add_argument("--out", metavar="K.json", help="write the controller (continuous, u = -K y; and discrete "
+                                                   "when the [controller] has a sample_rate)")
+
+    c = command("analyse", "A controller in closed loop with the study's plant: stability, poles, H2 norm per "
+                           "disturbance, b(P, K) and the nu-gap to the plant of FILE, over a parameter.")
+    c.add_argument("--controller", required=True, metavar="K.json", help="controller written by sawblade design")
+    c.add_argument("--over", metavar="NAME=START:STOP:COUNT",
+                   help="parameter and range (default: the operating point alone)")
     return p
 
 
@@ -225,7 +236,59 @@ def _cmd_run(args, study):
     return result, text
 
 
-COMMANDS = {"modes": _cmd_modes, "sweep": _cmd_sweep, "converge": _cmd_converge, "plant": _cmd_plant, "run": _cmd_run}
+def _cmd_design(args, study):
+    from .control.synthesis import design
+
+    result = design(study)
+    payload = result.summary()
+    if args.out:
+        from .control.discrete import export_json
+
+        export_json(result.controller, args.out, result.kind, result.settings,
+                    sample_rate=result.settings.get("sample_rate"))
+        payload["out"] = args.out
+    poles = result.closed_loop_poles
+    slowest = poles[np.argmax(poles.real)] if poles.size else None
+    lines = [f"{result.kind} controller: order {result.order}, u = -K y"]
+    if result.gamma is not None:
+        lines.append(f"gamma = {result.gamma:.6g} (gamma_min = {result.gamma_min:.6g})")
+    lines.append(f"closed loop with the full plant: {'stable' if result.stable else 'UNSTABLE'}, {poles.size} poles"
+                 + ("" if slowest is None else f", rightmost at {slowest.real:.6g} {slowest.imag:+.6g}j 1/s")
+                 + "; the slowest:")
+    upper = poles[poles.imag >= 0]
+    for z in upper[np.argsort(-upper.real, kind="stable")][:6]:
+        lines.append(f"  pole {z.real:12.6g} {z.imag:+13.6g}j 1/s ({abs(z.imag) / (2 * np.pi):10.4g} Hz, "
+                     f"zeta {-z.real / max(abs(z), 1e-300):.3g})")
+    lines.append(f"stability margin b(P, K) = {result.stability_margin:.6g}")
+    if args.out:
+        lines.append(f"controller written to {args.out}")
+    return payload, "\n".join(lines)
+
+
+def _cmd_analyse(args, study):
+    import os
+
+    from .control.discrete import load_json
+    from .control.synthesis import analyse
+
+    if not os.path.isfile(args.controller):
+        raise StudyError(f"--controller {args.controller!r}: no such file")
+    K = load_json(args.controller)["K"]
+    if args.over:
+        name, values = _parse_over(args.over)
+    else:
+        name, values = None, None
+    payload = analyse(study, K, name, values, where=args.controller)
+    rows = [f"{payload['parameter']:>14} {'stable':>7} {'b(P, K)':>10} {'nu-gap':>10}  H2 norm per disturbance"]
+    for k, value in enumerate(payload["values"]):
+        norms = " ".join(f"{h:.4g}" for h in payload["h2_norm"][k])
+        rows.append(f"{value:14.6g} {str(payload['stable'][k]):>7} {payload['stability_margin'][k]:10.4g} "
+                    f"{payload['nugap'][k]:10.4g}  {norms}")
+    return payload, "\n".join(rows)
+
+
+COMMANDS = {"modes": _cmd_modes, "sweep": _cmd_sweep, "converge": _cmd_converge, "plant": _cmd_plant, "run": _cmd_run,
+            "design": _cmd_design, "analyse": _cmd_analyse}
 
 
 def main(argv=None):

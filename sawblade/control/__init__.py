@@ -18,3 +18,8 @@ from .discrete import discretise, export_c_header, export_json, load_json, simul
 __all__ = ["loopshape", "LoopShapingResult"]
 __all__ += ["reduce_plant", "reduce_controller", "PlantReduction", "ControllerReduction"]
 __all__ += ["discretise", "export_json", "load_json", "export_c_header", "simulate_sampled"]
+from .synthesis import (Design, HinfResult, analyse, closed_loop_poles, design, h2, h2_norm, hinf, lower_lft, lqg,
+                        lqg_generalized_plant, rate_feedback)
+
+__all__ += ["design", "analyse", "Design", "rate_feedback", "lqg", "lqg_generalized_plant", "h2", "hinf", "HinfResult",
+            "lower_lft", "closed_loop_poles", "h2_norm"]

@@ -256,6 +256,10 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
         files.append(out / name)
         sec.figure(name, "Frequency response from the actuator force to the sensor output.")
 
+    # -- control -------------------------------------------------------------
+    if study.controller is not None and study.actuators and study.sensors:
+        _control_section(report, study, out, files)
+
     # -- settings ------------------------------------------------------------
     sec = report.section("Settings and software")
     try:
@@ -265,3 +269,72 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
     sec.table(["software", "version"], software_versions())
     path = report.write(out / "report.html")
     return {"report": str(path), "files": [str(f) for f in files]}
+
+
+def _control_section(report, study, out, files):
+    """Design the study's controller; report it, its loop and its responses."""
+    import control as ct
+
+    from . import plots
+    from .control.discrete import export_json
+    from .control.synthesis import design
+
+    result = design(study)
+    P, K = result.plant, result.controller
+    sec = report.section(f"Control: {result.kind}")
+    sec.text("Feedback convention: u = -K y. The loop is judged on the full plant.")
+    rows = [("kind", result.kind), ("order", result.order), ("stable", str(result.stable)),
+            ("stability margin b(P, K)", float(result.stability_margin))]
+    if result.gamma is not None:
+        rows.append(("gamma", float(result.gamma)))
+    if getattr(result, "gamma_min", None) is not None:
+        rows.append(("gamma_min", float(result.gamma_min)))
+    sec.table(["quantity", "value"], rows)
+    export_json(K, out / "controller.json", result.kind, result.settings)
+    files.append(out / "controller.json")
+    sec.text("Controller: controller.json (continuous time, u = -K y).")
+    poles = np.asarray(result.closed_loop_poles)
+    slow = poles[np.argsort(-poles.real)][:8]
+    sec.table(["closed-loop pole", "real [1/s]", "imaginary [rad/s]", "damping ratio"],
+              [[k + 1, float(z.real), float(z.imag), float(-z.real / abs(z)) if abs(z) > 0 else 0.0]
+               for k, z in enumerate(slow)], caption="the eight least damped closed-loop poles")
+    open_poles = P.poles()
+    high = max(np.max(np.abs(open_poles)), 1.0)
+    omega = np.geomspace(max(np.min(np.abs(open_poles[np.abs(open_poles) > 0])) / 3, 1.0), 3 * high, 800) \
+        if np.any(np.abs(open_poles) > 0) else np.geomspace(1.0, 1e4, 800)
+    loop = ct.series(K, P)
+
+    def response(system):
+        values = [np.atleast_2d(system(1j * w)) for w in omega]
+        if system.ninputs == 1 and system.noutputs == 1:
+            return np.array([v[0, 0] for v in values])  # complex: gain and phase
+        return np.array([np.linalg.svd(v, compute_uv=False)[0] for v in values])  # largest singular value
+
+    curves = np.column_stack([response(P), response(K), response(loop)])
+    name = _figure(out / "control_bode.png", plots.bode(omega, curves, ["plant", "controller", "loop K P"],
+                                                           title="plant, controller and loop"))
+    files.append(out / name)
+    sec.figure(name, "Frequency responses (largest singular value for several inputs or outputs).")
+    closed = ct.feedback(P, K)
+    t = np.linspace(0.0, 5.0 / max(-np.max(poles.real), 1e-3), 2000)
+    t = t[t <= 2.0]
+    open_response = ct.impulse_response(P, t)
+    closed_response = ct.impulse_response(closed, t)
+    y_open = np.atleast_2d(np.squeeze(open_response.outputs))[0] if P.ninputs == 1 else \
+        np.asarray(open_response.outputs)[0, 0]
+    y_closed = np.atleast_2d(np.squeeze(closed_response.outputs))[0] if P.ninputs == 1 else \
+        np.asarray(closed_response.outputs)[0, 0]
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.plot(t, y_open, lw=0.8, label="open loop")
+    ax.plot(t, y_closed, lw=0.8, label="closed loop")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("sensor output")
+    ax.set_title("impulse at actuator 0")
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    name = _figure(out / "control_impulse.png", fig)
+    files.append(out / name)
+    sec.figure(name, "Impulse response from actuator 0 to sensor 0, open and closed loop.")

@@ -5,36 +5,14 @@ run once (with few points; the key numbers do not depend on them), and each
 study file in ``examples/`` goes through ``sawblade run``.
 """
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import pytest
 
 from sawblade import cli
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
-def load_example(name):
-    """Import ``examples/<name>.py`` as a module."""
-    path = EXAMPLES / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"sawblade_example_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_RESULTS = {}
-
-
-def run(name, **kwargs):
-    """``main(**kwargs)`` of an example, computed once per test session."""
-    key = (name, tuple(sorted(kwargs.items())))
-    if key not in _RESULTS:
-        _RESULTS[key] = load_example(name).main(**kwargs)
-    return _RESULTS[key]
+from example_runner import EXAMPLES, load_example, run  # noqa: E402,F401
 
 
 def test_every_example_is_tested():

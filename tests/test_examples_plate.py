@@ -6,39 +6,17 @@ numbers allow it), and the numbers it returns are checked against physics:
 closed forms, equilibrium, symmetry, or convergence between discretisations.
 """
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 PLATE_EXAMPLES = {"thesis_fig3_modes", "thesis_fig3_9_speed_tension", "thesis_fig3_15_cutting_load",
                   "thesis_fig3_17_cutting_span_length", "thesis_fig3_18_single_vs_three_span",
                   "thesis_fig3_stress_fields"}
 
 
-def load_example(name):
-    """Import ``examples/<name>.py`` as a module."""
-    path = EXAMPLES / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"sawblade_plate_example_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_RESULTS = {}
-
-
-def run(name, **kwargs):
-    """``main(**kwargs)`` of an example, computed once per test session."""
-    key = (name, tuple(sorted(kwargs.items())))
-    if key not in _RESULTS:
-        _RESULTS[key] = load_example(name).main(**kwargs)
-    return _RESULTS[key]
+from example_runner import EXAMPLES, load_example, run  # noqa: E402,F401
 
 
 def test_every_plate_example_is_tested():

@@ -90,12 +90,12 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from .riccati import refine_riccati
 from ..errors import NumericalError, SawbladeWarning, StudyError
 
 __all__ = ["loopshape", "LoopShapingResult"]
 
 #: Relative residual below which a Riccati solution is accepted.
-RICCATI_TOLERANCE = 1e-8
 #: Largest eigenvector condition number for which the modal form is used.
 MODAL_CONDITION_LIMIT = 1e8
 
@@ -352,12 +352,6 @@ def _check_stabilisable(A, B, what: str, words: tuple[str, str]):
                 f"{words[1]} (loop shaping needs a stabilisable and detectable shaped plant)")
 
 
-def _residual(A, G, Q, X):
-    R = A.T @ X + X @ A - X @ G @ X + Q
-    size = 2 * np.linalg.norm(A.T @ X) + np.linalg.norm(X @ G @ X) + np.linalg.norm(Q)
-    return float(np.linalg.norm(R) / max(size, np.finfo(float).tiny))
-
-
 def _solve_are(A, B, C, name: str):
     """Stabilising solution of ``A^T X + X A - X B B^T X + C^T C = 0``, checked."""
     m = B.shape[1]
@@ -373,7 +367,7 @@ def _solve_are(A, B, C, name: str):
         except Exception as exc:  # scipy's LinAlgError/ValueError, slycot's own error types
             reasons.append(f"{label}: {exc}")
             continue
-        X, reason = _refine(A, G, Q, X)
+        X, reason = refine_riccati(A, G, Q, X)
         if reason is None:
             return X
         reasons.append(f"{label}: {reason}")
@@ -385,39 +379,6 @@ def _solve_are(A, B, C, name: str):
                           "or near the imaginary axis is uncontrollable or unobservable, or nearly so)")
     raise NumericalError(f"the {name} Riccati equation of the shaped plant has no accurate stabilising solution: "
                          + "; ".join(reasons))
-
-
-def _refine(A, G, Q, X, steps: int = 4):
-    """Newton steps on a Riccati solution; returns (X, None) or (X, reason it fails)."""
-    if not np.all(np.isfinite(X)):
-        return X, "the solution is not finite"
-    X = 0.5 * (X + X.T)
-    res = _residual(A, G, Q, X)
-    for _ in range(steps):
-        if res < 1e-14:
-            break
-        Acl = A - G @ X
-        R = A.T @ X + X @ A - X @ G @ X + Q
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # a failure shows in the residual
-                dX = scipy.linalg.solve_continuous_lyapunov(Acl.T, -R)
-        except (np.linalg.LinAlgError, ValueError):
-            break
-        Xn = X + 0.5 * (dX + dX.T)
-        rn = _residual(A, G, Q, Xn) if np.all(np.isfinite(Xn)) else np.inf
-        if not rn < res:
-            break
-        X, res = Xn, rn
-    if res > RICCATI_TOLERANCE:
-        return X, f"relative residual {res:.3g} exceeds {RICCATI_TOLERANCE:g}"
-    ev = np.linalg.eigvalsh(X)
-    if ev.size and ev[0] < -1e-8 * max(1.0, abs(ev[-1])):
-        return X, f"the solution is not positive semidefinite (eigenvalue {ev[0]:.3g})"
-    poles = np.linalg.eigvals(A - G @ X)
-    if poles.size and np.max(poles.real) >= -1e-13 * max(1.0, float(np.max(np.abs(poles)))):
-        return X, f"the solution is not stabilising (closed-loop eigenvalue {_fmt([poles[np.argmax(poles.real)]])})"
-    return X, None
 
 
 def _inverse_sqrt(S):

@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from .riccati import refine_riccati
 from ..errors import NumericalError, SawbladeWarning, StudyError
 
 __all__ = [
@@ -91,7 +92,6 @@ _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "
              "factor": 1.1}
 
 #: Relative residual above which a Riccati solution is rejected.
-RICCATI_TOLERANCE = 1e-8
 #: Largest condition number of the eigenvector matrix for which the real modal form is used.
 MODAL_CONDITION_LIMIT = 1e7
 #: ``|phi(x)| / max |phi|`` below which a transducer sits on a node of a mode.
@@ -222,39 +222,11 @@ def _pbh(A, M, *, columns, region, failure):
                                                 f"{smallest / size:.2g} of the matrix norm"))
 
 
-def _riccati_residual(A, G, Q, X):
-    """Relative residual of ``A^T X + X A - X G X + Q = 0``."""
-    R = A.T @ X + X @ A - X @ G @ X + Q
-    size = 2 * np.linalg.norm(A.T @ X) + np.linalg.norm(X @ G @ X) + np.linalg.norm(Q)
-    return float(np.linalg.norm(R) / max(size, np.finfo(float).tiny))
-
-
 def _refined(A, G, Q, X, name):
-    """Newton (Kleinman) steps on a Riccati solution; NumericalError if it stays inaccurate."""
-    if not np.all(np.isfinite(X)):
-        raise NumericalError(f"the {name} Riccati equation has no finite solution")
-    X = 0.5 * (X + X.T)
-    residual = _riccati_residual(A, G, Q, X)
-    for _ in range(4):
-        if residual < 1e-13:
-            break
-        R = A.T @ X + X @ A - X @ G @ X + Q
-        try:
-            step = scipy.linalg.solve_continuous_lyapunov((A - G @ X).T, -R)
-        except (np.linalg.LinAlgError, ValueError):
-            break
-        candidate = X + 0.5 * (step + step.T)
-        new = _riccati_residual(A, G, Q, candidate) if np.all(np.isfinite(candidate)) else np.inf
-        if not new < residual:
-            break
-        X, residual = candidate, new
-    if residual > RICCATI_TOLERANCE:
-        raise NumericalError(f"the {name} Riccati equation was not solved accurately: relative residual "
-                             f"{residual:.3g} > {RICCATI_TOLERANCE:g}")
-    poles = np.linalg.eigvals(A - G @ X)
-    if poles.size and np.max(poles.real) >= 0:
-        raise NumericalError(f"the {name} Riccati solution is not stabilising (closed-loop eigenvalue "
-                             f"{_fmt(poles[np.argmax(poles.real)])})")
+    """A refined and checked Riccati solution (:func:`~sawblade.control.riccati.refine_riccati`)."""
+    X, reason = refine_riccati(A, G, Q, np.asarray(X, dtype=float))
+    if reason is not None:
+        raise NumericalError(f"the {name} Riccati equation has no accurate stabilising solution: {reason}")
     return X
 
 

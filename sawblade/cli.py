@@ -239,8 +239,11 @@ def _cmd_run(args, study):
 def _cmd_design(args, study):
     from .control.synthesis import design
 
+    from .studies import loop_margins
+
     result = design(study)
     payload = result.summary()
+    payload.update(loop_margins(result.plant, result.controller))
     if args.out:
         from .control.discrete import export_json
 
@@ -260,6 +263,8 @@ def _cmd_design(args, study):
         lines.append(f"  pole {z.real:12.6g} {z.imag:+13.6g}j 1/s ({abs(z.imag) / (2 * np.pi):10.4g} Hz, "
                      f"zeta {-z.real / max(abs(z), 1e-300):.3g})")
     lines.append(f"stability margin b(P, K) = {result.stability_margin:.6g}")
+    margins = {k: v for k, v in payload.items() if k in ("gain_margin", "phase_margin_deg", "disk_margin")}
+    lines.append("loop margins: " + ", ".join(f"{k} = {v:.4g}" for k, v in margins.items() if v is not None))
     if args.out:
         lines.append(f"controller written to {args.out}")
     return payload, "\n".join(lines)

@@ -271,6 +271,37 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
     return {"report": str(path), "files": [str(f) for f in files]}
 
 
+def loop_margins(P, K):
+    """Classical and disk margins of the loop ``L = K P`` broken at the plant input.
+
+    Returns
+    -------
+    dict
+        ``gain_margin`` [-] and ``phase_margin_deg`` [deg] (SISO loops, from
+        python-control's ``stability_margins``; None where the loop never
+        crosses), and the balanced disk margin ``disk_margin`` with its
+        ``disk_gain_margin`` [-] and ``disk_phase_margin_deg`` [deg] (any loop,
+        ``control.disk_margins`` on a frequency grid through the plant's poles).
+    """
+    import control as ct
+
+    loop = ct.series(P, K)  # K P: plant input to plant input
+    poles = np.abs(np.concatenate([P.poles(), K.poles()]))
+    poles = poles[poles > 0]
+    low, high = (poles.min() / 10, poles.max() * 10) if poles.size else (1e-2, 1e5)
+    omega = np.unique(np.concatenate([np.geomspace(low, high, 3000), poles]))
+    out = {"gain_margin": None, "phase_margin_deg": None}
+    if loop.ninputs == 1 and loop.noutputs == 1:
+        gm, pm, _, _ = ct.stability_margins(loop)[:4]
+        out["gain_margin"] = float(gm) if np.isfinite(gm) else None
+        out["phase_margin_deg"] = float(pm) if np.isfinite(pm) else None
+    dm, dgm, dpm = ct.disk_margins(loop, omega, skew=0.0)
+    # python-control gives the disk-based gain margin in dB: report it as a factor
+    out.update(disk_margin=float(np.min(dm)), disk_gain_margin=float(10 ** (np.min(dgm) / 20)),
+               disk_phase_margin_deg=float(np.min(dpm)))
+    return out
+
+
 def _control_section(report, study, out, files):
     """Design the study's controller; report it, its loop and its responses."""
     import control as ct
@@ -289,6 +320,8 @@ def _control_section(report, study, out, files):
         rows.append(("gamma", float(result.gamma)))
     if getattr(result, "gamma_min", None) is not None:
         rows.append(("gamma_min", float(result.gamma_min)))
+    margins = loop_margins(P, K)
+    rows += [(name, value) for name, value in margins.items() if value is not None]
     sec.table(["quantity", "value"], rows)
     export_json(K, out / "controller.json", result.kind, result.settings)
     files.append(out / "controller.json")

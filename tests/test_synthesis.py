@@ -347,3 +347,18 @@ def test_unstabilisable_plant_exits_1_with_its_reason(capsys, tmp_path, kind, ex
     assert "uncontrollable from the actuators" in err and "growth rate" in err
     assert "sits on a node" in err          # the nodal warning names the mode first
     assert out == ""
+
+
+def test_loop_margins_of_a_known_loop():
+    """L = 2 / (s + 1)^3: gain margin 4 at omega = sqrt(3); the disk margin is
+    positive and below the classical margins."""
+    import control as ct
+
+    from sawblade.studies import loop_margins
+
+    P = ct.ss(ct.tf([2.0], [1.0, 3.0, 3.0, 1.0]))
+    K = ct.ss([], [], [], [[1.0]])
+    m = loop_margins(P, K)
+    assert m["gain_margin"] == pytest.approx(4.0, rel=1e-6)
+    assert 0 < m["disk_gain_margin"] < m["gain_margin"]
+    assert 0 < m["disk_phase_margin_deg"] < m["phase_margin_deg"]

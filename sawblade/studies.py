@@ -290,15 +290,25 @@ def loop_margins(P, K):
     poles = poles[poles > 0]
     low, high = (poles.min() / 10, poles.max() * 10) if poles.size else (1e-2, 1e5)
     omega = np.unique(np.concatenate([np.geomspace(low, high, 3000), poles]))
-    out = {"gain_margin": None, "phase_margin_deg": None}
-    if loop.ninputs == 1 and loop.noutputs == 1:
-        gm, pm, _, _ = ct.stability_margins(loop)[:4]
-        out["gain_margin"] = float(gm) if np.isfinite(gm) else None
-        out["phase_margin_deg"] = float(pm) if np.isfinite(pm) else None
-    dm, dgm, dpm = ct.disk_margins(loop, omega, skew=0.0)
+    out = dict.fromkeys(("gain_margin", "phase_margin_deg", "disk_margin", "disk_gain_margin",
+                         "disk_phase_margin_deg"))
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if loop.ninputs == 1 and loop.noutputs == 1:
+            # crossings from the frequency response on the grid (robust for high-order flexible loops)
+            response = ct.frequency_response(loop, omega)
+            gm, pm, _, _ = ct.stability_margins((np.abs(response.magnitude).ravel(),
+                                                 np.degrees(np.unwrap(response.phase.ravel())), omega))[:4]
+            out["gain_margin"] = float(gm) if np.isfinite(gm) else None
+            out["phase_margin_deg"] = float(pm) if np.isfinite(pm) else None
+        try:
+            dm, dgm, dpm = ct.disk_margins(loop, omega, skew=0.0)
+        except (ValueError, np.linalg.LinAlgError):
+            return out
     # python-control gives the disk-based gain margin in dB: report it as a factor
-    out.update(disk_margin=float(np.min(dm)), disk_gain_margin=float(10 ** (np.min(dgm) / 20)),
-               disk_phase_margin_deg=float(np.min(dpm)))
+    if np.all(np.isfinite([np.min(dm), np.min(dgm), np.min(dpm)])):
+        out.update(disk_margin=float(np.min(dm)), disk_gain_margin=float(10 ** (np.min(dgm) / 20)),
+                   disk_phase_margin_deg=float(np.min(dpm)))
     return out
 
 

@@ -99,11 +99,20 @@ def to_si(value, unit, key):
     0.0009
     >>> to_si(300, "N", "operation.tension")
     300.0
+
+    An angular frequency given in cycles gets its factor 2 pi:
+
+    >>> round(to_si("1 kHz", "rad/s", "actuator[0].bandwidth"), 3)
+    6283.185
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise StudyError(f"{key} = {value!r}: expected a number")
     if isinstance(value, str):
         result = _convert(value, unit, key)
+        if unit == "rad/s" and re.search(r"hz|hertz", value, re.IGNORECASE):
+            # pint takes the radian as dimensionless, so "2 kHz" would become 2000 rad/s:
+            # a frequency in cycles is 2 pi radians per cycle
+            result *= 2.0 * math.pi
     else:
         result = float(value)
     if not math.isfinite(result):

@@ -552,3 +552,11 @@ def test_parameter_units(full):
     assert full.parameter_units("load[0].value") == "N/m"
     with pytest.raises(StudyError, match=r"unknown parameter 'blade\.colour'"):
         full.parameter_units("blade.colour")
+
+
+def test_angular_frequencies_given_in_hertz_get_two_pi():
+    from sawblade.units import to_si
+
+    assert to_si("2 kHz", "rad/s", "actuator[0].bandwidth") == pytest.approx(2 * math.pi * 2000.0)
+    assert to_si("60 rpm", "rad/s", "x") == pytest.approx(2 * math.pi)
+    assert to_si("100 rad/s", "rad/s", "x") == 100.0

@@ -1,0 +1,372 @@
+"""Controller synthesis on a 200-state plate plant (issue 4).
+
+    python benchmarks/bench_control.py [--terms 20 5] [--repeat 3] [--no-hinf]
+                                       [--threads N] [--write benchmarks/RESULTS.md]
+
+Steel plate 0.8 m x 0.25 m x 1.5 mm, tension 37.5 kN, 40 m/s, eta = 1, 1 %
+modal damping, one force actuator and one position sensor at (0.3, 0) (on
+the cutting edge), 20 x 5 Ritz terms: n = 100 coordinates, 200 states.
+In one process and run it times, best of ``repeat``, interleaved:
+
+(a) ``sawblade.loopshape(G, W1)`` on the plant ``G = plant(model)`` with
+    ``W1 = k (s + a) / (s + b)``, ``k = 1 / |G(0)|``, ``a`` a fifth of the
+    first natural frequency, ``b = a / 100`` (more gain at low frequency);
+(b) ``sawblade.control.synthesis.h2`` on the generalised plant
+    ``generalized_plant(model)`` (SLICOT SB10HD on a conditioned realisation,
+    with checks), and (b') ``control.h2syn`` on the same plant as it is;
+(c) ``control.hinfsyn`` on the same generalised plant (same size);
+(d) once (not best of): ``sawblade.control.synthesis.hinf`` (bisection on
+    gamma, every candidate verified), unless ``--no-hinf``.
+
+Every controller is checked on the plant: the poles of its loop with ``G``
+(and of the lower LFT with the generalised plant for (b)-(d)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import platform
+import sys
+import time
+import traceback
+import warnings
+
+HEADING = "## Controller synthesis on a 200-state plate plant (issue 4)"
+INTRO = """# Benchmarks
+
+Timings of `sawblade` against the linear-algebra floor, written by the scripts
+in this folder (each script replaces its own section). Numbers are from the
+machine named in each section; ratios are measured in the same process and
+run, so they travel better than the absolute times.
+"""
+
+
+def parse(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--terms", type=int, nargs=2, default=(20, 5), metavar=("NX", "NY"),
+                    help="Ritz terms along and across the band (default 20 5: 200 states)")
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs (default 3)")
+    ap.add_argument("--no-hinf", action="store_true", help="skip (d), sawblade's verified H-infinity design")
+    ap.add_argument("--no-hinfsyn", action="store_true",
+                    help="skip (c), control.hinfsyn (recorded as not run: it did not finish in 6 min on 2 cores)")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: leave as is)")
+    ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
+    return ap.parse_args(argv)
+
+
+ARGS = parse() if __name__ == "__main__" else None
+if ARGS is not None and ARGS.threads is not None:
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = str(ARGS.threads)
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+
+import control as ct  # noqa: E402
+
+import sawblade as sb  # noqa: E402
+from sawblade.control import synthesis as syn  # noqa: E402
+from sawblade.plant import generalized_plant, plant  # noqa: E402
+
+
+def build(terms):
+    blade = sb.Blade("plate", 0.8, 0.25, 1.5e-3)
+    return sb.PlateSystem(blade, sb.Operation(tension=37.5e3, speed=40.0, eta=1.0),
+                          actuators=[sb.Actuator((0.3, 0.0))], sensors=[sb.Sensor((0.3, 0.0))],
+                          discretisation=sb.Discretisation(terms=tuple(terms)), damping=sb.Damping(modal=0.01))
+
+
+def weight(G):
+    poles = np.linalg.eigvals(np.asarray(G.A))
+    w1 = float(np.min(np.abs(poles[np.abs(poles.imag) > 0])))
+    k = 1.0 / abs(complex(G(0)))
+    a = w1 / 5.0
+    b = a / 100.0
+    return ct.tf([k, k * a], [1.0, b]), dict(k=k, a=a, b=b, w1=w1)
+
+
+def crossover(L, w1):
+    """First frequency where |L(jw)| falls through 1, on a fine grid (nan if none)."""
+    w = np.geomspace(w1 / 100.0, w1 * 100.0, 4001)
+    mag = np.abs(np.asarray(L(1j * w)).ravel())
+    down = np.flatnonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))
+    return float(w[down[0]]) if down.size else math.nan
+
+
+def best_of(repeat, jobs):
+    """Run each job ``repeat`` times, interleaved; least time and last outcome of each."""
+    best = {name: math.inf for name in jobs}
+    out = {}
+    for _ in range(repeat):
+        for name, job in jobs.items():
+            t0 = time.perf_counter()
+            try:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    value = job()
+                out[name] = ("ok", value, [str(w.message) for w in caught])
+            except Exception as exc:  # noqa: BLE001 - reported in the table
+                out[name] = ("failed", f"{type(exc).__name__}: {str(exc).strip()}", traceback.format_exc())
+                best[name] = min(best[name], time.perf_counter() - t0)
+                continue
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best, out
+
+
+def max_real(poles):
+    poles = np.asarray(poles, dtype=complex)
+    return float(np.max(poles.real)) if poles.size else -math.inf
+
+
+def check(G, GP, K, sign):
+    """(stable on G, largest Re of those poles, stable on GP or None, largest Re of those)."""
+    p = syn.closed_loop_poles(G, K, sign=sign)
+    cl = syn.lower_lft(GP, K, sign=sign)
+    q = np.linalg.eigvals(np.asarray(cl.A))
+    return syn._stable(p), max_real(p), syn._stable(q), max_real(q), K.nstates
+
+
+class Timer:
+    """Accumulates the time spent in a few named functions (wrapped in place)."""
+
+    def __init__(self):
+        self.spent = {}
+        self.undo = []
+
+    def wrap(self, owner, name, label):
+        original = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.spent[label] = self.spent.get(label, 0.0) + time.perf_counter() - t0
+
+        setattr(owner, name, timed)
+        self.undo.append((owner, name, original))
+
+    def restore(self):
+        for owner, name, original in reversed(self.undo):
+            setattr(owner, name, original)
+        self.undo.clear()
+
+
+def loopshape_breakdown(G, W1):
+    """One extra, untimed-in-the-table loop-shaping run with its parts timed."""
+    import control.statesp
+
+    from sawblade import robust
+    import importlib
+
+    lsmod = importlib.import_module("sawblade.control.loopshape")
+
+    timer = Timer()
+    timer.wrap(lsmod, "_ncf_riccati", "the two Riccati equations (Schur + Newton refinement)")
+    timer.wrap(lsmod, "_margin_and_poles", "margin b(Gs, K_inf) by the local sweep (+ AB13DD cross-check)")
+    timer.wrap(lsmod, "_conditioned", "realisation conditioning (modal form)")
+    timer.wrap(robust, "stability_margin", "margin again by sawblade.robust.stability_margin")
+    timer.wrap(control.statesp, "ab13dd", "of which SLICOT AB13DD (control.linfnorm), all calls")
+    try:
+        t0 = time.perf_counter()
+        sb.loopshape(G, W1)
+        total = time.perf_counter() - t0
+    finally:
+        timer.restore()
+    return total, timer.spent
+
+
+def machine():
+    info = {"python": platform.python_version(), "platform": platform.platform()}
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    info["cpu"] = cpu
+    info["cores"] = os.cpu_count()
+    try:
+        info["usable cores"] = len(os.sched_getaffinity(0))
+    except AttributeError:
+        pass
+    try:
+        info["load average (1, 5, 15 min) at the end"] = "%.2f %.2f %.2f" % os.getloadavg()
+    except OSError:
+        pass
+    import slycot
+
+    info["versions"] = (f"numpy {np.__version__}, scipy {scipy.__version__}, control {ct.__version__}, "
+                        f"slycot {getattr(slycot, '__version__', '?')}")
+    threads = {var: os.environ[var] for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+               if var in os.environ}
+    info["threads"] = ", ".join(f"{k}={v}" for k, v in threads.items()) or "no thread variables set (library default)"
+    return info
+
+
+def fmt_time(t):
+    return "—" if not math.isfinite(t) else (f"{t:.3f}" if t >= 0.01 else f"{t:.4f}")
+
+
+def main(args):
+    command = "python " + " ".join([os.path.relpath(sys.argv[0])] + sys.argv[1:])
+    now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    load_start = "%.2f %.2f %.2f" % os.getloadavg()
+    model = build(args.terms)
+    G = plant(model)
+    GP = generalized_plant(model)
+    W1, wp = weight(G)
+    open_poles = np.linalg.eigvals(np.asarray(G.A))
+    Gs = G * W1
+    wc = crossover(Gs, wp["w1"])
+
+    def job_loopshape():
+        return sb.loopshape(G, W1)
+
+    def job_h2():
+        return syn.h2(GP)
+
+    def job_h2syn():
+        return ct.h2syn(GP.system, GP.measurements, GP.controls)
+
+    def job_hinfsyn():
+        return ct.hinfsyn(GP.system, GP.measurements, GP.controls)
+
+    jobs = {"loopshape": job_loopshape, "h2": job_h2, "h2syn": job_h2syn, "hinfsyn": job_hinfsyn}
+    if args.no_hinfsyn:
+        del jobs["hinfsyn"]
+    t, out = best_of(args.repeat, jobs)
+    if args.no_hinfsyn:
+        t["hinfsyn"] = math.inf
+        out["hinfsyn"] = ("failed", "not run (--no-hinfsyn): in an earlier run on this machine one call had not "
+                          "returned after more than 6 min and was killed", "")
+    if not args.no_hinf:
+        t1, o1 = best_of(1, {"hinf": lambda: syn.hinf(GP)})
+        t.update(t1)
+        out.update(o1)
+
+    # checks
+    rows = []
+    notes = []
+
+    def row(key, label, K_of, sign, extra=""):
+        status, value, more = out[key]
+        if status != "ok":
+            rows.append((label, t[key], f"**failed** ({value})", "", "", extra))
+            notes.append(f"- {label} failed: `{value}`")
+            return
+        K = K_of(value)
+        sG, rG, sP, rP, order = check(G, GP, K, sign)
+        verdict = ("yes" if sG and sP else "**no**") + f" (max Re: {rG:.3g} with G, {rP:.3g} with P)"
+        rows.append((label, t[key], verdict, order, "", extra))
+        for m in dict.fromkeys(more):
+            notes.append(f"- {label} warned: {m}")
+
+    ls = out["loopshape"]
+    ls_extra = (f"gamma_min = {ls[1].gamma_min:.4g}, gamma = {ls[1].gamma:.4g}, b = {ls[1].margin:.4g}, "
+                f"own check stable = {ls[1].stable}") if ls[0] == "ok" else ""
+    row("loopshape", "(a) `sawblade.loopshape(G, W1)`", lambda r: r.K, -1, ls_extra)
+    row("h2", "(b) `sawblade.control.synthesis.h2(GP)`", lambda K: K, -1)
+    row("h2syn", "(b') `control.h2syn(P, 1, 1)`", lambda K: K, +1)
+    hs = out["hinfsyn"]
+    row("hinfsyn", "(c) `control.hinfsyn(P, 1, 1)`", lambda v: v[0], +1,
+        f"gamma = {float(hs[1][2]):.4g}" if hs[0] == "ok" else "")
+    if "hinf" in out:
+        hh = out["hinf"]
+        row("hinf", "(d) `sawblade.control.synthesis.hinf(GP)` (one run)", lambda r: r.K, -1,
+            (f"gamma_min = {hh[1].gamma_min:.4g}, gamma = {hh[1].gamma:.4g}, achieved {hh[1].achieved:.4g}, "
+             f"SB10AD estimate {hh[1].gamma_reported:.4g}, {len(hh[1].attempts)} SB10AD designs")
+            if hh[0] == "ok" else "")
+
+    total_b, parts = loopshape_breakdown(G, W1)
+
+    ratios = []
+    for num, den, what in (("hinfsyn", "loopshape", "(c)/(a) hinfsyn / loopshape"),
+                           ("hinfsyn", "h2", "(c)/(b) hinfsyn / sawblade h2"),
+                           ("hinfsyn", "h2syn", "(c)/(b') hinfsyn / control.h2syn"),
+                           ("loopshape", "h2", "(a)/(b) loopshape / sawblade h2"),
+                           ("hinf", "hinfsyn", "(d)/(c) sawblade hinf / hinfsyn")):
+        if num in t and den in t and out[num][0] == "ok" and out[den][0] == "ok":
+            ratios.append((what, t[num] / t[den]))
+
+    ls_ok = ls[0] == "ok"
+    target_time = ls_ok and t["loopshape"] < 1.0
+    target_ratio = ls_ok and hs[0] == "ok" and t["loopshape"] < t["hinfsyn"]
+
+    lines = [HEADING, "", f"Run {now}:", "", "```", command, "```", "",
+             f"Steel plate 0.8 m x 0.25 m x 1.5 mm, tension 37.5 kN, 40 m/s, eta = 1, 1 % modal damping, "
+             f"{args.terms[0]} x {args.terms[1]} Ritz terms: plant `G = plant(model)` with {G.nstates} states, "
+             f"one force actuator and one position sensor at (0.3, 0); open loop stable "
+             f"(max Re of its poles {max_real(open_poles):.3g}), first mode {wp['w1']:.1f} rad/s, "
+             f"|G(0)| = {1 / wp['k']:.3g} m/N. Generalised plant `generalized_plant(model)` (defaults: "
+             f"disturbance at the actuator, deflection at the sensor as performance, control weight 1, "
+             f"sensor noise 1e-3): {GP.system.nstates} states, w {GP.exogenous}, u {GP.controls}, "
+             f"z {GP.performance}, y {GP.measurements}. Weight W1 = k (s + a)/(s + b) with k = 1/|G(0)| = "
+             f"{wp['k']:.4g}, a = {wp['a']:.4g}, b = {wp['b']:.4g} rad/s; first crossover of |G W1| at "
+             f"{wc:.1f} rad/s. Best of {args.repeat}, runs interleaved; (d) once.", "",
+             "| design | time [s] | stabilises the plant (closed-loop poles) | controller states | notes |",
+             "|---|---:|---|---:|---|"]
+    for label, sec, verdict, order, _, extra in rows:
+        lines.append(f"| {label} | {fmt_time(sec)} | {verdict} | {order} | {extra} |")
+    lines += ["", "| ratio | value |", "|---|---:|"]
+    lines += [f"| {what} | **{value:.2f}** |" if what.startswith("(c)/(a)") or what.startswith("(c)/(b) ")
+              else f"| {what} | {value:.2f} |" for what, value in ratios]
+    lines += ["", "Where (a)'s time goes (one more run, the parts wrapped with timers; they nest, so they do not "
+              "add up):", "", "| part | time [s] |", "|---|---:|", f"| whole `loopshape` | {total_b:.3f} |"]
+    lines += [f"| {k} | {v:.3f} |" for k, v in parts.items()]
+    lines += ["", "Targets: loop shaping under 1 s: " + ("**met**" if target_time else "**not met**")
+              + "; loop shaping faster than `hinfsyn`: " + ("**met**" if target_ratio else "**not met**") + ".", ""]
+    lines += ["Notes:", "",
+              "- Stability: the poles of the feedback loop of `G` with each controller "
+              "(`synthesis.closed_loop_poles`, `u = -K y` for sawblade's controllers, `u = +K y` for "
+              "python-control's) and of the lower LFT with the generalised plant P (`synthesis.lower_lft`); "
+              "stable means every pole has Re < -1e-9 |pole|.",
+              "- (a) includes the design's own checks: the margin b(Gs, K_inf) recomputed from the 402-state "
+              "closed loop by a frequency sweep cross-checked against SLICOT AB13DD, then again by "
+              "`sawblade.robust.stability_margin`; (b) includes the PBH tests and the modal conditioning; "
+              "(b') and (c) are SLICOT alone on the plant as it is."]
+    lines += notes
+    lines += ["", "Machine:", ""]
+    info = machine()
+    info["load average (1, 5, 15 min) at the start"] = load_start
+    lines += [f"- {k}: {v}" for k, v in info.items()]
+    lines.append("")
+    text = "\n".join(lines)
+    print(text)
+    for key, (status, value, more) in out.items():
+        if status != "ok":
+            print(f"\n{key} traceback:\n{more}", file=sys.stderr)
+    if args.write:
+        write(args.write, text)
+        print(f"written to {args.write}", file=sys.stderr)
+    return 0
+
+
+def write(path, text):
+    try:
+        with open(path) as fh:
+            old = fh.read()
+    except FileNotFoundError:
+        old = INTRO
+    lines = old.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.strip() == HEADING), None)
+    if start is None:
+        body = old.rstrip("\n") + "\n\n" + text
+    else:
+        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+        before = "\n".join(lines[:start]).rstrip("\n")
+        after = "\n".join(lines[end:]).strip("\n")
+        body = (before + "\n\n" if before else "") + text + ("\n" + after + "\n" if after else "")
+    with open(path, "w") as fh:
+        fh.write(body.rstrip("\n") + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main(ARGS))

@@ -28,20 +28,15 @@ import argparse
 import datetime
 import math
 import os
-import platform
 import sys
 import time
 import traceback
 import warnings
 
-HEADING = "## Controller synthesis on a 200-state plate plant (issue 4)"
-INTRO = """# Benchmarks
+import results  # benchmarks/results.py: machine facts and RESULTS.md sections
 
-Timings of `sawblade` against the linear-algebra floor, written by the scripts
-in this folder (each script replaces its own section). Numbers are from the
-machine named in each section; ratios are measured in the same process and
-run, so they travel better than the absolute times.
-"""
+HEADING = "## Controller synthesis on a 200-state plate plant (issue 4)"
+INTRO = results.INTRO
 
 
 def parse(argv=None):
@@ -181,26 +176,7 @@ def loopshape_breakdown(G, W1):
 
 
 def machine():
-    info = {"python": platform.python_version(), "platform": platform.platform()}
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    info["cpu"] = cpu
-    info["cores"] = os.cpu_count()
-    try:
-        info["usable cores"] = len(os.sched_getaffinity(0))
-    except AttributeError:
-        pass
-    try:
-        info["load average (1, 5, 15 min) at the end"] = "%.2f %.2f %.2f" % os.getloadavg()
-    except OSError:
-        pass
+    info = results.machine()
     import slycot
 
     info["versions"] = (f"numpy {np.__version__}, scipy {scipy.__version__}, control {ct.__version__}, "
@@ -350,22 +326,8 @@ def main(args):
 
 
 def write(path, text):
-    try:
-        with open(path) as fh:
-            old = fh.read()
-    except FileNotFoundError:
-        old = INTRO
-    lines = old.splitlines()
-    start = next((i for i, line in enumerate(lines) if line.strip() == HEADING), None)
-    if start is None:
-        body = old.rstrip("\n") + "\n\n" + text
-    else:
-        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-        before = "\n".join(lines[:start]).rstrip("\n")
-        after = "\n".join(lines[end:]).strip("\n")
-        body = (before + "\n\n" if before else "") + text + ("\n" + after + "\n" if after else "")
-    with open(path, "w") as fh:
-        fh.write(body.rstrip("\n") + "\n")
+    """Replace this script's section of ``path`` (or append it), keeping the others."""
+    results.write_section(path, HEADING, text)
 
 
 if __name__ == "__main__":

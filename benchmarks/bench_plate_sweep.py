@@ -53,6 +53,8 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+import results  # benchmarks/results.py: machine facts and RESULTS.md sections
+
 HEADING = "## Speed sweep of a moving tensioned plate (reduced basis, LAPACK, finite elements)"
 COUNT = 6
 
@@ -448,24 +450,7 @@ def section(args, res, info, command):
 
 def write(path, text):
     """Replace this script's section of ``path`` (or append it), keeping the others."""
-    from bench_speed_sweep import INTRO
-
-    try:
-        with open(path) as fh:
-            old = fh.read()
-    except FileNotFoundError:
-        old = INTRO
-    lines = old.splitlines()
-    start = next((i for i, line in enumerate(lines) if line.strip() == HEADING), None)
-    if start is None:
-        body = old.rstrip("\n") + "\n\n" + text
-    else:
-        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
-        before = "\n".join(lines[:start]).rstrip("\n")
-        after = "\n".join(lines[end:]).strip("\n")
-        body = (before + "\n\n" if before else "") + text + ("\n\n" + after if after else "")
-    with open(path, "w") as fh:
-        fh.write(body.rstrip("\n") + "\n")
+    results.write_section(path, HEADING, text)
 
 
 def log(message):

@@ -1,0 +1,57 @@
+"""What every benchmark script shares: machine facts and its section of RESULTS.md."""
+
+import os
+import platform
+
+INTRO = """# Benchmarks
+
+Timings of `sawblade` against the linear-algebra floor, written by the scripts
+in this folder (each script replaces its own section). Numbers are from the
+machine named in each section; ratios are measured in the same process and
+run, so they travel better than the absolute times.
+"""
+
+
+def machine():
+    """Python, platform, processor, cores and load: the facts every section records."""
+    info = {"python": platform.python_version(), "platform": platform.platform()}
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    info["cpu"] = cpu
+    info["cores"] = os.cpu_count()
+    try:
+        info["usable cores"] = len(os.sched_getaffinity(0))
+    except AttributeError:
+        pass
+    try:
+        info["load average (1, 5, 15 min) at the end"] = "%.2f %.2f %.2f" % os.getloadavg()
+    except OSError:
+        pass
+    return info
+
+
+def write_section(path, heading, text):
+    """Replace the section under ``heading`` in ``path`` (or append it), keeping the others."""
+    try:
+        with open(path) as fh:
+            old = fh.read()
+    except FileNotFoundError:
+        old = INTRO
+    lines = old.splitlines()
+    start = next((i for i, line in enumerate(lines) if line.strip() == heading), None)
+    if start is None:
+        body = old.rstrip("\n") + "\n\n" + text
+    else:
+        end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+        before = "\n".join(lines[:start]).rstrip("\n")
+        after = "\n".join(lines[end:]).strip("\n")
+        body = (before + "\n\n" if before else "") + text + ("\n\n" + after if after else "")
+    with open(path, "w") as fh:
+        fh.write(body.rstrip("\n") + "\n")

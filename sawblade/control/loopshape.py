@@ -551,12 +551,20 @@ def _hinf_norm(A, B, C, D) -> tuple[float, float]:
 
 
 def _margin_and_poles(P, K):
-    """``b(P, K)`` for ``u = -K y`` (0 if unstable) and the closed-loop poles."""
+    """``b(P, K)`` for ``u = -K y`` (0 if unstable) and the closed-loop poles.
+
+    The margin comes from :func:`sawblade.robust.stability_margin` where that
+    module exists (one independent evaluation, not two), else from the local
+    H-infinity norm.
+    """
     Acl, Bcl, Ccl, Dcl = _loop_matrices(P, K)
     poles = np.linalg.eigvals(Acl) if Acl.size else np.zeros(0, dtype=complex)
     poles = poles[np.argsort(np.abs(poles), kind="stable")]
     if poles.size and np.max(poles.real) >= 0:
         return 0.0, poles, False
+    external = _external_stability_margin()
+    if external is not None:
+        return float(external(P, K, sign=-1)), poles, True
     norm, _ = _hinf_norm(*_conditioned(Acl, Bcl, Ccl), Dcl)
     return 1.0 / norm, poles, True
 
@@ -649,13 +657,6 @@ def loopshape(G, W1=None, W2=None, factor: float = 1.1) -> LoopShapingResult:
     if margin > (1.0 + 1e-6) / gamma_min:
         raise NumericalError(
             f"b(Gs, K_inf) = {margin:.6g} exceeds the optimum 1/gamma_min = {1 / gamma_min:.6g}: gamma_min is wrong")
-    external = _external_stability_margin()
-    if external is not None:
-        value = float(external(Gs, K_inf, sign=-1))
-        if abs(value - margin) > 1e-4 * margin:
-            warnings.warn(f"b(Gs, K_inf): sawblade.robust gives {value:.9g}, the local computation {margin:.9g}",
-                          SawbladeWarning, stacklevel=2)
-        margin = value
 
     K = W1 * K_inf * W2
     Ak, Bk, Ck, Dk = _matrices(K)

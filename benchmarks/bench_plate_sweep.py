@@ -222,24 +222,6 @@ def choose_mesh(reference, check, tolerance, fixed=None):
 
 
 # -- spies --------------------------------------------------------------------
-def record_eigh(run):
-    """What ``run()`` returns and the (matrix, args, kwargs) of every per-point eigh call it made."""
-    calls = []
-    original = scipy.linalg.eigh
-
-    def spy(a, *args, **kwargs):
-        # the per-point solves ask for a subset; the one-off set-up of a speed
-        # sweep (a generalised problem for the speed split) is not the floor
-        if not args and kwargs.get("subset_by_index") is not None:
-            calls.append((np.array(a, order="K", copy=True), args, dict(kwargs)))
-        return original(a, *args, **kwargs)
-
-    scipy.linalg.eigh = spy
-    try:
-        result = run()
-    finally:
-        scipy.linalg.eigh = original
-    return result, calls
 
 
 def solver_paths(run):
@@ -496,7 +478,7 @@ def main(args):
     res["modal_error"] = worst(model.modal(r.size).sweep("speed", speeds, COUNT, progress=False)["frequency"].values,
                                full)
     log(f"reduced basis: {k} modes per sample, cut {cut:g}, r = {r.size}")
-    reduced, calls = record_eigh(lambda: r.sweep("speed", speeds, COUNT, progress=False)["frequency"].values)
+    reduced, calls = results.record_eigh(lambda: r.sweep("speed", speeds, COUNT, progress=False)["frequency"].values)
     if not calls:
         raise RuntimeError("the reduced sweep made no scipy.linalg.eigh call to record")
     parallel = r.sweep("speed", speeds, COUNT, progress=False, workers=args.workers)["frequency"].values

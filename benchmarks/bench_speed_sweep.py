@@ -73,26 +73,6 @@ def build(terms, eta):
                           discretisation=sb.Discretisation("polynomial", terms))
 
 
-def record_eigh(model, values, count):
-    """The sweep's result and the (matrix, args, kwargs) of every eigh call it made."""
-    calls = []
-    original = scipy.linalg.eigh
-
-    def spy(a, *args, **kwargs):
-        # The per-point solves ask for a subset; a sweep's one-off set-up
-        # (a generalised problem for the speed split) is not part of the floor.
-        if not args and kwargs.get("subset_by_index") is not None:
-            calls.append((np.array(a, order="K", copy=True), args, dict(kwargs)))
-        return original(a, *args, **kwargs)
-
-    scipy.linalg.eigh = spy
-    try:
-        result = model.sweep("speed", values, count=count, progress=False)
-    finally:
-        scipy.linalg.eigh = original
-    return result, calls
-
-
 def lapack_calls(calls):
     """Direct ``zheevr`` calls equivalent to the recorded eigh calls, workspace fixed once."""
     from scipy.linalg import lapack
@@ -126,7 +106,7 @@ def best_of(repeat, jobs):
 def case(label, model, values, count, repeat, control_points):
     import control as ct
 
-    result, calls = record_eigh(model, values, count)
+    result, calls = results.record_eigh(lambda: model.sweep("speed", values, count=count, progress=False))
     hermitian = len(calls)
     if not hermitian:
         raise RuntimeError(f"{label}: the sweep made no scipy.linalg.eigh call to record (no point in the "

@@ -55,3 +55,29 @@ def write_section(path, heading, text):
         body = (before + "\n\n" if before else "") + text + ("\n\n" + after if after else "")
     with open(path, "w") as fh:
         fh.write(body.rstrip("\n") + "\n")
+
+
+def record_eigh(run):
+    """What ``run()`` returns, and the (matrix, args, kwargs) of every per-point eigh call it made.
+
+    The per-point solves ask for a subset of eigenvalues; a speed sweep's
+    one-off set-up (a generalised problem for the speed split) is not part of
+    the LAPACK floor and is not recorded.
+    """
+    import numpy as np
+    import scipy.linalg
+
+    calls = []
+    original = scipy.linalg.eigh
+
+    def spy(a, *args, **kwargs):
+        if not args and kwargs.get("subset_by_index") is not None:
+            calls.append((np.array(a, order="K", copy=True), args, dict(kwargs)))
+        return original(a, *args, **kwargs)
+
+    scipy.linalg.eigh = spy
+    try:
+        result = run()
+    finally:
+        scipy.linalg.eigh = original
+    return result, calls

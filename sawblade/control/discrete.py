@@ -41,22 +41,11 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import SawbladeWarning, StudyError
+from .reduce import _statespace
 
 __all__ = ["discretise", "export_json", "load_json", "export_c_header", "simulate_sampled"]
 
 SIGN = "u = -K y"
-
-
-def _continuous(K, name="K"):
-    import control as ct
-
-    if isinstance(K, ct.TransferFunction):
-        K = ct.ss(K)
-    if not isinstance(K, ct.StateSpace):
-        raise StudyError(f"{name}: expected a control.StateSpace or TransferFunction, got {type(K).__name__}")
-    if not K.isctime():
-        raise StudyError(f"{name}: expected a continuous-time controller (dt = 0), got dt = {K.dt!r}")
-    return K
 
 
 def _discrete(Kd, name="Kd"):
@@ -114,7 +103,7 @@ def discretise(K, sample_rate, method="tustin", prewarp=None):
     """
     import control as ct
 
-    K = _continuous(K)
+    K = _statespace(K, "K")
     fs = _positive("sample_rate", sample_rate)
     if method not in ("tustin", "zoh"):
         raise StudyError(f"method = {method!r}: must be 'tustin' or 'zoh'")
@@ -189,7 +178,7 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         ``"discrete": {"A", "B", "C", "D", "dt", "method", "prewarp"}``
         (``dt`` [s], ``prewarp`` [rad/s] or null).
     """
-    K = _continuous(K)
+    K = _statespace(K, "K")
     if not isinstance(kind, str) or not kind:
         raise StudyError(f"kind = {kind!r}: must be a non-empty string")
     A, B, C, D = _matrices(K)
@@ -454,7 +443,7 @@ def simulate_sampled(model_or_plant, Kd, duration, dt_sim=None, disturbance=None
     else:
         if parameters:
             raise StudyError(f"operating-point parameters {sorted(parameters)} need a model, not a plant")
-        P = _continuous(model_or_plant, "plant")
+        P = _statespace(model_or_plant, "plant")
         actuators, sensors = None, None
     A, B, C, D = _matrices(P)
     Ak, Bk, Ck, Dk = _matrices(Kd)

@@ -1,7 +1,8 @@
 """Controller synthesis on a 200-state plate plant (issue 4).
 
     python benchmarks/bench_control.py [--terms 20 5] [--repeat 3] [--no-hinf]
-                                       [--threads N] [--write benchmarks/RESULTS.md]
+                                       [--hinfsyn-timeout 120] [--threads N]
+                                       [--write benchmarks/RESULTS.md]
 
 Steel plate 0.8 m x 0.25 m x 1.5 mm, tension 37.5 kN, 40 m/s, eta = 1, 1 %
 modal damping, one force actuator and one position sensor at (0.3, 0) (on
@@ -14,7 +15,10 @@ In one process and run it times, best of ``repeat``, interleaved:
 (b) ``sawblade.control.synthesis.h2`` on the generalised plant
     ``generalized_plant(model)`` (SLICOT SB10HD on a conditioned realisation,
     with checks), and (b') ``control.h2syn`` on the same plant as it is;
-(c) ``control.hinfsyn`` on the same generalised plant (same size);
+(c) ``control.hinfsyn`` on the same generalised plant (same size), once, in a
+    subprocess killed after ``--hinfsyn-timeout`` seconds (default 120): a
+    call that has not returned by then is recorded as taking longer, a lower
+    bound that still bounds the ratios;
 (d) once (not best of): ``sawblade.control.synthesis.hinf`` (bisection on
     gamma, every candidate verified), unless ``--no-hinf``.
 
@@ -28,7 +32,9 @@ import argparse
 import datetime
 import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import warnings
@@ -45,8 +51,10 @@ def parse(argv=None):
                     help="Ritz terms along and across the band (default 20 5: 200 states)")
     ap.add_argument("--repeat", type=int, default=3, help="best of this many runs (default 3)")
     ap.add_argument("--no-hinf", action="store_true", help="skip (d), sawblade's verified H-infinity design")
-    ap.add_argument("--no-hinfsyn", action="store_true",
-                    help="skip (c), control.hinfsyn (recorded as not run: it did not finish in 6 min on 2 cores)")
+    ap.add_argument("--no-hinfsyn", action="store_true", help="skip (c), control.hinfsyn (recorded as not run)")
+    ap.add_argument("--hinfsyn-timeout", type=float, default=120.0, metavar="SECONDS",
+                    help="kill (c) after this long and record it as a lower bound (default 120)")
+    ap.add_argument("--child-hinfsyn", metavar="PATH", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--threads", type=int, default=None,
                     help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: leave as is)")
     ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
@@ -130,10 +138,12 @@ class Timer:
 
     def __init__(self):
         self.spent = {}
+        self.labels = []
         self.undo = []
 
     def wrap(self, owner, name, label):
         original = getattr(owner, name)
+        self.labels.append(label)
 
         def timed(*args, **kwargs):
             t0 = time.perf_counter()
@@ -151,6 +161,41 @@ class Timer:
         self.undo.clear()
 
 
+def child_hinfsyn(args):
+    """Subprocess body of (c): time one ``control.hinfsyn`` call, save the controller to ``args.child_hinfsyn``."""
+    GP = generalized_plant(build(args.terms))
+    t0 = time.perf_counter()
+    K, _, gam, _ = ct.hinfsyn(GP.system, GP.measurements, GP.controls)
+    elapsed = time.perf_counter() - t0
+    np.savez(args.child_hinfsyn, A=np.asarray(K.A), B=np.asarray(K.B), C=np.asarray(K.C), D=np.asarray(K.D),
+             gamma=float(gam), seconds=elapsed)
+    return 0
+
+
+def run_hinfsyn(args):
+    """(c) in a subprocess: ``(status, value, more, seconds)`` with status ok, timeout or failed.
+
+    The time is the one the child measured around the call (model set-up and
+    imports excluded); on a timeout it is the limit, a lower bound.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "hinfsyn.npz")
+        cmd = [sys.executable, os.path.abspath(__file__), "--child-hinfsyn", path,
+               "--terms", *(str(t) for t in args.terms)]
+        if args.threads is not None:
+            cmd += ["--threads", str(args.threads)]
+        try:
+            proc = subprocess.run(cmd, timeout=args.hinfsyn_timeout, capture_output=True, text=True)
+        except subprocess.TimeoutExpired:  # subprocess.run has killed the child
+            return "timeout", f"killed after {args.hinfsyn_timeout:g} s", "", args.hinfsyn_timeout
+        if proc.returncode != 0 or not os.path.exists(path):
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["no output"]
+            return "failed", f"exit status {proc.returncode}: {tail[0]}", proc.stderr, math.inf
+        data = np.load(path)
+        K = ct.ss(data["A"], data["B"], data["C"], data["D"])
+        return "ok", (K, float(data["gamma"])), [], float(data["seconds"])
+
+
 def loopshape_breakdown(G, W1):
     """One extra, untimed-in-the-table loop-shaping run with its parts timed."""
     import control.statesp
@@ -161,10 +206,15 @@ def loopshape_breakdown(G, W1):
     lsmod = importlib.import_module("sawblade.control.loopshape")
 
     timer = Timer()
-    timer.wrap(lsmod, "_ncf_riccati", "the two Riccati equations (Schur + Newton refinement)")
-    timer.wrap(lsmod, "_margin_and_poles", "margin b(Gs, K_inf) by the local sweep (+ AB13DD cross-check)")
     timer.wrap(lsmod, "_conditioned", "realisation conditioning (modal form)")
-    timer.wrap(robust, "stability_margin", "margin again by sawblade.robust.stability_margin")
+    timer.wrap(lsmod, "_ncf_riccati", "the two Riccati equations (one Hamiltonian eigendecomposition, checks)")
+    timer.wrap(lsmod, "stabilising_pair", "of which the eigendecomposition of the 402 x 402 Hamiltonian")
+    timer.wrap(lsmod, "refine_riccati", "of which the checks (and Newton steps where the residual > 1e-12)")
+    timer.wrap(lsmod, "_solve_are", "of which Schur solvers (only for a refused candidate)")
+    timer.wrap(lsmod, "_margin_and_poles", "margin b(Gs, K_inf) (sawblade.robust.stability_margin)")
+    timer.wrap(robust, "_hinf_modal", "of which the modal route (sweep + certificate)")
+    timer.wrap(robust, "_imaginary_crossings", "of which Hamiltonian eigenvalue tests (804 x 804), all calls")
+    timer.wrap(robust, "_hinf_schur", "of which the full route (only if the certificate fails)")
     timer.wrap(control.statesp, "ab13dd", "of which SLICOT AB13DD (control.linfnorm), all calls")
     try:
         t0 = time.perf_counter()
@@ -172,7 +222,7 @@ def loopshape_breakdown(G, W1):
         total = time.perf_counter() - t0
     finally:
         timer.restore()
-    return total, timer.spent
+    return total, {label: timer.spent.get(label) for label in timer.labels}
 
 
 def machine():
@@ -212,17 +262,15 @@ def main(args):
     def job_h2syn():
         return ct.h2syn(GP.system, GP.measurements, GP.controls)
 
-    def job_hinfsyn():
-        return ct.hinfsyn(GP.system, GP.measurements, GP.controls)
-
-    jobs = {"loopshape": job_loopshape, "h2": job_h2, "h2syn": job_h2syn, "hinfsyn": job_hinfsyn}
-    if args.no_hinfsyn:
-        del jobs["hinfsyn"]
+    jobs = {"loopshape": job_loopshape, "h2": job_h2, "h2syn": job_h2syn}
     t, out = best_of(args.repeat, jobs)
     if args.no_hinfsyn:
         t["hinfsyn"] = math.inf
-        out["hinfsyn"] = ("failed", "not run (--no-hinfsyn): in an earlier run on this machine one call had not "
-                          "returned after more than 6 min and was killed", "")
+        out["hinfsyn"] = ("failed", "not run (--no-hinfsyn)", "")
+    else:
+        status, value, more, seconds = run_hinfsyn(args)
+        t["hinfsyn"] = seconds
+        out["hinfsyn"] = (status, value, more)
     if not args.no_hinf:
         t1, o1 = best_of(1, {"hinf": lambda: syn.hinf(GP)})
         t.update(t1)
@@ -234,6 +282,10 @@ def main(args):
 
     def row(key, label, K_of, sign, extra=""):
         status, value, more = out[key]
+        if status == "timeout":
+            rows.append((label, f"> {t[key]:g}", f"**not finished** ({value})", "", "", extra))
+            notes.append(f"- {label}: {value}; its time is a lower bound")
+            return
         if status != "ok":
             rows.append((label, t[key], f"**failed** ({value})", "", "", extra))
             notes.append(f"- {label} failed: `{value}`")
@@ -252,8 +304,8 @@ def main(args):
     row("h2", "(b) `sawblade.control.synthesis.h2(GP)`", lambda K: K, -1)
     row("h2syn", "(b') `control.h2syn(P, 1, 1)`", lambda K: K, +1)
     hs = out["hinfsyn"]
-    row("hinfsyn", "(c) `control.hinfsyn(P, 1, 1)`", lambda v: v[0], +1,
-        f"gamma = {float(hs[1][2]):.4g}" if hs[0] == "ok" else "")
+    row("hinfsyn", "(c) `control.hinfsyn(P, 1, 1)` (one run, subprocess)", lambda v: v[0], +1,
+        f"gamma = {hs[1][1]:.4g}" if hs[0] == "ok" else "")
     if "hinf" in out:
         hh = out["hinf"]
         row("hinf", "(d) `sawblade.control.synthesis.hinf(GP)` (one run)", lambda r: r.K, -1,
@@ -261,20 +313,25 @@ def main(args):
              f"SB10AD estimate {hh[1].gamma_reported:.4g}, {len(hh[1].attempts)} SB10AD designs")
             if hh[0] == "ok" else "")
 
+    load_b = os.getloadavg()[0]
     total_b, parts = loopshape_breakdown(G, W1)
 
-    ratios = []
+    ratios = []  # (what, value, "" or ">" / "<" for a bound from a timed-out hinfsyn)
     for num, den, what in (("hinfsyn", "loopshape", "(c)/(a) hinfsyn / loopshape"),
                            ("hinfsyn", "h2", "(c)/(b) hinfsyn / sawblade h2"),
                            ("hinfsyn", "h2syn", "(c)/(b') hinfsyn / control.h2syn"),
                            ("loopshape", "h2", "(a)/(b) loopshape / sawblade h2"),
                            ("hinf", "hinfsyn", "(d)/(c) sawblade hinf / hinfsyn")):
-        if num in t and den in t and out[num][0] == "ok" and out[den][0] == "ok":
-            ratios.append((what, t[num] / t[den]))
+        if num in t and den in t and out[num][0] in ("ok", "timeout") and out[den][0] in ("ok", "timeout"):
+            bound = {(True, False): "> ", (False, True): "< "}.get((out[num][0] == "timeout",
+                                                                     out[den][0] == "timeout"), "")
+            if out[num][0] == "timeout" and out[den][0] == "timeout":
+                continue
+            ratios.append((what, t[num] / t[den], bound))
 
     ls_ok = ls[0] == "ok"
     target_time = ls_ok and t["loopshape"] < 1.0
-    target_ratio = ls_ok and hs[0] == "ok" and t["loopshape"] < t["hinfsyn"]
+    target_ratio = ls_ok and hs[0] in ("ok", "timeout") and t["loopshape"] < t["hinfsyn"]
 
     lines = [HEADING, "", f"Run {now}:", "", "```", command, "```", "",
              f"Steel plate 0.8 m x 0.25 m x 1.5 mm, tension 37.5 kN, 40 m/s, eta = 1, 1 % modal damping, "
@@ -290,13 +347,13 @@ def main(args):
              "| design | time [s] | stabilises the plant (closed-loop poles) | controller states | notes |",
              "|---|---:|---|---:|---|"]
     for label, sec, verdict, order, _, extra in rows:
-        lines.append(f"| {label} | {fmt_time(sec)} | {verdict} | {order} | {extra} |")
+        lines.append(f"| {label} | {sec if isinstance(sec, str) else fmt_time(sec)} | {verdict} | {order} | {extra} |")
     lines += ["", "| ratio | value |", "|---|---:|"]
-    lines += [f"| {what} | **{value:.2f}** |" if what.startswith("(c)/(a)") or what.startswith("(c)/(b) ")
-              else f"| {what} | {value:.2f} |" for what, value in ratios]
-    lines += ["", "Where (a)'s time goes (one more run, the parts wrapped with timers; they nest, so they do not "
-              "add up):", "", "| part | time [s] |", "|---|---:|", f"| whole `loopshape` | {total_b:.3f} |"]
-    lines += [f"| {k} | {v:.3f} |" for k, v in parts.items()]
+    lines += [f"| {what} | **{bound}{value:.2f}** |" if what.startswith("(c)/(a)") or what.startswith("(c)/(b) ")
+              else f"| {what} | {bound}{value:.2f} |" for what, value, bound in ratios]
+    lines += ["", f"Where (a)'s time goes (one more run, one-minute load average {load_b:.2f} as it started; the parts "
+              "wrapped with timers; they nest, so they do not add up):", "", "| part | time [s] |", "|---|---:|", f"| whole `loopshape` | {total_b:.3f} |"]
+    lines += [f"| {k} | {v:.3f} |" if v is not None else f"| {k} | not called |" for k, v in parts.items()]
     lines += ["", "Targets: loop shaping under 1 s: " + ("**met**" if target_time else "**not met**")
               + "; loop shaping faster than `hinfsyn`: " + ("**met**" if target_ratio else "**not met**") + ".", ""]
     lines += ["Notes:", "",
@@ -304,10 +361,14 @@ def main(args):
               "(`synthesis.closed_loop_poles`, `u = -K y` for sawblade's controllers, `u = +K y` for "
               "python-control's) and of the lower LFT with the generalised plant P (`synthesis.lower_lft`); "
               "stable means every pole has Re < -1e-9 |pole|.",
-              "- (a) includes the design's own checks: the margin b(Gs, K_inf) recomputed from the 402-state "
-              "closed loop by a frequency sweep cross-checked against SLICOT AB13DD, then again by "
-              "`sawblade.robust.stability_margin`; (b) includes the PBH tests and the modal conditioning; "
-              "(b') and (c) are SLICOT alone on the plant as it is."]
+              "- (a) includes the design's own checks: the Riccati residuals, definiteness and closed-loop "
+              "stability, and the margin b(Gs, K_inf) recomputed from the 402-state closed loop by "
+              "`sawblade.robust.stability_margin` (a modal frequency sweep, its peak re-evaluated by an LU "
+              "solve and certified by one eigenvalue problem of the 804 x 804 Hamiltonian at (1 + 2e-8) times "
+              "it), checked against 1/gamma and 1/gamma_min, and the poles of the loop of G with K; (b) includes "
+              "the PBH tests and the modal conditioning; (b') and (c) are SLICOT alone on the plant as it is.",
+              f"- (c) runs once in a subprocess (timed inside it, around the call) and is killed after "
+              f"{args.hinfsyn_timeout:g} s; a ratio with `>` is a lower bound from that limit."]
     lines += notes
     lines += ["", "Machine:", ""]
     info = machine()
@@ -317,7 +378,7 @@ def main(args):
     text = "\n".join(lines)
     print(text)
     for key, (status, value, more) in out.items():
-        if status != "ok":
+        if status == "failed" and more:
             print(f"\n{key} traceback:\n{more}", file=sys.stderr)
     if args.write:
         write(args.write, text)
@@ -331,4 +392,4 @@ def write(path, text):
 
 
 if __name__ == "__main__":
-    sys.exit(main(ARGS))
+    sys.exit(child_hinfsyn(ARGS) if ARGS.child_hinfsyn else main(ARGS))

@@ -22,6 +22,6 @@ from .control import loopshape  # noqa: E402
 
 __all__ += ["loopshape"]
 
-from .robust import nugap, stability_margin  # noqa: E402
+from .robust import gap, nugap, stability_margin  # noqa: E402
 
-__all__ += ["nugap", "stability_margin"]
+__all__ += ["gap", "nugap", "stability_margin"]

@@ -57,19 +57,29 @@ def _parser():
 
     command("plant", "The open-loop plant from actuator forces to sensor outputs (state space).")
 
-    c = command("run", "Run every analysis the study lists; write NetCDF, PNG figures and an HTML report.")
-    c.add_argument("--out", default="sawblade-report", help="output folder (default sawblade-report)")
+    c = command("run", "Run every analysis the study lists (or every study a [campaign] file lists); write NetCDF, "
+                       "PNG figures and an HTML report.")
+    c.add_argument("--out", default="sawblade-report", help="output folder (default sawblade-report); the "
+                                                             "[robustness] grids are saved there point by point and "
+                                                             "resumed when the run is repeated")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler (tcp://host:8786) for the "
+                                                          "[robustness] grids (default: this process)")
 
     c = command("design", "Synthesise the study's [controller] (u = -K y); print its order, gamma, closed-loop "
                           "poles and stability margin b(P, K).")
     c.add_argument("--out", metavar="K.json", help="write the controller (continuous, u = -K y; and discrete "
                                                    "when the [controller] has a sample_rate)")
+    c.add_argument("--name", help="which [[controller]] (by name; default the first)")
 
     c = command("analyse", "A controller in closed loop with the study's plant: stability, poles, H2 norm per "
                            "disturbance, b(P, K) and the nu-gap to the plant of FILE, over a parameter.")
     c.add_argument("--controller", required=True, metavar="K.json", help="controller written by sawblade design")
-    c.add_argument("--over", metavar="NAME=START:STOP:COUNT",
-                   help="parameter and range (default: the operating point alone)")
+    c.add_argument("--over", metavar="NAME=START:STOP:COUNT", action="append",
+                   help="parameter and range (default: the operating point alone); repeat for a Cartesian grid")
+    c.add_argument("--out", metavar="F.nc", help="write the results as NetCDF, point by point (an interrupted "
+                                                 "run resumes when repeated)")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler (tcp://host:8786); "
+                                                          "default: this process")
     return p
 
 
@@ -229,9 +239,13 @@ def _cmd_plant(args, study):
 
 
 def _cmd_run(args, study):
-    from .studies import run_study
+    from .studies import run_campaign, run_study
+    from .study import Campaign
 
-    result = run_study(study, args.out)
+    if isinstance(study, Campaign):
+        result = run_campaign(study, args.out, scheduler=args.scheduler)
+    else:
+        result = run_study(study, args.out, scheduler=args.scheduler)
     text = f"report: {result['report']}\n" + "\n".join(f"  {f}" for f in result["files"])
     return result, text
 
@@ -241,7 +255,7 @@ def _cmd_design(args, study):
 
     from .studies import loop_margins
 
-    result = design(study)
+    result = design(study, name=args.name)
     payload = result.summary()
     payload.update(loop_margins(result.plant, result.controller))
     if args.out:
@@ -279,16 +293,50 @@ def _cmd_analyse(args, study):
     if not os.path.isfile(args.controller):
         raise StudyError(f"--controller {args.controller!r}: no such file")
     K = load_json(args.controller)["K"]
-    if args.over:
-        name, values = _parse_over(args.over)
-    else:
-        name, values = None, None
+    overs = [_parse_over(text) for text in (args.over or [])]
+    if len(overs) > 1 or args.out or args.scheduler:
+        return _analyse_grid(args, study, K, overs)
+    name, values = overs[0] if overs else (None, None)
     payload = analyse(study, K, name, values, where=args.controller)
     rows = [f"{payload['parameter']:>14} {'stable':>7} {'b(P, K)':>10} {'nu-gap':>10}  H2 norm per disturbance"]
     for k, value in enumerate(payload["values"]):
         norms = " ".join(f"{h:.4g}" for h in payload["h2_norm"][k])
         rows.append(f"{value:14.6g} {str(payload['stable'][k]):>7} {payload['stability_margin'][k]:10.4g} "
                     f"{payload['nugap'][k]:10.4g}  {norms}")
+    return payload, "\n".join(rows)
+
+
+def _analyse_grid(args, study, K, overs):
+    """``analyse`` over a Cartesian grid: NetCDF point by point, optionally on dask."""
+    from .grid import Grid
+    from .robustness import robustness_grid
+
+    if not overs:
+        overs = [("speed", [study.operation.speed])]
+    names = [name for name, _ in overs]
+    if len(set(names)) != len(names):
+        raise StudyError(f"--over: a parameter is given twice ({', '.join(names)})")
+    for name, values in overs:
+        for value in (min(values), max(values)):
+            study.replace(name, value)  # every check of the study file
+    grid = Grid(tuple(names), tuple(np.asarray(v, dtype=float) for _, v in overs))
+    ds = robustness_grid(study, {args.controller: K}, grid, path=args.out, scheduler=args.scheduler)
+    flat = ds.sel(controller=args.controller).stack(point=grid.names)
+    payload = {"parameters": list(names), "values": [list(map(float, p)) for p in flat["point"].values],
+               "stable": [bool(v) for v in flat["stable"].values],
+               "h2_norm": flat["h2_norm"].transpose("point", "disturbance").values.tolist(),
+               "stability_margin": flat["stability_margin"].values.tolist(),
+               "nugap": ds["nugap"].stack(point=grid.names).values.tolist(),
+               "spectral_abscissa": flat["spectral_abscissa"].values.tolist()}
+    if args.out:
+        payload["out"] = args.out
+    rows = [" ".join(f"{n:>14}" for n in names) + f" {'stable':>7} {'b(P, K)':>10} {'nu-gap':>10}  H2 norm"]
+    for k, point in enumerate(payload["values"]):
+        rows.append(" ".join(f"{v:14.6g}" for v in point) + f" {str(payload['stable'][k]):>7} "
+                    f"{payload['stability_margin'][k]:10.4g} {payload['nugap'][k]:10.4g}  "
+                    + " ".join(f"{h:.4g}" for h in payload["h2_norm"][k]))
+    if args.out:
+        rows.append(f"written to {args.out}")
     return payload, "\n".join(rows)
 
 
@@ -306,9 +354,12 @@ def main(argv=None):
 
     try:
         args = _parser().parse_args(argv)
-        from .study import load_study
+        from .study import is_campaign, load_campaign, load_study
 
-        study = load_study(args.file)
+        if args.command == "run" and is_campaign(args.file):
+            study = load_campaign(args.file)
+        else:
+            study = load_study(args.file)
         with warnings.catch_warnings():
             warnings.simplefilter("always", SawbladeWarning)
             old = warnings.showwarning
@@ -330,6 +381,9 @@ def main(argv=None):
         return 1
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
+    except KeyboardInterrupt as exc:
+        print(f"sawblade: {exc or 'interrupted'}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save"]
+__all__ = ["campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
+           "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot"]
 
 
 def _pyplot():
@@ -263,6 +264,149 @@ def bode(omega, response, labels=None, title=None):
     return fig
 
 
+def _db(gain):
+    return 20 * np.log10(np.maximum(np.abs(gain), 1e-300))
+
+
+def _columns(values):
+    values = np.asarray(values)
+    return values[:, None] if values.ndim == 1 else values
+
+
+def disturbance_response(omega, open_gain, closed_gain, labels=None, resonances=None,
+                         ylabel="deflection / force [dB re 1 m/N]", title=None):
+    """Open-loop (dashed) and closed-loop (solid) gains against frequency.
+
+    Parameters
+    ----------
+    omega : ndarray
+        Angular frequencies [rad/s]; plotted in Hz.
+    open_gain, closed_gain : ndarray, shape (len(omega),) or (len(omega), curves)
+        Gains (complex responses or magnitudes), one column per channel.
+    labels : sequence of str, optional
+        One per channel.
+    resonances : ndarray, optional
+        Open-loop resonance frequencies [rad/s], marked by dotted lines.
+    """
+    plt = _pyplot()
+    f = np.asarray(omega) / (2 * np.pi)
+    Go, Gc = _columns(open_gain), _columns(closed_gain)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for k in range(Go.shape[1]):
+        name = f" ({labels[k]})" if labels else ""
+        line, = ax.semilogx(f, _db(Go[:, k]), "--", lw=0.9, label="open loop" + name)
+        ax.semilogx(f, _db(Gc[:, k]), "-", lw=1.1, color=line.get_color(), label="closed loop" + name)
+    for w in np.atleast_1d(resonances if resonances is not None else []):
+        ax.axvline(w / (2 * np.pi), color="0.6", lw=0.6, ls=":")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def time_histories(panels, title=None):
+    """Stacked time histories sharing the time axis.
+
+    Parameters
+    ----------
+    panels : sequence of dict
+        One per axes: ``ylabel``, ``curves`` (``(t [s], values, label)``
+        triples) and optionally ``levels`` (``(value, label)`` pairs drawn as
+        dashed lines at ``+-value``, e.g. RMS values, the k-th in the colour
+        of the k-th curve) and ``xlim`` ((start, stop) [s]).
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7, 1.2 + 2.1 * len(panels)), squeeze=False)
+    for ax, panel in zip(axes[:, 0], panels):
+        for k, (t, y, label) in enumerate(panel["curves"]):
+            ax.plot(t, y, lw=0.7, label=label, color=f"C{k}")
+        for k, (value, label) in enumerate(panel.get("levels", ())):
+            ax.axhline(value, color=f"C{k}", lw=0.9, ls="--", label=label)
+            ax.axhline(-value, color=f"C{k}", lw=0.9, ls="--")
+        ax.set_ylabel(panel["ylabel"])
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="x-small", loc="upper right")
+        if "xlim" in panel:
+            ax.set_xlim(*panel["xlim"])
+    axes[-1, 0].set_xlabel("time [s]")
+    if title:
+        axes[0, 0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def noise_sensitivity(omega, to_command, to_deflection, controller=None, labels=None, title=None):
+    """Closed-loop gains from sensor noise to the commands (``|K S|``) and to the deflections (``|T|``-like).
+
+    Parameters
+    ----------
+    omega : ndarray
+        Angular frequencies [rad/s]; plotted in Hz.
+    to_command, to_deflection : ndarray, shape (len(omega),) or (len(omega), curves)
+        Gains (largest singular values for several channels).
+    controller : ndarray, optional
+        ``|K|`` (or its largest singular value), drawn dotted for reference.
+    labels : sequence of str, optional
+        Names of the designs (one per column).
+    """
+    plt = _pyplot()
+    f = np.asarray(omega) / (2 * np.pi)
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    Gu, Gz = _columns(to_command), _columns(to_deflection)
+    for k in range(Gu.shape[1]):
+        label = labels[k] if labels else None
+        top.semilogx(f, _db(Gu[:, k]), lw=1.1, color=f"C{k}", label=label)
+        bottom.semilogx(f, _db(Gz[:, k]), lw=1.1, color=f"C{k}", label=label)
+    if controller is not None:
+        top.semilogx(f, _db(_columns(controller)[:, 0]), ":", color="k", lw=0.9, label="|K|")
+    top.set_ylabel("noise to command [dB]")
+    bottom.set_ylabel("noise to deflection [dB]")
+    bottom.set_xlabel("frequency [Hz]")
+    for ax in (top, bottom):
+        ax.grid(True, which="both", alpha=0.3)
+    if labels or controller is not None:
+        top.legend(fontsize="small")
+    if title:
+        top.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def singular_value_plot(omega, sigmas, labels, title=None):
+    """Largest (solid) and smallest (dashed) singular values against frequency.
+
+    Parameters
+    ----------
+    omega : ndarray
+        Angular frequencies [rad/s]; plotted in Hz.
+    sigmas : sequence of ndarray, shape (len(omega), k)
+        Singular values of each system, largest first (a SISO system has one
+        column, its gain).
+    labels : sequence of str
+        One per system.
+    """
+    plt = _pyplot()
+    f = np.asarray(omega) / (2 * np.pi)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for k, (sigma, label) in enumerate(zip(sigmas, labels)):
+        sigma = _columns(sigma)
+        ax.semilogx(f, _db(sigma[:, 0]), lw=1.1, color=f"C{k}", label=f"{label}: sigma_max")
+        if sigma.shape[1] > 1:
+            ax.semilogx(f, _db(sigma[:, -1]), "--", lw=0.9, color=f"C{k}", label=f"{label}: sigma_min")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("singular value [dB]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
 def save(fig, path, dpi=120):
     """Write a figure to ``path`` and close it."""
     fig.savefig(path, dpi=dpi)
@@ -270,3 +414,141 @@ def save(fig, path, dpi=120):
 
     plt.close(fig)
     return path
+
+
+def robustness(dataset, title=None, disturbance=0):
+    """Closed-loop H2 norm, ``b(P, K)`` with the nu-gap, and spectral abscissa over a grid.
+
+    With peak gains in the dataset, a panel of the worst sinusoidal
+    amplification (closed loop against open loop) is added.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        From :func:`sawblade.robustness.robustness_grid`. The longest grid
+        dimension is the abscissa; every combination of the others (for
+        instance ``eta = 1`` and ``eta = 0``) is a line style.
+    title : str, optional
+    disturbance : int
+        Which disturbance's H2 norm is drawn.
+    """
+    import itertools
+
+    plt = _pyplot()
+    dims = [d for d in dataset["stable"].dims if d != "controller"]
+    x_dim = max(dims, key=lambda d: dataset.sizes[d])
+    others = [d for d in dims if d != x_dim]
+    x = dataset[x_dim].values
+    margin = "stability_margin" in dataset
+    peak = "peak_gain" in dataset
+    panels = 2 + margin + peak
+    fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(7, 2.4 * panels + 0.6))
+    ax_b = axes[1] if margin else None
+    ax_peak = axes[1 + margin] if peak else None
+    styles = ["-", "--", ":", "-."]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    combos = list(itertools.product(*(dataset[d].values for d in others)))
+    for j, combo in enumerate(combos):
+        where = dict(zip(others, combo))
+        sub = dataset.sel(where)
+        suffix = "".join(f", {k} = {v:g}" for k, v in where.items())
+        style = styles[j % len(styles)]
+        for i, name in enumerate(dataset["controller"].values):
+            s = sub.sel(controller=name)
+            colour = colours[i % len(colours)]
+            h2 = s["h2_norm"].isel(disturbance=disturbance).values
+            axes[0].semilogy(x, np.where(np.isfinite(h2), h2, np.nan), style, color=colour, label=f"{name}{suffix}")
+            if margin:
+                ax_b.plot(x, s["stability_margin"].values, style, color=colour)
+            if peak:
+                g = s["peak_gain"].isel(disturbance=disturbance).values
+                ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, color=colour)
+            axes[-1].plot(x, s["spectral_abscissa"].values, style, color=colour)
+        if "nugap" in sub and margin:
+            ax_b.plot(x, sub["nugap"].values, style, color="k", lw=1, label=f"nu-gap from design plant{suffix}")
+        if peak:
+            g = sub["open_loop_peak_gain"].isel(disturbance=disturbance).values
+            ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, color="0.6", lw=1,
+                             label=f"open loop{suffix}")
+        axes[-1].plot(x, sub["open_loop_abscissa"].values, style, color="0.6", lw=1, label=f"open loop{suffix}")
+    axes[0].set_ylabel("H2 norm [m/(N s^0.5)]")
+    if margin:
+        ax_b.set_ylabel("b(P, K), nu-gap")
+        ax_b.set_ylim(0, 1.05)
+        ax_b.legend(fontsize="x-small", loc="upper right")
+    if peak:
+        ax_peak.set_ylabel("peak gain [m/N]")
+        ax_peak.legend(fontsize="x-small")
+    axes[-1].axhline(0.0, color="k", lw=0.5)
+    axes[-1].set_yscale("symlog", linthresh=1.0)
+    axes[-1].set_ylabel("max Re(pole) [1/s]")
+    axes[-1].set_xlabel(_label(dataset[x_dim]))
+    axes[0].legend(fontsize="x-small", ncol=2)
+    axes[-1].legend(fontsize="x-small", loc="upper left")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def stability_limits(loci, curves=None, limits=None, title=None):
+    """Root loci, spectral abscissa, H2 norm and energy against a load, open and closed loop.
+
+    Parameters
+    ----------
+    loci : dict
+        ``{loop name: dataset}`` from :func:`sawblade.limits.root_locus` (the
+        same parameter values in each).
+    curves : dict, optional
+        ``{loop name: dataset}`` from :func:`sawblade.limits.h2_curves`.
+    limits : dict, optional
+        ``{loop name: value}``: the largest stable value, drawn as a marker line.
+    title : str, optional
+    """
+    plt = _pyplot()
+    rows = 2 if curves else 1
+    fig, axes = plt.subplots(rows, 2, figsize=(10, 3.6 * rows + 0.4), squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    locus_ax, abscissa_ax = axes[0]
+    for i, (name, ds) in enumerate(loci.items()):
+        colour = "0.4" if i == 0 else colours[(i - 1) % len(colours)]
+        locus_ax.plot(ds["growth_rate"].values.ravel(), ds["frequency_hz"].values.ravel(), ".", ms=2, color=colour,
+                      label=name)
+        x = ds[ds["spectral_abscissa"].dims[0]]
+        abscissa_ax.plot(x.values, ds["spectral_abscissa"].values, color=colour, label=name)
+        if limits and np.isfinite(limits.get(name, np.inf)):
+            for ax in ([abscissa_ax] + ([axes[1][0], axes[1][1]] if curves else [])):
+                ax.axvline(limits[name], color=colour, lw=0.8, ls=":")
+        if curves and name in curves:
+            c = curves[name]
+            cx = c[c["h2_deflection"].dims[0]].values
+            h2 = c["h2_deflection"].isel(disturbance=0).values
+            axes[1][0].semilogy(cx, np.where(np.isfinite(h2), h2, np.nan), color=colour, label=name)
+            if "mean_energy" in c:
+                e = c["mean_energy"].isel(disturbance=0).values
+                axes[1][1].semilogy(cx, np.where(np.isfinite(e), e, np.nan), color=colour, label=name)
+    locus_ax.axvline(0.0, color="k", lw=0.5)
+    locus_ax.set_xlabel("growth rate Re(lambda) [1/s]")
+    locus_ax.set_ylabel("frequency [Hz]")
+    locus_ax.set_xscale("symlog", linthresh=1.0)
+    locus_ax.legend(fontsize="x-small", markerscale=4)
+    abscissa_ax.axhline(0.0, color="k", lw=0.5)
+    abscissa_ax.set_yscale("symlog", linthresh=1.0)
+    abscissa_ax.set_ylabel("max Re(lambda) [1/s]")
+    abscissa_ax.set_xlabel(_label(next(iter(loci.values()))[next(iter(loci.values()))["spectral_abscissa"].dims[0]]))
+    abscissa_ax.legend(fontsize="x-small")
+    if curves:
+        some = next(iter(curves.values()))
+        for ax in axes[1]:
+            ax.set_xlabel(_label(some[some["h2_deflection"].dims[0]]))
+        axes[1][0].set_ylabel("H2 norm, deflection [m/(N s^0.5)]")
+        axes[1][1].set_ylabel("mean energy per unit intensity [J/(N^2 s)]")
+        axes[1][0].legend(fontsize="x-small")
+    for ax in axes.ravel():
+        ax.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -32,6 +32,7 @@ class Section:
 
     title: str
     parts: list = field(default_factory=list)
+    folder: str = ""
 
     def text(self, paragraph, css_class=None):
         """Add a paragraph (plain text, escaped)."""
@@ -58,7 +59,9 @@ class Section:
         return self
 
     def figure(self, filename, caption):
-        """Add a figure by file name relative to the report."""
+        """Add a figure by file name relative to the section's folder (the report's by default)."""
+        if self.folder:
+            filename = f"{self.folder}/{filename}"
         self.parts.append(f'<figure><img src="{html.escape(filename)}" alt="{html.escape(caption)}" '
                           f'style="max-width:100%"><figcaption>{html.escape(caption)}</figcaption></figure>')
         return self
@@ -75,10 +78,17 @@ class Report:
 
     title: str
     sections: list = field(default_factory=list)
+    prefix: str = ""
+    folder: str = ""
 
     def section(self, title):
-        """Start a new section and return it."""
-        s = Section(title)
+        """Start a new section and return it.
+
+        Its title starts with :attr:`prefix` and its figures are looked up in
+        :attr:`folder` (relative to the report), so that several studies can
+        share one report.
+        """
+        s = Section(self.prefix + title, folder=self.folder)
         self.sections.append(s)
         return s
 
@@ -101,7 +111,8 @@ def software_versions():
     import importlib.metadata as md
 
     rows = [("python", platform.python_version()), ("platform", platform.platform())]
-    for name in ("sawblade", "numpy", "scipy", "control", "slycot", "xarray", "h5netcdf", "pint", "matplotlib"):
+    for name in ("sawblade", "numpy", "scipy", "control", "slycot", "xarray", "h5netcdf", "pint", "matplotlib", "tqdm",
+                 "dask", "distributed"):
         try:
             rows.append((name, md.version(name)))
         except md.PackageNotFoundError:

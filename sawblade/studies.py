@@ -19,7 +19,7 @@ from .errors import SawbladeWarning
 from .modes import STABILITY_NAMES
 from .sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 
-__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "SHAPE_GRID"]
+__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "run_campaign", "SHAPE_GRID"]
 
 #: points along the span where mode shapes are compared when a sweep rebuilds the model
 SHAPE_GRID = 241
@@ -134,7 +134,7 @@ def _figure(path, fig):
     return path.name
 
 
-def run_study(study, out_dir, progress=None, log=sys.stderr):
+def run_study(study, out_dir, progress=None, log=sys.stderr, scheduler=None, report=None):
     """Run every analysis a study lists and write data, figures and a report.
 
     Parameters
@@ -145,11 +145,19 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
         Folder for ``report.html``, NetCDF files and PNG figures (created).
     progress : bool, optional
         Progress bars on standard error.
+    scheduler : str or distributed.Client, optional
+        dask.distributed scheduler for the ``[robustness]`` grids (default: this
+        process). Their points are saved in ``out_dir`` as they finish, so an
+        interrupted run resumes where it stopped.
+    report : Report, optional
+        Add the sections to this report (see :func:`run_campaign`) instead of
+        writing ``out_dir/report.html``.
 
     Returns
     -------
     dict
-        ``{"report": path, "files": [paths]}``.
+        ``{"report": path, "files": [paths]}`` (``report`` is None when the
+        sections went into a given report).
     """
     from . import plots
     from .report import Report, software_versions
@@ -159,7 +167,9 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
     analysis = study.analysis
     files = []
     model = study.model()
-    report = Report(f"sawblade study: {Path(study.source).name}")
+    shared = report is not None
+    if not shared:
+        report = Report(f"sawblade study: {Path(study.source).name}")
 
     # -- model and modes ---------------------------------------------------
     summary, modes = modes_summary(model, analysis.modes, analysis.error_estimate)
@@ -260,15 +270,65 @@ def run_study(study, out_dir, progress=None, log=sys.stderr):
     if study.controller is not None and study.actuators and study.sensors:
         _control_section(report, study, out, files)
 
+    # -- robustness ----------------------------------------------------------
+    if study.robustness is not None:
+        from .robustness import robustness_sections
+
+        robustness_sections(report, study, out, files, scheduler=scheduler, progress=progress)
+
     # -- settings ------------------------------------------------------------
     sec = report.section("Settings and software")
     try:
         sec.preformatted(Path(study.source).read_text())
     except OSError:
         pass
+    if shared:
+        return {"report": None, "files": [str(f) for f in files]}
     sec.table(["software", "version"], software_versions())
     path = report.write(out / "report.html")
     return {"report": str(path), "files": [str(f) for f in files]}
+
+
+def run_campaign(campaign, out_dir, progress=None, scheduler=None):
+    """Run several studies into one report (the flagship study).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        From :func:`sawblade.study.load_campaign`.
+    out_dir : path
+        The report goes to ``out_dir/report.html``; each study's data and
+        figures to ``out_dir/<study file stem>/``.
+    progress, scheduler
+        As :func:`run_study`.
+
+    Returns
+    -------
+    dict
+        ``{"report": path, "files": [paths]}``.
+    """
+    from .report import Report, software_versions
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    report = Report(campaign.title)
+    sec = report.section("Contents")
+    sec.text(f"{len(campaign.studies)} studies from {Path(campaign.source).name}, each section titled by its "
+             "study file; every study's data and figures are in the folder of its name.")
+    sec.table(["study", "blade", "actuators", "sensors", "controllers"],
+              [[Path(s.source).name, s.blade.model, len(s.actuators), len(s.sensors),
+                ", ".join(c["name"] for c in s.controllers) or "none"] for s in campaign.studies])
+    files = []
+    for study in campaign.studies:
+        stem = Path(study.source).stem
+        report.prefix, report.folder = f"{stem}: ", stem
+        files += run_study(study, out / stem, progress=progress, scheduler=scheduler, report=report)["files"]
+    report.prefix, report.folder = "", ""
+    sec = report.section("Settings and software")
+    sec.preformatted(Path(campaign.source).read_text())
+    sec.table(["software", "version"], software_versions())
+    path = report.write(out / "report.html")
+    return {"report": str(path), "files": files}
 
 
 def loop_margins(P, K):
@@ -319,6 +379,7 @@ def _control_section(report, study, out, files):
     from . import plots
     from .control.discrete import export_json
     from .control.synthesis import design
+    from .responses import frequency_response, singular_values
 
     result = design(study)
     P, K = result.plant, result.controller
@@ -345,15 +406,16 @@ def _control_section(report, study, out, files):
     high = max(np.max(np.abs(open_poles)), 1.0)
     omega = np.geomspace(max(np.min(np.abs(open_poles[np.abs(open_poles) > 0])) / 3, 1.0), 3 * high, 800) \
         if np.any(np.abs(open_poles) > 0) else np.geomspace(1.0, 1e4, 800)
-    loop = ct.series(K, P)
+    # one Schur form per system for all frequencies; the loop P K is broken at the sensors
+    P_jw, K_jw = frequency_response(P, omega), frequency_response(K, omega)
+    loop_jw = np.einsum("nij,njk->nik", P_jw, K_jw)
 
-    def response(system):
-        values = [np.atleast_2d(system(1j * w)) for w in omega]
-        if system.ninputs == 1 and system.noutputs == 1:
-            return np.array([v[0, 0] for v in values])  # complex: gain and phase
-        return np.array([np.linalg.svd(v, compute_uv=False)[0] for v in values])  # largest singular value
+    def response(H):
+        if H.shape[1:] == (1, 1):
+            return H[:, 0, 0]  # complex: gain and phase
+        return singular_values(H)[:, 0]  # largest singular value
 
-    curves = np.column_stack([response(P), response(K), response(loop)])
+    curves = np.column_stack([response(P_jw), response(K_jw), response(loop_jw)])
     name = _figure(out / "control_bode.png", plots.bode(omega, curves, ["plant", "controller", "loop K P"],
                                                            title="plant, controller and loop"))
     files.append(out / name)
@@ -381,3 +443,158 @@ def _control_section(report, study, out, files):
     name = _figure(out / "control_impulse.png", fig)
     files.append(out / name)
     sec.figure(name, "Impulse response from actuator 0 to sensor 0, open and closed loop.")
+    if result.stable:
+        _closed_loop_responses(sec, study, result, out, files, (omega, P_jw, K_jw, loop_jw))
+    else:
+        sec.text("The closed loop is unstable: no disturbance, noise or effort responses.", "warning")
+
+
+def _where(at):
+    """A position [m] in words."""
+    return f"({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
+
+
+def _closed_loop_responses(sec, study, result, out, files, bode):
+    """Disturbance, noise and effort responses, open loop against closed loop (:mod:`sawblade.responses`).
+
+    ``bode`` is ``(omega, P, K, P K)``: frequencies [rad/s] and the responses
+    of the plant, the controller and the loop already evaluated on them.
+    """
+    from . import plots
+    from .responses import closed_loop_analysis, frequency_response, singular_values
+
+    model = study.model()
+    points = [d.at for d in study.disturbances] or [a.at for a in study.actuators]
+    intensity = float(result.settings.get("process_noise") or 1.0)
+    a = closed_loop_analysis(model, result.controller, points, intensity=intensity)
+    maps, omega = a["maps"], a["omega"]
+    z, d, u, noises = maps["deflections"], maps["disturbances"], maps["commands"], maps["noises"]
+    at_z = [_where(s.at) for s in study.sensors]
+    at_d = [_where(p) for p in points]
+    units = maps["command_units"]
+    pairs = [(j, i) for i in d for j in z][:4]
+
+    # -- sinusoidal disturbances: frequency response and peak reduction
+    labels = [f"w at {at_z[j]} / force at {at_d[i]}" for j, i in pairs]
+    fig = plots.disturbance_response(omega, np.column_stack([a["open_response"][:, j, i] for j, i in pairs]),
+                                     np.column_stack([a["closed_response"][:, j, i] for j, i in pairs]),
+                                     labels, a["resonances"], title="deflection per unit disturbance force")
+    name = _figure(out / "control_disturbance.png", fig)
+    files.append(out / name)
+    sec.text("Sinusoidal disturbances: the steady-state deflection amplitude per unit force amplitude is the "
+             "frequency response from the disturbance force to the deflection at the sensor points, open loop "
+             "(u = 0) and closed loop; the table compares the resonant peaks.")
+    sec.figure(name, "Deflection per unit disturbance force [dB re 1 m/N]; dotted: open-loop resonances.")
+    rows = []
+    for j, i, peaks in a["peaks"][:4]:
+        for k, f in enumerate(peaks["frequency"]):
+            rows.append([f"{at_z[j]} / {at_d[i]}", k + 1, float(f / (2 * np.pi)), float(peaks["open_peak"][k]),
+                         float(peaks["closed_peak"][k]), float(peaks["reduction_db"][k])])
+    sec.table(["deflection / force", "resonance", "frequency [Hz]", "open-loop peak [m/N]",
+               "closed-loop peak [m/N]", "peak reduction [dB]"], rows,
+              caption="resonant peaks of the disturbance-to-deflection response (positive: lowered by the loop)")
+    first = a["peaks"][0][2]
+    if first["frequency"].size:
+        sec.text(f"The loop changes the first resonant peak ({first['frequency'][0] / (2 * np.pi):.4g} Hz) of "
+                 f"the deflection at {at_z[0]} per force at {at_d[0]} by {-first['reduction_db'][0]:+.3g} dB.")
+    s = a["sinusoid"]
+    f_hz = s["frequency"] / (2 * np.pi)
+    so, sc = s["open"], s["closed"]
+    j0 = int(z[0])
+    fig = plots.time_histories([
+        {"ylabel": "deflection [m]", "curves": [(so["time"], so["outputs"][:, j0], "open loop"),
+                                                (sc["time"], sc["outputs"][:, j0], "closed loop")],
+         "levels": [(so["amplitude"][j0], "open-loop steady amplitude"),
+                    (sc["amplitude"][j0], "closed-loop steady amplitude")] if a["open_stable"] else []},
+        {"ylabel": f"command u [{units[0]}]", "curves": [(sc["time"], sc["outputs"][:, int(u[0])], "closed loop")]},
+    ], title=f"1 N sinusoidal force at {at_d[0]}, {f_hz:.4g} Hz")
+    name = _figure(out / "control_sinusoid.png", fig)
+    files.append(out / name)
+    settle = [x["settling_time"][j0] for x in (sc, so)]
+    sec.text(f"A 1 N sinusoidal force at {at_d[0]} at the first natural frequency ({f_hz:.4g} Hz), from rest: "
+             f"the steady-state deflection amplitude at {at_z[0]} is {sc['amplitude'][j0]:.4g} m closed loop"
+             + (f" (within 2 % after {settle[0]:.3g} s)" if np.isfinite(settle[0]) else "")
+             + (f" and {so['amplitude'][j0]:.4g} m open loop" if a["open_stable"] else "; the open loop is unstable")
+             + (f" (within 2 % after {settle[1]:.3g} s)." if np.isfinite(settle[1]) else "."))
+    sec.figure(name, "Deflection and command under a sinusoidal disturbance force, from rest; dashed: the "
+                     "steady-state amplitude |T(j omega)|.")
+
+    # -- random disturbances
+    r = a["random"]
+    rc, ro = r["closed"], r["open"]
+    if rc is not None:
+        window = min(rc["duration"], 50 * 2 * np.pi / a["sinusoid"]["frequency"])
+        keep = rc["time"] <= window
+        curves = ([(ro["time"][keep], ro["outputs"][keep, j0], "open loop")] if ro is not None else []) \
+            + [(rc["time"][keep], rc["outputs"][keep, j0], "closed loop")]
+        levels = ([(ro["rms"][j0], "open-loop RMS")] if ro is not None else []) + [(rc["rms"][j0], "closed-loop RMS")]
+        fig = plots.time_histories([
+            {"ylabel": "deflection [m]", "curves": curves, "levels": levels},
+            {"ylabel": f"command u [{units[0]}]", "curves": [(rc["time"][keep], rc["outputs"][keep, int(u[0])],
+                                                              "closed loop")],
+             "levels": [(rc["rms"][int(u[0])], "closed-loop RMS")]},
+        ], title=f"white disturbance forces of intensity {intensity:g} N^2 s")
+        name = _figure(out / "control_random.png", fig)
+        files.append(out / name)
+        sec.text(f"Random disturbances: independent white forces of intensity W = {intensity:g} N^2 s at each "
+                 f"disturbance point (the controller's process_noise, else 1 N^2 s), simulated exactly at the "
+                 f"samples (seed {rc['seed']}, {rc['duration']:.4g} s sampled every {rc['step']:.3g} s, started in "
+                 "the stationary state). The RMS of each record is compared with the H2-norm prediction "
+                 "RMS^2 = W ||T||_2^2 (the relative standard deviation of a simulated RMS is sqrt(tau_c / 2T), "
+                 "tau_c the output's correlation time).")
+        sec.figure(name, f"The first {window:.3g} s of the random records; dashed: RMS over the whole record.")
+        names = [(int(j), f"deflection at {at_z[k]}", "m") for k, j in enumerate(z)] + \
+            [(int(c), f"command u[{k}]", units[k]) for k, c in enumerate(u)]
+        rows = []
+        for index, label, unit in names:
+            rows.append([label, unit] + ([float(ro["rms"][index]), float(ro["predicted_rms"][index]),
+                                          float(ro["relative_std"][index])] if ro is not None else ["-"] * 3)
+                        + [float(rc["rms"][index]), float(rc["predicted_rms"][index]),
+                           float(rc["relative_std"][index])])
+        sec.table(["output", "unit", "open-loop RMS", "predicted", "relative std", "closed-loop RMS",
+                   "predicted", "relative std"], rows,
+                  caption="RMS under white disturbance forces: simulated, predicted sqrt(W) ||T||_2, and the "
+                          "expected relative scatter of the simulated value")
+
+    # -- control effort
+    imp = a["impulse"]["closed"]
+    sec.table(["disturbance", "actuator", "quantity", "unit", "peak", "RMS"],
+              [list(row) for row in a["effort"]],
+              caption=f"closed-loop control effort for disturbances at {at_d[0]} (impulse: RMS over "
+                      f"{imp['time'][-1]:.3g} s; sinusoid: steady state; random: the record)")
+
+    # -- sensor noise
+    K = result.controller
+    noise = a["noise"]
+    H = a["closed_response"]
+    to_u = singular_values(H[:, u][:, :, noises])[:, 0]
+    to_z = singular_values(H[:, z][:, :, noises])[:, 0]
+    K_response = frequency_response(K, omega)
+    fig = plots.noise_sensitivity(omega, to_u, to_z, controller=singular_values(K_response)[:, 0],
+                                  labels=[result.kind], title="closed loop from sensor noise")
+    name = _figure(out / "control_noise.png", fig)
+    files.append(out / name)
+    sec.text("Sensor noise: the closed-loop gain from the noise added to the sensor outputs to the commands "
+             "(K S, equal to |K| where the loop gain is small) and to the deflections (the complementary "
+             "sensitivity seen at the blade); with the sensors' noise intensities the H2 norms predict the RMS "
+             "the noise causes.")
+    sec.figure(name, "Noise to command and noise to deflection (largest singular value); dotted: |K|.")
+    rows = []
+    for k in range(len(noises)):
+        V = float(noise["intensity"][k])
+        for label, norms, rms, unit in (("command", noise["h2_command"], noise["rms_command"], units),
+                                        ("deflection", noise["h2_deflection"], noise["rms_deflection"], None)):
+            for j in range(norms.shape[0]):
+                target = f"{label} u[{j}] [{unit[j]}]" if unit else f"deflection at {at_z[j]} [m]"
+                rows.append([f"sensor {k}", target, V, float(norms[j, k]),
+                             float(np.sqrt(V) * norms[j, k]) if V > 0 else 0.0])
+    sec.table(["noise", "to", "intensity [output^2 s]", "H2 norm", "predicted RMS"], rows,
+              caption="closed-loop H2 norms from sensor noise (inf: a controller feedthrough passes white noise)")
+
+    # -- singular values
+    fig = plots.singular_value_plot(bode[0], [singular_values(H) for H in bode[1:]],
+                                    ["plant P", "controller K", "loop P K"], title="singular values")
+    name = _figure(out / "control_sigma.png", fig)
+    files.append(out / name)
+    sec.figure(name, "Largest (solid) and smallest (dashed) singular values of the plant, the controller and the "
+                     "loop broken at the sensors (one input and output: the gain).")

@@ -39,10 +39,17 @@ __all__ = [
     "load_study",
     "parse_study",
     "load_unit",
+    "Robustness",
+    "Campaign",
+    "load_campaign",
+    "is_campaign",
+    "GridSpec",
+    "SynthesisSpec",
+    "LimitSpec",
 ]
 
 SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "actuator", "sensor",
-            "disturbance", "controller", "analysis")
+            "disturbance", "controller", "analysis", "robustness")
 ARRAY_SECTIONS = ("load", "guide", "actuator", "sensor", "disturbance")
 
 BLADE_UNITS = {"span": "m", "width": "m", "thickness": "m"}
@@ -67,6 +74,10 @@ KEYS = {
     "analysis.sweep": ("over", "start", "stop", "count", "modes"),
     "analysis.converge": ("terms", "bases", "modes"),
     "analysis.frequency_response": ("input", "output", "lowest_hz", "highest_hz", "points"),
+    "robustness": ("controllers", "margin", "nugap", "peak_gain", "grid", "synthesis", "limit"),
+    "robustness.limit": ("title", "over", "lower", "upper", "tolerance", "samples", "locus", "margin"),
+    "robustness.grid": ("title", "over"),
+    "robustness.synthesis": ("title", "controller", "over", "values"),
 }
 
 # Load magnitudes: at a point, per length (beam regions, plate edges), per area (plate regions).
@@ -279,6 +290,99 @@ class Analysis:
 
 # -- the study ----------------------------------------------------------------
 @dataclass(frozen=True)
+class GridSpec:
+    """One ``[[robustness.grid]]``: closed-loop measures over a Cartesian grid.
+
+    Attributes
+    ----------
+    title : str
+        Section title in the report.
+    names : tuple of str
+        Parameters (study names; ``speed`` rather than ``operation.speed``).
+    values : tuple of numpy.ndarray
+        Their values (SI).
+    """
+
+    title: str
+    names: tuple
+    values: tuple
+
+    def grid(self):
+        """The :class:`~sawblade.grid.Grid`."""
+        from .grid import Grid
+
+        return Grid(self.names, self.values)
+
+
+@dataclass(frozen=True)
+class SynthesisSpec:
+    """One ``[[robustness.synthesis]]``: design at each value, analyse at every value."""
+
+    title: str
+    controller: str
+    over: str
+    values: tuple
+
+
+@dataclass(frozen=True)
+class LimitSpec:
+    """One ``[[robustness.limit]]``: the largest stable value of a load, open and closed loop.
+
+    Attributes
+    ----------
+    title : str
+    over : str
+        An affine parameter (``load.0.value``, ``tension``, ``speed``...).
+    lower, upper : float
+        Range searched [SI units of the parameter].
+    tolerance : float
+        Relative width of the bisection's final bracket.
+    samples : int
+        Points of the scan that brackets the first crossing.
+    locus : int
+        Points of the root locus drawn and used as an independent check (0: none).
+    margin : float
+        Decay rate required [1/s] (0: plain stability).
+    """
+
+    title: str
+    over: str
+    lower: float
+    upper: float
+    tolerance: float = 1e-4
+    samples: int = 21
+    locus: int = 41
+    margin: float = 0.0
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """``[robustness]``: fixed controllers judged over grids of operating points.
+
+    Attributes
+    ----------
+    controllers : tuple of str or None
+        Names of the ``[[controller]]`` tables to judge (default: all).
+    margin, nugap : bool
+        Compute ``b(P, K)`` and the nu-gap from the design plant.
+    peak_gain : bool
+        Compute the peak gain from each disturbance to the deflection (the
+        worst sinusoidal amplification), open and closed loop.
+    grids : tuple of GridSpec
+    synthesis : tuple of SynthesisSpec
+    limits : tuple of LimitSpec
+    """
+
+    controllers: tuple | None = None
+    margin: bool = True
+    nugap: bool = True
+    peak_gain: bool = False
+    grids: tuple = ()
+    synthesis: tuple = ()
+    limits: tuple = ()
+
+
+@dataclass(frozen=True)
 class Study:
     """A validated study file, in SI units.
 
@@ -299,9 +403,14 @@ class Study:
     guides : tuple of dict
         ``[[guide]]`` tables (plates only), lengths in m.
     controller : dict or None
-        The ``[controller]`` table as written.
+        The ``[controller]`` table as written (with ``[[controller]]`` arrays:
+        the first).
+    controllers : tuple of dict
+        Every controller table, each with its ``name`` (default: its kind).
     analysis : Analysis
         What ``sawblade run`` computes.
+    robustness : Robustness or None
+        The ``[robustness]`` studies ``sawblade run`` computes.
     data : dict
         The raw table, for :meth:`replace`.
     """
@@ -318,7 +427,9 @@ class Study:
     stress: Stress = field(default_factory=Stress)
     damping: Damping = field(default_factory=Damping)
     controller: dict | None = None
+    controllers: tuple = ()
     analysis: Analysis = field(default_factory=Analysis)
+    robustness: Robustness | None = None
     data: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -545,9 +656,17 @@ def load_study(path):
         message names the file and the key (or line).
     """
     path = Path(path)
+    data = _read_toml(path)
+    if "campaign" in data:
+        raise StudyError(f"{path}: a [campaign] file lists studies to run into one report; use "
+                         "'sawblade run' on it (or load each study file it lists)")
+    return parse_study(data, source=str(path))
+
+
+def _read_toml(path):
     try:
         with open(path, "rb") as stream:
-            data = tomllib.load(stream)
+            return tomllib.load(stream)
     except FileNotFoundError:
         raise StudyError(f"{path}: no such study file") from None
     except tomllib.TOMLDecodeError as error:
@@ -556,7 +675,64 @@ def load_study(path):
         raise StudyError(f"{path}: not a UTF-8 text file ({error.reason})") from None
     except OSError as error:
         raise StudyError(f"{path}: cannot read the study file ({error.strerror or error})") from None
-    return parse_study(data, source=str(path))
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A ``[campaign]`` file: several studies run into one report.
+
+    Attributes
+    ----------
+    source : str
+        The campaign file.
+    title : str
+        The report's title.
+    studies : tuple of Study
+        In the order listed.
+    """
+
+    source: str
+    title: str
+    studies: tuple
+
+
+def is_campaign(path):
+    """True if ``path`` is a TOML file with a ``[campaign]`` table."""
+    try:
+        return "campaign" in _read_toml(Path(path))
+    except StudyError:
+        return False
+
+
+def load_campaign(path):
+    """Read a campaign file::
+
+        [campaign]
+        title = "..."
+        studies = ["a.toml", "b.toml"]   # relative to the campaign file
+
+    Raises
+    ------
+    StudyError
+        For unknown keys, a missing list, or any problem in a listed study.
+    """
+    path = Path(path)
+    data = _read_toml(path)
+    for key in data:
+        if key != "campaign":
+            raise StudyError(f"{path}: unknown section {key!r} in a campaign file (only [campaign])")
+    table = _table(data["campaign"], "campaign", ("title", "studies"))
+    studies = table.get("studies")
+    if not isinstance(studies, list) or not studies or not all(isinstance(s, str) for s in studies):
+        raise StudyError(f"{path}: campaign.studies = {studies!r}: expected a non-empty list of study files")
+    title = table.get("title", f"sawblade campaign: {path.name}")
+    if not isinstance(title, str):
+        raise StudyError(f"{path}: campaign.title = {title!r}: expected a string")
+    stems = [Path(s).stem for s in studies]
+    if len(set(stems)) != len(stems):
+        raise StudyError(f"{path}: campaign.studies: two studies share a file name (their output folders would "
+                         "collide)")
+    return Campaign(str(path), title, tuple(load_study(path.parent / s) for s in studies))
 
 
 def parse_study(data, source="<study>"):
@@ -585,7 +761,8 @@ def parse_study(data, source="<study>"):
         data = _plain(data)
         core = _parse_core(data, source)
         analysis = _parse_analysis(data.get("analysis", {}), core)
-        return dataclasses.replace(core, analysis=analysis)
+        robustness = _parse_robustness(data["robustness"], core) if "robustness" in data else None
+        return dataclasses.replace(core, analysis=analysis, robustness=robustness)
     except StudyError as error:
         raise StudyError(f"{source}: {error}") from None
 
@@ -753,18 +930,38 @@ def _parse_core(data, source):
                                       for k, (y, n) in enumerate(points))
         stress = Stress(**kwargs)
 
-    controller = data.get("controller")
-    if controller is not None:
-        if not isinstance(controller, dict):
-            raise StudyError(f"controller = {controller!r}: expected a table [controller]")
-        if "kind" in controller and not isinstance(controller["kind"], str):
-            raise StudyError(f"controller.kind = {controller['kind']!r}: expected a string")
-        controller = copy.deepcopy(controller)
+    controllers = _parse_controllers(data.get("controller"))
+    written = data.get("controller")
+    controller = copy.deepcopy(written if isinstance(written, dict) else written[0]) if controllers else None
 
     return Study(source=source, blade=blade, operation=operation, discretisation=discretisation, loads=loads,
                  actuators=tuple(actuators), sensors=tuple(sensors), disturbances=tuple(disturbances),
                  guides=guides, stress=stress, damping=_parse_damping(data.get("damping", {})),
-                 controller=controller, analysis=Analysis(), data=data)
+                 controller=controller, controllers=controllers, analysis=Analysis(), data=data)
+
+
+def _parse_controllers(value):
+    """``[controller]`` or ``[[controller]]`` as a tuple of tables, each with a unique ``name``."""
+    if value is None:
+        return ()
+    tables = [value] if isinstance(value, dict) else value
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise StudyError(f"controller = {value!r}: expected a table [controller] or tables [[controller]]")
+    out, names = [], set()
+    for k, table in enumerate(tables):
+        label = "controller" if isinstance(value, dict) else f"controller[{k}]"
+        if "kind" in table and not isinstance(table["kind"], str):
+            raise StudyError(f"{label}.kind = {table['kind']!r}: expected a string")
+        table = copy.deepcopy(table)
+        name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
+        if not isinstance(name, str) or not name:
+            raise StudyError(f"{label}.name = {name!r}: expected a non-empty string")
+        if name in names:
+            raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
+                             " give each a name)")
+        names.add(name)
+        out.append(table)
+    return tuple(out)
 
 
 def _check_keys_sections(data):
@@ -941,3 +1138,121 @@ def _parse_sweep(name, table, core):
     return SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"],
                      modes=table.get("modes"), name=name)
 
+
+
+def _parameter(core, name, key):
+    """A study parameter by its short name, and its unit (``speed``, ``load.0.value``...)."""
+    if not isinstance(key, str):
+        raise StudyError(f"{name}: parameter {key!r} must be a string")
+    try:
+        unit = core.parameter_units(key)
+    except StudyError:
+        raise StudyError(f"{name}: {key!r} is not a numeric parameter"
+                         f" (allowed: {', '.join(core.numeric_parameters())})") from None
+    key = core._resolve(key)
+    return (key.split(".", 1)[1] if key.startswith("operation.") else key), unit
+
+
+def _axis_values(core, name, key, spec, unit):
+    """Values of one grid axis in SI, each checked as the study file would be."""
+    from .grid import parse_axis
+
+    if isinstance(spec, list):
+        spec = [to_si(v, unit, f"{name}[{k}]") for k, v in enumerate(spec)]
+    elif not isinstance(spec, str):
+        spec = to_si(spec, unit, name)
+    values = parse_axis(name, spec)
+    for value in (values.min(), values.max()):
+        try:
+            _parse_core(core._edited(key, float(value), drop_analysis=True), core.source)
+        except StudyError as error:
+            raise StudyError(f"{name}: {error}") from None
+    return values
+
+
+def _sub_tables(table, section, key):
+    """``(label, table)`` of each ``[[section.key]]``, keys checked."""
+    items = table.get(key, [])
+    if not isinstance(items, list):
+        raise StudyError(f"{section}.{key} = {items!r}: expected an array of tables [[{section}.{key}]]")
+    return [(f"{section}.{key}[{k}]", _table(item, f"{section}.{key}[{k}]", KEYS[f"{section}.{key}"]))
+            for k, item in enumerate(items)]
+
+
+def _parse_robustness(table, core):
+    key = "robustness"
+    table = _table(table, key, KEYS[key])
+    if not core.controllers:
+        raise StudyError("[robustness] needs at least one [controller] or [[controller]] table")
+    if not core.actuators or not core.sensors:
+        raise StudyError("[robustness] needs at least one [[actuator]] and one [[sensor]]")
+    known = [c["name"] for c in core.controllers]
+    names = table.get("controllers")
+    if names is not None:
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise StudyError(f"robustness.controllers = {names!r}: expected a list of controller names")
+        for n in names:
+            if n not in known:
+                raise StudyError(f"robustness.controllers: {n!r} is not a [[controller]] name (names: "
+                                 f"{', '.join(known)})")
+        names = tuple(names)
+    flags = {}
+    for flag, default in (("margin", True), ("nugap", True), ("peak_gain", False)):
+        value = table.get(flag, default)
+        if not isinstance(value, bool):
+            raise StudyError(f"robustness.{flag} = {value!r}: expected true or false")
+        flags[flag] = value
+    grids = []
+    for name, item in _sub_tables(table, "robustness", "grid"):
+        over = item.get("over")
+        if not isinstance(over, dict) or not over:
+            raise StudyError(f"{name}.over = {over!r}: expected a table such as {{ speed = \"0:60:61\", "
+                             "eta = [1.0, 0.0] }")
+        axes = {}
+        for param, spec in over.items():
+            short, unit = _parameter(core, f"{name}.over", param)
+            if short in axes:
+                raise StudyError(f"{name}.over: {param!r} is given twice")
+            axes[short] = _axis_values(core, f"{name}.over.{param}", short, spec, unit)
+        title = _string(item, name, "title", "Robustness over " + " x ".join(axes))
+        grids.append(GridSpec(title, tuple(axes), tuple(axes.values())))
+    synthesis = []
+    for name, item in _sub_tables(table, "robustness", "synthesis"):
+        controller = _string(item, name, "controller", known[0])
+        if controller not in known:
+            raise StudyError(f"{name}.controller = {controller!r}: not a [[controller]] name (names: "
+                             f"{', '.join(known)})")
+        if "over" not in item or "values" not in item:
+            raise StudyError(f"{name}: needs over (a parameter) and values (a list or 'START:STOP:COUNT')")
+        over, unit = _parameter(core, f"{name}.over", item["over"])
+        values = _axis_values(core, f"{name}.values", over, item["values"], unit)
+        title = _string(item, name, "title", f"Synthesis x analysis over {over} ({controller})")
+        synthesis.append(SynthesisSpec(title, controller, over, tuple(float(v) for v in values)))
+    limits = []
+    for name, item in _sub_tables(table, "robustness", "limit"):
+        if "over" not in item or "upper" not in item:
+            raise StudyError(f"{name}: needs over (an affine parameter such as 'load.0.value') and upper")
+        over, unit = _parameter(core, f"{name}.over", item["over"])
+        lower = _number(item, name, "lower", unit, 0.0)
+        upper = _number(item, name, "upper", unit)
+        if not upper > lower:
+            raise StudyError(f"{name}.upper = {upper:g}: must exceed lower = {lower:g}")
+        for end, value in (("lower", lower), ("upper", upper)):
+            try:
+                _parse_core(core._edited(over, value, drop_analysis=True), core.source)
+            except StudyError as error:
+                raise StudyError(f"{name}.{end}: {error}") from None
+        tolerance = _number(item, name, "tolerance", "1", 1e-4)
+        if not 0.0 < tolerance < 0.1:
+            raise StudyError(f"{name}.tolerance = {tolerance!r}: allowed range is (0, 0.1) (relative)")
+        samples = _integer(f"{name}.samples", item.get("samples", 21), 2)
+        locus = _integer(f"{name}.locus", item.get("locus", 41), 0)
+        if locus == 1:
+            raise StudyError(f"{name}.locus = 1: a root locus needs at least 2 points (0 for none)")
+        margin = _number(item, name, "margin", "1/s", 0.0)
+        if margin < 0.0:
+            raise StudyError(f"{name}.margin = {margin!r}: allowed range is [0, inf) 1/s")
+        title = _string(item, name, "title", f"Largest stable {over}")
+        limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin))
+    return Robustness(controllers=names, grids=tuple(grids), synthesis=tuple(synthesis), limits=tuple(limits),
+                      **flags)

@@ -5,10 +5,14 @@ run once (with few points; the key numbers do not depend on them), and each
 study file in ``examples/`` goes through ``sawblade run``.
 """
 
+import dataclasses
+import warnings
+from pathlib import Path
 
+import numpy as np
 import pytest
 
-from sawblade import cli
+from sawblade import SawbladeWarning, cli
 
 
 
@@ -127,9 +131,53 @@ def test_examples_write_their_figures(tmp_path, name, figures):
         assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _thinned(study):
+    """The study with each [robustness] grid and synthesis list cut to its ends (and the design point), and its
+    limits searched coarsely (the full ones are tested in tests/test_limits.py and tests/test_robustness.py)."""
+    spec = study.robustness
+    if spec is None:
+        return study
+
+    def ends(name, values):
+        keep = {float(values[0]), float(values[-1])}
+        design = {"speed": study.operation.speed, "tension": study.operation.tension, "eta": study.operation.eta}
+        if name in design and design[name] in values:
+            keep.add(float(design[name]))
+        return np.array(sorted(keep))
+
+    grids = tuple(dataclasses.replace(g, values=tuple(ends(n, v) for n, v in zip(g.names, g.values)))
+                  for g in spec.grids)
+    synthesis = tuple(dataclasses.replace(s, values=tuple(ends(s.over, np.array(s.values))[:2])) for s in spec.synthesis)
+    limits = tuple(dataclasses.replace(m, locus=min(m.locus, 5), samples=min(m.samples, 8), tolerance=1e-2)
+                   for m in spec.limits)
+    return dataclasses.replace(study, robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis,
+                                                                     limits=limits))
+
+
 @pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))
 def test_study_files_run(tmp_path, study):
+    """Every study file runs (its robustness grids thinned to their ends); every campaign lists runnable studies."""
+    from sawblade.studies import run_study
+    from sawblade.study import is_campaign, load_campaign, load_study
+
+    path = EXAMPLES / study
+    if is_campaign(path):
+        campaign = load_campaign(path)
+        assert all(Path(s.source).resolve().parent == EXAMPLES for s in campaign.studies)
+        return
+    loaded = load_study(path)
     out = tmp_path / "report"
-    assert cli.main(["run", str(EXAMPLES / study), "--out", str(out)]) == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SawbladeWarning)
+        run_study(_thinned(loaded), out, progress=False)
     assert (out / "report.html").is_file()
-    assert any(out.glob("sweep_*.png"))
+    if loaded.analysis.sweeps:
+        assert any(out.glob("sweep_*.png"))
+    if loaded.robustness is not None:
+        assert any(out.glob("robustness_*.nc")) or any(out.glob("synthesis_*.nc"))
+
+
+def test_study_file_through_the_command_line(tmp_path):
+    out = tmp_path / "report"
+    assert cli.main(["run", str(EXAMPLES / "narrow_rig.toml"), "--out", str(out)]) == 0
+    assert (out / "report.html").is_file() and any(out.glob("sweep_*.png"))

@@ -379,3 +379,95 @@ def test_unstabilisable_plant():
     G = ct.ss(np.diag([1.0, -1.0]), [[1.0], [1.0]], [[0.0, 1.0]], [[0.0]])
     with pytest.raises(NumericalError, match="not detectable"):
         loopshape(G)
+
+
+# ---------------------------------------------------------------------------------------------
+# the fast routes: both Riccati solutions from one Hamiltonian, the margin certified once
+
+
+def _loopshape_module():
+    import importlib
+
+    return importlib.import_module("sawblade.control.loopshape")
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_riccati_pair_agrees_with_schur_solvers(designs, name, monkeypatch):
+    """X and Z from one eigendecomposition equal those of the per-equation Schur solvers."""
+    ls = _loopshape_module()
+    result = designs[name][3]
+    A, B, C, D = matrices(result.Gs)
+    if A.shape[0] == 0:
+        return
+    monkeypatch.setattr(ls, "stabilising_pair", lambda A, G, Q: (None, None))
+    X, Z = ls._ncf_riccati(A, B, C, D)
+    np.testing.assert_allclose(result.X, X, rtol=0, atol=1e-10 * np.linalg.norm(X))
+    np.testing.assert_allclose(result.Z, Z, rtol=0, atol=1e-10 * np.linalg.norm(Z))
+
+
+def test_riccati_pair_candidates_are_checked(monkeypatch):
+    """Anti-stabilising solutions (exact, but not the ones wanted) are refused and the Schur
+    solvers take over; the design is unchanged."""
+    ls = _loopshape_module()
+    G, W1, _ = case("mimo_blade")
+    reference = loopshape(G, W1)
+    genuine = ls.stabilising_pair
+    solved = []
+    solve_are = ls._solve_are
+
+    def anti(A, G_, Q):
+        X, Z = genuine(A, G_, Q)  # range [-Z; I] = range [I; -Z^-1]: the anti-stabilising X
+        return -np.linalg.inv(Z), -np.linalg.inv(X)
+
+    def spy(*args):
+        solved.append(args[-1])
+        return solve_are(*args)
+
+    monkeypatch.setattr(ls, "stabilising_pair", anti)
+    monkeypatch.setattr(ls, "_solve_are", spy)
+    result = loopshape(G, W1)
+    assert solved == ["control", "filter"]
+    assert result.gamma_min == pytest.approx(reference.gamma_min, rel=1e-10)
+    assert result.margin == pytest.approx(reference.margin, rel=1e-9)
+
+
+def test_stabilising_pair_solutions_and_refusal():
+    from sawblade.control.riccati import riccati_residual, stabilising_pair
+
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((6, 6))
+    B, C = rng.standard_normal((6, 2)), rng.standard_normal((3, 6))
+    G, Q = B @ B.T, C.T @ C
+    X, Z = stabilising_pair(A, G, Q)
+    np.testing.assert_allclose(X, scipy.linalg.solve_continuous_are(A, B, Q, np.eye(2)), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(Z, scipy.linalg.solve_continuous_are(A.T, C.T, G, np.eye(3)), rtol=1e-9, atol=1e-12)
+    assert riccati_residual(A, G, Q, X) < 1e-12 and riccati_residual(A.T, Q, G, Z) < 1e-12
+    assert np.max(np.linalg.eigvals(A - G @ X).real) < 0 and np.max(np.linalg.eigvals(A - Z @ Q).real) < 0
+    # an undamped mode the input cannot reach: eigenvalues +-j on the axis, no stabilising X
+    A = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    assert stabilising_pair(A, np.zeros((2, 2)), np.diag([1.0, 0.0])) == (None, None)
+
+
+def test_large_flexible_design_margin_against_ab13dd(monkeypatch):
+    """A 100-state blade-like plant with PI weights (a 204-state loop): the margin the design
+    reports is the modal route's, and equals SLICOT AB13DD's and the pointwise loop's."""
+    from sawblade import robust
+
+    G = blade_like(modes=50, seed=2)
+    W1 = diag(pi_weight(2e7, 50.0), pi_weight(1e7, 80.0))
+    full_route = []
+    original = robust._hinf_schur
+    monkeypatch.setattr(robust, "_hinf_schur", lambda *a, **k: full_route.append(1) or original(*a, **k))
+    result = loopshape(G, W1)
+    assert full_route == []
+    assert result.stable
+    loop = robust._loop_matrices(result.Gs, result.K_inf, -1)
+    assert loop[0].shape == (204, 204)
+    norm, omega = ct.linfnorm(ct.ss(*loop), tol=1e-12)
+    assert result.margin == pytest.approx(1.0 / norm, rel=1e-9)
+    w = np.linspace(omega * (1 - 1e-4), omega * (1 + 1e-4), 41)
+    P, K = response(result.Gs, w), response(result.K_inf, w)
+    peak = max(np.linalg.norm(np.vstack([np.eye(2), Ki]) @ np.linalg.inv(np.eye(2) + Pi @ Ki)
+                              @ np.hstack([np.eye(2), Pi]), 2) for Pi, Ki in zip(P, K))
+    assert 1.0 / peak >= result.margin * (1 - 1e-12)
+    assert 1.0 / peak == pytest.approx(result.margin, rel=1e-8)

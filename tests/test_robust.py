@@ -434,3 +434,142 @@ def test_docstring_examples():
 def test_exported():
     assert sb.nugap is nugap
     assert sb.stability_margin is stability_margin
+
+
+# ----------------------------------------------------------------------------------------------
+# The fast (modal) route of the H-infinity norm against the full route
+
+
+def structure(modes=60, outputs=3, inputs=2, zeta=0.005, seed=5, collocated=False):
+    """A lightly damped structure in physical coordinates [q, q'] (non-diagonal mass), 1e2-1e4 rad/s.
+
+    ``collocated``: the outputs are the displacements where the forces act (``outputs = inputs``).
+    """
+    rng = np.random.default_rng(seed)
+    w = np.geomspace(1e2, 1e4, modes)
+    P = rng.standard_normal((modes, modes))
+    M = np.eye(modes) + 0.1 * P @ P.T / modes
+    Lm = np.linalg.cholesky(M)
+    Q, _ = np.linalg.qr(rng.standard_normal((modes, modes)))
+    K = Lm @ Q @ np.diag(w**2) @ Q.T @ Lm.T
+    Cd = Lm @ Q @ np.diag(2 * zeta * w) @ Q.T @ Lm.T
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((modes, modes)), np.eye(modes)], [-Mi @ K, -Mi @ Cd]])
+    F = rng.standard_normal((modes, inputs))
+    B = np.vstack([np.zeros((modes, inputs)), Mi @ F])
+    C = 1e-4 * np.hstack([F.T if collocated else rng.standard_normal((outputs, modes)), np.zeros((outputs, modes))])
+    D = 1e-6 * rng.standard_normal((outputs, inputs))
+    return A, B, C, D
+
+
+def dense_sigma_max(A, B, C, D, w, chunk=100):
+    """sigma_max(C (j w I - A)^-1 B + D) by stacked LU solves on the realization as given."""
+    n = A.shape[0]
+    out = []
+    for i in range(0, len(w), chunk):
+        s = 1j * np.asarray(w[i:i + chunk])
+        X = np.linalg.solve(s[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (s.size,) + B.shape))
+        out.append(np.linalg.svd(C @ X + D, compute_uv=False)[:, 0])
+    return np.concatenate(out)
+
+
+@pytest.fixture
+def full_route_calls(monkeypatch):
+    """The starts handed to the full (Schur) route, recorded."""
+    calls = []
+    original = robust._hinf_schur
+
+    def spy(*args, **kwargs):
+        calls.append(kwargs.get("start"))
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(robust, "_hinf_schur", spy)
+    return calls
+
+
+def test_hinf_fast_route_large_lightly_damped_mimo(full_route_calls):
+    """100 states, 3 x 2, 0.5 % damping: the modal route alone, against a dense sweep, AB13DD
+    and the full route."""
+    A, B, C, D = structure(modes=50)
+    norm, omega = hinf_norm(ct.ss(A, B, C, D))
+    assert full_route_calls == []  # certified by the modal route
+    assert robust._Modal.of(*robust._balance(A, B, C), D) is not None
+    # a dense sweep (LU solves) through every resonance: nothing above the norm; attained at omega
+    lam = np.linalg.eigvals(A)
+    w = np.unique((np.abs(lam.imag)[:, None] + np.abs(lam.real)[:, None] * np.linspace(-3, 3, 13)).ravel())
+    assert dense_sigma_max(A, B, C, D, w).max() <= norm * (1 + 1e-12)
+    fine = dense_sigma_max(A, B, C, D, np.linspace(omega * (1 - 1e-5), omega * (1 + 1e-5), 401))
+    assert norm == pytest.approx(fine.max(), rel=1e-9)
+    assert norm <= fine.max() * (1 + 1e-12)
+    # SLICOT's AB13DD and the full route (Hamiltonian iteration, Schur sweep, AB13DD)
+    assert norm == pytest.approx(ct.linfnorm(ct.ss(A, B, C, D), tol=1e-12)[0], rel=1e-8)
+    full, w_full = robust._hinf_schur(A, B, C, D)
+    assert norm == pytest.approx(full, rel=1e-9)
+    assert omega == pytest.approx(w_full, rel=1e-5)
+
+
+def test_hinf_fast_route_is_certified_not_trusted(monkeypatch, full_route_calls):
+    """A sweep that returns a low peak: the Hamiltonian test finds a singular value above it
+    and the full route, started from the higher value it found, gets the norm."""
+    A, B, C, D = structure(modes=20, seed=2)
+    expected = ct.linfnorm(ct.ss(A, B, C, D), tol=1e-12)[0]
+    original = robust._maximise
+
+    missed = []
+
+    def low(f, grid, **kwargs):  # the modal route's sweep lands a little off its peak
+        value, omega = original(f, grid, **kwargs)
+        if not full_route_calls:
+            omega *= 1 + 5e-3
+            value = float(f(np.array([omega]))[0])
+            missed.append(value)
+        return value, omega
+
+    monkeypatch.setattr(robust, "_maximise", low)
+    fast = robust._hinf_modal(A, B, C, D, 1e-8)
+    assert fast is not None and fast[0] is False
+    assert missed[0] < 0.99 * expected
+    assert missed[0] * (1 + 2e-8) < fast[1] <= expected * (1 + 1e-12)  # a higher value, handed on
+    assert dense_sigma_max(A, B, C, D, [fast[2]])[0] == pytest.approx(fast[1], rel=1e-10)
+    norm, _ = hinf_norm(ct.ss(A, B, C, D))
+    assert len(full_route_calls) == 1 and full_route_calls[0] is not None
+    assert norm == pytest.approx(expected, rel=1e-8)
+
+
+def test_hinf_falls_back_on_ill_conditioned_modes(full_route_calls):
+    """Three nearly equal lightly damped pairs in series (a near-Jordan chain, eigenvector
+    condition number ~1e14): the modal form is refused, the full route answers."""
+    w0, zeta, eps = 100.0, 0.02, 1e-7
+    block = np.array([[-zeta * w0, w0], [-w0, -zeta * w0]])
+    A = np.zeros((6, 6))
+    for i in range(3):
+        A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = block * (1 + eps * i)
+        if i:
+            A[2 * i - 2:2 * i, 2 * i:2 * i + 2] = w0 * np.eye(2)
+    B = np.vstack([np.zeros((4, 2)), w0 * np.eye(2)])
+    C = np.hstack([np.eye(2), np.zeros((2, 4))])
+    D = np.zeros((2, 2))
+    lam, V = scipy.linalg.eig(robust._balance(A, B, C)[0])
+    assert np.linalg.cond(V) > 1e10
+    assert robust._Modal.of(*robust._balance(A, B, C), D) is None
+    norm, omega = hinf_norm(ct.ss(A, B, C, D))
+    assert full_route_calls == [None]
+    assert norm == pytest.approx(ct.linfnorm(ct.ss(A, B, C, D), tol=1e-12)[0], rel=1e-8)
+    fine = dense_sigma_max(A, B, C, D, np.linspace(omega * (1 - 1e-3), omega * (1 + 1e-3), 2001))
+    assert norm == pytest.approx(fine.max(), rel=1e-8)
+
+
+def test_stability_margin_of_a_large_loop_by_both_routes(full_route_calls):
+    """b(P, K) of a collocated 60-mode structure (unit static gain) under rolled-off velocity
+    feedback, a 121-state loop: modal route vs full route and AB13DD."""
+    A, B, C, D = structure(modes=60, outputs=1, inputs=1, seed=11, collocated=True)
+    P = ct.ss(A, B, C, 0 * D)
+    P = ct.ss(A, B, C / abs(complex(P(0))), 0 * D)
+    K = ct.ss(ct.tf([1e-3, 0.0], [1.0 / 3e3, 1.0]))
+    b = stability_margin(P, K)
+    assert full_route_calls == []
+    assert 0.05 < b < 1.0
+    loop = robust._loop_matrices(P, K, -1)
+    full, _ = robust._hinf_schur(*loop)
+    assert b == pytest.approx(1.0 / full, rel=1e-9)
+    assert b == pytest.approx(1.0 / ct.linfnorm(ct.ss(*loop), tol=1e-12)[0], rel=1e-8)

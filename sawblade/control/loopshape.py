@@ -59,9 +59,10 @@ feedback ``u = F x_hat``: its output is applied to the plant as it is, i.e.
 ``-B^T X``, feedthrough ``+D^T``), and ``K = W1 K_inf W2``, both for
 ``u = -K y``.  The margin ``b(G_s, K_inf)`` lies between ``1/gamma`` and
 ``1/gamma_min``; it is recomputed independently of the Riccati solutions from
-the closed-loop map above (a frequency sweep refined at its peaks and checked
-against SLICOT's AB13DD), checked against those bounds, and reported as
-:func:`sawblade.robust.stability_margin` gives it where that module exists.
+the closed-loop map above by :func:`sawblade.robust.stability_margin` (a
+frequency sweep refined at its peaks, certified by a Hamiltonian eigenvalue
+test; where that module is missing, a local sweep checked against SLICOT's
+AB13DD), and checked against those bounds.
 
 Numerics
 --------
@@ -72,11 +73,17 @@ the shaped plant is put in real modal form (when its eigenvector matrix is well
 conditioned) with each mode scaled so that its rows of ``B`` and columns of
 ``C`` have equal norms; otherwise its state is balanced by a diagonal
 similarity (SLICOT TB01ID) so that the rows of ``[A B]`` and the columns of
-``[A; C]`` have comparable norms.  Each Riccati equation is solved by scipy's
-balanced Schur method (python-control's ``care`` as a fallback), refined by
-Newton steps, and accepted only with a small relative residual, a symmetric
-positive semidefinite solution and a stable closed-loop matrix; otherwise
-:class:`~sawblade.errors.NumericalError` states which check failed.
+``[A; C]`` have comparable norms.  Both Riccati equations are solved from one
+eigendecomposition of the control Hamiltonian, whose stable and antistable
+invariant subspaces are ``range [I; X]`` and ``range [-Z; I]``
+(:func:`~sawblade.control.riccati.stabilising_pair`); each solution gets Newton
+steps while its relative residual exceeds ``NEWTON_TARGET`` (1e-12) and is
+accepted only with a small relative residual, a symmetric positive
+semidefinite solution and a stable closed-loop matrix.  An equation whose
+solution fails a check is solved again by scipy's balanced Schur method
+(SLICOT's SB02MD through python-control's ``care`` as a fallback), refined and
+checked the same way; otherwise :class:`~sawblade.errors.NumericalError` states
+which check failed.
 """
 
 from __future__ import annotations
@@ -90,14 +97,16 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .riccati import refine_riccati
+from .riccati import refine_riccati, stabilising_pair
 from ..errors import NumericalError, SawbladeWarning, StudyError
 
 __all__ = ["loopshape", "LoopShapingResult"]
 
-#: Relative residual below which a Riccati solution is accepted.
 #: Largest eigenvector condition number for which the modal form is used.
 MODAL_CONDITION_LIMIT = 1e8
+#: Relative Riccati residual below which no Newton step is taken (accepted up to
+#: :data:`~sawblade.control.riccati.RICCATI_TOLERANCE`).
+NEWTON_TARGET = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -401,16 +410,28 @@ def _ncf_riccati(A, B, C, D):
     Ar = A - B @ np.linalg.solve(S, D.T @ C)
     Br = B @ _inverse_sqrt(S)
     Cr = _inverse_sqrt(R) @ C
-    try:
-        X = _solve_are(Ar, Br, Cr, "control")
-    except NumericalError:
-        _check_stabilisable(Ar, Br, "stabilisable", ("uncontrollable from", "inputs"))
-        raise
-    try:
-        Z = _solve_are(Ar.T, Cr.T, Br.T, "filter")
-    except NumericalError:
-        _check_stabilisable(Ar.T, Cr.T, "detectable", ("unobservable at", "outputs"))
-        raise
+    # both from one eigendecomposition of the control Hamiltonian, each checked; the
+    # Schur solvers only for an equation whose candidate fails its checks
+    G, Q = Br @ Br.T, Cr.T @ Cr
+    X, Z = stabilising_pair(Ar, G, Q)
+    if X is not None:
+        X, reason = refine_riccati(Ar, G, Q, X, target=NEWTON_TARGET)
+        X = X if reason is None else None
+    if Z is not None:
+        Z, reason = refine_riccati(Ar.T, Q, G, Z, target=NEWTON_TARGET)
+        Z = Z if reason is None else None
+    if X is None:
+        try:
+            X = _solve_are(Ar, Br, Cr, "control")
+        except NumericalError:
+            _check_stabilisable(Ar, Br, "stabilisable", ("uncontrollable from", "inputs"))
+            raise
+    if Z is None:
+        try:
+            Z = _solve_are(Ar.T, Cr.T, Br.T, "filter")
+        except NumericalError:
+            _check_stabilisable(Ar.T, Cr.T, "detectable", ("unobservable at", "outputs"))
+            raise
     return X, Z
 
 
@@ -555,16 +576,21 @@ def _margin_and_poles(P, K):
 
     The margin comes from :func:`sawblade.robust.stability_margin` where that
     module exists (one independent evaluation, not two), else from the local
-    H-infinity norm.
+    H-infinity norm. That function reads internal stability from the poles
+    itself, so they are only computed here (None otherwise) when it returns 0.
     """
     Acl, Bcl, Ccl, Dcl = _loop_matrices(P, K)
+    external = _external_stability_margin()
+    if external is not None:
+        margin = float(external(P, K, sign=-1))
+        if margin > 0:
+            return margin, None, True
     poles = np.linalg.eigvals(Acl) if Acl.size else np.zeros(0, dtype=complex)
     poles = poles[np.argsort(np.abs(poles), kind="stable")]
     if poles.size and np.max(poles.real) >= 0:
         return 0.0, poles, False
-    external = _external_stability_margin()
     if external is not None:
-        return float(external(P, K, sign=-1)), poles, True
+        return margin, poles, True
     norm, _ = _hinf_norm(*_conditioned(Acl, Bcl, Ccl), Dcl)
     return 1.0 / norm, poles, True
 

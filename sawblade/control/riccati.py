@@ -1,9 +1,11 @@
-"""Continuous algebraic Riccati equations: residuals and Newton refinement.
+"""Continuous algebraic Riccati equations: residuals, Newton refinement, a dual pair.
 
 ``A^T X + X A - X G X + Q = 0`` with ``G = B R^-1 B^T``. Schur solvers lose
 accuracy on blade models (frequencies of 1e2-1e4 rad/s, small gains), so every
 solution is polished by Newton-Kleinman steps and checked: relative residual,
 positive semidefiniteness and a stabilising closed loop ``A - G X``.
+:func:`stabilising_pair` gets an equation and its dual from one eigenvalue
+problem (the control and filter equations of loop shaping).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-__all__ = ["RICCATI_TOLERANCE", "riccati_residual", "refine_riccati"]
+__all__ = ["RICCATI_TOLERANCE", "riccati_residual", "refine_riccati", "stabilising_pair"]
 
 #: largest accepted relative residual
 RICCATI_TOLERANCE = 1e-8
@@ -26,8 +28,19 @@ def riccati_residual(A, G, Q, X):
     return float(np.linalg.norm(R) / max(size, np.finfo(float).tiny))
 
 
-def refine_riccati(A, G, Q, X, steps=4):
+def refine_riccati(A, G, Q, X, steps=4, target=1e-14):
     """Newton steps on a Riccati solution, then the checks.
+
+    Parameters
+    ----------
+    A, G, Q : ndarray
+        The equation ``A^T X + X A - X G X + Q = 0`` (``G``, ``Q`` symmetric).
+    X : ndarray
+        The solution to refine.
+    steps : int
+        Most Newton-Kleinman steps.
+    target : float
+        No (further) step once the relative residual is below this.
 
     Returns
     -------
@@ -41,7 +54,7 @@ def refine_riccati(A, G, Q, X, steps=4):
     X = 0.5 * (X + X.T)
     res = riccati_residual(A, G, Q, X)
     for _ in range(steps):
-        if res < 1e-14:
+        if res < target:
             break
         R = A.T @ X + X @ A - X @ G @ X + Q
         try:
@@ -65,3 +78,56 @@ def refine_riccati(A, G, Q, X, steps=4):
         worst = poles[np.argmax(poles.real)]
         return X, f"the solution is not stabilising (closed-loop eigenvalue {worst.real:.4g}{worst.imag:+.4g}j)"
     return X, None
+
+
+def stabilising_pair(A, G, Q):
+    """Candidate stabilising solutions of a Riccati equation and its dual, from one Hamiltonian.
+
+    Parameters
+    ----------
+    A, G, Q : ndarray
+        ``n x n``, ``G`` and ``Q`` symmetric positive semidefinite.
+
+    Returns
+    -------
+    X, Z : ndarray or None
+        ``A^T X + X A - X G X + Q = 0`` with ``A - G X`` stable and
+        ``A Z + Z A^T - Z Q Z + G = 0`` with ``A - Z Q`` stable, unchecked
+        (pass each through :func:`refine_riccati`); None if the eigenvalues of
+        the Hamiltonian do not split ``n`` / ``n`` about the imaginary axis, one
+        lies on it to rounding (``|Re| <= sqrt(eps) ||H||_1``), or an eigenvector
+        block is singular.
+
+    Notes
+    -----
+    ``H = [[A, -G], [-Q, -A^T]]`` has the stable invariant subspace
+    ``range [I; X]`` and the antistable one ``range [-Z; I]`` (substitute either
+    in ``H U = U M``). Both come from one eigendecomposition ``H V = V diag(lam)``:
+    ``X = V2s V1s^-1`` and ``Z = -V1a V2a^-1`` for the eigenvectors ``V_s`` (``V_a``)
+    of the eigenvalues left (right) of the axis, split into halves 1 and 2.
+    The eigenvector bases are less well conditioned than Schur vectors, hence
+    the residual check and Newton steps that follow.
+    """
+    n = A.shape[0]
+    H = np.block([[A, -G], [-Q, -A.T]])
+    try:
+        lam, V = scipy.linalg.eig(H, check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None, None
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
+        return None, None
+    left = lam.real < 0
+    # sqrt(eps): a defective eigenvalue on the axis splits by about that much
+    axis = np.abs(lam.real) <= np.sqrt(np.finfo(float).eps) * max(np.linalg.norm(H, 1), np.finfo(float).tiny)
+    if np.count_nonzero(left) != n or np.any(axis):
+        return None, None
+    Vs, Va = V[:, left], V[:, ~left]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # ill conditioned: no candidate
+            X = scipy.linalg.solve(Vs[:n].T, Vs[n:].T, check_finite=False).T
+            Z = -scipy.linalg.solve(Va[n:].T, Va[:n].T, check_finite=False).T
+    except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning, ValueError):
+        return None, None
+    X, Z = X.real, Z.real
+    return 0.5 * (X + X.T), 0.5 * (Z + Z.T)

@@ -85,7 +85,7 @@ CONTROLLER_KEYS = {
     "hinf": ("state_weight", "control_weight", "process_noise", "sensor_noise", "factor", "gamma"),
     "hinf_loopshaping": ("W1", "W2", "factor"),
 }
-_COMMON_KEYS = ("kind", "modes", "sample_rate")
+_COMMON_KEYS = ("kind", "name", "modes", "sample_rate")
 _UNITS = {"gain": "1", "rolloff": "rad/s", "damping_ratio": "1", "state_weight": "1/m**2", "control_weight": "1",
           "process_noise": "N**2*s", "sensor_noise": "1", "factor": "1", "gamma": "1", "sample_rate": "Hz"}
 _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "process_noise": 1.0,
@@ -889,7 +889,7 @@ def controller_settings(table, source="<study>"):
         if key not in allowed:
             raise StudyError(f"controller.{key}: not used by kind = {kind!r} in {source} (its keys: "
                              f"{', '.join(allowed)})")
-    out = {"kind": kind}
+    out = {"kind": kind, "name": str(table.get("name", kind))}
     if "modes" in table:
         modes = table["modes"]
         if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
@@ -926,6 +926,23 @@ def controller_settings(table, source="<study>"):
         for key in ("W1", "W2"):
             out[key] = _weight_table(table, key) if key in table else None
     return out
+
+
+def controller_table(study, name=None):
+    """The ``[controller]`` table of a study, or its ``[[controller]]`` of that ``name``.
+
+    Raises
+    ------
+    StudyError
+        When there is no such table.
+    """
+    if name is None:
+        return study.controller
+    for table in study.controllers:
+        if table.get("name") == name:
+            return table
+    names = ", ".join(repr(t.get("name")) for t in study.controllers) or "none"
+    raise StudyError(f"{study.source}: no [[controller]] named {name!r} (names: {names})")
 
 
 def _modes_and_grid(model, count):
@@ -1072,14 +1089,16 @@ def _lqg_of(GP):
     return lqg(P, C1.T @ C1, D12.T @ D12, np.eye(nw), D21 @ D21.T, noise_input=B1)
 
 
-def design(study):
+def design(study, name=None):
     """Design the study's ``[controller]`` at its operating point.
 
     Parameters
     ----------
     study : Study
         With at least one actuator and one sensor, and a ``[controller]`` table
-        (see :func:`controller_settings` for its keys).
+        (see :func:`controller_settings` for its keys) or ``[[controller]]`` tables.
+    name : str, optional
+        Which ``[[controller]]`` (by its ``name``); default: the first.
 
     Returns
     -------
@@ -1116,7 +1135,7 @@ def design(study):
     from ..plant import plant
     from ..robust import stability_margin
 
-    settings = controller_settings(study.controller, study.source)
+    settings = controller_settings(controller_table(study, name), study.source)
     kind = settings["kind"]
     if not study.actuators or not study.sensors:
         raise StudyError(f"{study.source}: a controller needs at least one [[actuator]] and one [[sensor]]")
@@ -1221,43 +1240,20 @@ def analyse(study, K, parameter=None, values=None, where="controller"):
         ``spectral_abscissa`` (largest real part of the closed-loop poles
         [1/s]) and ``closed_loop_poles``; plus ``parameter``.
     """
-    from ..plant import generalized_plant, plant
-    from ..robust import nugap, stability_margin
+    from ..robustness import ClosedLoopEvaluator
 
-    if not study.actuators or not study.sensors:
-        raise StudyError(f"{study.source}: closing a loop needs at least one [[actuator]] and one [[sensor]]")
     _check_controller(K, study, where)
-    model0 = study.model()
-    P0 = plant(model0)
-    points = [d.at for d in study.disturbances] or None
+    evaluator = ClosedLoopEvaluator(study, {where: K})
     if parameter is None:
         parameter, values = "speed", [study.operation.speed]
     values = [float(v) for v in values]
-    affine = model0.is_affine(parameter)
     out = {"parameter": parameter, "values": values, "stable": [], "h2_norm": [], "stability_margin": [],
            "nugap": [], "spectral_abscissa": [], "closed_loop_poles": []}
     for value in values:
-        edited = study.replace(parameter, value)  # every check of the study file
-        if affine:
-            model, point = model0, {model0.parameter_key(parameter): value}
-        else:
-            model, point = edited.model(), {}
-        P = plant(model, **point)
-        GP = generalized_plant(model, disturbances=points, **point)
-        poles = closed_loop_poles(P, K)
-        stable = _stable(poles)
-        deflections = GP.performance - GP.controls
-        forces = GP.exogenous - GP.measurements
-        if stable:
-            Ac, Bc, Cc, Dc = _matrices(lower_lft(GP, K))
-            norms = [h2_norm(_ss(Ac, Bc[:, [k]], Cc[:deflections], Dc[:deflections, [k]])) for k in range(forces)]
-            margin = stability_margin(P, K, sign=-1)
-        else:
-            norms, margin = [math.inf] * forces, 0.0
-        out["stable"].append(stable)
-        out["h2_norm"].append(norms)
-        out["stability_margin"].append(float(margin))
-        out["nugap"].append(float(nugap(P, P0)))
-        out["spectral_abscissa"].append(float(np.max(poles.real)) if poles.size else -math.inf)
-        out["closed_loop_poles"].append([[float(z.real), float(z.imag)] for z in poles])
+        study.replace(parameter, value)  # every check of the study file
+        result = evaluator.evaluate({parameter: value}, poles=True)
+        for key in ("stable", "h2_norm", "stability_margin", "spectral_abscissa"):
+            out[key].append(result[key][0])
+        out["nugap"].append(result["nugap"])
+        out["closed_loop_poles"].append([[float(z.real), float(z.imag)] for z in result["closed_loop_poles"][0]])
     return out

@@ -1,0 +1,582 @@
+"""Stability limits, root loci and H2 norms of the blade in open and closed loop.
+
+The thesis (chapter 5, figures 5.37-5.52) asks, for the wide blade, how
+large a cutting load the blade bears before it flutters or diverges, with
+and without feedback;
+how the eigenvalues move as the load grows (root loci); and how the
+vibration (the H2 norm of the deflection, the blade's energy) grows with the
+cutting load and with the tension. Each question is answered here over one
+affine parameter of a model (``load.K.value``, ``tension``, ``speed``...): the
+model's matrices are recombined at each value (:meth:`ParametricSystem.at`),
+never rebuilt.
+
+Open and closed loop
+--------------------
+``K = None`` is the open loop: the blade's own eigenvalues (the solver of
+:func:`sawblade.modes.eigenmodes`, as :func:`sawblade.modes.instability_onset`
+uses, so the two agree), with the negative stiffness of its electromagnets
+(part of the model's stiffness) and, where the model has actuators and
+sensors, the poles of their own dynamics. Those filters are driven by the
+blade but do not act back on it, so they simply join the blade's eigenvalues;
+a voltage-driven magnet's back-EMF does couple its coil to the blade, and
+then the eigenvalues of the whole plant's state matrix
+(:func:`sawblade.plant.plant_matrices`) are used instead.
+
+With a controller ``K`` (from the sensor outputs to the actuator commands,
+for ``u = -K y``) the closed-loop state matrix of the plant and ``K`` is formed
+at each value, as :func:`sawblade.control.synthesis.closed_loop_poles` does.
+
+Stability threshold
+-------------------
+The spectral abscissa ``alpha = max Re(lambda)`` [1/s] decides. The loop
+counts as unstable where some eigenvalue has ``Re(lambda) > -margin +
+tol(lambda)``, with ``tol(lambda) = 1e-9 |lambda|`` plus ``1e3 eps max
+|lambda|`` (the rounding band that
+:func:`sawblade.control.synthesis.closed_loop_poles`' stability test uses):
+an undamped, gyroscopic conservative blade with its eigenvalues on the
+imaginary axis counts as stable, and the crossing of a damped loop is
+moved by less than ``1e-9 |lambda| / (d sigma / d p)``. A positive
+``margin`` asks for a decay rate: the "limit" is then where the slowest
+mode's decay rate falls to ``margin``. (:func:`sawblade.modes.instability_onset`
+uses one band for all eigenvalues, ``1e-9`` times the largest ``|lambda|``,
+which can put its onset a few parts in a million higher.)
+
+H2 norms
+--------
+:func:`h2_curves` gives the H2 norm of the deflection at chosen points and
+of the energy output of :func:`sawblade.plant.generalized_plant` per unit
+disturbance force, open loop (``u = 0``) and closed. ``|z_E|^2 = q^T K q +
+q'^T M q'`` is twice the blade's energy, so half the squared H2 norm of
+``z_E`` is both the mean energy under a white force of unit intensity and
+the time integral of the energy after a unit impulse.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import StudyError
+from .modes import eigenmodes
+
+__all__ = ["StabilityLimit", "spectrum", "closed_loop_abscissa", "stability_limit", "root_locus", "h2_curves",
+           "ROUNDING", "NEAR_LOWER"]
+
+#: Relative rounding band of each eigenvalue's real part (times its ``|lambda|``).
+ROUNDING = 1e-9
+#: A crossing this close above a marginally stable ``lower`` (fraction of the range) is flagged as first-order growth.
+NEAR_LOWER = 1e-3
+
+
+# ----------------------------------------------------------------------------------------------
+# Spectra
+
+
+def _coupled_transducers(model):
+    """True if an actuator's dynamics act back on the blade (a voltage-driven magnet's back-EMF)."""
+    return any(getattr(a, "model", None) == "electromagnet" and getattr(a, "drive", "current") == "voltage"
+               for a in model.actuators)
+
+
+def _transducer_poles(model):
+    """Poles of the actuators' and sensors' own dynamics [1/s] (uncoupled ones only)."""
+    from .transducers import actuator_dynamics, sensor_dynamics
+
+    blocks = [actuator_dynamics(a)[0] for a in model.actuators] + [sensor_dynamics(s)[0] for s in model.sensors]
+    poles = [np.linalg.eigvals(A) for A in blocks if A.size]
+    return np.concatenate(poles) if poles else np.zeros(0, dtype=complex)
+
+
+def _state_matrix(model, K, point):
+    """Open-loop plant or closed-loop state matrix at a parameter point."""
+    from .plant import plant_matrices
+
+    system = model.at(**point)
+    A, B, C, D, _ = plant_matrices(system, model.actuators, model.sensors)
+    if K is None:
+        return A
+    from .control.synthesis import _loop
+
+    return _loop(A, B, C, D, 0, 0, K, -1)[0]
+
+
+def spectrum(model, K, parameter, value, vectors=False):
+    """Eigenvalues of the open or closed loop at one parameter value.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The blade (with its actuators and sensors when ``K`` is given).
+    K : control.StateSpace or None
+        Controller for ``u = -K y``; None for the open loop (see the module notes).
+    parameter : str
+        An affine parameter of the model (``load.0.value``, ``tension``...).
+    value : float
+        Its value [SI units of the parameter].
+    vectors : bool
+        Also return eigenvectors (open loop: blade mode shapes in the model's
+        coordinates; closed loop: state vectors).
+
+    Returns
+    -------
+    eigenvalues : ndarray of complex
+        Open loop without coupled transducers: one per blade mode (the member
+        of each pair with ``Im > 0``) followed by the transducer poles; otherwise
+        every eigenvalue of the state matrix. [1/s]
+    vectors : ndarray, optional
+        Columns matching ``eigenvalues`` (open loop: the blade modes only).
+    """
+    point = {model.parameter_key(parameter): float(value)}
+    if K is None and not _coupled_transducers(model):
+        modes = eigenmodes(model.at(**point), with_vectors=vectors)
+        lam = np.concatenate([modes.eigenvalues, _transducer_poles(model)])
+        return (lam, modes.vectors) if vectors else lam
+    if (not model.actuators or not model.sensors) and K is not None:
+        raise StudyError("a closed loop needs a model with at least one actuator and one sensor")
+    A = _state_matrix(model, K, point)
+    if not vectors:
+        return np.linalg.eigvals(A)
+    lam, X = np.linalg.eig(A)
+    return lam, X
+
+
+def _abscissa(lam):
+    """Spectral abscissa [1/s] of a set of eigenvalues."""
+    return float(np.max(lam.real)) if lam.size else -math.inf
+
+
+def _excess(lam, margin):
+    """``max_k (Re lam_k + margin - tol_k)`` [1/s]: positive where the loop counts as unstable.
+
+    ``tol_k = ROUNDING |lam_k| + 1e3 eps max |lam|``: each eigenvalue's own
+    rounding band, as :func:`sawblade.control.synthesis.closed_loop_poles`'
+    stability test uses, so that imaginary-axis eigenvalues of an undamped
+    blade count as stable while a damped loop's crossing is not moved.
+    """
+    if lam.size == 0:
+        return -math.inf
+    size = np.abs(lam)
+    floor = 1e3 * np.finfo(float).eps * float(np.max(size))
+    return float(np.max(lam.real + margin - ROUNDING * size)) - floor
+
+
+def closed_loop_abscissa(model, K, parameter, value):
+    """Largest real part of the loop's eigenvalues at one parameter value.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The blade with its actuators and sensors.
+    K : control.StateSpace or None
+        Controller for ``u = -K y``; None for the open loop (the blade's own
+        eigenvalues with its transducers' poles: see the module notes).
+    parameter : str
+        An affine parameter (``load.0.value`` [N, N/m], ``tension`` [N],
+        ``speed`` [m/s]...).
+    value : float
+        Its value.
+
+    Returns
+    -------
+    float
+        ``max Re(lambda)`` [1/s]; negative when the loop is stable.
+    """
+    return _abscissa(spectrum(model, K, parameter, value))
+
+
+# ----------------------------------------------------------------------------------------------
+# Stability limits
+
+
+@dataclass(frozen=True)
+class StabilityLimit:
+    """The smallest parameter value at which a loop loses stability.
+
+    Attributes
+    ----------
+    parameter : str
+        The canonical parameter name (``load.0.value``...).
+    limit : float
+        The first unstable value found (the upper end of the final bracket)
+        [SI units of the parameter]; ``lower`` if unstable there already;
+        ``inf`` if stable over the whole range.
+    bracket : tuple of float
+        ``(stable, unstable)`` values around the limit, ``tolerance`` apart
+        (relative); ``(lower, lower)`` or ``(upper, inf)`` in the two edge cases.
+    status : str
+        ``"crossing"``, ``"stable over the range"`` or ``"unstable at lower"``.
+    kind : str or None
+        ``"flutter"`` (a complex pair crosses) or ``"divergence"`` (a real
+        eigenvalue crosses through zero); None when stable over the range.
+    eigenvalue : complex or None
+        The eigenvalue with the largest real part at ``limit`` [1/s].
+    frequency_hz : float or None
+        ``|Im(eigenvalue)| / 2 pi`` [Hz] (0 for divergence).
+    evaluations : int
+        Spectra computed (scan and bisection).
+    abscissa_at_lower : float
+        The spectral abscissa at ``lower`` [1/s].
+    margin : float
+        The decay rate asked for [1/s] (see :func:`stability_limit`).
+    marginal_at_lower : bool
+        True when the loop sits on the stability boundary at ``lower`` (within
+        the rounding band: an undamped blade, eigenvalues on the imaginary
+        axis). A crossing found above it is then where the growth first
+        exceeds the rounding band, not a physical threshold.
+    loop : str
+        ``"open"`` or ``"closed"``.
+    note : str
+        What the result means, in words.
+    """
+
+    parameter: str
+    limit: float
+    bracket: tuple
+    status: str
+    kind: str | None
+    eigenvalue: complex | None
+    frequency_hz: float | None
+    evaluations: int
+    abscissa_at_lower: float
+    margin: float
+    marginal_at_lower: bool
+    loop: str
+    note: str
+
+    @property
+    def stable_over_range(self):
+        """True if the loop stayed stable over the whole range searched."""
+        return self.status == "stable over the range"
+
+    def summary(self):
+        """A JSON-ready dict of the result."""
+        lam = self.eigenvalue
+        return {"parameter": self.parameter, "limit": self.limit, "bracket": list(self.bracket),
+                "status": self.status, "kind": self.kind,
+                "eigenvalue": None if lam is None else [lam.real, lam.imag],
+                "frequency_hz": self.frequency_hz, "evaluations": self.evaluations,
+                "abscissa_at_lower": self.abscissa_at_lower, "margin": self.margin,
+                "marginal_at_lower": self.marginal_at_lower, "loop": self.loop,
+                "note": self.note}
+
+
+def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1e-6, samples=21, margin=0.0):
+    """The smallest value of a parameter in ``[lower, upper]`` at which the loop is unstable.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The blade (with actuators and sensors when ``K`` is given).
+    parameter : str
+        An affine parameter: a cutting load ``load.K.value`` [N or N/m],
+        ``tension`` [N], ``speed`` [m/s]...
+    K : control.StateSpace, optional
+        Controller for ``u = -K y``; None for the open loop.
+    upper : float
+        Upper end of the range searched (required).
+    lower : float
+        Lower end.
+    tolerance : float
+        Relative width of the final bracket.
+    samples : int
+        Points of the scan over ``[lower, upper]`` that brackets the FIRST
+        crossing (a loop may restabilise further on, and a narrow unstable
+        window between two scan points is missed: raise ``samples`` then).
+    margin : float
+        Decay rate required [1/s]: unstable means ``alpha > -margin + tol``
+        (see the module notes). 0 asks for plain stability.
+
+    Returns
+    -------
+    StabilityLimit
+
+    Notes
+    -----
+    After the scan, the bracket ``(last stable, first unstable)`` is bisected
+    on the sign of ``alpha + margin - tol``. An undamped blade under a
+    lateral (circulatory) cutting load is unstable from zero load on (the
+    moving blade's complex modes are excited at first order in the load).
+    Two results say so: ``status = "unstable at lower"`` when the growth at
+    ``lower`` is above the rounding band already (``lower > 0``, or any
+    ``margin > 0``); and, from a marginally stable ``lower`` (eigenvalues on
+    the imaginary axis), a crossing with ``marginal_at_lower = True`` at the
+    load where the growth leaves the rounding band, within
+    :data:`NEAR_LOWER` of the range above ``lower``, with a note saying so.
+    A little damping gives a finite, physical threshold. (An undamped
+    system can also have a physical threshold above a marginal ``lower``:
+    two modes that coalesce into flutter, or a divergence; then the crossing
+    lies well inside the range and no note is added.)
+    """
+    if upper is None:
+        raise ValueError("stability_limit: give the upper end of the range (upper=...)")
+    lower, upper = float(lower), float(upper)
+    if not upper > lower:
+        raise ValueError(f"stability_limit: upper = {upper:g} must exceed lower = {lower:g}")
+    if samples < 2:
+        raise ValueError("stability_limit: samples must be at least 2")
+    key = model.parameter_key(parameter)
+    loop = "open" if K is None else "closed"
+    margin = float(margin)
+    evaluations = 0
+
+    def excess(value):
+        """How far the loop is past the threshold at a value [1/s] (see :func:`_excess`), and the spectrum."""
+        nonlocal evaluations
+        evaluations += 1
+        lam = spectrum(model, K, key, value)
+        return _excess(lam, margin), lam
+
+    first, lam_lower = excess(lower)
+    alpha_lower = _abscissa(lam_lower)
+    # on the boundary within rounding at lower (undamped: eigenvalues on the imaginary axis)
+    band = 2.0 * ROUNDING * float(np.max(np.abs(lam_lower))) if lam_lower.size else 0.0
+    marginal = abs(alpha_lower + margin) <= band
+    threshold = f"alpha > {-margin:g} 1/s" if margin else "alpha > 0"
+
+    def result(limit, bracket, status, lam, note):
+        kind, z, hz = _crossing(lam) if lam is not None else (None, None, None)
+        return StabilityLimit(key, limit, bracket, status, kind, z, hz, evaluations, alpha_lower, margin, marginal,
+                              loop, note.format(kind=kind, hz=hz))
+
+    if first > 0.0:
+        return result(lower, (lower, lower), "unstable at lower", lam_lower,
+                      f"{loop} loop unstable already at {key} = {lower:g} ({threshold}: alpha = {alpha_lower:.4g} "
+                      "1/s, {kind} at {hz:.4g} Hz); an undamped blade under a lateral cutting load is unstable from "
+                      "zero load: add damping, or ask for a smaller margin")
+    grid = np.linspace(lower, upper, int(samples))
+    lo = hi = lam_hi = None
+    for a, b in zip(grid[:-1], grid[1:]):
+        value, lam = excess(b)
+        if value > 0.0:
+            lo, hi, lam_hi = float(a), float(b), lam
+            break
+    if hi is None:
+        return result(math.inf, (upper, math.inf), "stable over the range", None,
+                      f"{loop} loop stable for {key} in [{lower:g}, {upper:g}] ({threshold} nowhere on a scan of "
+                      f"{int(samples)} points)")
+    while hi - lo > tolerance * max(abs(hi), abs(lo), np.finfo(float).tiny):
+        mid = 0.5 * (lo + hi)
+        value, lam = excess(mid)
+        if value > 0.0:
+            hi, lam_hi = mid, lam
+        else:
+            lo = mid
+    note = f"{loop} loop: {{kind}} at {key} = {hi:.7g} ({{hz:.4g}} Hz; {threshold})"
+    if marginal and hi - lower <= NEAR_LOWER * (upper - lower):
+        note += (f"; marginally stable at {key} = {lower:g} (eigenvalues on the imaginary axis) and unstable from "
+                 "(nearly) the lower end on: the limit is where the growth leaves the rounding band, not a physical "
+                 "threshold; an undamped blade under a lateral cutting load flutters at any load, so add damping "
+                 "or ask for a margin")
+    return result(hi, (lo, hi), "crossing", lam_hi, note)
+
+
+def _crossing(lam):
+    """What the fastest-growing eigenvalue does: kind, eigenvalue and frequency [Hz].
+
+    Real (divergence) when ``|Im| <= 1e-6`` times the spectral radius: near a
+    double root at zero the computed pair may carry an imaginary part of
+    order ``sqrt(eps)`` of the spectrum, far below any flutter frequency.
+    """
+    k = int(np.argmax(lam.real))
+    z = complex(lam[k])
+    radius = float(np.max(np.abs(lam)))
+    kind = "divergence" if abs(z.imag) <= 1e-6 * max(radius, 1.0) else "flutter"
+    hz = 0.0 if kind == "divergence" else abs(z.imag) / (2.0 * math.pi)
+    if z.imag < 0:
+        z = z.conjugate()
+    return kind, z, hz
+
+
+# ----------------------------------------------------------------------------------------------
+# Root loci
+
+
+def root_locus(model, parameter, values, K=None, count=None):
+    """Eigenvalues of the open or closed loop over a parameter, modes tracked.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The blade (with actuators and sensors when ``K`` is given).
+    parameter : str
+        An affine parameter (``load.0.value``...).
+    values : array_like
+        Its values [SI units].
+    K : control.StateSpace, optional
+        Controller for ``u = -K y``; None for the open loop.
+    count : int, optional
+        Tracked eigenvalues (default 8): open loop, the lowest blade modes by
+        frequency, as :func:`sawblade.sweep.sweep_model` tracks them (the
+        transducers' own, fixed poles are left out); closed loop (and an open
+        loop with voltage-driven magnets), the ``count`` eigenvalues of
+        smallest magnitude at the first value, one per conjugate pair,
+        including the controller's and the transducers' own poles there.
+
+    Returns
+    -------
+    xarray.Dataset
+        As :func:`sawblade.sweep.modes_dataset` (``growth_rate`` [1/s],
+        ``frequency`` [rad/s]...), with attributes ``loop`` (``"open"`` or
+        ``"closed"``), ``controller_order`` and ``spectral_abscissa`` (over
+        ``values``, from every eigenvalue, not only the tracked ones).
+    """
+    from .sweep import _candidates, modes_dataset, parameter_info, sweep_points
+
+    values = np.asarray(values, dtype=float)
+    key = model.parameter_key(parameter)
+    count = 8 if count is None else int(count)
+    abscissa = []
+    if K is None and not _coupled_transducers(model):
+        count = min(count, model.size)
+        candidates = _candidates(count, model.size)
+        transducers = _transducer_poles(model)
+
+        def solve(value):
+            modes = eigenmodes(model.at(**{key: float(value)}), count=None)
+            abscissa.append(_abscissa(np.concatenate([modes.eigenvalues, transducers])))
+            return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
+    else:
+        def solve(value):
+            lam, X = spectrum(model, K, key, value, vectors=True)
+            abscissa.append(_abscissa(lam))
+            keep = np.flatnonzero(lam.imag >= 0.0)
+            keep = keep[np.argsort(np.abs(lam[keep]), kind="stable")]
+            return lam[keep], X[:, keep]
+
+        lam0 = spectrum(model, K, key, values[0])
+        count = min(count, int(np.sum(lam0.imag >= 0.0)))
+    eigenvalues = sweep_points(solve, values, count, key, progress=False)
+    units, long_name = parameter_info(model, key)
+    ds = modes_dataset(key, values, eigenvalues, units, long_name)
+    ds.attrs["loop"] = "open" if K is None else "closed"
+    if K is None:
+        order = 0
+    else:
+        from .control.synthesis import _matrices
+
+        order = int(_matrices(K, "K")[0].shape[0])
+    ds.attrs["controller_order"] = order
+    ds["spectral_abscissa"] = ((key,), np.array(abscissa), {"units": "1/s", "long_name": "spectral abscissa"})
+    return ds
+
+
+# ----------------------------------------------------------------------------------------------
+# H2 norms and vibration energy
+
+
+def h2_curves(model, parameter, values, K=None, disturbances=None, performance=None, energy=True):
+    """H2 norms of the deflection and of the blade's energy over a parameter, open or closed loop.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The blade with its actuators and sensors (a little damping: an
+        undamped blade has no finite H2 norm).
+    parameter : str
+        An affine parameter (``load.0.value``, ``tension``...).
+    values : array_like
+        Its values [SI units].
+    K : control.StateSpace, optional
+        Controller for ``u = -K y``; None for the open loop (``u = 0``).
+    disturbances : sequence of positions, optional
+        Unit disturbance force points (default: the model's, as
+        :func:`sawblade.plant.generalized_plant` chooses).
+    performance : sequence of positions, optional
+        Points whose deflection [m] is measured (default: the sensor points).
+    energy : bool
+        Also the energy output ``|z_E|^2 = q^T K q + q'^T M q'`` (twice the
+        blade's kinetic plus strain energy).
+
+    Returns
+    -------
+    xarray.Dataset
+        Over ``(parameter, disturbance)``: ``h2_deflection`` [m / (N s^1/2)],
+        the H2 norm of the map from that disturbance force to the deflections
+        at the performance points; with ``energy``, ``h2_energy`` [J^1/2 /
+        (N s^1/2)] and ``mean_energy`` ``= h2_energy^2 / 2`` [J / (N^2 s)]:
+        the mean blade energy under a white disturbance force of unit
+        intensity, which is also the time integral of the energy after a unit
+        impulse [J s / (N s)^2]. ``inf`` where the loop is unstable, NaN where
+        the symmetric part of the stiffness is not positive definite (no
+        energy norm). Attributes ``loop`` and ``stable`` (a list over the values).
+    """
+    import xarray as xr
+
+    from .control.synthesis import _matrices, lower_lft
+    from .plant import generalized_plant
+    from .sweep import parameter_info
+
+    values = np.asarray(values, dtype=float)
+    key = model.parameter_key(parameter)
+    deflection, energies, stable = [], [], []
+    for value in values:
+        point = {key: float(value)}
+        try:
+            GP = generalized_plant(model, disturbances=disturbances, performance=performance, energy=energy, **point)
+            with_energy = energy
+        except StudyError:
+            GP = generalized_plant(model, disturbances=disturbances, performance=performance, **point)
+            with_energy = False
+        ny, nu = GP.measurements, GP.controls
+        nd = GP.exogenous - ny
+        nz = GP.performance - nu - (2 * model.size if with_energy else 0)
+        # open loop: the plant's own w -> z map (u = 0); closed: the lower LFT with u = -K y
+        A, B, C, D = _matrices(GP.system if K is None else lower_lft(GP, K))
+        lam = np.linalg.eigvals(A)
+        is_stable = bool(lam.size == 0 or np.max(lam.real) < 0.0)
+        stable.append(is_stable)
+        rows_z, rows_e = slice(0, nz), slice(nz, nz + 2 * model.size)
+        if is_stable:
+            norms = _h2_by_column(A, B[:, :nd], [C[rows_z]] + ([C[rows_e]] if with_energy else []))
+            row_d = list(norms[0])
+            row_e = list(norms[1]) if with_energy else [math.nan] * nd
+        else:
+            row_d = [math.inf] * nd
+            row_e = [math.inf if with_energy else math.nan] * nd
+        deflection.append(row_d)
+        energies.append(row_e)
+    units, long_name = parameter_info(model, key)
+    dims = (key, "disturbance")
+    coords = {key: (key, values, {"units": units, "long_name": long_name}),
+              "disturbance": ("disturbance", np.arange(len(deflection[0]) if deflection else 0))}
+    data = {"h2_deflection": (dims, np.array(deflection, dtype=float),
+                              {"units": "m/(N s^0.5)", "long_name": "H2 norm, disturbance to deflection"})}
+    if energy:
+        e = np.array(energies, dtype=float)
+        data["h2_energy"] = (dims, e, {"units": "J^0.5/(N s^0.5)", "long_name": "H2 norm, disturbance to energy"})
+        data["mean_energy"] = (dims, 0.5 * e**2, {"units": "J/(N^2 s)",
+                                                  "long_name": "mean energy per unit white-force intensity"})
+    return xr.Dataset(data, coords=coords, attrs={"parameter": key, "loop": "open" if K is None else "closed",
+                                                  "stable": [int(s) for s in stable]})
+
+
+def _h2_by_column(A, B, blocks):
+    """H2 norms of ``(A, b_k, C_j)`` for every column ``b_k`` of ``B`` and output block ``C_j`` (stable ``A``).
+
+    One controllability gramian per column serves every output block
+    (``||C_j (sI - A)^-1 b_k||_2^2 = trace(C_j W_k C_j^T)``), computed, as
+    :func:`sawblade.control.synthesis.h2_norm` does, on a real modal,
+    balanced realisation; the tests check the two against each other.
+
+    Returns
+    -------
+    ndarray, shape (len(blocks), columns)
+    """
+    import scipy.linalg
+
+    from .control.synthesis import _conditioned
+
+    C = np.vstack(blocks)
+    A, B, C, _ = _conditioned(A, B, C)
+    out = np.empty((len(blocks), B.shape[1]))
+    for k in range(B.shape[1]):
+        W = scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B[:, k], B[:, k]))
+        W = 0.5 * (W + W.T)
+        row = 0
+        for j, block in enumerate(blocks):
+            Cj = C[row:row + block.shape[0]]
+            row += block.shape[0]
+            out[j, k] = math.sqrt(max(float(np.einsum("ij,jk,ik->", Cj, W, Cj)), 0.0))
+    return out

@@ -1,0 +1,123 @@
+"""Cartesian grids: values, the on-disk journal, resuming, dask.distributed."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from sawblade.errors import StudyError
+from sawblade.grid import Grid, evaluate_grid, journal_path, parse_axis
+
+
+def quadratic(point):
+    """A picklable test function with a scalar and a vector result."""
+    x, y = point["x"], point["y"]
+    return {"f": x * x + y, "g": [x, y, x * y]}
+
+
+VARIABLES = {"f": (), "g": ("component",)}
+COORDS = {"component": ["x", "y", "xy"]}
+
+
+class Interrupting:
+    """Evaluates ``quadratic`` and interrupts after ``limit`` calls, counting its calls."""
+
+    def __init__(self, limit=math.inf):
+        self.limit, self.calls = limit, 0
+
+    def __call__(self, point):
+        if self.calls >= self.limit:
+            raise KeyboardInterrupt
+        self.calls += 1
+        return quadratic(point)
+
+
+def grid():
+    return Grid.from_axes({"x": "0:2:3", "y": [10.0, 20.0]})
+
+
+def test_parse_axis_forms_and_errors():
+    assert parse_axis("speed", "0:60:7").tolist() == [0, 10, 20, 30, 40, 50, 60]
+    assert parse_axis("eta", [1, 0]).tolist() == [1.0, 0.0]
+    assert parse_axis("tension", 300.0).tolist() == [300.0]
+    for bad, words in (("0:60", "START:STOP:COUNT"), ("a:b:c", "START:STOP:COUNT"), ("0:1:0", "COUNT >= 1"),
+                       ([1, 1], "repeated"), ([], "non-empty"), ([1, float("nan")], "finite")):
+        with pytest.raises(StudyError, match=words):
+            parse_axis("speed", bad)
+
+
+def test_grid_points_are_the_cartesian_product_in_c_order():
+    g = grid()
+    assert g.shape == (3, 2) and g.size == 6
+    assert g.points() == [{"x": x, "y": y} for x in (0.0, 1.0, 2.0) for y in (10.0, 20.0)]
+    assert all(g.point(i) == p for i, p in enumerate(g.points()))
+
+
+def test_evaluate_grid_labels_results_by_grid_and_extra_dims():
+    ds = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, progress=False)
+    assert ds["f"].dims == ("x", "y") and ds["g"].dims == ("x", "y", "component")
+    x, y = np.meshgrid(ds["x"].values, ds["y"].values, indexing="ij")
+    np.testing.assert_array_equal(ds["f"].values, x * x + y)
+    np.testing.assert_array_equal(ds["g"].sel(component="xy").values, x * y)
+
+
+def test_interrupted_grid_resumes_without_recomputing(tmp_path):
+    path = tmp_path / "grid.nc"
+    first = Interrupting(limit=4)
+    with pytest.raises(KeyboardInterrupt, match="4 of 6 points saved"):
+        evaluate_grid(first, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert not path.exists() and journal_path(path).exists()
+    assert len(journal_path(path).read_text().splitlines()) == 1 + 4  # header + one line per finished point
+    second = Interrupting()
+    ds = evaluate_grid(second, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert second.calls == 2  # only the missing points
+    reference = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, progress=False)
+    np.testing.assert_array_equal(ds["f"].values, reference["f"].values)
+    np.testing.assert_array_equal(ds["g"].values, reference["g"].values)
+    assert path.exists() and not journal_path(path).exists()
+    third = Interrupting()
+    again = evaluate_grid(third, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert third.calls == 0  # a finished grid is read back
+    np.testing.assert_array_equal(again["f"].values, reference["f"].values)
+
+
+def test_a_line_cut_short_is_recomputed_and_a_foreign_journal_refused(tmp_path):
+    path = tmp_path / "grid.nc"
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_grid(Interrupting(limit=3), grid(), variables=VARIABLES, path=path, coords=COORDS, progress=False)
+    with open(journal_path(path), "a") as f:
+        f.write('{"index": 5, "result": {"f": 1')  # a crash in the middle of a write
+    counter = Interrupting()
+    evaluate_grid(counter, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert counter.calls == 3
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_grid(Interrupting(limit=1), grid(), variables=VARIABLES, coords=COORDS, path=tmp_path / "b.nc",
+                      progress=False)
+    other = Grid.from_axes({"x": "0:2:3", "y": [10.0, 30.0]})
+    with pytest.raises(StudyError, match="different grid"):
+        evaluate_grid(quadratic, other, variables=VARIABLES, coords=COORDS, path=tmp_path / "b.nc", progress=False)
+    header = json.loads(journal_path(tmp_path / "b.nc").read_text().splitlines()[0])["header"]
+    assert header["grid"] == {"x": [0.0, 1.0, 2.0], "y": [10.0, 20.0]}
+
+
+@pytest.mark.dask
+def test_dask_local_cluster_gives_the_same_grid(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    reference = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        ds = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, scheduler=cluster.scheduler_address,
+                           path=tmp_path / "grid.nc", progress=False, chunk=2)
+    np.testing.assert_array_equal(ds["f"].values, reference["f"].values)
+    np.testing.assert_array_equal(ds["g"].values, reference["g"].values)
+
+
+def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr("sawblade.grid.CONNECT_TIMEOUT", "1s")
+    with pytest.raises(StudyError, match="cannot connect"):
+        evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, scheduler="tcp://127.0.0.1:9",
+                      progress=False)

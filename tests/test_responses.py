@@ -1,0 +1,348 @@
+"""Closed-loop responses (sawblade.responses): sinusoids, white noise, control effort, noise, singular values."""
+
+import copy
+import math
+import warnings
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.integrate
+
+import sawblade as sb
+from sawblade import responses as R
+from sawblade.control.synthesis import design, h2_norm, rate_feedback
+from sawblade.plant import plant
+from sawblade.plate import PlateSystem
+from sawblade.studies import run_study
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+RIG = EXAMPLES / "narrow_rig_control.toml"
+
+
+def rig_study(controller=None, analysis=None):
+    """The narrow-rig control study, with its controller or analysis tables replaced."""
+    base = sb.load_study(RIG)
+    data = copy.deepcopy(base.data)
+    if controller is not None:
+        data["controller"] = dict(controller)
+    if analysis is not None:
+        data["analysis"] = dict(analysis)
+    return sb.parse_study(data, source=str(RIG))
+
+
+def quiet_design(study):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return design(study)
+
+
+@pytest.fixture(scope="module")
+def rig():
+    """Loop-shaping design of the example (u = -K y) and its loop maps."""
+    study = rig_study()
+    result = quiet_design(study)
+    model = study.model()
+    return {"study": study, "model": model, "design": result,
+            "maps": R.loop_maps(model, result.controller, [d.at for d in study.disturbances])}
+
+
+@pytest.fixture(scope="module")
+def rate_rig():
+    """The chapter-5 classical design: rate feedback, g = 2e-4 A/(V/s), roll-off at 5000 rad/s."""
+    study = rig_study({"kind": "rate", "gain": 2e-4, "rolloff": 5000.0})
+    result = quiet_design(study)
+    return {"design": result, "maps": R.loop_maps(study.model(), result.controller, [0.45])}
+
+
+def transfer(sys, omega, inputs, outputs):
+    """``C (j omega - A)^-1 B + D`` straight from the matrices, shape (len(omega), outputs, inputs)."""
+    A, B, C, D = R._matrices(sys)
+    B, D = B[:, inputs], D[:, inputs]
+    C, D = C[outputs], D[outputs]
+    n = A.shape[0]
+    return np.array([C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D for w in np.atleast_1d(omega)])
+
+
+def channel(sys, i, j):
+    A, B, C, D = R._matrices(sys)
+    return ct.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]])
+
+
+# ----------------------------------------------------------------------------------------------
+# The loop maps
+
+
+def test_loop_maps_close_the_design_loop(rig):
+    maps, result = rig["maps"], rig["design"]
+    poles = np.sort_complex(R._poles(maps["closed"]))
+    assert np.allclose(poles, np.sort_complex(result.closed_loop_poles), rtol=1e-8, atol=1e-8)
+    assert maps["command_units"] == ["A"]
+    k_i = 4 * 3e-6 * 1.0 / 3e-3 ** 2                        # 4 k_m i0 / g0^2 [N/A]
+    assert maps["current_gains"][0] == pytest.approx(k_i)
+    # u = -K y with y = P u + noise: noise -> u is -K (I + P K)^-1
+    w = np.array([50.0, 300.0, 3000.0])
+    P = transfer(result.plant, w, [0], [0])[:, 0, 0]
+    K = transfer(result.controller, w, [0], [0])[:, 0, 0]
+    T = R.frequency_response(maps["closed"], w, maps["noises"], maps["commands"])[:, 0, 0]
+    assert np.allclose(T, -K / (1 + P * K), rtol=1e-8)
+    # the current driver (2 kHz): force / command = k_i w_c / (s + w_c), open loop and closed
+    F = R.frequency_response(maps["closed"], w, maps["disturbances"], maps["forces"])[:, 0, 0]
+    U = R.frequency_response(maps["closed"], w, maps["disturbances"], maps["commands"])[:, 0, 0]
+    assert np.allclose(F / U, k_i * 12566.0 / (1j * w + 12566.0), rtol=1e-8)
+    assert np.allclose(R.frequency_response(maps["open"], w, maps["disturbances"], maps["commands"]), 0.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# Sinusoidal disturbances
+
+
+def test_sinusoid_settles_to_the_frequency_response(rig):
+    maps = rig["maps"]
+    first = R.resonances(maps["open"], 1)[0]
+    assert first == pytest.approx(81.977, rel=1e-4)          # the first natural frequency at 40 m/s [rad/s]
+    for system in (maps["open"], maps["closed"]):
+        for w in (first, 2.7 * first):
+            s = R.sinusoid_response(system, w, input=0)
+            G = np.abs(transfer(system, w, [0], list(range(system.noutputs)))[0, :, 0])
+            assert np.allclose(s["amplitude"], G, rtol=1e-10)
+            moving = G > 1e-12
+            assert np.allclose(s["fitted_amplitude"][moving], G[moving], rtol=1e-3)
+            assert np.all(s["settling_time"][moving] < s["time"][-1])
+    # at the first resonance the loop settles several times faster than the lightly damped blade
+    t = R.time_grid(maps["open"], first, 1e-4)
+    so, sc = (R.sinusoid_response(s, first, 0, t=t) for s in (maps["open"], maps["closed"]))
+    assert sc["settling_time"][0] < 0.3 * so["settling_time"][0]
+
+
+def test_loop_shaping_lowers_the_first_resonant_peak(rig):
+    maps = rig["maps"]
+    omega = R.frequency_grid(maps["open"], maps["closed"])
+    found = R.resonances(maps["open"], 6)
+    Ho = R.frequency_response(maps["open"], omega, [0], [0])[:, 0, 0]
+    Hc = R.frequency_response(maps["closed"], omega, [0], [0])[:, 0, 0]
+    peaks = R.peak_reduction(omega, Ho, Hc, found)
+    assert peaks["reduction_db"][0] > 10.0                    # 13.6 dB at 13.05 Hz
+    assert peaks["reduction_db"][0] == pytest.approx(20 * np.log10(peaks["open_peak"][0] / peaks["closed_peak"][0]))
+    # the open-loop peak sits on the resonance, and is the gain there
+    assert peaks["open_peak_frequency"][0] == pytest.approx(found[0], rel=1e-3)
+    assert peaks["open_peak"][0] == pytest.approx(abs(transfer(maps["open"], found[0], [0], [0])[0, 0, 0]),
+                                                  rel=1e-3)
+
+
+# ----------------------------------------------------------------------------------------------
+# White disturbances
+
+
+def oscillator(w0=50.0, zeta=0.05):
+    """x'' + 2 zeta w0 x' + w0^2 x = f, output x."""
+    return ct.ss([[0.0, 1.0], [-w0 ** 2, -2 * zeta * w0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+
+
+def test_stationary_statistics_of_an_oscillator_match_closed_forms():
+    w0, zeta, W = 50.0, 0.05, 3.0
+    stats = R.stationary_statistics(oscillator(w0, zeta), W)
+    R0 = W / (4 * zeta * w0 ** 3)                             # variance of x
+    assert stats["predicted_rms"][0] == pytest.approx(math.sqrt(R0), rel=1e-10)
+    assert stats["rice_frequency"][0] == pytest.approx(w0, rel=1e-10)   # E[x'^2] / E[x^2] = w0^2
+    wd, s = w0 * math.sqrt(1 - zeta ** 2), zeta * w0
+
+    tau = np.linspace(0.0, 40.0 / s, 400001)                 # 800 points per period, e^-80 left at the end
+    R_tau = R0 * np.exp(-s * tau) * (np.cos(wd * tau) + s / wd * np.sin(wd * tau))
+    integral = scipy.integrate.simpson(R_tau ** 2, x=tau)
+    assert stats["correlation_time"][0] == pytest.approx(2 * integral / R0 ** 2, rel=1e-8)
+    assert stats["correlation_time"][0] == pytest.approx(1 / (2 * s), rel=0.02)   # light damping: 1 / (2 zeta w0)
+
+
+def test_rms_scatter_over_seeds_matches_the_derived_tolerance():
+    sys, W = oscillator(), 2.0
+    runs = [R.random_response(sys, W, seed=seed, correlation_times=100) for seed in range(40)]
+    rms = np.array([r["rms"][0] for r in runs])
+    predicted, rel = runs[0]["predicted_rms"][0], runs[0]["relative_std"][0]
+    assert rel == pytest.approx(math.sqrt(1 / (2 * 100)), rel=1e-6)       # sqrt(tau_c / 2T) with T = 100 tau_c
+    assert np.mean(rms) == pytest.approx(predicted, abs=4 * rel * predicted / math.sqrt(40))
+    # the sample standard deviation of 40 values is within ~35 % of the true one (3 sigma of a chi law)
+    assert np.std(rms, ddof=1) / predicted == pytest.approx(rel, rel=0.35)
+
+
+def test_random_rms_matches_the_h2_prediction(rig):
+    maps, W = rig["maps"], 1.0
+    for system in (maps["open"], maps["closed"]):
+        r = R.random_response(system, W, inputs=maps["disturbances"], seed=3)
+        assert r["relative_std"][0] < 0.06                                 # >= 140 correlation times
+        for j in (int(maps["deflections"][0]), int(maps["commands"][0])):
+            norm = h2_norm(channel(system, 0, j))
+            assert r["predicted_rms"][j] == pytest.approx(math.sqrt(W) * norm, rel=1e-6)
+            if norm > 0:
+                assert abs(r["rms"][j] / (math.sqrt(W) * norm) - 1) < 4 * r["relative_std"][j]
+    again = R.random_response(maps["closed"], W, inputs=maps["disturbances"], seed=3)
+    other = R.random_response(maps["closed"], W, inputs=maps["disturbances"], seed=4)
+    assert np.array_equal(again["outputs"], r["outputs"])
+    assert not np.allclose(other["outputs"], r["outputs"])
+
+
+# ----------------------------------------------------------------------------------------------
+# Control effort and noise
+
+
+def test_control_effort_of_the_loop_shaping_design(rig):
+    a = R.closed_loop_analysis(rig["model"], rig["design"].controller, [0.45], intensity=1.0)
+    maps = a["maps"]
+    f0 = a["sinusoid"]["frequency"]
+    rows = {(case.split()[0], quantity): (peak, rms) for case, _, quantity, _, peak, rms in a["effort"]}
+    assert set(rows) == {(c, q) for c in ("impulse", "sinusoid", "random")
+                         for q in ("command u", "actuator force", "coil current")}
+    U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
+    assert rows["sinusoid", "command u"][1] == pytest.approx(U / math.sqrt(2), rel=1e-10)
+    assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=2e-2)   # no overshoot beyond 2 %
+    k_i = maps["current_gains"][0]
+    for case in ("impulse", "sinusoid", "random"):
+        assert rows[case, "coil current"][1] == pytest.approx(rows[case, "actuator force"][1] / k_i)
+    random = a["random"]["closed"]
+    c = int(maps["commands"][0])
+    assert abs(random["rms"][c] / random["predicted_rms"][c] - 1) < 4 * random["relative_std"][c]
+    assert rows["impulse", "command u"][0] > 1.0                              # a 1 N s kick needs amperes
+    assert a["noise"]["rms_command"][0] == pytest.approx(math.sqrt(5e-11) * a["noise"]["h2_command"][0, 0])
+
+
+def octave_gain(sys, maps, w):
+    """Geometric-mean noise -> command gain over the octave around w [rad/s]."""
+    omega = np.geomspace(w / math.sqrt(2), w * math.sqrt(2), 41)
+    H = R.frequency_response(sys, omega, maps["noises"], maps["commands"])[:, 0, 0]
+    return float(np.exp(np.mean(np.log(np.abs(H)))))
+
+
+def test_rate_feedback_amplifies_high_frequency_noise(rig, rate_rig):
+    rate, shaped = rate_rig["maps"], rig["maps"]
+    low, high = 300.0, 3000.0                                 # between the first mode and the 5000 rad/s roll-off
+    rate_low, rate_high = octave_gain(rate["closed"], rate, low), octave_gain(rate["closed"], rate, high)
+    shaped_low, shaped_high = (octave_gain(shaped["closed"], shaped, w) for w in (low, high))
+    # rate feedback differentiates the noise: about +20 dB per decade up to its roll-off
+    assert 0.8 < math.log10(rate_high / rate_low) < 1.2
+    assert rate_high == pytest.approx(2e-4 * high, rel=0.2)   # |K| = g w there
+    # loop shaping rolls the noise off instead
+    assert shaped_high < shaped_low
+    assert rate_high > 100 * shaped_high
+    h2_rate = R.h2_norms(rate["closed"], rate["noises"], rate["commands"])[0, 0]
+    h2_shaped = R.h2_norms(shaped["closed"], shaped["noises"], shaped["commands"])[0, 0]
+    assert h2_rate > 20 * h2_shaped                           # 42 against 0.62 A / (V s^-1/2)
+    # and above the roll-off the rate controller's gain falls again
+    assert octave_gain(rate["closed"], rate, 50000.0) < rate_high
+
+
+# ----------------------------------------------------------------------------------------------
+# Several actuators and sensors
+
+
+def plate_with_two_pairs():
+    blade = sb.Blade(model="plate", span=0.8, width=0.25, thickness=1.5e-3)
+    points = [(0.3, 0.02), (0.55, 0.2)]
+    return PlateSystem(blade, sb.Operation(tension=37.5e3, speed=30.0, eta=1.0),
+                       actuators=[sb.Actuator(p) for p in points],
+                       sensors=[sb.Sensor(p, gain=1e3, noise=1e-8) for p in points],
+                       discretisation=sb.Discretisation(terms=(6, 3)), damping=sb.Damping(modal=0.01))
+
+
+def test_singular_values_of_a_two_by_two_plate_loop():
+    model = plate_with_two_pairs()
+    P = plant(model)
+    K = rate_feedback(P, 1e-3)
+    omega = R.frequency_grid(P, K)
+    sample = omega[::97]
+    for sys in (P, K):
+        sigma = R.singular_values(R.frequency_response(sys, sample))
+        direct = np.linalg.svd(transfer(sys, sample, [0, 1], [0, 1]), compute_uv=False)
+        assert sigma.shape == (sample.size, 2)
+        assert np.allclose(sigma, direct, rtol=1e-8)
+        assert np.all(sigma[:, 0] >= sigma[:, 1])
+    # a single channel: sigma is the gain
+    H = R.frequency_response(P, sample, [0], [1])
+    assert np.allclose(R.singular_values(H)[:, 0], np.abs(H[:, 0, 0]))
+    a = R.closed_loop_analysis(model, K, [(0.4, 0.0)], modes=4)
+    assert a["closed_stable"] and a["open_stable"]
+    assert a["closed_response"].shape == (a["omega"].size, 2 + 2 + 2, 1 + 2)
+    assert a["noise"]["h2_command"].shape == (2, 2)
+    assert len([row for row in a["effort"] if row[0].startswith("random")]) == 2     # a command per actuator
+    r = a["random"]["closed"]
+    assert np.all(np.abs(r["rms"][:2] / r["predicted_rms"][:2] - 1) < 4 * r["relative_std"][:2])
+
+
+# ----------------------------------------------------------------------------------------------
+# The report
+
+
+NEW_FIGURES = ("control_disturbance.png", "control_sinusoid.png", "control_random.png", "control_noise.png",
+               "control_sigma.png")
+
+
+def test_report_has_the_closed_loop_figures_and_tables(tmp_path):
+    study = rig_study(analysis={"modes": 4, "mode_shapes": 0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                       # the probe sits on a node of a stationary mode
+        out = run_study(study, tmp_path)
+    page = Path(out["report"]).read_text()
+    for name in NEW_FIGURES:
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f'src="{name}"' in page
+    for words in ("peak reduction [dB]", "resonant peaks", "RMS under white disturbance forces",
+                  "closed-loop control effort", "coil current", "closed-loop H2 norms from sensor noise",
+                  "singular values of the plant", "first resonant peak"):
+        assert words in page, words
+
+
+PLATE_STUDY = """
+[blade]
+model = "plate"
+span = 0.8
+width = 0.25
+thickness = 1.5e-3
+
+[operation]
+tension = 37.5e3
+speed = 30.0
+eta = 1.0
+
+[discretisation]
+terms = [6, 3]
+
+[damping]
+modal = 0.01
+
+[[actuator]]
+at = [0.3, 0.02]
+
+[[actuator]]
+at = [0.55, 0.2]
+
+[[sensor]]
+at = [0.3, 0.02]
+gain = 1000.0
+noise = 1e-8
+
+[[sensor]]
+at = [0.55, 0.2]
+gain = 1000.0
+noise = 1e-8
+
+[[disturbance]]
+at = [0.4, 0.0]
+
+[controller]
+kind = "rate"
+gain = 1e-3
+
+[analysis]
+modes = 4
+mode_shapes = 0
+"""
+
+
+def test_report_of_a_two_by_two_plate_loop(tmp_path):
+    path = tmp_path / "plate.toml"
+    path.write_text(PLATE_STUDY)
+    out = run_study(sb.load_study(path), tmp_path / "report")
+    page = Path(out["report"]).read_text()
+    for name in NEW_FIGURES:
+        assert f'src="{name}"' in page
+    assert "command u[1]" in page and "(0.55, 0.2) m" in page

@@ -1,0 +1,274 @@
+"""Robustness studies: fixed controllers over grids, synthesis x analysis, the study sections."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.control.synthesis import analyse, design, h2_norm, lower_lft, _ss, _matrices
+from sawblade.grid import Grid
+from sawblade.plant import generalized_plant
+from sawblade.robustness import ClosedLoopEvaluator, robustness_grid, synthesis_analysis
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def rig_data(terms=10):
+    """The narrow control rig at ``terms`` terms with two named controllers and a [robustness] table."""
+    data = tomllib.loads((EXAMPLES / "narrow_rig_control.toml").read_text())
+    data["discretisation"]["terms"] = terms
+    data.pop("analysis")
+    data["controller"] = [
+        {"name": "classical", "kind": "rate", "gain": 2e-4, "rolloff": 5000.0},
+        dict(data["controller"], name="HINF1"),
+    ]
+    data["robustness"] = {
+        "grid": [{"title": "Speed", "over": {"speed": "0:60:4", "eta": [1.0, 0.0]}}],
+        "synthesis": [{"controller": "HINF1", "over": "speed", "values": [20.0, 40.0]}],
+    }
+    return data
+
+
+@pytest.fixture(scope="module")
+def rig():
+    study = sb.parse_study(rig_data(), source="rig")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        controllers = {t["name"]: design(study, name=t["name"]).controller for t in study.controllers}
+    return study, controllers
+
+
+def test_controller_arrays_and_robustness_tables_parse():
+    study = sb.parse_study(rig_data(), source="rig")
+    assert [c["name"] for c in study.controllers] == ["classical", "HINF1"]
+    assert study.controller["kind"] == "rate"  # the first, as written
+    spec = study.robustness
+    assert spec.grids[0].names == ("speed", "eta")
+    assert spec.grids[0].values[0].tolist() == [0.0, 20.0, 40.0, 60.0]
+    assert spec.synthesis[0].controller == "HINF1" and spec.synthesis[0].values == (20.0, 40.0)
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["robustness"].update(gird=[]), "robustness.gird"),
+    (lambda d: d["robustness"]["grid"][0]["over"].update(sped="0:1:2"), "'sped' is not a numeric parameter"),
+    (lambda d: d["robustness"]["grid"][0]["over"].update(eta=[1.0, 2.0]), "operation.eta"),
+    (lambda d: d["robustness"]["grid"][0]["over"].update(speed="0:60"), "START:STOP:COUNT"),
+    (lambda d: d["robustness"].update(controllers=["HINF9"]), "'HINF9' is not a"),
+    (lambda d: d["robustness"]["synthesis"][0].update(controller="LQG7"), "'LQG7': not a"),
+    (lambda d: d["controller"][1].update(name="classical"), "another \\[\\[controller\\]\\] has this name"),
+    (lambda d: d["robustness"].update(margin="yes"), "robustness.margin"),
+])
+def test_bad_robustness_input_names_key_and_value(edit, words):
+    data = rig_data()
+    edit(data)
+    with pytest.raises(sb.StudyError, match=words):
+        sb.parse_study(data, source="rig")
+
+
+def test_design_by_name_and_unknown_name(rig):
+    study, controllers = rig
+    assert controllers["classical"].nstates == 2
+    with pytest.raises(sb.StudyError, match="no \\[\\[controller\\]\\] named 'HINF7'"):
+        design(study, name="HINF7")
+
+
+def test_grid_agrees_with_pointwise_analysis_and_an_independent_h2(rig):
+    study, controllers = rig
+    grid = Grid(("speed",), (np.array([10.0, 40.0]),))
+    ds = robustness_grid(study, controllers, grid, progress=False)
+    for name, K in controllers.items():
+        pointwise = analyse(study, K, "speed", [10.0, 40.0])
+        sub = ds.sel(controller=name)
+        assert sub["stable"].values.tolist() == pointwise["stable"]
+        np.testing.assert_allclose(sub["h2_norm"].values, np.array(pointwise["h2_norm"]), rtol=1e-12)
+        np.testing.assert_allclose(sub["stability_margin"].values, pointwise["stability_margin"], rtol=1e-12)
+        np.testing.assert_allclose(ds["nugap"].values, pointwise["nugap"], rtol=1e-12)
+        # independent route: the lower LFT of the full generalised plant and the two-gramian H2 norm
+        model = study.model()
+        for k, speed in enumerate([10.0, 40.0]):
+            if not pointwise["stable"][k]:
+                continue
+            GP = generalized_plant(model, disturbances=[d.at for d in study.disturbances], speed=speed)
+            A, B, C, D = _matrices(lower_lft(GP, K))
+            expected = h2_norm(_ss(A, B[:, :1], C[:1], D[:1, :1]))
+            assert float(sub["h2_norm"].values[k, 0]) == pytest.approx(expected, rel=1e-8)
+
+
+def test_nugap_test_is_sufficient_for_stability(rig):
+    """Every plant inside the ball delta_nu(P0, P) < b(P0, K) is stabilised (here: sampled speeds)."""
+    study, controllers = rig
+    # lightly damped resonances move with speed, so the ball b ~ 0.024 holds only speeds within ~3 mm/s
+    grid = Grid(("speed",), (np.array([39.0, 39.997, 39.999, 40.0, 40.001, 40.003, 41.0]),))
+    ds = robustness_grid(study, controllers, grid, progress=False)
+    b0 = ds["stability_margin"].sel(speed=40.0)
+    inside = ds["nugap"] < b0
+    assert int(inside.sum()) >= 6 and not bool(inside.sel(speed=39.0).any())
+    assert bool(ds["stable"].where(inside, True).all())
+    assert bool((ds["robustly_stable"] == (ds["nugap"] < ds["stability_margin"])).all())
+
+
+def test_synthesis_analysis_diagonal_is_the_design_loop(rig):
+    study, controllers = rig
+    ds = synthesis_analysis(study, "HINF1", "speed", [20.0, 40.0], progress=False)
+    assert ds["h2_norm"].dims == ("designed_at", "analysed_at", "disturbance")
+    own = analyse(study, controllers["HINF1"], "speed", [40.0])
+    assert float(ds["h2_norm"].sel(designed_at=40.0, analysed_at=40.0, disturbance=0)) == pytest.approx(
+        own["h2_norm"][0][0], rel=1e-10)
+    edited = study.replace("speed", 20.0)
+    K20 = design(edited, name="HINF1").controller
+    at20 = analyse(edited, K20, "speed", [20.0])
+    assert float(ds["h2_norm"].sel(designed_at=20.0, analysed_at=20.0, disturbance=0)) == pytest.approx(
+        at20["h2_norm"][0][0], rel=1e-10)
+
+
+@pytest.mark.dask
+def test_robustness_grid_on_a_local_cluster_equals_local(rig, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    study, controllers = rig
+    grid = Grid(("speed", "eta"), (np.array([20.0, 40.0]), np.array([1.0, 0.0])))
+    local = robustness_grid(study, controllers, grid, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        remote = robustness_grid(study, controllers, grid, scheduler=cluster.scheduler_address,
+                                 path=tmp_path / "r.nc", progress=False)
+    for name in ("stable", "h2_norm", "stability_margin", "nugap", "spectral_abscissa"):
+        np.testing.assert_array_equal(remote[name].values, local[name].values)
+
+
+def test_run_writes_the_robustness_sections_and_resumes(tmp_path):
+    from sawblade.studies import run_study
+
+    data = rig_data(terms=8)
+    data["robustness"]["grid"][0]["over"] = {"speed": "0:60:3", "eta": [1.0, 0.0]}
+    study = sb.parse_study(data, source=str(tmp_path / "rig.toml"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        result = run_study(study, tmp_path / "out", progress=False)
+    html = Path(result["report"]).read_text()
+    for words in ("Controllers for the robustness studies", "Speed", "min b(P, K)", "guaranteed by delta_nu",
+                  "Synthesis x analysis over speed (HINF1)", "robustness_0.png"):
+        assert words in html
+    assert (tmp_path / "out" / "robustness_0.nc").exists() and (tmp_path / "out" / "synthesis_0.nc").exists()
+    stamp = (tmp_path / "out" / "robustness_0.nc").stat().st_mtime_ns
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        run_study(study, tmp_path / "out", progress=False)
+    assert (tmp_path / "out" / "robustness_0.nc").stat().st_mtime_ns == stamp  # read back, not recomputed
+
+
+def _toml(data):
+    """A minimal TOML writer for the study tables used here (tables, arrays of tables, inline tables)."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace('"', '\\"') + '"'
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f'"{k}" = {value(x)}' for k, x in v.items()) + " }"
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    lines = []
+
+    def emit(prefix, table):
+        plain = {k: v for k, v in table.items()
+                 if not isinstance(v, dict) and not (isinstance(v, list) and v and isinstance(v[0], dict))}
+        for k, v in plain.items():
+            lines.append(f'"{k}" = {value(v)}')
+        for k, v in table.items():
+            if k in plain:
+                continue
+            name = f"{prefix}.{k}" if prefix else k
+            if isinstance(v, dict):
+                lines.append(f"[{name}]")
+                emit(name, v)
+            else:
+                for item in v:
+                    lines.append(f"[[{name}]]")
+                    emit(name, item)
+
+    emit("", data)
+    return "\n".join(lines) + "\n"
+
+
+def test_campaign_runs_every_study_into_one_report(tmp_path):
+    from sawblade.cli import main
+
+    data = rig_data(terms=8)
+    data["robustness"] = {"margin": False, "nugap": False,
+                          "grid": [{"title": "Speed", "over": {"speed": [20.0, 40.0]}}]}
+    (tmp_path / "rig.toml").write_text(_toml(data))
+    plain = tomllib.loads((EXAMPLES / "narrow_rig.toml").read_text())
+    plain["discretisation"]["terms"] = 8
+    plain.pop("analysis", None)
+    (tmp_path / "plain.toml").write_text(_toml(plain))
+    (tmp_path / "all.toml").write_text('[campaign]\ntitle = "Both"\nstudies = ["rig.toml", "plain.toml"]\n')
+    assert sb.parse_study(tomllib.loads((tmp_path / "rig.toml").read_text())).controllers  # the writer round-trips
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        assert main(["run", str(tmp_path / "all.toml"), "--out", str(tmp_path / "out")]) == 0
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert "<h1>Both</h1>" in html and "rig: Speed" in html and "plain: Model and modes" in html
+    assert 'src="rig/robustness_0.png"' in html and (tmp_path / "out" / "rig" / "robustness_0.png").exists()
+    assert 'src="plain/mode_shapes.png"' in html and (tmp_path / "out" / "plain" / "mode_shapes.png").exists()
+    (tmp_path / "bad.toml").write_text('[campaign]\nstudies = ["rig.toml", "missing.toml"]\n')
+    assert main(["run", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "o2")]) == 2
+    assert main(["modes", str(tmp_path / "all.toml")]) == 2
+
+
+def test_limit_section_agrees_with_its_root_locus_and_with_stability_limit(tmp_path):
+    """The cutting-load limits of the report: bisection within a locus step of the root-locus crossing."""
+    from sawblade.limits import stability_limit
+    from sawblade.report import Report
+    from sawblade.robustness import limit_section
+
+    data = tomllib.loads((EXAMPLES / "wide_blade_cutting_control.toml").read_text())
+    data["discretisation"]["terms"] = [8, 5]
+    data.pop("analysis")
+    data["robustness"] = {"nugap": False, "limit": [{"over": "load.0.value", "upper": "40 kN/m", "locus": 9,
+                                                     "tolerance": 1e-5, "samples": 9}]}
+    study = sb.parse_study(data, source="cut")
+    spec = study.robustness.limits[0]
+    assert (spec.upper, spec.locus, spec.title) == (40e3, 9, "Largest stable load.0.value")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        controllers = {t["name"]: design(study, name=t["name"]).controller for t in study.controllers}
+    report, files = Report("t"), []
+    limit_section(report, study, controllers, spec, tmp_path, "limit_0", files)
+    import xarray as xr
+
+    ds = xr.load_dataset(tmp_path / "limit_0.nc", engine="h5netcdf")
+    assert list(ds["loop"].values) == ["open loop", "HINF", "rate"]
+    open_limit = stability_limit(study.model(), "load.0.value", None, upper=40e3, tolerance=1e-5, samples=9)
+    assert float(ds["limit"].sel(loop="open loop")) == pytest.approx(open_limit.limit, rel=1e-12)
+    html = "".join(report.sections[0].parts)
+    assert "root-locus crossing" in html and "limit_0.png" in html
+    # every finite limit lies within one locus step (5 kN/m) of the root-locus crossing (the table's last number)
+    import re
+
+    steps = [float(x) for x in re.findall(r"<td>([0-9.e+-]+)</td><td class=\"text\">(?:open|closed) loop", html)]
+    assert len(steps) == 3 and max(steps) < 1.0
+    assert float(ds["limit"].sel(loop="HINF")) > open_limit.limit  # the controller raises the cutting-load limit
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t: t.update(upper=-1.0), "must exceed lower"),
+    (lambda t: t.update(tolerance=0.5), "tolerance"),
+    (lambda t: t.update(locus=1), "at least 2 points"),
+    (lambda t: t.update(over="load.5.value"), "not a numeric parameter"),
+    (lambda t: t.pop("upper"), "needs over"),
+])
+def test_bad_limit_tables_are_named(edit, words):
+    data = rig_data()
+    table = {"over": "load.0.value", "upper": 10.0}
+    edit(table)
+    data["robustness"]["limit"] = [table]
+    with pytest.raises(sb.StudyError, match=words):
+        sb.parse_study(data, source="rig")

@@ -344,6 +344,24 @@ COMMANDS = {"modes": _cmd_modes, "sweep": _cmd_sweep, "converge": _cmd_converge,
             "design": _cmd_design, "analyse": _cmd_analyse}
 
 
+def _blas_threads():
+    """Limit BLAS to ``SAWBLADE_BLAS_THREADS`` threads (default 1) while a command runs.
+
+    The matrices here are small (tens to a few hundred states): threads buy
+    little and, on a shared machine, cost up to 40x (measured).
+    """
+    import os
+
+    from threadpoolctl import threadpool_limits
+
+    value = os.environ.get("SAWBLADE_BLAS_THREADS", "1")
+    try:
+        count = int(value)
+    except ValueError:
+        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer") from None
+    return threadpool_limits(limits=count, user_api="blas") if count > 0 else threadpool_limits(limits=None)
+
+
 def main(argv=None):
     """Entry point of the ``sawblade`` command; returns the exit status."""
     collected = []
@@ -356,6 +374,7 @@ def main(argv=None):
         args = _parser().parse_args(argv)
         from .study import is_campaign, load_campaign, load_study
 
+        limiter = _blas_threads()
         if args.command == "run" and is_campaign(args.file):
             study = load_campaign(args.file)
         else:
@@ -365,7 +384,8 @@ def main(argv=None):
             old = warnings.showwarning
             warnings.showwarning = show
             try:
-                payload, text = COMMANDS[args.command](args, study)
+                with limiter:
+                    payload, text = COMMANDS[args.command](args, study)
             finally:
                 warnings.showwarning = old
         if collected and isinstance(payload, dict):

@@ -180,7 +180,11 @@ def _plain(result):
 
 
 def _evaluate_chunk(evaluate, chunk):
-    return [(index, _plain(evaluate(point))) for index, point in chunk]
+    """Runs on a dask worker: one BLAS thread per worker process (workers are the parallelism)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return [(index, _plain(evaluate(point))) for index, point in chunk]
 
 
 def _client(scheduler):

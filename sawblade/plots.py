@@ -416,6 +416,12 @@ def save(fig, path, dpi=120):
     return path
 
 
+def _legend(ax, **kwargs):
+    """A legend only where something is labelled."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
+
+
 def robustness(dataset, title=None, disturbance=0):
     """Closed-loop H2 norm, ``b(P, K)`` with the nu-gap, and spectral abscissa over a grid.
 
@@ -475,16 +481,16 @@ def robustness(dataset, title=None, disturbance=0):
     if margin:
         ax_b.set_ylabel("b(P, K), nu-gap")
         ax_b.set_ylim(0, 1.05)
-        ax_b.legend(fontsize="x-small", loc="upper right")
+        _legend(ax_b, fontsize="x-small", loc="upper right")
     if peak:
         ax_peak.set_ylabel("peak gain [m/N]")
-        ax_peak.legend(fontsize="x-small")
+        _legend(ax_peak, fontsize="x-small")
     axes[-1].axhline(0.0, color="k", lw=0.5)
     axes[-1].set_yscale("symlog", linthresh=1.0)
     axes[-1].set_ylabel("max Re(pole) [1/s]")
     axes[-1].set_xlabel(_label(dataset[x_dim]))
-    axes[0].legend(fontsize="x-small", ncol=2)
-    axes[-1].legend(fontsize="x-small", loc="upper left")
+    _legend(axes[0], fontsize="x-small", ncol=2)
+    _legend(axes[-1], fontsize="x-small", loc="upper left")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     if title:

@@ -53,8 +53,8 @@ import scipy.optimize
 
 from .errors import SawbladeWarning
 
-__all__ = ["hinf_norm", "stability_margin", "nugap", "robustly_stable", "chordal_distance", "RobustStability",
-           "gap", "directed_gap", "DirectedGap"]
+__all__ = ["hinf_norm", "stability_margin", "frequency_model", "loop_sigma", "nugap", "robustly_stable",
+           "chordal_distance", "RobustStability", "gap", "directed_gap", "DirectedGap"]
 
 # An eigenvalue lam counts as on the imaginary axis when
 #   |Re lam| <= _AXIS_RTOL * |lam| + _AXIS_ATOL * ||A||,
@@ -97,25 +97,14 @@ def _balance(A, B, C):
     n = A.shape[0]
     if n == 0:
         return A, B, C
-    A, B, C = A.copy(), B.copy(), C.copy()
-    radix = 2.0
-    for _ in range(200):
-        changed = False
-        for i in range(n):
-            c = math.sqrt(max(float(A[:, i] @ A[:, i]) - A[i, i] ** 2, 0.0) + float(C[:, i] @ C[:, i]))
-            r = math.sqrt(max(float(A[i, :] @ A[i, :]) - A[i, i] ** 2, 0.0) + float(B[i, :] @ B[i, :]))
-            if c == 0.0 or r == 0.0:
-                continue
-            f = radix ** round(0.5 * math.log(r / c, radix))
-            if f != 1.0 and (c * f + r / f) < 0.95 * (c + r):
-                A[:, i] *= f
-                C[:, i] *= f
-                A[i, :] /= f
-                B[i, :] /= f
-                changed = True
-        if not changed:
-            break
-    return A, B, C
+    p, m = C.shape[0], B.shape[1]
+    q = max(p, m)
+    # LAPACK's GEBAL (no permutations) on [[A, B], [C, 0]] padded square; the state's scales are kept
+    M = np.zeros((n + q, n + q))
+    M[:n, :n], M[:n, n:n + m], M[n:n + p, :n] = A, B, C
+    _, (scale, _) = scipy.linalg.matrix_balance(M, permute=False, separate=True)
+    t = scale[:n]
+    return A * (t[None, :] / t[:, None]), B / t[:, None], C * t[None, :]
 
 
 def _axis_band(eigs, scale):
@@ -228,13 +217,15 @@ def _sweep_grid(eigs, points_per_decade=30):
     return np.unique(grid)
 
 
-def _maximise(f, grid, jump=0.02, peaks=12, passes=10):
+def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12):
     """Supremum over ``omega >= 0`` of ``f`` (vectorised in omega): sweep, refine, polish.
 
     The sweep is refined (geometric midpoints) wherever neighbouring values
-    differ by more than ``jump`` times the largest value, then each of the
-    ``peaks`` highest local maxima is polished by bounded Brent search between
-    its neighbours. Returns ``(value, omega)``.
+    differ by more than ``jump`` times the largest value, then the ``peaks``
+    highest local maxima are polished together: each bracket (two grid points
+    either side) is sampled at 33 points and narrowed to the best sample's
+    neighbours, ``zooms`` times (a factor 16 each: to ~1e-12 relative).
+    Returns ``(value, omega)``.
     """
     w = np.unique(np.asarray(grid, dtype=float))
     v = np.asarray(f(w), dtype=float)
@@ -259,25 +250,26 @@ def _maximise(f, grid, jump=0.02, peaks=12, passes=10):
     inner = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
     candidates = np.concatenate([inner, [0, w.size - 1]])
     candidates = candidates[np.argsort(-v[candidates], kind="stable")][:peaks]
-
-    def negative(x):
-        return -float(f(np.array([x]))[0])
-
-    for i in candidates:
-        a, b = w[max(i - 2, 0)], w[min(i + 2, w.size - 1)]
-        if not b > a:
-            continue
-        # a local sample first: between two close resonances the peak can sit off the grid's bracket
-        local = np.linspace(a, b, 33)
-        values = np.asarray(f(local), dtype=float)
-        j = int(np.argmax(values))
-        if values[j] > best:
-            best, wbest = float(values[j]), float(local[j])
-        a, b = local[max(j - 1, 0)], local[min(j + 1, local.size - 1)]
-        res = scipy.optimize.minimize_scalar(negative, bounds=(a, b), method="bounded",
-                                             options={"xatol": 1e-11 * b, "maxiter": 200})
-        if -res.fun > best:
-            best, wbest = float(-res.fun), float(res.x)
+    # polish every candidate at once: sample its bracket, keep the best sample's neighbours, repeat
+    lo = w[np.maximum(candidates - 2, 0)]
+    hi = w[np.minimum(candidates + 2, w.size - 1)]
+    keep = hi > lo
+    lo, hi = lo[keep], hi[keep]
+    samples = 33
+    for _ in range(zooms):
+        if lo.size == 0:
+            break
+        local = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, samples)[None, :]
+        values = np.asarray(f(local.ravel()), dtype=float).reshape(local.shape)
+        j = np.argmax(values, axis=1)
+        rows = np.arange(lo.size)
+        top = int(np.argmax(values[rows, j]))
+        if values[top, j[top]] > best:
+            best, wbest = float(values[top, j[top]]), float(local[top, j[top]])
+        lo = local[rows, np.maximum(j - 1, 0)]
+        hi = local[rows, np.minimum(j + 1, samples - 1)]
+        keep = hi - lo > 1e-12 * np.maximum(hi, 1e-300)
+        lo, hi = lo[keep], hi[keep]
     return best, wbest
 
 
@@ -374,17 +366,23 @@ class _Modal:
             return None
         return cls(A, B, C, D, lam, V, lu)
 
+    def response(self, omega):
+        """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``."""
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        out = np.empty((w.size, self.p, self.m), dtype=complex)
+        finite = np.isfinite(w)
+        out[~finite] = self.D
+        idx = np.flatnonzero(finite)
+        chunk = max(1, _MODAL_CHUNK // self.n)
+        for start in range(0, idx.size, chunk):
+            sel = idx[start:start + chunk]
+            resolvent = 1.0 / (1j * w[sel][:, None] - self.poles[None, :])  # (N, n)
+            out[sel] = (resolvent @ self._residues).reshape(sel.size, self.p, self.m) + self.D
+        return out
+
     def sigma_max(self, omega):
         """Largest singular value of ``G(j omega)`` from the modal sum (finite ``omega`` [rad/s])."""
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
-        out = np.empty(w.size)
-        chunk = max(1, _MODAL_CHUNK // self.n)
-        for start in range(0, w.size, chunk):
-            ws = w[start:start + chunk]
-            resolvent = 1.0 / (1j * ws[:, None] - self.poles[None, :])  # (N, n)
-            G = (resolvent @ self._residues).reshape(ws.size, self.p, self.m) + self.D
-            out[start:start + ws.size] = _sigma_max(G)
-        return out
+        return _sigma_max(self.response(omega))
 
     def confirm(self, omega):
         """``sigma_max(G(j omega))`` by one LU solve per frequency ``omega`` [rad/s] (``inf`` gives ``D``)."""
@@ -620,6 +618,52 @@ def _loop_matrices(P, K, sign):
     C = np.vstack([Yx, Ux])
     D = np.vstack([Yw, Uw])
     return A, B, C, D
+
+
+def frequency_model(A, B, C, D):
+    """An evaluator of ``G(j omega)`` for sweeps: the modal sum when the (state-scaled)
+    eigenvectors are well conditioned, else the complex Schur form.
+
+    Returns an object with ``.response(omega)`` (shape ``(len(omega), p, m)``) and
+    ``.poles``.
+    """
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
+    if A.shape[0]:
+        Ab, Bb, Cb = _balance(A, B, C)
+        modal = _Modal.of(Ab, Bb, Cb, D)
+        if modal is not None:
+            return modal
+    return _Realization(A, B, C, D)
+
+
+def loop_sigma(Pw, Kw, sign=-1):
+    """``sigma_max`` of the map ``[w1; w2] -> [y; u]`` of :func:`stability_margin` at each frequency.
+
+    Parameters
+    ----------
+    Pw : ndarray, shape (N, p, m)
+        Plant frequency response.
+    Kw : ndarray, shape (N, m, p)
+        Controller frequency response.
+    sign : {-1, +1}
+        ``u = sign K y``.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        ``sigma_max([P; I] (I - sign K P)^-1 [sign K, I])`` in the loop
+        ``y = P (u + w2) + w1``; SISO: ``sqrt((1 + |P|^2)(1 + |K|^2)) / |1 - sign K P|``.
+    """
+    Pw, Kw = np.asarray(Pw), np.asarray(Kw)
+    N, p, m = Pw.shape
+    if p == 1 and m == 1:
+        P, K = Pw[:, 0, 0], Kw[:, 0, 0]
+        return np.sqrt((1.0 + np.abs(P) ** 2) * (1.0 + np.abs(K) ** 2)) / np.abs(1.0 - sign * K * P)
+    # y = (I - sign P K)^-1 (w1 + P w2), u = sign K y
+    S = np.linalg.inv(np.eye(p)[None] - sign * Pw @ Kw)
+    Y = np.concatenate([S, S @ Pw], axis=2)                 # (N, p, p + m)
+    U = sign * Kw @ Y                                       # (N, m, p + m)
+    return _sigma_max(np.concatenate([Y, U], axis=1))
 
 
 def stability_margin(P, K, sign=-1):

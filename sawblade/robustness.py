@@ -63,6 +63,53 @@ def _peak(A, B, C, stable, D=None):
     return float(gain), float(omega)
 
 
+def _modal_h2(lam, V, B, C):
+    """H2 norms of ``C (sI - A)^-1 b_k`` per column from ``A = V diag(lam) V^-1`` (``A`` stable).
+
+    In modal coordinates the controllability gramian of column ``b`` is
+    ``X_ij = -bt_i conj(bt_j) / (lam_i + conj(lam_j))`` with ``bt = V^-1 b``, and
+    ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V``. Returns None when ``V`` is
+    ill conditioned (the caller then solves a Lyapunov equation).
+    """
+    with np.errstate(all="ignore"):
+        lu = scipy.linalg.lu_factor(V, check_finite=False)
+        rcond, info = scipy.linalg.lapack.zgecon(lu[0], float(np.linalg.norm(V, 1)))
+    if info != 0 or not rcond * _MODAL_H2_COND >= 1.0:
+        return None
+    Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
+    Ct = C @ V
+    W = Ct.conj().T @ Ct                               # (n, n), W_ji
+    E = 1.0 / (lam[:, None] + lam.conj()[None, :])    # 1 / (lam_i + conj lam_j)
+    values = -np.einsum("ik,ij,ji,jk->k", Bt, E, W, Bt.conj())
+    return np.sqrt(np.maximum(values.real, 0.0))
+
+
+#: largest eigenvector condition number for the modal H2 formula, whose relative error is about
+#: cond(V) n eps (else a Lyapunov solve)
+_MODAL_H2_COND = 1e8
+
+
+def _grid_margin(plant, controller, closed_poles, sign=-1):
+    """``b(P, K)`` from a frequency sweep of the loop (:func:`sawblade.robust.loop_sigma`).
+
+    The sweep passes through the frequency of every plant, controller and
+    closed-loop pole (with points a few half-bandwidths either side of the
+    lightly damped ones), is refined where the gain changes fast and polished
+    around its highest peaks -- the supremum of a lightly damped loop sits at
+    a closed-loop resonance. Not certified by a Hamiltonian test: use
+    :func:`sawblade.robust.stability_margin` for that (the tests compare the two).
+    """
+    from .robust import _maximise, _sweep_grid, loop_sigma
+
+    def gain(w):
+        return loop_sigma(plant.response(w), controller.response(w), sign)
+
+    grid = _sweep_grid(np.concatenate([closed_poles, plant.poles, controller.poles]), points_per_decade=20)
+    peak, _ = _maximise(gain, grid)
+    at_infinity = float(gain(np.array([np.inf]))[0])
+    return 1.0 / max(peak, at_infinity, 1.0)
+
+
 class ClosedLoopEvaluator:
     """Closed-loop measures of fixed controllers at any operating point of a study.
 
@@ -81,6 +128,11 @@ class ClosedLoopEvaluator:
         Compute the peak gain ``||T_k||_inf`` from each disturbance force to the
         deflection (the worst steady-state sinusoidal amplification [m/N]) and
         its frequency, open and closed loop.
+    certified : bool
+        Compute ``b(P, K)`` with :func:`sawblade.robust.stability_margin` (a
+        Hamiltonian certificate, several times slower) instead of the sweep of
+        the loop's frequency response through every pole's frequency (agrees
+        to ~1e-11 on the shipped examples; tests/test_robustness.py compares them).
 
     Notes
     -----
@@ -91,9 +143,12 @@ class ClosedLoopEvaluator:
     study file).
     """
 
-    def __init__(self, study, controllers, margin=True, nugap=True, peak=False):
+    def __init__(self, study, controllers, margin=True, nugap=True, peak=False, certified=False):
+        import control as ct
+
         from .control.synthesis import _check_controller, _matrices
         from .plant import plant
+        from .robust import frequency_model
 
         if not study.actuators or not study.sensors:
             raise StudyError(f"{study.source}: closing a loop needs at least one [[actuator]] and one [[sensor]]")
@@ -103,6 +158,9 @@ class ClosedLoopEvaluator:
         for name, K in controllers.items():
             _check_controller(K, study, f"controller {name!r}")
         self.controllers = tuple(_matrices(K) for K in controllers.values())
+        self._responses = tuple(frequency_model(*K) for K in self.controllers)
+        self._systems = tuple(ct.ss(*K) for K in self.controllers)
+        self.certified = bool(certified)
         self.margin, self.with_nugap, self.peak = bool(margin), bool(nugap), bool(peak)
         self.disturbances = [d.at for d in study.disturbances] or None
         self.reference = plant(self.model)
@@ -165,7 +223,7 @@ class ClosedLoopEvaluator:
 
         from .control.synthesis import _loop, _matrices, _stable
         from .plant import generalized_plant
-        from .robust import nugap, stability_margin
+        from .robust import _balance, frequency_model, nugap, stability_margin
 
         model, kw = self._model_at(point)
         GP = generalized_plant(model, disturbances=self.disturbances, **kw)
@@ -178,7 +236,8 @@ class ClosedLoopEvaluator:
         rows = np.r_[0:deflections, nz:nz + ny]
         cols = np.r_[0:forces, nw:B.shape[1]]
         Ar, Br, Cr, Dr = A, B[:, cols], C[rows], D[np.ix_(rows, cols)]
-        open_poles = np.linalg.eigvals(A)
+        plant_response = frequency_model(A, B[:, nw:], C[nz:], D[nz:, nw:])
+        open_poles = plant_response.poles
         out = {"stable": [], "spectral_abscissa": [], "h2_norm": [], "open_loop_abscissa": float(np.max(open_poles.real))}
         if self.margin:
             out["stability_margin"] = []
@@ -190,19 +249,26 @@ class ClosedLoopEvaluator:
             peaks = [_peak(A, Br[:, [k]], Cr[:deflections], stable_open) for k in range(forces)]
             out["open_loop_peak_gain"] = [g for g, _ in peaks]
             out["open_loop_peak_frequency"] = [w for _, w in peaks]
-        for K in self.controllers:
-            Kss = ct.ss(*K)
+        for Kss, K_response in zip(self._systems, self._responses):
             Acl, Bcl, Ccl, Dcl = _loop(Ar, Br, Cr, Dr, forces, deflections, Kss, -1)
-            lam = np.linalg.eigvals(Acl)
+            Acl, Bcl, Ccl = _balance(Acl, Bcl, Ccl)  # exact state scaling: well-conditioned eigenvectors
+            lam, V = scipy.linalg.eig(Acl, check_finite=False)
             stable = _stable(lam)
             out["stable"].append(stable)
             out["spectral_abscissa"].append(float(np.max(lam.real)))
             if stable and not np.any(Dcl):
-                out["h2_norm"].append(_h2_per_input(Acl, Bcl, Ccl).tolist())
+                norms = _modal_h2(lam, V, Bcl, Ccl)
+                out["h2_norm"].append((_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist())
             else:
                 out["h2_norm"].append([math.inf] * forces)
             if self.margin:
-                out["stability_margin"].append(float(stability_margin(P, Kss, sign=-1)) if stable else 0.0)
+                if not stable:
+                    b = 0.0
+                elif self.certified:
+                    b = stability_margin(P, Kss, sign=-1)
+                else:
+                    b = _grid_margin(plant_response, K_response, lam)
+                out["stability_margin"].append(float(b))
             if self.peak:
                 peaks = [_peak(Acl, Bcl[:, [k]], Ccl, stable, Dcl[:, [k]]) for k in range(forces)]
                 out["peak_gain"].append([g for g, _ in peaks])
@@ -386,15 +452,16 @@ def robustness_section(report, ds, title, out, stem, files):
     sec = report.section(title)
     dims = [d for d in ds["stable"].dims if d != "controller"]
     sec.text(f"Controllers designed at {_describe_point(_design_point_of(ds))} and held fixed, in closed loop "
-             f"(u = -K y) with the full plant over {' x '.join(f'{d} ({ds.sizes[d]} values)' for d in dims)}. "
-             "b(P, K) is the generalised stability margin at each point; the nu-gap is measured from the design "
-             "plant, and where it is below the design margin b(P0, K) stability is guaranteed by the "
-             "nu-gap test.")
+             f"(u = -K y) with the full plant over {' x '.join(f'{d} ({ds.sizes[d]} values)' for d in dims)}."
+             + (" b(P, K) is the generalised stability margin at each point." if "stability_margin" in ds else "")
+             + (" The nu-gap is measured from the design plant; where it is below the design margin b(P0, K), "
+                "stability is guaranteed by the nu-gap test." if "robustly_stable" in ds else ""))
     name = _figure(out / f"{stem}.png", plots.robustness(ds, title=title))
     files.append(out / name)
     panels = ["closed-loop H2 norm from the (first) disturbance force to the deflection"]
     if "stability_margin" in ds:
-        panels.append("b(P, K) of each controller with the nu-gap from the design plant (black)")
+        panels.append("b(P, K) of each controller" + (" with the nu-gap from the design plant (black)"
+                                                       if "nugap" in ds else ""))
     if "peak_gain" in ds:
         panels.append("peak gain from the disturbance to the deflection, the worst sinusoidal amplification "
                       "(grey: open loop)")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 import sawblade as sb
 from sawblade.control.synthesis import analyse, design, h2_norm, lower_lft, _ss, _matrices
@@ -86,8 +87,9 @@ def test_grid_agrees_with_pointwise_analysis_and_an_independent_h2(rig):
         pointwise = analyse(study, K, "speed", [10.0, 40.0])
         sub = ds.sel(controller=name)
         assert sub["stable"].values.tolist() == pointwise["stable"]
-        np.testing.assert_allclose(sub["h2_norm"].values, np.array(pointwise["h2_norm"]), rtol=1e-12)
-        np.testing.assert_allclose(sub["stability_margin"].values, pointwise["stability_margin"], rtol=1e-12)
+        np.testing.assert_allclose(sub["h2_norm"].values, np.array(pointwise["h2_norm"]), rtol=1e-9)
+        # the grid's swept b(P, K) against the certified (Hamiltonian) one of analyse
+        np.testing.assert_allclose(sub["stability_margin"].values, pointwise["stability_margin"], rtol=1e-8)
         np.testing.assert_allclose(ds["nugap"].values, pointwise["nugap"], rtol=1e-12)
         # independent route: the lower LFT of the full generalised plant and the two-gramian H2 norm
         model = study.model()
@@ -272,3 +274,66 @@ def test_bad_limit_tables_are_named(edit, words):
     data["robustness"]["limit"] = [table]
     with pytest.raises(sb.StudyError, match=words):
         sb.parse_study(data, source="rig")
+
+
+def test_swept_margin_and_modal_h2_agree_with_the_certified_routes(rig):
+    """The grid's fast b(P, K) (loop sweep) and H2 (modal gramian) against Hamiltonian and Lyapunov routes."""
+    from sawblade.control.synthesis import _loop
+    from sawblade.robustness import _h2_per_input, _modal_h2
+
+    study, controllers = rig
+    fast = ClosedLoopEvaluator(study, controllers)
+    slow = ClosedLoopEvaluator(study, controllers, certified=True)
+    checked = 0
+    for speed in (0.0, 25.0, 40.0, 55.0):
+        a, b = fast.evaluate({"speed": speed}), slow.evaluate({"speed": speed})
+        assert a["stable"] == b["stable"]
+        np.testing.assert_allclose(a["stability_margin"], b["stability_margin"], rtol=1e-8, atol=0)
+        checked += sum(a["stable"])
+    assert checked >= 6
+    # modal H2 against the Lyapunov route on a closed loop
+    GP = generalized_plant(study.model(), disturbances=[d.at for d in study.disturbances], speed=30.0)
+    A, B, C, D = _matrices(GP.system)
+    nw, nz = GP.exogenous, GP.performance
+    Acl, Bcl, Ccl, _ = _loop(A, B[:, np.r_[0, nw:B.shape[1]]], C[np.r_[0, nz:C.shape[0]]],
+                             D[np.ix_(np.r_[0, nz:C.shape[0]], np.r_[0, nw:B.shape[1]])], 1, 1,
+                             controllers["HINF1"], -1)
+    from sawblade.robust import _balance
+
+    Ab, Bb, Cb = _balance(Acl, Bcl, Ccl)
+    lam, V = scipy.linalg.eig(Ab)
+    modal = _modal_h2(lam, V, Bb, Cb)
+    assert modal is not None  # the scaled eigenvectors are well conditioned
+    np.testing.assert_allclose(modal, _h2_per_input(Acl, Bcl, Ccl), rtol=1e-8)  # cond(V) ~ 3e6
+
+
+def test_analyse_over_a_grid_from_the_command_line(tmp_path, capsys, monkeypatch):
+    import json
+
+    from sawblade.cli import main
+
+    data = rig_data(terms=8)
+    data.pop("robustness")
+    data["controller"] = data["controller"][1]  # a single [controller]
+    path = tmp_path / "rig.toml"
+    path.write_text(_toml(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        assert main(["design", str(path), "--out", str(tmp_path / "K.json")]) == 0
+        capsys.readouterr()
+        out = tmp_path / "grid.nc"
+        assert main(["analyse", str(path), "--controller", str(tmp_path / "K.json"), "--over", "speed=20:40:2",
+                     "--over", "eta=0:1:2", "--out", str(out), "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["parameters"] == ["speed", "eta"] and len(payload["values"]) == 4
+    assert payload["values"][3] == [40.0, 1.0] and payload["stable"][3] is True
+    assert payload["nugap"][3] == pytest.approx(0.0, abs=1e-9)  # the design plant itself
+    import xarray as xr
+
+    assert xr.load_dataset(out, engine="h5netcdf")["h2_norm"].dims == ("speed", "eta", "controller", "disturbance")
+    monkeypatch.setattr("sawblade.grid.CONNECT_TIMEOUT", "1s")
+    assert main(["analyse", str(path), "--controller", str(tmp_path / "K.json"), "--over", "speed=20:40:2",
+                 "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "cannot connect" in capsys.readouterr().err
+    assert main(["analyse", str(path), "--controller", str(tmp_path / "K.json"), "--over", "speed=20:40:2",
+                 "--over", "speed=0:1:2"]) == 2

@@ -1243,7 +1243,7 @@ def analyse(study, K, parameter=None, values=None, where="controller"):
     from ..robustness import ClosedLoopEvaluator
 
     _check_controller(K, study, where)
-    evaluator = ClosedLoopEvaluator(study, {where: K})
+    evaluator = ClosedLoopEvaluator(study, {where: K}, certified=True)
     if parameter is None:
         parameter, values = "speed", [study.operation.speed]
     values = [float(v) for v in values]

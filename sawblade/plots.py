@@ -229,7 +229,7 @@ def convergence_plot(dataset, title=None):
     return fig
 
 
-def bode(omega, response, labels=None, title=None):
+def bode(omega, response, labels=None, title=None, overlays=None):
     """Bode plot of frequency responses.
 
     Parameters
@@ -240,6 +240,8 @@ def bode(omega, response, labels=None, title=None):
         Complex responses.
     labels : sequence of str, optional
         One per curve.
+    overlays : sequence of (omega, response, label, style), optional
+        More curves on their own frequencies (a measurement, a fitted model).
     """
     plt = _pyplot()
     H = np.asarray(response)
@@ -251,6 +253,11 @@ def bode(omega, response, labels=None, title=None):
         label = labels[k] if labels else None
         mag.semilogx(f, 20 * np.log10(np.maximum(np.abs(H[:, k]), 1e-300)), label=label)
         ph.semilogx(f, np.degrees(np.unwrap(np.angle(H[:, k]))))
+    for w, Hm, label, style in overlays or ():
+        fm, Hm = np.asarray(w) / (2 * np.pi), np.asarray(Hm)
+        mag.semilogx(fm, 20 * np.log10(np.maximum(np.abs(Hm), 1e-300)), style, ms=3, label=label)
+        ph.semilogx(fm, np.degrees(np.unwrap(np.angle(Hm))), style, ms=3)
+    labels = labels or [lab for _, _, lab, _ in overlays or ()]
     mag.set_ylabel("magnitude [dB]")
     ph.set_ylabel("phase [deg]")
     ph.set_xlabel("frequency [Hz]")

@@ -262,9 +262,15 @@ def run_study(study, out_dir, progress=None, log=sys.stderr, scheduler=None, rep
         omega = 2 * np.pi * np.geomspace(spec.lowest_hz, spec.highest_hz, spec.points)
         H = model.frequency_response(omega, inputs=[spec.input], outputs=[spec.output])[:, 0, 0]
         sec = report.section("Frequency response")
-        name = _figure(out / "bode.png", plots.bode(omega, H, [f"sensor {spec.output} / actuator {spec.input}"]))
+        measured = overlays = None
+        if spec.measured is not None:
+            measured, overlays = _measured_overlay(sec, model, spec)
+        name = _figure(out / "bode.png", plots.bode(omega, H, [f"sensor {spec.output} / actuator {spec.input}"],
+                                                     overlays=overlays))
         files.append(out / name)
-        sec.figure(name, "Frequency response from the actuator force to the sensor output.")
+        sec.figure(name, "Frequency response from the actuator force to the sensor output"
+                   + ("; dots: the measurement" + ("; dashed: the model with fitted damping" if spec.fit_modes else "")
+                      if measured is not None else "") + ".")
 
     # -- control -------------------------------------------------------------
     if study.controller is not None and study.actuators and study.sensors:
@@ -331,17 +337,81 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None):
     return {"report": str(path), "files": files}
 
 
+def _measured_overlay(sec, model, spec):
+    """A measured response for the Bode plot and, with ``fit_modes``, a modal damping fit table."""
+    from .validation import fit_modal_damping, read_frequency_response
+
+    measured = read_frequency_response(spec.measured)
+    overlays = [(measured.omega, measured.response, f"measured ({Path(spec.measured).name})", ".")]
+    sec.text(f"Measured response: {Path(spec.measured).name}, {measured.omega.size} frequencies from "
+             f"{measured.omega.min() / (2 * math.pi):.4g} to {measured.omega.max() / (2 * math.pi):.4g} Hz.")
+    if spec.fit_modes:
+        fit = fit_modal_damping(model, measured, modes=spec.fit_modes, input=spec.input, output=spec.output)
+        overlays.append((measured.omega, fit.model_response, "model, fitted damping", "--"))
+        sec.table(["mode", "stationary frequency [Hz]", "fitted damping ratio"],
+                  [[k + 1, float(w / (2 * math.pi)), float(z)]
+                   for k, (w, z) in enumerate(zip(fit.frequencies_rad_s, fit.damping_ratios))],
+                  caption=f"modal damping fitted by least squares (rms relative misfit {fit.residual:.3g})")
+    return measured, overlays
+
+
+def _classical_margins(loop, omega):
+    """Gain and phase margins of a SISO loop from its crossings, every crossing considered.
+
+    Crossings are bracketed on the grid ``omega`` and bisected on the exact
+    response. The phase margin is the smallest angle [deg] between ``L(j w_c)``
+    and -1 over the gain crossovers ``|L| = 1`` (angles taken modulo 360
+    degrees, so a loop whose phase has wound past -180 degrees several times
+    is not reported with a spurious negative margin); the gain margin is the
+    smallest factor ``1 / |L(j w_p)| > 1`` over the phase crossovers (``L``
+    real and negative).
+    """
+    from .control.synthesis import _matrices
+    from .robust import frequency_model
+
+    model = frequency_model(*_matrices(loop))
+
+    def L(w):
+        return model.response(w)[:, 0, 0]
+
+    def crossings(g, w, values):
+        k = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+        lo, hi = w[k], w[k + 1]
+        for _ in range(50):
+            mid = np.sqrt(lo * hi) if np.all(lo > 0) else 0.5 * (lo + hi)
+            left = np.sign(g(mid)) == np.sign(g(lo))
+            lo, hi = np.where(left, mid, lo), np.where(left, hi, mid)
+        return 0.5 * (lo + hi)
+
+    Lw = L(omega)
+    out = {}
+    wc = crossings(lambda w: np.abs(L(w)) - 1.0, omega, np.abs(Lw) - 1.0)
+    if wc.size:
+        out["phase_margin_deg"] = float(np.min(180.0 - np.degrees(np.abs(np.angle(L(wc))))))
+    else:
+        out["phase_margin_deg"] = None
+    wp = crossings(lambda w: L(w).imag, omega, Lw.imag)
+    if wp.size:
+        values = L(wp)
+        factors = 1.0 / np.abs(values[values.real < 0])
+        factors = factors[factors > 1.0]
+        out["gain_margin"] = float(np.min(factors)) if factors.size else None
+    else:
+        out["gain_margin"] = None
+    return out
+
+
 def loop_margins(P, K):
     """Classical and disk margins of the loop ``L = K P`` broken at the plant input.
 
     Returns
     -------
     dict
-        ``gain_margin`` [-] and ``phase_margin_deg`` [deg] (SISO loops, from
-        python-control's ``stability_margins``; None where the loop never
-        crosses), and the balanced disk margin ``disk_margin`` with its
+        ``gain_margin`` [-] and ``phase_margin_deg`` [deg] (SISO loops, see
+        :func:`_classical_margins`; None where the loop never crosses), and the
+        balanced disk margin ``disk_margin`` with its
         ``disk_gain_margin`` [-] and ``disk_phase_margin_deg`` [deg] (any loop,
-        ``control.disk_margins`` on a frequency grid through the plant's poles).
+        :func:`_disk_margins`).
     """
     import control as ct
 
@@ -355,21 +425,37 @@ def loop_margins(P, K):
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if loop.ninputs == 1 and loop.noutputs == 1:
-            # crossings from the frequency response on the grid (robust for high-order flexible loops)
-            response = ct.frequency_response(loop, omega)
-            gm, pm, _, _ = ct.stability_margins((np.abs(response.magnitude).ravel(),
-                                                 np.degrees(np.unwrap(response.phase.ravel())), omega))[:4]
-            out["gain_margin"] = float(gm) if np.isfinite(gm) else None
-            out["phase_margin_deg"] = float(pm) if np.isfinite(pm) else None
-        try:
-            dm, dgm, dpm = ct.disk_margins(loop, omega, skew=0.0)
-        except (ValueError, np.linalg.LinAlgError):
-            return out
-    # python-control gives the disk-based gain margin in dB: report it as a factor
-    if np.all(np.isfinite([np.min(dm), np.min(dgm), np.min(dpm)])):
-        out.update(disk_margin=float(np.min(dm)), disk_gain_margin=float(10 ** (np.min(dgm) / 20)),
-                   disk_phase_margin_deg=float(np.min(dpm)))
+            out.update(_classical_margins(loop, omega))
+        out.update(_disk_margins(loop))
     return out
+
+
+def _disk_margins(loop):
+    """Balanced (skew 0) disk margin of ``L`` in negative feedback, certified.
+
+    ``alpha = 1 / ||S - I/2||_inf`` with ``S = (I + L)^-1`` (simultaneous
+    perturbations at every loop channel for MIMO), the H-infinity norm by
+    :func:`sawblade.robust.hinf_norm`; the loop tolerates gains in
+    ``[(1 - alpha/2) / (1 + alpha/2), (1 + alpha/2) / (1 - alpha/2)]`` and
+    phase changes up to ``2 atan(alpha / 2)``. (python-control's
+    ``disk_margins`` samples a frequency grid and can miss the sharp
+    resonances of a lightly damped loop: on the narrow rig it reported 1.87
+    for a loop that goes unstable at a gain of 1.74.)
+    """
+    import control as ct
+
+    from .robust import hinf_norm
+
+    m = loop.ninputs
+    S = ct.feedback(ct.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)), loop)
+    S = ct.ss(S.A, S.B, S.C, S.D - 0.5 * np.eye(m))
+    norm, _ = hinf_norm(S)
+    if not np.isfinite(norm) or norm <= 0:
+        return {}
+    alpha = 1.0 / norm
+    gain = (1 + alpha / 2) / (1 - alpha / 2) if alpha < 2 else math.inf
+    return {"disk_margin": float(alpha), "disk_gain_margin": float(gain),
+            "disk_phase_margin_deg": float(np.degrees(2 * math.atan(alpha / 2)))}
 
 
 def _control_section(report, study, out, files):

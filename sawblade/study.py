@@ -73,7 +73,7 @@ KEYS = {
     "analysis": ("modes", "error_estimate", "mode_shapes", "sweep", "converge", "frequency_response"),
     "analysis.sweep": ("over", "start", "stop", "count", "modes"),
     "analysis.converge": ("terms", "bases", "modes"),
-    "analysis.frequency_response": ("input", "output", "lowest_hz", "highest_hz", "points"),
+    "analysis.frequency_response": ("input", "output", "lowest_hz", "highest_hz", "points", "measured", "fit_modes"),
     "robustness": ("controllers", "margin", "nugap", "peak_gain", "grid", "synthesis", "limit"),
     "robustness.limit": ("title", "over", "lower", "upper", "tolerance", "samples", "locus", "margin"),
     "robustness.grid": ("title", "over"),
@@ -233,6 +233,12 @@ class FrequencyResponseSpec:
         Sensor index.
     points : int
         Number of frequencies, >= 2 (logarithmically spaced).
+    measured : str or None
+        A measured response (CSV, see :func:`sawblade.validation.read_frequency_response`),
+        relative to the study file: overlaid on the model's Bode plot.
+    fit_modes : int
+        Fit the damping ratios of this many lowest stationary modes to the
+        measurement (:func:`sawblade.validation.fit_modal_damping`); 0: no fit.
     """
 
     lowest_hz: float
@@ -240,12 +246,17 @@ class FrequencyResponseSpec:
     input: int = 0
     output: int = 0
     points: int = 400
+    measured: str | None = None
+    fit_modes: int = 0
 
     def __post_init__(self):
         key = "analysis.frequency_response"
         _integer(f"{key}.input", self.input, 0)
         _integer(f"{key}.output", self.output, 0)
         _integer(f"{key}.points", self.points, 2)
+        _integer(f"{key}.fit_modes", self.fit_modes, 0)
+        if self.fit_modes and self.measured is None:
+            raise StudyError(f"{key}.fit_modes = {self.fit_modes}: needs a measured response (measured = \"file.csv\")")
         for name in ("lowest_hz", "highest_hz"):
             object.__setattr__(self, name, check_range(f"{key}.{name}", getattr(self, name), 0.0, low_open=True))
         if not self.lowest_hz < self.highest_hz:
@@ -1098,7 +1109,8 @@ def _parse_analysis(table, core):
         sub = _table(table["frequency_response"], key, KEYS[key])
         spec = FrequencyResponseSpec(
             input=sub.get("input", 0), output=sub.get("output", 0), points=sub.get("points", 400),
-            lowest_hz=_number(sub, key, "lowest_hz", "Hz"), highest_hz=_number(sub, key, "highest_hz", "Hz"))
+            lowest_hz=_number(sub, key, "lowest_hz", "Hz"), highest_hz=_number(sub, key, "highest_hz", "Hz"),
+            measured=_measured_path(sub, key, core.source), fit_modes=sub.get("fit_modes", 0))
         for index, group, items in (("input", "actuator", core.actuators), ("output", "sensor", core.sensors)):
             count = len(items)
             if count == 0:
@@ -1109,6 +1121,17 @@ def _parse_analysis(table, core):
                                  f" (the {group}s counting from 0)")
         kwargs["frequency_response"] = spec
     return Analysis(**kwargs)
+
+
+def _measured_path(table, key, source):
+    """``measured`` as a path (relative to the study file), checked to exist."""
+    if "measured" not in table:
+        return None
+    value = _string(table, key, "measured")
+    path = Path(value) if Path(value).is_absolute() else Path(source).parent / value
+    if not path.is_file():
+        raise StudyError(f"{key}.measured = {value!r}: no such file ({path})")
+    return str(path)
 
 
 def _parse_sweep(name, table, core):

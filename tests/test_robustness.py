@@ -337,3 +337,25 @@ def test_analyse_over_a_grid_from_the_command_line(tmp_path, capsys, monkeypatch
     assert "cannot connect" in capsys.readouterr().err
     assert main(["analyse", str(path), "--controller", str(tmp_path / "K.json"), "--over", "speed=20:40:2",
                  "--over", "speed=0:1:2"]) == 2
+
+
+def test_classical_and_disk_margins_are_confirmed_by_scaling_the_loop():
+    """Every crossing counts: the loop is stable just below the gain margin and unstable just above it."""
+    import sys
+
+    sys.path.insert(0, str(EXAMPLES))
+    from thesis_ch5_narrow_designs import DESIGNS, study_with
+
+    from sawblade.control.synthesis import closed_loop_poles
+    from sawblade.studies import loop_margins
+
+    for name in ("classical", "HINF2"):  # HINF2's phase winds past -180 degrees: a spurious -62 degrees before
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sb.SawbladeWarning)
+            d = design(study_with(DESIGNS[name]))
+        m = loop_margins(d.plant, d.controller)
+        gm = m["gain_margin"]
+        assert max(closed_loop_poles(d.plant, 0.999 * gm * d.controller).real) < 0
+        assert max(closed_loop_poles(d.plant, 1.001 * gm * d.controller).real) > 0
+        assert 0 < m["phase_margin_deg"] <= 180
+        assert 1 < m["disk_gain_margin"] <= gm and m["disk_phase_margin_deg"] <= m["phase_margin_deg"]

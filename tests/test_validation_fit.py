@@ -42,3 +42,32 @@ def test_bad_measurement_files(tmp_path):
     realimag.write_text("omega_rad_s,real,imag\n10,1,0\n20,0,1\n")
     m = read_frequency_response(realimag)
     assert np.allclose(m.response, [1, 1j])
+
+
+def test_report_overlays_a_measurement_and_fits_its_damping(tmp_path):
+    """[analysis.frequency_response] measured = ...: the Bode plot overlays it; fit_modes fits the ratios."""
+    from sawblade.studies import run_study
+
+    truth = (0.012, 0.02)
+    poles = rig().modes(2, speed=20.0).frequencies_rad_s
+    omega = np.sort(np.concatenate([np.linspace(0.85 * p, 1.15 * p, 50) for p in poles]))
+    H = rig(truth).frequency_response(omega, speed=20.0)[:, 0, 0]
+    write_frequency_response(tmp_path / "rig.csv", omega, H)
+    data = {"blade": {"model": "beam", "span": 0.9, "width": 0.03, "thickness": 0.9e-3},
+            "operation": {"tension": 300.0, "speed": 20.0, "eta": 1.0}, "discretisation": {"terms": 16},
+            "actuator": [{"at": 0.3}], "sensor": [{"at": 0.3}],
+            "analysis": {"mode_shapes": 0, "frequency_response": {"lowest_hz": 5.0, "highest_hz": 50.0,
+                                                                  "measured": "rig.csv", "fit_modes": 2}}}
+    study = sb.parse_study(data, source=str(tmp_path / "rig.toml"))
+    html = open(run_study(study, tmp_path / "out", progress=False)["report"]).read()
+    assert "rig.csv" in html and "fitted damping ratio" in html
+    import re
+
+    fitted = [float(x) for x in re.findall(r"<tr><td>\d</td><td>[0-9.e+-]+</td><td>([0-9.e+-]+)</td></tr>", html)]
+    assert np.allclose(fitted, truth, rtol=1e-3)  # noise-free synthetic data
+    data["analysis"]["frequency_response"]["measured"] = "missing.csv"
+    with pytest.raises(sb.StudyError, match="measured = 'missing.csv': no such file"):
+        sb.parse_study(data, source=str(tmp_path / "rig.toml"))
+    data["analysis"]["frequency_response"].pop("measured")
+    with pytest.raises(sb.StudyError, match="fit_modes = 2: needs a measured response"):
+        sb.parse_study(data, source=str(tmp_path / "rig.toml"))

@@ -1138,15 +1138,7 @@ def _parse_sweep(name, table, core):
     if not isinstance(table, dict):
         raise StudyError(f"{name} = {table!r}: expected a table")
     _check_keys(table, name, KEYS["analysis.sweep"])
-    over = _string(table, name, "over")
-    try:
-        unit = core.parameter_units(over)
-    except StudyError:
-        raise StudyError(f"{name}.over = {over!r}: not a numeric parameter"
-                         f" (allowed: {', '.join(core.numeric_parameters())})") from None
-    over = core._resolve(over)
-    if over.startswith("operation."):
-        over = over.split(".", 1)[1]  # the short names the model's parameters use
+    over, unit = _parameter(core, f"{name}.over", _string(table, name, "over"))
     ends = {}
     for key in ("start", "stop"):
         ends[key] = _number(table, name, key, unit)
@@ -1166,13 +1158,14 @@ def _parse_sweep(name, table, core):
 def _parameter(core, name, key):
     """A study parameter by its short name, and its unit (``speed``, ``load.0.value``...)."""
     if not isinstance(key, str):
-        raise StudyError(f"{name}: parameter {key!r} must be a string")
+        raise StudyError(f"{name} = {key!r}: a parameter is named by a string such as 'speed'")
     try:
         unit = core.parameter_units(key)
     except StudyError:
-        raise StudyError(f"{name}: {key!r} is not a numeric parameter"
+        raise StudyError(f"{name} = {key!r}: not a numeric parameter"
                          f" (allowed: {', '.join(core.numeric_parameters())})") from None
     key = core._resolve(key)
+    # the short names the model's parameters use
     return (key.split(".", 1)[1] if key.startswith("operation.") else key), unit
 
 
@@ -1256,6 +1249,9 @@ def _parse_robustness(table, core):
         if "over" not in item or "upper" not in item:
             raise StudyError(f"{name}: needs over (an affine parameter such as 'load.0.value') and upper")
         over, unit = _parameter(core, f"{name}.over", item["over"])
+        if over not in OPERATION_ALIASES and not re.fullmatch(r"load\.\d+\.value", over):
+            raise StudyError(f"{name}.over = {item['over']!r}: a stability limit is searched over a parameter that "
+                             f"enters the model affinely ({', '.join(OPERATION_ALIASES)} or load.K.value)")
         lower = _number(item, name, "lower", unit, 0.0)
         upper = _number(item, name, "upper", unit)
         if not upper > lower:

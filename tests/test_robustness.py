@@ -57,7 +57,7 @@ def test_controller_arrays_and_robustness_tables_parse():
 
 @pytest.mark.parametrize("edit, words", [
     (lambda d: d["robustness"].update(gird=[]), "robustness.gird"),
-    (lambda d: d["robustness"]["grid"][0]["over"].update(sped="0:1:2"), "'sped' is not a numeric parameter"),
+    (lambda d: d["robustness"]["grid"][0]["over"].update(sped="0:1:2"), "'sped': not a numeric parameter"),
     (lambda d: d["robustness"]["grid"][0]["over"].update(eta=[1.0, 2.0]), "operation.eta"),
     (lambda d: d["robustness"]["grid"][0]["over"].update(speed="0:60"), "START:STOP:COUNT"),
     (lambda d: d["robustness"].update(controllers=["HINF9"]), "'HINF9' is not a"),
@@ -266,6 +266,7 @@ def test_limit_section_agrees_with_its_root_locus_and_with_stability_limit(tmp_p
     (lambda t: t.update(locus=1), "at least 2 points"),
     (lambda t: t.update(over="load.5.value"), "not a numeric parameter"),
     (lambda t: t.pop("upper"), "needs over"),
+    (lambda t: t.update(over="blade.thickness", upper=1e-3), "enters the model affinely"),
 ])
 def test_bad_limit_tables_are_named(edit, words):
     data = rig_data()

@@ -367,6 +367,8 @@ def main(argv=None):
     collected = []
 
     def show(message, category, filename, lineno, file=None, line=None):
+        if str(message) in collected:  # said once (repeated designs in a grid repeat their warnings)
+            return
         collected.append(str(message))
         print(f"warning: {message}", file=sys.stderr)
 

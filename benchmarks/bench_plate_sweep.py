@@ -88,9 +88,8 @@ def parse(argv=None):
 
 
 ARGS = parse() if __name__ == "__main__" else None
-if ARGS is not None and ARGS.threads is not None:
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(ARGS.threads)
+if ARGS is not None:
+    results.set_threads(ARGS.threads)
 
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402

@@ -97,9 +97,8 @@ def parse(argv=None):
 
 
 ARGS = parse() if __name__ == "__main__" else None
-if ARGS is not None and ARGS.threads:
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(ARGS.threads)
+if ARGS is not None:
+    results.set_threads(ARGS.threads)
 
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
@@ -579,8 +578,7 @@ def machine():
     info["versions"] = (f"numpy {np.__version__}, scipy {scipy.__version__}, control {ct.__version__}, "
                         f"slycot {getattr(slycot, '__version__', '?')}, distributed {distributed.__version__}, "
                         f"xarray {xarray.__version__}")
-    threads = {var: os.environ[var] for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-               if var in os.environ}
+    threads = {var: os.environ[var] for var in results.THREAD_VARIABLES if var in os.environ}
     info["threads"] = ", ".join(f"{k}={v}" for k, v in threads.items()) or "no thread variables set (library default)"
     return info
 

@@ -56,9 +56,8 @@ def parse(argv=None):
 
 
 ARGS = parse() if __name__ == "__main__" else None
-if ARGS is not None and ARGS.threads is not None:
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(ARGS.threads)
+if ARGS is not None:
+    results.set_threads(ARGS.threads)
 
 import numpy as np  # noqa: E402
 import scipy  # noqa: E402
@@ -174,8 +173,7 @@ def machine():
     except Exception:  # noqa: BLE001 - informational only
         pass
     info["BLAS"] = blas or "unknown"
-    threads = {var: os.environ[var] for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-               if var in os.environ}
+    threads = {var: os.environ[var] for var in results.THREAD_VARIABLES if var in os.environ}
     try:
         from threadpoolctl import threadpool_info
 

@@ -12,6 +12,17 @@ run, so they travel better than the absolute times.
 """
 
 
+#: the variables that fix the BLAS thread count; they must be set before numpy is imported
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def set_threads(count):
+    """Set every BLAS thread variable to ``count`` (call before importing numpy); None or 0 leaves them."""
+    if count:
+        for var in THREAD_VARIABLES:
+            os.environ[var] = str(count)
+
+
 def machine():
     """Python, platform, processor, cores and load: the facts every section records."""
     info = {"python": platform.python_version(), "platform": platform.platform()}

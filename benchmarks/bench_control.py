@@ -55,9 +55,7 @@ def parse(argv=None):
     ap.add_argument("--hinfsyn-timeout", type=float, default=120.0, metavar="SECONDS",
                     help="kill (c) after this long and record it as a lower bound (default 120)")
     ap.add_argument("--child-hinfsyn", metavar="PATH", default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--threads", type=int, default=None,
-                    help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: leave as is)")
-    ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
+    results.add_common_arguments(ap)
     return ap.parse_args(argv)
 
 

@@ -81,9 +81,7 @@ def parse(argv=None):
                          "tolerance of --fe-reference)")
     ap.add_argument("--fe-reference", type=int, nargs=2, default=(32, 8), metavar=("NX", "NY"),
                     help="finer finite-element mesh the FE mesh is checked against (default 32 8)")
-    ap.add_argument("--threads", type=int, default=None,
-                    help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: leave as is)")
-    ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
+    results.add_common_arguments(ap)
     return ap.parse_args(argv)
 
 

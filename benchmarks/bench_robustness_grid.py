@@ -87,9 +87,7 @@ def parse(argv=None):
     ap.add_argument("--profile", action="store_true", help="profile even if the targets are met")
     ap.add_argument("--no-profile", action="store_true", help="never profile")
     ap.add_argument("--no-dask", action="store_true", help="skip (b) and (c)")
-    ap.add_argument("--threads", type=int, default=1,
-                    help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default 1; 0: leave as is)")
-    ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
+    results.add_common_arguments(ap, threads=1)
     args = ap.parse_args(argv)
     if args.quick:
         args.speeds, args.repeat = 7, 1

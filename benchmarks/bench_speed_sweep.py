@@ -49,9 +49,7 @@ def parse(argv=None):
     ap.add_argument("--repeat", type=int, default=3, help="best of this many runs (default 3)")
     ap.add_argument("--control-points", type=int, default=300,
                     help="points for the python-control route (default 300)")
-    ap.add_argument("--threads", type=int, default=None,
-                    help="set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: leave as is)")
-    ap.add_argument("--write", metavar="PATH", default=None, help="write the results section into this markdown file")
+    results.add_common_arguments(ap)
     return ap.parse_args(argv)
 
 

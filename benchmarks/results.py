@@ -16,6 +16,15 @@ run, so they travel better than the absolute times.
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+def add_common_arguments(parser, threads=None):
+    """``--threads`` (default ``threads``; None or 0 leaves the variables) and ``--write PATH``."""
+    default = "leave as is" if not threads else f"{threads}; 0: leave as is"
+    parser.add_argument("--threads", type=int, default=threads,
+                        help=f"set OPENBLAS/OMP/MKL_NUM_THREADS before numpy loads (default: {default})")
+    parser.add_argument("--write", metavar="PATH", default=None,
+                        help="write the results section into this markdown file")
+
+
 def set_threads(count):
     """Set every BLAS thread variable to ``count`` (call before importing numpy); None or 0 leaves them."""
     if count:

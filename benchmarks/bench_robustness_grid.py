@@ -30,6 +30,15 @@ In one process and run it times, best of ``repeat`` (the routes interleaved):
     ``[P; I] (I + K P)^-1 [I, K]`` built by ``control.interconnect``
     (every ``--pc-every``-th speed; scaled to the whole grid if not 1).
 
+The library's route per speed: the plant diagonalised once
+(``robust._Modal``); per controller (diagonalised once for the grid) the
+closed loop's eigenvalues and eigenvectors from the diagonal-plus-low-rank
+structure of the loop in those modal coordinates
+(``sawblade.modal_loop.closed_loop_spectrum``: an Ehrlich-Aberth iteration,
+certified by residuals and a Bauer-Fike disc radius; a dense eigensolver
+where it does not certify), H2 from the modal gramian, and b(P, K) from a
+sweep of the loop's gain summed over the modes of P and K.
+
 Then it checks that the routes agree (stability identical; H2 and b where
 stable), checks b of (d) against ``sawblade.robust.stability_margin`` at
 40 m/s, and settles any H2 disagreement at its worst point by a third
@@ -434,30 +443,17 @@ def _pc_points(model, disturbances, controllers, speeds):
 LIB_PARTS = [
     ("ClosedLoopEvaluator.evaluate (everything)", "sawblade/robustness.py", "evaluate"),
     ("generalized_plant (the model at the speed)", "sawblade/plant.py", "generalized_plant"),
-    ("synthesis._loop (closing the loop)", "sawblade/control/synthesis.py", "_loop"),
-    ("numpy.linalg.eigvals (open- and closed-loop poles)", "numpy/linalg/_linalg.py", "eigvals"),
-    ("H2: robustness._h2_per_input", "sawblade/robustness.py", "_h2_per_input"),
-    ("  H2: synthesis._conditioned (modal transform: scipy eig, ...)", "sawblade/control/synthesis.py",
-     "_conditioned"),
-    ("  H2: scipy solve_continuous_lyapunov", "scipy/linalg/_solvers.py", "solve_continuous_lyapunov"),
-    ("b: robust.stability_margin", "sawblade/robust.py", "stability_margin"),
-    ("  b: robust._loop_matrices", "sawblade/robust.py", "_loop_matrices"),
-    ("  b: robust._hinf_modal (fast route)", "sawblade/robust.py", "_hinf_modal"),
-    ("    b: robust._balance (python loop over the states)", "sawblade/robust.py", "_balance"),
-    ("    b: robust._Modal.of (scipy eig, lu_factor, zgecon)", "sawblade/robust.py", "of"),
-    ("    b: robust.py __init__ (the _Modal residues; _Realization in the full route)", "sawblade/robust.py",
-     "__init__"),
-    ("    b: robust._maximise (modal frequency sweep)", "sawblade/robust.py", "_maximise"),
-    ("      b: robust.py sigma_max (_Modal; _Realization in the full route)", "sawblade/robust.py",
-     "sigma_max"),
-    ("    b: robust._Modal.confirm (LU solves)", "sawblade/robust.py", "confirm"),
-    ("    b: robust._imaginary_crossings (Hamiltonian eigenvalues)", "sawblade/robust.py",
-     "_imaginary_crossings"),
-    ("  b: robust._hinf_schur (full route, when the fast one fails)", "sawblade/robust.py", "_hinf_schur"),
-    ("scipy.linalg.eig (all calls: the two modal transforms, and the Hamiltonian through eigvals)",
-     "scipy/linalg/_decomp.py", "eig"),
-    ("scipy.linalg.eigvals (all calls: the Hamiltonian of _imaginary_crossings)", "scipy/linalg/_decomp.py",
-     "eigvals"),
+    ("robust._Modal.of (the plant's eigendecomposition, once per speed)", "sawblade/robust.py", "of"),
+    ("robustness._closed_loop (every closed loop)", "sawblade/robustness.py", "_closed_loop"),
+    ("  modal_loop.closed_loop_spectrum (structured route)", "sawblade/modal_loop.py", "closed_loop_spectrum"),
+    ("    modal_loop._aberth (Ehrlich-Aberth iteration, eigenvectors)", "sawblade/modal_loop.py", "_aberth"),
+    ("    modal_loop._certify (LU of X, residual, disc radius)", "sawblade/modal_loop.py", "_certify"),
+    ("  ModalLoop.h2_norms (modal gramian)", "sawblade/modal_loop.py", "h2_norms"),
+    ("  robustness._dense_loop (dense fallback: the assembled loop)", "sawblade/robustness.py", "_dense_loop"),
+    ("b: robustness._grid_margin (frequency sweep of the loop)", "sawblade/robustness.py", "_grid_margin"),
+    ("  b: robust._maximise (sweep, refinement, polishing)", "sawblade/robust.py", "_maximise"),
+    ("    b: robustness.py gain (modal sums of P and K)", "sawblade/robustness.py", "gain"),
+    ("scipy.linalg.eig (all calls: plant modal forms, dense fallbacks)", "scipy/linalg/_decomp.py", "eig"),
 ]
 
 PC_PARTS = [
@@ -501,29 +497,24 @@ def _top_tottime(stats, count=12):
 
 def _profile_summary(lib, pcp):
     """One paragraph: the shares of the library's profiled time, and python-control's biggest parts."""
-    L = {label.strip(): cum for label, _, cum in lib}
+    L = {label.strip(): (calls, cum) for label, calls, cum in lib}
     C = {label.strip(): cum for label, _, cum in pcp}
-    total, ptotal = L["ClosedLoopEvaluator.evaluate (everything)"], C["pc_point (everything)"]
+    total, ptotal = L["ClosedLoopEvaluator.evaluate (everything)"][1], C["pc_point (everything)"]
 
     def share(key):
-        return f"{L[key]:.2f} s ({100 * L[key] / total:.0f} %)"
+        return f"{L[key][1]:.2f} s ({100 * L[key][1] / total:.0f} %)"
 
-    b, h2 = "b: robust.stability_margin", "H2: robustness._h2_per_input"
-    eig_n = L[next(k for k in L if k.startswith("scipy.linalg.eig "))] - L[next(k for k in L if
-                                                                             k.startswith("scipy.linalg.eigvals"))]
-    return (f"Of the library's {total:.2f} s (profiled): b(P, K) {share(b)} -- the Hamiltonian eigenvalue test "
-            f"{share('b: robust._imaginary_crossings (Hamiltonian eigenvalues)')}, the modal frequency sweep "
-            f"{share('b: robust._maximise (modal frequency sweep)')}, the Python state-scaling loop "
-            f"{share('b: robust._balance (python loop over the states)')}, the modal form "
-            f"{share('b: robust._Modal.of (scipy eig, lu_factor, zgecon)')}; the H2 norm {share(h2)} -- its modal "
-            f"transform {share('H2: synthesis._conditioned (modal transform: scipy eig, ...)')} and Lyapunov solve "
-            f"{share('H2: scipy solve_continuous_lyapunov')}; the pole computations "
-            f"{share('numpy.linalg.eigvals (open- and closed-loop poles)')}. Each stable loop's state matrix "
-            f"(plant and controller states) is decomposed three times -- `numpy.linalg.eigvals` for stability, "
-            f"`scipy.linalg.eig` "
-            f"in `synthesis._real_modal_transform` for H2 and again in `robust._Modal.of` for b (the four-block map "
-            f"has the same state matrix) -- {eig_n:.2f} s for the two `eig` with vectors; then a dense `eigvals` of "
-            f"the 2n x 2n Hamiltonian. python-control's {ptotal:.2f} s: SLICOT AB13DD "
+    loops = L["robustness._closed_loop (every closed loop)"][0]
+    dense = L["robustness._dense_loop (dense fallback: the assembled loop)"][0]
+    return (f"Of the library's {total:.2f} s (profiled): the plant's eigendecomposition "
+            f"{share('robust._Modal.of (the plant' + chr(39) + 's eigendecomposition, once per speed)')}; the "
+            f"closed-loop spectra {share('modal_loop.closed_loop_spectrum (structured route)')} -- the "
+            f"Ehrlich-Aberth iteration {share('modal_loop._aberth (Ehrlich-Aberth iteration, eigenvectors)')} and its "
+            f"certificate {share('modal_loop._certify (LU of X, residual, disc radius)')}; H2 "
+            f"{share('ModalLoop.h2_norms (modal gramian)')}; b(P, K) "
+            f"{share('b: robustness._grid_margin (frequency sweep of the loop)')}, of which the modal sums "
+            f"{share('b: robustness.py gain (modal sums of P and K)')}. Dense fallbacks: {dense} of {loops} loops. "
+            f"python-control's {ptotal:.2f} s: SLICOT AB13DD "
             f"{C['inf: control.linfnorm (SLICOT AB13DD)']:.2f} s, `control.interconnect` "
             f"{C['control.interconnect']:.2f} s (Python bookkeeping), `.poles()` {C['StateSpace.poles']:.2f} s, "
             f"SLICOT AB13BD {C['H2: _h2norm_slycot (SLICOT AB13BD)']:.2f} s.")
@@ -803,7 +794,8 @@ def main(args):
     if prof is not None:
         lib, pcp = prof["library"], prof["python-control"]
         pspeeds = speeds[::max(1, args.profile_every)]
-        lines += ["", f"Profile (a target missed): cProfile in this process on {len(pspeeds)} speeds "
+        why = "a target missed" if not (met_ratio and met_eff) else "asked for with --profile"
+        lines += ["", f"Profile ({why}): cProfile in this process on {len(pspeeds)} speeds "
                   f"({', '.join(f'{v:g}' for v in pspeeds)} m/s) x {len(controllers)} controllers. Library: "
                   f"{lib['plain']:.2f} s plain, {lib['profiled']:.2f} s profiled; python-control: "
                   f"{pcp['plain']:.2f} s plain, {pcp['profiled']:.2f} s profiled. Cumulative times, profiled "

@@ -188,21 +188,26 @@ def _is_stable(poles, scale):
 # Frequency sweeps
 
 
-def _characteristic_frequencies(eigs):
-    """Frequencies at and around a set of poles/zeros: |lam|, |Im lam| and +-k half-bandwidths."""
+#: half-bandwidths either side of a lightly damped pole at which sweeps sample
+_OFFSETS = (-8, -4, -2, -1, -0.5, -0.25, 0.25, 0.5, 1, 2, 4, 8)
+
+
+def _characteristic_frequencies(eigs, offsets=_OFFSETS):
+    """Frequencies at and around a set of poles/zeros: |lam|, |Im lam| and ``offsets`` half-bandwidths."""
     eigs = np.asarray(eigs, dtype=complex).ravel()
     eigs = eigs[np.isfinite(eigs)]
     out = [np.abs(eigs), np.abs(eigs.imag)]
     light = (eigs.imag != 0) & (np.abs(eigs.real) < 0.5 * np.abs(eigs.imag))
-    if np.any(light):
-        offsets = np.array([-8, -4, -2, -1, -0.5, -0.25, 0.25, 0.5, 1, 2, 4, 8])
+    if np.any(light) and len(offsets):
+        offsets = np.asarray(offsets, dtype=float)
         out.append((np.abs(eigs[light].imag)[:, None] + np.abs(eigs[light].real)[:, None] * offsets).ravel())
     w = np.concatenate(out) if out else np.zeros(0)
     return w[np.isfinite(w) & (w >= 0)]
 
 
-def _sweep_grid(eigs, points_per_decade=30):
-    """A logarithmic grid over the span of ``eigs`` (two decades either side), plus 0 and the eigs' own."""
+def _sweep_grid(eigs, points_per_decade=30, offsets=_OFFSETS):
+    """A logarithmic grid over the span of ``eigs`` (two decades either side), plus 0 and the eigs' own
+    frequencies with ``offsets`` half-bandwidths either side of the lightly damped ones."""
     eigs = np.asarray(eigs, dtype=complex).ravel()
     eigs = eigs[np.isfinite(eigs)]
     mags = np.abs(eigs)
@@ -213,19 +218,22 @@ def _sweep_grid(eigs, points_per_decade=30):
         lo, hi = 1e-3, 1e3
     decades = max(math.log10(hi / lo), 1.0)
     grid = np.concatenate([[0.0], np.geomspace(lo, hi, int(points_per_decade * decades) + 1),
-                           _characteristic_frequencies(eigs)])
+                           _characteristic_frequencies(eigs, offsets)])
     return np.unique(grid)
 
 
-def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12):
+def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
     """Supremum over ``omega >= 0`` of ``f`` (vectorised in omega): sweep, refine, polish.
 
     The sweep is refined (geometric midpoints) wherever neighbouring values
     differ by more than ``jump`` times the largest value, then the ``peaks``
     highest local maxima are polished together: each bracket (two grid points
     either side) is sampled at 33 points and narrowed to the best sample's
-    neighbours, ``zooms`` times (a factor 16 each: to ~1e-12 relative).
-    Returns ``(value, omega)``.
+    neighbours (a factor 16). Brackets whose best sample is then more than
+    ``prune`` below the best of all are dropped -- the 33 samples resolve a
+    resonance far below that, so no higher peak hides between them -- and the
+    rest are narrowed at 129 points a step (a factor 64), up to ``zooms``
+    steps or ~1e-12 relative width. Returns ``(value, omega)``.
     """
     w = np.unique(np.asarray(grid, dtype=float))
     v = np.asarray(f(w), dtype=float)
@@ -256,7 +264,7 @@ def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12):
     keep = hi > lo
     lo, hi = lo[keep], hi[keep]
     samples = 33
-    for _ in range(zooms):
+    for zoom in range(zooms):
         if lo.size == 0:
             break
         local = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, samples)[None, :]
@@ -269,6 +277,9 @@ def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12):
         lo = local[rows, np.maximum(j - 1, 0)]
         hi = local[rows, np.minimum(j + 1, samples - 1)]
         keep = hi - lo > 1e-12 * np.maximum(hi, 1e-300)
+        if zoom == 0:
+            keep &= values[rows, j] >= (1.0 - prune) * best
+            samples = 129
         lo, hi = lo[keep], hi[keep]
     return best, wbest
 
@@ -348,9 +359,18 @@ class _Modal:
         self.A, self.B, self.C, self.D = A, B, C, D
         self.poles = lam
         self.n, self.p, self.m = A.shape[0], D.shape[0], D.shape[1]
-        VB = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
+        self._V, self._lu = V, lu
+        #: ``V^-1 B`` and ``C V``: the realization in modal coordinates
+        self.Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
+        self.Ct = C @ V
         # residues (C V)_ik (V^-1 B)_kj, mode k by row: G(s) = D + sum_k residue_k / (s - lam_k)
-        self._residues = ((C @ V).T[:, :, None] * VB[:, None, :]).reshape(self.n, self.p * self.m)
+        self._residues = (self.Ct.T[:, :, None] * self.Bt[:, None, :]).reshape(self.n, self.p * self.m)
+
+    def channel(self, rows, cols):
+        """The same modes from the inputs ``cols`` to the outputs ``rows`` (no new eigendecomposition)."""
+        rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
+        return _Modal(self.A, self.B[:, cols], self.C[rows], self.D[np.ix_(rows, cols)], self.poles, self._V,
+                      self._lu)
 
     @classmethod
     def of(cls, A, B, C, D):

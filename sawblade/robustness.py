@@ -76,12 +76,10 @@ def _modal_h2(lam, V, B, C):
         rcond, info = scipy.linalg.lapack.zgecon(lu[0], float(np.linalg.norm(V, 1)))
     if info != 0 or not rcond * _MODAL_H2_COND >= 1.0:
         return None
+    from .modal_loop import _gramian_norms
+
     Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
-    Ct = C @ V
-    W = Ct.conj().T @ Ct                               # (n, n), W_ji
-    E = 1.0 / (lam[:, None] + lam.conj()[None, :])    # 1 / (lam_i + conj lam_j)
-    values = -np.einsum("ik,ij,ji,jk->k", Bt, E, W, Bt.conj())
-    return np.sqrt(np.maximum(values.real, 0.0))
+    return _gramian_norms(lam, Bt, C @ V)
 
 
 #: largest eigenvector condition number for the modal H2 formula, whose relative error is about
@@ -94,20 +92,102 @@ def _grid_margin(plant, controller, closed_poles, sign=-1):
 
     The sweep passes through the frequency of every plant, controller and
     closed-loop pole (with points a few half-bandwidths either side of the
-    lightly damped ones), is refined where the gain changes fast and polished
-    around its highest peaks -- the supremum of a lightly damped loop sits at
-    a closed-loop resonance. Not certified by a Hamiltonian test: use
+    lightly damped closed-loop ones: the supremum of a lightly damped loop sits
+    at a closed-loop resonance), is refined where the gain changes fast and
+    polished around its highest peaks. Not certified by a Hamiltonian test: use
     :func:`sawblade.robust.stability_margin` for that (the tests compare the two).
     """
     from .robust import _maximise, _sweep_grid, loop_sigma
 
-    def gain(w):
-        return loop_sigma(plant.response(w), controller.response(w), sign)
+    gain = _siso_loop_gain(plant, controller, sign)
+    if gain is None:
+        def gain(w):
+            return loop_sigma(plant.response(w), controller.response(w), sign)
 
-    grid = _sweep_grid(np.concatenate([closed_poles, plant.poles, controller.poles]), points_per_decade=20)
+    open_poles = np.concatenate([plant.poles, controller.poles])
+    # the resonance at a lightly damped closed-loop pole is bracketed by the points half a bandwidth and
+    # two bandwidths either side of it (finer offsets only add cost: the polishing resolves the peak)
+    grid = np.unique(np.concatenate([_sweep_grid(closed_poles, points_per_decade=20, offsets=(-2, -0.5, 0.5, 2)),
+                                     np.abs(open_poles), np.abs(open_poles.imag)]))
     peak, _ = _maximise(gain, grid)
     at_infinity = float(gain(np.array([np.inf]))[0])
     return 1.0 / max(peak, at_infinity, 1.0)
+
+
+def _siso_loop_gain(plant, controller, sign):
+    """``omega -> sigma_max`` of the four-block map of a SISO loop from modal sums, or None.
+
+    ``sqrt((1 + |P|^2)(1 + |K|^2)) / |1 - sign K P|`` with ``P`` and ``K`` summed
+    over their modes directly: the polishing of a sweep calls it a few dozen
+    times on small sets of frequencies, where the general response's
+    bookkeeping would cost more than the sums.
+    """
+    from .robust import _Modal
+
+    parts = []
+    for system in (plant, controller):
+        D = np.asarray(system.D, dtype=float)
+        if D.shape != (1, 1):
+            return None
+        if isinstance(system, _Modal):
+            parts.append((system.poles, system._residues[:, 0], float(D[0, 0])))
+        elif getattr(system, "n", None) == 0:
+            parts.append((np.zeros(0, dtype=complex), np.zeros(0, dtype=complex), float(D[0, 0])))
+        else:
+            return None
+    (pp, pr, pd), (kp, kr, kd) = parts
+
+    def gain(omega):
+        w = np.asarray(omega, dtype=float)
+        finite = np.isfinite(w)
+        s = 1j * np.where(finite, w, 0.0)[:, None]
+        P = np.where(finite, (1.0 / (s - pp[None, :])) @ pr + pd, pd)
+        K = np.where(finite, (1.0 / (s - kp[None, :])) @ kr + kd, kd)
+        return np.sqrt((1.0 + np.abs(P) ** 2) * (1.0 + np.abs(K) ** 2)) / np.abs(1.0 - sign * K * P)
+
+    return gain
+
+
+def _dense_loop(loop, K):
+    """The closed loop ``u = -K y`` of ``loop = (A, B, C, D, forces, deflections)``, state-scaled."""
+    from .control.synthesis import _loop
+    from .robust import _balance
+
+    Acl, Bcl, Ccl, Dcl = _loop(*loop, K, -1)
+    return (*_balance(Acl, Bcl, Ccl), Dcl)
+
+
+def _closed_loop(loop, loop_plant, K, K_modal):
+    """``(poles, stable, [H2 per force])`` of the loop ``u = -K y`` (H2 ``inf`` where unstable).
+
+    The structured route (:func:`sawblade.modal_loop.closed_loop_spectrum`,
+    from the modal forms of plant and controller) when it certifies the
+    spectrum and the stability decision (no eigenvalue disc straddles the
+    stability boundary); else a dense eigensolver on the assembled loop, with a
+    Lyapunov solve where its eigenvectors are ill conditioned.
+    """
+    from .control.synthesis import _stable
+    from .modal_loop import closed_loop_spectrum
+
+    forces = loop[4]
+    spectrum = None
+    if loop_plant is not None and K_modal is not None:
+        spectrum = closed_loop_spectrum(loop_plant, K_modal, forces, loop[5], sign=-1)
+    if spectrum is not None:
+        lam = spectrum.poles
+        boundary = lam.real + 1e-9 * np.abs(lam) + 1e-13   # _stable: all of these negative
+        if np.all(np.abs(boundary) > spectrum.radius):
+            stable = _stable(lam)
+            if stable and not np.any(spectrum.D):
+                return lam, stable, spectrum.h2_norms().tolist()
+            return lam, stable, [math.inf] * forces
+    Acl, Bcl, Ccl, Dcl = _dense_loop(loop, K)
+    lam, V = scipy.linalg.eig(Acl, check_finite=False)
+    stable = _stable(lam)
+    if not stable or np.any(Dcl):
+        return lam, stable, [math.inf] * forces
+    norms = _modal_h2(lam, V, Bcl, Ccl)
+    return lam, stable, (_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist()
 
 
 class ClosedLoopEvaluator:
@@ -141,6 +221,15 @@ class ClosedLoopEvaluator:
     parameters recombine the matrices assembled once; any other parameter
     rebuilds the model through :meth:`Study.replace` (with every check of the
     study file).
+
+    At each point the plant is diagonalised once; the controllers were
+    diagonalised when the evaluator was made. Each closed loop's eigenvalues
+    and eigenvectors then come from its diagonal-plus-low-rank form in those
+    coordinates (:func:`sawblade.modal_loop.closed_loop_spectrum`, certified
+    by residuals and an eigenvalue disc radius), its H2 norms from the modal
+    gramian and ``b(P, K)`` from a sweep of the loop's gain summed over the
+    modes of plant and controller. Where the structured route does not
+    certify its result, the loop is assembled and solved densely.
     """
 
     def __init__(self, study, controllers, margin=True, nugap=True, peak=False, certified=False):
@@ -148,7 +237,7 @@ class ClosedLoopEvaluator:
 
         from .control.synthesis import _check_controller, _matrices
         from .plant import plant
-        from .robust import frequency_model
+        from .robust import _Modal, frequency_model
 
         if not study.actuators or not study.sensors:
             raise StudyError(f"{study.source}: closing a loop needs at least one [[actuator]] and one [[sensor]]")
@@ -159,6 +248,9 @@ class ClosedLoopEvaluator:
             _check_controller(K, study, f"controller {name!r}")
         self.controllers = tuple(_matrices(K) for K in controllers.values())
         self._responses = tuple(frequency_model(*K) for K in self.controllers)
+        # the modal forms closed_loop_spectrum takes (a static gain as its matrix; None: dense route only)
+        self._modal = tuple(r if isinstance(r, _Modal) else (K[3] if K[0].shape[0] == 0 else None)
+                            for r, K in zip(self._responses, self.controllers))
         self._systems = tuple(ct.ss(*K) for K in self.controllers)
         self.certified = bool(certified)
         self.margin, self.with_nugap, self.peak = bool(margin), bool(nugap), bool(peak)
@@ -221,9 +313,9 @@ class ClosedLoopEvaluator:
         """
         import control as ct
 
-        from .control.synthesis import _loop, _matrices, _stable
+        from .control.synthesis import _matrices, _stable
         from .plant import generalized_plant
-        from .robust import _balance, frequency_model, nugap, stability_margin
+        from .robust import _balance, _Modal, frequency_model, nugap, stability_margin
 
         model, kw = self._model_at(point)
         GP = generalized_plant(model, disturbances=self.disturbances, **kw)
@@ -235,8 +327,14 @@ class ClosedLoopEvaluator:
         # only the disturbance -> deflection channels are kept in the loop
         rows = np.r_[0:deflections, nz:nz + ny]
         cols = np.r_[0:forces, nw:B.shape[1]]
-        Ar, Br, Cr, Dr = A, B[:, cols], C[rows], D[np.ix_(rows, cols)]
-        plant_response = frequency_model(A, B[:, nw:], C[nz:], D[nz:, nw:])
+        loop = (A, B[:, cols], C[rows], D[np.ix_(rows, cols)], forces, deflections)
+        # one eigendecomposition of the plant serves its frequency response and every closed loop
+        loop_plant = _Modal.of(*_balance(*loop[:3]), loop[3])
+        if loop_plant is not None:
+            plant_response = loop_plant.channel(np.arange(deflections, deflections + ny),
+                                                np.arange(forces, forces + B.shape[1] - nw))
+        else:
+            plant_response = frequency_model(A, B[:, nw:], C[nz:], D[nz:, nw:])
         open_poles = plant_response.poles
         out = {"stable": [], "spectral_abscissa": [], "h2_norm": [], "open_loop_abscissa": float(np.max(open_poles.real))}
         if self.margin:
@@ -246,21 +344,14 @@ class ClosedLoopEvaluator:
         if self.peak:
             out.update(peak_gain=[], peak_frequency=[])
             stable_open = _stable(open_poles)
-            peaks = [_peak(A, Br[:, [k]], Cr[:deflections], stable_open) for k in range(forces)]
+            peaks = [_peak(A, loop[1][:, [k]], loop[2][:deflections], stable_open) for k in range(forces)]
             out["open_loop_peak_gain"] = [g for g, _ in peaks]
             out["open_loop_peak_frequency"] = [w for _, w in peaks]
-        for Kss, K_response in zip(self._systems, self._responses):
-            Acl, Bcl, Ccl, Dcl = _loop(Ar, Br, Cr, Dr, forces, deflections, Kss, -1)
-            Acl, Bcl, Ccl = _balance(Acl, Bcl, Ccl)  # exact state scaling: well-conditioned eigenvectors
-            lam, V = scipy.linalg.eig(Acl, check_finite=False)
-            stable = _stable(lam)
+        for Kss, K_response, K_modal in zip(self._systems, self._responses, self._modal):
+            lam, stable, h2 = _closed_loop(loop, loop_plant, Kss, K_modal)
             out["stable"].append(stable)
             out["spectral_abscissa"].append(float(np.max(lam.real)))
-            if stable and not np.any(Dcl):
-                norms = _modal_h2(lam, V, Bcl, Ccl)
-                out["h2_norm"].append((_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist())
-            else:
-                out["h2_norm"].append([math.inf] * forces)
+            out["h2_norm"].append(h2)
             if self.margin:
                 if not stable:
                     b = 0.0
@@ -270,6 +361,7 @@ class ClosedLoopEvaluator:
                     b = _grid_margin(plant_response, K_response, lam)
                 out["stability_margin"].append(float(b))
             if self.peak:
+                Acl, Bcl, Ccl, Dcl = _dense_loop(loop, Kss)
                 peaks = [_peak(Acl, Bcl[:, [k]], Ccl, stable, Dcl[:, [k]]) for k in range(forces)]
                 out["peak_gain"].append([g for g, _ in peaks])
                 out["peak_frequency"].append([w for _, w in peaks])

@@ -29,7 +29,11 @@ def test_piecewise_basis_is_orthonormal_and_pinned(continuity, breaks):
     assert basis.size == 40
     assert np.allclose(operators.mass_matrix(basis), np.eye(40), atol=1e-13)
     ends = basis.evaluate([0.0, SPAN])
-    assert np.abs(ends).max() < 1e-12
+    # zero in exact arithmetic; the recurrence (n terms) and the orthonormalisation (an n x n transform)
+    # leave rounding of up to n^2 eps max|phi| (seen: 1.2e-12 = 0.7 n^2 eps max|phi| on an AMD EPYC,
+    # under 1e-12 on an Intel Xeon)
+    scale = np.abs(basis.evaluate(np.linspace(0.0, SPAN, 401))).max()
+    assert np.abs(ends).max() < basis.size ** 2 * np.finfo(float).eps * scale
 
 
 @pytest.mark.parametrize("continuity", [0, 1])

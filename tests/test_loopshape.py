@@ -171,7 +171,9 @@ def left_ncf(Gs):
 
 def gamma_min_hankel(Gs):
     NM = left_ncf(Gs)
-    hankel = float(np.max(ct.hsvd(ct.ss(NM.A, NM.B, NM.C, 0 * NM.D))))
+    # a non-minimal state has a Hankel value of zero, which rounding can make the square root of a tiny
+    # negative number (nan on some CPUs): it is not the largest
+    hankel = float(np.nanmax(ct.hsvd(ct.ss(NM.A, NM.B, NM.C, 0 * NM.D))))
     return (1.0 - hankel ** 2) ** -0.5, NM
 
 

@@ -573,3 +573,24 @@ def test_stability_margin_of_a_large_loop_by_both_routes(full_route_calls):
     full, _ = robust._hinf_schur(*loop)
     assert b == pytest.approx(1.0 / full, rel=1e-9)
     assert b == pytest.approx(1.0 / ct.linfnorm(ct.ss(*loop), tol=1e-12)[0], rel=1e-8)
+
+
+def test_maximise_keeps_the_highest_of_close_and_narrow_peaks():
+    """The pruned polishing: a narrow resonance beside broader, nearly as high ones, and a flat tail.
+
+    ``f`` is a sum of resonance magnitudes ``h / sqrt(1 + ((w - w0) / s)^2)``; the highest peak (h = 3,
+    half-width 1e-3 at w0 = 50) stands next to one of h = 2.9 at 50.01 and a broad one of h = 2.95. The
+    grid knows the resonances only as poles, as the library's sweeps do.
+    """
+    peaks = [(3.0, 50.0, 1e-3), (2.9, 50.01, 1e-3), (2.95, 7.0, 1.0)]
+
+    def f(w):
+        w = np.asarray(w, dtype=float)
+        return sum(h / np.sqrt(1.0 + ((w - w0) / s) ** 2) for h, w0, s in peaks)
+
+    poles = np.array([complex(-s, w0) for _, w0, s in peaks])
+    value, omega = robust._maximise(f, robust._sweep_grid(poles, points_per_decade=20, offsets=(-2, -0.5, 0.5, 2)))
+    dense = np.linspace(49.99, 50.02, 3_000_001)
+    best = float(np.max(f(dense)))
+    assert value >= best * (1 - 1e-12)
+    assert abs(omega - dense[np.argmax(f(dense))]) < 1e-6

@@ -360,3 +360,18 @@ def test_classical_and_disk_margins_are_confirmed_by_scaling_the_loop():
         assert max(closed_loop_poles(d.plant, 1.001 * gm * d.controller).real) > 0
         assert 0 < m["phase_margin_deg"] <= 180
         assert 1 < m["disk_gain_margin"] <= gm and m["disk_phase_margin_deg"] <= m["phase_margin_deg"]
+
+
+def test_siso_loop_gain_equals_the_general_four_block_gain():
+    """The grid margin's direct modal sums against loop_sigma of the systems' own frequency responses."""
+    import control as ct
+
+    from sawblade.robust import frequency_model, loop_sigma
+    from sawblade.robustness import _siso_loop_gain
+
+    P = frequency_model(*_matrices(ct.tf([2.0, 3.0], [1.0, 0.4, 900.0]) * ct.tf([1.0], [1.0, 30.0])))
+    for K in (ct.tf([0.5, 1.0], [1.0, 50.0]), ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), 0.7)):
+        Km = frequency_model(*_matrices(ct.ss(K)))
+        gain = _siso_loop_gain(P, Km, -1)
+        w = np.concatenate([np.geomspace(1e-2, 1e4, 400), [30.0, np.inf]])
+        np.testing.assert_allclose(gain(w), loop_sigma(P.response(w), Km.response(w), -1), rtol=1e-12)

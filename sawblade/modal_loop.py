@@ -1,0 +1,293 @@
+"""Closed loops in the modal coordinates of their plant and controller.
+
+A robustness grid closes the same few controllers around the plant at many
+operating points. At each point the plant is diagonalised once (it is needed
+for its frequency response anyway) and each controller once for all points.
+In those coordinates a closed loop is a diagonal matrix plus a term of rank
+``r = m + p`` (controls plus measurements):
+
+    A_mod = diag(delta) + U W,
+    U = [[Bu, 0], [0, Bk]],   W = [[Dk Cy, Ck], [Cy, 0]],
+
+with ``delta`` the poles of plant and controller, ``Bu = Vp^-1 B_u``,
+``Cy = C_y Vp``, ``Bk = Vk^-1 B_k``, ``Ck = sign C_k Vk`` and ``Dk = sign D_k``.
+Its characteristic polynomial factors through an ``r x r`` matrix,
+
+    det(s I - A_mod) = prod_j (s - delta_j) det M(s),   M(s) = I - W (s - delta)^-1 U,
+
+so its ``n`` eigenvalues are found together by the Ehrlich-Aberth iteration
+(``O(n^2 r^2)`` per sweep) started from the open-loop poles, and its
+eigenvectors follow in closed form, instead of an ``O(n^3)`` dense
+eigensolver. Each closed-loop eigenvalue ``mu_i`` is paired with the pole
+``delta_i`` it starts from, and its pole's rank-one term is kept apart
+(matrix determinant lemma):
+
+    mu - delta_i = U_i M_i(mu)^-1 W_i,   M_i(s) = I - sum_{j != i} W_j U_j / (s - delta_j),
+    x_j = U_j M_i(mu)^-1 W_i / (mu - delta_j) (j != i),   x_i = 1,
+
+so the small shift of a weakly coupled mode from its open-loop pole is
+computed directly, not as the difference of two large numbers.
+
+The result is certified, not trusted: with ``X`` the unit eigenvectors and
+``R = A_mod X - X diag(mu)`` (computed through the structure),
+``X^-1 A_mod X = diag(mu) + X^-1 R``, so every eigenvalue of ``A_mod`` lies
+within ``rho >= ||X^-1 R||_2`` of some ``mu_i`` (Bauer-Fike), and ``(mu, X)``
+is the exact eigendecomposition of ``A_mod - R X^-1``: the backward error a
+dense eigensolver also leaves, only measured here. :func:`closed_loop_spectrum`
+returns None, for the caller's dense route, whenever the iteration does not
+converge, ``X`` is ill conditioned or a residual is large; callers also fall
+back where a disc of radius ``rho`` straddles the stability boundary.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["ModalLoop", "closed_loop_spectrum"]
+
+#: largest eigenvector condition number (LAPACK's 1-norm estimate) accepted: the H2 norm from the modal
+#: gramian then loses at most ~8 of its 16 digits
+MAX_CONDITION = 1e8
+#: Ehrlich-Aberth sweeps before giving up (the benchmark loops converge in 4 to 10)
+MAX_SWEEPS = 60
+#: relative step below which a root stops (rounding level; the residual check of :func:`_certify` has
+#: the last word: a looser stop, 1e-6, left nearly double roots of the benchmark loops at 1e-8)
+CONVERGED_STEP = 1e-14
+#: largest residual ``||A_mod x_i - mu_i x_i|| / |mu_i|`` (unit ``x_i``) accepted; these loops leave 1e-13
+MAX_RESIDUAL = 1e-10
+
+
+@dataclass(frozen=True)
+class ModalLoop:
+    """A closed loop diagonalised in the modal coordinates of its plant and controller.
+
+    Attributes
+    ----------
+    poles : ndarray
+        Closed-loop eigenvalues [1/s], one per state of plant and controller.
+    X : ndarray
+        Unit eigenvectors of ``A_mod`` by column.
+    lu : tuple
+        LU factors of ``X`` (:func:`scipy.linalg.lu_factor`).
+    B, C, D : ndarray
+        Closed loop from the disturbance forces to the deflections in the
+        modal coordinates: ``C X (s - diag(poles))^-1 X^-1 B + D``.
+    radius : float
+        Every eigenvalue of the loop lies within ``radius`` [1/s] of one of
+        ``poles``.
+    """
+
+    poles: np.ndarray
+    X: np.ndarray
+    lu: tuple
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    radius: float
+
+    @property
+    def spectral_abscissa(self):
+        """Largest real part of the closed-loop eigenvalues [1/s]."""
+        return float(np.max(self.poles.real)) if self.poles.size else -math.inf
+
+    def h2_norms(self):
+        """H2 norms of the loop from each disturbance force to the deflections (loop stable, ``D = 0``).
+
+        The controllability gramian of column ``b`` in the eigenvector basis is
+        ``G_ij = -bt_i conj(bt_j) / (mu_i + conj(mu_j))``, ``bt = X^-1 b``, and
+        ``||T||^2 = trace(Ct G Ct^H)`` with ``Ct = C X``.
+        """
+        Bt = scipy.linalg.lu_solve(self.lu, self.B.astype(complex), check_finite=False)
+        Ct = self.C @ self.X
+        return _gramian_norms(self.poles, Bt, Ct)
+
+
+def _gramian_norms(lam, Bt, Ct):
+    """``||Ct (s - diag(lam))^-1 bt_k||_2`` for each column ``bt_k`` of ``Bt`` (``lam`` stable)."""
+    W = Ct.conj().T @ Ct                               # (n, n), W_ji
+    E = 1.0 / (lam[:, None] + lam.conj()[None, :])    # 1 / (lam_i + conj lam_j)
+    values = -np.einsum("ik,ij,ji,jk->k", Bt, E, W, Bt.conj())
+    return np.sqrt(np.maximum(values.real, 0.0))
+
+
+def _parts(modal, n_inputs, n_outputs):
+    """``(poles, Bt, Ct, D)`` of a :class:`~sawblade.robust._Modal`, or of a static gain matrix."""
+    if isinstance(modal, np.ndarray):
+        D = np.asarray(modal, dtype=float).reshape(n_outputs, n_inputs)
+        return (np.zeros(0, dtype=complex), np.zeros((0, n_inputs), dtype=complex),
+                np.zeros((n_outputs, 0), dtype=complex), D)
+    return modal.poles, modal.Bt, modal.Ct, np.asarray(modal.D, dtype=float)
+
+
+def closed_loop_spectrum(plant, controller, forces, deflections, sign=-1):
+    """The closed loop's eigenvalues and eigenvectors from the modal forms of plant and controller.
+
+    Parameters
+    ----------
+    plant : sawblade.robust._Modal
+        The plant diagonalised, inputs ``[w; u]`` (the ``forces`` disturbance
+        inputs first) and outputs ``[z; y]`` (the ``deflections`` performance
+        outputs first); no feedthrough from the controls to the measurements
+        (``D_yu = 0``).
+    controller : sawblade.robust._Modal or ndarray
+        The controller from ``y`` to ``u`` diagonalised, or a static gain matrix.
+    forces, deflections : int
+        Numbers of disturbance inputs and performance outputs.
+    sign : {-1, +1}
+        ``u = sign K y``.
+
+    Returns
+    -------
+    ModalLoop or None
+        None where the structured route does not certify its result (the
+        caller then takes a dense eigensolver): ``D_yu != 0``, a pole shared by
+        plant and controller, no convergence, ill-conditioned eigenvectors, a
+        residual above :data:`MAX_RESIDUAL`.
+    """
+    nf, nd = int(forces), int(deflections)
+    lp, Bp, Cp, Dp = plant.poles, plant.Bt, plant.Ct, np.asarray(plant.D, dtype=float)
+    m, p = Bp.shape[1] - nf, Cp.shape[0] - nd
+    if np.any(Dp[nd:, nf:]):
+        return None
+    lk, Bk, Ck, Dk = _parts(controller, p, m)
+    Ck, Dk = sign * Ck, sign * Dk
+    n_p, n_k = lp.size, lk.size
+    n = n_p + n_k
+    Bw, Bu, Cz, Cy = Bp[:, :nf], Bp[:, nf:], Cp[:nd], Cp[nd:]
+    D11, D12, D21 = Dp[:nd, :nf], Dp[:nd, nf:], Dp[nd:, :nf]
+    delta = np.concatenate([lp, lk]).astype(complex)
+    U = np.zeros((n, m + p), dtype=complex)
+    U[:n_p, :m], U[n_p:, m:] = Bu, Bk
+    W = np.zeros((m + p, n), dtype=complex)
+    W[:m, :n_p], W[:m, n_p:], W[m:, :n_p] = Dk @ Cy, Ck, Cy
+    found = _aberth(delta, U, W)
+    if found is None:
+        return None
+    mu, X = found
+    certified = _certify(delta, U, W, mu, X)
+    if certified is None:
+        return None
+    lu, radius = certified
+    B = np.vstack([Bw + Bu @ (Dk @ D21), Bk @ D21])
+    C = np.hstack([Cz + D12 @ (Dk @ Cy), D12 @ Ck])
+    D = D11 + D12 @ Dk @ D21
+    return ModalLoop(poles=mu, X=X, lu=lu, B=B, C=C, D=D, radius=radius)
+
+
+def _rank_one_terms(U, W):
+    """``(n, r*r)``: row ``j`` is the rank-one term ``W_j U_j`` (column ``j`` of ``W`` times row ``j`` of ``U``)."""
+    r = U.shape[1]
+    return (W.T[:, :, None] * U[:, None, :]).reshape(-1, r * r)
+
+
+def _paired_terms(z, delta, U, W, WU, rows):
+    """For roots ``z`` paired with the poles ``delta[rows]``: ``(Z, Minv, q, g)``.
+
+    ``Z[i, j] = 1 / (z_i - delta_j)`` with the paired pole's entry zeroed,
+    ``Minv`` the inverses of ``M_i(z_i) = I - sum_j Z_ij W_j U_j``,
+    ``q = M_i^-1 W_i`` and ``g = z - delta_i - U_i q`` (zero at an eigenvalue).
+    """
+    r = U.shape[1]
+    Z = 1.0 / (z[:, None] - delta[None, :])
+    Z[np.arange(rows.size), rows] = 0.0
+    Minv = _inverse(np.eye(r)[None] - (Z @ WU).reshape(-1, r, r))
+    q = np.einsum("irs,si->ir", Minv, W[:, rows])
+    g = z - delta[rows] - np.sum(U[rows] * q, axis=1)
+    return Z, Minv, q, g
+
+
+def _inverse(M):
+    """Inverses of a stack of small matrices (2 x 2 in closed form, the SISO loop's case)."""
+    if M.shape[1] == 2:
+        a, b, c, d = M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1]
+        det = a * d - b * c
+        return np.stack([np.stack([d, -b], axis=1), np.stack([-c, a], axis=1)], axis=1) / det[:, None, None]
+    return np.linalg.inv(M)
+
+
+def _aberth(delta, U, W):
+    """All eigenvalues of ``diag(delta) + U W`` by the Ehrlich-Aberth iteration; ``(mu, X)`` or None.
+
+    Root ``i`` starts one fixed-point step from pole ``delta_i`` (its
+    first-order shift) and keeps that pairing. The logarithmic derivative of
+    the characteristic polynomial at a root paired with ``delta_i`` is
+
+        sum_{j != i} 1 / (z - delta_j) + trace(M_i^-1 M_i') + g_i' / g_i,
+        M_i' = sum_{j != i} W_j U_j / (z - delta_j)^2,   g_i' = 1 + U_i M_i^-1 M_i' M_i^-1 W_i,
+
+    (``r x r`` work per root once ``M_i`` and ``M_i'`` are summed), each root
+    moves by ``N / (1 - N sum_{j != i} 1 / (z_i - z_j))``, ``N`` the Newton
+    step, and stops once its step is at rounding level.
+    """
+    n, r = delta.size, U.shape[1]
+    if n == 0:
+        return np.zeros(0, dtype=complex), np.zeros((0, 0), dtype=complex)
+    all_rows = np.arange(n)
+    WU = _rank_one_terms(U, W)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        _, _, _, g = _paired_terms(delta, delta, U, W, WU, all_rows)  # at z = delta_i, g = -U_i M_i^-1 W_i
+        z = delta - g
+        if not np.all(np.isfinite(z)):
+            return None  # a repeated pole (its pairing is ambiguous) or a singular M_i
+        # a strongly moved root starts off its conjugate's mirror image: conjugate-symmetric iterates
+        # cannot split onto the real axis but by rounding (a pair bound for two real roots then wanders)
+        strong = np.abs(g) > 1e-2 * np.abs(delta)
+        z[strong] += 1e-3 * np.abs(z[strong]) * np.exp(2.399963j * np.flatnonzero(strong))
+        active = all_rows
+        for _ in range(MAX_SWEEPS):
+            rows = active
+            Z, Minv, q, g = _paired_terms(z[rows], delta, U, W, WU, rows)
+            dM = (Z ** 2 @ WU).reshape(-1, r, r)                        # M_i'
+            trace = np.einsum("iab,iba->i", Minv, dM)
+            pt = np.einsum("ir,irs->is", U[rows], Minv)               # U_i M_i^-1
+            slope = 1.0 + np.einsum("ia,iab,ib->i", pt, dM, q)
+            logder = np.sum(Z, axis=1) + trace + slope / g
+            newton = 1.0 / logder
+            others = z[rows][:, None] - z[None, :]
+            others[np.arange(rows.size), rows] = np.inf
+            repulsion = np.sum(1.0 / others, axis=1)
+            step = newton / (1.0 - newton * repulsion)
+            step[g == 0.0] = 0.0
+            if not np.all(np.isfinite(step)):
+                return None
+            z[rows] -= step
+            moving = np.abs(step) > CONVERGED_STEP * np.abs(z[rows])
+            active = rows[moving]
+            if active.size == 0:
+                break
+        else:
+            return None
+        Z, _, q, g = _paired_terms(z, delta, U, W, WU, all_rows)
+        X = Z.T * (U @ q.T)                                            # x_j = U_j q / (mu - delta_j), j != i
+    X[all_rows, all_rows] = 1.0
+    norms = np.linalg.norm(X, axis=0)
+    if not np.all(np.isfinite(norms)):
+        return None
+    return z, X / norms[None, :]
+
+
+def _certify(delta, U, W, mu, X):
+    """``(lu, radius)`` if ``(mu, X)`` is certified to be the whole eigendecomposition, else None."""
+    n = mu.size
+    if n == 0:
+        return (np.zeros((0, 0), dtype=complex), np.zeros(0, dtype=np.int32)), 0.0
+    with np.errstate(all="ignore"):
+        lu = scipy.linalg.lu_factor(X, check_finite=False)
+        norm1 = float(np.linalg.norm(X, 1))
+        rcond, info = scipy.linalg.lapack.zgecon(lu[0], norm1)
+    if info != 0 or not rcond * MAX_CONDITION >= 1.0:
+        return None
+    residual = delta[:, None] * X + U @ (W @ X) - X * mu[None, :]
+    columns = np.linalg.norm(residual, axis=0)
+    if not np.all(columns <= MAX_RESIDUAL * np.maximum(np.abs(mu), np.finfo(float).tiny)):
+        return None
+    # ||X^-1 R||_2 <= ||X^-1||_2 ||R||_F <= sqrt(n) ||X^-1||_1 ||R||_F with ||X^-1||_1 ~ 1 / (rcond ||X||_1)
+    # (LAPACK's estimate, tripled)
+    radius = 3.0 * math.sqrt(n) * float(np.linalg.norm(residual)) / (rcond * norm1)
+    if not np.isfinite(radius):
+        return None
+    return lu, radius

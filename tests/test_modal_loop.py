@@ -1,0 +1,173 @@
+"""Closed loops from the modal forms of plant and controller (sawblade.modal_loop).
+
+Every structured result is checked against an independent route: LAPACK's
+dense eigensolver on the assembled loop, a Lyapunov solve for H2, and a
+first-order perturbation formula for a weakly coupled mode (whose shift lies
+below what the dense solver resolves).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from sawblade.control.synthesis import _loop, _matrices
+from sawblade.modal_loop import closed_loop_spectrum
+from sawblade.robust import _Modal, _balance, frequency_model
+from sawblade.robustness import ClosedLoopEvaluator, _h2_per_input
+
+from test_robustness import rig  # noqa: F401  the narrow rig and its two designs (a module fixture)
+
+
+def lightly_damped(frequencies, damping, rng):
+    """Block-diagonal real state matrix of modes ``s^2 + 2 zeta w s + w^2`` (2 states each)."""
+    blocks = []
+    for w, z in zip(frequencies, damping):
+        s, d = -z * w, w * np.sqrt(1 - z * z)
+        blocks.append(np.array([[s, d], [-d, s]]))
+    A = scipy.linalg.block_diag(*blocks)
+    T = np.eye(A.shape[0]) + 0.1 * rng.standard_normal(A.shape)  # not in modal coordinates
+    return T @ A @ np.linalg.inv(T)
+
+
+def loop_plant(rng, modes=10, forces=1, deflections=1, m=1, p=1):
+    """A stable plant with inputs [w; u] and outputs [z; y], D_yu = 0."""
+    A = lightly_damped(np.geomspace(10.0, 2e3, modes), np.full(modes, 0.01), rng)
+    n = A.shape[0]
+    B = rng.standard_normal((n, forces + m))
+    C = rng.standard_normal((deflections + p, n))
+    D = np.zeros((deflections + p, forces + m))
+    return A, B, C, D
+
+
+def controller(rng, order, m=1, p=1):
+    import control as ct
+
+    A = lightly_damped(np.geomspace(30.0, 600.0, order // 2), np.full(order // 2, 0.3), rng)
+    return ct.ss(A, 0.3 * rng.standard_normal((order, p)), 0.3 * rng.standard_normal((m, order)),
+                 0.01 * rng.standard_normal((m, p)))
+
+
+def dense(plant, K, forces, deflections):
+    Acl, Bcl, Ccl, Dcl = _loop(*plant, forces, deflections, K, -1)
+    return Acl, Bcl, Ccl, Dcl, scipy.linalg.eigvals(Acl)
+
+
+def modal(plant):
+    A, B, C, D = plant
+    return _Modal.of(*_balance(A, B, C), D)
+
+
+def matched(a, b):
+    """Largest relative distance from any of ``a`` to the nearest of ``b`` and back (same counts)."""
+    assert a.size == b.size
+    d = np.abs(a[:, None] - b[None, :]) / np.maximum(np.abs(b), 1.0)[None, :]
+    return float(max(np.max(np.min(d, axis=1)), np.max(np.min(d, axis=0))))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_siso_spectrum_and_h2_agree_with_dense_and_lyapunov(seed):
+    rng = np.random.default_rng(seed)
+    P = loop_plant(rng)
+    K = controller(rng, 6)
+    Acl, Bcl, Ccl, Dcl, lam = dense(P, K, 1, 1)
+    loop = closed_loop_spectrum(modal(P), frequency_model(*_matrices(K)), 1, 1)
+    assert loop is not None
+    assert loop.poles.size == Acl.shape[0] == 26
+    assert matched(loop.poles, lam) < 1e-10
+    assert loop.radius < 1e-8 * np.max(np.abs(lam))
+    assert abs(loop.spectral_abscissa - np.max(lam.real)) < 1e-9
+    # the eigenvectors in modal coordinates: A_mod X = X diag(mu), mapped back to the loop's states
+    if np.max(lam.real) < 0:
+        np.testing.assert_allclose(loop.h2_norms(), _h2_per_input(Acl, Bcl, Ccl), rtol=1e-8)
+
+
+def test_mimo_loop_with_dynamic_controller():
+    rng = np.random.default_rng(5)
+    P = loop_plant(rng, modes=8, forces=2, deflections=2, m=2, p=2)
+    K = controller(rng, 4, m=2, p=2)
+    Acl, Bcl, Ccl, Dcl, lam = dense(P, K, 2, 2)
+    loop = closed_loop_spectrum(modal(P), frequency_model(*_matrices(K)), 2, 2)
+    assert loop is not None and loop.poles.size == 20
+    assert matched(loop.poles, lam) < 1e-10
+    np.testing.assert_allclose(loop.D, Dcl, atol=1e-14)
+    if np.max(lam.real) < 0 and not np.any(Dcl):
+        np.testing.assert_allclose(loop.h2_norms(), _h2_per_input(Acl, Bcl, Ccl), rtol=1e-8)
+
+
+def test_static_gain_controller():
+    rng = np.random.default_rng(7)
+    P = loop_plant(rng)
+    import control as ct
+
+    gain = np.array([[0.2]])
+    _, _, _, _, lam = dense(P, ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), gain), 1, 1)
+    loop = closed_loop_spectrum(modal(P), gain, 1, 1)
+    assert loop is not None and loop.poles.size == 20
+    assert matched(loop.poles, lam) < 1e-10
+
+
+def test_weakly_coupled_mode_shift_is_exact_to_rounding():
+    """A mode almost on a node: its closed-loop shift is ~1e-13 of the mode's frequency; the structured
+    route, which computes the shift itself rather than the difference of two eigenvalues, gets the
+    eigenvalue to within an ulp or two of it.
+
+    For ``u = -k y`` the loop's eigenvalues solve ``1 + k P(s) = 0``; near a pole ``lam_j`` whose residue
+    ``r_j`` is tiny, ``s - lam_j = -r_j / (1 / k + P_j(lam_j))`` to first order in ``r_j``, ``P_j`` the
+    plant without mode ``j``.
+    """
+    rng = np.random.default_rng(3)
+    A, B, C, D = loop_plant(rng, modes=6)
+    plant = modal((A, B, C, D))
+    # mode j: make it nearly uncontrollable from u in the modal coordinates of this realization
+    j = int(np.argmax(np.abs(plant.poles)))
+    plant.Bt[j, 1] *= 1e-9
+    plant.Bt[np.flatnonzero(np.isclose(plant.poles, plant.poles[j].conj()))[0], 1] = plant.Bt[j, 1].conj()
+    k = 0.5
+    loop = closed_loop_spectrum(plant, np.array([[k]]), 1, 1)
+    assert loop is not None
+    lam = plant.poles
+    r = plant.Ct[1] * plant.Bt[:, 1]                               # residues of P = y/u
+    others = np.arange(lam.size) != j
+    P_rest = np.sum(r[others] / (lam[j] - lam[others]))
+    expected = -r[j] / (1.0 / k + P_rest)
+    got = loop.poles[np.argmin(np.abs(loop.poles - lam[j]))] - lam[j]
+    assert abs(expected) < 1e-12 * abs(lam[j])
+    ulp = np.spacing(abs(lam[j]))
+    assert abs(got - expected) <= 2 * ulp + 1e-6 * abs(expected)  # first-order error ~ |shift|^2, far below
+
+
+def test_refusals():
+    rng = np.random.default_rng(11)
+    A, B, C, D = loop_plant(rng)
+    D = D.copy()
+    D[1, 1] = 0.1                                                   # feedthrough u -> y
+    assert closed_loop_spectrum(modal((A, B, C, D)), np.array([[0.1]]), 1, 1) is None
+    # a pole shared by plant and controller: the pairing of roots to poles is ambiguous
+    import control as ct
+
+    A, B, C, D = loop_plant(rng)
+    plant = modal((A, B, C, D))
+    pole = plant.poles[0]
+    Kc = ct.ss(np.array([[pole.real, pole.imag], [-pole.imag, pole.real]]), np.ones((2, 1)), np.ones((1, 2)), 0.0)
+    assert closed_loop_spectrum(plant, frequency_model(*_matrices(Kc)), 1, 1) is None
+
+
+def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  # noqa: F811
+    """On the narrow rig: the evaluator with the structured route against the same with it switched off."""
+    import sawblade.modal_loop
+
+    study, controllers = rig
+    evaluator = ClosedLoopEvaluator(study, controllers, nugap=False)
+    structured = [evaluator.evaluate({"speed": v}) for v in (0.0, 30.0, 40.0, 60.0)]
+    monkeypatch.setattr(sawblade.modal_loop, "closed_loop_spectrum", lambda *args, **kwargs: None)
+    dense_route = [evaluator.evaluate({"speed": v}) for v in (0.0, 30.0, 40.0, 60.0)]
+    stable = 0
+    for a, b in zip(structured, dense_route):
+        assert a["stable"] == b["stable"]
+        np.testing.assert_allclose(a["spectral_abscissa"], b["spectral_abscissa"], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(a["h2_norm"], b["h2_norm"], rtol=1e-8)
+        np.testing.assert_allclose(a["stability_margin"], b["stability_margin"], rtol=1e-8)
+        stable += sum(a["stable"])
+    assert stable >= 4

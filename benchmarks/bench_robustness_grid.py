@@ -119,6 +119,7 @@ from sawblade.control.synthesis import design  # noqa: E402
 from sawblade.grid import Grid  # noqa: E402
 from sawblade.plant import generalized_plant, plant  # noqa: E402
 from sawblade.robust import stability_margin  # noqa: E402
+from sawblade.grid import TASKS_PER_THREAD  # noqa: E402
 from sawblade.robustness import robustness_grid  # noqa: E402
 
 import thesis_ch5_narrow_designs as ch5  # noqa: E402  examples/: DESIGNS, study_with
@@ -701,10 +702,10 @@ def main(args):
         lines += [
             f"| (b) the same on `LocalCluster(n_workers=1, threads_per_worker=1, processes=True)` | {fmt(tb)} | "
             f"{1e3 * tb / npts:.1f} | {fmt(tasks['b']['cpu'])} (worker) | start-up {fmt(best(t['start1']))} s "
-            f"apart (cluster + importing sawblade on the worker), not included; chunk = 1 point per task |",
+            f"apart (cluster + importing sawblade on the worker), not included; {tasks['b']['tasks']} tasks |",
             f"| (c) the same with `n_workers=2` | {fmt(tc)} | {1e3 * tc / npts:.1f} | {fmt(tasks['c']['cpu'])} "
             f"(both workers) | start-up "
-            f"{fmt(best(t['start2']))} s apart, not included |"]
+            f"{fmt(best(t['start2']))} s apart, not included; {tasks['c']['tasks']} tasks |"]
     lines.append(f"| (d) python-control, point by point | {fmt(td)} | {1e3 * td / npts:.1f} | {fmt(cpu['d'])} | "
                  + (f"measured on {len(pc_speeds)} of {grid.size} speeds ({fmt(td_part)} s), scaled by "
                     f"{scale:.3g}" if scale != 1 else f"all {npts} points") + " |")
@@ -782,10 +783,17 @@ def main(args):
               + ", ".join(f"{v} ({k} worker{'s' if k > 1 else ''})" for k, v in wthreads.items())
               + " (the nanny's default). With the BLAS default (2 threads) on this busy 2-core machine one grid "
               "point took about 40 times longer in a trial run, so the in-process route is run single-threaded too.",
-              "- `robustness_grid` does not forward `chunk`; `evaluate_grid`'s default, one point per dask task, "
-              "is the sensible choice here (a point takes hundreds of milliseconds, dask's per-task cost is "
-              "about a millisecond, and 61 points over 2 workers balance best in single points), so the library "
-              "was not changed.",
+              f"- Tasks: `evaluate_grid` puts about {TASKS_PER_THREAD} tasks on each worker thread "
+              f"(`grid.TASKS_PER_THREAD`; {len(speeds)} speeds: {math.ceil(len(speeds) / TASKS_PER_THREAD)} per task "
+              f"on 1 worker, {math.ceil(len(speeds) / (2 * TASKS_PER_THREAD))} on 2). One point per task, the "
+              "earlier default, cost about 8 ms of scheduler and client time a task on this 2-core machine, "
+              "where the scheduler shares the cores with the workers: the efficiency on 2 workers fell to "
+              "0.74 once a point took tens of milliseconds.",
+              "- Workers: dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536, which also freezes glibc's mmap "
+              "threshold at 128 KiB, so each temporary array above it (the closed-loop solves make thousands) "
+              "was mapped and faulted in anew: one worker ran this grid 2.5 to 3.5 times slower than this "
+              "process, mostly in system time. `sawblade.grid` now raises both thresholds while a chunk runs "
+              "and restores them after it (`grid._reusable_heap`).",
               "- (d) builds the plant and generalised plant once per speed and shares them among the controllers "
               "(as the library does); the H2 norm and b only where the loop is stable (the library's "
               "convention: inf and 0 otherwise).",

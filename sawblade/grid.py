@@ -15,6 +15,8 @@ labelled by the grid's dimensions followed by the dimensions it declares.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import itertools
 import json
 import math
@@ -32,6 +34,10 @@ __all__ = ["Grid", "parse_axis", "evaluate_grid", "journal_path"]
 JOURNAL_SUFFIX = ".partial.jsonl"
 #: how long to wait for a dask scheduler to answer
 CONNECT_TIMEOUT = "20s"
+#: tasks per worker thread when :func:`evaluate_grid` chooses the chunk: enough that the last tasks
+#: balance the workers, few enough that dask's per-task cost (scheduling, shipping each result: about
+#: 8 ms a task on a 2-core machine running the scheduler too) stays small beside points of tens of ms
+TASKS_PER_THREAD = 8
 
 
 def parse_axis(name, spec):
@@ -180,11 +186,55 @@ def _plain(result):
 
 
 def _evaluate_chunk(evaluate, chunk):
-    """Runs on a dask worker: one BLAS thread per worker process (workers are the parallelism)."""
+    """Runs on a dask worker: one BLAS thread per worker process (workers are the parallelism), and a
+    heap that keeps the per-point temporaries (:func:`_reusable_heap`)."""
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):
+    with threadpool_limits(limits=1, user_api="blas"), _reusable_heap():
         return [(index, _plain(evaluate(point))) for index, point in chunk]
+
+
+#: glibc's ``mallopt`` parameters
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: the thresholds glibc's own adjustment reaches on 64-bit Linux (mmap threshold at most 32 MiB, trim
+#: threshold twice that)
+_ROOMY_MMAP, _ROOMY_TRIM = 32 * 2 ** 20, 64 * 2 ** 20
+
+
+@contextlib.contextmanager
+def _reusable_heap():
+    """Let glibc reuse freed temporaries while a chunk of grid points runs on a dask worker.
+
+    dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``.
+    Setting any such parameter also freezes glibc's mmap threshold at
+    128 KiB, so every temporary array above that size (a 200 x 200 complex
+    array is 625 KiB) is mapped and unmapped anew, its pages faulted in each
+    time: the robustness grid ran 2.5 times slower on such a worker than in a
+    plain process, mostly in system time. For the chunk the thresholds are set
+    to what glibc's dynamic adjustment would reach; afterwards the worker's
+    own values are restored and the heap trimmed. Nothing changes where that
+    variable is not set or the C library is not glibc.
+    """
+    mallopt = None
+    if sys.platform.startswith("linux") and "MALLOC_TRIM_THRESHOLD_" in os.environ:
+        try:
+            libc = ctypes.CDLL("libc.so.6")
+            mallopt, trim = libc.mallopt, libc.malloc_trim
+            before = (int(os.environ["MALLOC_TRIM_THRESHOLD_"]),
+                      int(os.environ.get("MALLOC_MMAP_THRESHOLD_", 128 * 1024)))
+        except (OSError, AttributeError, ValueError):
+            mallopt = None
+    if mallopt is None:
+        yield
+        return
+    mallopt(_M_MMAP_THRESHOLD, _ROOMY_MMAP)
+    mallopt(_M_TRIM_THRESHOLD, _ROOMY_TRIM)
+    try:
+        yield
+    finally:
+        mallopt(_M_TRIM_THRESHOLD, before[0])
+        mallopt(_M_MMAP_THRESHOLD, before[1])
+        trim(0)
 
 
 def _client(scheduler):
@@ -201,7 +251,7 @@ def _client(scheduler):
 
 
 def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, scheduler=None, progress=None,
-                  chunk=1, attrs=None, description="grid"):
+                  chunk=None, attrs=None, description="grid"):
     """Evaluate ``evaluate`` at every point of ``grid``.
 
     Parameters
@@ -225,8 +275,9 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
     progress : bool, optional
         A progress bar on standard error (default: when standard error is a
         terminal or ``path`` is given).
-    chunk : int
-        Points per dask task.
+    chunk : int, optional
+        Points per dask task; default: about :data:`TASKS_PER_THREAD` tasks
+        per worker thread (balance against dask's per-task cost).
     attrs : dict, optional
         Attributes of the dataset (settings); they are part of the journal's
         identity, so a journal made with other settings is not resumed.
@@ -275,7 +326,7 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
             for index in todo:
                 record(index, _plain(evaluate(grid.point(index))))
         else:
-            _run_distributed(evaluate, grid, todo, scheduler, max(1, int(chunk)), record)
+            _run_distributed(evaluate, grid, todo, scheduler, chunk, record)
     except KeyboardInterrupt:
         if journal:
             raise KeyboardInterrupt(f"interrupted: {len(done)} of {grid.size} points saved in {journal.path}; "
@@ -315,7 +366,11 @@ def _run_distributed(evaluate, grid, todo, scheduler, chunk, record):
 
     client, owned = _client(scheduler)
     try:
-        [remote] = client.scatter([evaluate], broadcast=True)
+        if chunk is None:
+            threads = max(1, sum(client.nthreads().values()))
+            chunk = math.ceil(len(todo) / (TASKS_PER_THREAD * threads))
+        chunk = max(1, int(chunk))
+        [remote] = client.scatter([evaluate], broadcast=True, hash=False)  # no tokenising of a large object
         batches = [[(i, grid.point(i)) for i in todo[k:k + chunk]] for k in range(0, len(todo), chunk)]
         futures = [client.submit(_evaluate_chunk, remote, batch, pure=False) for batch in batches]
         try:

@@ -192,7 +192,8 @@ def _paired_terms(z, delta, U, W, WU, rows):
     ``q = M_i^-1 W_i`` and ``g = z - delta_i - U_i q`` (zero at an eigenvalue).
     """
     r = U.shape[1]
-    Z = 1.0 / (z[:, None] - delta[None, :])
+    Z = z[:, None] - delta[None, :]
+    np.reciprocal(Z, out=Z)
     Z[np.arange(rows.size), rows] = 0.0
     Minv = _inverse(np.eye(r)[None] - (Z @ WU).reshape(-1, r, r))
     q = np.einsum("irs,si->ir", Minv, W[:, rows])
@@ -203,9 +204,11 @@ def _paired_terms(z, delta, U, W, WU, rows):
 def _inverse(M):
     """Inverses of a stack of small matrices (2 x 2 in closed form, the SISO loop's case)."""
     if M.shape[1] == 2:
-        a, b, c, d = M[:, 0, 0], M[:, 0, 1], M[:, 1, 0], M[:, 1, 1]
-        det = a * d - b * c
-        return np.stack([np.stack([d, -b], axis=1), np.stack([-c, a], axis=1)], axis=1) / det[:, None, None]
+        scale = 1.0 / (M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] * M[:, 1, 0])
+        out = np.empty_like(M)
+        out[:, 0, 0], out[:, 1, 1] = M[:, 1, 1] * scale, M[:, 0, 0] * scale
+        out[:, 0, 1], out[:, 1, 0] = -M[:, 0, 1] * scale, -M[:, 1, 0] * scale
+        return out
     return np.linalg.inv(M)
 
 
@@ -221,7 +224,8 @@ def _aberth(delta, U, W):
 
     (``r x r`` work per root once ``M_i`` and ``M_i'`` are summed), each root
     moves by ``N / (1 - N sum_{j != i} 1 / (z_i - z_j))``, ``N`` the Newton
-    step, and stops once its step is at rounding level.
+    step, and stops once its step, or ``g_i`` (its eigen-residual), is at
+    rounding level.
     """
     n, r = delta.size, U.shape[1]
     if n == 0:
@@ -238,9 +242,19 @@ def _aberth(delta, U, W):
         strong = np.abs(g) > 1e-2 * np.abs(delta)
         z[strong] += 1e-3 * np.abs(z[strong]) * np.exp(2.399963j * np.flatnonzero(strong))
         active = all_rows
+        Zs = np.empty((n, n), dtype=complex)          # Z and q at the final z, kept as each root settles
+        qs = np.empty((n, r), dtype=complex)
+        stale = np.zeros(n, dtype=bool)                # settled by a small step: Z, q not at the final z
         for _ in range(MAX_SWEEPS):
-            rows = active
-            Z, Minv, q, g = _paired_terms(z[rows], delta, U, W, WU, rows)
+            Z, Minv, q, g = _paired_terms(z[active], delta, U, W, WU, active)
+            # g is the root's eigen-residual (A_mod x - z x = -g e_i for the x below): at rounding it is done
+            open_ = np.abs(g) > CONVERGED_STEP * np.abs(z[active])
+            Zs[active[~open_]], qs[active[~open_]] = Z[~open_], q[~open_]
+            stale[active[~open_]] = False
+            rows = active[open_]
+            if rows.size == 0:
+                break
+            Z, Minv, q, g = Z[open_], Minv[open_], q[open_], g[open_]
             dM = (Z ** 2 @ WU).reshape(-1, r, r)                        # M_i'
             trace = np.einsum("iab,iba->i", Minv, dM)
             pt = np.einsum("ir,irs->is", U[rows], Minv)               # U_i M_i^-1
@@ -249,20 +263,23 @@ def _aberth(delta, U, W):
             newton = 1.0 / logder
             others = z[rows][:, None] - z[None, :]
             others[np.arange(rows.size), rows] = np.inf
-            repulsion = np.sum(1.0 / others, axis=1)
+            repulsion = np.sum(np.reciprocal(others, out=others), axis=1)
             step = newton / (1.0 - newton * repulsion)
             step[g == 0.0] = 0.0
             if not np.all(np.isfinite(step)):
                 return None
             z[rows] -= step
             moving = np.abs(step) > CONVERGED_STEP * np.abs(z[rows])
+            stale[rows[~moving]] = True
             active = rows[moving]
             if active.size == 0:
                 break
         else:
             return None
-        Z, _, q, g = _paired_terms(z, delta, U, W, WU, all_rows)
-        X = Z.T * (U @ q.T)                                            # x_j = U_j q / (mu - delta_j), j != i
+        if np.any(stale):
+            rows = np.flatnonzero(stale)
+            Zs[rows], _, qs[rows], _ = _paired_terms(z[rows], delta, U, W, WU, rows)
+        X = Zs.T * (U @ qs.T)                                          # x_j = U_j q / (mu - delta_j), j != i
     X[all_rows, all_rows] = 1.0
     norms = np.linalg.norm(X, axis=0)
     if not np.all(np.isfinite(norms)):
@@ -276,11 +293,14 @@ def _certify(delta, U, W, mu, X):
     if n == 0:
         return (np.zeros((0, 0), dtype=complex), np.zeros(0, dtype=np.int32)), 0.0
     with np.errstate(all="ignore"):
-        lu = scipy.linalg.lu_factor(X, check_finite=False)
+        factors, pivots, info = scipy.linalg.lapack.zgetrf(X)
+        if info != 0:
+            return None
         norm1 = float(np.linalg.norm(X, 1))
-        rcond, info = scipy.linalg.lapack.zgecon(lu[0], norm1)
+        rcond, info = scipy.linalg.lapack.zgecon(factors, norm1)
     if info != 0 or not rcond * MAX_CONDITION >= 1.0:
         return None
+    lu = (factors, pivots)
     residual = delta[:, None] * X + U @ (W @ X) - X * mu[None, :]
     columns = np.linalg.norm(residual, axis=0)
     if not np.all(columns <= MAX_RESIDUAL * np.maximum(np.abs(mu), np.finfo(float).tiny)):

@@ -226,7 +226,8 @@ def _maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
     """Supremum over ``omega >= 0`` of ``f`` (vectorised in omega): sweep, refine, polish.
 
     The sweep is refined (geometric midpoints) wherever neighbouring values
-    differ by more than ``jump`` times the largest value, then the ``peaks``
+    differ by more than ``jump`` times the largest value (at most ``passes``
+    times), then the ``peaks``
     highest local maxima are polished together: each bracket (two grid points
     either side) is sampled at 33 points and narrowed to the best sample's
     neighbours (a factor 16). Brackets whose best sample is then more than

@@ -109,7 +109,9 @@ def _grid_margin(plant, controller, closed_poles, sign=-1):
     # two bandwidths either side of it (finer offsets only add cost: the polishing resolves the peak)
     grid = np.unique(np.concatenate([_sweep_grid(closed_poles, points_per_decade=20, offsets=(-2, -0.5, 0.5, 2)),
                                      np.abs(open_poles), np.abs(open_poles.imag)]))
-    peak, _ = _maximise(gain, grid)
+    # no refinement passes: every resonance is sampled at its centre and bracketed, which is all the
+    # polishing of the highest local maxima needs (refining the slopes only repeated it, 5 calls a loop)
+    peak, _ = _maximise(gain, grid, passes=0)
     at_infinity = float(gain(np.array([np.inf]))[0])
     return 1.0 / max(peak, at_infinity, 1.0)
 
@@ -137,12 +139,17 @@ def _siso_loop_gain(plant, controller, sign):
             return None
     (pp, pr, pd), (kp, kr, kd) = parts
 
+    def modal_sum(s, poles, residues, feedthrough):
+        resolvent = s - poles[None, :]
+        np.reciprocal(resolvent, out=resolvent)   # in place: one (frequencies x modes) array, not two
+        return resolvent @ residues + feedthrough
+
     def gain(omega):
         w = np.asarray(omega, dtype=float)
         finite = np.isfinite(w)
         s = 1j * np.where(finite, w, 0.0)[:, None]
-        P = np.where(finite, (1.0 / (s - pp[None, :])) @ pr + pd, pd)
-        K = np.where(finite, (1.0 / (s - kp[None, :])) @ kr + kd, kd)
+        P = np.where(finite, modal_sum(s, pp, pr, pd), pd)
+        K = np.where(finite, modal_sum(s, kp, kr, kd), kd)
         return np.sqrt((1.0 + np.abs(P) ** 2) * (1.0 + np.abs(K) ** 2)) / np.abs(1.0 - sign * K * P)
 
     return gain

@@ -121,3 +121,36 @@ def test_unreachable_scheduler_is_a_clear_error(monkeypatch):
     with pytest.raises(StudyError, match="cannot connect"):
         evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, scheduler="tcp://127.0.0.1:9",
                       progress=False)
+
+
+def test_reusable_heap_raises_and_restores_glibc_thresholds(monkeypatch):
+    """On a dask worker (MALLOC_TRIM_THRESHOLD_ set by the nanny) a chunk runs with glibc's roomy
+    thresholds, and the worker's own are put back after it, also when the chunk fails."""
+    import sawblade.grid as grid_module
+
+    calls = []
+
+    class FakeLibc:
+        def mallopt(self, parameter, value):
+            calls.append(("mallopt", parameter, value))
+            return 1
+
+        def malloc_trim(self, pad):
+            calls.append(("malloc_trim", pad))
+            return 1
+
+    monkeypatch.setattr(grid_module.sys, "platform", "linux")
+    monkeypatch.setattr(grid_module.ctypes, "CDLL", lambda name: FakeLibc())
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "65536")
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
+    with pytest.raises(RuntimeError):
+        with grid_module._reusable_heap():
+            assert calls == [("mallopt", -3, 32 * 2 ** 20), ("mallopt", -1, 64 * 2 ** 20)]
+            raise RuntimeError("a failing point")
+    assert calls[2:] == [("mallopt", -1, 65536), ("mallopt", -3, 128 * 1024), ("malloc_trim", 0)]
+    # a plain process (no such variable) is left alone
+    calls.clear()
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_")
+    with grid_module._reusable_heap():
+        pass
+    assert calls == []

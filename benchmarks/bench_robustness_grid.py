@@ -656,6 +656,9 @@ def main(args):
     tb, tc = best(t["b"]), best(t["c"])
     efficiency = tb / (2.0 * tc) if not args.no_dask else math.nan
     ratio_da, ratio_dc = td / ta, td / tc
+    # the same ratios within each run (the routes of a run ran back to back): their spread is the machine's
+    per_run_da = [d * scale / a for a, d in zip(t["a"], t["d"])]
+    per_run_eff = [b / (2.0 * c) for b, c in zip(t["b"], t["c"])]
 
     agree = compare(ds["a"], pc)
     same_b = same_datasets(ds["b"], ds["a"]) if "b" in ds else math.nan
@@ -717,6 +720,11 @@ def main(args):
                   f"| parallel efficiency t(b) / (2 t(c)) | **{efficiency:.2f}** | >= {TARGET_EFFICIENCY:g}: "
                   + ("met" if met_eff else "**not met**") + " |",
                   f"| (b)/(a) one dask worker / this process | {tb / ta:.2f} | |"]
+    lines += [f"| (d)/(a) within each run | {', '.join(f'{x:.2f}' for x in per_run_da)} (median "
+              f"{np.median(per_run_da):.2f}) | |"]
+    if not args.no_dask:
+        lines += [f"| t(b) / (2 t(c)) within each run | {', '.join(f'{x:.2f}' for x in per_run_eff)} (median "
+                  f"{np.median(per_run_eff):.2f}) | |"]
     if not args.no_dask and tasks:
         lines += ["", "Where the dask time goes (the best run of each; task facts from the scheduler's task stream):",
                   "", "| | (b) 1 worker | (c) 2 workers |", "|---|---:|---:|",

@@ -116,6 +116,10 @@ def _grid_margin(plant, controller, closed_poles, sign=-1):
     return 1.0 / max(peak, at_infinity, 1.0)
 
 
+#: frequencies per block of :func:`_siso_loop_gain`'s modal sums (128 x 100 modes: 200 KiB of complex)
+_GAIN_BLOCK = 128
+
+
 def _siso_loop_gain(plant, controller, sign):
     """``omega -> sigma_max`` of the four-block map of a SISO loop from modal sums, or None.
 
@@ -140,9 +144,12 @@ def _siso_loop_gain(plant, controller, sign):
     (pp, pr, pd), (kp, kr, kd) = parts
 
     def modal_sum(s, poles, residues, feedthrough):
-        resolvent = s - poles[None, :]
-        np.reciprocal(resolvent, out=resolvent)   # in place: one (frequencies x modes) array, not two
-        return resolvent @ residues + feedthrough
+        out = np.empty(s.shape[0], dtype=complex)
+        for start in range(0, s.shape[0], _GAIN_BLOCK):       # blocks that stay in a core's cache
+            resolvent = s[start:start + _GAIN_BLOCK] - poles[None, :]
+            np.reciprocal(resolvent, out=resolvent)
+            out[start:start + _GAIN_BLOCK] = resolvent @ residues
+        return out + feedthrough
 
     def gain(omega):
         w = np.asarray(omega, dtype=float)

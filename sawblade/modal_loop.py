@@ -49,8 +49,8 @@ import scipy.linalg
 
 __all__ = ["ModalLoop", "closed_loop_spectrum"]
 
-#: largest eigenvector condition number (LAPACK's 1-norm estimate) accepted: the H2 norm from the modal
-#: gramian then loses at most ~8 of its 16 digits
+#: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
+#: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in robustness._modal_h2)
 MAX_CONDITION = 1e8
 #: Ehrlich-Aberth sweeps before giving up (the benchmark loops converge in 4 to 10)
 MAX_SWEEPS = 60
@@ -72,7 +72,7 @@ class ModalLoop:
     X : ndarray
         Unit eigenvectors of ``A_mod`` by column.
     lu : tuple
-        LU factors of ``X`` (:func:`scipy.linalg.lu_factor`).
+        LU factors of ``X``, as :func:`scipy.linalg.lu_factor` returns them.
     B, C, D : ndarray
         Closed loop from the disturbance forces to the deflections in the
         modal coordinates: ``C X (s - diag(poles))^-1 X^-1 B + D``.

@@ -71,20 +71,16 @@ def _modal_h2(lam, V, B, C):
     ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V``. Returns None when ``V`` is
     ill conditioned (the caller then solves a Lyapunov equation).
     """
+    from .modal_loop import MAX_CONDITION, _gramian_norms
+
     with np.errstate(all="ignore"):
         lu = scipy.linalg.lu_factor(V, check_finite=False)
         rcond, info = scipy.linalg.lapack.zgecon(lu[0], float(np.linalg.norm(V, 1)))
-    if info != 0 or not rcond * _MODAL_H2_COND >= 1.0:
+    if info != 0 or not rcond * MAX_CONDITION >= 1.0:
         return None
-    from .modal_loop import _gramian_norms
 
     Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
     return _gramian_norms(lam, Bt, C @ V)
-
-
-#: largest eigenvector condition number for the modal H2 formula, whose relative error is about
-#: cond(V) n eps (else a Lyapunov solve)
-_MODAL_H2_COND = 1e8
 
 
 def _grid_margin(plant, controller, closed_poles, sign=-1):
@@ -93,8 +89,8 @@ def _grid_margin(plant, controller, closed_poles, sign=-1):
     The sweep passes through the frequency of every plant, controller and
     closed-loop pole (with points a few half-bandwidths either side of the
     lightly damped closed-loop ones: the supremum of a lightly damped loop sits
-    at a closed-loop resonance), is refined where the gain changes fast and
-    polished around its highest peaks. Not certified by a Hamiltonian test: use
+    at a closed-loop resonance) and polished around its highest local maxima.
+    Not certified by a Hamiltonian test: use
     :func:`sawblade.robust.stability_margin` for that (the tests compare the two).
     """
     from .robust import _maximise, _sweep_grid, loop_sigma
@@ -124,9 +120,9 @@ def _siso_loop_gain(plant, controller, sign):
     """``omega -> sigma_max`` of the four-block map of a SISO loop from modal sums, or None.
 
     ``sqrt((1 + |P|^2)(1 + |K|^2)) / |1 - sign K P|`` with ``P`` and ``K`` summed
-    over their modes directly: the polishing of a sweep calls it a few dozen
-    times on small sets of frequencies, where the general response's
-    bookkeeping would cost more than the sums.
+    over their modes directly: the polishing calls it several times on small
+    sets of frequencies, where the general response's bookkeeping would cost
+    more than the sums.
     """
     from .robust import _Modal
 
@@ -180,7 +176,7 @@ def _closed_loop(loop, loop_plant, K, K_modal):
     stability boundary); else a dense eigensolver on the assembled loop, with a
     Lyapunov solve where its eigenvectors are ill conditioned.
     """
-    from .control.synthesis import _stable
+    from .control.synthesis import _stability_slack, _stable
     from .modal_loop import closed_loop_spectrum
 
     forces = loop[4]
@@ -189,8 +185,7 @@ def _closed_loop(loop, loop_plant, K, K_modal):
         spectrum = closed_loop_spectrum(loop_plant, K_modal, forces, loop[5], sign=-1)
     if spectrum is not None:
         lam = spectrum.poles
-        boundary = lam.real + 1e-9 * np.abs(lam) + 1e-13   # _stable: all of these negative
-        if np.all(np.abs(boundary) > spectrum.radius):
+        if np.all(np.abs(_stability_slack(lam)) > spectrum.radius):
             stable = _stable(lam)
             if stable and not np.any(spectrum.D):
                 return lam, stable, spectrum.h2_norms().tolist()

@@ -335,10 +335,15 @@ def closed_loop_poles(P, K, sign=-1):
     return poles[np.argsort(np.abs(poles), kind="stable")]
 
 
+def _stability_slack(poles):
+    """How far each pole lies left of the imaginary-axis band ``|Re| <= 1e-9 |lam|`` (positive: stable side)."""
+    poles = np.asarray(poles, dtype=complex)
+    return -(poles.real + 1e-9 * np.abs(poles) + 1e-13)
+
+
 def _stable(poles):
     """All poles left of the imaginary-axis band ``|Re| <= 1e-9 |lam|`` (damping ratios below 1e-9 count as zero)."""
-    poles = np.asarray(poles, dtype=complex)
-    return bool(poles.size == 0 or np.all(poles.real < -1e-9 * np.abs(poles) - 1e-13))
+    return bool(np.all(_stability_slack(poles) > 0))
 
 
 def h2_norm(sys):

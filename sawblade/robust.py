@@ -116,6 +116,24 @@ def _norm1(A):
     return float(np.linalg.norm(A, 1)) if A.size else 0.0
 
 
+def _axis_poles(poles, scale):
+    """The poles a frequency can fall on to rounding (see :func:`_laplace_points`)."""
+    return poles[np.abs(poles.real) <= 2e-14 * (np.abs(poles) + scale)]
+
+
+def _laplace_points(w, poles, scale):
+    """``j w``, with a frequency that falls exactly on one of ``poles`` (those on the imaginary axis,
+    :func:`_axis_poles`) moved by a relative 1e-10: the chordal distance is continuous there, the
+    response itself would be infinite."""
+    s = 1j * w
+    if poles.size:
+        gap = np.min(np.abs(s[:, None] - poles[None, :]), axis=1)
+        close = gap <= 1e-14 * (np.abs(w) + scale)
+        if np.any(close):
+            s[close] = 1j * (w[close] * (1 + 1e-10) + 1e-10 * max(scale, 1.0))
+    return s
+
+
 class _Realization:
     """A state-scaled realization with a complex Schur form for frequency responses."""
 
@@ -130,6 +148,7 @@ class _Realization:
             self._T, self._Bt, self._Ct = T, Z.conj().T @ self.B, self.C @ Z
             self._diag = np.diag(T).copy()
             self.poles = self._diag.copy()
+            self._on_axis = _axis_poles(self._diag, self.scale)
         else:
             self.poles = np.zeros(0, dtype=complex)
 
@@ -148,14 +167,9 @@ class _Realization:
             return out
         idx = np.flatnonzero(finite)
         T, Bt, Ct, d = self._T, self._Bt, self._Ct, self._diag
-        floor = 1e-10 * max(self.scale, 1.0)
         for start in range(0, idx.size, _CHUNK):
             sel = idx[start:start + _CHUNK]
-            s = 1j * w[sel]
-            gap = np.min(np.abs(s[:, None] - d[None, :]), axis=1)
-            close = gap <= 1e-14 * (np.abs(w[sel]) + self.scale)
-            if np.any(close):
-                s[close] = 1j * (w[sel][close] * (1 + 1e-10) + floor)
+            s = _laplace_points(w[sel], self._on_axis, self.scale)
             N = sel.size
             X = np.empty((self.n, N, self.m), dtype=complex)
             for i in range(self.n - 1, -1, -1):
@@ -360,6 +374,8 @@ class _Modal:
         self.A, self.B, self.C, self.D = A, B, C, D
         self.poles = lam
         self.n, self.p, self.m = A.shape[0], D.shape[0], D.shape[1]
+        self.scale = _norm1(A)
+        self._on_axis = _axis_poles(lam, self.scale)
         self._V, self._lu = V, lu
         #: ``V^-1 B`` and ``C V``: the realization in modal coordinates
         self.Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
@@ -388,7 +404,8 @@ class _Modal:
         return cls(A, B, C, D, lam, V, lu)
 
     def response(self, omega):
-        """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``."""
+        """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``
+        (a frequency exactly on an imaginary-axis pole is moved as in :class:`_Realization`)."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         out = np.empty((w.size, self.p, self.m), dtype=complex)
         finite = np.isfinite(w)
@@ -397,7 +414,7 @@ class _Modal:
         chunk = max(1, _MODAL_CHUNK // self.n)
         for start in range(0, idx.size, chunk):
             sel = idx[start:start + chunk]
-            resolvent = 1.0 / (1j * w[sel][:, None] - self.poles[None, :])  # (N, n)
+            resolvent = 1.0 / (_laplace_points(w[sel], self._on_axis, self.scale)[:, None] - self.poles[None, :])
             out[sel] = (resolvent @ self._residues).reshape(sel.size, self.p, self.m) + self.D
         return out
 
@@ -976,7 +993,7 @@ def nugap(P1, P2, return_frequency=False):
     if M1[3].shape != M2[3].shape:
         raise ValueError(f"P1 is {M1[3].shape[0]}x{M1[3].shape[1]} and P2 is {M2[3].shape[0]}x{M2[3].shape[1]}: "
                          "the shapes must agree")
-    R1, R2 = _Realization(*M1), _Realization(*M2)
+    R1, R2 = frequency_model(*M1), frequency_model(*M2)   # modal sums where the eigenvectors allow
     winding = _winding_condition(M1, M2)
 
     def kappa(w):

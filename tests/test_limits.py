@@ -326,3 +326,19 @@ def test_three_span_control_through_the_outer_spans_hardly_moves_the_limit():
     closed = limits.stability_limit(model, KEY, result.controller, upper=60e3, samples=7, tolerance=1e-4)
     assert opened.limit == pytest.approx(28.23e3, rel=2e-3) and 150.0 < opened.frequency_hz < 165.0
     assert closed.limit == pytest.approx(opened.limit, rel=5e-3)
+
+
+def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
+    """The modal gramian (default) against the Lyapunov fallback on the controlled plate's closed loop."""
+    import sawblade.robustness
+    from sawblade.control.synthesis import lower_lft
+
+    model, result = controlled
+    GP = generalized_plant(model, disturbances=[(0.4, 0.0), (0.6, 0.0)], performance=[(0.4, 0.0)], **{KEY: 10e3})
+    A, B, C, _ = _matrices(lower_lft(GP, result.controller))
+    blocks = [C[:1], C[1:]]
+    modal = limits._h2_by_column(A, B[:, :2], blocks)
+    monkeypatch.setattr(sawblade.robustness, "_modal_h2", lambda *args: None)
+    lyapunov = limits._h2_by_column(A, B[:, :2], blocks)
+    assert modal.shape == (2, 2) and np.all(modal > 0)
+    np.testing.assert_allclose(modal, lyapunov, rtol=1e-8)

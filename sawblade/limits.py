@@ -556,8 +556,8 @@ def _h2_by_column(A, B, blocks):
     """H2 norms of ``(A, b_k, C_j)`` for every column ``b_k`` of ``B`` and output block ``C_j`` (stable ``A``).
 
     From the modal gramian of one eigendecomposition of the (state-scaled)
-    loop where its eigenvectors are well conditioned
-    (:func:`sawblade.robustness._modal_h2`); else one controllability gramian
+    loop where its eigenvectors are well conditioned (one factorisation of
+    them serves every block); else one controllability gramian
     per column serves every output block
     (``||C_j (sI - A)^-1 b_k||_2^2 = trace(C_j W_k C_j^T)``), computed, as
     :func:`sawblade.control.synthesis.h2_norm` does, on a real modal,
@@ -570,16 +570,18 @@ def _h2_by_column(A, B, blocks):
     import scipy.linalg
 
     from .control.synthesis import _conditioned
-    from .robust import _balance
-    from .robustness import _modal_h2
+    from .modal_loop import MAX_CONDITION, _gramian_norms
+    from .robust import _balance, _conditioned_lu
 
     C = np.vstack(blocks)
     edges = np.cumsum([0] + [block.shape[0] for block in blocks])
     Ab, Bb, Cb = _balance(A, B, C)
     lam, V = scipy.linalg.eig(Ab, check_finite=False)
-    modal = [_modal_h2(lam, V, Bb, Cb[edges[j]:edges[j + 1]]) for j in range(len(blocks))]
-    if all(row is not None for row in modal):
-        return np.array(modal, dtype=float).reshape(len(blocks), B.shape[1])
+    factored = _conditioned_lu(V, MAX_CONDITION)
+    if factored is not None:
+        Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)
+        CV = Cb @ V
+        return np.array([_gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]]) for j in range(len(blocks))])
     A, B, C, _ = _conditioned(A, B, C)
     out = np.empty((len(blocks), B.shape[1]))
     for k in range(B.shape[1]):

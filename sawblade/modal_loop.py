@@ -292,15 +292,12 @@ def _certify(delta, U, W, mu, X):
     n = mu.size
     if n == 0:
         return (np.zeros((0, 0), dtype=complex), np.zeros(0, dtype=np.int32)), 0.0
-    with np.errstate(all="ignore"):
-        factors, pivots, info = scipy.linalg.lapack.zgetrf(X)
-        if info != 0:
-            return None
-        norm1 = float(np.linalg.norm(X, 1))
-        rcond, info = scipy.linalg.lapack.zgecon(factors, norm1)
-    if info != 0 or not rcond * MAX_CONDITION >= 1.0:
+    from .robust import _conditioned_lu
+
+    factored = _conditioned_lu(X, MAX_CONDITION)
+    if factored is None:
         return None
-    lu = (factors, pivots)
+    lu, rcond, norm1 = factored
     residual = delta[:, None] * X + U @ (W @ X) - X * mu[None, :]
     columns = np.linalg.norm(residual, axis=0)
     if not np.all(columns <= MAX_RESIDUAL * np.maximum(np.abs(mu), np.finfo(float).tiny)):

@@ -362,6 +362,20 @@ _MODAL_COND = 1e6
 _MODAL_CHUNK = 2 ** 20  # frequencies x states per block of the modal response
 
 
+def _conditioned_lu(V, limit):
+    """``(lu, rcond, norm1)`` of an eigenvector matrix whose condition number (LAPACK's 1-norm
+    estimate, ``1 / rcond``) is at most ``limit``; None otherwise (a singular ``V`` shows as rcond = 0).
+    ``lu`` is as :func:`scipy.linalg.lu_factor` returns it."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        lu = scipy.linalg.lu_factor(V, check_finite=False)
+        norm1 = float(np.linalg.norm(V, 1))
+        rcond, info = scipy.linalg.lapack.zgecon(lu[0], norm1)
+    if info != 0 or not rcond * limit >= 1.0:
+        return None
+    return lu, float(rcond), norm1
+
+
 class _Modal:
     """Frequency responses of a (state-scaled) realization summed over its modes.
 
@@ -395,13 +409,8 @@ class _Modal:
         lam, V = scipy.linalg.eig(A, check_finite=False)
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
             return None
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a singular V shows as rcond = 0
-            lu = scipy.linalg.lu_factor(V, check_finite=False)
-            rcond, info = scipy.linalg.lapack.zgecon(lu[0], float(np.linalg.norm(V, 1)))
-        if info != 0 or not rcond * _MODAL_COND >= 1.0:
-            return None
-        return cls(A, B, C, D, lam, V, lu)
+        factored = _conditioned_lu(V, _MODAL_COND)
+        return None if factored is None else cls(A, B, C, D, lam, V, factored[0])
 
     def response(self, omega):
         """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``

@@ -72,14 +72,12 @@ def _modal_h2(lam, V, B, C):
     ill conditioned (the caller then solves a Lyapunov equation).
     """
     from .modal_loop import MAX_CONDITION, _gramian_norms
+    from .robust import _conditioned_lu
 
-    with np.errstate(all="ignore"):
-        lu = scipy.linalg.lu_factor(V, check_finite=False)
-        rcond, info = scipy.linalg.lapack.zgecon(lu[0], float(np.linalg.norm(V, 1)))
-    if info != 0 or not rcond * MAX_CONDITION >= 1.0:
+    factored = _conditioned_lu(V, MAX_CONDITION)
+    if factored is None:
         return None
-
-    Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
+    Bt = scipy.linalg.lu_solve(factored[0], B.astype(complex), check_finite=False)
     return _gramian_norms(lam, Bt, C @ V)
 
 

@@ -330,7 +330,7 @@ def test_three_span_control_through_the_outer_spans_hardly_moves_the_limit():
 
 def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
     """The modal gramian (default) against the Lyapunov fallback on the controlled plate's closed loop."""
-    import sawblade.robustness
+    import sawblade.robust
     from sawblade.control.synthesis import lower_lft
 
     model, result = controlled
@@ -338,7 +338,7 @@ def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
     A, B, C, _ = _matrices(lower_lft(GP, result.controller))
     blocks = [C[:1], C[1:]]
     modal = limits._h2_by_column(A, B[:, :2], blocks)
-    monkeypatch.setattr(sawblade.robustness, "_modal_h2", lambda *args: None)
+    monkeypatch.setattr(sawblade.robust, "_conditioned_lu", lambda *args: None)  # as if ill conditioned
     lyapunov = limits._h2_by_column(A, B[:, :2], blocks)
     assert modal.shape == (2, 2) and np.all(modal > 0)
     np.testing.assert_allclose(modal, lyapunov, rtol=1e-8)

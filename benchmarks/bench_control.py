@@ -197,21 +197,22 @@ def loopshape_breakdown(G, W1):
     """One extra, untimed-in-the-table loop-shaping run with its parts timed."""
     import control.statesp
 
-    from sawblade import robust
     import importlib
+
+    from sawblade.lti import norms, riccati
 
     lsmod = importlib.import_module("sawblade.control.loopshape")
 
     timer = Timer()
-    timer.wrap(lsmod, "_conditioned", "realisation conditioning (modal form)")
-    timer.wrap(lsmod, "_ncf_riccati", "the two Riccati equations (one Hamiltonian eigendecomposition, checks)")
-    timer.wrap(lsmod, "stabilising_pair", "of which the eigendecomposition of the 402 x 402 Hamiltonian")
-    timer.wrap(lsmod, "refine_riccati", "of which the checks (and Newton steps where the residual > 1e-12)")
-    timer.wrap(lsmod, "_solve_are", "of which Schur solvers (only for a refused candidate)")
+    timer.wrap(lsmod, "modal_scaled", "realisation conditioning (modal form)")
+    timer.wrap(lsmod, "ncf_riccati", "the two Riccati equations (one Hamiltonian eigendecomposition, checks)")
+    timer.wrap(riccati, "stabilising_pair", "of which the eigendecomposition of the 402 x 402 Hamiltonian")
+    timer.wrap(riccati, "refine_riccati", "of which the checks (and Newton steps where the residual > 1e-12)")
+    timer.wrap(riccati, "solve_are", "of which Schur solvers (only for a refused candidate)")
     timer.wrap(lsmod, "_margin_and_poles", "margin b(Gs, K_inf) (sawblade.robust.stability_margin)")
-    timer.wrap(robust, "_hinf_modal", "of which the modal route (sweep + certificate)")
-    timer.wrap(robust, "_imaginary_crossings", "of which Hamiltonian eigenvalue tests (804 x 804), all calls")
-    timer.wrap(robust, "_hinf_schur", "of which the full route (only if the certificate fails)")
+    timer.wrap(norms, "_hinf_modal", "of which the modal route (sweep + certificate)")
+    timer.wrap(norms, "imaginary_crossings", "of which Hamiltonian eigenvalue tests (804 x 804), all calls")
+    timer.wrap(norms, "_hinf_schur", "of which the full route (only if the certificate fails)")
     timer.wrap(control.statesp, "ab13dd", "of which SLICOT AB13DD (control.linfnorm), all calls")
     try:
         t0 = time.perf_counter()

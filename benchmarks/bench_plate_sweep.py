@@ -224,7 +224,7 @@ def choose_mesh(reference, check, tolerance, fixed=None):
 def solver_paths(run):
     """How many points ``run()`` solved on the fast Hermitian speed path, and how many otherwise."""
     counts = {"fast": 0, "other": 0, "unlocked": 0}
-    hermitian, general = sweep_module._hermitian, sweep_module.eigenmodes
+    hermitian, general = sweep_module.hermitian, sweep_module.eigenmodes
     unlocked = getattr(sweep_module, "_UnlockedTopEigenpairs", None)
     lock = threading.Lock()
 
@@ -240,7 +240,7 @@ def solver_paths(run):
         add("other")
         return general(*args, **kwargs)
 
-    sweep_module._hermitian, sweep_module.eigenmodes = fast, other
+    sweep_module.hermitian, sweep_module.eigenmodes = fast, other
     if unlocked is not None:
         solve = unlocked.__call__
 
@@ -253,7 +253,7 @@ def solver_paths(run):
     try:
         run()
     finally:
-        sweep_module._hermitian, sweep_module.eigenmodes = hermitian, general
+        sweep_module.hermitian, sweep_module.eigenmodes = hermitian, general
         if unlocked is not None:
             unlocked.__call__ = solve
     return counts

@@ -30,6 +30,22 @@ from .standard import check_standard, partition, weight_matrix
 __all__ = ["lqg", "lqg_generalized_plant", "h2"]
 
 
+def _problem(P, state_weight, control_weight, process_noise, sensor_noise, noise_input):
+    """The plant's ``(A, B, C, D, G)`` and the checked weights ``(Q, R, W, V)`` of an LQG problem."""
+    A, B, C, D = matrices(P, "P")
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    G = B.copy() if noise_input is None else np.asarray(noise_input, dtype=float).reshape(n, -1)
+    if np.ndim(state_weight) == 0:
+        weight_matrix(state_weight, 1, "state_weight", positive=False)
+        Q = float(state_weight) * (C.T @ C)
+    else:
+        Q = weight_matrix(state_weight, n, "state_weight", positive=False)
+    R = weight_matrix(control_weight, m, "control_weight", positive=True)
+    W = weight_matrix(process_noise, G.shape[1], "process_noise", positive=False)
+    V = weight_matrix(sensor_noise, p, "sensor_noise", positive=True)
+    return (A, B, C, D, G), (Q, R, W, V)
+
+
 def lqg(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0, noise_input=None):
     """LQG controller (LQR regulator and Kalman filter), for ``u = -K y``.
 
@@ -65,19 +81,9 @@ def lqg(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0
     """
     import control as ct
 
-    A, B, C, D = matrices(P, "P")
+    (A, B, C, D, G), (Q, R, W, V) = _problem(P, state_weight, control_weight, process_noise, sensor_noise,
+                                             noise_input)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    G = B.copy() if noise_input is None else np.asarray(noise_input, dtype=float).reshape(n, -1)
-    q = G.shape[1]
-    if np.ndim(state_weight) == 0:
-        Q = float(state_weight) * (C.T @ C)
-        weight_matrix(state_weight, 1, "state_weight", positive=False)
-    else:
-        Q = weight_matrix(state_weight, n, "state_weight", positive=False)
-    R = weight_matrix(control_weight, m, "control_weight", positive=True)
-    W = weight_matrix(process_noise, q, "process_noise", positive=False)
-    V = weight_matrix(sensor_noise, p, "sensor_noise", positive=True)
-
     At, BG, Ct, T = modal_balanced(A, np.hstack([B, G]), C)
     Bt, Gt = BG[:, :m], BG[:, m:]
     Qt = T.T @ Q @ T
@@ -120,18 +126,9 @@ def lqg_generalized_plant(P, state_weight, control_weight=1.0, process_noise=1.0
     """
     from ..plant import GeneralizedPlant
 
-    A, B, C, D = matrices(P, "P")
-    n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    G = B.copy() if noise_input is None else np.asarray(noise_input, dtype=float).reshape(n, -1)
-    q = G.shape[1]
-    if np.ndim(state_weight) == 0:
-        Q = float(state_weight) * (C.T @ C)
-    else:
-        Q = weight_matrix(state_weight, n, "state_weight", positive=False)
-    Qh = psd_sqrt(Q)
-    Rh = psd_sqrt(weight_matrix(control_weight, m, "control_weight", positive=True))
-    Wh = psd_sqrt(weight_matrix(process_noise, q, "process_noise", positive=False))
-    Vh = psd_sqrt(weight_matrix(sensor_noise, p, "sensor_noise", positive=True))
+    (A, B, C, D, G), weights = _problem(P, state_weight, control_weight, process_noise, sensor_noise, noise_input)
+    n, m, p, q = A.shape[0], B.shape[1], C.shape[0], G.shape[1]
+    Qh, Rh, Wh, Vh = (psd_sqrt(w) for w in weights)
     Bg = np.hstack([G @ Wh, np.zeros((n, p)), B])
     Cg = np.vstack([Qh, np.zeros((m, n)), C])
     Dg = np.zeros((n + m + p, q + p + m))

@@ -77,11 +77,12 @@ def run(terms=10, order=6, starts=1, iterations=80, table=True):
     """The design, its time split and (with ``table``) the comparison rows."""
     model, named = build(terms)
     reference = results.lapack_reference()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = design_envelope(model, ENVELOPE, order=order, start=named["HINF1"], starts=starts, grid=GRID,
                              iterations=iterations)
-    seconds = time.perf_counter() - t0
-    out = {"terms": terms, "states": int(result.controller.nstates), "seconds": seconds, "result": result,
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out = {"terms": terms, "states": int(result.controller.nstates), "seconds": seconds, "cpu_seconds": cpu,
+           "result": result,
            "lapack_reference_s": reference}
     if table:
         t1 = time.perf_counter()
@@ -103,8 +104,11 @@ def report(out):
              f"| gradients (pull-backs of the active point) | {t['gradients']:.3f} |",
              f"| certificates ({len(r.certificates)} lines a round) | {t['certificates']:.2f} |",
              f"| total | {t['total']:.2f} |",
+             f"| CPU time of the design (this process, all threads; on a free core it equals the total) "
+             f"| {out['cpu_seconds']:.2f} |",
              f"| LAPACK reference (eig of a 400 x 400 matrix) | {out['lapack_reference_s']:.4f} |", "",
-             f"Total / reference: {t['total'] / out['lapack_reference_s']:.0f}. Worst peak gain over the design "
+             f"Total / reference: {t['total'] / out['lapack_reference_s']:.0f} (target: the design under 60 s on one "
+             f"core). Worst peak gain over the design "
              f"points {r.worst_value:.5g} m/N at {r.worst_point}; starts: "
              + ", ".join(f"{s['name']} {s['value']:.5g}" for s in r.starts)]
     if "rows" in out:

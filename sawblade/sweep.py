@@ -67,10 +67,16 @@ def track(previous, candidates, predicted=None, eigenvalues=None):
     past divergence) the extrapolated eigenvalue decides. The optimal
     assignment is found by the Hungarian algorithm.
     """
+    return _pairing(previous, candidates, predicted, eigenvalues)[0]
+
+
+def _pairing(previous, candidates, predicted, eigenvalues):
+    """:func:`track`'s assignment with its correlation matrix and eigenvalue distances (None without them)."""
     correlation = np.abs(previous.conj().T @ candidates)
     correlation /= np.maximum(np.linalg.norm(previous, axis=0), 1e-300)[:, None]
     correlation /= np.maximum(np.linalg.norm(candidates, axis=0), 1e-300)[None, :]
     cost = 1.0 - correlation
+    distance = None
     if predicted is not None and eigenvalues is not None and eigenvalues.size > 1:
         distance = np.abs(np.asarray(eigenvalues)[None, :] - np.asarray(predicted)[:, None])
         second = np.partition(distance, 1, axis=1)[:, 1]
@@ -78,7 +84,7 @@ def track(previous, candidates, predicted=None, eigenvalues=None):
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
     out = np.empty(previous.shape[1], dtype=int)
     out[rows] = cols
-    return out
+    return out, correlation, distance
 
 
 def candidate_count(count, size):
@@ -166,14 +172,15 @@ def _assignment(previous, signatures, predicted, lam, count):
     nor by its eigenvalue (much nearer the prediction than the next candidate), or
     the tracked modes are not the lowest ``count`` of the candidates.
     """
-    order = track(previous, signatures, predicted, lam)
+    order, correlation, distance = _pairing(previous, signatures, predicted, lam)
     if len(set(order.tolist()) - _lowest_set(lam, count)):
         return order, False
-    correlation = np.abs(np.sum(previous.conj() * signatures[:, order], axis=0))
-    correlation /= np.maximum(np.linalg.norm(previous, axis=0) * np.linalg.norm(signatures[:, order], axis=0), 1e-300)
-    distance = np.abs(lam[None, :] - predicted[:, None])
-    chosen = distance[np.arange(order.size), order]
-    distance[np.arange(order.size), order] = np.inf
+    rows = np.arange(order.size)
+    correlation = correlation[rows, order]
+    if distance is None:  # a single candidate
+        distance = np.abs(lam[None, :] - predicted[:, None])
+    chosen = distance[rows, order]
+    distance[rows, order] = np.inf
     nearest_other = np.min(distance, axis=1) if lam.size > 1 else np.full(order.size, np.inf)
     confident = (correlation >= CONFIDENT_CORRELATION) | (chosen <= CONFIDENT_SEPARATION * nearest_other)
     return order, bool(np.all(confident))

@@ -498,11 +498,11 @@ class ParametricSystem:
             factor = 0.0
         else:
             return None
+        stiff = p["tension"] + factor * self.blade.bending_stiffness * (math.pi / self.blade.span) ** 2
+        if stiff <= 0.0:  # buckled at rest; with eta = 1 the speed's terms cancel, so at every speed
+            return 0.0
         if p["eta"] >= 1.0:
             return math.inf
-        stiff = p["tension"] + factor * self.blade.bending_stiffness * (math.pi / self.blade.span) ** 2
-        if stiff <= 0.0:
-            return 0.0
         return math.sqrt(stiff / (self.mass_per_length * (1.0 - p["eta"])))
 
     def sweep(self, parameter, values, count=None, progress=None, workers=1):

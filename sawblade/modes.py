@@ -422,8 +422,9 @@ def critical_speed(model, **overrides):
     Returns
     -------
     float
-        ``inf`` if ``K`` does not depend on speed (``eta = 1``) or never turns
-        singular; 0 if it is singular or indefinite at rest.
+        0 if ``K`` is singular or indefinite at rest (a compressive tension
+        beyond buckling); else ``inf`` if ``K`` does not depend on speed
+        (``eta = 1``) or never turns singular.
 
     Notes
     -----
@@ -437,12 +438,12 @@ def critical_speed(model, **overrides):
     p1 = dict(p, speed=1.0)
     Ka = model._at(p0).stiffness
     Kb = model._at(p1).stiffness - Ka
-    if not np.any(Kb):
-        return math.inf
     at_rest = scipy.linalg.eigvals(Ka)
     rest_scale = max(np.max(np.abs(at_rest)), 1e-300)
     if np.any((np.abs(at_rest.imag) <= 1e-9 * rest_scale) & (at_rest.real <= 1e-12 * rest_scale)):
-        return 0.0
+        return 0.0  # buckled at rest (with eta = 1, where K does not depend on speed, at every speed)
+    if not np.any(Kb):
+        return math.inf
     # Largest nu = 1 / c^2 of -K_b v = nu K_a v: accurate relative to itself.
     nu = scipy.linalg.eigvals(-Kb, Ka)
     nu = nu[np.isfinite(nu)]

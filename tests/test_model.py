@@ -98,6 +98,20 @@ def test_critical_speed_with_eta():
     assert model(STRING, tension=-1.0).critical_speed() == 0.0
 
 
+@pytest.mark.parametrize("eta", [0.0, 1.0])
+def test_compressed_beam_buckled_at_rest_has_critical_speed_zero(eta):
+    # Euler load of the pinned beam: R0 = -E I (pi / l)^2. With eta = 1 the speed
+    # terms cancel, so a band buckled at rest is unstable at every speed (not "never").
+    euler = BEAM.bending_stiffness * (math.pi / BEAM.span) ** 2
+    buckled = model(BEAM, tension=-1.05 * euler, eta=eta)
+    assert buckled.critical_speed() == 0.0
+    assert buckled.analytic_critical_speed() == 0.0
+    assert np.max(buckled.modes(2, speed=10.0).growth_rates) > 0
+    below = model(BEAM, tension=-0.5 * euler, eta=1.0)
+    assert below.critical_speed() == math.inf and below.analytic_critical_speed() == math.inf
+    assert below.modes(1, speed=10.0).growth_rates[0] <= 1e-9 * abs(below.modes(1, speed=10.0).frequencies_rad_s[0])
+
+
 def test_divergence_above_critical_is_classified():
     # just above the critical speed (37.97 m/s) the first mode diverges; further
     # on it couples with the second and flutters (Wickert & Mote 1990)

@@ -265,7 +265,7 @@ def test_undamped_gyroscopic_string_is_refused():
 
 def test_eigenvalue_fixed_at_zero_is_refused():
     A0 = np.diag([0.0, -1.0])
-    with pytest.raises(NumericalError, match="eigenvalue at 0 for every p"):
+    with pytest.raises(NumericalError, match="eigenvalue within rounding of 0 at every probe point"):
         certify_polynomial([A0, np.diag([0.0, 1.0])], (0.0, 0.5))
 
 

@@ -227,16 +227,19 @@ class _Counter:
 
 def _refuse_degenerate(B, counter):
     """NumericalError when A(t) or its Kronecker sum is singular at every t (tested at three points)."""
-    zero, pairs = True, True
+    zero, pairs, floor = True, True, 0.0
     for t in _PROBE_POINTS:
         lam = counter.eigenvalues(t)
         band = _band(lam)
         zero &= bool(np.any(np.abs(lam) <= band))
+        floor = max(floor, float(np.min(band)) if band.size else 0.0)
         sums = np.abs(lam[:, None] + lam[None, :])
         pairs &= bool(np.any(sums <= band[:, None] + band[None, :]))
     if zero:
-        raise NumericalError("undecidable: A(p) has an eigenvalue at 0 for every p (an integrator or rigid-body "
-                             "mode that stays on the axis); remove it or add a restoring term")
+        raise NumericalError("undecidable: A(p) has an eigenvalue within rounding of 0 at every probe point of the "
+                             f"interval (|lambda| <= {floor:.3g} 1/s there): an integrator or rigid-body mode that "
+                             "stays on the axis (remove it or add a restoring term), or an interval so wide that "
+                             "the largest eigenvalues swamp the smallest in double precision (narrow it)")
     if pairs:
         raise NumericalError("undecidable: the spectrum of A(p) is symmetric about the imaginary axis for every p "
                              "(undamped gyroscopic/Hamiltonian, or eigenvalues that stay on the axis), so "

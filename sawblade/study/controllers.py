@@ -10,6 +10,8 @@ import numpy as np
 from ..control.reduce import REDUCTION_METHODS
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
+from ..lti.stability import on_or_right_of_axis, right_of_axis
+from ..lti.statespace import format_eigenvalues
 from ..units import to_si
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "controller_settings",
@@ -90,6 +92,16 @@ def _weight_table(table, key):
         raise StudyError(f"{name}.num = {out['num']!r}: the weight is zero")
     if num.size > den.size:
         raise StudyError(f"{name}: improper (numerator degree {num.size - 1} > denominator degree {den.size - 1})")
+    # the rules of sawblade.control.loopshape, checked here so that a bad weight costs nothing
+    poles, zeros = np.roots(den), np.roots(num)
+    bad = poles[right_of_axis(poles)]
+    if bad.size:
+        raise StudyError(f"{name}.den = {out['den']!r}: pole(s) at {format_eigenvalues(bad)} in the right half "
+                         "plane (allowed: Re <= 0; integral action k (s + a) / s is fine)")
+    bad = zeros[on_or_right_of_axis(zeros)]
+    if bad.size:
+        raise StudyError(f"{name}.num = {out['num']!r}: zero(s) at {format_eigenvalues(bad)}, not minimum phase "
+                         "(allowed: Re < 0)")
     return out
 
 

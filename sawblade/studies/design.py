@@ -358,7 +358,8 @@ def _reduce(P0, K, settings):
     """
     order, method = settings["order"], settings["reduction"]
     if order >= K.nstates:
-        raise StudyError(f"controller.order = {order}: must lie in [1, {K.nstates - 1}] (below the full order "
+        where = f" in [[controller]] {settings['name']!r}" if settings.get("name") else ""
+        raise StudyError(f"controller.order = {order}{where}: must lie in [1, {K.nstates - 1}] (below the full order "
                          f"{K.nstates} of the {settings['kind']} controller)")
     try:
         red = reduce_controller(P0, K, order, method=method)

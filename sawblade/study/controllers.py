@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..control.reduce import REDUCTION_METHODS
-from ..bounds import MAX_MODES, brief
+from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
 from ..lti.stability import on_or_right_of_axis, right_of_axis
 from ..lti.statespace import format_eigenvalues
@@ -52,7 +52,11 @@ _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "
              "factor": 1.1}
 
 
-def _number(table, key, low=None, *, low_open=False, required=False, kind=None):
+#: the largest gamma / gamma_min a design may ask for (beyond it the controller is practically zero)
+MAX_FACTOR = 100.0
+
+
+def _number(table, key, low=None, *, low_open=False, required=False, kind=None, high=None):
     name = f"controller.{key}"
     if key not in table:
         if required:
@@ -65,6 +69,8 @@ def _number(table, key, low=None, *, low_open=False, required=False, kind=None):
     if low is not None and (value < low or (low_open and value == low)):
         bound = f"> {low:g}" if low_open else f">= {low:g}"
         raise StudyError(f"{name} = {value:g}: must be {bound}")
+    if high is not None and value > high:
+        raise StudyError(f"{name} = {value:g}: allowed range is {'(' if low_open else '['}{low:g}, {high:g}]")
     return value
 
 
@@ -190,13 +196,13 @@ def controller_settings(table, source="<study>"):
         else:
             out["sensor_noise"] = _number(table, "sensor_noise", 0.0, low_open=True)
         if kind == "hinf":
-            value = _number(table, "factor", 1.0)
+            value = _number(table, "factor", 1.0, high=MAX_FACTOR)
             out["factor"] = _DEFAULTS["factor"] if value is None else value
             out["gamma"] = _number(table, "gamma", 0.0, low_open=True)
     elif kind == "envelope":
         out.update(_envelope_settings(table))
     else:
-        value = _number(table, "factor", 1.0, low_open=True)
+        value = _number(table, "factor", 1.0, low_open=True, high=MAX_FACTOR)
         out["factor"] = _DEFAULTS["factor"] if value is None else value
         for key in ("W1", "W2"):
             out[key] = _weight_table(table, key) if key in table else None
@@ -206,9 +212,9 @@ def controller_settings(table, source="<study>"):
 def _reduction_and_prewarp(table, sample_rate):
     """``order``, ``reduction`` and ``prewarp`` of a ``[controller]`` (the full order is checked by the design)."""
     order = table.get("order")
-    if order is not None and (isinstance(order, bool) or not isinstance(order, int) or order < 1):
-        raise StudyError(f"controller.order = {order!r}: must be an integer >= 1 (and below the full order of "
-                         "the controller)")
+    if order is not None and (isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= MAX_ORDER):
+        raise StudyError(f"controller.order = {brief(order)}: must be an integer in [1, {MAX_ORDER}] (and below the "
+                         "full order of the controller)")
     reduction = table.get("reduction")
     if reduction is not None:
         if reduction not in REDUCTION_METHODS:

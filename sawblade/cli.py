@@ -20,7 +20,23 @@ from .errors import NumericalError, SawbladeWarning, StudyError
 __all__ = ["main"]
 
 
+class _StoreOnce(argparse.Action):
+    """``store`` that refuses an option given twice (the second would silently replace the first)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, f"_given_{self.dest}", False):
+            raise StudyError(f"{option_string} given twice ({getattr(namespace, self.dest)!r}, then {values!r}); "
+                             f"{parser.prog} takes it once")
+        setattr(namespace, f"_given_{self.dest}", True)
+        setattr(namespace, self.dest, values)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register("action", None, _StoreOnce)   # the default action of every option
+        self.register("action", "store", _StoreOnce)
+
     def error(self, message):
         raise StudyError(f"{self.prog}: {message}")
 

@@ -268,6 +268,8 @@ CASES = [
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),
     # -- options ------------------------------------------------------------------------------------------------
+    case("option-given-twice", ["sweep", "{study}", "--over", "speed=0:10:5", "--over", "eta=0:1:2"],
+         ["--over given twice", "'speed=0:10:5'", "'eta=0:1:2'"]),
     case("bases-empty", ["converge", "{study}", "--terms", "4:6", "--bases", ""], ["--bases", "polynomial, sine"]),
     case("bases-commas", ["converge", "{study}", "--terms", "4:6", "--bases", ",,"], ["--bases", "at least one"]),
     case("bases-twice", ["converge", "{study}", "--terms", "4:6", "--bases", "sine,sine"], ["--bases", "twice"]),

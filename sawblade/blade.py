@@ -44,6 +44,11 @@ FOLLOWER_COMPONENTS = ("both", "lateral", "inline")
 BASES = ("polynomial", "sine")
 
 
+#: the stiffest elastic end [N/m, N m/rad]: far beyond any blade's own stiffness (a penalty this stiff holds
+#: the end to rounding); beyond it the stiffness matrix loses the blade's modes in rounding
+MAX_END_STIFFNESS = 1e12
+
+
 def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
     """Return ``float(value)`` if it is finite and within the range, else raise.
 
@@ -621,9 +626,10 @@ class End:
                 raise StudyError(f"{self.name}: model = 'elastic' needs k_T [N/m] and/or k_R [N m/rad]")
             k_t = math.inf if self.k_T is None else self.k_T
             if not (isinstance(k_t, (int, float)) and not isinstance(k_t, bool) and k_t == math.inf):
-                k_t = check_range(f"{self.name}.k_T", k_t, 0.0)
+                k_t = check_range(f"{self.name}.k_T", k_t, 0.0, MAX_END_STIFFNESS)
             _set(self, "k_T", float(k_t))
-            _set(self, "k_R", 0.0 if self.k_R is None else check_range(f"{self.name}.k_R", self.k_R, 0.0))
+            _set(self, "k_R", 0.0 if self.k_R is None else check_range(f"{self.name}.k_R", self.k_R, 0.0,
+                                                                        MAX_END_STIFFNESS))
         else:
             stiff = {"pinned": (math.inf, 0.0), "clamped": (math.inf, math.inf), "free": (0.0, 0.0)}[self.model]
             _set(self, "k_T", stiff[0])

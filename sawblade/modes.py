@@ -438,7 +438,9 @@ def critical_speed(model, **overrides):
     p1 = dict(p, speed=1.0)
     Ka = model._at(p0).stiffness
     Kb = model._at(p1).stiffness - Ka
-    at_rest = scipy.linalg.eigvals(Ka)
+    # squared frequencies at rest: relative to the mass, so that a stiff end spring (a large top of the
+    # spectrum) or a badly scaled basis does not hide the lowest in rounding
+    at_rest = scipy.linalg.eigvals(Ka, model._at(p0).mass)
     rest_scale = max(np.max(np.abs(at_rest)), 1e-300)
     if np.any((np.abs(at_rest.imag) <= 1e-9 * rest_scale) & (at_rest.real <= 1e-12 * rest_scale)):
         return 0.0  # buckled at rest (with eta = 1, where K does not depend on speed, at every speed)

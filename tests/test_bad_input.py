@@ -268,6 +268,8 @@ CASES = [
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),
     # -- options ------------------------------------------------------------------------------------------------
+    case("end-stiffness-overflows", ["modes", "{study}"], ["end[0].k_T", "1e+300", "[0, 1e+12]"],
+         replace=[("[[actuator]]", '[[end]]\nat = 0.0\nmodel = "elastic"\nk_T = 1e300\n\n[[actuator]]')]),
     case("option-given-twice", ["sweep", "{study}", "--over", "speed=0:10:5", "--over", "eta=0:1:2"],
          ["--over given twice", "'speed=0:10:5'", "'eta=0:1:2'"]),
     case("bases-empty", ["converge", "{study}", "--terms", "4:6", "--bases", ""], ["--bases", "polynomial, sine"]),

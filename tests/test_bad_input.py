@@ -270,6 +270,10 @@ CASES = [
     # -- options ------------------------------------------------------------------------------------------------
     case("end-stiffness-overflows", ["modes", "{study}"], ["end[0].k_T", "1e+300", "[0, 1e+12]"],
          replace=[("[[actuator]]", '[[end]]\nat = 0.0\nmodel = "elastic"\nk_T = 1e300\n\n[[actuator]]')]),
+    case("plate-terms-an-integer", ["modes", "{study}"], ["discretisation.terms = 8", "a plate needs"], text=PLATE,
+         replace=[("terms = [8, 4]", "terms = 8")], absent=["overflows"]),
+    case("plate-guides-coincide", ["modes", "{study}"], ["guide[1].at = 0.3", "guide[0] is already there"],
+         text=PLATE, extra="\n[[guide]]\nat = 0.3\n\n[[guide]]\nat = 0.3\n"),
     case("option-given-twice", ["sweep", "{study}", "--over", "speed=0:10:5", "--over", "eta=0:1:2"],
          ["--over given twice", "'speed=0:10:5'", "'eta=0:1:2'"]),
     case("bases-empty", ["converge", "{study}", "--terms", "4:6", "--bases", ""], ["--bases", "polynomial, sine"]),
@@ -403,6 +407,8 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert lines[0].startswith("sawblade: error: ")
     for text in broken["expect"]:
         assert text in lines[0], (text, lines[0])
+    for text in broken.get("absent", ()):
+        assert text not in lines[0], (text, lines[0])
     assert len(lines[0]) < 1000
     assert _snapshot(tmp_path) == before  # nothing written, nothing touched
     assert elapsed < 30  # refused before anything is computed

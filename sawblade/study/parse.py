@@ -129,6 +129,8 @@ class Study:
         try:  # magnitudes no double can hold (a span of 1e300 m) fail here, named
             with np.errstate(over="raise"):
                 return self._build(disc, breakpoints)
+        except StudyError as error:  # a StudyError is a ValueError: already named, pass it on
+            raise StudyError(str(error) if str(error).startswith(self.source) else f"{self.source}: {error}") from None
         except (ValueError, OverflowError, ZeroDivisionError, FloatingPointError) as error:
             b = self.blade
             raise StudyError(f"{self.source}: the model overflows double precision with these magnitudes (blade.span "
@@ -518,6 +520,11 @@ def _parse_core(data, source):
             out.append(_construct(cls, **kwargs))
 
     guides = tuple(parse_guide(label, table, blade) for label, table in _items(data, "guide"))
+    for k, guide in enumerate(guides):
+        for j in range(k):
+            if abs(guide["at"] - guides[j]["at"]) <= 1e-9 * blade.span:
+                raise StudyError(f"guide[{k}].at = {guide['at']:g}: guide[{j}] is already there (guides need distinct "
+                                 "positions)")
 
     stress = Stress()
     if "stress" in data:

@@ -218,6 +218,20 @@ def _positive(name, value):
     return value
 
 
+def _outputs_are_not_inputs(args):
+    """Refuse an output path that names one of the command's input files (writing would destroy it)."""
+    from pathlib import Path
+
+    inputs = {Path(path).resolve(): option for option, path in
+              (("the study file", getattr(args, "file", None)), ("--controller", getattr(args, "controller", None)))
+              if path}
+    for option in ("out", "plot") if args.command != "run" else ():  # run writes a folder: refused as a file
+        path = getattr(args, option, None)
+        if path and Path(path).resolve() in inputs:
+            raise StudyError(f"--{option} {path!r}: is {inputs[Path(path).resolve()]} of this command; writing there "
+                             "would destroy it (choose another name)")
+
+
 def _output_file(option, path):
     """Refuse an output file that cannot be written, before anything is computed; nothing is left behind."""
     import os
@@ -240,6 +254,12 @@ def _output_file(option, path):
         if target.exists():
             with open(target, "ab"):
                 pass
+            if target.suffix == ".nc":
+                with open(target, "rb") as stream:
+                    magic = stream.read(4)
+                if not (magic.startswith(b"CDF") or magic == b"\x89HDF"):
+                    raise StudyError(f"{option} {path!r}: exists and is not a NetCDF file (results replace only "
+                                     "results; remove it or choose another name)")
         else:
             fd, probe = tempfile.mkstemp(dir=folder, prefix=".sawblade-")
             os.close(fd)
@@ -720,6 +740,7 @@ def main(argv=None):
 
     try:
         args = _parser().parse_args(argv)
+        _outputs_are_not_inputs(args)
         if args.command == "init":
             payload, text = _cmd_init(args)
             _emit(args, payload, text)

@@ -73,6 +73,9 @@ def _parser():
     c.add_argument("--out", metavar="K.json", help="write the controller (continuous, u = -K y; and discrete "
                                                    "when the [controller] has a sample_rate)")
     c.add_argument("--name", help="which [[controller]] (by name; default the first)")
+    c.add_argument("--header", metavar="K.h", help="also write the discrete controller as a C header (needs the "
+                                                   "[controller] sample_rate; a scheduled one: its table per grid "
+                                                   "speed, interpolated on the measured speed)")
 
     c = command("analyse", "A controller in closed loop with the study's plant: stability, poles, H2 norm per "
                            "disturbance, b(P, K) and the nu-gap to the plant of FILE, over a parameter.")
@@ -437,6 +440,8 @@ def _cmd_design(args, study):
     from .robust.margins import format_gain_ranges, loop_margins
 
     _output_file("--out", args.out)
+    if args.header:
+        _output_file("--header", args.header)
     result = design(study, name=args.name)
     payload = result.summary()
     margins = loop_margins(result.plant, result.controller)
@@ -446,8 +451,11 @@ def _cmd_design(args, study):
         from .control.discrete import export_json
 
         export_json(result.controller, args.out, result.kind, result.settings,
-                    sample_rate=result.settings.get("sample_rate"), prewarp=result.settings.get("prewarp"))
+                    sample_rate=result.settings.get("sample_rate"), prewarp=result.settings.get("prewarp"),
+                    schedule=result.schedule)
         payload["out"] = args.out
+    if args.header:
+        payload["header"] = _write_header(result, args.header)
     poles = result.closed_loop_poles
     slowest = poles[np.argmax(poles.real)] if poles.size else None
     lines = [f"{result.kind} controller: order {result.order}, u = -K y"]
@@ -482,6 +490,21 @@ def _cmd_design(args, study):
     return payload, "\n".join(lines)
 
 
+def _write_header(result, path):
+    """``design --header``: the C header of the discretised controller (or of its schedule's table)."""
+    from .control.discrete import discrete_schedule, discretise, export_c_header
+
+    rate, prewarp = result.settings.get("sample_rate"), result.settings.get("prewarp")
+    if rate is None:
+        raise StudyError(f"--header {path}: needs controller.sample_rate (the header holds the discrete controller)")
+    if result.schedule is not None:
+        export_c_header(discrete_schedule(result.schedule, rate, prewarp=prewarp), path,
+                        speeds=result.schedule.speeds)
+    else:
+        export_c_header(discretise(result.controller, rate, prewarp=prewarp), path)
+    return path
+
+
 def _cmd_analyse(args, study):
     import os
 
@@ -504,15 +527,25 @@ def _cmd_analyse(args, study):
     if not os.path.isfile(args.controller):
         raise StudyError(f"--controller {args.controller!r}: no such file")
     saved = load_json(args.controller)
-    K = saved["K"]
+    K = saved.get("scheduled", saved["K"])
     if args.certify:
         return _analyse_certify(args, study, K, overs)
+    if "scheduled" in saved:
+        if len(overs) > 1 or args.out or args.scheduler:
+            raise StudyError(f"--controller {args.controller}: a scheduled controller is analysed over one --over "
+                             "(no --out or --scheduler grids)")
+        K = saved["K"] if not overs or study.canonical(overs[0][0]) != study.canonical("speed") else K
     _scheduler(args.scheduler)
     _output_file("--out", args.out)
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)
-    payload = analyse(study, K, name, values, where=args.controller)
+    if hasattr(K, "breakpoints"):       # scheduled, over the speed: the frozen K(c) at each speed
+        parts = [analyse(study, K(v), name, [v], where=args.controller) for v in values]
+        payload = {key: ([x for part in parts for x in part[key]] if isinstance(parts[0][key], list)
+                         else parts[0][key]) for key in parts[0]}
+    else:
+        payload = analyse(study, K, name, values, where=args.controller)
     rows = [f"{payload['parameter']:>14} {'stable':>7} {'b(P, K)':>10} {'nu-gap':>10}  H2 norm per disturbance"]
     for k, value in enumerate(payload["values"]):
         norms = " ".join(f"{h:.4g}" for h in payload["h2_norm"][k])
@@ -575,10 +608,11 @@ def _analyse_certify(args, study, K, overs):
     from .closedloop.certify import certify_stability
 
     intervals = [_parse_interval(text) for text in args.certify]
+    scheduled = K is not None and hasattr(K, "breakpoints")
     if K is not None:
         from .closedloop.evaluator import check_controller
 
-        check_controller(K, study, args.controller)
+        check_controller(K(float(K.speeds[0])) if scheduled else K, study, args.controller)
     for name, (a, b) in intervals:
         for value in (a, b):
             study.replace(name, value)  # every check of the study file
@@ -594,7 +628,14 @@ def _analyse_certify(args, study, K, overs):
             local = local.replace(n, v)
         model = local.model()
         for name, interval in intervals:
-            certificate = certify_stability(model, K, name, interval)
+            if scheduled and study.canonical(name) == study.canonical("speed"):
+                from .closedloop.scheduled import certify_schedule
+
+                certificate = certify_schedule(model, K, interval)
+            else:
+                # a scheduled controller over another parameter: frozen at the study's speed
+                certificate = certify_stability(model, K(model.parameters["speed"]) if scheduled else K, name,
+                                                interval)
             entry = certificate.to_dict()
             if at:
                 entry["at"] = at
@@ -632,8 +673,9 @@ def _cmd_simulate(args, study):
             raise StudyError(f"--controller {args.controller!r}: is a folder; expected a controller file (K.json)")
         if not os.path.isfile(args.controller):
             raise StudyError(f"--controller {args.controller!r}: no such file")
-        K = load_json(args.controller)["K"]
-        check_controller(K, study, args.controller)
+        saved = load_json(args.controller)
+        check_controller(saved["K"], study, args.controller)
+        K = saved.get("scheduled", saved["K"])   # a schedule is interpolated on the instantaneous speed
     if args.out:
         (_output_file if Path(args.out).suffix == ".nc" else _output_folder)("--out", args.out)
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)

@@ -612,7 +612,10 @@ def _degree(system, key, point):
 def state_polynomial(system, K=None, parameter="speed", interval=(0.0, 60.0), sign=-1, **fixed):
     """Coefficients ``A_0, ..., A_d`` of the open or closed loop's state matrix in one parameter.
 
-    Parameters are those of :func:`certify_stability`. ``A(p)`` is evaluated
+    Parameters are those of :func:`certify_stability`; ``K`` may also be a
+    :class:`~sawblade.control.schedule.ScheduledController` on an interval
+    between two neighbouring grid speeds (there its matrices are polynomial
+    in the speed, of degree ``K.degree``). ``A(p)`` is evaluated
     at the ``d + 1`` Chebyshev points of the interval, the Vandermonde system
     is solved there, and a direct evaluation at one more point must match
     the polynomial to 1e-10 of ``||A||``.
@@ -635,14 +638,26 @@ def state_polynomial(system, K=None, parameter="speed", interval=(0.0, 60.0), si
     if not (math.isfinite(a) and math.isfinite(b) and a < b):
         raise StudyError(f"interval = ({a:g}, {b:g}) for {key}: need start < stop, both finite")
     degree = _degree(system, key, system.resolve(**fixed))
+    scheduled = K is not None and hasattr(K, "breakpoints")
+    if scheduled:
+        # a scheduled controller K(p) is polynomial (of K.degree) only between its grid values
+        if key != system.parameter_key("speed"):
+            raise StudyError(f"{key}: a speed-scheduled controller is certified over the speed only")
+        if len(K.breakpoints((a, b))) != 2:
+            raise StudyError(f"interval = ({a:g}, {b:g}): contains grid speeds of the schedule; certify each piece "
+                             "(sawblade.closedloop.scheduled.certify_schedule)")
+        degree = max(degree, K.degree)
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
     nodes = np.cos(np.pi * np.arange(degree + 1) / max(degree, 1))
-    values = [_state_matrix(system, K, sign, {**fixed, key: mid + half * t}) for t in nodes]
+
+    def loop(value):
+        return _state_matrix(system, K(value) if scheduled else K, sign, {**fixed, key: value})
+    values = [loop(mid + half * t) for t in nodes]
     fit = np.linalg.solve(np.vander(nodes, degree + 1, increasing=True), np.array([A.ravel() for A in values]))
     # from t = (p - mid) / half back to p
     coefficients = _recentre([row.reshape(values[0].shape) for row in fit], -mid / half, 1.0 / half)
     check = mid + half * 0.5**0.5
-    direct = _state_matrix(system, K, sign, {**fixed, key: check})
+    direct = loop(check)
     error = np.linalg.norm(sum(check**k * Ak for k, Ak in enumerate(coefficients)) - direct, 1)
     if error > 1e-10 * max(np.linalg.norm(direct, 1), 1e-300):
         raise NumericalError(f"{key}: the state matrix is not a polynomial of degree {degree} in it (interpolation "

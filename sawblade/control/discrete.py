@@ -43,8 +43,9 @@ import scipy.linalg
 from ..bounds import MAX_DATA_BYTES, MAX_ORDER
 from ..errors import SawbladeWarning, StudyError
 from ..lti.statespace import as_statespace, matrices
+from .schedule import RULE, ScheduledController
 
-__all__ = ["discretise", "export_json", "load_json", "export_c_header", "simulate_sampled"]
+__all__ = ["discretise", "discrete_schedule", "export_json", "load_json", "export_c_header", "simulate_sampled"]
 
 SIGN = "u = -K y"
 
@@ -145,7 +146,7 @@ def _plain(value, where="settings"):
     raise StudyError(f"{where}: {type(value).__name__} {value!r} cannot be written to JSON")
 
 
-def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prewarp=None):
+def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prewarp=None, schedule=None):
     """Write a controller as ``K.json``.
 
     Parameters
@@ -166,6 +167,14 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         Discretisation method.
     prewarp : float, optional
         Tustin prewarping frequency [rad/s].
+    schedule : ScheduledController, optional
+        A speed-scheduled controller (``K`` is then its value at the design
+        point): written as ``"schedule"``, :meth:`ScheduledController.to_dict`
+        (grid speeds, the design plant's realisation, the gains ``F``, ``L``
+        per grid speed, the weights and the interpolation rule), with a sample
+        rate also ``"schedule"["discrete"]``: ``{"at", "A", "B", "C", "D",
+        "dt", "method", "prewarp", "rule"}``, the discretised controller at
+        each grid speed (lists over ``at``).
 
     Returns
     -------
@@ -173,7 +182,7 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         What was written: ``{"A", "B", "C", "D", "inputs", "outputs", "order",
         "kind", "settings", "sign": "u = -K y"}`` and, with a sample rate,
         ``"discrete": {"A", "B", "C", "D", "dt", "method", "prewarp"}``
-        (``dt`` [s], ``prewarp`` [rad/s] or null).
+        (``dt`` [s], ``prewarp`` [rad/s] or null); ``"schedule"`` as above.
     """
     K = as_statespace(K, "K")
     if not isinstance(kind, str) or not kind:
@@ -188,10 +197,29 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         data["discrete"] = {"A": _listed(Ad), "B": _listed(Bd), "C": _listed(Cd), "D": _listed(Dd),
                             "dt": float(Kd.dt), "method": method,
                             "prewarp": None if prewarp is None else float(prewarp)}
+    if schedule is not None:
+        data["schedule"] = schedule.to_dict()
+        if sample_rate is not None:
+            table = discrete_schedule(schedule, sample_rate, method, prewarp)
+            blocks = [matrices(Kd, "Kd", continuous=False) for Kd in table]
+            data["schedule"]["discrete"] = dict(
+                {key: [_listed(b[k]) for b in blocks] for k, key in enumerate("ABCD")},
+                at=[float(c) for c in schedule.speeds], dt=float(table[0].dt), method=method,
+                prewarp=None if prewarp is None else float(prewarp), rule=RULE)
     with open(os.fspath(path), "w", encoding="utf-8") as f:
         json.dump(data, f, indent=1)
         f.write("\n")
     return data
+
+
+def discrete_schedule(schedule, sample_rate, method="tustin", prewarp=None):
+    """The scheduled controller discretised at each grid speed: a list of discrete ``control.StateSpace``.
+
+    Implemented by interpolating their matrices on the measured speed (:data:`RULE`): at a grid speed this is
+    the discretised ``K(c_i)``; between grid speeds it differs from discretising ``K(c)`` by second order in the
+    step (the states of every entry are the same coordinates).
+    """
+    return [discretise(schedule(c), sample_rate, method, prewarp) for c in schedule.speeds]
 
 
 def _read_matrices(block, where):
@@ -235,6 +263,9 @@ def load_json(path):
     dict
         The file's content, with ``"K"`` (continuous ``control.StateSpace``)
         and, if present, ``"Kd"`` (discrete) added; both for ``u = -K y``.
+        A scheduled controller's file also gets ``"scheduled"`` (a
+        :class:`~sawblade.control.schedule.ScheduledController`) and, if
+        discretised, ``"Kd_schedule"`` (one discrete system per grid speed).
 
     Raises
     ------
@@ -292,6 +323,18 @@ def load_json(path):
                              f"{D.shape[0]} x {D.shape[1]}")
         dt = _positive(f"{where}.dt", data["discrete"].get("dt"))
         data["Kd"] = ct.ss(Ad, Bd, Cd, Dd, dt, **names)
+    if "schedule" in data:
+        where = f"{path}: schedule"
+        data["scheduled"] = ScheduledController.from_dict(data["schedule"], where, names.get("inputs", ()),
+                                                          names.get("outputs", ()))
+        table = data["schedule"].get("discrete")
+        if table is not None:
+            if not isinstance(table, dict) or not all(isinstance(table.get(k), list) and
+                                                      len(table[k]) == data["scheduled"].speeds.size for k in "ABCD"):
+                raise StudyError(f"{where}.discrete: expected A, B, C, D, each a list with one matrix per grid speed")
+            dt = _positive(f"{where}.discrete.dt", table.get("dt"))
+            data["Kd_schedule"] = [ct.ss(*_read_matrices({k: table[k][i] for k in "ABCD"}, f"{where}.discrete[{i}]"),
+                                         dt, **names) for i in range(data["scheduled"].speeds.size)]
     return data
 
 
@@ -301,17 +344,21 @@ def _c_array(values, indent="    ", per_line=4):
     return "{\n" + ",\n".join(indent + line for line in lines) + "\n}"
 
 
-def export_c_header(Kd, path, name="sawblade_controller"):
-    """Write a discrete controller as a self-contained C99 header.
+def export_c_header(Kd, path, name="sawblade_controller", speeds=None):
+    """Write a discrete controller, or a table of them on a speed grid, as a self-contained C99 header.
 
     Parameters
     ----------
-    Kd : control.StateSpace
-        Discrete-time controller (numeric ``dt``), for ``u = -Kd y``.
+    Kd : control.StateSpace or sequence of control.StateSpace
+        Discrete-time controller (numeric ``dt``), for ``u = -Kd y``; with
+        ``speeds``, one per grid speed (one order and sample period), e.g.
+        :func:`discrete_schedule`.
     path : str or os.PathLike
         Header file to write.
     name : str
         C identifier prefix of everything the header defines.
+    speeds : sequence of float, optional
+        The grid speeds [m/s], strictly increasing, of a scheduled controller.
 
     Returns
     -------
@@ -330,16 +377,54 @@ def export_c_header(Kd, path, name="sawblade_controller"):
 
     which, once per sample, computes ``u = -(C x + D y)`` from the current state
     and then updates ``x <- A x + B y`` in place. Start with ``x`` all zeros.
+    A scheduled header also defines ``NAME_NS`` and ``NAME_SPEEDS[NAME_NS]``
+    [m/s], holds the matrices of every grid speed one after the other
+    (``NAME_A[k * NAME_NX * NAME_NX + ...]`` at speed ``k``), and its
+    ``NAME_step(x, y, speed, u)`` takes the measured speed [m/s] and
+    interpolates every entry by :data:`~sawblade.control.schedule.RULE`
+    (stated in the header's comment).
     """
-    Kd = _discrete(Kd)
+    table = list(Kd) if speeds is not None else [Kd]
+    if not table:
+        raise StudyError("Kd: an empty table of controllers")
+    table = [_discrete(K, f"Kd[{k}]" if speeds is not None else "Kd") for k, K in enumerate(table)]
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise StudyError(f"name = {name!r}: must be a C identifier")
-    A, B, C, D = matrices(Kd, "Kd", continuous=False)
+    blocks = [matrices(K, "Kd", continuous=False) for K in table]
+    A, B, C, D = blocks[0]
     nx, ny, nu = A.shape[0], D.shape[1], D.shape[0]
+    dt = float(table[0].dt)
+    if speeds is not None:
+        speeds = np.asarray(speeds, dtype=float)
+        if speeds.shape != (len(table),) or np.any(np.diff(speeds) <= 0) or not np.all(np.isfinite(speeds)):
+            raise StudyError(f"speeds = {speeds.tolist()!r}: need one strictly increasing finite speed per controller "
+                             f"({len(table)})")
+        if any(b[0].shape != A.shape or b[3].shape != D.shape for b in blocks) or any(
+                not math.isclose(float(K.dt), dt) for K in table):
+            raise StudyError("Kd: the scheduled controllers need one order, one size and one sample period")
+    ns = len(table)
     up = name.upper()
-    dt = float(Kd.dt)
+    stacked = [np.concatenate([np.ravel(b[k]) for b in blocks]) for k in range(4)]
+    if speeds is None:
+        what, signature, rule = "discrete-time controller", "const double *y, double *u", ""
+        coefficient = {M: f"{name}_{M}[{{i}}]" for M in "ABCD"}
+        setup = ""
+    else:
+        what = f"speed-scheduled discrete-time controller ({ns} grid speeds)"
+        signature = "const double *y, double speed, double *u"
+        rule = (f" *\n * Scheduled on the measured band speed [m/s], {name}_SPEEDS: every entry of A, B, C, D is\n"
+                f" * {RULE}.\n")
+        sizes = {"A": nx * nx, "B": nx * ny, "C": nu * nx, "D": nu * ny}
+        coefficient = {M: f"(w0 * {name}_{M}[k * {sizes[M]} + {{i}}] + w1 * {name}_{M}[(k + 1) * {sizes[M]} + {{i}}])"
+                       for M in "ABCD"}
+        setup = (f"    int k = 0;\n    double w0, w1;\n"
+                 f"    while (k < {up}_NS - 2 && speed >= {name}_SPEEDS[k + 1]) ++k;\n"
+                 f"    w1 = (speed - {name}_SPEEDS[k]) / ({name}_SPEEDS[k + 1] - {name}_SPEEDS[k]);\n"
+                 f"    if (w1 < 0.0) w1 = 0.0;\n    if (w1 > 1.0) w1 = 1.0;\n    w0 = 1.0 - w1;\n")
+    grid = "" if speeds is None else (f"#define {up}_NS {ns}\n"
+                                      f"static const double {name}_SPEEDS[{ns}] = {_c_array(speeds)};\n")
     text = f"""/*
- * {name}: discrete-time controller generated by sawblade.
+ * {name}: {what} generated by sawblade.
  *
  * Negative feedback, once every {up}_DT seconds ({1.0 / dt:.10g} Hz):
  *
@@ -350,8 +435,8 @@ def export_c_header(Kd, path, name="sawblade_controller"):
  * u: the {nu} actuator command(s) (N, A or V), held until the next sample;
  * x: the {nx} controller state(s), zero at start.
  * Matrices are row major: A[i * {up}_NX + j] is A(i, j).
- * Sensor inputs:    {", ".join(map(str, Kd.input_labels))}
- * Actuator outputs: {", ".join(map(str, Kd.output_labels))}
+{rule} * Sensor inputs:    {", ".join(map(str, table[0].input_labels))}
+ * Actuator outputs: {", ".join(map(str, table[0].output_labels))}
  */
 #ifndef {up}_H
 #define {up}_H
@@ -360,27 +445,27 @@ def export_c_header(Kd, path, name="sawblade_controller"):
 #define {up}_NY {ny}
 #define {up}_NU {nu}
 #define {up}_DT {dt!r}
-
-static const double {name}_A[{max(nx * nx, 1)}] = {_c_array(A)};
-static const double {name}_B[{max(nx * ny, 1)}] = {_c_array(B)};
-static const double {name}_C[{max(nu * nx, 1)}] = {_c_array(C)};
-static const double {name}_D[{max(nu * ny, 1)}] = {_c_array(D)};
+{grid}
+static const double {name}_A[{max(ns * nx * nx, 1)}] = {_c_array(stacked[0])};
+static const double {name}_B[{max(ns * nx * ny, 1)}] = {_c_array(stacked[1])};
+static const double {name}_C[{max(ns * nu * nx, 1)}] = {_c_array(stacked[2])};
+static const double {name}_D[{max(ns * nu * ny, 1)}] = {_c_array(stacked[3])};
 
 /* One sample: u = -(C x + D y), then x <- A x + B y (x updated in place). */
-static inline void {name}_step(double *x, const double *y, double *u)
+static inline void {name}_step(double *x, {signature})
 {{
     double next[{up}_NX > 0 ? {up}_NX : 1];
     int i, j;
-    for (i = 0; i < {up}_NU; ++i) {{
+{setup}    for (i = 0; i < {up}_NU; ++i) {{
         double acc = 0.0;
-        for (j = 0; j < {up}_NX; ++j) acc += {name}_C[i * {up}_NX + j] * x[j];
-        for (j = 0; j < {up}_NY; ++j) acc += {name}_D[i * {up}_NY + j] * y[j];
+        for (j = 0; j < {up}_NX; ++j) acc += {coefficient["C"].format(i=f"i * {up}_NX + j")} * x[j];
+        for (j = 0; j < {up}_NY; ++j) acc += {coefficient["D"].format(i=f"i * {up}_NY + j")} * y[j];
         u[i] = -acc;
     }}
     for (i = 0; i < {up}_NX; ++i) {{
         double acc = 0.0;
-        for (j = 0; j < {up}_NX; ++j) acc += {name}_A[i * {up}_NX + j] * x[j];
-        for (j = 0; j < {up}_NY; ++j) acc += {name}_B[i * {up}_NY + j] * y[j];
+        for (j = 0; j < {up}_NX; ++j) acc += {coefficient["A"].format(i=f"i * {up}_NX + j")} * x[j];
+        for (j = 0; j < {up}_NY; ++j) acc += {coefficient["B"].format(i=f"i * {up}_NY + j")} * y[j];
         next[i] = acc;
     }}
     for (i = 0; i < {up}_NX; ++i) x[i] = next[i];

@@ -105,7 +105,7 @@ from ..lti.stability import is_stable, on_or_right_of_axis, right_of_axis
 from ..lti.statespace import as_statespace, evaluate, format_eigenvalues, matrices, norm1, static_gain
 from ..robust.margin import stability_margin
 
-__all__ = ["loopshape", "LoopShapingResult"]
+__all__ = ["loopshape", "LoopShapingResult", "check_weight"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +139,10 @@ class LoopShapingResult:
         the state coordinates of ``Gs``.
     factor : float
         ``gamma / gamma_min``.
+    transform : numpy.ndarray
+        ``T`` with ``x = T x_s``: from the coordinates of ``Gs`` (and of
+        ``K_inf``, whose state estimates ``-x_s``) to those of the realisation
+        ``W2 G W1`` as given.
     """
 
     K: ct.StateSpace
@@ -154,6 +158,7 @@ class LoopShapingResult:
     X: np.ndarray
     Z: np.ndarray
     factor: float
+    transform: np.ndarray = None
 
     @property
     def order(self) -> int:
@@ -169,7 +174,13 @@ class LoopShapingResult:
 # Systems and weights
 
 
-def _check_weight(W, name: str, size: int, side: str) -> ct.StateSpace:
+def check_weight(W, name: str, size: int, side: str) -> ct.StateSpace:
+    """A loop-shaping weight as a ``size x size`` system (None: the identity), or StudyError.
+
+    It must be square, proper, of full normal rank, with no pole right of the
+    imaginary axis and minimum phase; ``side`` names what it multiplies
+    (``"inputs"`` or ``"outputs"``) in messages.
+    """
     if W is None:
         return static_gain(np.eye(size))
     W = as_statespace(W, name)
@@ -287,11 +298,11 @@ def loopshape(G, W1=None, W2=None, factor: float = 1.1) -> LoopShapingResult:
     p, m = G.noutputs, G.ninputs
     if p == 0 or m == 0:
         raise StudyError(f"G must have at least one input and one output; it is {p} x {m}")
-    W1 = _check_weight(W1, "W1", m, "inputs")
-    W2 = _check_weight(W2, "W2", p, "outputs")
+    W1 = check_weight(W1, "W1", m, "inputs")
+    W2 = check_weight(W2, "W2", p, "outputs")
 
     A, B, C, D = matrices(W2 * G * W1)
-    A, B, C = modal_scaled(A, B, C)
+    A, B, C, T = modal_scaled(A, B, C, transform=True)
     Gs = ct.ss(A, B, C, D, 0)
     n = A.shape[0]
 
@@ -331,4 +342,4 @@ def loopshape(G, W1=None, W2=None, factor: float = 1.1) -> LoopShapingResult:
         warnings.warn("the loop of G with K = W1 K_inf W2 is not stable although the shaped loop is; check the "
                       "weights for pole-zero cancellations with G", SawbladeWarning, stacklevel=2)
     return LoopShapingResult(K=K, K_inf=K_inf, gamma=gamma, gamma_min=gamma_min, margin=float(margin), W1=W1,
-                             W2=W2, Gs=Gs, closed_loop_poles=poles, stable=stable, X=X, Z=Z, factor=factor)
+                             W2=W2, Gs=Gs, closed_loop_poles=poles, stable=stable, X=X, Z=Z, factor=factor, transform=T)

@@ -27,7 +27,7 @@ from ..lti.stability import is_stable, pbh_test
 from ..lti.statespace import format_eigenvalue, matrices, statespace
 from .standard import check_standard, partition, weight_matrix
 
-__all__ = ["lqg", "lqg_generalized_plant", "h2"]
+__all__ = ["lqg", "lqg_gains", "lqg_generalized_plant", "h2"]
 
 
 def lqg(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0, noise_input=None):
@@ -63,6 +63,29 @@ def lqg(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0
         ``Q`` or unexcited by ``G W``, or a Riccati equation is not solved
         accurately.
     """
+    At, Bt, Ct, D, _, F, L = _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noise_input)
+    Ak = At - Bt @ F - L @ Ct + L @ D @ F
+    return statespace(Ak, L, F, np.zeros((F.shape[0], L.shape[1])))
+
+
+def lqg_gains(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0, noise_input=None):
+    """The regulator and Kalman gains of :func:`lqg` in the coordinates of ``P`` as given.
+
+    Parameters are those of :func:`lqg`.
+
+    Returns
+    -------
+    F, L : ndarray
+        ``u = -F x_hat`` (``m x n`` [command per state unit]) and the filter
+        gain (``n x p``): ``lqg(P, ...)`` is similar to ``(A - B F - L C + L D F,
+        L, F, 0)`` with ``P = (A, B, C, D)``.
+    """
+    _, _, _, _, T, F, L = _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noise_input)
+    return np.linalg.solve(T.T, F.T).T, T @ L
+
+
+def _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noise_input):
+    """``(At, Bt, Ct, D, T, F, L)``: the gains of :func:`lqg` in the balanced modal coordinates ``x = T x_t``."""
     import control as ct
 
     A, B, C, D = matrices(P, "P")
@@ -102,8 +125,7 @@ def lqg(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0
     Pi = refined_riccati(At.T, Ct.T @ np.linalg.solve(V, Ct), Gt @ W @ Gt.T, np.asarray(Pi, dtype=float), "Kalman filter")
     F = np.linalg.solve(R, Bt.T @ X)
     L = Pi @ Ct.T @ np.linalg.inv(V)
-    Ak = At - Bt @ F - L @ Ct + L @ D @ F
-    return statespace(Ak, L, F, np.zeros((m, p)))
+    return At, Bt, Ct, D, T, F, L
 
 
 def lqg_generalized_plant(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noise=1.0,

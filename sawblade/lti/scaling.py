@@ -136,19 +136,29 @@ def modal_balanced(A, B, C, limit=1e7):
     return A, B, C, T * np.asarray(scale)[None, :]
 
 
-def modal_scaled(A, B, C, limit=1e8):
+def modal_scaled(A, B, C, limit=1e8, transform=False):
     """An equivalent, better scaled realisation, mode by mode.
 
     Real modal form when the eigenvectors are conditioned better than ``limit``,
     each mode's block scaled by one factor so that its rows of ``B`` and its
     columns of ``C`` have equal norms (which leaves the block of ``A``
-    unchanged); else :func:`balance` with TB01ID. Returns ``(A, B, C)``.
+    unchanged); else :func:`balance` with TB01ID. Returns ``(A, B, C)``, and
+    with ``transform=True`` also ``T`` with ``x = T x_new`` (``A_new = T^-1 A T``).
     """
-    if A.shape[0] == 0:
-        return A, B, C
+    n = A.shape[0]
+    if n == 0:
+        return (A, B, C, np.eye(0)) if transform else (A, B, C)
     modal = real_modal_transform(A, limit)
     if modal is None:
-        return balance(A, B, C, method="tb01id")
+        if not transform:
+            return balance(A, B, C, method="tb01id")
+        if B.shape[1] == 0 or C.shape[0] == 0:
+            return A, B, C, np.eye(n)
+        from slycot import tb01id
+
+        _, As, Bs, Cs, scale = tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(order="F"), B.copy(order="F"),
+                                      C.copy(order="F"), job="A")
+        return As, Bs, Cs, np.diag(np.asarray(scale, dtype=float))
     T, blocks = modal
     A = np.linalg.solve(T, A @ T)
     B = np.linalg.solve(T, B)
@@ -158,4 +168,5 @@ def modal_scaled(A, B, C, limit=1e8):
         nb, nc = np.linalg.norm(B[start:start + size]), np.linalg.norm(C[:, start:start + size])
         if nb > 0 and nc > 0:
             d[start:start + size] = math.sqrt(nb / nc)
-    return A * d[None, :] / d[:, None], B / d[:, None], C * d[None, :]
+    scaled = A * d[None, :] / d[:, None], B / d[:, None], C * d[None, :]
+    return scaled + (T * d[None, :],) if transform else scaled

@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import StudyError
 
 __all__ = ["matrices", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
-           "format_eigenvalues", "describe_mode", "smallest_eigenpairs"]
+           "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices"]
 
 
 def matrices(sys, name="system", continuous=True):
@@ -47,6 +47,18 @@ def matrices(sys, name="system", continuous=True):
                          f"got {type(sys).__name__}")
     p, m = D.shape
     return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
+
+
+def series_matrices(S2, S1):
+    """``(A, B, C, D)`` of the product ``S2 S1`` (``S1`` acts first), states ``[x_1; x_2]``.
+
+    Each is affine in either factor's matrices when the other is fixed.
+    """
+    A1, B1, C1, D1 = S1
+    A2, B2, C2, D2 = S2
+    n1, n2 = A1.shape[0], A2.shape[0]
+    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
+    return A, np.vstack([B1, B2 @ D1]), np.hstack([D2 @ C1, C2]), D2 @ D1
 
 
 def norm1(A):

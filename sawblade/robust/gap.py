@@ -20,7 +20,7 @@ from ..lti.norms import hinf_norm, hinf_norm_matrices
 from ..lti.riccati import inverse_sqrt, ncf_riccati, refine_riccati
 from ..lti.scaling import modal_scaled
 from ..lti.minimal import minimal_realization
-from ..lti.statespace import matrices, statespace
+from ..lti.statespace import matrices, series_matrices, statespace
 
 __all__ = ["DirectedGap", "directed_gap", "gap"]
 
@@ -34,15 +34,6 @@ class DirectedGap(NamedTuple):
     """A lower bound: ``||Psi||_inf``, or the largest ``gamma`` the bisection found infeasible."""
     Q: object
     """The stable ``m x m`` parameter (a ``control.StateSpace``) that attains ``value``."""
-
-
-def _ss_series(S2, S1):
-    """``(A, B, C, D)`` of the product ``S2 S1`` (``S1`` acts first)."""
-    A1, B1, C1, D1 = S1
-    A2, B2, C2, D2 = S2
-    n1, n2 = A1.shape[0], A2.shape[0]
-    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
-    return A, np.vstack([B1, B2 @ D1]), np.hstack([D2 @ C1, C2]), D2 @ D1
 
 
 def _ss_sum(S1, S2, sign=1.0):
@@ -139,7 +130,7 @@ class _ModelMatching:
         A1, B1, C1, D1 = self.G1
         A2, B2, C2, D2 = self.G2
         self.m = B1.shape[1]
-        self.Psi = _truncate(*_ss_series(G2c, self.G1))
+        self.Psi = _truncate(*series_matrices(G2c, self.G1))
         self.psi = float(hinf_norm(statespace(*self.Psi))[0])
         # R = G2^~ G1, G2^~ = (-A2^T, -C2^T, B2^T, D2^T); split by W solving A2^T W + W A1 = C2^T C1
         n1, n2 = A1.shape[0], A2.shape[0]
@@ -267,7 +258,7 @@ class _ModelMatching:
             C = np.hstack([C1 - D2 @ Cq[:, :n1], -D2 @ Cq[:, n1:], -C2])
             D = D1 - D2 @ Dq
         else:
-            A, B, C, D = _ss_sum(self.G1, _ss_series(self.G2, Q), -1.0)
+            A, B, C, D = _ss_sum(self.G1, series_matrices(self.G2, Q), -1.0)
         try:  # certified on the realization as it is (hidden modes do not change the norm)
             return float(hinf_norm_matrices(A, B, C, D, method="modal")[0])
         except NumericalError:

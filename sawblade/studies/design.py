@@ -16,12 +16,12 @@ import numpy as np
 
 from ..control.hinf import hinf
 from ..control.loopshape import loopshape
-from ..control.lqg import h2, lqg
+from ..control.lqg import h2, lqg, lqg_gains
 from ..control.rate import rate_feedback
 from ..control.reduce import reduce_controller
 from ..closedloop.evaluator import check_controller
 from ..control.standard import partition
-from ..errors import SawbladeWarning, StudyError
+from ..errors import NumericalError, SawbladeWarning, StudyError
 from ..lti.loops import closed_loop_poles, lower_lft
 from ..lti.norms import h2_norm
 from ..lti.scaling import modal_balanced
@@ -98,7 +98,7 @@ class Design:
     Attributes
     ----------
     kind : str
-        ``"rate"``, ``"lqg"``, ``"h2"``, ``"hinf"``, ``"hinf_loopshaping"`` or ``"envelope"``.
+        ``"rate"``, ``"lqg"``, ``"h2"``, ``"hinf"``, ``"hinf_loopshaping"``, ``"envelope"`` or ``"scheduled"``.
     controller : control.StateSpace
         From the sensor outputs to the actuator commands, for ``u = -K y``.
     order : int
@@ -117,6 +117,9 @@ class Design:
         The full plant at the design point.
     details : dict
         Method-specific numbers (``gamma_reported``, ``achieved_gamma``, ``h2_cost``...).
+    schedule : ScheduledController or None
+        ``kind = "scheduled"``: the controller ``K(c)`` on the measured speed
+        (``controller`` is ``K`` at the study's speed).
     """
 
     kind: str
@@ -130,6 +133,7 @@ class Design:
     settings: dict
     plant: object = None
     details: dict = field(default_factory=dict)
+    schedule: object = None
 
     def summary(self):
         """A JSON-ready dict with the keys of ``sawblade design --json``."""
@@ -153,14 +157,14 @@ def _transfer(weight, size):
     return ct.append(*([W] * size))
 
 
-def _weighted_plant(model, study, settings):
-    """The generalised plant of the ``[controller]`` weights (see :func:`controller_settings`)."""
+def _weighted_plant(model, study, settings, **point):
+    """The generalised plant of the ``[controller]`` weights (see :func:`controller_settings`) at a point."""
 
     points = [d.at for d in study.disturbances] or None
     noise = settings.get("sensor_noise")
     noise_weight = None if noise is None else np.sqrt(np.asarray(noise, dtype=float))
     GP = generalized_plant(model, disturbances=points, control_weight=math.sqrt(settings["control_weight"]),
-                           noise_weight=noise_weight)
+                           noise_weight=noise_weight, **point)
     A, B, C, D = matrices(GP.system)
     ny = GP.measurements
     deflections = GP.performance - GP.controls
@@ -174,15 +178,16 @@ def _weighted_plant(model, study, settings):
     return GeneralizedPlant(system, GP.exogenous, GP.controls, GP.performance, GP.measurements)
 
 
-def _lqg_of(GP):
-    """The LQG controller of the problem a generalised plant without cross terms poses."""
+def _lqg_of(GP, gains=False):
+    """The LQG controller (``gains``: its gains ``F``, ``L`` in the plant's coordinates) of the problem a
+    generalised plant without cross terms poses."""
     A, B, C, D, nw, nu, nz, ny = partition(GP)
     B1, B2, C1, C2 = B[:, :nw], B[:, nw:], C[:nz], C[nz:]
     D12, D21 = D[:nz, nw:], D[nz:, :nw]
     if np.any(D[:nz, :nw]) or np.any(np.abs(D12.T @ C1) > 0) or np.any(np.abs(B1 @ D21.T) > 0):
         raise StudyError("lqg: the generalised plant has cross terms (D11, D12^T C1 or B1 D21^T non-zero)")
     P = statespace(A, B2, C2, D[nz:, nw:])
-    return lqg(P, C1.T @ C1, D12.T @ D12, np.eye(nw), D21 @ D21.T, noise_input=B1)
+    return (lqg_gains if gains else lqg)(P, C1.T @ C1, D12.T @ D12, np.eye(nw), D21 @ D21.T, noise_input=B1)
 
 
 def _design_envelope(study, settings, seen):
@@ -215,6 +220,103 @@ def _design_envelope(study, settings, seen):
     return Design(kind="envelope", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
                   stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)
+
+
+def _scheduled_gains(design_model, study, settings, shaped, speed):
+    """``(F, L)`` of the design of ``settings["design"]`` at one speed, in the coordinates of ``shaped(speed)``."""
+    import control as ct
+
+    if settings["design"] == "hinf_loopshaping":
+        # the shaped plant is given as it is, so loopshape's transform leads back to the common coordinates
+        result = loopshape(statespace(*shaped(speed)), None, None, settings["factor"])
+        T = result.transform
+        Ak, Bk, Ck, _ = matrices(result.K_inf)          # K_inf estimates -x_s: u = F x_hat, gain -B_k
+        return -np.linalg.solve(T.T, Ck.T).T, -T @ Bk
+    GP = _weighted_plant(design_model, study, settings, speed=speed)
+    A, B, C, D = shaped(speed)
+    A_gp, B_gp, C_gp, _ = matrices(GP.system)
+    nw, nz = GP.exogenous - GP.controls, GP.performance - GP.measurements
+    same = (np.allclose(A_gp, A, rtol=1e-12, atol=0.0) and np.allclose(B_gp[:, nw:], B, rtol=1e-12, atol=0.0)
+            and np.allclose(C_gp[nz:], C, rtol=1e-12, atol=0.0))
+    if not same or isinstance(GP.system, ct.TransferFunction):
+        raise NumericalError("scheduled: the generalised plant's realisation differs from the plant's")
+    return _lqg_of(GP, gains=True)
+
+
+def _design_scheduled(study, settings):
+    """``kind = "scheduled"``: the gains of ``design`` at each grid speed, interpolated (see the module notes of
+    :mod:`sawblade.control.schedule`), judged at every grid speed and certified over the grid's range."""
+    from ..closedloop.certify import state_polynomial
+    from ..closedloop.scheduled import certify_schedule
+    from ..control.loopshape import check_weight
+    from ..control.schedule import ScheduledController
+    from ..lti.statespace import series_matrices
+
+    model = study.model()
+    speeds = [float(c) for c in settings["at"]]
+    for k, c in enumerate(speeds):
+        try:
+            study.replace("speed", c)  # every check of the study file
+        except StudyError as err:
+            raise StudyError(f"controller.at[{k}] = {c:g}: {err}") from None
+    count = settings["modes"]
+    if count is not None and count > model.size:
+        raise StudyError(f"controller.modes = {count}: the model has only {model.size} degrees of freedom")
+    design_model = model.modal(count) if count else model
+    _, B, C, D = matrices(plant(design_model, speed=speeds[0]))
+    if np.any(D):
+        raise StudyError("kind = 'scheduled': needs a strictly proper plant (no feedthrough from the commands to the "
+                         "sensors)")
+    parts = state_polynomial(design_model, None, "speed", (speeds[0], speeds[-1]))
+    m, p = B.shape[1], C.shape[0]
+    weights = []
+    for key, size, side in (("W1", m, "inputs"), ("W2", p, "outputs")):
+        W = settings.get(key)
+        weights.append(None if W is None else matrices(check_weight(_transfer(W, size), f"controller.{key}", size,
+                                                                    side)))
+    W1, W2 = weights
+    identity = (np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m))
+    first = series_matrices((parts[0], B, C, D), W1 or identity)
+    shaped0 = series_matrices(W2 or (np.zeros((0, 0)), np.zeros((0, p)), np.zeros((p, 0)), np.eye(p)), first)
+    offset, n = (0 if W1 is None else W1[0].shape[0]), parts[0].shape[0]
+    shaped_parts = [shaped0[0]]
+    for Ak in parts[1:]:
+        part = np.zeros_like(shaped0[0])
+        part[offset:offset + n, offset:offset + n] = Ak
+        shaped_parts.append(part)
+
+    def shaped(c):
+        return (sum(c ** k * P for k, P in enumerate(shaped_parts)),) + tuple(shaped0[1:])
+    gains = [_scheduled_gains(design_model, study, settings, shaped, c) for c in speeds]
+    P0 = plant(model)
+    schedule = ScheduledController(np.array(speeds), tuple(shaped_parts), shaped0[1], shaped0[2],
+                                   np.stack([g[0] for g in gains]), np.stack([g[1] for g in gains]), W1, W2,
+                                   settings["design"], tuple(f"sensor[{k}]" for k in range(p)),
+                                   tuple(f"actuator[{k}]" for k in range(m)))
+    grid = []
+    for c in speeds:
+        Kc, Pc = schedule(c), plant(model, speed=c)
+        poles_c = closed_loop_poles(Pc, Kc)
+        stable_c = is_stable(poles_c)
+        grid.append({"speed": c, "stable": bool(stable_c),
+                     "stability_margin": float(stability_margin(Pc, Kc, sign=-1)) if stable_c else 0.0})
+    K = schedule(model.parameters["speed"])
+    poles = closed_loop_poles(P0, K)
+    stable = is_stable(poles)
+    margin = stability_margin(P0, K, sign=-1) if stable else 0.0
+    try:
+        certificate = certify_schedule(model, schedule).to_dict()
+    except NumericalError as err:
+        certificate = {"parameter": "speed", "interval": [speeds[0], speeds[-1]], "undecided": str(err)}
+    full = dict(settings)
+    full["design_point"] = {k: float(v) for k, v in model.parameters.items()}
+    full["design_states"] = int(schedule.B.shape[0])
+    full["plant_states"] = int(P0.nstates)
+    details = {"schedule": {"on": "speed", "at": speeds, "design": settings["design"], "grid": grid},
+               "certified": certificate}
+    return Design(kind="scheduled", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
+                  stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
+                  details=details, schedule=schedule)
 
 
 def design(study, name=None, _seen=()):
@@ -282,6 +384,8 @@ def design(study, name=None, _seen=()):
         raise StudyError(f"{study.source}: a controller needs at least one [[actuator]] and one [[sensor]]")
     if kind == "envelope":
         return _design_envelope(study, settings, _seen)
+    if kind == "scheduled":
+        return _design_scheduled(study, settings)
     model = study.model()
     P0 = plant(model)
     count = settings["modes"]

@@ -12,8 +12,8 @@ from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
 from ..units import to_si
 
-__all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "controller_settings",
-           "controller_table", "envelope_ranges"]
+__all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -26,6 +26,13 @@ CONTROLLER_KEYS = {
     "hinf_loopshaping": ("W1", "W2", "factor"),
     "envelope": ("order", "objective", "envelope", "start", "structure", "starts", "grid", "seed", "iterations"),
 }
+
+#: The kinds a ``kind = "scheduled"`` controller may design at its grid speeds (observer-based forms).
+SCHEDULED_DESIGNS = ("lqg", "h2", "hinf_loopshaping")
+#: Most grid speeds of a schedule.
+MAX_SCHEDULE_SPEEDS = 25
+CONTROLLER_KEYS["scheduled"] = ("on", "at", "design") + tuple(dict.fromkeys(
+    key for kind in SCHEDULED_DESIGNS for key in CONTROLLER_KEYS[kind]))
 
 
 #: The parameters an envelope may range over and their SI units.
@@ -156,6 +163,12 @@ def controller_settings(table, source="<study>"):
     else:
         out["modes"] = None
     out["sample_rate"] = _number(table, "sample_rate", 0.0, low_open=True)
+    if kind == "scheduled":
+        for key in ("order", "reduction"):
+            if key in table:
+                raise StudyError(f"controller.{key} = {brief(table[key])}: not used by kind = 'scheduled' (its gains "
+                                 "are interpolated in the full design plant's realisation, which a reduced "
+                                 "controller does not keep)")
     # for kind = "envelope", order is the fixed order designed for, not an order to reduce to
     out.update(_reduction_and_prewarp({k: v for k, v in table.items() if not (kind == "envelope" and k == "order")},
                                       out["sample_rate"]))
@@ -183,6 +196,8 @@ def controller_settings(table, source="<study>"):
             out["gamma"] = _number(table, "gamma", 0.0, low_open=True)
     elif kind == "envelope":
         out.update(_envelope_settings(table))
+    elif kind == "scheduled":
+        out.update(_scheduled_settings(table, source))
     else:
         value = _number(table, "factor", 1.0, low_open=True)
         out["factor"] = _DEFAULTS["factor"] if value is None else value
@@ -318,6 +333,47 @@ def _envelope_settings(table):
             "start": start, "structure": structure, "starts": _integer(table, "starts", 3, 0, 50),
             "grid": _integer(table, "grid", 3, 2, 9), "seed": _integer(table, "seed", 0, 0),
             "iterations": _integer(table, "iterations", 150, 1, 10000)}
+
+
+def _scheduled_settings(table, source):
+    """The keys of ``kind = "scheduled"`` (CONFIG.md, "The operating envelope") and its design's own."""
+    on = table.get("on", "speed")
+    if on != "speed":
+        raise StudyError(f"controller.on = {brief(on)}: allowed value is 'speed' (the measured band speed)")
+    if "design" not in table:
+        raise StudyError(f"controller.design: missing (required for kind = 'scheduled': "
+                         f"{', '.join(map(repr, SCHEDULED_DESIGNS))})")
+    kind = table["design"]
+    if kind not in SCHEDULED_DESIGNS:
+        raise StudyError(f"controller.design = {brief(kind)}: allowed values are "
+                         f"{', '.join(map(repr, SCHEDULED_DESIGNS))} (observer-based designs, whose gains are "
+                         "interpolated)")
+    if "at" not in table:
+        raise StudyError("controller.at: missing (required for kind = 'scheduled': the grid speeds, e.g. "
+                         "[0.0, 20.0, 40.0])")
+    values = table["at"]
+    if not isinstance(values, list) or not 2 <= len(values) <= MAX_SCHEDULE_SPEEDS:
+        raise StudyError(f"controller.at = {brief(values)}: expected a list of 2 to {MAX_SCHEDULE_SPEEDS} speeds")
+    speeds = []
+    for k, value in enumerate(values):
+        if isinstance(value, bool):
+            raise StudyError(f"controller.at[{k}] = {value!r}: expected a speed")
+        speed = to_si(value, "m/s", f"controller.at[{k}]")
+        if not (math.isfinite(speed) and speed >= 0.0):
+            raise StudyError(f"controller.at[{k}] = {speed:g}: must be a finite speed >= 0 m/s")
+        if speeds and speed <= speeds[-1]:
+            raise StudyError(f"controller.at[{k}] = {speed:g}: the speeds must increase strictly (after "
+                             f"{speeds[-1]:g} m/s)")
+        speeds.append(speed)
+    for key in table:
+        if key in CONTROLLER_KEYS["scheduled"] and key not in ("on", "at", "design") + CONTROLLER_KEYS[kind]:
+            raise StudyError(f"controller.{key}: not used by design = {kind!r} in {source} (its keys: "
+                             f"{', '.join(CONTROLLER_KEYS[kind])})")
+    inner = {key: table[key] for key in CONTROLLER_KEYS[kind] if key in table}
+    out = controller_settings(dict(inner, kind=kind), source)
+    for key in ("kind", "name", "modes", "sample_rate", "order", "reduction", "prewarp"):
+        out.pop(key)
+    return dict(out, on="speed", at=speeds, design=kind)
 
 
 def controller_table(study, name=None):

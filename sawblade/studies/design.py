@@ -235,9 +235,10 @@ def _scheduled_gains(design_model, study, settings, shaped, speed):
     GP = _weighted_plant(design_model, study, settings, speed=speed)
     A, B, C, D = shaped(speed)
     A_gp, B_gp, C_gp, _ = matrices(GP.system)
-    nw, nz = GP.exogenous - GP.controls, GP.performance - GP.measurements
-    same = (np.allclose(A_gp, A, rtol=1e-12, atol=0.0) and np.allclose(B_gp[:, nw:], B, rtol=1e-12, atol=0.0)
-            and np.allclose(C_gp[nz:], C, rtol=1e-12, atol=0.0))
+    nw, nz = GP.exogenous, GP.performance
+    # the same realisation, up to the rounding of the speed polynomial's fit
+    same = all(np.linalg.norm(X - Y, 1) <= 1e-10 * max(np.linalg.norm(Y, 1), 1e-300)
+               for X, Y in ((A_gp, A), (B_gp[:, nw:], B), (C_gp[nz:], C)))
     if not same or isinstance(GP.system, ct.TransferFunction):
         raise NumericalError("scheduled: the generalised plant's realisation differs from the plant's")
     return _lqg_of(GP, gains=True)

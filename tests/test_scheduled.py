@@ -58,9 +58,9 @@ def _quiet(function, *args, **kwargs):
 @pytest.fixture(scope="module")
 def rig():
     study = _study()
-    study = sb.parse_study(dict(study.data, controller=study.data["controller"] + [_lqg_table()]),
-                           source=study.source)
-    designs = {name: _quiet(design, study, name) for name in ("SCHEDULED", "FIXED", "LQG")}
+    tables = [_lqg_table(), _lqg_table(name="H2", design="h2", at=[10.0, 50.0])]
+    study = sb.parse_study(dict(study.data, controller=study.data["controller"] + tables), source=study.source)
+    designs = {name: _quiet(design, study, name) for name in ("SCHEDULED", "FIXED", "LQG", "H2")}
     return study, designs
 
 
@@ -75,14 +75,14 @@ def _same_poles(p, q, rtol=1e-6):
         assert np.min(np.abs(q - z)) <= rtol * max(abs(z), 1.0), z
 
 
-@pytest.mark.parametrize("name,kind", [("SCHEDULED", "hinf_loopshaping"), ("LQG", "lqg")])
+@pytest.mark.parametrize("name,kind", [("SCHEDULED", "hinf_loopshaping"), ("LQG", "lqg"), ("H2", "h2")])
 def test_grid_speed_controller_is_the_design_made_there(rig, name, kind):
     """At each grid speed K(c_i) closes the loop with the poles of the design of that kind made at c_i."""
     study, designs = rig
     schedule = designs[name].schedule
     table = next(t for t in study.controllers if t["name"] == name)
     direct = {k: v for k, v in table.items() if k not in ("kind", "at", "design", "on", "sample_rate")}
-    for c in AT:
+    for c in schedule.speeds:
         if "modes" in direct:   # one modal basis for the whole schedule: the stationary modes at the study's point
             reference = _loopshape_on_basis(direct, study, c)
         else:
@@ -233,6 +233,7 @@ def test_sampled_loop_at_the_worst_frozen_speed(rig):
     check = sampled_loop_check(model, schedule(worst), discretise(schedule(worst), 5e4), {"speed": worst})
     assert check["stable"] and check["within"], check
     assert math.isclose(check["continuous_peak_gain"], np.max(gains), rel_tol=1e-6)
+    assert check["relative_difference"] <= check["hold_phase_rad"]    # first order in the hold's delay
     slow = sampled_loop_check(model, schedule(worst), discretise(schedule(worst), 500.0), {"speed": worst})
     assert not slow["within"]
 
@@ -332,3 +333,10 @@ def test_example_designs_through_the_command_line(tmp_path, capsys):
                      "--json"]) == 0
     ramp = json.loads(capsys.readouterr().out)
     assert ramp["loop"] == "scheduled" and ramp["stable"]
+    assert cli.main(["analyse", str(EXAMPLE), "--controller", str(out), "--over", "speed=0:60:3", "--json"]) == 0
+    over = json.loads(capsys.readouterr().out)
+    assert over["values"] == [0.0, 30.0, 60.0] and all(over["stable"])
+    margins = {g["speed"]: g["stability_margin"] for g in payload["schedule"]["grid"]}
+    assert over["stability_margin"][0] == pytest.approx(margins[0.0], rel=1e-9)
+    assert over["stability_margin"][2] == pytest.approx(margins[60.0], rel=1e-9)
+    assert payload["sampled_loop"]["within"] and payload["sampled_loop"]["worst_speed"] == pytest.approx(2.5)

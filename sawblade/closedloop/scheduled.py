@@ -204,8 +204,9 @@ def sampled_loop_check(model, K, Kd, point, disturbances=None, tolerance=SAMPLED
     dict
         ``stable`` (every pole of the sampled loop inside the unit circle),
         ``spectral_radius``, ``peak_gain`` and ``continuous_peak_gain``
-        [m/N] disturbance force -> deflection at the sensor points,
-        ``relative_difference``, ``tolerance``, ``within`` (stable and the
+        [m/N] disturbance force -> deflection at the sensor points, the
+        continuous peak's ``peak_frequency_rad_s`` and ``hold_phase_rad``
+        (``w dt / 2``, the hold's phase lag there), ``relative_difference``, ``tolerance``, ``within`` (stable and the
         difference at most ``tolerance``), ``dt`` [s] and ``point``.
 
     Notes
@@ -216,8 +217,10 @@ def sampled_loop_check(model, K, Kd, point, disturbances=None, tolerance=SAMPLED
     discrete time) and its peak gain over the unit circle is the continuous
     peak gain of its bilinear image. The hold delays by half a sample, so
     near the loop's peak frequency ``w`` the sampled loop differs from the
-    continuous one by about ``w dt / 2`` in phase: for ``w dt`` of a few
-    hundredths the default 5 % holds; a slower rate fails the check.
+    continuous one by about ``w dt / 2`` in phase, and the peak gains by
+    about as much relatively (first order in ``dt``; on the narrow rig
+    0.04 % at 50 kHz, 5 % at 500 Hz, for ``w`` about 80 rad/s): the
+    default 5 % asks for ``w dt / 2`` of a few hundredths.
     """
     import control as ct
 
@@ -234,7 +237,7 @@ def sampled_loop_check(model, K, Kd, point, disturbances=None, tolerance=SAMPLED
     keep_out = list(range(deflections)) + list(range(GP.performance, GP.performance + GP.measurements))
     B, C, D = B[:, keep_in], C[keep_out], D[np.ix_(keep_out, keep_in)]
     Acl, Bcl, Ccl, Dcl = lft_matrices(A, B, C, D, forces, deflections, K, -1)
-    continuous = float(hinf_norm_matrices(Acl, Bcl, Ccl, Dcl)[0])
+    continuous, omega = (float(v) for v in hinf_norm_matrices(Acl, Bcl, Ccl, Dcl))
     Pd = ct.sample_system(ct.ss(A, B, C, D), dt, method="zoh")
     Ad, Bd, Cd, Dd = matrices(Pd, continuous=False)
     Acl, Bcl, Ccl, Dcl = lft_matrices(Ad, Bd, Cd, Dd, forces, deflections, ct.ss(*matrices(Kd, continuous=False)),
@@ -244,6 +247,7 @@ def sampled_loop_check(model, K, Kd, point, disturbances=None, tolerance=SAMPLED
     peak = _discrete_peak(Acl, Bcl, Ccl, Dcl) if stable else math.inf
     difference = abs(peak - continuous) / continuous if stable and math.isfinite(continuous) else math.inf
     return {"stable": bool(stable), "spectral_radius": radius, "peak_gain": peak, "continuous_peak_gain": continuous,
+            "peak_frequency_rad_s": omega, "hold_phase_rad": 0.5 * omega * dt,
             "relative_difference": float(difference), "tolerance": float(tolerance),
             "within": bool(stable and difference <= tolerance), "dt": dt,
             "point": {k: float(v) for k, v in point.items()}}

@@ -43,9 +43,9 @@ import scipy.linalg
 from ..bounds import MAX_DATA_BYTES, MAX_ORDER
 from ..errors import SawbladeWarning, StudyError
 from ..lti.statespace import as_statespace, matrices
-from .schedule import RULE, ScheduledController
+from .schedule import RULE, ScheduledController, interpolation_weights
 
-__all__ = ["discretise", "discrete_schedule", "export_json", "load_json", "export_c_header", "simulate_sampled"]
+__all__ = ["discretise", "discrete_schedule", "discrete_at", "export_json", "load_json", "export_c_header", "simulate_sampled"]
 
 SIGN = "u = -K y"
 
@@ -220,6 +220,29 @@ def discrete_schedule(schedule, sample_rate, method="tustin", prewarp=None):
     step (the states of every entry are the same coordinates).
     """
     return [discretise(schedule(c), sample_rate, method, prewarp) for c in schedule.speeds]
+
+
+def discrete_at(table, speeds, speed):
+    """The discrete controller a scheduled header runs at a measured speed: ``table`` interpolated by :data:`RULE`.
+
+    Parameters
+    ----------
+    table : sequence of control.StateSpace
+        Discrete controllers at the grid ``speeds`` [m/s] (e.g. :func:`discrete_schedule`).
+    speed : float
+        The measured speed [m/s].
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete time, the table's ``dt``, for ``u[k] = -Kd y[k]``.
+    """
+    import control as ct
+
+    i, s = interpolation_weights(speeds, float(speed))
+    lo, hi = (matrices(_discrete(table[k]), "Kd", continuous=False) for k in (i, i + 1))
+    return ct.ss(*((1 - s) * a + s * b for a, b in zip(lo, hi)), table[i].dt, inputs=list(table[i].input_labels),
+                 outputs=list(table[i].output_labels))
 
 
 def _read_matrices(block, where):

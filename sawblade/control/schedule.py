@@ -31,12 +31,19 @@ import numpy as np
 from ..errors import StudyError
 from ..lti.statespace import series_matrices, statespace
 
-__all__ = ["ScheduledController", "RULE"]
+__all__ = ["ScheduledController", "RULE", "interpolation_weights"]
 
 #: The interpolation rule, as written into exported files.
 RULE = ("piecewise linear in the measured speed c between the grid speeds (for c_i <= c <= c_i+1: "
         "M(c) = (1 - s) M_i + s M_i+1 with s = (c - c_i) / (c_i+1 - c_i)), held at the first and last grid "
         "values outside the grid")
+
+
+def interpolation_weights(speeds, speed):
+    """``(i, s)`` of :data:`RULE`: the value at ``speed`` is ``(1 - s) M_i + s M_i+1`` (``s`` in [0, 1], held outside)."""
+    c = np.asarray(speeds, dtype=float)
+    i = int(np.clip(np.searchsorted(c, speed, side="right") - 1, 0, c.size - 2))
+    return i, float(np.clip((speed - c[i]) / (c[i + 1] - c[i]), 0.0, 1.0))
 
 
 def _array(value, where, ndim):
@@ -121,10 +128,8 @@ class ScheduledController:
         return max(len(self.parts) - 1, 1)
 
     def weights(self, speed):
-        """``(i, s)``: the gains at ``speed`` are ``(1 - s) G_i + s G_i+1`` (``s`` in [0, 1], held outside)."""
-        c = self.speeds
-        i = int(np.clip(np.searchsorted(c, speed, side="right") - 1, 0, c.size - 2))
-        return i, float(np.clip((speed - c[i]) / (c[i + 1] - c[i]), 0.0, 1.0))
+        """``(i, s)``: the gains at ``speed`` are ``(1 - s) G_i + s G_i+1`` (:func:`interpolation_weights`)."""
+        return interpolation_weights(self.speeds, speed)
 
     def gains(self, speed):
         """``(F(c), L(c))`` at a measured speed [m/s]."""

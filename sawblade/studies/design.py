@@ -31,7 +31,7 @@ from ..plant import GeneralizedPlant, generalized_plant, plant
 from ..robust.margin import stability_margin
 from ..study.controllers import controller_settings, controller_table
 
-__all__ = ["NODE_TOLERANCE", "BAND_MODES", "nodal_warnings", "Design", "design", "analyse"]
+__all__ = ["NODE_TOLERANCE", "BAND_MODES", "WORST_SPEED_SAMPLES", "nodal_warnings", "Design", "design", "analyse"]
 
 
 #: ``|phi(x)| / max |phi|`` below which a transducer sits on a node of a mode.
@@ -217,6 +217,12 @@ def _design_envelope(study, settings, seen):
     full["design_states"] = full["plant_states"] = int(P0.nstates)
     details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
                "certified": bool(result.certified)}
+    if settings["sample_rate"] is not None:
+        from ..closedloop.scheduled import sampled_loop_check
+        from ..control.discrete import discretise
+
+        Kd = discretise(K, settings["sample_rate"], prewarp=settings["prewarp"])
+        details["sampled_loop"] = _sampled_warning(sampled_loop_check(model, K, Kd, result.worst_point, points))
     return Design(kind="envelope", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
                   stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)
@@ -242,6 +248,36 @@ def _scheduled_gains(design_model, study, settings, shaped, speed):
     if not same or isinstance(GP.system, ct.TransferFunction):
         raise NumericalError("scheduled: the generalised plant's realisation differs from the plant's")
     return _lqg_of(GP, gains=True)
+
+
+#: Frozen speeds per grid interval at which a scheduled design looks for its worst peak gain.
+WORST_SPEED_SAMPLES = 8
+
+
+def _sampled_warning(check):
+    """The sampled-loop check, with a SawbladeWarning when it fails."""
+    if not check["within"]:
+        warnings.warn(f"the discretised controller's sampled loop at {check['point']} is "
+                      f"{'stable' if check['stable'] else 'UNSTABLE'} with peak gain {check['peak_gain']:.4g} m/N "
+                      f"against {check['continuous_peak_gain']:.4g} m/N continuous (allowed: {check['tolerance']:.0%});"
+                      f" raise controller.sample_rate", SawbladeWarning, stacklevel=3)
+    return check
+
+
+def _sampled_schedule(model, study, schedule, settings):
+    """The Tustin table of a schedule, interpolated as its header does, closed with the ZOH plant at the worst
+    frozen speed (largest peak gain disturbance -> deflection on ``WORST_SPEED_SAMPLES`` speeds per interval)."""
+    from ..closedloop.scheduled import frozen_peak_gains, sampled_loop_check
+    from ..control.discrete import discrete_at, discrete_schedule
+
+    points = [d.at for d in study.disturbances] or None
+    c = schedule.speeds
+    speeds = np.unique(np.concatenate([np.linspace(a, b, WORST_SPEED_SAMPLES + 1) for a, b in zip(c[:-1], c[1:])]))
+    gains = frozen_peak_gains(model, schedule, speeds, points)
+    worst = float(speeds[int(np.argmax(gains))])
+    table = discrete_schedule(schedule, settings["sample_rate"], prewarp=settings["prewarp"])
+    check = sampled_loop_check(model, schedule(worst), discrete_at(table, c, worst), {"speed": worst}, points)
+    return _sampled_warning(dict(check, worst_speed=worst, worst_peak_gain=float(np.max(gains))))
 
 
 def _design_scheduled(study, settings):
@@ -315,6 +351,8 @@ def _design_scheduled(study, settings):
     full["plant_states"] = int(P0.nstates)
     details = {"schedule": {"on": "speed", "at": speeds, "design": settings["design"], "grid": grid},
                "certified": certificate}
+    if settings["sample_rate"] is not None:
+        details["sampled_loop"] = _sampled_schedule(model, study, schedule, settings)
     return Design(kind="scheduled", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
                   stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details, schedule=schedule)

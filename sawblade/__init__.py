@@ -27,6 +27,7 @@ __all__ = [
     "design", "analyse", "robustness_grid", "run_study",
     "certify_stability", "StabilityCertificate",
     "simulate_ramp", "SpeedRamp",
+    "ScheduledController", "certify_schedule",
 ]
 
 # Entry points are imported on first use (PEP 562), so that ``import sawblade`` and the
@@ -36,6 +37,8 @@ _ENTRY_POINTS = {
     "StabilityCertificate": (".closedloop.certify", "StabilityCertificate"),
     "simulate_ramp": (".closedloop.ramp", "simulate_ramp"),
     "SpeedRamp": (".closedloop.ramp", "SpeedRamp"),
+    "certify_schedule": (".closedloop.scheduled", "certify_schedule"),
+    "ScheduledController": (".control.schedule", "ScheduledController"),
     "Actuator": (".blade", "Actuator"),
     "Blade": (".blade", "Blade"),
     "Damping": (".blade", "Damping"),

@@ -534,7 +534,8 @@ def _cmd_analyse(args, study):
         if len(overs) > 1 or args.out or args.scheduler:
             raise StudyError(f"--controller {args.controller}: a scheduled controller is analysed over one --over "
                              "(no --out or --scheduler grids)")
-        K = saved["K"] if not overs or study.canonical(overs[0][0]) != study.canonical("speed") else K
+        if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
+            K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
     _output_file("--out", args.out)
     if len(overs) > 1 or args.out or args.scheduler:

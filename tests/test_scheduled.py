@@ -180,7 +180,7 @@ def test_piecewise_certificate_agrees_with_dense_sampling(rig):
 
 
 def test_ramp_at_constant_speed_is_the_frozen_lti_response(rig):
-    """A 'ramp' from 30 to 30 m/s with K(c) interpolated on the speed equals the loop with the fixed K(30)."""
+    """A 'ramp' from 30 to 30 m/s with K(c) interpolated on the speed equals the fixed K(30) and the LTI response."""
     study, designs = rig
     schedule = designs["SCHEDULED"].schedule
     ramp = SpeedRamp(30.0, 30.0, 0.3)
@@ -191,6 +191,12 @@ def test_ramp_at_constant_speed_is_the_frozen_lti_response(rig):
     assert scale > 0
     assert np.max(np.abs(scheduled.deflection - fixed.deflection)) <= 1e-8 * scale
     assert np.allclose(scheduled.peak_deflection, fixed.peak_deflection, rtol=1e-8)
+    # and both are python-control's impulse response of the frozen loop (the study's 1 N s impulse at 0.45 m)
+    import control as ct
+
+    loop = _disturbance_loop(study.model(), schedule, 30.0, [d.at for d in study.disturbances])
+    lti = np.asarray(ct.impulse_response(loop, T=fixed.time).outputs).reshape(-1)
+    assert np.max(np.abs(lti - scheduled.deflection[:, 0])) <= 1e-8 * np.max(np.abs(lti))
 
 
 def test_export_round_trip_and_header(rig, tmp_path):

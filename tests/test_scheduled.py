@@ -346,3 +346,55 @@ def test_example_designs_through_the_command_line(tmp_path, capsys):
     assert over["stability_margin"][0] == pytest.approx(margins[0.0], rel=1e-9)
     assert over["stability_margin"][2] == pytest.approx(margins[60.0], rel=1e-9)
     assert payload["sampled_loop"]["within"] and payload["sampled_loop"]["worst_speed"] == pytest.approx(2.5)
+
+
+def test_scheduled_c_header_runs_the_interpolated_table(rig, tmp_path):
+    """The header compiled by gcc, speed swept 0 -> 70 m/s: its commands are those of discrete_at's controllers."""
+    import subprocess
+
+    from sawblade.control.discrete import discrete_at
+
+    schedule = rig[1]["SCHEDULED"].schedule
+    table = discrete_schedule(schedule, 5e4)
+    export_c_header(table, tmp_path / "sched.h", name="sched", speeds=schedule.speeds)
+    steps = 400
+    (tmp_path / "main.c").write_text("""#include <stdio.h>
+#include <math.h>
+#include "sched.h"
+int main(void) {
+    double x[SCHED_NX] = {0}, y[SCHED_NY], u[SCHED_NU];
+    for (int k = 0; k < %d; ++k) {
+        y[0] = 1e-3 * sin(0.05 * k);
+        sched_step(x, y, 70.0 * k / %d, u);
+        printf("%%.17g\\n", u[0]);
+    }
+    return 0;
+}
+""" % (steps, steps))
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", "-O1", "-o", "main", "main.c", "-lm"], check=True,
+                   cwd=tmp_path)
+    u_c = np.array(subprocess.run([str(tmp_path / "main")], check=True, capture_output=True,
+                                  text=True).stdout.split(), float)
+    x = np.zeros(table[0].nstates)
+    u_py = []
+    for k in range(steps):
+        Kd = discrete_at(table, schedule.speeds, 70.0 * k / steps)
+        y = np.array([1e-3 * np.sin(0.05 * k)])
+        u_py.append(-(Kd.C @ x + Kd.D @ y)[0])
+        x = Kd.A @ x + Kd.B @ y
+    u_py = np.array(u_py)
+    assert np.allclose(u_c, u_py, rtol=1e-9, atol=1e-12 * np.abs(u_py).max())
+    at = discrete_at(table, schedule.speeds, 20.0)       # a grid speed: the discretised K(20) itself
+    assert np.array_equal(at.A, table[1].A) and np.array_equal(at.D, table[1].D)
+
+
+def test_envelope_design_with_a_sample_rate_checks_its_worst_point(rig):
+    """design() of kind = "envelope" with sample_rate: the sampled loop at EnvelopeDesign.worst_point."""
+    study = rig[0]
+    table = {"name": "ENV", "kind": "envelope", "order": 12, "envelope": {"speed": "0:60"}, "start": "FIXED",
+             "starts": 0, "grid": 2, "iterations": 3, "sample_rate": 5e4}
+    local = sb.parse_study(dict(study.data, controller=study.data["controller"] + [table]), source=study.source)
+    result = _quiet(design, local, "ENV")
+    check = result.details["sampled_loop"]
+    assert check["point"] == result.details["envelope_design"]["worst_point"]
+    assert check["stable"] and check["within"] and check["dt"] == 2e-5

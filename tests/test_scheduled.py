@@ -280,7 +280,7 @@ def test_compare_rows(rig, envelope):
     grid = np.linspace(0, 60, 7)
     fixed = {f"K({c:g})": schedule(c) for c in AT}
     best = min(fixed, key=lambda k: np.max(frozen_peak_gains(model, fixed[k], grid, points)))
-    ramps = {"startup": SpeedRamp(0.0, 60.0, 0.1), "rundown": SpeedRamp(60.0, 0.0, 0.1)}
+    ramps = {"startup": SpeedRamp(0.0, 60.0, 0.05), "rundown": SpeedRamp(60.0, 0.0, 0.05)}
     controllers = {"scheduled": schedule, "best fixed": fixed[best], "envelope": envelope.controller}
     rows = _quiet(compare_controllers, study, controllers, (0.0, 60.0), 7, ramps)
     by = {r["name"]: r for r in rows}

@@ -95,7 +95,6 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-import scipy.linalg
 
 from ..errors import NumericalError, SawbladeWarning, StudyError
 from ..lti.loops import loop_matrices

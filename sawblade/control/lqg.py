@@ -106,7 +106,7 @@ def _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noi
 
     (A, B, C, D, G), (Q, R, W, V) = _problem(P, state_weight, control_weight, process_noise, sensor_noise,
                                              noise_input)
-    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    n, m = A.shape[0], B.shape[1]
     At, BG, Ct, T = modal_balanced(A, np.hstack([B, G]), C)
     Bt, Gt = BG[:, :m], BG[:, m:]
     Qt = T.T @ Q @ T

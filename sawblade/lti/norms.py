@@ -26,7 +26,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..errors import NumericalError, SawbladeWarning
-from .frequency import (ModalResponse, SchurResponse, characteristic_frequencies, maximise, sigma_max,
+from .frequency import (ModalResponse, SchurResponse, maximise,
                         sweep_grid)
 from .scaling import balance, modal_balanced
 from .stability import is_stable

@@ -221,7 +221,6 @@ class _ModelMatching:
         if not h < 1.0:
             return None
         (Ap, Bp, Cphi, Dphi), _ = fac
-        m = self.m
         if data is None:  # R is stable: Q = R
             return self.Rs
         Aa, Ba, Ca = self.Ra

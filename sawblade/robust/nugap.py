@@ -6,14 +6,12 @@ Plants are python-control systems (continuous time); frequencies in rad/s.
 from __future__ import annotations
 
 import math
-import warnings
 from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 
-from ..errors import SawbladeWarning
-from ..lti.frequency import SchurResponse, characteristic_frequencies, frequency_model, maximise, sweep_grid
+from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
 from ..lti.stability import axis_band
 from ..lti.minimal import minimal_realization

@@ -14,7 +14,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "check_size", "brief"]
+           "check_size", "brief", "read_bounded"]
 
 #: terms of a string or beam (degrees of freedom of the span)
 MAX_TERMS = 400
@@ -69,3 +69,35 @@ def brief(value, limit=60):
     if len(text) > limit:
         text = text[:limit - 15] + f"... ({len(text)} characters)"
     return text
+
+
+def read_bounded(path, what, limit=None):
+    """The bytes of a data file, at most ``limit`` (default :data:`MAX_DATA_BYTES`) read.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    what : str
+        The kind of file, for the messages (``"controller file (K.json)"``).
+
+    Raises
+    ------
+    StudyError
+        For a folder, a missing or unreadable file, or one over the limit (naming it).
+    """
+    import os
+
+    limit = MAX_DATA_BYTES if limit is None else limit
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as stream:
+            raw = stream.read(limit + 1)
+    except IsADirectoryError:
+        raise StudyError(f"{path}: is a folder, not a {what}") from None
+    except FileNotFoundError:
+        raise StudyError(f"{path}: no such {what}") from None
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read the {what} ({error.strerror or error})") from None
+    if len(raw) > limit:
+        raise StudyError(f"{path}: too large for a {what} (allowed: at most {limit} bytes)")
+    return raw

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from .bounds import MAX_DATA_BYTES
+from .bounds import read_bounded
 from .errors import NumericalError, StudyError
 
 __all__ = ["MeasuredResponse", "read_frequency_response", "write_frequency_response", "DampingFit",
@@ -53,15 +53,7 @@ def read_frequency_response(path):
         For a missing file, missing columns or non-numeric values (naming them).
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as stream:
-            raw = stream.read(MAX_DATA_BYTES + 1)
-    except IsADirectoryError:
-        raise StudyError(f"{path}: is a folder, not a frequency-response file (CSV)") from None
-    except OSError:
-        raise StudyError(f"{path}: no such frequency-response file") from None
-    if len(raw) > MAX_DATA_BYTES:
-        raise StudyError(f"{path}: too large for a frequency-response file (allowed: at most {MAX_DATA_BYTES} bytes)")
+    raw = read_bounded(path, "frequency-response file (CSV)")
     try:
         if b"\0" in raw:
             raise UnicodeDecodeError("utf-8", raw, raw.index(b"\0"), raw.index(b"\0") + 1, "NUL byte")

@@ -40,7 +40,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_DATA_BYTES, MAX_ORDER
+from ..bounds import MAX_ORDER, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
 from ..lti.statespace import as_statespace, matrices
 from .schedule import RULE, ScheduledController, interpolation_weights
@@ -48,6 +48,8 @@ from .schedule import RULE, ScheduledController, interpolation_weights
 __all__ = ["discretise", "discrete_schedule", "discrete_at", "export_json", "load_json", "export_c_header", "simulate_sampled"]
 
 SIGN = "u = -K y"
+#: the top-level keys of a K.json (:func:`export_json`)
+JSON_KEYS = ("A", "B", "C", "D", "inputs", "outputs", "order", "kind", "settings", "sign", "discrete", "schedule")
 
 
 def _discrete(Kd, name="Kd"):
@@ -300,17 +302,7 @@ def load_json(path):
     import control as ct
 
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_DATA_BYTES + 1)
-    except IsADirectoryError:
-        raise StudyError(f"{path}: is a folder, not a controller file (K.json)") from None
-    except FileNotFoundError:
-        raise StudyError(f"{path}: no such controller file") from None
-    except OSError as exc:
-        raise StudyError(f"{path}: cannot read the controller file ({exc.strerror or exc})") from None
-    if len(raw) > MAX_DATA_BYTES:
-        raise StudyError(f"{path}: too large for a controller file (allowed: at most {MAX_DATA_BYTES} bytes)")
+    raw = read_bounded(path, "controller file (K.json)")
     try:
         data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
     except UnicodeDecodeError:
@@ -325,9 +317,15 @@ def load_json(path):
     if not isinstance(data, dict):
         raise StudyError(f"{path}: expected a JSON object {{\"A\", \"B\", \"C\", \"D\", ...}}, got "
                          f"{type(data).__name__}")
+    unknown = sorted(set(data) - set(JSON_KEYS))
+    if unknown:
+        raise StudyError(f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(JSON_KEYS)})")
     if data.get("sign", SIGN) != SIGN:
         raise StudyError(f"{path}: sign = {data.get('sign')!r}, expected {SIGN!r}")
     A, B, C, D = _read_matrices(data, path)
+    if "order" in data and data["order"] != A.shape[0]:
+        raise StudyError(f"{path}: order = {brief(data['order'])}, but A is {A.shape[0]} x {A.shape[0]} "
+                         "(the order is the number of states)")
     names = {}
     for key, size in (("inputs", D.shape[1]), ("outputs", D.shape[0])):
         if key in data:

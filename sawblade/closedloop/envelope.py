@@ -29,8 +29,8 @@ import numpy as np
 
 from ..errors import NumericalError, StudyError
 
-__all__ = ["EnvelopeDesign", "design_envelope", "envelope_grid", "envelope_points", "envelope_loop",
-           "evaluate_envelope", "envelope_table", "format_table"]
+__all__ = ["EnvelopeDesign", "design_envelope", "envelope_grid", "envelope_points", "envelope_loop", "envelope_blocks",
+           "starting_points", "evaluate_envelope", "envelope_table", "format_table"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,6 +117,12 @@ def envelope_loop(model, point, disturbances=None):
     :func:`sawblade.plant.generalized_plant`.
     """
     from ..control.structured import loop_point
+
+    return loop_point(*envelope_blocks(model, point, disturbances), point)
+
+
+def envelope_blocks(model, point, disturbances=None):
+    """``(A, B1, B2, C1, C2)`` of :func:`envelope_loop`'s loop, unscaled (no feedthrough: StudyError)."""
     from ..lti.statespace import matrices
     from ..plant import generalized_plant
 
@@ -132,7 +138,7 @@ def envelope_loop(model, point, disturbances=None):
         if np.any(D[np.ix_(r, c)]):
             raise StudyError("envelope design needs a plant without feedthrough (disturbance or command straight to "
                              "a deflection or a sensor)")
-    return loop_point(A, B[:, cols], B[:, u_cols], C[rows], C[y_rows], point)
+    return A, B[:, cols], B[:, u_cols], C[rows], C[y_rows]
 
 
 def _lines(envelope, count):
@@ -171,6 +177,31 @@ def _certify_round(model, K, envelope, count):
         if not gaps:                         # only tangencies or crossings at the ends: those values
             new += [dict(fixed, **{axis: c.value}) for c in cert.crossings + cert.tangencies]
     return certificates, lines, new
+
+
+def starting_points(model, structure, start, loops, order, starts, perturbation, rng):
+    """The parametrisation and the starts of a fixed-order design: ``(structure, [(name, theta), ...])``.
+
+    The first start is ``start`` (reduced or padded to ``order``; a weak random
+    controller without one), then ``starts`` more: perturbations of it by
+    ``perturbation`` (relative RMS of theta), or fresh random controllers for a
+    state-space structure without a start. ``loops``: the design's LoopPoints
+    (the first sets the sizes).
+    """
+    if structure == "rate":
+        shape, theta0 = _rate_structure(model, start, rng)
+    elif structure in ("statespace", "static"):
+        shape, theta0 = _start_theta("static" if order == 0 else structure, start, loops, order, rng)
+    else:
+        raise StudyError(f"structure = {structure!r}: expected 'statespace', 'rate' or 'static'")
+    candidates = [("start" if start is not None else "random 0", theta0)]
+    for k in range(int(starts)):
+        if start is not None or structure != "statespace":
+            scale = perturbation * max(float(np.sqrt(np.mean(theta0**2))), 1e-3)
+            candidates.append((f"perturbed {k + 1}", theta0 + scale * rng.standard_normal(theta0.size)))
+        else:
+            candidates.append((f"random {k + 1}", _start_theta(structure, None, loops, order, rng)[1]))
+    return shape, candidates
 
 
 def _start_theta(structure_name, start, points, order, rng):
@@ -318,21 +349,9 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
     if decay is None:
         open_alpha = max(float(np.max(np.linalg.eigvals(lp.A).real)) for lp in loops)
         decay = 0.05 * -open_alpha if open_alpha < 0 else 0.0
-    if structure == "rate":
-        shape, theta0 = _rate_structure(model, start, rng)
-    elif structure in ("statespace", "static"):
-        shape, theta0 = _start_theta("static" if order == 0 else structure, start, loops, order, rng)
-    else:
-        raise StudyError(f"structure = {structure!r}: expected 'statespace', 'rate' or 'static'")
+    shape, candidates = starting_points(model, structure, start, loops, order, starts, perturbation, rng)
     objective_fn = MultiModelObjective(loops, shape, objective, decay)
     history, tried = [], []
-    candidates = [("start" if start is not None else "random 0", theta0)]
-    for k in range(int(starts)):
-        if start is not None or structure != "statespace":
-            scale = perturbation * max(float(np.sqrt(np.mean(theta0**2))), 1e-3)
-            candidates.append((f"perturbed {k + 1}", theta0 + scale * rng.standard_normal(theta0.size)))
-        else:
-            candidates.append((f"random {k + 1}", _start_theta(structure, None, loops, order, rng)[1]))
     best = None
     for name, theta in candidates:
         if shape.name == "statespace" and name.startswith("random") and theta.size != shape.size:

@@ -63,8 +63,8 @@ from ..lti.scaling import balance
 from ..lti.statespace import matrices, statespace
 
 __all__ = ["LoopPoint", "loop_point", "StateSpaceStructure", "RateStructure", "StaticStructure", "PointMeasure",
-           "measure", "controller_gradient", "MultiModelObjective", "Optimisation", "bfgs_max", "minimise_worst",
-           "OBJECTIVES"]
+           "abscissa_gradient", "measure", "controller_gradient", "MultiModelObjective", "Optimisation", "bfgs_max",
+           "minimise_worst", "OBJECTIVES"]
 
 OBJECTIVES = ("peak_gain", "h2")
 
@@ -321,6 +321,22 @@ def _peak_gradient(Acl, Bcl, Ccl, omega):
     return float(s[0]), np.real(np.outer(lt, r))
 
 
+def abscissa_gradient(Acl, lam, V, k, factored=None):
+    """``d Re lambda_k / d Acl = Re(y x^T)`` (``x = V[:, k]``, ``y^T`` row ``k`` of ``V^-1``) of a simple eigenvalue.
+
+    ``factored``: :func:`sawblade.lti.frequency.conditioned_lu` of ``V`` (None:
+    the left eigenvector from a second decomposition, for an ill-conditioned ``V``).
+    """
+    if factored is not None:
+        y = scipy.linalg.lu_solve(factored[0], np.eye(V.shape[0])[:, k].astype(complex), trans=1,
+                                  check_finite=False)       # row k of V^-1, as a column
+        return np.real(np.outer(y, V[:, k]))
+    w, vl, vr = scipy.linalg.eig(Acl, left=True, right=True, check_finite=False)
+    j = int(np.argmin(np.abs(w - lam[k])))
+    x, yl = vr[:, j], vl[:, j]
+    return np.real(np.outer(yl.conj(), x) / np.vdot(yl, x))
+
+
 def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=True):
     """Spectral abscissa and objective of one loop, with gradients w.r.t. the closed-loop state matrix.
 
@@ -332,17 +348,7 @@ def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=Tr
         raise NumericalError("the closed loop's eigendecomposition failed (non-finite controller?)")
     k = int(np.argmax(lam.real))
     factored = conditioned_lu(V, MODAL_CONDITION)
-    dalpha = None
-    if gradient:
-        if factored is not None:
-            y = scipy.linalg.lu_solve(factored[0], np.eye(V.shape[0])[:, k].astype(complex), trans=1,
-                                      check_finite=False)       # row k of V^-1, as a column
-            dalpha = np.real(np.outer(y, V[:, k]))
-        else:
-            w, vl, vr = scipy.linalg.eig(Acl, left=True, right=True, check_finite=False)
-            j = int(np.argmin(np.abs(w - lam[k])))
-            x, yl = vr[:, j], vl[:, j]
-            dalpha = np.real(np.outer(yl.conj(), x) / np.vdot(yl, x))
+    dalpha = abscissa_gradient(Acl, lam, V, k, factored) if gradient else None
     out = PointMeasure(float(lam[k].real), dalpha)
     if not out.alpha < -decay:
         return out

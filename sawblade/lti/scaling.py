@@ -17,7 +17,7 @@ from .cache import ArrayCache
 __all__ = ["balance", "real_modal_transform", "modal_balanced", "modal_scaled"]
 
 
-def balance(A, B, C, method="gebal"):
+def balance(A, B, C, method="gebal", scaling=False):
     """Diagonal state scaling that balances the rows and columns of ``[[A, B], [C, 0]]``.
 
     Parameters
@@ -28,17 +28,24 @@ def balance(A, B, C, method="gebal"):
         ``"gebal"``: LAPACK's GEBAL (no permutations) on the padded square matrix,
         by powers of two, so exact in floating point; ``"tb01id"``: SLICOT's TB01ID
         (an input or output matrix with no columns or rows leaves the system as given).
+    scaling : bool
+        Also return the diagonal of ``T`` (``"gebal"`` only), to scale other
+        matrices of the same states alike (the coefficients of an affine family).
 
     Returns
     -------
     A, B, C : ndarray
         ``T^-1 A T, T^-1 B, C T`` with ``T`` diagonal: every transfer function and
         eigenvalue unchanged.
+    t : ndarray
+        The diagonal of ``T`` (with ``scaling=True``).
     """
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if n == 0:
-        return A, B, C
+        return (A, B, C, np.ones(0)) if scaling else (A, B, C)
     if method == "tb01id":
+        if scaling:
+            raise ValueError("balance: scaling=True needs method = 'gebal'")
         if m == 0 or p == 0:
             return A, B, C
         from slycot import tb01id
@@ -52,7 +59,8 @@ def balance(A, B, C, method="gebal"):
     M[:n, :n], M[:n, n:n + m], M[n:n + p, :n] = A, B, C
     _, (scale, _) = scipy.linalg.matrix_balance(M, permute=False, separate=True)
     t = scale[:n]
-    return A * (t[None, :] / t[:, None]), B / t[:, None], C * t[None, :]
+    out = A * (t[None, :] / t[:, None]), B / t[:, None], C * t[None, :]
+    return (*out, t) if scaling else out
 
 
 _MODAL = ArrayCache(8)

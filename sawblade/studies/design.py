@@ -31,7 +31,7 @@ from ..plant import GeneralizedPlant, generalized_plant, plant
 from ..robust.margin import stability_margin
 from ..study.controllers import controller_settings, controller_table
 
-__all__ = ["NODE_TOLERANCE", "BAND_MODES", "nodal_warnings", "Design", "design", "analyse"]
+__all__ = ["NODE_TOLERANCE", "BAND_MODES", "nodal_ratios", "nodal_warnings", "Design", "design", "analyse"]
 
 
 #: ``|phi(x)| / max |phi|`` below which a transducer sits on a node of a mode.
@@ -52,6 +52,34 @@ def _modes_and_grid(model, count):
     return omega, E, model.shape_functions(points) @ E
 
 
+def nodal_ratios(model, points, count=BAND_MODES):
+    """``|phi_k(x)| / max |phi_k|`` of the lowest ``count`` stationary modes at each point.
+
+    The modal controllability (actuator) or observability (sensor) of each mode
+    at ``x``, relative to the mode's largest amplitude on the blade.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+    points : sequence
+        Positions [m]: ``x`` values, or ``(x, y)`` on a plate.
+    count : int
+
+    Returns
+    -------
+    omega : ndarray
+        The modes' frequencies [rad/s].
+    ratios : ndarray
+        Shape ``(points, modes)``.
+    """
+    count = min(int(count), model.size)
+    omega, E, on_grid = _modes_and_grid(model, count)
+    peak = np.max(np.abs(on_grid), axis=0)
+    at = np.array(points, dtype=float).reshape(len(points), -1)
+    values = model.shape_functions(at if at.shape[1] == 2 else at[:, 0]) @ E
+    return omega, np.abs(values) / np.maximum(peak, np.finfo(float).tiny)
+
+
 def nodal_warnings(model, count=BAND_MODES, tolerance=NODE_TOLERANCE):
     """Warn for each actuator and sensor on a node (nodal line) of a mode in the design band.
 
@@ -69,16 +97,13 @@ def nodal_warnings(model, count=BAND_MODES, tolerance=NODE_TOLERANCE):
     list of str
         The messages, each also issued as a :class:`~sawblade.errors.SawbladeWarning`.
     """
-    count = min(int(count), model.size)
-    omega, E, on_grid = _modes_and_grid(model, count)
-    peak = np.max(np.abs(on_grid), axis=0)
     messages = []
     for group, items in (("actuator", model.actuators), ("sensor", model.sensors)):
+        if not items:
+            continue
+        omega, ratios = nodal_ratios(model, [item.at for item in items], count)
         for k, item in enumerate(items):
-            at = item.at
-            point = np.array([at], dtype=float).reshape(1, -1)
-            values = model.shape_functions(point if point.shape[1] == 2 else point[:, 0]) @ E
-            ratio = np.abs(values[0]) / np.maximum(peak, np.finfo(float).tiny)
+            at, ratio = item.at, ratios[k]
             for mode in np.flatnonzero(ratio < tolerance):
                 w = omega[mode]
                 frequency = f"{w / (2 * math.pi):.4g} Hz" if np.isfinite(w) else "not oscillatory"
@@ -197,12 +222,33 @@ def _design_envelope(study, settings, seen):
                              f"({' -> '.join(seen + (settings['start'],))})")
         start = design(study, settings["start"], _seen=seen + (settings["name"],)).controller
     points = [d.at for d in study.disturbances] or None
+    if settings["objective"] == "cutting_load":
+        return _design_cutting_load(study, model, settings, start, points)
     result = design_envelope(model, settings["envelope"], order=settings["order"], objective=settings["objective"],
                              start=start, structure=settings["structure"], starts=settings["starts"],
                              grid=settings["grid"], disturbances=points, iterations=settings["iterations"],
                              seed=settings["seed"])
+    details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
+               "certified": bool(result.certified)}
+    return _envelope_design(model, result.controller, settings, details)
+
+
+def _design_cutting_load(study, model, settings, start, points):
+    """``objective = "cutting_load"``: :func:`sawblade.closedloop.cutload.design_cutting_load`."""
+    from ..closedloop.cutload import design_cutting_load
+
+    (key, (low, high)), = settings["envelope"].items()
+    result = design_cutting_load(model, key, high, low=low, start=start, structure=settings["structure"],
+                                 order=settings["order"], starts=settings["starts"], loads=settings["grid"],
+                                 iterations=settings["iterations"], seed=settings["seed"], disturbances=points)
+    details = {"cutting_load_design": result.summary(), "limit": float(result.limit),
+               "certified": bool(result.certified)}
+    return _envelope_design(model, result.controller, settings, details)
+
+
+def _envelope_design(model, K, settings, details):
+    """The :class:`Design` of a ``kind = "envelope"`` controller, judged on the full plant at the study's point."""
     P0 = plant(model)
-    K = result.controller
     poles = closed_loop_poles(P0, K)
     stable = is_stable(poles)
     margin = stability_margin(P0, K, sign=-1) if stable else 0.0
@@ -210,8 +256,6 @@ def _design_envelope(study, settings, seen):
     full["envelope"] = {k: list(v) for k, v in settings["envelope"].items()}
     full["design_point"] = {k: float(v) for k, v in model.parameters.items()}
     full["design_states"] = full["plant_states"] = int(P0.nstates)
-    details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
-               "certified": bool(result.certified)}
     return Design(kind="envelope", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
                   stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)

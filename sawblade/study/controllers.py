@@ -32,7 +32,7 @@ CONTROLLER_KEYS = {
 ENVELOPE_UNITS = {"speed": "m/s", "tension": "N", "eta": "1", "xi": "1"}
 #: ``structure`` values of ``kind = "envelope"`` and the orders each allows.
 ENVELOPE_STRUCTURES = ("statespace", "rate", "static")
-ENVELOPE_OBJECTIVES = ("peak_gain", "h2")
+ENVELOPE_OBJECTIVES = ("peak_gain", "h2", "cutting_load")
 
 
 _COMMON_KEYS = ("kind", "name", "modes", "sample_rate", "order", "reduction", "prewarp")
@@ -314,7 +314,12 @@ def _envelope_settings(table):
         raise StudyError(f"controller.start = {start!r}: names the controller itself")
     if structure == "rate" and start is None:
         raise StudyError("controller.start: structure = 'rate' needs a start (a [[controller]] of kind = 'rate')")
-    return {"order": order, "objective": objective, "envelope": envelope_ranges(table["envelope"]),
+    ranges = envelope_ranges(table["envelope"])
+    if objective == "cutting_load" and (len(ranges) != 1 or not next(iter(ranges)).startswith("load.")):
+        raise StudyError(f"controller.envelope = {brief(table['envelope'])}: objective = 'cutting_load' takes one "
+                         "range, of a load magnitude (e.g. { \"load.0.value\" = \"0:60000\" }: stable from its "
+                         "low end, the limit searched up to its high end)")
+    return {"order": order, "objective": objective, "envelope": ranges,
             "start": start, "structure": structure, "starts": _integer(table, "starts", 3, 0, 50),
             "grid": _integer(table, "grid", 3, 2, 9), "seed": _integer(table, "seed", 0, 0),
             "iterations": _integer(table, "iterations", 150, 1, 10000)}

@@ -172,11 +172,17 @@ def test_small_blade_limit_certified_bisection_and_sampling(small):
     """
     model, rate, cut = small
     summary = cut.details["cutting_load_design"]
-    limit = cut.details["limit"]
+    limit, decay = cut.details["limit"], summary["decay"]
     assert cut.details["certified"] and summary["crossing"]["kind"] == "flutter"
-    start = stability_limit(model, "load.0.value", rate, upper=100000.0, tolerance=1e-9, samples=41).limit
+    assert decay > 0.0 and summary["optimised"] <= limit
+    start = stability_limit(model, "load.0.value", rate, upper=100000.0, tolerance=1e-9, samples=41,
+                            margin=decay).limit
     assert abs(summary["start_limit"] - start) <= 1e-6 * start
-    assert limit > 1.05 * start, (limit, start)
+    plain = stability_limit(model, "load.0.value", rate, upper=100000.0, tolerance=1e-9, samples=41).limit
+    assert limit > 1.05 * plain, (limit, plain)
+    kept = stability_limit(model, "load.0.value", cut.controller, upper=100000.0, tolerance=1e-9, samples=41,
+                           margin=decay).limit
+    assert abs(kept - summary["optimised"]) <= 1e-6 * kept
     bisection = stability_limit(model, "load.0.value", cut.controller, upper=100000.0, tolerance=1e-9, samples=41)
     loop = affine_loop(model, "load.0.value", (0.0, 100000.0))
     Km = tuple(np.asarray(M, dtype=float) for M in matrices(cut.controller))
@@ -186,9 +192,11 @@ def test_small_blade_limit_certified_bisection_and_sampling(small):
         Acl + limit * A1cl)))
     tolerance = band / found.slope + 2e-9 * limit
     assert abs(bisection.limit - limit) <= tolerance, (bisection.limit, limit, tolerance)
-    assert abs(summary["optimised"] - limit) <= 1e-8 * limit
     alphas = [np.max(np.linalg.eigvals(Acl + p * A1cl).real) for p in np.linspace(0.0, limit * (1 - 1e-6), 400)]
     assert max(alphas) < 0.0
+    kept = [np.max(np.linalg.eigvals(Acl + p * A1cl).real) for p in np.linspace(0.0, summary["optimised"] * (1 - 1e-6),
+                                                                                     200)]
+    assert max(kept) < -decay
     assert np.max(np.linalg.eigvals(Acl + limit * (1 + 1e-6) * A1cl).real) > 0.0
 
 

@@ -222,12 +222,7 @@ def load_limit(Acl, A1cl, upper, low=0.0, decay=0.0, loads=(), hint=None, sample
     for p0 in peaks:
         if not low + h < p0 < min(reach, upper - h):
             continue
-        three = [p0 - h, p0, p0 + h]
-        f = [cached(p)[0] for p in three]
-        curvature = f[0] - 2.0 * f[1] + f[2]
-        probes += three
-        if curvature < 0.0:
-            probes.append(p0 + h * min(max(0.5 * (f[0] - f[2]) / curvature, -3.0), 3.0))
+        probes += _local_maximum(lambda p: cached(p)[0], p0, h, low, upper)
     probes = sorted({float(p) for p in list(loads) + probes + [upper] if low < p <= upper})
     lo, f_lo, hi = low, f_low, None
     for p in probes:
@@ -253,6 +248,28 @@ def load_limit(Acl, A1cl, upper, low=0.0, decay=0.0, loads=(), hint=None, sample
             break
         p = step
     return LoadLimit(float(p), True, complex(lam), slope, G, count)
+
+
+def _local_maximum(f, p0, h, low, upper, steps=5):
+    """The loads of successive parabolic interpolation towards a local maximum of ``f`` near ``p0`` (from
+    ``p0 - h, p0, p0 + h``; steps of at most ``3 h``, inside ``(low, upper)``); every load it evaluated."""
+    points = [p0 - h, p0, p0 + h]
+    values = [f(p) for p in points]
+    for _ in range(steps):
+        (a, b, c), (fa, fb, fc) = points[-3:], values[-3:]
+        denominator = (b - a) * (fb - fc) - (b - c) * (fb - fa)
+        numerator = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
+        if denominator == 0.0:
+            break
+        vertex = b - 0.5 * numerator / denominator
+        best = points[int(np.argmax(values))]
+        vertex = min(max(vertex, best - 3.0 * h, low + 1e-9 * h), best + 3.0 * h, upper)
+        if min(abs(vertex - p) for p in points) <= 1e-3 * h:
+            break
+        order = sorted(zip(points + [vertex], values + [f(vertex)]), key=lambda t: -t[1])[:3]
+        order.sort()
+        points, values = [t[0] for t in order], [t[1] for t in order]
+    return points
 
 
 class LoadLimitObjective:
@@ -333,14 +350,17 @@ class CuttingLoadDesign:
         The load maximised (``load.K.value``).
     low, upper : float
         The range searched [SI].
+    decay : float
+        The decay rate kept on ``[low, optimised]`` [1/s].
     limit : float
         The certified limit [SI]: the upper end of the certified stable
         interval that starts at ``low`` (``upper`` when stable on the whole range).
     optimised : float
-        ``p*`` of the final controller by sampling and Newton (equals ``limit`` to
-        the certificate's rounding when nothing was missed).
+        ``p*`` of the final controller (at ``decay``) by sampling and Newton;
+        ``limit`` equals it to the certificate's rounding when ``decay = 0``
+        and lies beyond it otherwise.
     start_limit : float
-        ``p*`` of the start.
+        ``p*`` of the start (at ``decay``).
     crossing : Crossing or None
         The certificate's crossing at ``limit`` (kind, frequency).
     certified : bool
@@ -363,6 +383,7 @@ class CuttingLoadDesign:
     parameter: str
     low: float
     upper: float
+    decay: float
     limit: float
     optimised: float
     start_limit: float
@@ -378,7 +399,7 @@ class CuttingLoadDesign:
     def summary(self):
         """JSON-ready numbers."""
         return {"structure": self.structure, "order": self.order, "parameter": self.parameter,
-                "range": [self.low, self.upper], "limit": self.limit, "optimised": self.optimised,
+                "range": [self.low, self.upper], "decay": self.decay, "limit": self.limit, "optimised": self.optimised,
                 "start_limit": self.start_limit, "certified": bool(self.certified),
                 "crossing": None if self.crossing is None else self.crossing.to_dict(),
                 "certificate": self.certificate.to_dict(), "design_loads": self.design_loads,
@@ -399,7 +420,7 @@ def _certified_limit(cert, low, upper):
 
 
 def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure="statespace", order=4, starts=0,
-                        decay=0.0, loads=8, iterations=60, rounds=4, seed=0, perturbation=0.2, disturbances=None,
+                        decay=None, loads=8, iterations=60, rounds=4, seed=0, perturbation=0.2, disturbances=None,
                         **fixed):
     """Design one fixed controller whose certified stable range of a load ``[low, limit]`` is largest.
 
@@ -420,9 +441,12 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
         Controller states for ``"statespace"``.
     starts : int
         Perturbed (or random) starts besides ``start``.
-    decay : float
-        The decay rate the range keeps [1/s] (0: stable; a margin ``> 0`` keeps
-        the loop's peak gains finite at the limit).
+    decay : float, optional
+        The decay rate the optimised range keeps [1/s]; default 5 % of the open
+        loop's at ``low`` (0 if that is unstable). A margin ``> 0`` keeps the
+        loop's peak gains finite and stops the optimiser from parking other
+        eigenvalues (the controller's own) on the axis; the certified limit
+        is plain stability, at or beyond the optimised ``p*``.
     loads : int
         Design loads: this many equally spaced in ``(low, upper]`` to begin with.
     iterations : int
@@ -450,6 +474,9 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
     if not (math.isfinite(low) and math.isfinite(upper) and low < upper):
         raise StudyError(f"{key} = {low:g}:{upper:g}: need low < upper, both finite")
     loop = affine_loop(model, key, (low, upper), disturbances, **fixed)
+    if decay is None:
+        open_alpha = float(np.max(np.linalg.eigvals(loop.point.A + low * loop.A1).real))
+        decay = 0.05 * -open_alpha if open_alpha < 0 else 0.0
     rng = np.random.default_rng(seed)
     shape, candidates = starting_points(model, structure, start, [loop.point], order, starts, perturbation, rng)
     grid = np.linspace(low, upper, int(loads) + 1)[1:].tolist()
@@ -479,9 +506,13 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
         K = as_controller(shape, theta)
         t0 = time.perf_counter()
         reach = upper if not result.reached else min(upper, optimised + CERTIFY_BEYOND * (optimised - low))
-        cert = certify_stability(model, K, key, (low, reach), **fixed)
+        while True:      # the stability limit lies at or beyond p* (decay >= 0): widen until it is inside
+            cert = certify_stability(model, K, key, (low, reach), **fixed)
+            limit, crossing = _certified_limit(cert, low, reach)
+            if crossing is not None or limit < reach or reach >= upper:
+                break
+            reach = min(upper, low + 2.0 * (reach - low))
         t_cert += time.perf_counter() - t0
-        limit, crossing = _certified_limit(cert, low, reach)
         missed = limit < optimised - 1e-6 * max(abs(optimised), 1.0)
         certified = not missed
         if certified or rnd == rounds:
@@ -499,7 +530,7 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
     timings = {"limits": objective.seconds, "evaluations": objective.evaluations,
                "eigendecompositions": objective.eigendecompositions, "certificates": t_cert, "rounds": rnd,
                "total": time.perf_counter() - t_total}
-    return CuttingLoadDesign(K, shape.name, int(shape.order), key, low, upper, float(limit), float(optimised),
+    return CuttingLoadDesign(K, shape.name, int(shape.order), key, low, upper, float(decay), float(limit), float(optimised),
                              float(start_limit), crossing, bool(certified), cert, list(objective.loads), list(objective.peaks), history,
                              tried, timings)
 

@@ -34,6 +34,7 @@ from .tables import array_tables as _items, check_keys as _check_keys, number_of
 from .tables import section_table as _table, string_of as _string
 from .parameters import check_acting
 from .supports import END_UNITS, parse_ends, parse_guide
+from .placement import placement_settings
 from .spec import (ARRAY_SECTIONS, BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
                    PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, REQUIRED, Analysis, Campaign, ConvergeSpec,
                    FrequencyResponseSpec, GridSpec, LimitSpec, Robustness, SweepSpec, SynthesisSpec, integer, load_unit,
@@ -417,7 +418,9 @@ def parse_study(data, source="<study>"):
         core = _parse_core(data, source)
         analysis = _parse_analysis(data.get("analysis", {}), core)
         robustness = _parse_robustness(data["robustness"], core) if "robustness" in data else None
-        return dataclasses.replace(core, analysis=analysis, robustness=robustness)
+        study = dataclasses.replace(core, analysis=analysis, robustness=robustness)
+        placement_settings(study)
+        return study
     except StudyError as error:
         raise StudyError(f"{source}: {error}") from None
 

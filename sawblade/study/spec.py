@@ -26,7 +26,7 @@ __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "lo
            "transducer_unit"]
 
 SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "end", "actuator",
-            "sensor", "disturbance", "controller", "analysis", "robustness")
+            "sensor", "disturbance", "controller", "analysis", "robustness", "placement")
 ARRAY_SECTIONS = ("load", "guide", "end", "actuator", "sensor", "disturbance")
 
 BLADE_UNITS = {"span": "m", "width": "m", "thickness": "m"}

@@ -1,0 +1,107 @@
+"""Actuator and sensor placement (sawblade.studies.placement; issue #14 item 4).
+
+The case: the narrow rig's beam (0.9 m, 30 mm x 0.9 mm) nearly untensioned (1 N), stationary, 1 % modal
+damping, 6 terms, under a whole-span lateral follower load (it flutters at 135.4 N/m open loop), with a
+collocated force actuator and velocity sensor and rate feedback optimised for the largest certified load.
+What is known without the design: at mid-span sits the node of stationary mode 2 (screened: a candidate
+there cannot act on the mode that joins mode 1 in flutter); the stationary beam is symmetric, and
+mirroring it (x -> l - x) turns the follower load p into -p, whose loop has the same eigenvalues
+(the load's coupling enters as p^2), so candidates at x and l - x certify the same limit; near a
+support every mode's amplitude is small, so that candidate certifies less than one near the antinodes.
+Each certified value is checked by the bisection of :func:`sawblade.closedloop.limits.stability_limit`.
+"""
+
+import copy
+import math
+import tomllib
+import warnings
+
+import pytest
+
+import sawblade as sb
+from sawblade.closedloop.limits import stability_limit
+from sawblade.errors import StudyError
+from sawblade.study.placement import placement_settings
+from sawblade.studies.placement import choose_placement, format_placement
+
+from test_envelope import ROOT
+
+SPAN = 0.9
+
+
+def _data():
+    data = tomllib.loads((ROOT / "examples" / "narrow_rig_control.toml").read_text())
+    data.pop("analysis")
+    data["discretisation"]["terms"] = 6
+    data["operation"] = {"tension": "1 N", "speed": 0.0}
+    data["load"] = [{"kind": "follower", "value": "0 N/m", "components": "lateral"}]
+    data["damping"] = {"modal": 0.01}
+    data["actuator"] = [{"at": 0.3, "model": "force"}]
+    data["sensor"] = [{"at": 0.3, "measures": "velocity", "gain": 1.0}]
+    data["disturbance"] = [{"at": 0.45, "kind": "impulse"}]
+    data["controller"] = [{"name": "rate", "kind": "rate", "gain": 1.0, "rolloff": 4000.0},
+                          {"name": "CUT", "kind": "envelope", "objective": "cutting_load", "structure": "rate",
+                           "start": "rate", "envelope": {"load.0.value": "0:2000"}, "starts": 0, "grid": 6,
+                           "iterations": 15}]
+    data["placement"] = {"candidates": [0.45, 0.225, 0.05, 0.675], "controller": "CUT", "modes": 2}
+    return data
+
+
+@pytest.fixture(scope="module")
+def placed():
+    study = sb.parse_study(_data(), source="placement beam")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return study, choose_placement(study)
+
+
+def test_node_screened_mirror_equal_support_worse(placed):
+    study, result = placed
+    rows = {c.at: c for c in result.candidates}
+    text = format_placement(result)
+    assert set(rows) == {0.45, 0.225, 0.05, 0.675, 0.3} and rows[0.3].baseline
+    assert rows[0.45].screened and "stationary mode 2" in rows[0.45].screened and math.isnan(rows[0.45].value)
+    assert rows[0.45].smallest_ratio < 1e-9
+    kept = [rows[x] for x in (0.225, 0.05, 0.675, 0.3)]
+    assert all(c.certified and c.screened is None for c in kept), text
+    assert abs(rows[0.225].value - rows[0.675].value) <= 1e-6 * rows[0.225].value, text
+    assert rows[0.05].value < 0.9 * rows[0.225].value, text
+    open_loop = stability_limit(study.model(), "load.0.value", None, upper=2000.0, samples=41).limit
+    assert all(c.value > 1.1 * open_loop for c in kept), (open_loop, text)
+    assert result.best is max(kept, key=lambda c: c.value)
+
+
+def test_each_value_is_the_bisected_limit(placed):
+    """Each certified limit is the first crossing that bisection finds for that candidate's controller."""
+    study, result = placed
+    for c in result.candidates:
+        if c.screened:
+            continue
+        data = _data()
+        data["actuator"][0]["at"] = data["sensor"][0]["at"] = c.at
+        model = sb.parse_study(data, source="moved").model()
+        limit = stability_limit(model, "load.0.value", c.controller, upper=2000.0, tolerance=1e-9, samples=81).limit
+        assert abs(limit - c.value) <= 1e-6 * c.value, (c.at, limit, c.value)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"candidates": []}, "list of 1 to"), ({"candidates": [1.5]}, r"must lie in \[0, 0.9\]"),
+    ({"candidates": [[0.1, 0.0]]}, "expected a number"), ({"pair": 3}, "actuator index"),
+    ({"controller": "rate"}, "kind = 'envelope'"), ({"controller": "nope"}, "name of a"),
+    ({"node_tolerance": 1.5}, r"in \(0, 1\)"), ({"modes": 0}, "integer"), ({"where": 1}, "unknown key"),
+])
+def test_placement_keys_validated(change, message):
+    data = _data()
+    data["placement"] = dict(data["placement"], **change)
+    if change.get("candidates") == []:
+        data["placement"]["candidates"] = []
+    with pytest.raises(StudyError, match=message):
+        sb.parse_study(data, source="bad")
+
+
+def test_placement_settings_in_si():
+    data = _data()
+    data["placement"]["candidates"] = ["225 mm", 0.05]
+    out = placement_settings(sb.parse_study(data, source="ok"))
+    assert out["candidates"] == [0.225, 0.05] and out["pair"] == 0 and out["sensor"] == 0
+    assert out["node_tolerance"] == 0.05 and out["modes"] == 2

@@ -213,3 +213,26 @@ def test_cutting_load_keys_validated(bad, message):
 def test_cutting_load_settings():
     out = controller_settings(TABLE)
     assert out["objective"] == "cutting_load" and out["envelope"] == {"load.0.value": (0.0, 100000.0)}
+
+
+def test_cutting_load_design_through_the_command_line(tmp_path):
+    """``sawblade design --name CUT --out K.json``: the limit and its certificate saved with the controller."""
+    import json
+
+    from sawblade.cli import main
+    from test_envelope import _toml
+
+    data = copy.deepcopy(sb.load_study(WIDE).data)
+    data["discretisation"]["terms"] = [6, 3]
+    data.pop("robustness", None)
+    data.pop("analysis", None)
+    data["controller"] = [t for t in data["controller"] if t["name"] == "rate"] + [dict(TABLE, iterations=3)]
+    path = tmp_path / "cut.toml"
+    path.write_text(_toml(data))
+    out = tmp_path / "K.json"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["design", str(path), "--name", "CUT", "--out", str(out)]) == 0
+    saved = json.loads(out.read_text())
+    assert saved["kind"] == "envelope" and saved["settings"]["objective"] == "cutting_load"
+    assert saved["settings"]["envelope"] == {"load.0.value": [0.0, 100000.0]}

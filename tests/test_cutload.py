@@ -101,8 +101,8 @@ def test_limit_gradient_against_finite_differences(order):
 
 
 def test_window_between_probes_found_by_tracking():
-    """``A(p) = [[-1, p - 5 + s], [-(p - 5 - s) / 10, -1]]`` (``s^2 = 15``): eigenvalues ``-1 +- sqrt(1.5 - (p - 5)^2 / 10)``,
-    unstable for ``|p - 5| < sqrt 5``. Probes beyond it miss the window; tracking a local maximum near it finds
+    """``A(p) = [[-1, p - 5 + s], [-(p - 5 - s) / 10, -1]]`` (``s^2 = 15``): eigenvalues
+    ``-1 +- sqrt(1.5 - (p - 5)^2 / 10)``, unstable for ``|p - 5| < sqrt 5``. Probes beyond it miss the window; tracking a local maximum near it finds
     ``p* = 5 - sqrt 5``."""
     s = math.sqrt(15.0)
     A0 = np.array([[-1.0, -5.0 + s], [0.1 * (5.0 + s), -1.0]])

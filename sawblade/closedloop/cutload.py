@@ -1,4 +1,4 @@
-"""The largest certified cutting load: one fixed controller that keeps the loop stable on ``[low, p*]``, ``p*`` maximised.
+"""The largest certified cutting load: one fixed controller stable on ``[low, p*]``, with ``p*`` maximised.
 
 A load magnitude ``p`` enters the plant affinely (MODEL.md section 7), so for
 a fixed controller the closed-loop state matrix is ``Acl(p) = Acl(0) + p
@@ -456,7 +456,9 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
     seed : int
     perturbation : float
     disturbances : sequence, optional
-        Force points for :func:`command_peak` (default: the model's).
+        Force points of the loop's disturbance input (default: the model's), as
+        :func:`sawblade.closedloop.envelope.envelope_loop`; only
+        :func:`command_peak` uses them.
     **fixed : float
         The other parameters (default: the model's).
 
@@ -530,9 +532,9 @@ def design_cutting_load(model, parameter, upper, low=0.0, start=None, structure=
     timings = {"limits": objective.seconds, "evaluations": objective.evaluations,
                "eigendecompositions": objective.eigendecompositions, "certificates": t_cert, "rounds": rnd,
                "total": time.perf_counter() - t_total}
-    return CuttingLoadDesign(K, shape.name, int(shape.order), key, low, upper, float(decay), float(limit), float(optimised),
-                             float(start_limit), crossing, bool(certified), cert, list(objective.loads), list(objective.peaks), history,
-                             tried, timings)
+    return CuttingLoadDesign(K, shape.name, int(shape.order), key, low, upper, float(decay), float(limit),
+                             float(optimised), float(start_limit), crossing, bool(certified), cert,
+                             list(objective.loads), list(objective.peaks), history, tried, timings)
 
 
 def _stabilise(loop, shape, theta, low, decay):

@@ -295,7 +295,12 @@ def design(study, name=None, _seen=()):
     :func:`sawblade.loopshape`. ``envelope`` designs one fixed controller for
     the ``envelope`` ranges on the full model
     (:func:`sawblade.closedloop.envelope.design_envelope`), from the design
-    named by ``start``; ``details["envelope_design"]`` has its certificates,
+    named by ``start``; with ``objective = "cutting_load"`` and one range
+    ``envelope = { "load.K.value" = "low:high" }`` it maximises the certified
+    stable range of that load instead
+    (:func:`sawblade.closedloop.cutload.design_cutting_load`, ``grid`` design
+    loads; ``details["limit"]`` and ``details["cutting_load_design"]``);
+    ``details["envelope_design"]`` has its certificates,
     worst case and timings. Rate feedback is oriented by the sign of each
     sensor's gain (every actuator pushes towards ``+w`` for a positive
     command).

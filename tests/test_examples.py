@@ -5,6 +5,7 @@ run once (with few points; the key numbers do not depend on them), and each
 study file in ``examples/`` goes through ``sawblade run``.
 """
 
+import copy
 import dataclasses
 import warnings
 from pathlib import Path
@@ -154,9 +155,31 @@ def _thinned(study):
                                                                      limits=limits))
 
 
+# The study files run at most this size: their tests here are about the pipeline (every section runs and
+# writes its files); the converged numbers of the large ones are tested at their own sizes
+# (tests/test_limits.py, tests/test_error_estimate.py).
+MAX_TERMS, MAX_PLATE_TERMS = 16, (20, 4)
+MAX_SWEEP_POINTS = 9
+
+
+def _small(study):
+    """``study`` with its terms and sweep points capped (MAX_TERMS or MAX_PLATE_TERMS, MAX_SWEEP_POINTS)."""
+    from sawblade.study import parse_study
+
+    data = copy.deepcopy(study.data)
+    terms = study.discretisation.terms
+    data.setdefault("discretisation", {})["terms"] = (
+        [min(t, c) for t, c in zip(terms, MAX_PLATE_TERMS)] if study.is_plate else min(terms, MAX_TERMS))
+    for sweep in data.get("analysis", {}).get("sweep", []):
+        sweep["count"] = min(sweep["count"], MAX_SWEEP_POINTS)
+    return parse_study(data, study.source)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))
 def test_study_files_run(tmp_path, study):
-    """Every study file runs (its robustness grids thinned to their ends); every campaign lists runnable studies."""
+    """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``);
+    every campaign lists runnable studies."""
     from sawblade.studies import run_study
     from sawblade.study import is_campaign, load_campaign, load_study
 
@@ -166,10 +189,12 @@ def test_study_files_run(tmp_path, study):
         assert all(Path(s.source).resolve().parent == EXAMPLES for s in campaign.studies)
         return
     loaded = load_study(path)
+    small = _small(loaded)
+    assert small.controllers == loaded.controllers and small.loads == loaded.loads   # the same study, smaller
     out = tmp_path / "report"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SawbladeWarning)
-        run_study(_thinned(loaded), out, progress=False)
+        run_study(_thinned(small), out, progress=False)
     assert (out / "report.html").is_file()
     if loaded.analysis.sweeps:
         assert any(out.glob("sweep_*.png"))

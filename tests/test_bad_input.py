@@ -437,6 +437,7 @@ def test_scheduler_without_dask(capsys, tmp_path, monkeypatch, argv):
     assert _snapshot(tmp_path) == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["init", "narrow"], ["sweep", "{study}", "--over", "speed=0:10:200", "--json"],
                                   ["modes", "{study}"]])
 def test_closed_standard_output_ends_quietly(tmp_path, argv):
@@ -499,6 +500,7 @@ def test_init_templates_load_and_run_modes(capsys, tmp_path, name):
     assert len(data["frequencies_hz"]) == 6 and all(f > 0 for f in data["frequencies_hz"])
 
 
+@pytest.mark.slow
 def test_init_narrow_is_a_study_run_accepts(capsys, tmp_path):
     path = tmp_path / "narrow.toml"
     assert main(["init", "narrow", "--out", str(path)]) == 0

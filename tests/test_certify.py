@@ -381,6 +381,7 @@ def _abscissae(model, K, speeds):
     return np.array([limits.closed_loop_abscissa(model, K, "speed", c) for c in speeds])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["classical", "LQG1", "HINF1", "HINF2", "HINF3"])
 def test_named_designs_agree_with_ten_thousand_samples(rig_designs, name):
     """10^4 speeds from 0 to 60 m/s: every sample's verdict is the certificate's, and every sign change
@@ -433,6 +434,7 @@ def test_lqg1_window_edges_to_1e8(rig_designs):
         assert root == pytest.approx(edge, rel=1e-8)
 
 
+@pytest.mark.slow
 def test_cutting_load_limit_equals_the_bisection():
     """The wide blade's largest stable cutting load, open loop: the certificate's first destabilising
     crossing equals :func:`sawblade.closedloop.limits.stability_limit`'s bracket (tolerance 1e-6)."""

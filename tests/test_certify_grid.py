@@ -28,6 +28,7 @@ def certified(tmp_path_factory):
     return json.loads((out / "certified_0.json").read_text()), xr.load_dataset(out / "robustness_0.nc"), out
 
 
+@pytest.mark.slow
 def test_every_axis_and_loop_is_certified(certified):
     entries, ds, out = certified
     loops = {e["controller"] for e in entries}

@@ -83,6 +83,7 @@ def _peak_scan(point, controllers, omega):
     return np.max(np.abs(T), axis=1)
 
 
+@pytest.mark.slow
 def test_single_mode_best_order_0_and_1_against_brute_force():
     """Best static and first-order velocity feedback of a lagged mode against dense scans of their parameters.
 

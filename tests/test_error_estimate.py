@@ -63,6 +63,7 @@ def test_three_span_plate():
     assert_bounds(plate((24, 4), guides()), reference)
 
 
+@pytest.mark.slow
 def test_stiff_guide_pads():
     pads = guides("springs", stiffness=1e13, length=0.02)
     layout = plate((40, 4), pads).basis_x
@@ -70,6 +71,7 @@ def test_stiff_guide_pads():
     assert_bounds(plate((40, 4), pads), reference)
 
 
+@pytest.mark.slow
 def test_shipped_three_span_blade_converged():
     """examples/wide_blade_three_span.toml at its 40 x 8 terms: the first eight
     modes within 1e-4 (measured 2e-5 to 6e-5 against a 120 x 12 model; before

@@ -13,6 +13,7 @@ def results():
     return run("certified_envelope", terms=10)
 
 
+@pytest.mark.slow
 def test_every_design_and_range_is_decided(results):
     assert set(results["rig"]) == {"classical", "LQG1", "HINF1", "HINF2", "HINF3"}
     for name, rows in results["rig"].items():

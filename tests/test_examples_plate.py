@@ -63,6 +63,7 @@ def test_fig3_9_divergence_speed_and_tensioning():
     assert r["critical_speed_tensioned_m_s"] > critical
 
 
+@pytest.mark.slow
 def test_fig3_15_cutting_load_onsets_converge():
     # 20 and 22 terms along the band (fewer leave the ends of the cut under-resolved: 18 is 1e-3 off)
     r = run("thesis_fig3_15_cutting_load", terms=((20, 10), (22, 10)), samples=3, rtol=1e-5)
@@ -81,6 +82,7 @@ def test_fig3_15_cutting_load_onsets_converge():
     assert lateral["undamped_growth_per_N_m"] > 0.0 and lateral["undamped_unstable_at_1_percent"]
 
 
+@pytest.mark.slow
 def test_fig3_17_cutting_span_length():
     r = run("thesis_fig3_17_cutting_span_length", points=5, terms=(32, 8))
     short, long = "0.6 m", "1 m"
@@ -146,6 +148,7 @@ def test_fig3_stress_fields_balance_the_applied_load():
      ["fig3_1_modal_precession.png", "fig3_2_moving_modes.png", "fig3_5_tensioned_modes.png",
       "fig3_8_cutting_modes.png", "fig3_travelling_wave.png"]),
 ])
+@pytest.mark.slow
 def test_plate_examples_write_their_figures(tmp_path, name, kwargs, figures):
     load_example(name).main(tmp_path, **kwargs)
     for figure in figures:

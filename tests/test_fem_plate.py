@@ -262,6 +262,7 @@ def test_membrane_limit_approaches_travelling_string():
     assert math.isclose(slope, omega[0] * c / (a2 - c * c), rel_tol=1e-3)
 
 
+@pytest.mark.slow
 def test_moving_tensioned_band_converges_under_refinement():
     """Mesh convergence of the benchmark band (strain + roll tensioning) at 0, 30, 50 m/s."""
     levels = (2, 3, 4, fp.DEFAULT_CELLS_ACROSS)

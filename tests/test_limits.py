@@ -314,6 +314,7 @@ def test_cutting_limits_example_quick_single_span(tmp_path):
     assert 0.0 < r["energy_ratio"]["study"] < 1.0
 
 
+@pytest.mark.slow
 def test_three_span_control_through_the_outer_spans_hardly_moves_the_limit():
     example = load_example("thesis_fig5_cutting_limits")
     study = sb.load_study(EXAMPLES / "wide_blade_three_span_control.toml")

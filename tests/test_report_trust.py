@@ -229,6 +229,7 @@ def _summary(page):
     return page[start:page.index('<h2 id="s1">')]
 
 
+@pytest.mark.slow
 def test_summary_comes_first_with_every_controller(small_run):
     out, page, _ = small_run
     summary = _summary(page)

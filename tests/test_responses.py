@@ -278,6 +278,7 @@ NEW_FIGURES = ("control_disturbance.png", "control_sinusoid.png", "control_rando
                "control_sigma.png")
 
 
+@pytest.mark.slow
 def test_report_has_the_closed_loop_figures_and_tables(tmp_path):
     study = rig_study(analysis={"modes": 4, "mode_shapes": 0})
     with warnings.catch_warnings():
@@ -340,6 +341,7 @@ mode_shapes = 0
 """
 
 
+@pytest.mark.slow
 def test_report_of_a_two_by_two_plate_loop(tmp_path):
     path = tmp_path / "plate.toml"
     path.write_text(PLATE_STUDY)

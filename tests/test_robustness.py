@@ -131,6 +131,7 @@ def test_synthesis_analysis_diagonal_is_the_design_loop(rig):
         at20["h2_norm"][0][0], rel=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.dask
 def test_robustness_grid_on_a_local_cluster_equals_local(rig, tmp_path):
     distributed = pytest.importorskip("distributed")
@@ -145,6 +146,7 @@ def test_robustness_grid_on_a_local_cluster_equals_local(rig, tmp_path):
         np.testing.assert_array_equal(remote[name].values, local[name].values)
 
 
+@pytest.mark.slow
 def test_run_writes_the_robustness_sections_and_resumes(tmp_path):
     from sawblade.studies import run_study
 
@@ -202,6 +204,7 @@ def _toml(data):
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 def test_campaign_runs_every_study_into_one_report(tmp_path):
     from sawblade.cli import main
 
@@ -227,6 +230,7 @@ def test_campaign_runs_every_study_into_one_report(tmp_path):
     assert main(["modes", str(tmp_path / "all.toml")]) == 2
 
 
+@pytest.mark.slow
 def test_limit_section_agrees_with_its_root_locus_and_with_stability_limit(tmp_path):
     """The cutting-load limits of the report: bisection within a locus step of the root-locus crossing."""
     from sawblade.closedloop.limits import stability_limit

@@ -84,6 +84,7 @@ def grid_of(study, K, path, values=(10.0, 30.0), **kw):
     return ds, log.getvalue()
 
 
+@pytest.mark.slow
 def test_an_unchanged_rerun_reuses_and_every_edit_recomputes(tmp_path, monkeypatch):
     path = tmp_path / "F.nc"
     study = load_study(write(tmp_path))
@@ -155,6 +156,7 @@ def test_resumed_points_are_counted_on_standard_error(tmp_path, capsys):
     assert "resumed 4 of 6 points from grid.nc.partial.jsonl" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_run_recomputes_grids_after_a_controller_weight_changes(tmp_path, capsys):
     out = tmp_path / "out"
     path = write(tmp_path, extra=GRID)
@@ -335,6 +337,7 @@ def hold(path):
     return process
 
 
+@pytest.mark.slow
 def test_a_second_run_into_the_same_output_is_refused(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
@@ -367,6 +370,7 @@ def test_two_processes_on_one_grid_file(tmp_path):
     assert path.exists() and not lock_path(path).exists()
 
 
+@pytest.mark.slow
 def test_two_real_runs_at_once(tmp_path):
     """Two ``sawblade analyse`` processes into one grid file: one computes, the other exits 2 naming the lock."""
     study = write(tmp_path)

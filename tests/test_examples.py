@@ -158,7 +158,7 @@ def _thinned(study):
 # The study files run at most this size: their tests here are about the pipeline (every section runs and
 # writes its files); the converged numbers of the large ones are tested at their own sizes
 # (tests/test_limits.py, tests/test_error_estimate.py).
-MAX_TERMS, MAX_PLATE_TERMS = 16, (20, 4)
+MAX_TERMS, MAX_PLATE_TERMS = 10, (20, 4)
 MAX_SWEEP_POINTS = 9
 
 

@@ -2,7 +2,8 @@
 
 Every ``examples/thesis_*.py`` is imported from its file and its ``main()``
 run once (with few points; the key numbers do not depend on them), and each
-study file in ``examples/`` goes through ``sawblade run``.
+study file in ``examples/`` goes through ``sawblade run`` at a capped size
+(``_small``: the run's sections are what is tested here).
 """
 
 import copy

@@ -305,10 +305,10 @@ def test_sigma_accuracy_and_lower_bound():
 
 
 def test_runtime():
-    t = time.perf_counter()
+    t = time.process_time()   # CPU time: the budget holds on a loaded machine too (wall 2.3 s seen at load 10)
     for ratio in (0.1, 0.5, 1, 2, 3, 4, 10, 50):
         lv.levy_frequencies(1.0, 1.0 / ratio, 1e-3, count=20)
-    assert time.perf_counter() - t < 2.0
+    assert time.process_time() - t < 2.0
 
 
 def test_mode_records_and_m_max():

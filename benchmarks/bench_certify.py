@@ -87,7 +87,8 @@ def build(terms):
     study = sb.parse_study(data, source=f"{STUDY.name}, {terms} terms")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # node warnings of modes near the actuator point
-        controllers = {t["name"]: design(study, t["name"]).controller for t in study.controllers}
+        controllers = {t["name"]: design(study, t["name"]).controller for t in study.controllers
+                       if t["kind"] != "envelope"}
     return study.model(), controllers
 
 

@@ -69,7 +69,7 @@ def build(terms):
     study = sb.parse_study(data, source=f"{STUDY.name}, {terms} terms")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers}
+        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers if t["kind"] != "envelope"}
     return study.model(), named
 
 

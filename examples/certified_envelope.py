@@ -55,7 +55,8 @@ def main(out_dir=None, terms=None):
         rig = sb.load_study(EXAMPLES / "narrow_rig_robustness.toml")
         if terms is not None:
             rig = rig.replace("discretisation.terms", terms)
-        designs = {name: d.controller for name, d in design_all(rig).items()}
+        named = [t["name"] for t in rig.controllers if t["kind"] != "envelope"]  # the five of the thesis
+        designs = {name: d.controller for name, d in design_all(rig, named).items()}
         results = {"rig": {}, "wide_blade": {}}
         for name, K in designs.items():
             results["rig"][name] = {}

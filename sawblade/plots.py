@@ -13,7 +13,7 @@ from .errors import StudyError
 
 __all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
            "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
-           "shade_beyond_band"]
+           "shade_beyond_band", "envelope_history", "stability_limits"]
 
 
 def pyplot():
@@ -373,7 +373,7 @@ def time_histories(panels, title=None):
     return fig
 
 
-def ramp_response(datasets, labels=None, title=None, point=0, modes=None):
+def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True):
     """A speed ramp against time: deflection, command, speed and the frozen loop's frequencies.
 
     Parameters
@@ -387,22 +387,24 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None):
         The performance point whose deflection is drawn.
     modes : int, optional
         How many of the frozen loop's lightly damped poles to draw (default all recorded).
+    command : bool
+        Draw the actuator command (when a dataset has a controller).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Deflection [m]; actuator command (when a dataset has a controller);
+        Deflection [m]; actuator command (with ``command``, when a dataset has a controller);
         speed [m/s]; frequencies of the frozen loop's lightly damped poles [Hz]
         at the instantaneous speed.
     """
     plt = pyplot()
     sets = [datasets] if hasattr(datasets, "data_vars") else list(datasets)
     names = list(labels) if labels is not None else [str(ds.attrs.get("loop", k)) for k, ds in enumerate(sets)]
-    closed = [k for k, ds in enumerate(sets) if ds.attrs.get("loop") != "open"]
+    closed = [k for k, ds in enumerate(sets) if ds.attrs.get("loop") != "open"] if command else []
     rows = 4 if closed else 3
     fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(7, 1.4 + 2.0 * rows))
     for k, ds in enumerate(sets):
-        axes[0].plot(ds["time"], ds["deflection"].isel(point=point), lw=0.6, color=f"C{k}", label=names[k])
+        axes[0].plot(ds["time"], ds["deflection"].isel(point=point), **_loop_style(names[k], k))
     x = float(sets[0]["point_x"].values[point])
     axes[0].set_ylabel(f"deflection at x = {x:g} m [m]")
     if closed:
@@ -687,6 +689,43 @@ def stability_limits(loci, curves=None, limits=None, title=None):
         ax.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def envelope_history(history, ylabel="worst case over the design points", title=None):
+    """The worst case of an envelope design against its iterations (BFGS on the max-function).
+
+    Parameters
+    ----------
+    history : sequence of tuple
+        ``(round, start, iteration, worst value)`` (None: not finite)
+        (:attr:`sawblade.closedloop.envelope.EnvelopeDesign.history`): round 0 holds
+        every start, the later rounds the warm restarts after a certificate added points.
+    ylabel : str
+        What the worst value is, with its unit.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    runs, offset = {}, 0
+    for rnd, start, it, value in history:
+        runs.setdefault((rnd, start), []).append((it, value))
+    names = sorted({start for rnd, start in runs if rnd == 0}, key=lambda n: (n != "start", n))
+    for (rnd, start), points in runs.items():
+        it, value = (np.array([np.nan if x is None else x for x in v], dtype=float) for v in zip(*points))
+        x = it if rnd == 0 else offset + it
+        style = {"color": f"C{names.index(start)}" if rnd == 0 else "k", "lw": 1.0}
+        label = start if rnd == 0 else (f"after certificate round {rnd}")
+        ax.semilogy(x, np.where(np.isfinite(value), value, np.nan), label=label, **style)
+        if rnd > 0:
+            ax.axvline(offset, color="0.6", lw=0.6, ls=":")
+        offset = max(offset, float(x.max()) + 1.0)
+    ax.set_xlabel("iteration (rounds after the first: continued from the best start)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3, which="both")
+    _legend(ax, fontsize="x-small")
+    if title:
+        ax.set_title(title)
     fig.tight_layout()
     return fig
 

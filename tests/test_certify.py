@@ -373,6 +373,7 @@ def rig_designs():
 
     data = tomllib.loads((ROOT / "examples" / "narrow_rig_robustness.toml").read_text())
     data["discretisation"]["terms"] = 10
+    data["controller"] = [t for t in data["controller"] if t["kind"] != "envelope"]
     study = sb.parse_study(data, source="rig")
     return study, {name: d.controller for name, d in design_all(study).items()}
 

@@ -19,6 +19,7 @@ def certified(tmp_path_factory):
     data = tomllib.loads((EXAMPLES / "narrow_rig_robustness.toml").read_text())
     data["discretisation"]["terms"] = 10
     data["analysis"] = {}
+    data.pop("ramp")
     data["robustness"] = {"controllers": ["classical", "HINF2"], "certify": True, "nugap": False,
                           "grid": [{"title": "Speed", "over": {"speed": "0:60:7", "eta": [1.0, 0.5, 0.0]}},
                                    {"title": "Configurations", "over": {"speed": "0:60:3", "eta": [1.0, 0.0]}}]}

@@ -210,7 +210,7 @@ def rig():
     study = _rig()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers}
+        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers if t["kind"] != "envelope"}
     model = study.model()
     result = design_envelope(model, ENVELOPE, order=4, start=named["HINF1"], starts=1, iterations=50)
     return model, named, result

@@ -174,6 +174,7 @@ def small_run(tmp_path_factory):
     data = tomllib.loads((EXAMPLES / "narrow_rig_robustness.toml").read_text())
     data["discretisation"]["terms"] = 10
     data["controller"] = [c for c in data["controller"] if c["name"] in ("classical", "HINF1")]
+    data.pop("ramp")
     data["analysis"] = {"modes": 4, "mode_shapes": 0, "error_estimate": False}
     data["robustness"] = {"controllers": ["classical", "HINF1"], "certify": True, "nugap": False, "peak_gain": True,
                           "grid": [{"title": "Speed robustness", "over": {"speed": "0:60:4"}}],

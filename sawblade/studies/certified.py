@@ -8,10 +8,11 @@ import math
 
 from ..errors import NumericalError, StudyError
 
-__all__ = ["certify_grid", "certified_section"]
+__all__ = ["certify_grid", "certified_section", "stable_ranges_text"]
 
 
-def _ranges(intervals):
+def stable_ranges_text(intervals):
+    """``"0 to 33.45, 40 to 60"``: certified stable intervals in words (``"none"`` without any)."""
     return ", ".join(f"{lo:.6g} to {hi:.6g}" for lo, hi in intervals) or "none"
 
 
@@ -84,10 +85,10 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
             continue
         crossings = "; ".join(f"{c['kind']} at {c['value']:.8g} ({c['frequency_rad_s'] / (2 * math.pi):.4g} Hz, "
                               f"{c['direction']})" for c in e["crossings"]) or "none"
-        rows.append([e["controller"], e["parameter"], fixed, _ranges(e["stable_intervals"]), crossings])
+        rows.append([e["controller"], e["parameter"], fixed, stable_ranges_text(e["stable_intervals"]), crossings])
         if findings is not None:
             findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
-                          + (f" ({fixed})" if fixed else "") + f": {_ranges(e['stable_intervals'])} (certified)")
+                          + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} (certified)")
     sec.table(["loop", "parameter", "fixed", "certified stable for", "crossings"], rows)
     sec.files([f"{stem}.json"])
     return sec

@@ -211,7 +211,8 @@ def _design_envelope(study, settings, seen):
     full["design_point"] = {k: float(v) for k, v in model.parameters.items()}
     full["design_states"] = full["plant_states"] = int(P0.nstates)
     details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
-               "certified": bool(result.certified)}
+               "certified": bool(result.certified),
+               "envelope_history": [[r, s, i, v if math.isfinite(v) else None] for r, s, i, v in result.history]}
     return Design(kind="envelope", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
                   stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)

@@ -107,9 +107,13 @@ def _controller_identity(controllers, settings=None):
 
 
 def _label_units(ds, study, names):
-    """SI units of the grid coordinates and the measures, as ``units`` attributes."""
+    """SI units of the grid coordinates and the measures, as ``units`` attributes; the coordinates' ``long_name``
+    in the study's words (``position of disturbance[0]``)."""
+    from .summary import parameter_title
+
     for name in names:
         ds[name].attrs["units"] = study.parameter_units(name).replace("**", "^")
+        ds[name].attrs["long_name"] = parameter_title(study, name)
     for name, unit in (("h2_norm", "m/(N s^0.5)"), ("spectral_abscissa", "1/s"), ("open_loop_abscissa", "1/s"),
                        ("peak_gain", "m/N"), ("peak_frequency", "rad/s"), ("open_loop_peak_gain", "m/N"),
                        ("open_loop_peak_frequency", "rad/s")):

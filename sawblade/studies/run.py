@@ -352,11 +352,19 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         control_section(report, study, out, files, band=band, findings=findings)
 
     # -- robustness ----------------------------------------------------------
+    designs = {}
     if study.robustness is not None:
         from ..studies.sections import robustness_sections
 
-        robustness_sections(report, study, out, files, scheduler=scheduler, progress=progress, band=band,
-                            findings=findings, stages=stages)
+        designs = robustness_sections(report, study, out, files, scheduler=scheduler, progress=progress, band=band,
+                                      findings=findings, stages=stages)
+
+    # -- start-up ------------------------------------------------------------
+    if study.ramp is not None:
+        from .startup import startup_section
+
+        stages.next()
+        startup_section(report, study, {name: d.controller for name, d in designs.items()}, out, files, findings)
 
     # -- settings ------------------------------------------------------------
     stages.next()
@@ -457,7 +465,8 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None):
     report = Report(campaign.title)
     sec = report.section("Contents")
     sec.text(f"{len(campaign.studies)} studies from {Path(campaign.source).name}, each section titled by its "
-             "study file; every study's data and figures are in the folder of its name.")
+             "study file; every study's data and figures are in the folder of its name. The studies' summaries "
+             "come first, then their sections in order.")
     sec.table(["study", "blade", "actuators", "sensors", "controllers"],
               [[Path(s.source).name, s.blade.model, len(s.actuators), len(s.sensors),
                 ", ".join(c["name"] for c in s.controllers) or "none"] for s in campaign.studies])
@@ -465,9 +474,11 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None):
     count = len(campaign.studies)
     stems = [Path(study.source).stem for study in campaign.studies]
     workers = campaign_workers(count, scheduler) if workers is None else max(1, int(workers))
+    summaries = []  # each study's first section: its summary, moved to the top
     if workers == 1 or scheduler is not None:
         for study, stem in zip(campaign.studies, stems):
             report.prefix, report.folder = f"{stem}: ", stem
+            summaries.append(len(report.sections))
             files += run_study(study, out / stem, progress=progress, scheduler=scheduler, report=report)["files"]
     else:
         import multiprocessing
@@ -483,10 +494,13 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None):
                                       progress, blas)
             for job in (jobs[k] for k in range(count)):  # in the campaign's order
                 sections, part_files, said = job.result()
+                summaries.append(len(report.sections))
                 report.sections += sections
                 files += part_files
                 for category, message in said:
                     warnings.warn(message, category, stacklevel=2)
+    report.sections = ([report.sections[0]] + [report.sections[k] for k in summaries]
+                       + [s for k, s in enumerate(report.sections) if k and k not in summaries])
     report.prefix, report.folder = "", ""
     sec = report.section("Settings and software")
     sec.preformatted(Path(campaign.source).read_text())

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 
-from ..errors import StudyError
+from ..errors import NumericalError, StudyError
 from .certified import certified_section, certify_grid
+from .envelope import envelope_section
 from .grids import design_all, robustness_grid, synthesis_analysis
 from .output import add_figure, save_figure
 from .summary import parameter_title
@@ -88,11 +89,12 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
             stable = _stable_ranges(x, sub["open_loop_abscissa"].values < 0)
             findings.note("open loop", "stable", f"{title}" + (f" ({label})" if others else "") + ": "
                           + _in_words(findings, ds, x_dim, stable) + " (at the samples)")
-    header = ["controller"] + (["fixed"] if others else []) + [f"stable for {x_dim}"]
+    axis = ds[x_dim].attrs.get("long_name", x_dim)
+    header = ["controller"] + (["fixed"] if others else []) + [f"stable for {axis}"]
     if "stability_margin" in ds:
         header.append("min b(P, K)")
         if "robustly_stable" in ds:
-            header.append(f"guaranteed by delta_nu(P0, P) < b(P0, K) for {x_dim}")
+            header.append(f"guaranteed by delta_nu(P0, P) < b(P0, K) for {axis}")
     header.append("max H2 norm (stable points)")
     if "peak_gain" in ds:
         header.append("worst peak gain, closed / open loop [dB]")
@@ -193,6 +195,11 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
         The model's converged band (each design is checked against it), what
         the summary collects (:class:`sawblade.studies.summary.Findings`) and the
         stage headers (:class:`sawblade.studies.stages.Stages`).
+
+    Returns
+    -------
+    dict
+        ``{name: Design}`` of the controllers judged.
     """
     spec = study.robustness
     step = stages.next if stages is not None else (lambda title=None: None)
@@ -209,6 +216,9 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
         band_flags(sec, findings, d.plant, d.controller, band, name)
         if findings is not None:
             findings.note(name, "margin", f"{float(d.stability_margin):.3g} at the design point")
+    if any(d.kind == "envelope" for d in designs.values()):
+        step()
+        envelope_section(report, study, designs, out, files, findings)
     controllers = {name: d.controller for name, d in designs.items()}
     for k, grid_spec in enumerate(spec.grids):
         step()
@@ -225,7 +235,7 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
         step()
-        limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings)
+        limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings, certify=spec.certify)
     for k, item in enumerate(spec.synthesis):
         step()
         stem = f"synthesis_{k}"
@@ -233,6 +243,7 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
                                 scheduler=scheduler, progress=progress)
         files.append(out / f"{stem}.nc")
         synthesis_section(report, ds, item.title, out, stem, files)
+    return designs
 
 
 def _export_controllers(designs, out, files):
@@ -262,7 +273,7 @@ def _locus_crossing(x, abscissa, margin):
     return float(x[k - 1] + (x[k] - x[k - 1]) * (-g[k - 1]) / (g[k] - g[k - 1]))
 
 
-def limit_section(report, study, controllers, spec, out, stem, files, findings=None):
+def limit_section(report, study, controllers, spec, out, stem, files, findings=None, certify=False):
     """The largest stable value of a load, open loop and with each controller (thesis 5.8).
 
     Each limit is found by :func:`sawblade.limits.stability_limit` (a scan
@@ -270,10 +281,14 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     checked against the crossing of a root locus on an even grid (linear
     interpolation: they agree to within one grid step); H2 norms of the
     deflection and the mean vibration energy over the same range come from
-    :func:`sawblade.limits.h2_curves`.
+    :func:`sawblade.limits.h2_curves`. With ``certify`` the whole range is
+    also certified (:func:`sawblade.closedloop.certify.certify_stability`:
+    every value, not only samples), a third route to the limit.
     """
     from .. import plots
+    from ..closedloop.certify import certify_stability
     from ..closedloop.limits import h2_curves, root_locus, stability_limit
+    from .certified import stable_ranges_text
 
     model = study.model()
     if not model.is_affine(spec.over):
@@ -283,12 +298,15 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     loops = {"open loop": None}
     loops.update(controllers)
     sec = report.section(spec.title)
-    sec.text(f"The largest {spec.over} in [{spec.lower:g}, {spec.upper:g}] {study.parameter_units(spec.over)} "
+    title = parameter_title(study, spec.over)
+    sec.text(f"The largest {title} in [{spec.lower:g}, {spec.upper:g}] {study.parameter_units(spec.over)} "
              "at which the blade stays stable, open loop and with each controller held fixed (u = -K y): a scan "
              f"of {spec.samples} points brackets the first loss of stability, then bisection on the closed-loop "
              f"spectral abscissa narrows it to a relative {spec.tolerance:g}"
              + (f", with a decay rate of at least {spec.margin:g} 1/s required" if spec.margin else "")
-             + ". The root locus on an even grid is the independent check.")
+             + ". The root locus on an even grid is the independent check"
+             + ("; the certificate (guardian map) decides stability for every value of the range." if certify
+                else "."))
     rows, loci, curves, limits, data = [], {}, {}, {}, {}
     values = np.linspace(spec.lower, spec.upper, spec.locus) if spec.locus else None
     open_limit = None
@@ -310,12 +328,23 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
                     abs(crossing - lim.limit) / step if math.isfinite(crossing) and math.isfinite(lim.limit) else ""]
             curves[name] = h2_curves(model, spec.over, values, K, disturbances=disturbances)
             data[name] = curves[name]
+        if certify:
+            try:
+                ranges = stable_ranges_text(certify_stability(model, K, spec.over, (spec.lower, spec.upper))
+                                            .stable_intervals)
+            except (StudyError, NumericalError) as error:
+                ranges = f"undecided ({error})"
+            row.append(ranges)
+            if findings is not None:
+                findings.note(name, "stable", f"{title}: {ranges} (certified)")
         rows.append(row + [lim.note])
         if findings is not None:
             findings.note(name, "limit", _limit_text(study, spec, lim.limit))
-    header = ["loop", f"largest stable {spec.over}", "instability", "frequency [Hz]", "ratio to open loop"]
+    header = ["loop", f"largest stable {title}", "instability", "frequency [Hz]", "ratio to open loop"]
     if values is not None:
         header += ["root-locus crossing", "difference / locus step"]
+    if certify:
+        header.append(f"certified stable for {title} in [{spec.lower:g}, {spec.upper:g}]")
     sec.table(header + ["note"], rows)
     if loci:
         name = save_figure(files, out / f"{stem}.png", plots.stability_limits(loci, curves, limits, title=spec.title))
@@ -335,7 +364,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         for n, c in curves.items():
             e = c["mean_energy"].isel(disturbance=0).values
             energy_rows.append([n, float(e[0]), float(e[len(e) // 2]) if np.isfinite(e[len(e) // 2]) else "unstable"])
-        sec.table(["loop", f"mean energy at {spec.over} = {values[0]:g} [J/(N^2 s)]",
+        sec.table(["loop", f"mean energy at {title} = {values[0]:g} [J/(N^2 s)]",
                    f"at {values[len(values) // 2]:g}"], energy_rows,
                   caption="vibration energy with and without control")
     return sec

@@ -22,10 +22,14 @@ def stage_titles(study):
     spec = study.robustness
     if spec is not None:
         titles.append("controllers for the robustness studies")
+        names = spec.controllers or [c["name"] for c in study.controllers]
+        titles += ["envelope designs"] if any(c.get("kind") == "envelope" and c["name"] in names
+                                                for c in study.controllers) else []
         for grid in spec.grids:
             titles.append(grid.title)
             titles += [f"{grid.title}: certified stability"] if spec.certify else []
         titles += [item.title for item in spec.limits] + [item.title for item in spec.synthesis]
+    titles += [study.ramp.title] if study.ramp is not None else []
     return titles + ["report"]
 
 

@@ -11,6 +11,7 @@ from ..control.reduce import REDUCTION_METHODS
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
 from ..units import to_si
+from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "controller_settings",
            "controller_table", "envelope_ranges"]
@@ -261,7 +262,7 @@ def envelope_ranges(value, where="controller.envelope"):
             except (TypeError, ValueError):
                 raise StudyError(f"{name} = {text!r}: expected two numbers (SI)") from None
         else:
-            low, high = (to_si(_plain(e), unit, name) for e in ends)
+            low, high = (to_si(bare_number(e), unit, name) for e in ends)
         if not (math.isfinite(low) and math.isfinite(high) and low < high):
             raise StudyError(f"{name} = {text!r}: need finite low < high")
         if key == "speed" and low < 0:
@@ -270,16 +271,6 @@ def envelope_ranges(value, where="controller.envelope"):
             raise StudyError(f"{name} = {text!r}: tensions must be > 0")
         out[key] = (low, high)
     return out
-
-
-def _plain(text):
-    """A bare number in a range string as a float (SI), anything else as written."""
-    if isinstance(text, str):
-        try:
-            return float(text.strip())
-        except ValueError:
-            return text.strip()
-    return text
 
 
 def _envelope_settings(table):

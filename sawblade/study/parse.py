@@ -31,13 +31,14 @@ from ..errors import StudyError
 from ..units import to_si, to_si_any
 from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
-from .tables import section_table as _table, string_of as _string
+from .tables import controller_names, section_table as _table, string_of as _string
 from .parameters import check_acting
+from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
 from .spec import (ARRAY_SECTIONS, BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
                    PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, REQUIRED, Analysis, Campaign, ConvergeSpec,
-                   FrequencyResponseSpec, GridSpec, LimitSpec, Robustness, SweepSpec, SynthesisSpec, integer, load_unit,
-                   transducer_unit)
+                   FrequencyResponseSpec, GridSpec, LimitSpec, RampSpec, Robustness, SweepSpec, SynthesisSpec, integer,
+                   load_unit, transducer_unit)
 
 __all__ = ["Study", "load_study", "parse_study", "tension_si"]
 
@@ -73,6 +74,8 @@ class Study:
         What ``sawblade run`` computes.
     robustness : Robustness or None
         The ``[robustness]`` studies ``sawblade run`` computes.
+    ramp : RampSpec or None
+        The ``[ramp]`` (start-up) ``sawblade run`` simulates.
     data : dict
         The raw table, for :meth:`replace`.
     """
@@ -93,6 +96,7 @@ class Study:
     controllers: tuple = ()
     analysis: Analysis = field(default_factory=Analysis)
     robustness: Robustness | None = None
+    ramp: RampSpec | None = None
     data: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -417,7 +421,8 @@ def parse_study(data, source="<study>"):
         core = _parse_core(data, source)
         analysis = _parse_analysis(data.get("analysis", {}), core)
         robustness = _parse_robustness(data["robustness"], core) if "robustness" in data else None
-        return dataclasses.replace(core, analysis=analysis, robustness=robustness)
+        ramp = parse_ramp_table(data["ramp"], core) if "ramp" in data else None
+        return dataclasses.replace(core, analysis=analysis, robustness=robustness, ramp=ramp)
     except StudyError as error:
         raise StudyError(f"{source}: {error}") from None
 
@@ -805,13 +810,7 @@ def _parse_robustness(table, core):
     known = [c["name"] for c in core.controllers]
     names = table.get("controllers")
     if names is not None:
-        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise StudyError(f"robustness.controllers = {names!r}: expected a list of controller names")
-        for n in names:
-            if n not in known:
-                raise StudyError(f"robustness.controllers: {n!r} is not a [[controller]] name (names: "
-                                 f"{', '.join(known)})")
-        names = tuple(names)
+        names = controller_names(names, known, "robustness.controllers")
     flags = {}
     for flag, default in (("margin", True), ("nugap", True), ("peak_gain", False), ("certify", False)):
         value = table.get(flag, default)

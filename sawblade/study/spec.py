@@ -22,11 +22,11 @@ from ..errors import StudyError
 from ..units import to_si
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
-           "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",
-           "transducer_unit"]
+           "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "RampSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",
+           "transducer_unit", "RAMP_DISTURBANCES"]
 
 SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "end", "actuator",
-            "sensor", "disturbance", "controller", "analysis", "robustness")
+            "sensor", "disturbance", "controller", "analysis", "robustness", "ramp")
 ARRAY_SECTIONS = ("load", "guide", "end", "actuator", "sensor", "disturbance")
 
 BLADE_UNITS = {"span": "m", "width": "m", "thickness": "m"}
@@ -56,6 +56,7 @@ KEYS = {
     "robustness.limit": ("title", "over", "lower", "upper", "tolerance", "samples", "locus", "margin"),
     "robustness.grid": ("title", "over"),
     "robustness.synthesis": ("title", "controller", "over", "values"),
+    "ramp": ("title", "speed", "hold", "controllers", "disturbance", "intensity", "amplitude", "modes", "seed"),
 }
 
 # Load magnitudes: at a point, per length (beam regions, plate edges), per area (plate regions).
@@ -390,6 +391,56 @@ class Robustness:
     grids: tuple = ()
     synthesis: tuple = ()
     limits: tuple = ()
+
+
+#: ``[ramp] disturbance``: the force applied at the study's disturbance points through the ramp.
+RAMP_DISTURBANCES = ("impulse", "sinusoid", "random")
+
+
+@dataclass(frozen=True)
+class RampSpec:
+    """``[ramp]``: a speed ramp (start-up) simulated open loop and with named controllers (MODEL.md section 7).
+
+    Attributes
+    ----------
+    title : str
+        Section title in the report.
+    start, stop : float
+        Speeds at the beginning and the end of the ramp [m/s].
+    duration, hold : float
+        Length of the ramp and time held at ``stop`` afterwards [s].
+    controllers : tuple of str
+        The ``[[controller]]`` names simulated beside the open loop.
+    disturbance : str or None
+        ``"impulse"``, ``"sinusoid"`` or ``"random"`` at every ``[[disturbance]]``
+        point; None: each disturbance's own kind.
+    intensity : float
+        Intensity of a random force [N^2 s].
+    amplitude : float
+        Amplitude of a sinusoidal force [N] (at the open loop's lowest resonance at ``stop``).
+    modes : int or None
+        Stationary blade modes kept (None: every coordinate of the model).
+    seed : int
+        Seed of the random forces (the same for every loop).
+    """
+
+    title: str
+    start: float
+    stop: float
+    duration: float
+    hold: float = 0.0
+    controllers: tuple = ()
+    disturbance: str | None = None
+    intensity: float = 1.0
+    amplitude: float = 1.0
+    modes: int | None = None
+    seed: int = 0
+
+    def ramp(self):
+        """The :class:`~sawblade.closedloop.ramp.SpeedRamp`."""
+        from ..closedloop.ramp import SpeedRamp
+
+        return SpeedRamp(self.start, self.stop, self.duration, self.hold)
 
 
 @dataclass(frozen=True)

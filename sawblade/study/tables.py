@@ -9,7 +9,8 @@ from ..errors import StudyError
 from ..units import to_si
 from .spec import KEYS, REQUIRED
 
-__all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "pair_of"]
+__all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "pair_of", "bare_number",
+           "controller_names"]
 
 
 def check_keys(table, name, allowed):
@@ -79,3 +80,25 @@ def pair_of(table, name, key, unit):
     if not isinstance(value, list) or len(value) != 2:
         raise StudyError(f"{name}.{key} = {brief(value)}: expected a pair [a, b]")
     return tuple(to_si(v, unit, f"{name}.{key}[{i}]") for i, v in enumerate(value))
+
+
+def bare_number(text):
+    """A bare number in a range string (``"0:60"``) as a float (SI), anything else (``"250 N"``) as written."""
+    if isinstance(text, str):
+        try:
+            return float(text.strip())
+        except ValueError:
+            return text.strip()
+    return text
+
+
+def controller_names(value, known, key):
+    """``value`` as a tuple of ``[[controller]]`` names, each one of ``known`` and none twice (``key``: in messages)."""
+    if not isinstance(value, list) or not all(isinstance(n, str) for n in value):
+        raise StudyError(f"{key} = {brief(value)}: expected a list of [[controller]] names")
+    for name in value:
+        if name not in known:
+            raise StudyError(f"{key}: {name!r} is not a [[controller]] name (names: {', '.join(known) or 'none'})")
+    if len(set(value)) != len(value):
+        raise StudyError(f"{key} = {brief(value)}: a controller is named twice")
+    return tuple(value)

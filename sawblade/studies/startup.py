@@ -1,0 +1,153 @@
+"""The ``[ramp]`` section: a start-up through a speed ramp, open loop and with each named controller held fixed."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+import numpy as np
+
+from ..closedloop.linear_limits import actuator_limits, judge, point_limits
+from ..closedloop.ramp import simulate_ramp
+from ..errors import StudyError
+from .grids import design_all
+from .output import add_figure
+
+__all__ = ["startup_section", "startup_rows"]
+
+
+def _disturbances(study, spec):
+    """The study's disturbance points with the force ``[ramp] disturbance`` asks for (their own kind without)."""
+    return [d if spec.disturbance is None else dataclasses.replace(d, kind=spec.disturbance)
+            for d in study.disturbances]
+
+
+def _row(loop, output, unit, peak, rms, limits):
+    """``[loop, output, unit, peak, RMS, limit, its value, peak / limit]`` judged against the tightest limit."""
+    judged = judge(peak, rms, limits)
+    shown = rms if math.isfinite(rms) else "not recorded"
+    if judged is None:
+        return [loop, output, unit, peak, shown, "none given", "", ""]
+    tight, ratio, _, _ = judged
+    return [loop, output, unit, peak, shown, tight.what, tight.value, ratio]
+
+
+def startup_rows(model, name, result):
+    """The table rows of one loop's ramp: deflection at each performance point and each actuator's demand.
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The model the ramp ran on (its actuators carry the limits).
+    name : str
+        The loop's name (``"open loop"`` or the controller's).
+    result : RampResponse
+        From :func:`sawblade.closedloop.ramp.simulate_ramp`.
+
+    Returns
+    -------
+    list of list
+        Peak and RMS over every time step against the tightest limit of the
+        linear model (:mod:`sawblade.closedloop.linear_limits`): the gap of a
+        magnet and the range of a position sensor at the point; the command
+        of a force actuator, the coil current of a current-driven magnet (its
+        command) against its bias current and ``current_limit``, and the
+        actuator force against ``force_limit``.
+    """
+    rows = []
+    for k, at in enumerate(result.performance_points):
+        where = f"x = {at:g} m" if np.ndim(at) == 0 else f"(x, y) = ({at[0]:g}, {at[1]:g}) m"
+        rows.append(_row(name, f"deflection at {where}", "m", float(result.peak_deflection[k]),
+                         float(result.rms_deflection[k]), point_limits(model, at)))
+    if result.loop == "open":
+        return rows
+    for k, actuator in enumerate(model.actuators):
+        limits = actuator_limits(actuator)
+        unit = result.command_units[k]
+        command = limits["coil current"] if actuator.model == "electromagnet" and unit == "A" else limits["command u"]
+        rows.append(_row(name, f"command u[{k}] of {actuator.name}", unit, float(result.peak_command[k]),
+                         float(result.rms_command[k]), command))
+        if limits["actuator force"]:
+            rows.append(_row(name, f"force of {actuator.name}", "N", float(result.peak_force[k]), math.nan,
+                             limits["actuator force"]))
+    return rows
+
+
+def startup_section(report, study, controllers, out, files, findings=None):
+    """Simulate the study's ``[ramp]`` open loop and with its controllers; figure, table and data.
+
+    Parameters
+    ----------
+    report : Report
+    study : Study
+        With a ``[ramp]`` table (:class:`~sawblade.study.spec.RampSpec`).
+    controllers : dict
+        ``{name: K}`` (``u = -K y``) already designed; the ramp's other controllers are designed here.
+    out : pathlib.Path
+        ``startup_<loop>.nc`` (the histories) and ``startup.png`` go here.
+    files : list
+        Paths written are appended.
+    findings : Findings, optional
+        A loop whose ramp grows or whose peak passes a limit is flagged.
+    """
+    from .. import plots
+
+    spec = study.ramp
+    ramp = spec.ramp()
+    model = study.model()
+    forces = _disturbances(study, spec)
+    missing = [name for name in spec.controllers if name not in controllers]
+    if missing:
+        controllers = {**controllers, **{n: d.controller for n, d in design_all(study, missing).items()}}
+    loops = {"open loop": None, **{name: controllers[name] for name in spec.controllers}}
+    results = {}
+    for name, K in loops.items():
+        try:
+            results[name] = simulate_ramp(model, ramp, K, forces, modes=spec.modes, intensity=spec.intensity,
+                                          amplitude=spec.amplitude, seed=spec.seed)
+        except StudyError as error:
+            raise StudyError(f"{study.source}: [ramp] ({name}): {error}") from None
+    sec = report.section(spec.title)
+    first = next(iter(results.values()))
+    described = "; ".join(", ".join(f"{k} {v}" for k, v in d.items()) for d in first.disturbances)
+    sec.text(f"The band run through the speed ramp {ramp.describe()} (MODEL.md section 7: the tension follows the "
+             f"speed with eta = {study.operation.eta:g}, and the acceleration adds rho A c' G q), open loop and with "
+             + (", ".join(spec.controllers) + " held fixed (u = -K y)" if spec.controllers else "no controller")
+             + f"; forces: {described}. The blade keeps {first.modes} generalised coordinates (the transducers and "
+             "the controller whole); exponential midpoint rule, exact at constant speed, with steps of at most "
+             f"{min(r.step for r in results.values()):.3g} s (8 per period of the loop's highest frequency). "
+             "Peaks and RMS values are taken over every step.")
+    stems = []
+    for name, result in results.items():
+        stem = "startup_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+        result.dataset().to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
+        files.append(out / f"{stem}.nc")
+        stems.append(f"{stem}.nc")
+    add_figure(sec, files, out / "startup.png",
+               plots.ramp_response([r.dataset() for r in results.values()], labels=list(results), modes=4,
+                                   command=False, title=f"{spec.title}"),
+               "From the top: the deflection at the sensor against time, open loop (grey, wide) and with each "
+               "controller; the band speed; the frequencies of the lightly damped poles of the loop frozen at the "
+               "instantaneous speed (solid: open loop, dashed: controlled).")
+    rows = []
+    for name, result in results.items():
+        rows += startup_rows(model, name, result)
+    sec.table(["loop", "output", "unit", "peak", "RMS", "tightest limit (linear model)", "limit", "peak / limit"],
+              rows, caption="peak and RMS over the ramp against the limits of the linear model")
+    sec.table(["loop", "energy amplification", "stable through the ramp", "stable at the final speed"],
+              [[name, float(r.amplification), "yes" if r.stable else "NO", "yes" if r.final_stable else "NO"]
+               for name, r in results.items()],
+              caption=f"largest growth of the blade energy over the record from any initial state (stable: at most "
+                      f"{first.growth_limit:g})")
+    sec.files(stems)
+    if findings is not None:
+        for name, result in results.items():
+            if not result.stable:
+                findings.flag(f"the start-up ({ramp.describe()}) {name}: the blade energy grows "
+                              f"{result.amplification:.3g}-fold (unstable through the ramp)", loop=name)
+        for row in rows:
+            if isinstance(row[7], float) and row[7] > 1.0:
+                findings.flag(f"the start-up ({ramp.describe()}) {row[0]}: {row[1]} peaks at {row[3]:.3g} {row[2]}, "
+                              f"{row[7]:.3g} x its limit ({row[5]})", loop=row[0])
+    return sec

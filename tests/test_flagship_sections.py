@@ -1,0 +1,232 @@
+"""The flagship report's envelope, certified-limit and start-up sections, and the summaries on top (issues 11, 13, 14).
+
+A small campaign of two 8-term narrow rigs on fixed wheels (eta = 0, designed at 20 m/s): the first with the
+classical and HINF1 designs and an envelope design (order 2) over speed 0-30 m/s x tension 250-350 N, a
+certified speed grid, a speed limit (open-loop divergence, closed form) and a start-up ramp; the second
+only its modes. Every number the sections show is checked by another route.
+"""
+
+import copy
+import html
+import json
+import math
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.errors import StudyError
+
+RIG = Path(__file__).resolve().parents[1] / "examples" / "narrow_rig_robustness.toml"
+ENVELOPE = {"speed": (0.0, 30.0), "tension": (250.0, 350.0)}
+
+
+def _data(terms=8):
+    data = copy.deepcopy(sb.load_study(RIG).data)
+    data["discretisation"]["terms"] = terms
+    data["operation"].update(speed="20 m/s", eta=0.0)
+    data["controller"] = [t for t in data["controller"] if t["name"] in ("classical", "HINF1")] + [
+        {"name": "ENVELOPE", "kind": "envelope", "order": 2, "objective": "peak_gain",
+         "envelope": {"speed": "0:30", "tension": "250 N:350 N"}, "start": "classical", "starts": 0,
+         "iterations": 15}]
+    data["analysis"] = {"modes": 4, "mode_shapes": 0}
+    data["robustness"] = {"peak_gain": True, "certify": True, "nugap": False,
+                          "grid": [{"title": "Speed on fixed wheels", "over": {"speed": "0:30:4"}}],
+                          "limit": [{"title": "Largest stable speed", "over": "speed", "upper": "60 m/s",
+                                     "tolerance": 1e-6, "samples": 7, "locus": 0}]}
+    data["ramp"] = {"speed": "0:30:0.5", "controllers": ["classical"], "disturbance": "random",
+                    "intensity": 1e-4, "modes": 4}
+    return data
+
+
+def _toml(data):
+    """A small TOML writer for these study dicts (tables, arrays of tables, inline tables)."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{json.dumps(k)} = {value(x)}" for k, x in v.items()) + " }"
+        return repr(v)
+
+    lines = []
+    for key, section in data.items():
+        items = section if isinstance(section, list) else [section]
+        for item in items:
+            lines.append(f"[[{key}]]" if isinstance(section, list) else f"[{key}]")
+            for k, v in item.items():
+                if isinstance(v, list) and v and isinstance(v[0], dict):
+                    continue
+                lines.append(f"{json.dumps(k)} = {value(v)}")
+            for k, v in item.items():
+                if isinstance(v, list) and v and isinstance(v[0], dict):
+                    for sub in v:
+                        lines.append(f"[[{key}.{k}]]")
+                        lines += [f"{json.dumps(a)} = {value(b)}" for a, b in sub.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _sections(page):
+    """``{title: html}`` of a report's sections."""
+    parts = re.split(r'<h2 id="s\d+">', page)[1:]
+    return {html.unescape(p.split("</h2>", 1)[0]): p.split("</h2>", 1)[1] for p in parts}
+
+
+def _tables(part):
+    """The tables of a section as lists of rows of cell texts (header first)."""
+    out = []
+    for table in re.findall(r"<table>(.*?)</table>", part, re.S):
+        rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)
+        out.append([[html.unescape(c) for c in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", r, re.S)] for r in rows])
+    return out
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    from sawblade.studies import run_campaign
+    from sawblade.study import load_campaign
+
+    folder = tmp_path_factory.mktemp("campaign")
+    (folder / "rig_a.toml").write_text(_toml(_data()))
+    small = {k: v for k, v in _data().items() if k not in ("robustness", "ramp")}
+    (folder / "rig_b.toml").write_text(_toml(small))
+    (folder / "flag.toml").write_text('[campaign]\ntitle = "test"\nstudies = ["rig_a.toml", "rig_b.toml"]\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = run_campaign(load_campaign(folder / "flag.toml"), folder / "out", workers=1)
+    page = Path(result["report"]).read_text()
+    return folder / "out", _sections(page), list(_sections(page))
+
+
+def test_summaries_on_top_then_each_study_in_order(campaign):
+    _, _, titles = campaign
+    assert titles[:3] == ["Contents", "rig_a: Summary", "rig_b: Summary"]
+    assert titles.index("rig_a: Model and modes at the operating point") < titles.index(
+        "rig_b: Model and modes at the operating point")
+    assert titles[-1] == "Settings and software"
+
+
+def test_summary_states_certified_ranges_and_limits(campaign):
+    _, sections, _ = campaign
+    (summary,) = _tables(sections["rig_a: Summary"])
+    by = {row[0]: row for row in summary[1:]}
+    assert set(by) >= {"open loop", "classical", "HINF1", "ENVELOPE"}
+    assert "(certified)" in by["classical"][1] and "envelope speed 0 to 30 m/s" in by["ENVELOPE"][1]
+    assert "largest stable speed" in by["open loop"][4]
+
+
+def test_envelope_section_beats_the_named_designs_checked_by_dense_sampling(campaign):
+    """The envelope design's worst peak gain over the 5 x 5 grid, below the named designs' worst (stable samples),
+    and equal to the largest closed-loop gain found by dense frequency sampling at the worst point."""
+    import control as ct
+
+    from sawblade.lti.loops import lower_lft
+    from sawblade.plant import generalized_plant
+
+    out, sections, _ = campaign
+    title = next(t for t in sections if t.startswith("rig_a: Envelope design ENVELOPE"))
+    part = sections[title]
+    assert "speed over its whole range on the lines tension = 250, 300, 350 N" in html.unescape(part)
+    assert "not certified" in html.unescape(part) and (out / "rig_a" / "envelope_ENVELOPE_history.png").is_file()
+    (table,) = _tables(part)
+    rows = {r[0]: r for r in table[1:]}
+    assert set(rows) == {"classical", "HINF1", "ENVELOPE"}
+    env = rows["ENVELOPE"]
+    assert env[3] == "25 of 25" and env[4].startswith("yes, on all 6 lines")
+    for name in ("classical", "HINF1"):
+        if rows[name][5] != "unstable everywhere":
+            assert float(env[5]) < float(rows[name][5])
+    # dense sampling at the worst point
+    at = dict(item.split(" = ") for item in env[6].split(", "))
+    saved = json.loads((out / "rig_a" / "K_ENVELOPE.json").read_text())
+    K = ct.ss(*(np.array(saved[k], dtype=float).reshape(np.shape(saved[k])) for k in "ABCD"))
+    study = sb.load_study(out.parent / "rig_a.toml")
+    GP = generalized_plant(study.model(), disturbances=[d.at for d in study.disturbances],
+                           **{k: float(v) for k, v in at.items()})
+    loop = lower_lft(GP, K)
+    nw, nz = GP.exogenous - GP.measurements, GP.performance - GP.controls
+    T = loop[:nz, :nw]
+    # a log grid, and around every closed-loop pole a grid finer than its half-power width 2 |Re lambda|
+    poles = np.linalg.eigvals(T.A)
+    around = [np.linspace(p.imag - 20 * abs(p.real), p.imag + 20 * abs(p.real), 401) for p in poles if p.imag > 0]
+    omega = np.unique(np.concatenate([np.geomspace(1e-3, 1e5, 20001)] + around))
+    sampled = float(np.max(np.abs(ct.frequency_response(T, omega[omega > 0]).frdata)))
+    worst = float(env[5])
+    assert worst * (1 - 1e-4) <= sampled <= worst * (1 + 1e-5), (sampled, worst)
+
+
+def test_certified_limit_agrees_with_bisection_below_the_bare_band_divergence(campaign):
+    """Open loop on fixed wheels: the certificate's end and the bisection agree (to the bisection's 1e-6), a little
+    below the bare band's c^2 = (R0 + E I (pi/l)^2) / (rho A): the magnets' negative stiffness diverges it earlier."""
+    _, sections, _ = campaign
+    limits = _tables(sections["rig_a: Largest stable speed"])[0]
+    header, rows = limits[0], {r[0]: r for r in limits[1:]}
+    assert header[1] == "largest stable speed"
+    bare = sb.load_study(RIG).replace("eta", 0.0).model().analytic_critical_speed()
+    opened = rows["open loop"]
+    bisection = float(opened[1])
+    column = next(k for k, h in enumerate(header) if h.startswith("certified stable for speed in [0, 60]"))
+    low, high = (float(v) for v in opened[column].split(" to "))
+    assert low == 0.0 and abs(high - bisection) <= 1e-5 * bisection
+    assert 0.95 * bare < high < bare
+
+
+def test_startup_section_peaks_against_the_saved_histories_and_the_gap(campaign):
+    import xarray as xr
+
+    out, sections, _ = campaign
+    title = "rig_a: Start-up: 0 to 30 m/s in 0.5 s"
+    part = sections[title]
+    assert (out / "rig_a" / "startup.png").is_file()
+    table, stability = _tables(part)
+    rows = [r for r in table[1:] if r[1].startswith("deflection")]
+    assert [r[0] for r in rows] == ["open loop", "classical"]
+    for row, stem in zip(rows, ("open_loop", "classical")):
+        ds = xr.open_dataset(out / "rig_a" / f"startup_{stem}.nc", engine="h5netcdf")
+        w = ds["deflection"].isel(point=0).values
+        t = ds["time"].values
+        assert ds.attrs["steps"] < 20001  # every step recorded: the recorded peak is the peak
+        assert float(row[3]) == pytest.approx(float(np.max(np.abs(w))), rel=1e-5)
+        rms = math.sqrt(np.trapezoid(w**2, t) / t[-1])
+        assert float(row[4]) == pytest.approx(rms, rel=0.05)
+        assert row[5] == "gap g0 of actuator[0]" and float(row[7]) == pytest.approx(float(row[3]) / 3e-3, rel=1e-5)
+    command = next(r for r in table[1:] if r[0] == "classical" and r[1].startswith("command"))
+    assert command[2] == "A" and command[5].startswith("bias current i0")
+    assert [r[2] for r in stability[1:]] == ["yes", "yes"]
+
+
+def test_startup_figure_has_three_panels():
+    from sawblade.closedloop.ramp import simulate_ramp
+    from sawblade.plots import pyplot, ramp_response
+
+    study = sb.parse_study(_data(6), "rig.toml")
+    result = simulate_ramp(study.model(), "speed=0:10:0.05", None, study.disturbances, modes=3)
+    fig = ramp_response([result.dataset()], labels=["open loop"], command=False)
+    assert len(fig.axes) == 3
+    pyplot().close(fig)
+
+
+@pytest.mark.parametrize("bad, message", [
+    ({"speed": "0:40"}, r"ramp.speed = '0:40': expected \"START:STOP:SECONDS\""),
+    ({"speed": "0:40:0"}, r"SECONDS must lie in \(0, inf\) s"),
+    ({"speed": "-5:40:10"}, r"speeds must lie in \[0, inf\) m/s"),
+    ({"speed": "0:40:10 N"}, "ramp.speed SECONDS"),
+    ({"controllers": ["LQG9"]}, "'LQG9' is not a \\[\\[controller\\]\\] name"),
+    ({"disturbance": "step"}, "ramp.disturbance = 'step': allowed values"),
+    ({"intensity": 0.0}, r"ramp.intensity = 0.0: allowed range is \(0, inf\) N\^2 s"),
+    ({"hold": -1.0}, r"ramp.hold = -1.0: allowed range is \[0, inf\) s"),
+    ({"modes": 0}, r"ramp.modes = 0"),
+    ({"contollers": []}, "unknown key 'ramp.contollers'.*did you mean 'controllers'"),
+])
+def test_ramp_table_bad_input_is_one_line_naming_key_value_range(bad, message):
+    data = _data()
+    data["ramp"] = dict(data["ramp"], **bad)
+    with pytest.raises(StudyError, match=message) as error:
+        sb.parse_study(data, "rig.toml")
+    assert "\n" not in str(error.value)

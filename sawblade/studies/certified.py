@@ -77,15 +77,16 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
     rows = []
     for e in entries:
         fixed = ", ".join(f"{k} = {v:g}" for k, v in e["at"].items())
+        parameter = findings.title_of(e["parameter"]) if findings is not None else e["parameter"]
         if "undecided" in e:
-            rows.append([e["controller"], e["parameter"], fixed, "undecided", e["undecided"]])
+            rows.append([e["controller"], parameter, fixed, "undecided", e["undecided"]])
             if findings is not None:
                 findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
                               + (f" ({fixed})" if fixed else "") + ": undecided by the certificate")
             continue
         crossings = "; ".join(f"{c['kind']} at {c['value']:.8g} ({c['frequency_rad_s'] / (2 * math.pi):.4g} Hz, "
                               f"{c['direction']})" for c in e["crossings"]) or "none"
-        rows.append([e["controller"], e["parameter"], fixed, stable_ranges_text(e["stable_intervals"]), crossings])
+        rows.append([e["controller"], parameter, fixed, stable_ranges_text(e["stable_intervals"]), crossings])
         if findings is not None:
             findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
                           + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} (certified)")

@@ -150,8 +150,12 @@ def _thinned(study):
     synthesis = tuple(dataclasses.replace(s, values=tuple(ends(s.over, np.array(s.values))[:2])) for s in spec.synthesis)
     limits = tuple(dataclasses.replace(m, locus=min(m.locus, 5), samples=min(m.samples, 8), tolerance=1e-2)
                    for m in spec.limits)
-    return dataclasses.replace(study, robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis,
-                                                                     limits=limits))
+    # an envelope design with few iterations and a start-up of 0.2 s on 4 modes (tests/test_flagship_sections.py)
+    controllers = tuple(dict(c, starts=0, iterations=3, grid=2) if c.get("kind") == "envelope" else c
+                        for c in study.controllers)
+    ramp = study.ramp and dataclasses.replace(study.ramp, duration=0.2, modes=4)
+    return dataclasses.replace(study, controllers=controllers, ramp=ramp,
+                               robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis, limits=limits))
 
 
 @pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))

@@ -161,20 +161,28 @@ def test_envelope_section_beats_the_named_designs_checked_by_dense_sampling(camp
     assert worst * (1 - 1e-4) <= sampled <= worst * (1 + 1e-5), (sampled, worst)
 
 
-def test_certified_limit_agrees_with_bisection_below_the_bare_band_divergence(campaign):
-    """Open loop on fixed wheels: the certificate's end and the bisection agree (to the bisection's 1e-6), a little
-    below the bare band's c^2 = (R0 + E I (pi/l)^2) / (rho A): the magnets' negative stiffness diverges it earlier."""
+def test_certified_limit_agrees_with_bisection_below_the_one_mode_bound(campaign):
+    """Open loop on fixed wheels: the certificate's end and the bisection agree (to the bisection's 1e-6), below
+    the one-mode Galerkin (Rayleigh) bound, an upper bound of the symmetric divergence problem K0 q = rho A c^2 K2 q:
+    (rho A c^2 - R0) (pi/l)^2 l/2 = E I (pi/l)^4 l/2 - k_w sin^2(pi x_a/l), k_w = 4 k_m i0^2/g0^3 the magnets'
+    negative stiffness (which lowers it 13 % below the bare band's 37.9 m/s)."""
     _, sections, _ = campaign
     limits = _tables(sections["rig_a: Largest stable speed"])[0]
     header, rows = limits[0], {r[0]: r for r in limits[1:]}
     assert header[1] == "largest stable speed"
-    bare = sb.load_study(RIG).replace("eta", 0.0).model().analytic_critical_speed()
+    study = sb.load_study(RIG)
+    b, a = study.blade, study.actuators[0]
+    rho_a = b.material.density * b.width * b.thickness
+    k = math.pi / b.span
+    k_w = 4 * a.force_constant * a.bias_current**2 / a.gap**3
+    one_mode = math.sqrt((study.operation.tension + b.bending_stiffness * k**2
+                          - 2 * k_w * math.sin(k * a.at) ** 2 / (b.span * k**2)) / rho_a)
     opened = rows["open loop"]
     bisection = float(opened[1])
     column = next(k for k, h in enumerate(header) if h.startswith("certified stable for speed in [0, 60]"))
     low, high = (float(v) for v in opened[column].split(" to "))
     assert low == 0.0 and abs(high - bisection) <= 1e-5 * bisection
-    assert 0.95 * bare < high < bare
+    assert 0.95 * one_mode < high < one_mode
 
 
 def test_startup_section_peaks_against_the_saved_histories_and_the_gap(campaign):

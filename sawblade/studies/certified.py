@@ -90,6 +90,10 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
         if findings is not None:
             findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
                           + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} (certified)")
-    sec.table(["loop", "parameter", "fixed", "certified stable for", "crossings"], rows)
+    if not rows:
+        sec.text("Nothing to certify here: the loop's stability does not depend on a disturbance's position, and an "
+                 "axis of fewer than three values is a set of configurations, not a range.")
+    else:
+        sec.table(["loop", "parameter", "fixed", "certified stable for", "crossings"], rows)
     sec.files([f"{stem}.json"])
     return sec

@@ -59,6 +59,11 @@ def _certified_text(row):
     return f"no, {len(bad)} of {len(lines)} lines: " + "; ".join(shown) + ("; ..." if len(bad) > 3 else "")
 
 
+def _count(number, noun):
+    """``1 certificate round``, ``2 certificate rounds``."""
+    return f"{number} {noun}" + ("" if number == 1 else "s")
+
+
 def _others(point, envelope):
     """``eta = 1, xi = 0``: the operating parameters the envelope does not range over."""
     return ", ".join(f"{k} = {point[k]:g}" + (f" {_UNITS[k]}" if k in _UNITS else "")
@@ -118,10 +123,10 @@ def envelope_section(report, study, designs, out, files, findings=None):
         sec.text(f"{name} is a fixed state-space controller of order {design.order} (u = -K y) that minimises the "
                  f"worst closed-loop {settings['objective'].replace('_', ' ')} from the disturbance force to the "
                  f"deflection at the sensor over {words}, subject to stability there (BFGS on the max-function, "
-                 f"from {settings['start'] or 'a random controller'} and {settings['starts']} perturbations of it, "
+                 f"from {settings['start'] or 'a random controller'} and {_count(settings['starts'], 'other start')}, "
                  f"{settings['iterations']} iterations each; MODEL.md section 7). It was designed on "
                  f"{timings['design_points']} points ({lines} per axis, then those the certificates added) in "
-                 f"{timings['total']:.1f} s ({timings['rounds']} certificate rounds). The other axes are at the "
+                 f"{timings['total']:.1f} s ({_count(timings['rounds'], 'certificate round')}). The other axes are at the "
                  f"study's values ({_others(settings['design_point'], envelope)}).")
         sec.text("What is certified (guardian map, stable for every value, not only at samples): "
                  + _lines_text(study, envelope, lines) + f"; {len(rows[0]['certified_stable_intervals'])} lines "

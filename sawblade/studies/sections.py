@@ -42,7 +42,8 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
     sec = report.section(title)
     dims = [d for d in ds["stable"].dims if d != "controller"]
     sec.text(f"Controllers designed at {_describe_point(_design_point_of(ds))} and held fixed, in closed loop "
-             f"(u = -K y) with the full plant (the converged modes plus the rest of the model, as stated above) over {' x '.join(f'{d} ({ds.sizes[d]} values)' for d in dims)}."
+             f"(u = -K y) with the full plant (the converged modes plus the rest of the model, as stated above) over "
+             + " x ".join(f"{ds[d].attrs.get('long_name', d)} ({ds.sizes[d]} values)" for d in dims) + "."
              + (" b(P, K) is the generalised stability margin at each point." if "stability_margin" in ds else "")
              + (" The nu-gap is measured from the design plant; where it is below the design margin b(P0, K), "
                 "stability is guaranteed by the nu-gap test." if "robustly_stable" in ds else ""))

@@ -290,6 +290,7 @@ def test_design_envelope_through_the_command_line(tmp_path):
     data = tomllib.loads(RIG.read_text())
     data["discretisation"]["terms"] = 8
     data.pop("robustness", None)
+    data.pop("ramp", None)
     data["controller"] = [t for t in data["controller"] if t["name"] == "classical"] + [ENVELOPE_TABLE]
     path = tmp_path / "rig.toml"
     path.write_text(_toml(data))

@@ -211,7 +211,7 @@ def rig():
     study = _rig()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers}
+        named = {t["name"]: design(study, t["name"]).controller for t in study.controllers if t["kind"] != "envelope"}
     model = study.model()
     result = design_envelope(model, ENVELOPE, order=4, start=named["HINF1"], starts=1, iterations=50)
     return model, named, result
@@ -291,6 +291,7 @@ def test_design_envelope_through_the_command_line(tmp_path):
     data = tomllib.loads(RIG.read_text())
     data["discretisation"]["terms"] = 8
     data.pop("robustness", None)
+    data.pop("ramp", None)
     data["controller"] = [t for t in data["controller"] if t["name"] == "classical"] + [ENVELOPE_TABLE]
     path = tmp_path / "rig.toml"
     path.write_text(_toml(data))

@@ -8,10 +8,11 @@ import math
 
 from ..errors import NumericalError, StudyError
 
-__all__ = ["certify_grid", "certified_section"]
+__all__ = ["certify_grid", "certified_section", "stable_ranges_text"]
 
 
-def _ranges(intervals):
+def stable_ranges_text(intervals):
+    """``"0 to 33.45, 40 to 60"``: certified stable intervals in words (``"none"`` without any)."""
     return ", ".join(f"{lo:.6g} to {hi:.6g}" for lo, hi in intervals) or "none"
 
 
@@ -76,18 +77,23 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
     rows = []
     for e in entries:
         fixed = ", ".join(f"{k} = {v:g}" for k, v in e["at"].items())
+        parameter = findings.title_of(e["parameter"]) if findings is not None else e["parameter"]
         if "undecided" in e:
-            rows.append([e["controller"], e["parameter"], fixed, "undecided", e["undecided"]])
+            rows.append([e["controller"], parameter, fixed, "undecided", e["undecided"]])
             if findings is not None:
                 findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
                               + (f" ({fixed})" if fixed else "") + ": undecided by the certificate")
             continue
         crossings = "; ".join(f"{c['kind']} at {c['value']:.8g} ({c['frequency_rad_s'] / (2 * math.pi):.4g} Hz, "
                               f"{c['direction']})" for c in e["crossings"]) or "none"
-        rows.append([e["controller"], e["parameter"], fixed, _ranges(e["stable_intervals"]), crossings])
+        rows.append([e["controller"], parameter, fixed, stable_ranges_text(e["stable_intervals"]), crossings])
         if findings is not None:
             findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
-                          + (f" ({fixed})" if fixed else "") + f": {_ranges(e['stable_intervals'])} (certified)")
-    sec.table(["loop", "parameter", "fixed", "certified stable for", "crossings"], rows)
+                          + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} (certified)")
+    if not rows:
+        sec.text("Nothing to certify here: the loop's stability does not depend on a disturbance's position, and an "
+                 "axis of fewer than three values is a set of configurations, not a range.")
+    else:
+        sec.table(["loop", "parameter", "fixed", "certified stable for", "crossings"], rows)
     sec.files([f"{stem}.json"])
     return sec

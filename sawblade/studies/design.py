@@ -235,7 +235,8 @@ def _design_envelope(study, settings, seen):
                              grid=settings["grid"], disturbances=points, iterations=settings["iterations"],
                              seed=settings["seed"])
     details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
-               "certified": bool(result.certified)}
+               "certified": bool(result.certified),
+               "envelope_history": [[r, s, i, v if math.isfinite(v) else None] for r, s, i, v in result.history]}
     return _envelope_design(model, result.controller, settings, details, result.worst_point, points)
 
 

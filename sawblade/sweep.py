@@ -23,7 +23,8 @@ import xarray as xr
 
 from .modes import STABILITY_NAMES, hermitian, eigenmodes
 
-__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO"]
+__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO",
+           "progress_bar"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -35,6 +36,39 @@ PARAMETER_INFO = {
 
 #: number of points from which a sweep shows a progress bar by default
 PROGRESS_THRESHOLD = 200
+
+
+class _NoBar:
+    """What :func:`progress_bar` gives when no bar is asked for."""
+
+    def update(self, n=1):
+        pass
+
+    def close(self):
+        pass
+
+
+def progress_bar(progress, default, total=None, unit="pt"):
+    """A tqdm bar on standard error, or an object that draws nothing.
+
+    Parameters
+    ----------
+    progress : bool, str or None
+        False or None: no bar; True: a bar titled ``default``; a string: the
+        bar's title (a study and its stage, ``"study: stage: open loop"``).
+    default : str
+        The title when ``progress`` is True.
+    total : int, optional
+        Steps expected (None: a counter).
+    unit : str
+        What one step is.
+    """
+    if not progress:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    desc = progress if isinstance(progress, str) else default
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
 
 
 def track(previous, candidates, predicted=None, eigenvalues=None):
@@ -123,11 +157,7 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     values = np.asarray(values, dtype=float)
     if progress is None:
         progress = values.size >= PROGRESS_THRESHOLD
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=values.size, desc=f"sweep {parameter}", file=sys.stderr, unit="pt", leave=False)
+    bar = progress_bar(progress, f"sweep {parameter}", values.size) if progress else None
     workers = max(1, min(int(workers), values.size))
     if workers == 1:
         solved = _solve_chunk(solve, values, bar)

@@ -17,10 +17,15 @@ from .responses import frequency_grid, frequency_response, singular_values
 __all__ = ["loop_gain", "crossover", "controller_bandwidth", "band_check"]
 
 
-def loop_gain(P, K, omega):
-    """Largest singular value of the loop ``P K``, broken at the sensors, at ``omega`` [rad/s]."""
+def loop_gain(P, K, omega, K_response=None):
+    """Largest singular value of the loop ``P K``, broken at the sensors, at ``omega`` [rad/s].
+
+    ``K_response``: ``K(j omega)`` where the caller has it already.
+    """
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    L = np.einsum("nij,njk->nik", frequency_response(P, omega), frequency_response(K, omega))
+    if K_response is None:
+        K_response = frequency_response(K, omega)
+    L = np.einsum("nij,njk->nik", frequency_response(P, omega), K_response)
     return singular_values(L)[:, 0]
 
 
@@ -69,8 +74,9 @@ def band_check(P, K, band, name="the controller", points_per_decade=100):
         (empty when none does).
     """
     omega = frequency_grid(P, K, points_per_decade=points_per_decade)
-    crossing = crossover(omega, loop_gain(P, K, omega))
-    width = controller_bandwidth(omega, singular_values(frequency_response(K, omega))[:, 0])
+    K_response = frequency_response(K, omega)
+    crossing = crossover(omega, loop_gain(P, K, omega, K_response))
+    width = controller_bandwidth(omega, singular_values(K_response)[:, 0])
     outside = np.sort(band.magnitudes[band.beyond(band.magnitudes)])
     acted = outside[loop_gain(P, K, outside) >= 1.0] if outside.size else outside
     edge = f"the converged band ({band.frequency_hz:.4g} Hz: modes with a relative error estimate below " \

@@ -63,7 +63,7 @@ from ..lti.statespace import smallest_eigenpairs
 from ..modes import eigenmodes
 
 __all__ = ["StabilityLimit", "spectrum", "closed_loop_abscissa", "stability_limit", "root_locus", "h2_curves",
-           "ROUNDING", "NEAR_LOWER"]
+           "loop_limits", "ROUNDING", "NEAR_LOWER"]
 
 #: Relative rounding band of each eigenvalue's real part (times its ``|lambda|``).
 ROUNDING = 1e-9
@@ -270,7 +270,8 @@ class StabilityLimit:
                 "note": self.note}
 
 
-def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1e-6, samples=21, margin=0.0):
+def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1e-6, samples=21, margin=0.0,
+                    progress=False):
     """The smallest value of a parameter in ``[lower, upper]`` at which the loop is unstable.
 
     Parameters
@@ -295,6 +296,8 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     margin : float
         Decay rate required [1/s]: unstable means ``alpha > -margin + tol``
         (see the module notes). 0 asks for plain stability.
+    progress : bool or str
+        A progress bar on stderr over the spectra (a string: its title).
 
     Returns
     -------
@@ -328,14 +331,26 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     loop = "open" if K is None else "closed"
     margin = float(margin)
     evaluations = 0
+    from ..sweep import progress_bar
+
+    bar = progress_bar(progress, f"stability limit over {key}", unit="eig")
 
     def excess(value):
         """How far the loop is past the threshold at a value [1/s] (see :func:`_excess`), and the spectrum."""
         nonlocal evaluations
         evaluations += 1
         lam = spectrum(model, K, key, value)
+        bar.update(1)
         return _excess(lam, margin), lam
 
+    try:
+        return _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: evaluations)
+    finally:
+        bar.close()
+
+
+def _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations):
+    """:func:`stability_limit`'s scan and bisection on ``excess(value) -> (excess, spectrum)``."""
     first, lam_lower = excess(lower)
     alpha_lower = _abscissa(lam_lower)
     # on the boundary within rounding at lower (undamped: eigenvalues on the imaginary axis)
@@ -345,7 +360,7 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
 
     def result(limit, bracket, status, lam, note):
         kind, z, hz = _crossing(lam) if lam is not None else (None, None, None)
-        return StabilityLimit(key, limit, bracket, status, kind, z, hz, evaluations, alpha_lower, margin, marginal,
+        return StabilityLimit(key, limit, bracket, status, kind, z, hz, evaluations(), alpha_lower, margin, marginal,
                               loop, note.format(kind=kind, hz=hz))
 
     if first > 0.0:
@@ -421,8 +436,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
         loop with voltage-driven magnets), the ``count`` eigenvalues of
         smallest magnitude at the first value, one per conjugate pair,
         including the controller's and the transducers' own poles there.
-    progress : bool
-        A progress bar on stderr over the values.
+    progress : bool or str
+        A progress bar on stderr over the eigenvalue problems solved (the
+        values and the tracking's intermediate ones; a string: its title).
 
     Returns
     -------
@@ -432,7 +448,7 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
         ``"closed"``), ``controller_order`` and ``spectral_abscissa`` (over
         ``values``, from every eigenvalue, not only the tracked ones).
     """
-    from ..sweep import candidate_count, modes_dataset, parameter_info, sweep_points
+    from ..sweep import candidate_count, modes_dataset, parameter_info, progress_bar, sweep_points
 
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
@@ -468,7 +484,19 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
             else:
                 lam, X = found
             return _upper_by_magnitude(lam, X)
-    eigenvalues = sweep_points(solve, values, count, key, progress=bool(progress), refine=refine)
+    bar = progress_bar(progress, f"root locus over {key}", unit="eig")
+
+    def ticked(function):
+        def solved(value):
+            out = function(value)
+            bar.update(1)
+            return out
+        return solved
+
+    try:
+        eigenvalues = sweep_points(ticked(solve), values, count, key, progress=False, refine=ticked(refine))
+    finally:
+        bar.close()
     units, long_name = parameter_info(model, key)
     ds = modes_dataset(key, values, eigenvalues, units, long_name)
     ds.attrs["loop"] = "open" if K is None else "closed"
@@ -481,6 +509,76 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
     ds.attrs["controller_order"] = order
     ds["spectral_abscissa"] = ((key,), np.array([abscissa[float(v)] for v in values]), {"units": "1/s", "long_name": "spectral abscissa"})
     return ds
+
+
+# ----------------------------------------------------------------------------------------------
+# Several loops at once
+
+
+def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, samples=21, margin=0.0, values=None,
+                disturbances=None, workers=None, progress=False):
+    """:func:`stability_limit`, and on ``values`` :func:`root_locus` and :func:`h2_curves`, of several loops.
+
+    The loops are independent: they run in threads at once (the eigenvalue
+    solvers release the GIL), each as it would alone, so the results are
+    those of one loop after another.
+
+    Parameters
+    ----------
+    model, parameter, upper, lower, tolerance, samples, margin
+        As :func:`stability_limit`.
+    loops : dict
+        ``{name: K}``; ``K`` None for the open loop.
+    values : array_like, optional
+        Values [SI units] of the root loci and H2 curves (None: limits only).
+    disturbances : sequence of positions, optional
+        As :func:`h2_curves`.
+    workers : int, optional
+        Loops at once (default: one per usable core, at most one per loop);
+        the BLAS threads are shared out between them.
+    progress : bool or str
+        Progress bars on stderr, one per loop and step (a string: the title
+        they start with, e.g. the study and its stage).
+
+    Returns
+    -------
+    dict
+        ``{name: (StabilityLimit, root locus or None, H2 curves or None)}`` in the order of ``loops``.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    names = list(loops)
+
+    def label(name, what):
+        if not progress:
+            return False
+        return f"{progress}: {name}: {what}" if isinstance(progress, str) else f"{name}: {what}"
+
+    def one(name):
+        K = loops[name]
+        lim = stability_limit(model, parameter, K, upper=upper, lower=lower, tolerance=tolerance, samples=samples,
+                              margin=margin, progress=label(name, "stability limit"))
+        if values is None:
+            return lim, None, None
+        locus = root_locus(model, parameter, values, K, progress=label(name, "root locus"))
+        curves = h2_curves(model, parameter, values, K, disturbances=disturbances, progress=label(name, "H2 norms"))
+        return lim, locus, curves
+
+    if workers is None:
+        try:
+            workers = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover - not Linux
+            workers = os.cpu_count() or 1
+    workers = max(1, min(int(workers), len(names)))
+    if workers == 1:
+        return {name: one(name) for name in names}
+    blas = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
+    with threadpool_limits(max(1, (min(blas) if blas else 1) // workers)), ThreadPoolExecutor(workers) as pool:
+        done = dict(zip(names, pool.map(one, names)))
+    return done
 
 
 # ----------------------------------------------------------------------------------------------
@@ -510,8 +608,8 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     energy : bool
         Also the energy output ``|z_E|^2 = q^T K q + q'^T M q'`` (twice the
         blade's kinetic plus strain energy).
-    progress : bool
-        A progress bar on stderr over the values.
+    progress : bool or str
+        A progress bar on stderr over the values (a string: its title).
 
     Returns
     -------
@@ -531,21 +629,14 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     from ..lti.statespace import matrices
     from ..lti.loops import lower_lft
     from ..plant import generalized_plant
-    from ..sweep import parameter_info
+    from ..sweep import parameter_info, progress_bar
 
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
     deflection, energies, stable = [], [], []
-    bar = None
-    if progress:
-        import sys
-
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=values.size, desc=f"H2 curves over {key}", unit="pt", file=sys.stderr, leave=False)
+    bar = progress_bar(progress, f"H2 curves over {key}", values.size)
     for value in values:
-        if bar is not None:
-            bar.update(1)
+        bar.update(1)
         point = {key: float(value)}
         try:
             GP = generalized_plant(model, disturbances=disturbances, performance=performance, energy=energy, **point)
@@ -574,8 +665,7 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
             row_e = [math.inf if with_energy else math.nan] * nd
         deflection.append(row_d)
         energies.append(row_e)
-    if bar is not None:
-        bar.close()
+    bar.close()
     units, long_name = parameter_info(model, key)
     dims = (key, "disturbance")
     coords = {key: (key, values, {"units": units, "long_name": long_name}),

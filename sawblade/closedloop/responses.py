@@ -70,6 +70,8 @@ MAX_STEPS = 20000
 
 #: the poles of the loops a report asks about from several sections, by the content of their state matrix
 _POLES = ArrayCache(8)
+#: the Schur forms of the systems whose responses several sections ask for (a band check's plant)
+_SCHUR = ArrayCache(8)
 
 
 def _eigenvalues(system):
@@ -234,7 +236,7 @@ def frequency_response(system, omega, inputs=None, outputs=None):
         B, D = B[:, list(inputs)], D[:, list(inputs)]
     if outputs is not None:
         C, D = C[list(outputs)], D[list(outputs)]
-    return SchurResponse(A, B, C, D).response(np.asarray(omega, dtype=float))
+    return _SCHUR.get(SchurResponse, A, B, C, D).response(np.asarray(omega, dtype=float))
 
 
 def singular_values(response):

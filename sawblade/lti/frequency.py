@@ -27,6 +27,7 @@ __all__ = ["SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "ax
            "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION"]
 
 _CHUNK = 512  # frequencies per block in the vectorised frequency response
+_BLOCK = 64  # rows of the triangular solve per matrix product
 
 
 def axis_poles(poles, scale):
@@ -80,17 +81,25 @@ class SchurResponse:
             return out
         idx = np.flatnonzero(finite)
         T, Bt, Ct, d = self._T, self._Bt, self._Ct, self._diag
+        n, m = self.n, self.m
         for start in range(0, idx.size, _CHUNK):
             sel = idx[start:start + _CHUNK]
             s = laplace_points(w[sel], self._on_axis, self.scale)
             N = sel.size
-            X = np.empty((self.n, N, self.m), dtype=complex)
-            for i in range(self.n - 1, -1, -1):
-                rhs = np.broadcast_to(Bt[i], (N, self.m))
-                if i < self.n - 1:
-                    rhs = rhs + np.tensordot(T[i, i + 1:], X[i + 1:], axes=(0, 0))
-                X[i] = rhs / (s - d[i])[:, None]
-            out[sel] = np.einsum("pk,knm->npm", Ct, X) + self.D
+            # (s I - T) X = Bt for every s at once, by blocks of rows from the bottom: the rows
+            # below a block enter it through one matrix product, the block itself row by row
+            X = np.empty((n, N * m), dtype=complex)
+            for top in range(((n - 1) // _BLOCK) * _BLOCK, -1, -_BLOCK):
+                end = min(top + _BLOCK, n)
+                rhs = np.repeat(Bt[top:end, None, :], N, axis=1).reshape(end - top, N * m)
+                if end < n:
+                    rhs += T[top:end, end:] @ X[end:]
+                for i in range(end - 1, top - 1, -1):
+                    row = rhs[i - top]
+                    if i + 1 < end:
+                        row = row + T[i, i + 1:end] @ X[i + 1:end]
+                    X[i] = (row.reshape(N, m) / (s - d[i])[:, None]).reshape(N * m)
+            out[sel] = np.einsum("pk,knm->npm", Ct, X.reshape(n, N, m)) + self.D
         return out
 
     def sigma_max(self, omega):

@@ -217,6 +217,11 @@ def _design_envelope(study, settings, seen):
                   details=details)
 
 
+#: designs already made in this process, by study identity and controller table, with the warnings they gave
+_DESIGNS = {}
+_DESIGNS_KEPT = 8
+
+
 def design(study, name=None, _seen=()):
     """Design the study's ``[controller]`` at its operating point.
 
@@ -276,7 +281,27 @@ def design(study, name=None, _seen=()):
         When the plant is not stabilisable or detectable or a synthesis fails.
     """
 
-    settings = controller_settings(controller_table(study, name), study.source)
+    from ..grid import fingerprint
+    from ..study.parameters import study_identity
+
+    table = controller_table(study, name)
+    key = fingerprint([str(study.source), study_identity(study), table, list(_seen)])
+    if key not in _DESIGNS:  # a report asks for one design from several sections: made once
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            result = _design(study, table, _seen)
+        _DESIGNS[key] = (result, [(w.message, w.category) for w in said])
+        while len(_DESIGNS) > _DESIGNS_KEPT:
+            _DESIGNS.pop(next(iter(_DESIGNS)))
+    result, said = _DESIGNS[key]
+    for message, category in said:  # as often as the design is asked for, as before
+        warnings.warn(message, category, stacklevel=2)
+    return result
+
+
+def _design(study, table, _seen):
+    """:func:`design` itself (``table``: the controller's table)."""
+    settings = controller_settings(table, study.source)
     kind = settings["kind"]
     if not study.actuators or not study.sensors:
         raise StudyError(f"{study.source}: a controller needs at least one [[actuator]] and one [[sensor]]")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -225,7 +226,7 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
         step()
-        limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings)
+        limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings, progress=progress)
     for k, item in enumerate(spec.synthesis):
         step()
         stem = f"synthesis_{k}"
@@ -262,7 +263,7 @@ def _locus_crossing(x, abscissa, margin):
     return float(x[k - 1] + (x[k] - x[k - 1]) * (-g[k - 1]) / (g[k] - g[k - 1]))
 
 
-def limit_section(report, study, controllers, spec, out, stem, files, findings=None):
+def limit_section(report, study, controllers, spec, out, stem, files, findings=None, progress=None):
     """The largest stable value of a load, open loop and with each controller (thesis 5.8).
 
     Each limit is found by :func:`sawblade.limits.stability_limit` (a scan
@@ -270,10 +271,12 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     checked against the crossing of a root locus on an even grid (linear
     interpolation: they agree to within one grid step); H2 norms of the
     deflection and the mean vibration energy over the same range come from
-    :func:`sawblade.limits.h2_curves`.
+    :func:`sawblade.limits.h2_curves`; the loops are computed at once
+    (:func:`sawblade.closedloop.limits.loop_limits`), with progress bars
+    unless ``progress`` is False.
     """
     from .. import plots
-    from ..closedloop.limits import h2_curves, root_locus, stability_limit
+    from ..closedloop.limits import loop_limits
 
     model = study.model()
     if not model.is_affine(spec.over):
@@ -291,10 +294,13 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
              + ". The root locus on an even grid is the independent check.")
     rows, loci, curves, limits, data = [], {}, {}, {}, {}
     values = np.linspace(spec.lower, spec.upper, spec.locus) if spec.locus else None
+    bars = f"{Path(str(study.source)).stem}: {spec.title}" if progress is None or progress else False
+    found = loop_limits(model, spec.over, loops, spec.upper, lower=spec.lower, tolerance=spec.tolerance,
+                        samples=spec.samples, margin=spec.margin, values=values, disturbances=disturbances,
+                        progress=bars)
     open_limit = None
-    for name, K in loops.items():
-        lim = stability_limit(model, spec.over, K, upper=spec.upper, lower=spec.lower, tolerance=spec.tolerance,
-                              samples=spec.samples, margin=spec.margin)
+    for name in loops:
+        lim, locus, curve = found[name]
         limits[name] = lim.limit
         if open_limit is None:
             open_limit = lim.limit
@@ -302,13 +308,12 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
                "" if lim.frequency_hz is None else float(lim.frequency_hz),
                (lim.limit / open_limit) if math.isfinite(lim.limit) and math.isfinite(open_limit) and open_limit else ""]
         if values is not None:
-            locus = root_locus(model, spec.over, values, K)
             loci[name] = locus
             crossing = _locus_crossing(values, locus["spectral_abscissa"].values, spec.margin)
             step = values[1] - values[0]
             row += [crossing if math.isfinite(crossing) else "none",
                     abs(crossing - lim.limit) / step if math.isfinite(crossing) and math.isfinite(lim.limit) else ""]
-            curves[name] = h2_curves(model, spec.over, values, K, disturbances=disturbances)
+            curves[name] = curve
             data[name] = curves[name]
         rows.append(row + [lim.note])
         if findings is not None:

@@ -1,0 +1,102 @@
+"""The shortcuts of the flagship's speed work (issue 12) give what the direct routes give."""
+
+import numpy as np
+import pytest
+
+from sawblade.lti.frequency import SchurResponse
+
+
+@pytest.mark.parametrize("n", [1, 63, 64, 65, 150])
+def test_blocked_schur_response_matches_dense_solves(n):
+    # block edges (64 rows) fall inside, on and off the state count; a frequency on no pole
+    rng = np.random.default_rng(n)
+    A = rng.standard_normal((n, n)) / np.sqrt(n) - 2.0 * np.eye(n)
+    B, C, D = rng.standard_normal((n, 3)), rng.standard_normal((2, n)), rng.standard_normal((2, 3))
+    w = np.concatenate([np.geomspace(1e-2, 1e2, 600), [np.inf]])  # two chunks of 512 frequencies
+    H = SchurResponse(A, B, C, D).response(w)
+    direct = np.array([C @ np.linalg.solve(1j * x * np.eye(n) - A, B) + D for x in w[:-1]])
+    # backward-stable solves of a well-conditioned (sI - A): agreement to a few hundred eps of |G|
+    scale = np.abs(direct).max()
+    assert np.max(np.abs(H[:-1] - direct)) <= 500 * np.finfo(float).eps * scale
+    assert np.array_equal(H[-1], D)
+
+
+# ----------------------------------------------------------------------------------------------
+# The limits of several loops at once: the same numbers as one loop after another
+
+@pytest.fixture(scope="module")
+def small_loop():
+    """The single-span cutting blade at 8 x 4 terms with its rate feedback (a 70-state loop)."""
+    import warnings
+
+    import sawblade as sb
+    from example_runner import EXAMPLES
+    from sawblade.studies import design
+
+    import tomllib
+
+    path = EXAMPLES / "wide_blade_cutting_control.toml"
+    data = tomllib.loads(path.read_text())
+    data["discretisation"]["terms"] = [8, 4]
+    study = sb.parse_study(data, str(path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        K = design(study, name="rate").controller
+    return study.model(), K
+
+
+def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
+    from sawblade.closedloop import limits
+
+    model, K = small_loop
+    key = "load.0.value"
+    loops = {"open loop": None, "rate": K}
+    values = np.linspace(0.0, 60e3, 5)
+    together = limits.loop_limits(model, key, loops, 60e3, tolerance=1e-4, values=values, workers=2,
+                                  progress="study: limit")
+    bars = capsys.readouterr().err
+    for name, K_ in loops.items():
+        lim, locus, curves = together[name]
+        alone = limits.stability_limit(model, key, K_, upper=60e3, tolerance=1e-4)
+        assert lim == alone                                                 # every field, bit for bit
+        assert lim.status == "crossing"                                     # a limit inside the range
+        locus_alone = limits.root_locus(model, key, values, K_)
+        assert locus.identical(locus_alone)
+        assert curves.identical(limits.h2_curves(model, key, values, K_))
+        # each loop's bars name the stage and the loop
+        for what in ("stability limit", "root locus", "H2 norms"):
+            assert f"study: limit: {name}: {what}" in bars
+
+
+# ----------------------------------------------------------------------------------------------
+# A design asked for by several sections is made once
+
+def test_a_design_asked_for_twice_is_made_once_and_warns_each_time(small_loop):
+    import tomllib
+    import warnings
+
+    import sawblade as sb
+    from example_runner import EXAMPLES
+    from sawblade.studies import design
+
+    path = EXAMPLES / "wide_blade_cutting_control.toml"
+    data = tomllib.loads(path.read_text())
+    data["discretisation"]["terms"] = [8, 4]
+    data["actuator"][0]["at"] = [0.0, 0.02]  # on the support: on a node of every mode, a warning
+    study = sb.parse_study(data, str(path))
+    said = []
+    for _ in range(2):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            said.append((design(study, name="rate"), [str(w.message) for w in caught]))
+    (first, w1), (second, w2) = said
+    assert second is first
+    assert w1 and w2 == w1 and any("node" in text for text in w1)
+    # an edited controller table, or an edited blade, is designed anew
+    data["controller"][1]["gain"] = 0.02
+    edited = design(sb.parse_study(data, str(path)), name="rate")
+    assert edited is not first and edited.settings["gain"] == 0.02 and first.settings["gain"] == 0.01
+    data["operation"]["tension"] = "30 kN"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert design(sb.parse_study(data, str(path)), name="rate") is not edited

@@ -416,16 +416,25 @@ def _cmd_plant(args, study):
 
 
 def _cmd_run(args, study):
-    from .studies.run import run_campaign, run_study
     from .study import Campaign
+    from .study.campaign import campaign_plan, campaign_workers
 
     scheduler = _scheduler(args.scheduler)
     _output_folder("--out", args.out)
     if isinstance(study, Campaign):
         if args.workers is not None and args.workers < 1:
             raise StudyError(f"--workers {args.workers}: must be at least 1")
-        result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers)
+        count = len(study.studies)
+        workers = campaign_workers(count, scheduler) if args.workers is None else args.workers
+        plan = campaign_plan(study, 1 if scheduler is not None else workers)
+        if plan:  # before the analyses are imported (seconds): the run says at once what it does
+            print(plan, file=sys.stderr, flush=True)
+        from .studies.run import run_campaign
+
+        result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
     else:
+        from .studies.run import run_study
+
         result = run_study(study, args.out, scheduler=scheduler)
     text = f"report: {result['report']}\n" + "\n".join(f"  {f}" for f in result["files"])
     return result, text

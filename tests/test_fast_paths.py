@@ -100,3 +100,25 @@ def test_a_design_asked_for_twice_is_made_once_and_warns_each_time(small_loop):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         assert design(sb.parse_study(data, str(path)), name="rate") is not edited
+
+
+# ----------------------------------------------------------------------------------------------
+# The first line of a campaign run comes before the analyses are imported
+
+def test_reading_a_campaign_imports_no_control_toolbox_and_plans_its_line():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from example_runner import EXAMPLES
+
+    code = ("import sys; from sawblade.study import load_campaign; "
+            "from sawblade.study.campaign import campaign_plan, campaign_workers; "
+            f"c = load_campaign({str(EXAMPLES / 'flagship.toml')!r}); "
+            "print(campaign_plan(c, 2)); print(campaign_plan(c, 1)); print(campaign_workers(3, 'tcp://x')); "
+            "print(sorted(m for m in ('control', 'sawblade.control', 'matplotlib', 'scipy.signal') "
+            "if m in sys.modules))")
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={"PYTHONPATH": str(root), "PATH": ""}).stdout.splitlines()
+    assert out == ["flagship.toml: 3 studies, 2 at a time (one process each, the largest first)", "None", "1", "[]"]

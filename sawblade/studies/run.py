@@ -18,6 +18,7 @@ import numpy as np
 from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning
 from ..modes import STABILITY_NAMES
+from ..study.campaign import campaign_plan, campaign_workers
 from ..sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
 from .output import add_figure
@@ -374,7 +375,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     return {"report": str(path), "files": [str(f) for f in files]}
 
 
-def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None):
+def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None, announce=True):
     """Run several studies into one report (the flagship study).
 
     Parameters
@@ -392,6 +393,9 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None)
         ``scheduler``). The report is the same whatever the number: its
         sections keep the campaign's order, and each study's warnings are
         issued again here, in that order.
+    announce : bool
+        Start with :func:`sawblade.study.campaign.campaign_plan`'s line on
+        standard error (False: the caller has written it).
 
     Returns
     -------
@@ -405,20 +409,7 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None)
     """
     out = Path(out_dir)
     with _locked(out):
-        return _run_campaign(campaign, out, progress, scheduler, workers)
-
-
-def campaign_workers(studies, scheduler=None):
-    """How many studies :func:`run_campaign` runs at once by default."""
-    import os
-
-    if scheduler is not None or studies < 2:
-        return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, studies))
+        return _run_campaign(campaign, out, progress, scheduler, workers, announce)
 
 
 def _study_part(study, out, prefix, folder, progress, blas_threads):
@@ -450,7 +441,7 @@ def _blas_threads():
     return min(counts) if counts else 1
 
 
-def _run_campaign(campaign, out, progress, scheduler, workers=None):
+def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True):
     from ..report import Report, software_versions
 
     started = time.perf_counter()
@@ -474,8 +465,8 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None):
         from concurrent.futures import ProcessPoolExecutor
 
         blas = _blas_threads()
-        print(f"{Path(campaign.source).name}: {count} studies, {workers} at a time (one process each, the largest "
-              "first)", file=sys.stderr, flush=True)
+        if announce:
+            print(campaign_plan(campaign, workers), file=sys.stderr, flush=True)
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             jobs = {}
             for k in sorted(range(count), key=lambda k: -_study_size(campaign.studies[k])):  # the largest first

@@ -10,7 +10,28 @@ from .parse import load_study
 from .read import read_toml
 from .spec import Campaign
 
-__all__ = ["is_campaign", "load_campaign"]
+__all__ = ["is_campaign", "load_campaign", "campaign_workers", "campaign_plan"]
+
+
+def campaign_workers(studies, scheduler=None):
+    """How many studies :func:`sawblade.studies.run_campaign` runs at once by default."""
+    import os
+
+    if scheduler is not None or studies < 2:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, studies))
+
+
+def campaign_plan(campaign, workers):
+    """The line a campaign run starts with when its studies run at once (None when they run one by one)."""
+    if workers == 1:
+        return None
+    return (f"{Path(campaign.source).name}: {len(campaign.studies)} studies, {workers} at a time (one process each, "
+            "the largest first)")
 
 
 def is_campaign(path):

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 
-from ..control.reduce import REDUCTION_METHODS
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
 from ..units import to_si
@@ -199,6 +198,8 @@ def _reduction_and_prewarp(table, sample_rate):
                          "the controller)")
     reduction = table.get("reduction")
     if reduction is not None:
+        from ..control.reduce import REDUCTION_METHODS  # here: reading a study needs no control toolbox
+
         if reduction not in REDUCTION_METHODS:
             raise StudyError(f"controller.reduction = {reduction!r}: allowed values are "
                              f"{', '.join(map(repr, REDUCTION_METHODS))}")

@@ -122,3 +122,18 @@ def test_reading_a_campaign_imports_no_control_toolbox_and_plans_its_line():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"PYTHONPATH": str(root), "PATH": ""}).stdout.splitlines()
     assert out == ["flagship.toml: 3 studies, 2 at a time (one process each, the largest first)", "None", "1", "[]"]
+
+
+def test_closed_loop_analysis_bar_names_its_steps_and_changes_nothing(small_loop, capsys):
+    from sawblade.closedloop.responses import closed_loop_analysis
+
+    model, K = small_loop
+    quiet = closed_loop_analysis(model, K)
+    capsys.readouterr()
+    shown = closed_loop_analysis(model, K, progress="study: control: rate")
+    err = capsys.readouterr().err
+    assert "study: control: rate" in err and "/8" in err
+    for key in ("omega", "open_response", "closed_response"):
+        assert np.array_equal(quiet[key], shown[key])
+    assert np.array_equal(quiet["noise"]["h2_command"], shown["noise"]["h2_command"])
+    assert quiet["effort"] == shown["effort"]

@@ -643,7 +643,7 @@ def _effort_rows(case, peak, rms, maps, actuators):
 
 
 def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=None, noise_intensity=None, seed=0,
-                         modes=6, performance=None, **parameters):
+                         modes=6, performance=None, progress=False, **parameters):
     """Disturbance, noise and effort responses of a loop, open against closed.
 
     Parameters
@@ -666,6 +666,8 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
         Resonances in the peak-reduction tables.
     performance : sequence of positions, optional
         Points whose deflection is an output [m] (default the sensor points).
+    progress : bool or str
+        A progress bar on stderr over the steps (a string: its title).
     **parameters : float
         Operating point.
 
@@ -685,13 +687,30 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
         ``(case, actuator, quantity, unit, peak, rms)``; ``open_stable`` and
         ``closed_stable``.
     """
+    from ..sweep import progress_bar
+
+    bar = progress_bar(progress, "closed-loop responses", total=8, unit="step")
+    try:
+        return _analysis(model, K, disturbances, intensity, frequency, noise_intensity, seed, modes, performance,
+                         parameters, bar.update)
+    finally:
+        bar.close()
+
+
+def _analysis(model, K, disturbances, intensity, frequency, noise_intensity, seed, modes, performance, parameters,
+              tick):
+    """:func:`closed_loop_analysis`, calling ``tick()`` after each of its eight steps."""
     maps = loop_maps(model, K, disturbances, performance, **parameters)
     Op, Cl = maps["open"], maps["closed"]
     open_stable, closed_stable = _decay(_eigenvalues(Op)) > 0, _decay(_eigenvalues(Cl)) > 0
     d, n_in = maps["disturbances"], maps["noises"]
     z, u = maps["deflections"], maps["commands"]
+    tick()
     omega = frequency_grid(Op, Cl, points_per_decade=60)
-    H_open, H_closed = frequency_response(Op, omega), frequency_response(Cl, omega)
+    H_open = frequency_response(Op, omega)
+    tick()
+    H_closed = frequency_response(Cl, omega)
+    tick()
     found = resonances(Op, modes)
     peaks = [(j, i, peak_reduction(omega, H_open[:, j, i], H_closed[:, j, i], found)) for i in d for j in z]
     f0 = float(frequency) if frequency is not None else (float(found[0]) if found.size else _first_frequency(Op))
@@ -701,6 +720,7 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
     t = max(grids, key=lambda g: g[-1]) if grids else time_grid(Cl, f0, 1e-4)
     sinusoid = {"frequency": f0, "open": sinusoid_response(Op, f0, int(d[0]), t=t),
                 "closed": sinusoid_response(Cl, f0, int(d[0]), t=t)}
+    tick()
 
     # impulse and random: one grid for both loops, from their correlation times and Rice frequencies
     stats_imp = [s for s in (_stationary_or_none(Op, 1.0, [d[0]], False), _stationary_or_none(Cl, 1.0, [d[0]], False))
@@ -709,8 +729,10 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
     systems = [s for s, ok in ((Op, open_stable), (Cl, closed_stable)) if ok] or [Cl]
     t_imp = max((time_grid(s, fast, 1e-3, points_per_period=20) for s in systems), key=lambda g: g[-1])
     impulse = {"open": impulse_response(Op, int(d[0]), t=t_imp), "closed": impulse_response(Cl, int(d[0]), t=t_imp)}
+    tick()
     random = {"intensity": float(intensity), "open": None, "closed": None}
     stats = {"open": _stationary_or_none(Op, intensity, d), "closed": _stationary_or_none(Cl, intensity, d)}
+    tick()
     found_stats = [s for s in stats.values() if s is not None]
     if stats["closed"] is not None:
         duration = 200 * max(float(np.max(s["correlation_time"])) for s in found_stats)
@@ -718,6 +740,7 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
         for key, system in (("open", Op), ("closed", Cl)):
             if stats[key] is not None:
                 random[key] = random_response(system, intensity, d, duration, step, seed, statistics=stats[key])
+    tick()
 
     # sensor noise
     sensors = model.sensors
@@ -729,6 +752,7 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
         noise[f"h2_{name}"] = norms
         with np.errstate(invalid="ignore"):
             noise[f"rms_{name}"] = np.sqrt(np.sum(np.where(V > 0, norms ** 2 * V, 0.0), axis=1))
+    tick()
 
     # control effort of the closed loop
     acts = model.actuators

@@ -34,12 +34,13 @@ def measured_overlay(sec, model, spec):
     return measured, overlays
 
 
-def control_section(report, study, out, files, band=None, findings=None):
+def control_section(report, study, out, files, band=None, findings=None, progress=None):
     """Design the study's controller; report it, its loop and its responses.
 
     ``band`` (:func:`sawblade.convergence.estimated_band`) shades the figures
     above the converged band and checks the loop against it; ``findings``
-    (:class:`sawblade.studies.summary.Findings`) collects what the summary states.
+    (:class:`sawblade.studies.summary.Findings`) collects what the summary states;
+    progress bars on stderr name the study and the steps unless ``progress`` is False.
     """
     import control as ct
 
@@ -47,14 +48,19 @@ def control_section(report, study, out, files, band=None, findings=None):
     from ..control.discrete import export_json
     from ..studies.design import design
     from ..closedloop.responses import frequency_response, singular_values
+    from ..sweep import progress_bar
 
-    result = design(study)
-    P, K = result.plant, result.controller
     name = controller_name(study.controller)
+    label = f"{Path(str(study.source)).stem}: control: {name}" if progress is None or progress else False
+    bar = progress_bar(label, "control", total=5, unit="step")
+    result = design(study)
+    bar.update(1)
+    P, K = result.plant, result.controller
     band_hz = None if band is None else band.frequency_hz
     sec = report.section(f"Control: {name}" + ("" if name == result.kind else f" ({result.kind})"))
     sec.text("Feedback convention: u = -K y. " + plant_statement(band) + " " + band_text(band))
     band_flags(sec, findings, P, K, band, name)
+    bar.update(1)
     if findings is not None:
         findings.note(name, "margin", f"{float(result.stability_margin):.3g} at the design point")
     rows = [("kind", result.kind), ("order", result.order), ("stable", str(result.stable)),
@@ -64,6 +70,7 @@ def control_section(report, study, out, files, band=None, findings=None):
     if getattr(result, "gamma_min", None) is not None:
         rows.append(("gamma_min", float(result.gamma_min)))
     margins = loop_margins(P, K)
+    bar.update(1)
     ranges = margins.pop("stabilising_gain_range")
     note = margins.pop("margins_note", None)
     margins.pop("stable")
@@ -114,6 +121,7 @@ def control_section(report, study, out, files, band=None, findings=None):
                                                              title="plant, controller and loop", band_hz=band_hz))
     sec.figure(figure, "Frequency responses (largest singular value for several inputs or outputs)"
                + _shaded(band_hz) + ".")
+    bar.update(1)
     closed = ct.feedback(P, K)
     t = np.linspace(0.0, 5.0 / max(-np.max(poles.real), 1e-3), 2000)
     t = t[t <= 2.0]
@@ -138,9 +146,11 @@ def control_section(report, study, out, files, band=None, findings=None):
     fig.tight_layout()
     figure = save_figure(files, out / "control_impulse.png", fig)
     sec.figure(figure, "Impulse response from actuator 0 to sensor 0, open loop (grey, wide) and closed loop.")
+    bar.update(1)
+    bar.close()
     if result.stable:
         _closed_loop_responses(sec, study, result, out, files, (omega, P_jw, K_jw, loop_jw), band_hz,
-                               (findings, name))
+                               (findings, name), progress=label and f"{label}: closed-loop responses")
     else:
         sec.text("The closed loop is unstable: no disturbance, noise or effort responses.", "warning")
 
@@ -179,7 +189,8 @@ def _where(at):
     return f"({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
 
 
-def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, summary=(None, "controller")):
+def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, summary=(None, "controller"),
+                           progress=False):
     """Disturbance, noise and effort responses, open loop against closed loop (:mod:`sawblade.responses`).
 
     ``bode`` is ``(omega, P, K, P K)``: frequencies [rad/s] and the responses
@@ -193,7 +204,8 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     points = [d.at for d in study.disturbances] or [a.at for a in study.actuators]
     intensity = float(result.settings.get("process_noise") or 1.0)
     performance = _performance_points(study)
-    a = closed_loop_analysis(model, result.controller, points, intensity=intensity, performance=performance)
+    a = closed_loop_analysis(model, result.controller, points, intensity=intensity, performance=performance,
+                             progress=progress)
     maps, omega = a["maps"], a["omega"]
     z, d, u, noises = maps["deflections"], maps["disturbances"], maps["commands"], maps["noises"]
     at_z = [_where(p) for p in performance]

@@ -295,11 +295,12 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     for k, spec in enumerate(analysis.sweeps):
         stages.next()
         values = np.linspace(spec.start, spec.stop, spec.count)
-        ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, progress)
+        title = parameter_title(study, spec.over)
+        bars = f"{Path(str(study.source)).stem}: Campbell diagram over the {title}" if progress is None else progress
+        ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, bars)
         stem = f"sweep_{k}_{spec.over.replace('.', '_')}"
         ds.to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
         files.append(out / f"{stem}.nc")
-        title = parameter_title(study, spec.over)
         sec = report.section(f"Campbell diagram over the {title}")
         add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
                    "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
@@ -350,7 +351,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     # -- control -------------------------------------------------------------
     if study.controller is not None and study.actuators and study.sensors:
         stages.next()
-        control_section(report, study, out, files, band=band, findings=findings)
+        control_section(report, study, out, files, band=band, findings=findings, progress=progress)
 
     # -- robustness ----------------------------------------------------------
     if study.robustness is not None:

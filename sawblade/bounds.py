@@ -14,7 +14,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "check_size", "brief"]
+           "check_size", "brief", "usable_cores", "blas_threads"]
 
 #: terms of a string or beam (degrees of freedom of the span)
 MAX_TERMS = 400
@@ -69,3 +69,21 @@ def brief(value, limit=60):
     if len(text) > limit:
         text = text[:limit - 15] + f"... ({len(text)} characters)"
     return text
+
+
+def usable_cores():
+    """The number of cores this process may run on (its CPU affinity; all cores where that is not known)."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def blas_threads():
+    """The BLAS thread count in force in this process (the least of its BLAS libraries'; 1 if none is found)."""
+    from threadpoolctl import threadpool_info
+
+    counts = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
+    return min(counts) if counts else 1

@@ -545,10 +545,11 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
     dict
         ``{name: (StabilityLimit, root locus or None, H2 curves or None)}`` in the order of ``loops``.
     """
-    import os
     from concurrent.futures import ThreadPoolExecutor
 
-    from threadpoolctl import threadpool_info, threadpool_limits
+    from threadpoolctl import threadpool_limits
+
+    from ..bounds import blas_threads, usable_cores
 
     names = list(loops)
 
@@ -567,16 +568,10 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
         curves = h2_curves(model, parameter, values, K, disturbances=disturbances, progress=label(name, "H2 norms"))
         return lim, locus, curves
 
-    if workers is None:
-        try:
-            workers = len(os.sched_getaffinity(0))
-        except (AttributeError, OSError):  # pragma: no cover - not Linux
-            workers = os.cpu_count() or 1
-    workers = max(1, min(int(workers), len(names)))
+    workers = max(1, min(int(usable_cores() if workers is None else workers), len(names)))
     if workers == 1:
         return {name: one(name) for name in names}
-    blas = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
-    with threadpool_limits(max(1, (min(blas) if blas else 1) // workers)), ThreadPoolExecutor(workers) as pool:
+    with threadpool_limits(max(1, blas_threads() // workers)), ThreadPoolExecutor(workers) as pool:
         done = dict(zip(names, pool.map(one, names)))
     return done
 

@@ -434,14 +434,6 @@ def _study_size(study):
     return float(np.prod(terms))
 
 
-def _blas_threads():
-    """The BLAS thread count in force here (what a worker process is limited to)."""
-    from threadpoolctl import threadpool_info
-
-    counts = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
-    return min(counts) if counts else 1
-
-
 def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True):
     from ..report import Report, software_versions
 
@@ -465,7 +457,9 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        blas = _blas_threads()
+        from ..bounds import blas_threads
+
+        blas = blas_threads()  # what each worker process is limited to
         if announce:
             print(campaign_plan(campaign, workers), file=sys.stderr, flush=True)
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..bounds import MAX_ITEMS, brief
+from ..bounds import MAX_ITEMS, brief, usable_cores
 from ..errors import StudyError
 from .parse import load_study
 from .read import read_toml
@@ -15,15 +15,9 @@ __all__ = ["is_campaign", "load_campaign", "campaign_workers", "campaign_plan"]
 
 def campaign_workers(studies, scheduler=None):
     """How many studies :func:`sawblade.studies.run_campaign` runs at once by default."""
-    import os
-
     if scheduler is not None or studies < 2:
         return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, studies))
+    return max(1, min(usable_cores(), studies))
 
 
 def campaign_plan(campaign, workers):

@@ -36,7 +36,8 @@ import results  # benchmarks/results.py: machine facts and RESULTS.md sections
 HEADING = "## The flagship report end to end (issue 12)"
 ROOT = Path(__file__).resolve().parent.parent
 FLAGSHIP = ROOT / "examples" / "flagship.toml"
-STAGE = re.compile(r"^\[\d+/\d+\] ([^:\s]+): (.*)$")
+#: a stage header; searched, not matched: another process's progress bar may stand before it in the same line
+STAGE = re.compile(r"\[\d+/\d+\] ([^:\s]+): (.*)$")
 
 
 def parse(argv=None):
@@ -105,7 +106,7 @@ def stages(lines, total):
     """
     marks = {}
     for t, line in lines:
-        m = STAGE.match(line)
+        m = STAGE.search(line)
         if m:
             marks.setdefault(m.group(1), []).append((t, m.group(2)))
     split, spans = {}, {}
@@ -117,9 +118,10 @@ def stages(lines, total):
 
 
 def silent(lines, total):
-    """Longest stretch [s] without a line on stderr, and where it ended."""
+    """Longest stretch [s] without a line on stderr, where it ended, and the line before it."""
     times = [0.0] + [t for t, _ in lines] + [total]
-    gaps = [(b - a, b) for a, b in zip(times[:-1], times[1:])]
+    texts = [""] + [text for _, text in lines]
+    gaps = [(b - a, b, before) for a, b, before in zip(times[:-1], times[1:], texts)]
     return max(gaps)
 
 
@@ -142,7 +144,8 @@ def report(data):
             *([f"| baseline ({data['baseline_root']}), end to end [s] | {data['baseline'][0]:.1f} |",
                f"| baseline ratio | {data['baseline'][0] / ref:.1f} |",
                f"| baseline / this | {data['baseline'][0] / data['total']:.2f} |"] if data.get("baseline") else []),
-            f"| longest silent stretch on stderr [s] | {data['silent'][0]:.1f} (ending at {data['silent'][1]:.1f} s) |",
+            f"| longest silent stretch on stderr [s] | {data['silent'][0]:.1f} (ending at {data['silent'][1]:.1f} s, "
+            f"after `{data['silent'][2].strip()[:80]}`) |",
             ""]
     out += ["| study | first to last stage line [s] | ratio to the workload |", "|---|---:|---:|"]
     for study, span in data["spans"].items():

@@ -18,6 +18,7 @@ import numpy as np
 from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning
 from ..modes import STABILITY_NAMES
+from ..study.campaign import campaign_plan, campaign_workers
 from ..sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
 from .output import add_figure
@@ -294,11 +295,12 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     for k, spec in enumerate(analysis.sweeps):
         stages.next()
         values = np.linspace(spec.start, spec.stop, spec.count)
-        ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, progress)
+        title = parameter_title(study, spec.over)
+        bars = f"{Path(str(study.source)).stem}: Campbell diagram over the {title}" if progress is None else progress
+        ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, bars)
         stem = f"sweep_{k}_{spec.over.replace('.', '_')}"
         ds.to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
         files.append(out / f"{stem}.nc")
-        title = parameter_title(study, spec.over)
         sec = report.section(f"Campbell diagram over the {title}")
         add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
                    "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
@@ -349,7 +351,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     # -- control -------------------------------------------------------------
     if study.controller is not None and study.actuators and study.sensors:
         stages.next()
-        control_section(report, study, out, files, band=band, findings=findings)
+        control_section(report, study, out, files, band=band, findings=findings, progress=progress)
 
     # -- robustness ----------------------------------------------------------
     designs = {}
@@ -382,7 +384,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     return {"report": str(path), "files": [str(f) for f in files]}
 
 
-def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None):
+def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None, announce=True):
     """Run several studies into one report (the flagship study).
 
     Parameters
@@ -400,6 +402,9 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None)
         ``scheduler``). The report is the same whatever the number: its
         sections keep the campaign's order, and each study's warnings are
         issued again here, in that order.
+    announce : bool
+        Start with :func:`sawblade.study.campaign.campaign_plan`'s line on
+        standard error (False: the caller has written it).
 
     Returns
     -------
@@ -413,20 +418,7 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None)
     """
     out = Path(out_dir)
     with _locked(out):
-        return _run_campaign(campaign, out, progress, scheduler, workers)
-
-
-def campaign_workers(studies, scheduler=None):
-    """How many studies :func:`run_campaign` runs at once by default."""
-    import os
-
-    if scheduler is not None or studies < 2:
-        return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(cores, studies))
+        return _run_campaign(campaign, out, progress, scheduler, workers, announce)
 
 
 def _study_part(study, out, prefix, folder, progress, blas_threads):
@@ -450,15 +442,7 @@ def _study_size(study):
     return float(np.prod(terms))
 
 
-def _blas_threads():
-    """The BLAS thread count in force here (what a worker process is limited to)."""
-    from threadpoolctl import threadpool_info
-
-    counts = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
-    return min(counts) if counts else 1
-
-
-def _run_campaign(campaign, out, progress, scheduler, workers=None):
+def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True):
     from ..report import Report, software_versions
 
     started = time.perf_counter()
@@ -484,9 +468,11 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None):
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        blas = _blas_threads()
-        print(f"{Path(campaign.source).name}: {count} studies, {workers} at a time (one process each, the largest "
-              "first)", file=sys.stderr, flush=True)
+        from ..bounds import blas_threads
+
+        blas = blas_threads()  # what each worker process is limited to
+        if announce:
+            print(campaign_plan(campaign, workers), file=sys.stderr, flush=True)
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             jobs = {}
             for k in sorted(range(count), key=lambda k: -_study_size(campaign.studies[k])):  # the largest first

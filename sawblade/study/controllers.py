@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 
-from ..control.reduce import REDUCTION_METHODS
 from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
 from ..lti.stability import on_or_right_of_axis, right_of_axis
@@ -233,6 +232,8 @@ def _reduction_and_prewarp(table, sample_rate):
                          "full order of the controller)")
     reduction = table.get("reduction")
     if reduction is not None:
+        from ..control.reduce import REDUCTION_METHODS  # here: reading a study needs no control toolbox
+
         if reduction not in REDUCTION_METHODS:
             raise StudyError(f"controller.reduction = {reduction!r}: allowed values are "
                              f"{', '.join(map(repr, REDUCTION_METHODS))}")

@@ -72,7 +72,7 @@ def test_other_reduction_methods(capsys, rig, method):
 
 
 @pytest.mark.parametrize("lines, words", [
-    ("order = 0", ["controller.order = 0", ">= 1"]),
+    ("order = 0", ["controller.order = 0", "[1, 5000]"]),
     ("order = 1.5", ["controller.order = 1.5", "integer"]),
     ("order = 12", ["controller.order = 12", "[1, 11]", "full order 12"]),
     ('order = 6\nreduction = "hankel"', ["controller.reduction = 'hankel'", "'balanced'", "'frequency_weighted'"]),

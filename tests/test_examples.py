@@ -203,8 +203,10 @@ def test_study_files_run(tmp_path, study):
     assert (out / "report.html").is_file()
     if loaded.analysis.sweeps:
         assert any(out.glob("sweep_*.png"))
-    if loaded.robustness is not None:
+    if loaded.robustness is not None and (loaded.robustness.grids or loaded.robustness.synthesis):
         assert any(out.glob("robustness_*.nc")) or any(out.glob("synthesis_*.nc"))
+    if loaded.robustness is not None and any(c["kind"] == "scheduled" for c in loaded.controllers):
+        assert "Speed-scheduled controller" in (out / "report.html").read_text()
 
 
 def test_study_file_through_the_command_line(tmp_path):

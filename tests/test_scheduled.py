@@ -398,3 +398,27 @@ def test_envelope_design_with_a_sample_rate_checks_its_worst_point(rig):
     check = result.details["sampled_loop"]
     assert check["point"] == result.details["envelope_design"]["worst_point"]
     assert check["stable"] and check["within"] and check["dt"] == 2e-5
+
+
+def test_report_section_sets_the_schedule_beside_the_fixed_design(rig, monkeypatch):
+    """sawblade.studies.scheduled: both rows, the certificate's verdict, and the worst frozen gain as sampled."""
+    from sawblade.report import Report
+    from sawblade.studies import scheduled as section_module
+    from sawblade.studies.summary import Findings
+
+    study, designs = rig
+    monkeypatch.setattr(section_module, "FROZEN_SPEEDS", 7)
+    monkeypatch.setattr(section_module, "RAMP_SECONDS", 0.2)
+    report, findings = Report(title="t"), Findings()
+    chosen = {name: designs[name] for name in ("SCHEDULED", "FIXED")}
+    _quiet(section_module.scheduled_section, report, study, chosen, findings)
+    (sec,) = report.sections
+    text = "".join(sec.parts)
+    assert "SCHEDULED" in sec.title and "stable for every frozen speed in [0, 60] m/s" in text
+    assert "<td class=\"text\">SCHEDULED</td>" in text and "<td class=\"text\">FIXED</td>" in text
+    # the worst frozen gain in the findings equals the largest certified gain over the same 7 speeds
+    speeds = np.linspace(0.0, 60.0, 7)
+    gains = frozen_peak_gains(study.model(), designs["SCHEDULED"].schedule, speeds, [d.at for d in study.disturbances])
+    (peak,) = findings.loops["SCHEDULED"]["peak"]
+    assert float(peak.split(" m/N")[0]) == pytest.approx(float(np.max(gains)), rel=5e-3)  # printed to 3 digits
+    assert "(certified)" in findings.loops["SCHEDULED"]["stable"][0]

@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import NumericalError, StudyError
 from .certified import certified_section, certify_grid
 from .envelope import envelope_section
+from .scheduled import scheduled_section
 from .grids import design_all, robustness_grid, synthesis_analysis
 from .output import add_figure, save_figure
 from .summary import parameter_title
@@ -221,7 +222,12 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     if any(d.kind == "envelope" for d in designs.values()):
         step()
         envelope_section(report, study, designs, out, files, findings)
-    controllers = {name: d.controller for name, d in designs.items()}
+    if any(d.kind == "scheduled" for d in designs.values()):
+        step()
+        scheduled_section(report, study, designs, findings)
+        sec.text("A speed-scheduled controller is judged in its own section (frozen at every speed, and along "
+                 "ramps); the grids, limits and tables below hold the fixed controllers only.")
+    controllers = {name: d.controller for name, d in designs.items() if d.kind != "scheduled"}
     for k, grid_spec in enumerate(spec.grids):
         step()
         stem = f"robustness_{k}"

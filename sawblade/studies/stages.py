@@ -25,6 +25,8 @@ def stage_titles(study):
         names = spec.controllers or [c["name"] for c in study.controllers]
         titles += ["envelope designs"] if any(c.get("kind") == "envelope" and c["name"] in names
                                                 for c in study.controllers) else []
+        titles += ["speed-scheduled controllers"] if any(c.get("kind") == "scheduled" and c["name"] in names
+                                                          for c in study.controllers) else []
         for grid in spec.grids:
             titles.append(grid.title)
             titles += [f"{grid.title}: certified stability"] if spec.certify else []

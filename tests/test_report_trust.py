@@ -262,6 +262,7 @@ def test_titles_links_exports_and_footer(small_run):
 
 def test_stage_headers_and_each_warning_once(small_run):
     _, _, err = small_run
+    err = re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", err).replace("\r", "\n")  # progress bars redraw with \r and escapes
     headers = re.findall(r"^\[(\d+)/(\d+)\] small_rig: (.*)$", err, flags=re.M)
     assert [int(k) for k, _, _ in headers] == list(range(1, len(headers) + 1))
     assert {int(n) for _, n, _ in headers} == {len(headers)}

@@ -484,9 +484,14 @@ def design(study, name=None, _seen=()):
     table = controller_table(study, name)
     key = fingerprint([str(study.source), study_identity(study), table, list(_seen)])
     if key not in _DESIGNS:  # a report asks for one design from several sections: made once
-        with warnings.catch_warnings(record=True) as said:
-            warnings.simplefilter("always")
-            result = _design(study, table, _seen)
+        try:
+            with warnings.catch_warnings(record=True) as said:
+                warnings.simplefilter("always")
+                result = _design(study, table, _seen)
+        except BaseException:  # a failed design still says what it noticed first (a transducer on a node...)
+            for w in said:
+                warnings.warn(w.message, w.category, stacklevel=2)
+            raise
         _DESIGNS[key] = (result, [(w.message, w.category) for w in said])
         while len(_DESIGNS) > _DESIGNS_KEPT:
             _DESIGNS.pop(next(iter(_DESIGNS)))

@@ -41,6 +41,7 @@ def _study(terms=6, controllers=None):
     data["discretisation"]["terms"] = terms
     if controllers is not None:
         data["controller"] = controllers
+        data.pop("robustness", None)  # it names the file's controllers
     return sb.parse_study(data, source=f"{EXAMPLE.name}, {terms} terms")
 
 
@@ -87,7 +88,8 @@ def test_grid_speed_controller_is_the_design_made_there(rig, name, kind):
             reference = _loopshape_on_basis(direct, study, c)
         else:
             local = study.replace("speed", c)
-            reference = _quiet(design, sb.parse_study(dict(local.data, controller=[dict(direct, kind=kind)]),
+            alone = {k: v for k, v in local.data.items() if k != "robustness"}  # it names the file's controllers
+            reference = _quiet(design, sb.parse_study(dict(alone, controller=[dict(direct, kind=kind)]),
                                                       source="local")).controller
         P = plant(study.model(), speed=c)
         _same_poles(closed_loop_poles(P, schedule(c)), closed_loop_poles(P, reference))

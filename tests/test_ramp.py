@@ -116,6 +116,15 @@ def test_random_forces_are_seeded_and_scale_with_the_intensity(rig):
     assert not np.allclose(a.deflection, c.deflection)
 
 
+def test_a_progress_bar_names_the_ramp_and_changes_nothing(rig, capsys):
+    model, K = rig
+    ramp = SpeedRamp(0.0, 20.0, 0.1)
+    quiet = simulate_ramp(model, ramp, K)
+    shown = simulate_ramp(model, ramp, K, progress="rig: start-up: classical")
+    assert "rig: start-up: classical" in capsys.readouterr().err
+    assert np.array_equal(quiet.deflection, shown.deflection)
+
+
 # ------------------------------------------------------------------------------------------
 # (2) adiabatic: a slow ramp follows the frozen eigenvalues
 

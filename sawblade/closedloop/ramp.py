@@ -57,6 +57,7 @@ import scipy.linalg
 
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
+from ..sweep import progress_bar
 from .responses import RESONANCE_DAMPING
 from .speed_varying import speed_varying_loop
 
@@ -392,7 +393,7 @@ def _check_positive(name, value, allow_zero=False):
 def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=None, *, modes=None, step=None,
                   points_per_period=8.0, frequency=None, amplitude=1.0, intensity=1.0, seed=0, growth_limit=10.0,
                   max_steps=MAX_STEPS, max_samples=MAX_SAMPLES, frozen_points=101, frozen_modes=6,
-                  keep_states=False, **parameters):
+                  keep_states=False, progress=None, **parameters):
     """The band, its transducers and a controller through a speed ramp, under disturbance forces.
 
     Parameters
@@ -444,6 +445,8 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         Lightly damped poles of the frozen loop reported at each of them.
     keep_states : bool
         Record the loop's states too.
+    progress : bool or str, optional
+        A progress bar of the time steps on standard error (a string: its title).
     **parameters : float
         The other affine parameters (``tension``, ``eta``...).
 
@@ -593,6 +596,7 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     slot = 1
     node = 0
     scheduled = loop.schedule is not None
+    bar = progress_bar(progress, "speed ramp", total=int(sum(counts)), unit="step")
     for (t0, t1), count in zip(ramp.segments, counts):
         h = (t1 - t0) / count
         constant = ramp.speed(t0) == ramp.speed(t1) and not scheduled
@@ -638,6 +642,8 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
                     rec_x[sl] = physical
                 slot += take.size
             node += L
+            bar.update(L)
+    bar.close()
     rms = np.sqrt(square / ramp.end)
 
     # -- growth of the blade energy over the record

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def startup_rows(model, name, result):
     return rows
 
 
-def startup_section(report, study, controllers, out, files, findings=None):
+def startup_section(report, study, controllers, out, files, findings=None, progress=None):
     """Simulate the study's ``[ramp]`` open loop and with its controllers; figure, table and data.
 
     Parameters
@@ -104,8 +105,9 @@ def startup_section(report, study, controllers, out, files, findings=None):
     results = {}
     for name, K in loops.items():
         try:
+            bar = f"{Path(str(study.source)).stem}: {spec.title}: {name}" if progress is None or progress else False
             results[name] = simulate_ramp(model, ramp, K, forces, modes=spec.modes, intensity=spec.intensity,
-                                          amplitude=spec.amplitude, seed=spec.seed)
+                                          amplitude=spec.amplitude, seed=spec.seed, progress=bar)
         except StudyError as error:
             raise StudyError(f"{study.source}: [ramp] ({name}): {error}") from None
     sec = report.section(spec.title)

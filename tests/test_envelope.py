@@ -25,6 +25,7 @@ from sawblade.errors import StudyError
 from sawblade.lti.norms import h2_norm, hinf_norm_matrices
 from sawblade.lti.statespace import statespace
 from sawblade.study.controllers import controller_settings
+from studyfile import to_toml as _toml
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "examples" / "narrow_rig_robustness.toml"
@@ -313,28 +314,3 @@ def test_design_envelope_through_the_command_line(tmp_path):
     path.write_text(_toml(data))
     with pytest.raises(StudyError, match="cycle"):
         design(sb.load_study(path), "A")
-
-
-def _toml(data):
-    """A small TOML writer for the study dicts of these tests (tables, arrays of tables, inline tables)."""
-    def value(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{json.dumps(k)} = {value(x)}" for k, x in v.items()) + " }"
-        return repr(v)
-
-    lines = []
-    for key, section in data.items():
-        if isinstance(section, list):
-            for item in section:
-                lines.append(f"[[{key}]]")
-                lines += [f"{json.dumps(k)} = {value(v)}" for k, v in item.items()]
-        else:
-            lines.append(f"[{key}]")
-            lines += [f"{json.dumps(k)} = {value(v)}" for k, v in section.items()]
-    return "\n".join(lines) + "\n"

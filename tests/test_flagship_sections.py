@@ -19,6 +19,7 @@ import pytest
 
 import sawblade as sb
 from sawblade.errors import StudyError
+from studyfile import to_toml as _toml
 
 RIG = Path(__file__).resolve().parents[1] / "examples" / "narrow_rig_robustness.toml"
 ENVELOPE = {"speed": (0.0, 30.0), "tension": (250.0, 350.0)}
@@ -40,36 +41,6 @@ def _data(terms=8):
     data["ramp"] = {"speed": "0:30:0.5", "controllers": ["classical"], "disturbance": "random",
                     "intensity": 1e-4, "modes": 4}
     return data
-
-
-def _toml(data):
-    """A small TOML writer for these study dicts (tables, arrays of tables, inline tables)."""
-    def value(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{json.dumps(k)} = {value(x)}" for k, x in v.items()) + " }"
-        return repr(v)
-
-    lines = []
-    for key, section in data.items():
-        items = section if isinstance(section, list) else [section]
-        for item in items:
-            lines.append(f"[[{key}]]" if isinstance(section, list) else f"[{key}]")
-            for k, v in item.items():
-                if isinstance(v, list) and v and isinstance(v[0], dict):
-                    continue
-                lines.append(f"{json.dumps(k)} = {value(v)}")
-            for k, v in item.items():
-                if isinstance(v, list) and v and isinstance(v[0], dict):
-                    for sub in v:
-                        lines.append(f"[[{key}.{k}]]")
-                        lines += [f"{json.dumps(a)} = {value(b)}" for a, b in sub.items()]
-    return "\n".join(lines) + "\n"
 
 
 def _sections(page):

@@ -20,6 +20,7 @@ from sawblade.control.rate import rate_feedback
 from sawblade.convergence import estimated_band
 from sawblade.errors import StudyError
 from sawblade.plant import plant
+from studyfile import to_toml as _toml
 
 try:
     from . import exact as ex
@@ -187,42 +188,6 @@ def small_run(tmp_path_factory):
         status = main(["run", str(folder / "small_rig.toml"), "--out", str(folder / "out")])
     assert status == 0, err.getvalue()
     return folder / "out", (folder / "out" / "report.html").read_text(), err.getvalue()
-
-
-def _toml(data):
-    """A TOML file from nested dicts of numbers, strings, lists and (arrays of) tables."""
-    def value(v):
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f'"{k}" = {value(x)}' for k, x in v.items()) + " }"
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        return f'"{v}"' if isinstance(v, str) else repr(v)
-
-    lines = []
-
-    def table(name, body):
-        lines.append(f"[{name}]")
-        subs = []
-        for k, v in body.items():
-            if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-                subs.append((k, v))
-            else:
-                lines.append(f"{k} = {value(v)}")
-        for k, items in subs:
-            for item in items:
-                lines.append(f"[[{name}.{k}]]")
-                lines.extend(f"{a} = {value(b)}" for a, b in item.items())
-
-    for name, body in data.items():
-        if isinstance(body, list):
-            for item in body:
-                lines.append(f"[[{name}]]")
-                lines.extend(f"{a} = {value(b)}" for a, b in item.items())
-        else:
-            table(name, body)
-    return "\n".join(lines) + "\n"
 
 
 def _summary(page):

@@ -220,7 +220,7 @@ def test_cutting_load_design_through_the_command_line(tmp_path):
     import json
 
     from sawblade.cli import main
-    from test_envelope import _toml
+    from studyfile import to_toml as _toml
 
     data = copy.deepcopy(sb.load_study(WIDE).data)
     data["discretisation"]["terms"] = [6, 3]

@@ -9,7 +9,8 @@ import numpy as np
 
 from ..robust.margins import format_gain_ranges, loop_margins
 from ..transducers import actuator_parameters
-from .output import add_figure, save_figure
+from .output import save_figure
+from .stages import bar_title
 from .summary import controller_name
 from .trust import band_flags, band_text, limits_table, plant_statement
 
@@ -51,7 +52,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     from ..sweep import progress_bar
 
     name = controller_name(study.controller)
-    label = f"{Path(str(study.source)).stem}: control: {name}" if progress is None or progress else False
+    label = bar_title(study, "control", name, progress=progress)
     bar = progress_bar(label, "control", total=5, unit="step")
     result = design(study)
     bar.update(1)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -12,7 +11,8 @@ from .certified import certified_section, certify_grid
 from .envelope import envelope_section
 from .scheduled import scheduled_section
 from .grids import design_all, robustness_grid, synthesis_analysis
-from .output import add_figure, save_figure
+from .output import save_figure
+from .stages import bar_title
 from .summary import parameter_title
 from .trust import band_flags, plant_statement
 
@@ -320,7 +320,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
                 else "."))
     rows, loci, curves, limits, data = [], {}, {}, {}, {}
     values = np.linspace(spec.lower, spec.upper, spec.locus) if spec.locus else None
-    bars = f"{Path(str(study.source)).stem}: {spec.title}" if progress is None or progress else False
+    bars = bar_title(study, spec.title, progress=progress)
     found = loop_limits(model, spec.over, loops, spec.upper, lower=spec.lower, tolerance=spec.tolerance,
                         samples=spec.samples, margin=spec.margin, values=values, disturbances=disturbances,
                         progress=bars)

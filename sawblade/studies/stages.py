@@ -6,7 +6,14 @@ from pathlib import Path
 
 from .summary import controller_name, parameter_title
 
-__all__ = ["Stages", "stage_titles"]
+__all__ = ["Stages", "stage_titles", "bar_title"]
+
+
+def bar_title(study, *parts, progress=None):
+    """A progress bar's title, ``"study: stage: step"``, or False when ``progress`` is False (no bar)."""
+    if progress is not None and not progress:
+        return False
+    return ": ".join([Path(str(study.source)).stem, *map(str, parts)])
 
 
 def stage_titles(study):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 
@@ -14,6 +13,7 @@ from ..closedloop.ramp import simulate_ramp
 from ..errors import StudyError
 from .grids import design_all
 from .output import add_figure
+from .stages import bar_title
 
 __all__ = ["startup_section", "startup_rows"]
 
@@ -105,7 +105,7 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     results = {}
     for name, K in loops.items():
         try:
-            bar = f"{Path(str(study.source)).stem}: {spec.title}: {name}" if progress is None or progress else False
+            bar = bar_title(study, spec.title, name, progress=progress)
             results[name] = simulate_ramp(model, ramp, K, forces, modes=spec.modes, intensity=spec.intensity,
                                           amplitude=spec.amplitude, seed=spec.seed, progress=bar)
         except StudyError as error:

@@ -174,3 +174,19 @@ def test_command_line_starts_without_heavy_libraries():
             f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "", f"importing the command line loads {out}"
+
+
+def test_bad_study_file_is_refused_before_heavy_libraries_load(tmp_path):
+    """A study file's error is the first output of ``sawblade run``: it must not wait for scipy and the rest."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[blade]\nmodel = 'beam'\nlength = -1.0\n")
+    heavy = ("matplotlib", "control", "slycot", "h5py", "dask", "pint", "xarray", "scipy")
+    code = ("import sys\nfrom sawblade.cli import main\n"
+            f"try:\n    code = main(['run', {str(bad)!r}])\nexcept SystemExit as stop:\n    code = stop.code\n"
+            f"print(code, ','.join(m for m in {heavy!r} if m in sys.modules))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "bad.toml" in run.stderr and "length" in run.stderr, run.stderr
+    assert run.stdout.split() == ["2"], f"refusing a bad study file loads {run.stdout.split()[1:]}"

@@ -9,8 +9,6 @@ import numpy as np
 
 from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
-from ..lti.stability import on_or_right_of_axis, right_of_axis
-from ..lti.statespace import format_eigenvalues
 from ..units import to_si
 from .tables import bare_number
 
@@ -105,7 +103,11 @@ def _weight_table(table, key):
         raise StudyError(f"{name}.num = {out['num']!r}: the weight is zero")
     if num.size > den.size:
         raise StudyError(f"{name}: improper (numerator degree {num.size - 1} > denominator degree {den.size - 1})")
-    # the rules of sawblade.control.loopshape, checked here so that a bad weight costs nothing
+    # the rules of sawblade.control.loopshape, checked here so that a bad weight costs nothing (imported here:
+    # a study file's error must not wait for scipy, which sawblade.lti loads)
+    from ..lti.stability import on_or_right_of_axis, right_of_axis
+    from ..lti.statespace import format_eigenvalues
+
     poles, zeros = np.roots(den), np.roots(num)
     bad = poles[right_of_axis(poles)]
     if bad.size:

@@ -454,20 +454,28 @@ def _cmd_plant(args, study):
     return payload, text
 
 
+def _announce_campaign(args):
+    """Check a campaign run's options and say at once what it does, before its studies are read (reading them
+    loads pint and the analyses: a second or more)."""
+    from .study.campaign import campaign_plan, campaign_table, campaign_workers
+
+    if args.workers is not None and args.workers < 1:
+        raise StudyError(f"--workers {args.workers}: must be at least 1")
+    scheduler = _scheduler(args.scheduler)
+    _output_folder("--out", args.out)
+    count = len(campaign_table(args.file)[1])
+    workers = campaign_workers(count, scheduler) if args.workers is None else args.workers
+    plan = campaign_plan(args.file, count, 1 if scheduler is not None else workers)
+    if plan:
+        print(plan, file=sys.stderr, flush=True)
+
+
 def _cmd_run(args, study):
     from .study import Campaign
-    from .study.campaign import campaign_plan, campaign_workers
 
     scheduler = _scheduler(args.scheduler)
     _output_folder("--out", args.out)
     if isinstance(study, Campaign):
-        if args.workers is not None and args.workers < 1:
-            raise StudyError(f"--workers {args.workers}: must be at least 1")
-        count = len(study.studies)
-        workers = campaign_workers(count, scheduler) if args.workers is None else args.workers
-        plan = campaign_plan(study, 1 if scheduler is not None else workers)
-        if plan:  # before the analyses are imported (seconds): the run says at once what it does
-            print(plan, file=sys.stderr, flush=True)
         from .studies.run import run_campaign
 
         result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
@@ -801,6 +809,7 @@ def main(argv=None):
 
         limiter = _blas_threads()
         if args.command == "run" and is_campaign(args.file):
+            _announce_campaign(args)
             study = load_campaign(args.file)
         else:
             study = load_study(args.file)

@@ -55,7 +55,8 @@ def registry():
     """The module's pint ``UnitRegistry``, created on first use.
 
     It computes with exact fractions, so that ``"0.9 mm"`` is the float
-    nearest 0.9e-3 and ``"3000 ft/min"`` exactly 15.24 m/s.
+    nearest 0.9e-3 and ``"3000 ft/min"`` exactly 15.24 m/s. pint keeps its
+    parsed definitions in the user's cache folder where it can write one.
     """
     global _REGISTRY
     if _REGISTRY is None:
@@ -63,7 +64,10 @@ def registry():
 
         import pint
 
-        _REGISTRY = pint.UnitRegistry(non_int_type=Fraction)
+        try:  # pint's own cache of its parsed definitions (the user's cache folder): 0.5 s -> 0.1 s
+            _REGISTRY = pint.UnitRegistry(non_int_type=Fraction, cache_folder=":auto:")
+        except Exception:  # noqa: BLE001 -- no writable cache folder, or a damaged cache: parse the definitions
+            _REGISTRY = pint.UnitRegistry(non_int_type=Fraction)
     return _REGISTRY
 
 

@@ -155,3 +155,26 @@ def test_bad_study_file_exit_2(capsys, study, tmp_path):
     path.write_text(STUDY.format(speed=10.0).replace("terms = 20", "terms = 20\nterns = 3"))
     status, _, err = run(capsys, "modes", str(path))
     assert status == 2 and "terns" in err and len(err.strip().splitlines()) == 1
+
+
+def test_campaign_says_what_it_runs_as_its_studies_start(capsys, tmp_path):
+    """The plan line comes first (before any study is read), then which studies start and when each finishes,
+    so that the seconds a worker spends importing the analyses are not silent."""
+    for name, speed in (("a", 10.0), ("b", 20.0), ("c", 30.0)):
+        (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
+    (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["a.toml", "b.toml", "c.toml"]\n')
+    status, out, err = run(capsys, "run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"),
+                           "--workers", "2")
+    assert status == 0, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines[0] == "camp.toml: 3 studies, 2 at a time (one process each, the largest first)"
+    assert lines[1].startswith("started: a, b (")
+    done = [line.split(":")[0] for line in lines if line.endswith("s into the campaign")]
+    assert sorted(done) == ["a", "b", "c"]
+    assert "started: c (" in "\n".join(lines[lines.index(next(x for x in lines if x.endswith("into the campaign"))):])
+
+
+def test_bad_campaign_options_refused_before_the_studies_are_read(capsys, tmp_path):
+    (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["missing.toml"]\n')
+    status, _, err = run(capsys, "run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "0")
+    assert status == 2 and "--workers 0: must be at least 1" in err

@@ -115,7 +115,7 @@ def test_reading_a_campaign_imports_no_control_toolbox_and_plans_its_line():
     code = ("import sys; from sawblade.study import load_campaign; "
             "from sawblade.study.campaign import campaign_plan, campaign_workers; "
             f"c = load_campaign({str(EXAMPLES / 'flagship.toml')!r}); "
-            "print(campaign_plan(c, 2)); print(campaign_plan(c, 1)); print(campaign_workers(3, 'tcp://x')); "
+            "print(campaign_plan(c.source, len(c.studies), 2)); print(campaign_plan(c.source, len(c.studies), 1)); print(campaign_workers(3, 'tcp://x')); "
             "print(sorted(m for m in ('control', 'sawblade.control', 'matplotlib', 'scipy.signal') "
             "if m in sys.modules))")
     root = Path(__file__).resolve().parent.parent

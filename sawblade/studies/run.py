@@ -473,12 +473,32 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
 
         blas = blas_threads()  # what each worker process is limited to
         if announce:
-            print(campaign_plan(campaign, workers), file=sys.stderr, flush=True)
+            print(campaign_plan(campaign.source, count, workers), file=sys.stderr, flush=True)
+        order = sorted(range(count), key=lambda k: -_study_size(campaign.studies[k]))  # the largest first
+        waiting = [stems[k] for k in order[workers:]]
+
+        quiet = progress is not None and not progress
+
+        def say_started(names):
+            # a worker is silent for seconds while it imports the analyses and builds its model
+            if names and not quiet:
+                print(f"started: {', '.join(names)} (each process imports the analyses, then builds its model)",
+                      file=sys.stderr, flush=True)
+
+        def finished(job, stem):
+            if not quiet:
+                print(f"{stem}: finished, {time.perf_counter() - started:.0f} s into the campaign", file=sys.stderr,
+                      flush=True)
+            say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
+
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             jobs = {}
-            for k in sorted(range(count), key=lambda k: -_study_size(campaign.studies[k])):  # the largest first
+            for k in order:
                 jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],
                                       progress, blas)
+            say_started([stems[k] for k in order[:workers]])
+            for k in order:
+                jobs[k].add_done_callback(lambda job, stem=stems[k]: finished(job, stem))
             for job in (jobs[k] for k in range(count)):  # in the campaign's order
                 sections, part_files, said = job.result()
                 summaries.append(len(report.sections))

@@ -10,7 +10,7 @@ from .parse import load_study
 from .read import read_toml
 from .spec import Campaign
 
-__all__ = ["is_campaign", "load_campaign", "campaign_workers", "campaign_plan"]
+__all__ = ["is_campaign", "campaign_table", "load_campaign", "campaign_workers", "campaign_plan"]
 
 
 def campaign_workers(studies, scheduler=None):
@@ -20,12 +20,21 @@ def campaign_workers(studies, scheduler=None):
     return max(1, min(usable_cores(), studies))
 
 
-def campaign_plan(campaign, workers):
-    """The line a campaign run starts with when its studies run at once (None when they run one by one)."""
+def campaign_plan(source, count, workers):
+    """The line a campaign run starts with when its studies run at once (None when they run one by one).
+
+    Parameters
+    ----------
+    source : str or Path
+        The campaign file.
+    count : int
+        Its studies.
+    workers : int
+        How many run at once.
+    """
     if workers == 1:
         return None
-    return (f"{Path(campaign.source).name}: {len(campaign.studies)} studies, {workers} at a time (one process each, "
-            "the largest first)")
+    return f"{Path(source).name}: {count} studies, {workers} at a time (one process each, the largest first)"
 
 
 def is_campaign(path):
@@ -36,17 +45,22 @@ def is_campaign(path):
         return False
 
 
-def load_campaign(path):
-    """Read a campaign file::
+def campaign_table(path):
+    """The checked ``[campaign]`` table of a campaign file, its studies not yet read::
 
         [campaign]
         title = "..."
         studies = ["a.toml", "b.toml"]   # relative to the campaign file
 
+    Returns
+    -------
+    (str, list of Path)
+        The title and the study files.
+
     Raises
     ------
     StudyError
-        For unknown keys, a missing list, or any problem in a listed study.
+        For unknown keys, a missing or too long list, or two studies of one name.
     """
     path = Path(path)
     data = read_toml(path)
@@ -71,4 +85,16 @@ def load_campaign(path):
     if len(set(stems)) != len(stems):
         raise StudyError(f"{path}: campaign.studies: two studies share a file name (their output folders would "
                          "collide)")
-    return Campaign(str(path), title, tuple(load_study(path.parent / s) for s in studies))
+    return title, [path.parent / s for s in studies]
+
+
+def load_campaign(path):
+    """Read a campaign file (:func:`campaign_table`) and every study it lists.
+
+    Raises
+    ------
+    StudyError
+        As :func:`campaign_table`, or for any problem in a listed study.
+    """
+    title, studies = campaign_table(path)
+    return Campaign(str(path), title, tuple(load_study(s) for s in studies))

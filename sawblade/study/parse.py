@@ -36,8 +36,8 @@ from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
 from .placement import placement_settings
-from .spec import (ARRAY_SECTIONS, BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
-                   PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, REQUIRED, Analysis, Campaign, ConvergeSpec,
+from .spec import (BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
+                   PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, Analysis, ConvergeSpec,
                    FrequencyResponseSpec, GridSpec, LimitSpec, RampSpec, Robustness, SweepSpec, SynthesisSpec, integer,
                    load_unit, transducer_unit)
 

@@ -5,21 +5,11 @@ Each is built by :mod:`.parse` from its table, with every key checked and SI uni
 
 from __future__ import annotations
 
-import copy
-import dataclasses
-import difflib
-import re
-import tomllib
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
-from ..blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Discretisation, Disturbance, Guide, Load,
-                    Material, Operation, Sensor, Stress, Damping, check_range)
-
-
+from ..blade import BASES, check_range
 from ..bounds import MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_TERMS, brief
 from ..errors import StudyError
-from ..units import to_si
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
            "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "RampSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",

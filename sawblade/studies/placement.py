@@ -17,6 +17,8 @@ thesis's collocated placement) is always evaluated, as the baseline.
 from __future__ import annotations
 
 import copy
+import dataclasses
+import json
 import math
 import warnings
 from dataclasses import dataclass
@@ -25,7 +27,8 @@ import numpy as np
 
 from ..errors import NumericalError, StudyError
 
-__all__ = ["PlacementCandidate", "Placement", "choose_placement", "format_placement"]
+__all__ = ["PlacementCandidate", "Placement", "choose_placement", "format_placement", "placement_section", "SHAPE_POINTS",
+           "PLATE_SHAPE_POINTS"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,8 @@ class PlacementCandidate:
         Why it was not designed for (the mode whose node it sits on), else None.
     smallest_ratio : float
         ``min_k |phi_k(x)| / max |phi_k|`` over the screened modes.
+    smallest_mode : int
+        The mode ``k`` (from 1) of that smallest ratio.
     value : float
         The certified limit [SI] (``cutting_load``) or the worst objective
         (``peak_gain`` [m/N], ``h2``); nan when screened or when the design failed.
@@ -50,6 +55,8 @@ class PlacementCandidate:
         A failed design's message, else "".
     controller : control.StateSpace or None
         The candidate's design (``u = -K y``).
+    settings : dict or None
+        The design's settings (as ``K.json`` holds them).
     """
 
     at: object
@@ -60,6 +67,8 @@ class PlacementCandidate:
     certified: bool
     note: str = ""
     controller: object = None
+    settings: dict | None = None
+    smallest_mode: int = 0
 
 
 @dataclass(frozen=True)
@@ -84,18 +93,34 @@ class Placement:
     modes: int
     band_rad_s: float | None
 
+    @property
+    def baseline(self):
+        """The study's own position's candidate (None until it is evaluated)."""
+        return next((c for c in self.candidates if c.baseline), None)
+
+    @property
+    def ratio(self):
+        """How much better the best is than the study's position: ``best / baseline`` for a certified limit,
+        ``baseline / best`` for a worst-case norm (above 1: better); nan where either is not certified."""
+        base = self.baseline
+        if self.best is None or base is None or not (base.certified and math.isfinite(base.value)) or base.value <= 0.0:
+            return math.nan
+        return self.best.value / base.value if self.objective == "cutting_load" else base.value / self.best.value
+
     def summary(self):
-        """JSON-ready numbers."""
+        """JSON-ready numbers (nan and inf as null)."""
         def row(c):
             at = list(c.at) if isinstance(c.at, tuple) else c.at
             return {"at": at, "baseline": c.baseline, "screened": c.screened, "smallest_ratio": c.smallest_ratio,
-                    "value": c.value, "certified": c.certified, "note": c.note}
+                    "smallest_mode": c.smallest_mode, "value": _number(c.value), "certified": c.certified,
+                    "note": c.note, "best": c is self.best}
         return {"objective": self.objective, "modes": self.modes, "band_rad_s": self.band_rad_s,
-                "candidates": [row(c) for c in self.candidates], "best": None if self.best is None else row(self.best)}
+                "candidates": [row(c) for c in self.candidates], "best": None if self.best is None else row(self.best),
+                "ratio_to_baseline": _number(self.ratio)}
 
 
 def _moved(study, settings, at):
-    """The study with actuator ``pair`` and its collocated sensor at ``at``."""
+    """The study with actuator ``pair`` and its collocated sensor at ``at`` (the study's own controller tables)."""
     from ..study.parse import parse_study
 
     data = copy.deepcopy(study.data)
@@ -103,7 +128,13 @@ def _moved(study, settings, at):
     for section, index in (("actuator", settings["pair"]), ("sensor", settings["sensor"])):
         tables = data[section] if isinstance(data[section], list) else [data[section]]
         tables[index]["at"] = value
-    return parse_study(data, source=f"{study.source} (pair at {at!r})")
+    moved = parse_study(data, source=f"{study.source} (pair at {_where(at)})")
+    return dataclasses.replace(moved, controllers=study.controllers)
+
+
+def _where(at):
+    """``x = 0.3 m`` or ``(x, y) = (0.3, 0.02) m``."""
+    return f"(x, y) = ({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
 
 
 def _screen_count(model, modes):
@@ -117,7 +148,122 @@ def _screen_count(model, modes):
     return max(int(np.sum(np.asarray(omega) < band.frequency_rad_s)), 1), float(band.frequency_rad_s)
 
 
-def choose_placement(study, settings=None):
+def _identity(study):
+    """What every candidate's design depends on besides the pair's position: the controller tables, the version."""
+    from ..grid import canonical
+    from ..version import __version__
+
+    return {"controllers": {str(t["name"]): canonical(t) for t in study.controllers}, "version": __version__}
+
+
+def _header(study, settings):
+    """The saved file's header: the study, the ``[placement]`` settings, the controllers and the version."""
+    from ..grid import canonical, fingerprint
+    from ..study.parameters import study_identity
+    from ..version import __version__
+
+    shared = _identity(study)
+    header = {"identity": {"study": study_identity(study), "placement": canonical(settings),
+                           "controllers": shared["controllers"]}, "version": __version__}
+    header["fingerprint"] = fingerprint(header)
+    return header
+
+
+def _design_key(moved, study):
+    """The fingerprint of one candidate's design: the moved study's identity, the controllers, the version."""
+    from ..grid import fingerprint
+    from ..study.parameters import study_identity
+
+    return fingerprint({"study": study_identity(moved), **_identity(study)})
+
+
+def _number(value):
+    """A JSON number, null for nan or inf."""
+    return float(value) if math.isfinite(value) else None
+
+
+def _plain(value):
+    """JSON-ready data with every nan or inf as null (standard JSON)."""
+    from ..grid import canonical
+
+    value = canonical(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return _number(value) if isinstance(value, float) else value
+
+
+def _controller_entry(K):
+    """``{"A", "B", "C", "D", "shape"}`` of a controller (``shape``: states, outputs, inputs), exact in JSON."""
+    from ..lti.statespace import matrices
+
+    A, B, C, D = (np.asarray(M, dtype=float) for M in matrices(K))
+    return {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist(),
+            "shape": [A.shape[0], D.shape[0], D.shape[1]]}
+
+
+def _controller_of(entry):
+    """The controller of :func:`_controller_entry`'s entry (None stays None)."""
+    from ..lti.statespace import statespace
+
+    if entry is None:
+        return None
+    n, p, m = entry["shape"]
+    shapes = {"A": (n, n), "B": (n, m), "C": (p, n), "D": (p, m)}
+    return statespace(*(np.array(entry[k], dtype=float).reshape(shapes[k]) for k in "ABCD"))
+
+
+def _saved(path):
+    """``(header, {design fingerprint: entry})`` of a saved placement file (``(None, {})`` when there is none)."""
+    if path is None or not path.exists():
+        return None, {}
+    try:
+        data = json.loads(path.read_text())
+        entries = {e["design"]["fingerprint"]: e["design"] for e in data["candidates"] if e.get("design")}
+        return data.get("header"), entries
+    except (OSError, ValueError, KeyError, TypeError):   # damaged or foreign: recomputed and replaced
+        return None, {}
+
+
+def _row(at, baseline, screened, ratio, mode, design):
+    """The :class:`PlacementCandidate` of a design entry (``design``: None when screened)."""
+    if design is None:
+        return PlacementCandidate(at, baseline, screened, ratio, math.nan, False, smallest_mode=mode)
+    value = math.nan if design["value"] is None else float(design["value"])
+    return PlacementCandidate(at, baseline, None, ratio, value, bool(design["certified"]), design["note"],
+                              _controller_of(design["controller"]), design["settings"], mode)
+
+
+def _design_entry(moved, name, larger, key):
+    """Design ``name`` for the moved study: the JSON-ready entry (a failed design is a result too)."""
+    from ..grid import canonical
+    from .design import design
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = design(moved, name)
+    except (StudyError, NumericalError) as error:     # a failed design is a result of the candidate
+        return {"fingerprint": key, "value": None, "certified": False, "note": str(error), "controller": None,
+                "settings": None}
+    value = result.details["limit"] if larger else result.details["worst_value"]
+    return {"fingerprint": key, "value": _number(value), "certified": bool(result.details["certified"]), "note": "",
+            "controller": _controller_entry(result.controller), "settings": canonical(result.settings)}
+
+
+def _write(path, header, result, designs):
+    """The placement file, replaced atomically."""
+    data = {"header": header, **result.summary()}
+    for row, entry in zip(data["candidates"], designs):
+        row["design"] = entry
+    text = json.dumps(_plain(data), indent=1, allow_nan=False)
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text)
+    partial.replace(path)
+
+
+def choose_placement(study, settings=None, *, path=None, progress=None, log=None):
     """Screen and design every candidate of ``[placement]``; the best certified one.
 
     Parameters
@@ -126,6 +272,18 @@ def choose_placement(study, settings=None):
         With a ``[placement]`` table (or give ``settings``).
     settings : dict, optional
         As :func:`sawblade.study.placement.placement_settings` returns.
+    path : pathlib.Path, optional
+        A JSON file of the results, written as each candidate finishes. A
+        design saved there is reused when its fingerprint is this call's: the
+        study with the pair at that position
+        (:func:`sawblade.study.parameters.study_identity`), every
+        ``[[controller]]`` table and the package version; the nodal screening
+        is always recomputed (it is cheap).
+    progress : bool or str, optional
+        A progress bar on standard error, one step per candidate (a string:
+        its title; False or None: none).
+    log : file, optional
+        Where to say what was reused (default: standard error when ``path`` is given).
 
     Returns
     -------
@@ -133,7 +291,8 @@ def choose_placement(study, settings=None):
     """
     from ..study.controllers import controller_settings, controller_table
     from ..study.placement import placement_settings
-    from .design import design, nodal_ratios
+    from ..sweep import progress_bar
+    from .design import nodal_ratios
 
     settings = settings or placement_settings(study)
     if settings is None:
@@ -145,32 +304,57 @@ def choose_placement(study, settings=None):
     if not any(np.allclose(np.atleast_1d(p), np.atleast_1d(own)) for p in points):
         points.append(own)
     count, band = _screen_count(study.model(), settings["modes"])
-    rows = []
+    header = _header(study, settings) if path is not None else None
+    existed = path is not None and path.exists()
+    old, saved = _saved(path)
+    rows, designs, reused = [], [], 0
+    bar = progress_bar(progress, "placement", total=len(points), unit="candidate")
     for at in points:
         moved = _moved(study, settings, at)
-        model = moved.model()
-        omega, ratios = nodal_ratios(model, [at], count)
+        omega, ratios = nodal_ratios(moved.model(), [at], count)
         ratio = ratios[0]
         baseline = bool(np.allclose(np.atleast_1d(at), np.atleast_1d(own)))
         k = int(np.argmin(ratio))
+        entry = None
         if ratio[k] < settings["node_tolerance"]:
-            reason = (f"on a node of stationary mode {k + 1} ({omega[k] / (2 * math.pi):.4g} Hz): |phi(x)| / max "
-                      f"|phi| = {ratio[k]:.2g} < {settings['node_tolerance']:g}")
-            rows.append(PlacementCandidate(at, baseline, reason, float(ratio[k]), math.nan, False))
-            continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                result = design(moved, settings["controller"])
-        except (StudyError, NumericalError) as error:     # a failed design is a result of the candidate
-            rows.append(PlacementCandidate(at, baseline, None, float(ratio[k]), math.nan, False, str(error)))
-            continue
-        value = result.details["limit"] if larger else result.details["worst_value"]
-        rows.append(PlacementCandidate(at, baseline, None, float(ratio[k]), float(value),
-                                       bool(result.details["certified"]), "", result.controller))
+            screened = (f"on a node of stationary mode {k + 1} ({omega[k] / (2 * math.pi):.4g} Hz): |phi(x)| / max "
+                        f"|phi| = {ratio[k]:.2g} < {settings['node_tolerance']:g}")
+        else:
+            screened, key = None, _design_key(moved, study)
+            entry = saved.get(key)
+            reused += entry is not None
+            entry = entry or _design_entry(moved, settings["controller"], larger, key)
+        rows.append(_row(at, baseline, screened, float(ratio[k]), k + 1, entry))
+        designs.append(entry)
+        if path is not None:
+            _write(path, header, _placement(objective, rows, larger, count, band), designs)
+        bar.update()
+    bar.close()
+    result = _placement(objective, rows, larger, count, band)
+    if path is not None:
+        _say(log, path, existed, old, header, reused, sum(d is not None for d in designs), len(points))
+    return result
+
+
+def _placement(objective, rows, larger, count, band):
     good = [r for r in rows if r.certified and math.isfinite(r.value)]
     best = (max if larger else min)(good, key=lambda r: r.value) if good else None
-    return Placement(objective, rows, best, count, band)
+    return Placement(objective, list(rows), best, count, band)
+
+
+def _say(log, path, existed, old, header, reused, designed, total):
+    """What was reused of a saved placement file, on ``log`` (standard error by default)."""
+    import sys
+
+    from ..grid import describe_changes
+
+    log = sys.stderr if log is None else log
+    if old is not None and old.get("fingerprint") == header["fingerprint"] and reused == designed:
+        print(f"reusing {path.name}: nothing it depends on changed ({total} candidates)", file=log)
+        return
+    why = (f"{describe_changes(old, header)} since {path.name}" if old is not None else
+           f"{path.name} cannot be read or has no fingerprint" if existed else f"{path.name} written")
+    print(f"{why}: {designed - reused} of {total} candidates designed, {reused} reused", file=log)
 
 
 def format_placement(result):
@@ -183,3 +367,145 @@ def format_placement(result):
         note = c.screened or c.note or ("best" if c is result.best else "")
         lines.append(f"{at:<22} {c.value:>13.6g} {str(c.certified):>9}  {note}")
     return "\n".join(lines)
+
+
+#: Grid of the mode shapes drawn with the candidates: along a beam, and ``(x, y)`` on a plate.
+SHAPE_POINTS, PLATE_SHAPE_POINTS = 301, (121, 41)
+
+_UNITS = {"peak_gain": "m/N", "h2": "m/(N s^0.5)"}
+
+
+def _value_title(study, result, name):
+    """``certified cutting load (load[0]) limit [N/m]``: what the values are, with their unit."""
+    from ..study.controllers import controller_settings, controller_table
+    from .summary import parameter_title
+
+    if result.objective == "cutting_load":
+        (key, _), = controller_settings(controller_table(study, name), study.source)["envelope"].items()
+        unit = study.parameter_units(key).replace("**", "^")
+        return f"certified limit of the {parameter_title(study, key)} [{unit}]", unit
+    unit = _UNITS[result.objective]
+    return f"worst {result.objective.replace('_', ' ')} over the envelope [{unit}]", unit
+
+
+def _shapes(study, count):
+    """The study's lowest ``count`` stationary mode shapes on a grid, for the figure."""
+    model = study.model()
+    omega, E = model.stationary_modes(count)
+    labels = [f"mode {k + 1} ({w / (2 * math.pi):.4g} Hz)" for k, w in enumerate(omega)]
+    if not study.is_plate:
+        x = np.linspace(0.0, study.blade.span, SHAPE_POINTS)
+        return {"x": x, "values": list((model.shape_functions(x) @ E).T), "labels": labels}
+    nx, ny = PLATE_SHAPE_POINTS
+    x, y = np.linspace(0.0, study.blade.span, nx), np.linspace(0.0, study.blade.width, ny)
+    gx, gy = np.meshgrid(x, y, indexing="ij")
+    w = model.shape_functions(np.column_stack([gx.ravel(), gy.ravel()])) @ E
+    return {"x": x, "y": y, "values": [w[:, k].reshape(gx.shape) for k in range(w.shape[1])], "labels": labels}
+
+
+def _cell(value):
+    return float(value) if math.isfinite(value) else "-"
+
+
+def placement_section(report, study, out, files, findings=None, progress=None, log=None):
+    """The report section of ``[placement]``: every candidate, the best one, the study's own position beside it.
+
+    Parameters
+    ----------
+    report : Report
+    study : Study
+        With a ``[placement]`` table.
+    out : pathlib.Path
+        ``placement.json`` (every candidate, reused where nothing it depends
+        on changed: :func:`choose_placement`), ``placement.png`` and
+        ``K_placement_<name>.json`` (the best candidate's controller) go here.
+    files : list
+        Paths written are appended.
+    findings : Findings, optional
+        The best position and its ratio to the study's go to the summary.
+    progress : bool, optional
+        False: no progress bar.
+    log : file, optional
+        Where to say what was reused (default: standard error).
+
+    Returns
+    -------
+    Placement
+    """
+    import re
+
+    from ..control.discrete import export_json
+    from ..placement_plot import placement_map
+    from ..study.placement import placement_settings
+    from .output import add_figure
+    from .stages import bar_title
+
+    settings = placement_settings(study)
+    name = settings["controller"]
+    path = out / "placement.json"
+    result = choose_placement(study, settings, path=path, log=log,
+                              progress=bar_title(study, "actuator and sensor placement",
+                                                 progress=progress))
+    files.append(path)
+    title, unit = _value_title(study, result, name)
+    base = result.baseline
+    pair = f"actuator[{settings['pair']}] and sensor[{settings['sensor']}]"
+    sec = report.section(f"Placement of the collocated pair ({pair}) for {name}")
+    band = ("" if result.band_rad_s is None else
+            f", those below the model's converged band ({result.band_rad_s / (2 * math.pi):.4g} Hz)")
+    sec.text(f"The study rebuilt with {pair} moved together to each candidate position (the study's own position, "
+             f"the thesis's collocated placement, is the baseline). A candidate within |phi(x)| / max |phi| < "
+             f"{settings['node_tolerance']:g} of a node (nodal line) of one of the lowest {result.modes} stationary "
+             f"modes{band} would leave that mode nearly uncontrollable and unobservable: it is screened out. Every "
+             f"other candidate gets its own {name} design (kind = 'envelope', objective = '{result.objective}'), "
+             "certified by the guardian map: " + (
+                 "the value is its certified stable range's upper end, larger is better." if result.objective ==
+                 "cutting_load" else "the value is the worst case over the envelope, smaller is better; its "
+                 "deflections are those at the sensor, which moves with the pair, so a candidate near a support "
+                 "also measures less."))
+    rows = []
+    for c in result.candidates:
+        where = _where(c.at) + (" (the study's)" if c.baseline else "")
+        screened = "yes" if c.screened else "no"
+        note = "best" if c is result.best else c.note or ("" if c.certified or c.screened else "not certified")
+        rows.append([where, screened, f"{c.smallest_ratio:.3g} (mode {c.smallest_mode})",
+                     _cell(c.value), "yes" if c.certified else "no", note])
+    sec.table(["position", "screened (on a node)", "smallest |phi(x)| / max |phi|", title, "certified", "note"], rows,
+              caption="every candidate; the best certified one is marked")
+    if result.best is None:
+        verdict = f"No candidate's {name} design was certified."
+    else:
+        best = result.best
+        verdict = f"Best: {_where(best.at)}, {best.value:.6g} {unit}."
+        if best is base:
+            verdict += " It is the study's own position: no candidate certifies more."
+        elif math.isfinite(result.ratio):
+            what = "limit" if result.objective == "cutting_load" else "performance (its worst case over the best's)"
+            verdict += (f" The study's own position {_where(base.at)} certifies {base.value:.6g} {unit}: the best "
+                        f"gives {result.ratio:.4g} times its {what}.")
+        else:
+            verdict += f" The study's own position {_where(base.at)} " + (
+                f"is screened ({base.screened})." if base.screened else "has no certified design"
+                + (f" ({base.note})." if base.note else "."))
+        if findings is not None:
+            findings.remark(f"Placement for {name}: " + verdict)
+    sec.text(verdict)
+    shown = [{"at": c.at, "value": c.value if c.certified else math.nan, "screened": bool(c.screened),
+              "baseline": c.baseline, "best": c is result.best} for c in result.candidates]
+    add_figure(sec, files, out / "placement.png",
+               placement_map(shown, study.blade.span, study.blade.width if study.is_plate else None,
+                             _shapes(study, result.modes), label=title, title=f"{name}: candidate positions"),
+               "Candidate positions coloured by what their designs certify (crosses: screened on a node; red rings: "
+               "no certified design; black ring: the study's position; star: the best), with the screened "
+               + ("modes' nodal lines" if study.is_plate else "modes' shapes above") + " (the study's own model).")
+    listed = [path.name]
+    if result.best is not None:
+        best = result.best
+        K_path = out / f"K_placement_{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}.json"
+        export_json(best.controller, K_path, "envelope",
+                    dict(best.settings, placement={"at": list(best.at) if isinstance(best.at, tuple) else best.at,
+                                                   "pair": settings["pair"], "sensor": settings["sensor"]}))
+        files.append(K_path)
+        listed.append(K_path.name)
+    sec.files(listed)
+    return result

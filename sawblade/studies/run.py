@@ -361,6 +361,13 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         designs = robustness_sections(report, study, out, files, scheduler=scheduler, progress=progress, band=band,
                                       findings=findings, stages=stages)
 
+    # -- placement -----------------------------------------------------------
+    if "placement" in study.data:
+        from .placement import placement_section
+
+        stages.next()
+        placement_section(report, study, out, files, findings, progress=progress, log=log)
+
     # -- start-up ------------------------------------------------------------
     if study.ramp is not None:
         from .startup import startup_section

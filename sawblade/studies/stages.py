@@ -38,6 +38,7 @@ def stage_titles(study):
             titles.append(grid.title)
             titles += [f"{grid.title}: certified stability"] if spec.certify else []
         titles += [item.title for item in spec.limits] + [item.title for item in spec.synthesis]
+    titles += ["actuator and sensor placement"] if "placement" in study.data else []
     titles += [study.ramp.title] if study.ramp is not None else []
     return titles + ["report"]
 

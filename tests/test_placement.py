@@ -47,18 +47,40 @@ def _data():
     return data
 
 
-@pytest.fixture(scope="module")
-def placed():
-    study = sb.parse_study(_data(), source="placement beam")
+def place(data, source):
+    """The study of ``data`` and its placement (warnings silenced)."""
+    study = sb.parse_study(data, source=source)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return study, choose_placement(study)
 
 
+def check_bisected(result, data, upper, samples):
+    """Each designed candidate's certified limit is the first crossing that bisection finds for its controller."""
+    for c in result.candidates:
+        if c.screened:
+            continue
+        moved = copy.deepcopy(data)
+        moved["actuator"][0]["at"] = moved["sensor"][0]["at"] = list(c.at) if isinstance(c.at, tuple) else c.at
+        model = sb.parse_study(moved, source="moved").model()
+        limit = stability_limit(model, "load.0.value", c.controller, upper=upper, tolerance=1e-9,
+                                samples=samples).limit
+        assert abs(limit - c.value) <= 1e-6 * c.value, (c.at, limit, c.value)
+
+
+def by_position(result):
+    """``({position: candidate}, the table as text)`` of a placement."""
+    return {c.at: c for c in result.candidates}, format_placement(result)
+
+
+@pytest.fixture(scope="module")
+def placed():
+    return place(_data(), "placement beam")
+
+
 def test_node_screened_mirror_equal_support_worse(placed):
     study, result = placed
-    rows = {c.at: c for c in result.candidates}
-    text = format_placement(result)
+    rows, text = by_position(result)
     assert set(rows) == {0.45, 0.225, 0.05, 0.675, 0.3} and rows[0.3].baseline
     assert rows[0.45].screened and "stationary mode 2" in rows[0.45].screened and math.isnan(rows[0.45].value)
     assert rows[0.45].smallest_ratio < 1e-9
@@ -73,15 +95,7 @@ def test_node_screened_mirror_equal_support_worse(placed):
 
 def test_each_value_is_the_bisected_limit(placed):
     """Each certified limit is the first crossing that bisection finds for that candidate's controller."""
-    study, result = placed
-    for c in result.candidates:
-        if c.screened:
-            continue
-        data = _data()
-        data["actuator"][0]["at"] = data["sensor"][0]["at"] = c.at
-        model = sb.parse_study(data, source="moved").model()
-        limit = stability_limit(model, "load.0.value", c.controller, upper=2000.0, tolerance=1e-9, samples=81).limit
-        assert abs(limit - c.value) <= 1e-6 * c.value, (c.at, limit, c.value)
+    check_bisected(placed[1], _data(), 2000.0, 81)
 
 
 @pytest.mark.parametrize("change, message", [
@@ -105,3 +119,78 @@ def test_placement_settings_in_si():
     out = placement_settings(sb.parse_study(data, source="ok"))
     assert out["candidates"] == [0.225, 0.05] and out["pair"] == 0 and out["sensor"] == 0
     assert out["node_tolerance"] == 0.05 and out["modes"] == 2
+
+
+def _run(capsys, path, out):
+    from sawblade.cli import main
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["run", str(path), "--out", str(out)]) == 0
+    return capsys.readouterr().err.replace("\r", "\n")
+
+
+@pytest.mark.slow
+def test_placement_through_the_command_line(tmp_path, capsys, monkeypatch, placed):
+    """``sawblade run``: the report's placement section, every candidate in placement.json (its values those of
+    :func:`choose_placement`), the best controller exported; a second run reuses every design, and a changed
+    candidate is the only one designed again."""
+    import importlib
+    import json
+
+    from sawblade.control.discrete import load_json
+    from sawblade.lti.statespace import matrices
+    from studyfile import to_toml
+
+    _, expected = placed
+    design_module = importlib.import_module("sawblade.studies.design")   # the package exports a function of its name
+    designed = []
+    plain = design_module.design
+
+    def counted(study, name=None, _seen=()):
+        if "(pair at" in str(study.source) and not _seen:
+            designed.append(study.actuators[0].at)
+        return plain(study, name, _seen)
+
+    monkeypatch.setattr(design_module, "design", counted)
+    data = _data()
+    data["analysis"] = {"modes": 4, "mode_shapes": 0}
+    path, out = tmp_path / "beam.toml", tmp_path / "report"
+    path.write_text(to_toml(data))
+    err = _run(capsys, path, out)
+    assert "beam: actuator and sensor placement" in err and "candidate" in err
+    assert "placement.json written: 4 of 5 candidates designed, 0 reused" in err, err
+    assert sorted(designed) == [0.05, 0.225, 0.3, 0.675]
+    html = (out / "report.html").read_text()
+    assert "Placement of the collocated pair (actuator[0] and sensor[0]) for CUT" in html
+    assert "placement.png" in html and (out / "placement.png").read_bytes()[:4] == b"\x89PNG"
+    saved = json.loads((out / "placement.json").read_text())
+    rows = {c["at"]: c for c in saved["candidates"]}
+    assert set(rows) == {0.45, 0.225, 0.05, 0.675, 0.3} and rows[0.3]["baseline"]
+    assert rows[0.45]["screened"] and rows[0.45]["value"] is None and rows[0.45]["design"] is None
+    for c in expected.candidates:
+        if not c.screened:
+            assert rows[c.at]["value"] == pytest.approx(c.value, rel=1e-9) and rows[c.at]["certified"]
+    assert saved["best"]["at"] == expected.best.at and rows[expected.best.at]["best"]
+    ratio = expected.best.value / expected.baseline.value
+    assert saved["ratio_to_baseline"] == pytest.approx(ratio, rel=1e-9)
+    assert f"{ratio:.4g} times its limit" in html or expected.best.baseline
+    K = load_json(out / "K_placement_CUT.json")["K"]
+    for a, b in zip(matrices(K), matrices(expected.best.controller)):
+        assert abs(a - b).max() <= 1e-12 * max(abs(b).max(), 1.0)
+
+    designed.clear()
+    err = _run(capsys, path, out)
+    assert "reusing placement.json: nothing it depends on changed (5 candidates)" in err, err
+    assert designed == []
+    assert json.loads((out / "placement.json").read_text())["candidates"] == saved["candidates"]
+
+    data["placement"]["candidates"][2] = 0.1
+    path.write_text(to_toml(data))
+    err = _run(capsys, path, out)
+    assert "placement changed (candidates.2) since placement.json: 1 of 5 candidates designed, 3 reused" in err, err
+    assert designed == [0.1]
+    again = {c["at"]: c for c in json.loads((out / "placement.json").read_text())["candidates"]}
+    assert set(again) == {0.45, 0.225, 0.1, 0.675, 0.3}
+    assert again[0.1]["certified"] and again[0.1]["value"] > 0.0
+    assert all(again[x]["value"] == rows[x]["value"] for x in (0.225, 0.675, 0.3))

@@ -253,11 +253,12 @@ def _design_entry(moved, name, larger, key):
 
 
 def _write(path, header, result, designs):
-    """The placement file, replaced atomically."""
-    data = {"header": header, **result.summary()}
+    """The placement file, replaced atomically: the results in standard JSON (nan as null); the header as it is
+    fingerprinted (a study's infinite bandwidth stays ``Infinity``)."""
+    data = result.summary()
     for row, entry in zip(data["candidates"], designs):
         row["design"] = entry
-    text = json.dumps(_plain(data), indent=1, allow_nan=False)
+    text = json.dumps({"header": header, **_plain(data)}, indent=1)
     partial = path.with_name(path.name + ".partial")
     partial.write_text(text)
     partial.replace(path)

@@ -92,7 +92,8 @@ def placement_map(candidates, span, width=None, shapes=None, label="certified va
             gx, gy = np.meshgrid(shapes["x"], shapes["y"], indexing="ij")
             for k, (w, name) in enumerate(zip(shapes["values"], shapes["labels"])):
                 w = np.asarray(w, dtype=float)
-                if np.ptp(w) <= 1e-9 * max(np.max(np.abs(w)), 1e-300):
+                scale = 1e-9 * np.max(np.abs(w))
+                if not (np.min(w) < -scale and np.max(w) > scale):    # no sign change inside: no nodal line
                     continue
                 color = f"C{k % 10}"
                 ax.contour(gx, gy, w, levels=[0.0], colors=color, linewidths=1.0, linestyles=_STYLES[k % 4])
@@ -123,7 +124,13 @@ def placement_map(candidates, span, width=None, shapes=None, label="certified va
         ax.set_xlabel("x along the span [m]")
         ax.set_ylabel(label)
     if mappable is not None and width is not None:   # along a beam the values have their own axis
-        fig.colorbar(mappable, ax=ax, label=label, shrink=0.9)
+        from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+        cax = make_axes_locatable(ax).append_axes("right", size="2.5%", pad=0.15)   # as tall as the plate
+        fig.colorbar(mappable, cax=cax, label=label)
+        for c in _finite(candidates):
+            ax.annotate(f"{c['value']:.5g}", c["at"], xytext=(0, 7), textcoords="offset points", ha="center",
+                        va="bottom", fontsize="x-small")
     handles, names = ax.get_legend_handles_labels()
     unique = {n: h for h, n in zip(handles, names) if n != label}
     if unique:

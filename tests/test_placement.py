@@ -98,6 +98,22 @@ def test_each_value_is_the_bisected_limit(placed):
     check_bisected(placed[1], _data(), 2000.0, 81)
 
 
+def test_the_study_position_is_designed_even_near_a_node(placed):
+    """With a tolerance above every candidate's ratio all are screened but the study's own position, which is
+    designed all the same (flagged), so the comparison keeps its baseline."""
+    study, result = placed
+    settings = dict(placement_settings(study), node_tolerance=0.9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loose = choose_placement(study, settings)
+    rows, text = by_position(loose)
+    assert all(rows[x].screened and math.isnan(rows[x].value) for x in (0.45, 0.225, 0.05, 0.675)), text
+    own = rows[0.3]
+    assert own.screened is None and own.near_node and "stationary mode 2" in own.near_node, text
+    assert own.smallest_ratio < 0.9 and own.certified and own.value == by_position(result)[0][0.3].value
+    assert loose.best is own and loose.ratio == 1.0
+
+
 @pytest.mark.parametrize("change, message", [
     ({"candidates": []}, "list of 1 to"), ({"candidates": [1.5]}, r"must lie in \[0, 0.9\]"),
     ({"candidates": [[0.1, 0.0]]}, "expected a number"), ({"pair": 3}, "actuator index"),

@@ -103,3 +103,31 @@ def test_plate_candidates_in_si():
     data["placement"]["candidates"] = [["300 mm", "20 mm"], [0.5, 0.125]]
     out = placement_settings(sb.parse_study(data, source="ok"))
     assert out["candidates"] == [(0.3, 0.02), (0.5, 0.125)]
+
+
+def test_plate_report_section(placed, tmp_path):
+    """The report's placement section on a plate: every candidate as (x, y), the screened one, the best and its
+    ratio to the study's position; the figure and placement.json."""
+    import json
+
+    from sawblade.report import Report
+    from sawblade.studies.placement import placement_section
+
+    study, result = placed
+    report, files, log = Report("plate"), [], tmp_path / "log.txt"
+    with warnings.catch_warnings(), log.open("w") as said:
+        warnings.simplefilter("ignore")
+        placement_section(report, study, tmp_path, files, progress=False, log=said)
+    html = report.write(tmp_path / "report.html").read_text()
+    assert "placement.json written: 3 of 4 candidates designed" in log.read_text()
+    for at in ("(0.3, 0.125)", "(0.5, 0.02)", "(0.3, 0.23)", "(0.3, 0.02) m (the study&#x27;s)"):
+        assert f"(x, y) = {at}" in html, at
+    best, base = result.best, result.baseline
+    assert f"Best: (x, y) = ({best.at[0]:g}, {best.at[1]:g}) m, {best.value:.6g} N/m" in html
+    assert f"{result.ratio:.4g} times its limit" in html
+    saved = json.loads((tmp_path / "placement.json").read_text())
+    assert [c["at"] for c in saved["candidates"]] == [list(c.at) for c in result.candidates]
+    assert [c["value"] for c in saved["candidates"]] == [None if math.isnan(c.value) else c.value
+                                                         for c in result.candidates]
+    assert saved["ratio_to_baseline"] == result.ratio and base.value > 0.0
+    assert {p.name for p in files} == {"placement.json", "placement.png", "K_placement_CUT.json"}

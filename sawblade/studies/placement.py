@@ -11,7 +11,13 @@ other candidate gets the named ``kind = "envelope"`` design
 (``objective = "cutting_load"``, larger is better) or the worst-case peak
 gain / H2 norm over the envelope (smaller is better; its deflections are at
 the sensor points, so they move with the pair). The study's own position (the
-thesis's collocated placement) is always evaluated, as the baseline.
+thesis's collocated placement) is always designed, as the baseline, even when
+it is near a node.
+
+With ``path``, the results are written to a JSON file as each candidate
+finishes, and a saved design is reused when its fingerprint (the study with the
+pair moved, every controller table, the version) is unchanged, so editing one
+candidate designs only that one again.
 """
 
 from __future__ import annotations
@@ -57,6 +63,14 @@ class PlacementCandidate:
         The candidate's design (``u = -K y``).
     settings : dict or None
         The design's settings (as ``K.json`` holds them).
+    near_node : str or None
+        The node it is on (within the tolerance), screened or not: the study's
+        own position is designed all the same, as the baseline.
+    limited_by : dict or None
+        What bounds the value: the certificate's crossing at the limit
+        (``{"kind", "frequency_rad_s", ...}``; None when stable to the
+        range's end) for ``cutting_load``, the envelope's worst point
+        (``{parameter: value}``) otherwise.
     """
 
     at: object
@@ -69,6 +83,8 @@ class PlacementCandidate:
     controller: object = None
     settings: dict | None = None
     smallest_mode: int = 0
+    limited_by: dict | None = None
+    near_node: str | None = None
 
 
 @dataclass(frozen=True)
@@ -113,7 +129,7 @@ class Placement:
             at = list(c.at) if isinstance(c.at, tuple) else c.at
             return {"at": at, "baseline": c.baseline, "screened": c.screened, "smallest_ratio": c.smallest_ratio,
                     "smallest_mode": c.smallest_mode, "value": _number(c.value), "certified": c.certified,
-                    "note": c.note, "best": c is self.best}
+                    "near_node": c.near_node, "note": c.note, "best": c is self.best, "limited_by": c.limited_by}
         return {"objective": self.objective, "modes": self.modes, "band_rad_s": self.band_rad_s,
                 "candidates": [row(c) for c in self.candidates], "best": None if self.best is None else row(self.best),
                 "ratio_to_baseline": _number(self.ratio)}
@@ -226,13 +242,15 @@ def _saved(path):
         return None, {}
 
 
-def _row(at, baseline, screened, ratio, mode, design):
-    """The :class:`PlacementCandidate` of a design entry (``design``: None when screened)."""
+def _row(at, baseline, near, ratio, mode, design):
+    """The :class:`PlacementCandidate` of a design entry (``design``: None when screened; ``near``: the node
+    it is on, if any)."""
     if design is None:
-        return PlacementCandidate(at, baseline, screened, ratio, math.nan, False, smallest_mode=mode)
+        return PlacementCandidate(at, baseline, near, ratio, math.nan, False, smallest_mode=mode, near_node=near)
     value = math.nan if design["value"] is None else float(design["value"])
     return PlacementCandidate(at, baseline, None, ratio, value, bool(design["certified"]), design["note"],
-                              _controller_of(design["controller"]), design["settings"], mode)
+                              _controller_of(design["controller"]), design["settings"], mode, design.get("limited_by"),
+                              near)
 
 
 def _design_entry(moved, name, larger, key):
@@ -246,10 +264,14 @@ def _design_entry(moved, name, larger, key):
             result = design(moved, name)
     except (StudyError, NumericalError) as error:     # a failed design is a result of the candidate
         return {"fingerprint": key, "value": None, "certified": False, "note": str(error), "controller": None,
-                "settings": None}
-    value = result.details["limit"] if larger else result.details["worst_value"]
+                "settings": None, "limited_by": None}
+    if larger:
+        value, limited = result.details["limit"], result.details["cutting_load_design"]["crossing"]
+    else:
+        value, limited = result.details["worst_value"], result.details["envelope_design"]["worst_point"]
     return {"fingerprint": key, "value": _number(value), "certified": bool(result.details["certified"]), "note": "",
-            "controller": _controller_entry(result.controller), "settings": canonical(result.settings)}
+            "controller": _controller_entry(result.controller), "settings": canonical(result.settings),
+            "limited_by": canonical(limited)}
 
 
 def _write(path, header, result, designs):
@@ -316,16 +338,16 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
         ratio = ratios[0]
         baseline = bool(np.allclose(np.atleast_1d(at), np.atleast_1d(own)))
         k = int(np.argmin(ratio))
-        entry = None
+        entry = near = None
         if ratio[k] < settings["node_tolerance"]:
-            screened = (f"on a node of stationary mode {k + 1} ({omega[k] / (2 * math.pi):.4g} Hz): |phi(x)| / max "
-                        f"|phi| = {ratio[k]:.2g} < {settings['node_tolerance']:g}")
-        else:
-            screened, key = None, _design_key(moved, study)
+            near = (f"on a node of stationary mode {k + 1} ({omega[k] / (2 * math.pi):.4g} Hz): |phi(x)| / max "
+                    f"|phi| = {ratio[k]:.2g} < {settings['node_tolerance']:g}")
+        if near is None or baseline:     # the study's own position is designed all the same: the comparison
+            key = _design_key(moved, study)
             entry = saved.get(key)
             reused += entry is not None
             entry = entry or _design_entry(moved, settings["controller"], larger, key)
-        rows.append(_row(at, baseline, screened, float(ratio[k]), k + 1, entry))
+        rows.append(_row(at, baseline, near, float(ratio[k]), k + 1, entry))
         designs.append(entry)
         if path is not None:
             _write(path, header, _placement(objective, rows, larger, count, band), designs)
@@ -398,10 +420,22 @@ def _shapes(study, count):
         x = np.linspace(0.0, study.blade.span, SHAPE_POINTS)
         return {"x": x, "values": list((model.shape_functions(x) @ E).T), "labels": labels}
     nx, ny = PLATE_SHAPE_POINTS
-    x, y = np.linspace(0.0, study.blade.span, nx), np.linspace(0.0, study.blade.width, ny)
+    # inside the supported ends, where every shape vanishes and a zero contour would only trace the ends
+    x, y = np.linspace(0.0, study.blade.span, nx)[1:-1], np.linspace(0.0, study.blade.width, ny)
     gx, gy = np.meshgrid(x, y, indexing="ij")
     w = model.shape_functions(np.column_stack([gx.ravel(), gy.ravel()])) @ E
     return {"x": x, "y": y, "values": [w[:, k].reshape(gx.shape) for k in range(w.shape[1])], "labels": labels}
+
+
+def _limited_text(c, result):
+    """``flutter at 1086 Hz (beyond the converged band)``, or the envelope's worst point, for the table."""
+    if c.screened or c.limited_by is None:
+        return "-" if c.screened or not c.certified else "stable to the range's end"
+    if result.objective != "cutting_load":
+        return ", ".join(f"{k} = {v:g}" for k, v in c.limited_by.items())
+    w = c.limited_by["frequency_rad_s"]
+    beyond = result.band_rad_s is not None and w > result.band_rad_s
+    return f"{c.limited_by['kind']} at {w / (2 * math.pi):.4g} Hz" + (" (beyond the converged band)" if beyond else "")
 
 
 def _cell(value):
@@ -457,7 +491,8 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     sec.text(f"The study rebuilt with {pair} moved together to each candidate position (the study's own position, "
              f"the thesis's collocated placement, is the baseline). A candidate within |phi(x)| / max |phi| < "
              f"{settings['node_tolerance']:g} of a node (nodal line) of one of the lowest {result.modes} stationary "
-             f"modes{band} would leave that mode nearly uncontrollable and unobservable: it is screened out. Every "
+             f"modes{band} would leave that mode nearly uncontrollable and unobservable: it is screened out (the "
+             "study's own position is designed all the same). Every "
              f"other candidate gets its own {name} design (kind = 'envelope', objective = '{result.objective}'), "
              "certified by the guardian map: " + (
                  "the value is its certified stable range's upper end, larger is better." if result.objective ==
@@ -467,11 +502,12 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     rows = []
     for c in result.candidates:
         where = _where(c.at) + (" (the study's)" if c.baseline else "")
-        screened = "yes" if c.screened else "no"
+        screened = "yes" if c.screened else "near a node; designed as the baseline" if c.near_node else "no"
         note = "best" if c is result.best else c.note or ("" if c.certified or c.screened else "not certified")
         rows.append([where, screened, f"{c.smallest_ratio:.3g} (mode {c.smallest_mode})",
-                     _cell(c.value), "yes" if c.certified else "no", note])
-    sec.table(["position", "screened (on a node)", "smallest |phi(x)| / max |phi|", title, "certified", "note"], rows,
+                     _cell(c.value), "yes" if c.certified else "no", _limited_text(c, result), note])
+    sec.table(["position", "screened (on a node)", "smallest |phi(x)| / max |phi|", title, "certified",
+               "at the limit" if result.objective == "cutting_load" else "worst point", "note"], rows,
               caption="every candidate; the best certified one is marked")
     if result.best is None:
         verdict = f"No candidate's {name} design was certified."

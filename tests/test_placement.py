@@ -63,9 +63,13 @@ def check_bisected(result, data, upper, samples):
         moved = copy.deepcopy(data)
         moved["actuator"][0]["at"] = moved["sensor"][0]["at"] = list(c.at) if isinstance(c.at, tuple) else c.at
         model = sb.parse_study(moved, source="moved").model()
-        limit = stability_limit(model, "load.0.value", c.controller, upper=upper, tolerance=1e-9,
-                                samples=samples).limit
-        assert abs(limit - c.value) <= 1e-6 * c.value, (c.at, limit, c.value)
+        found = stability_limit(model, "load.0.value", c.controller, upper=upper, tolerance=1e-9, samples=samples)
+        assert abs(found.limit - c.value) <= 1e-6 * c.value, (c.at, found.limit, c.value)
+        # the crossing the table reports is the one bisection ends on (its frequency moves by d omega / d p
+        # times the limits' difference, far below 1e-5)
+        assert c.limited_by["kind"] == found.kind == "flutter", (c.limited_by, found.kind)
+        frequency = 2 * math.pi * found.frequency_hz
+        assert abs(c.limited_by["frequency_rad_s"] - frequency) <= 1e-5 * frequency, (c.limited_by, frequency)
 
 
 def by_position(result):

@@ -112,12 +112,13 @@ def test_plate_report_section(placed, tmp_path):
 
     from sawblade.report import Report
     from sawblade.studies.placement import placement_section
+    from sawblade.studies.summary import Findings
 
     study, result = placed
-    report, files, log = Report("plate"), [], tmp_path / "log.txt"
+    report, files, log, findings = Report("plate"), [], tmp_path / "log.txt", Findings()
     with warnings.catch_warnings(), log.open("w") as said:
         warnings.simplefilter("ignore")
-        placement_section(report, study, tmp_path, files, progress=False, log=said)
+        placement_section(report, study, tmp_path, files, findings, progress=False, log=said)
     html = report.write(tmp_path / "report.html").read_text()
     assert "placement.json written: 3 of 4 candidates designed" in log.read_text()
     for at in ("(0.3, 0.125)", "(0.5, 0.02)", "(0.3, 0.23)", "(0.3, 0.02) m (the study&#x27;s)"):
@@ -131,3 +132,9 @@ def test_plate_report_section(placed, tmp_path):
                                                          for c in result.candidates]
     assert saved["ratio_to_baseline"] == result.ratio and base.value > 0.0
     assert {p.name for p in files} == {"placement.json", "placement.png", "K_placement_CUT.json"}
+    # at 6 x 3 terms the converged band ends below 100 Hz and every limit is a flutter near 160 Hz: flagged
+    flutter = best.limited_by["frequency_rad_s"] / (2 * math.pi)
+    assert 100.0 < flutter < 200.0 and result.band_rad_s / (2 * math.pi) < 100.0
+    assert html.count("(beyond the converged band)") == 3
+    assert any(f"flutter at {flutter:.4g} Hz, beyond the model's converged band" in t for t in findings.flags)
+    assert any(t.startswith("Placement for CUT: Best: (x, y)") for t in findings.remarks)

@@ -99,15 +99,16 @@ class Placement:
         The best certified one (None if none was).
     modes : int
         Stationary modes screened.
-    band_rad_s : float or None
-        The converged band's edge used to count them [rad/s] (None when ``modes`` was given).
+    band_rad_s : float
+        The model's converged band's edge [rad/s] (:func:`sawblade.convergence.estimated_band`): the modes
+        screened are those below it unless ``[placement] modes`` is given.
     """
 
     objective: str
     candidates: list
     best: object
     modes: int
-    band_rad_s: float | None
+    band_rad_s: float
 
     @property
     def baseline(self):
@@ -154,14 +155,15 @@ def _where(at):
 
 
 def _screen_count(model, modes):
-    """How many stationary modes to screen: ``modes``, or those below the converged band; and the band edge."""
-    if modes is not None:
-        return int(modes), None
+    """How many stationary modes to screen (``modes``, or those below the converged band) and the band's edge
+    [rad/s]."""
     from ..convergence import estimated_band
 
-    band = estimated_band(model)
+    band = float(estimated_band(model).frequency_rad_s)
+    if modes is not None:
+        return int(modes), band
     omega = model.stationary_modes(model.size)[0]
-    return max(int(np.sum(np.asarray(omega) < band.frequency_rad_s)), 1), float(band.frequency_rad_s)
+    return max(int(np.sum(np.asarray(omega) < band)), 1), band
 
 
 def _identity(study):
@@ -434,8 +436,19 @@ def _limited_text(c, result):
     if result.objective != "cutting_load":
         return ", ".join(f"{k} = {v:g}" for k, v in c.limited_by.items())
     w = c.limited_by["frequency_rad_s"]
-    beyond = result.band_rad_s is not None and w > result.band_rad_s
+    beyond = w > result.band_rad_s
     return f"{c.limited_by['kind']} at {w / (2 * math.pi):.4g} Hz" + (" (beyond the converged band)" if beyond else "")
+
+
+def _flag_band(findings, name, best, result):
+    """A flag when the best candidate's limit is a crossing beyond the model's converged band."""
+    crossing = best.limited_by if result.objective == "cutting_load" else None
+    if crossing is None or crossing["frequency_rad_s"] <= result.band_rad_s:
+        return
+    findings.flag(f"placement for {name}: the best position's certified limit ends in a {crossing['kind']} at "
+                  f"{crossing['frequency_rad_s'] / (2 * math.pi):.4g} Hz, beyond the model's converged band "
+                  f"({result.band_rad_s / (2 * math.pi):.4g} Hz): the ranking rests on modes of the discretisation "
+                  "there, not of the blade")
 
 
 def _cell(value):
@@ -486,7 +499,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     base = result.baseline
     pair = f"actuator[{settings['pair']}] and sensor[{settings['sensor']}]"
     sec = report.section(f"Placement of the collocated pair ({pair}) for {name}")
-    band = ("" if result.band_rad_s is None else
+    band = ("" if settings["modes"] is not None else
             f", those below the model's converged band ({result.band_rad_s / (2 * math.pi):.4g} Hz)")
     sec.text(f"The study rebuilt with {pair} moved together to each candidate position (the study's own position, "
              f"the thesis's collocated placement, is the baseline). A candidate within |phi(x)| / max |phi| < "
@@ -526,6 +539,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
                 + (f" ({base.note})." if base.note else "."))
         if findings is not None:
             findings.remark(f"Placement for {name}: " + verdict)
+            _flag_band(findings, name, best, result)
     sec.text(verdict)
     shown = [{"at": c.at, "value": c.value if c.certified else math.nan, "screened": bool(c.screened),
               "baseline": c.baseline, "best": c is result.best} for c in result.candidates]

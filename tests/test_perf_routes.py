@@ -19,7 +19,7 @@ import sawblade as sb
 from sawblade.closedloop import limits
 from sawblade.closedloop.responses import h2_norms
 from sawblade.lti.cache import ArrayCache, array_key
-from sawblade.lti.norms import ContinuousLyapunov, h2_norm
+from sawblade.lti.norms import SCHUR_BLOCK, ContinuousLyapunov, h2_norm, schur_lyapunov, schur_sylvester
 from sawblade.lti.statespace import smallest_eigenpairs
 from sawblade.modes import eigenmodes, lowest_general
 
@@ -71,6 +71,42 @@ def test_one_schur_form_for_many_lyapunov_equations():
         b = rng.standard_normal((40, 2))
         Q = -b @ b.T
         np.testing.assert_array_equal(solver.solve(Q), scipy.linalg.solve_continuous_lyapunov(A, Q))
+
+
+def _schur_with_pairs(n, seed):
+    """A real Schur form of order ``n`` with complex pairs (2 x 2 blocks) all along its diagonal."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n)) - 2.0 * np.sqrt(n) * np.eye(n)
+    T = scipy.linalg.schur(A, output="real")[0]
+    assert np.count_nonzero(np.diag(T, -1)) > n // 4  # many 2 x 2 blocks, some at the split points
+    return T
+
+
+@pytest.mark.parametrize("n", [SCHUR_BLOCK - 1, 2 * SCHUR_BLOCK + 7, 5 * SCHUR_BLOCK + 3])
+def test_blocked_lyapunov_and_sylvester_solve_the_equations_trsyl_solves(n):
+    # the blocked solvers reorder one TRSYL's work into matrix products: the same solution to rounding
+    rng = np.random.default_rng(n)
+    T = _schur_with_pairs(n, n)
+    Q = rng.standard_normal((n, n))
+    Q = Q + Q.T
+    reference, scale, _ = scipy.linalg.lapack.dtrsyl(T, T, Q, tranb="T")
+    X = schur_lyapunov(T, Q)
+    np.testing.assert_allclose(X, reference / scale, rtol=0, atol=1e-12 * np.abs(reference).max())
+    np.testing.assert_allclose(T @ X + X @ T.T, Q, rtol=0, atol=1e-12 * np.abs(Q).max() * np.linalg.norm(T, 1))
+    S = _schur_with_pairs(n // 2 + 5, n + 1)   # a rectangular unknown, both sides split in turn
+    C = rng.standard_normal((S.shape[0], n))
+    Y = schur_sylvester(S, T, C)
+    np.testing.assert_allclose(Y, scipy.linalg.solve_sylvester(S, T.T, C), rtol=0, atol=1e-12 * np.abs(Y).max())
+
+
+def test_one_schur_form_blocked_for_many_lyapunov_equations():
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((150, 150)) - 14.0 * np.eye(150)
+    solver = ContinuousLyapunov(A, method="blocked")
+    b = rng.standard_normal((150, 3))
+    X = solver.solve(-b @ b.T)
+    reference = scipy.linalg.solve_continuous_lyapunov(A, -b @ b.T)
+    np.testing.assert_allclose(X, reference, rtol=0, atol=1e-12 * np.abs(reference).max())
 
 
 def test_array_cache_returns_what_was_computed_for_equal_arrays():

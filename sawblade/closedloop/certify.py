@@ -31,6 +31,7 @@ import scipy.linalg
 import scipy.sparse.linalg
 
 from ..errors import NumericalError, StudyError
+from ..lti.norms import schur_lyapunov
 
 __all__ = ["Crossing", "StabilityCertificate", "certify_polynomial", "certify_stability", "state_polynomial",
            "ROUNDING"]
@@ -277,8 +278,8 @@ class _ShiftInverted:
     entries times sqrt 2, an isometry), so that the pair ``x_i x_j^T``,
     ``x_j x_i^T`` of each root counts once; the skew part, which carries the
     same roots again, is left out. Everything is in the Schur coordinates
-    ``U^T X U`` of ``A(s) = U T U^T``, so a solve is one triangular Sylvester
-    equation ``T Z + Z T^T = R``.
+    ``U^T X U`` of ``A(s) = U T U^T``, so a solve is one triangular Lyapunov
+    equation ``T Z + Z T^T = R`` (:func:`sawblade.lti.norms.schur_lyapunov`, blocked).
     """
 
     def __init__(self, B, shift):
@@ -300,15 +301,14 @@ class _ShiftInverted:
         return X + np.triu(X, 1).T
 
     def _sum(self, k, X):
-        return self.B[k] @ X + X @ self.B[k].T
+        """``B_k X + X B_k^T`` of a symmetric ``X``: ``Y + Y^T`` with ``Y = B_k X`` (one product)."""
+        Y = self.B[k] @ X
+        return Y + Y.T
 
     def _solve(self, R):
-        """``X`` with ``A(s) X + X A(s)^T = R``, in Schur coordinates."""
+        """``X`` with ``A(s) X + X A(s)^T = R`` (``R`` symmetric), in Schur coordinates (blocked)."""
         self.solves += 1
-        Z, scale, info = scipy.linalg.lapack.dtrsyl(self.T, self.T, R, tranb="T")
-        if info < 0:
-            raise NumericalError(f"Sylvester solve failed (dtrsyl info {info})")
-        return Z / scale
+        return schur_lyapunov(self.T, R)
 
     def matvec(self, v):
         s, m = self.shift, self.rows.size

@@ -12,6 +12,10 @@
 * :func:`lyapunov_factor` -- a square-root factor ``L L^T`` of a gramian
   (Hammarling's method, SLICOT ``SB03OD``), positive semidefinite by construction;
   :func:`hankel_singular_values_matrices` -- the singular values of ``Lo^T Lc``.
+* :func:`schur_lyapunov`, :func:`schur_sylvester` -- Lyapunov and Sylvester
+  equations in real Schur coordinates, blocked (recursive splitting, matrix
+  products between LAPACK ``TRSYL`` calls on small diagonal blocks);
+  :class:`ContinuousLyapunov` -- one Schur form for many right-hand sides.
 
 Frequencies are in rad/s.
 """
@@ -33,7 +37,8 @@ from .stability import is_stable
 from .statespace import matrices, norm1
 
 __all__ = ["hinf_norm", "hinf_norm_matrices", "h2_norm", "imaginary_crossings", "psd_factor", "lyapunov_factor",
-           "hankel_singular_values_matrices", "ContinuousLyapunov"]
+           "hankel_singular_values_matrices", "ContinuousLyapunov", "schur_lyapunov", "schur_sylvester",
+           "SCHUR_BLOCK"]
 
 
 def imaginary_crossings(A, B, C, D, gamma):
@@ -439,24 +444,159 @@ def hankel_singular_values_matrices(A, B, C, method="hammarling"):
     return np.linalg.svd(Lo.T @ Lc, compute_uv=False)
 
 
+#: diagonal blocks up to this order are solved by one LAPACK ``TRSYL`` call (:func:`schur_sylvester`)
+SCHUR_BLOCK = 48
+
+
+def _trsyl(S, T, C):
+    """``X`` with ``S X + X T^T = C`` by LAPACK ``TRSYL`` (``S``, ``T`` upper quasi-triangular)."""
+    X, scale, info = _DTRSYL(S, T, C, tranb="T")
+    if info < 0:
+        raise ValueError(f"TRSYL: illegal value in argument {-info}")
+    if info == 1:
+        warnings.warn("schur_sylvester: S and -T have (nearly) common eigenvalues; the solution was obtained by "
+                      "perturbing them", RuntimeWarning, stacklevel=3)
+    return X / scale if scale != 1.0 else X
+
+
+_DTRSYL = scipy.linalg.lapack.dtrsyl
+
+
+def _halve(T):
+    """Where to split an upper quasi-triangular ``T`` in two: near the middle, never inside a 2 x 2 block."""
+    k = T.shape[0] // 2
+    return k + 1 if T[k, k - 1] != 0.0 else k
+
+
+def _sylvester_into(S, T, C, X):
+    """:func:`schur_sylvester` written into ``X`` (``C`` is overwritten)."""
+    m, n = C.shape
+    if m <= SCHUR_BLOCK and n <= SCHUR_BLOCK:
+        X[...] = _trsyl(S, T, C)
+    elif m >= n:   # S = [[S11, S12], [0, S22]]: the lower rows first
+        k = _halve(S)
+        _sylvester_into(S[k:, k:], T, C[k:], X[k:])
+        C[:k] -= S[:k, k:] @ X[k:]
+        _sylvester_into(S[:k, :k], T, C[:k], X[:k])
+    else:          # T^T = [[T11^T, 0], [T12^T, T22^T]]: the right columns first
+        k = _halve(T)
+        _sylvester_into(S, T[k:, k:], C[:, k:], X[:, k:])
+        C[:, :k] -= X[:, k:] @ T[:k, k:].T
+        _sylvester_into(S, T[:k, :k], C[:, :k], X[:, :k])
+
+
+def schur_sylvester(S, T, C):
+    """``X`` with ``S X + X T^T = C``, ``S`` and ``T`` upper quasi-triangular (real Schur forms).
+
+    Parameters
+    ----------
+    S : ndarray, shape (m, m)
+    T : ndarray, shape (n, n)
+        Real Schur forms (1 x 1 and 2 x 2 diagonal blocks), with no eigenvalue
+        of ``S`` the negative of one of ``T``.
+    C : ndarray, shape (m, n)
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+
+    Notes
+    -----
+    The larger side is split in two at a block boundary, the block that
+    does not depend on the other solved first and its contribution removed
+    from the other's right-hand side by one matrix product; blocks of order
+    :data:`SCHUR_BLOCK` or less go to LAPACK ``TRSYL`` (Jonsson and
+    Kagstrom, "Recursive blocked algorithms for solving triangular
+    systems", ACM TOMS 28, 2002). The same equations as one ``TRSYL`` call on
+    the whole, solved in another order: equal to rounding, and several times
+    faster from order ~100 on, where most of the work becomes matrix products.
+    """
+    S, T = np.asarray(S, dtype=float), np.asarray(T, dtype=float)
+    C = np.array(C, dtype=float)
+    X = np.empty_like(C)
+    _sylvester_into(S, T, C, X)
+    return X
+
+
+def _lyapunov_into(T, Q, X):
+    """:func:`schur_lyapunov` written into ``X`` (``Q`` is overwritten)."""
+    n = T.shape[0]
+    if n <= SCHUR_BLOCK:
+        X[...] = _trsyl(T, T, Q)
+        return
+    k = _halve(T)
+    T12 = T[:k, k:]
+    _lyapunov_into(T[k:, k:], Q[k:, k:], X[k:, k:])
+    Q[:k, k:] -= T12 @ X[k:, k:]
+    _sylvester_into(T[:k, :k], T[k:, k:], Q[:k, k:], X[:k, k:])
+    X[k:, :k] = X[:k, k:].T
+    W = T12 @ X[k:, :k]
+    Q[:k, :k] -= W
+    Q[:k, :k] -= W.T
+    _lyapunov_into(T[:k, :k], Q[:k, :k], X[:k, :k])
+
+
+def schur_lyapunov(T, Q):
+    """``X`` with ``T X + X T^T = Q`` for an upper quasi-triangular ``T`` and a symmetric ``Q``.
+
+    Parameters
+    ----------
+    T : ndarray, shape (n, n)
+        A real Schur form with no two eigenvalues summing to zero.
+    Q : ndarray, shape (n, n)
+        Symmetric.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The solution (symmetric but for the diagonal blocks of order
+        :data:`SCHUR_BLOCK` or less, solved whole, which are so to rounding).
+
+    Notes
+    -----
+    With ``T = [[T11, T12], [0, T22]]`` the blocks of ``X`` follow one after
+    another: ``X22`` from the Lyapunov equation of ``T22``, ``X12`` from the
+    Sylvester equation ``T11 X12 + X12 T22^T = Q12 - T12 X22``
+    (:func:`schur_sylvester`), and ``X11`` from the Lyapunov equation of
+    ``T11`` with ``Q11 - T12 X12^T - X12 T12^T``: the symmetry is used, so
+    only one off-diagonal block is solved for.
+    """
+    T = np.asarray(T, dtype=float)
+    Q = np.array(Q, dtype=float)
+    X = np.empty_like(Q)
+    _lyapunov_into(T, Q, X)
+    return X
+
+
 class ContinuousLyapunov:
     """``A X + X A^T = Q`` for one ``A`` and many ``Q``: the real Schur form of ``A`` computed once.
 
-    :meth:`solve` does what ``scipy.linalg.solve_continuous_lyapunov(A, Q)``
-    does (the same Schur form, products and LAPACK TRSYL call, so the same
-    numbers) without repeating the Schur decomposition for every right-hand side.
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    method : {"trsyl", "blocked"}
+        ``"trsyl"``: :meth:`solve` does what ``scipy.linalg.solve_continuous_lyapunov(A, Q)``
+        does (the same Schur form, products and LAPACK TRSYL call, so the same
+        numbers) without repeating the Schur decomposition for every right-hand
+        side. ``"blocked"``: the same equation by :func:`schur_lyapunov` (equal
+        to rounding; several times faster from order ~100 on), for symmetric ``Q``.
     """
 
-    def __init__(self, A):
+    def __init__(self, A, method="trsyl"):
+        if method not in ("trsyl", "blocked"):
+            raise ValueError(f"method = {method!r}: use 'trsyl' or 'blocked'")
         self.A = np.atleast_2d(np.asarray(A, dtype=float))
+        self.method = method
         self._r, self._u = scipy.linalg.schur(self.A, output="real")
         self._trsyl = scipy.linalg.get_lapack_funcs("trsyl", (self._r, self._r))
 
     def solve(self, Q):
-        """``X`` with ``A X + X A^T = Q`` (real ``Q``)."""
+        """``X`` with ``A X + X A^T = Q`` (real ``Q``; symmetric for ``method = "blocked"``)."""
         q = np.atleast_2d(np.asarray(Q, dtype=float))
         u = self._u
         f = u.conj().T.dot(q.dot(u))
+        if self.method == "blocked":
+            return u.dot(schur_lyapunov(self._r, f)).dot(u.conj().T)
         y, scale, info = self._trsyl(self._r, self._r, f, tranb="T")
         if info < 0:
             raise ValueError(f"TRSYL: illegal value in argument {-info}")

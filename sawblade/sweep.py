@@ -200,13 +200,17 @@ def _assignment(previous, signatures, predicted, lam, count):
 
     Ambiguous: some pairing is confident neither by its eigenvector correlation
     nor by its eigenvalue (much nearer the prediction than the next candidate), or
-    the tracked modes are not the lowest ``count`` of the candidates.
+    the tracked modes are not the lowest ``count`` of the candidates while some
+    pairing is not confident by its correlation. (Every mode recognised by its
+    shape, one that has risen above the lowest ``count`` is simply followed:
+    :func:`_lowest` gives its column to the mode that entered at the next
+    requested point, and bisecting towards the crossing would not change that.)
     """
     order, correlation, distance = _pairing(previous, signatures, predicted, lam)
-    if len(set(order.tolist()) - _lowest_set(lam, count)):
-        return order, False
     rows = np.arange(order.size)
     correlation = correlation[rows, order]
+    if len(set(order.tolist()) - _lowest_set(lam, count)):
+        return order, bool(np.all(correlation >= CONFIDENT_CORRELATION))
     if distance is None:  # a single candidate
         distance = np.abs(lam[None, :] - predicted[:, None])
     chosen = distance[rows, order]

@@ -523,7 +523,7 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
     if not _decay(_eigenvalues(system)) > 0:
         raise StudyError("random response: the system is not stable (no stationary response)")
     A, B, C = modal_balanced(A, B, C)[:3]
-    lyapunov = ContinuousLyapunov(A, method="blocked")  # one Schur form for X and every correlation time
+    lyapunov = ContinuousLyapunov(A)  # one Schur form for X and every correlation time
     X = lyapunov.solve(-(B * W) @ B.T)
     X = 0.5 * (X + X.T)
     variance = np.clip(np.einsum("ji,ik,jk->j", C, X, C), 0.0, None)

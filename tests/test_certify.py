@@ -448,3 +448,46 @@ def test_cutting_load_limit_equals_the_bisection():
     stable, unstable = limit.bracket
     assert stable - 1e-6 * 60e3 <= first.value <= unstable + 1e-6 * 60e3
     assert cert.stable_intervals[0][1] == pytest.approx(first.value)
+
+
+def test_a_sub_interval_read_off_equals_its_own_certificate():
+    """The window of ``test_window_narrower_than_a_grid_step_is_found`` certified over [0, 60] and read
+    off on [0, 37.3] (one crossing inside, one outside), [37.5, 50] (none) and [37.25, 37.35] (inside
+    the window): the same crossings (1e-10 relative, as there), intervals and verdicts as certifying
+    each anew."""
+    p0, h, alpha, w0 = 37.3, 0.1, 0.5, 7.0
+    coefficients = _family(_pair([alpha * (h * h - p0 * p0), 2 * alpha * p0, -alpha], w0))
+    wide = certify_polynomial(coefficients, (0.0, 60.0), "p")
+    for sub in ((0.0, 37.3), (37.5, 50.0), (37.25, 37.35)):
+        read, own = wide.restricted(sub), certify_polynomial(coefficients, sub, "p")
+        assert read.interval == own.interval == sub and read.stable == own.stable
+        assert [c.direction for c in read.crossings] == [c.direction for c in own.crossings]
+        for a, b in zip(read.crossings, own.crossings):
+            assert a.value == pytest.approx(b.value, rel=1e-10)
+        assert len(read.stable_intervals) == len(own.stable_intervals)
+        for a, b in zip(read.stable_intervals, own.stable_intervals):
+            assert a == pytest.approx(b, rel=1e-10)
+    assert wide.restricted((37.5, 50.0)).stable and not wide.restricted((37.25, 37.35)).stable_intervals
+    with pytest.raises(StudyError):
+        wide.restricted((-1.0, 10.0))
+
+
+def test_design_point_certificates_certify_the_widest_interval_once(monkeypatch):
+    """A grid's 0-30 kN/m and a limit's 0-60 kN/m of one loop: one certificate, over 0-60 kN/m."""
+    from sawblade.studies.certified import DesignPointCertificates
+
+    study = sb.load_study(ROOT / "examples" / "wide_blade_cutting_control.toml")
+    asked = []
+    real = certify.certify_stability
+
+    def counted(system, K, parameter, interval, *args, **kwargs):
+        asked.append(tuple(interval))
+        return real(system, K, parameter, interval, *args, **kwargs)
+
+    monkeypatch.setattr(certify, "certify_stability", counted)
+    store = DesignPointCertificates(study.model().with_discretisation(terms=(6, 4)))
+    store.plan("load.0.value", (0.0, 60e3))
+    narrow = store.certify("open loop", None, "load.0.value", (0.0, 30e3))
+    wide = store.certify("open loop", None, "load.0.value", (0.0, 60e3))
+    assert asked == [(0.0, 60e3)]
+    assert narrow.to_dict() == wide.restricted((0.0, 30e3)).to_dict() and narrow.interval == (0.0, 30e3)

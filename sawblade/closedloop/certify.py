@@ -165,6 +165,32 @@ class StabilityCertificate:
                 "stable_intervals": [[float(lo), float(hi)] for lo, hi in self.stable_intervals],
                 "crossings": [c.to_dict() for c in self.crossings]}
 
+    def restricted(self, interval):
+        """The certificate of a sub-interval ``(lo, hi)`` of :attr:`interval`, read off this one.
+
+        Every crossing and tangency of ``[lo, hi]`` is one of ``[a, b]``, so the
+        crossings, tangencies and stable intervals inside ``[lo, hi]`` are those
+        of this certificate there: the same statement as certifying ``[lo, hi]``
+        anew (whose crossings would agree to their refinement, ~1e-12
+        relative), without its Arnoldi runs. The work counts and discs stay
+        those of ``[a, b]``.
+
+        Raises
+        ------
+        StudyError
+            When ``(lo, hi)`` is not inside :attr:`interval`.
+        """
+        lo, hi = (float(x) for x in interval)
+        a, b = self.interval
+        if not a <= lo < hi <= b:
+            raise StudyError(f"interval = ({lo:g}, {hi:g}): not a sub-interval of the certified ({a:g}, {b:g})")
+        inside = [c for c in self.crossings if lo <= c.value <= hi]
+        touching = [c for c in self.tangencies if lo <= c.value <= hi]
+        stable_intervals = [(max(x, lo), min(y, hi)) for x, y in self.stable_intervals if max(x, lo) < min(y, hi)]
+        stable = not inside and not touching and stable_intervals == [(lo, hi)]
+        return dataclasses.replace(self, interval=(lo, hi), stable=stable, stable_intervals=stable_intervals,
+                                   crossings=tuple(inside), tangencies=tuple(touching))
+
     def diagnostics(self):
         """Work done and tangencies, for reports and benchmarks."""
         return {"degree": self.degree, "shifts": self.shifts, "solves": self.solves,

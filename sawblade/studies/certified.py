@@ -8,7 +8,7 @@ import math
 
 from ..errors import NumericalError, StudyError
 
-__all__ = ["certify_grid", "certified_section", "stable_ranges_text"]
+__all__ = ["certify_grid", "certified_section", "stable_ranges_text", "DesignPointCertificates"]
 
 
 def stable_ranges_text(intervals):
@@ -16,7 +16,58 @@ def stable_ranges_text(intervals):
     return ", ".join(f"{lo:.6g} to {hi:.6g}" for lo, hi in intervals) or "none"
 
 
-def certify_grid(study, controllers, grid_spec):
+class DesignPointCertificates:
+    """The certificates of a study's loops at its design point, each computed once for the report.
+
+    A ``[[robustness.grid]]`` over one parameter and a ``[[robustness.limit]]``
+    over the same parameter certify the same loops at the same point over
+    nested intervals (the cutting load 0-30 kN/m of the H2 grid inside the
+    0-60 kN/m of the limit): the widest interval asked for (:meth:`plan`) is
+    certified and the others are read off it
+    (:meth:`sawblade.closedloop.certify.StabilityCertificate.restricted`).
+
+    Parameters
+    ----------
+    model : ParametricSystem
+        The study's model at its design point.
+    """
+
+    def __init__(self, model):
+        self.model = model
+        self._planned = {}   # parameter -> intervals to be asked for
+        self._done = {}      # (loop, parameter) -> [certificates]
+
+    def plan(self, parameter, interval):
+        """Say that ``interval`` of ``parameter`` will be asked for (at every loop)."""
+        key = self.model.parameter_key(parameter)
+        self._planned.setdefault(key, []).append(tuple(float(x) for x in interval))
+
+    def certify(self, label, K, parameter, interval):
+        """:func:`sawblade.closedloop.certify.certify_stability` of loop ``label`` (``K`` None: the open loop)."""
+        from ..closedloop.certify import certify_stability
+
+        key = self.model.parameter_key(parameter)
+        lo, hi = (float(x) for x in interval)
+        done = self._done.setdefault((label, key), [])
+        for cert in done:
+            if cert.interval[0] <= lo and hi <= cert.interval[1]:
+                return cert if tuple(cert.interval) == (lo, hi) else cert.restricted((lo, hi))
+        wider = [(a, b) for a, b in self._planned.get(key, []) if a <= lo and hi <= b]
+        a, b = min(wider, key=lambda ab: ab[0] - ab[1]) if wider else (lo, hi)   # the widest that holds it
+        if (a, b) != (lo, hi):
+            try:
+                cert = certify_stability(self.model, K, key, (a, b))
+            except (StudyError, NumericalError):   # undecided over the wider one: that section will say so
+                pass
+            else:
+                done.append(cert)
+                return cert.restricted((lo, hi))
+        cert = certify_stability(self.model, K, key, (lo, hi))
+        done.append(cert)
+        return cert
+
+
+def certify_grid(study, controllers, grid_spec, certificates=None):
     """Certificates over each axis of a ``[[robustness.grid]]``, at every sample of the other axes.
 
     Parameters
@@ -25,6 +76,9 @@ def certify_grid(study, controllers, grid_spec):
     controllers : dict of str to control.StateSpace
         Fixed controllers (``u = -K y``); the open loop is certified too (name ``"open loop"``).
     grid_spec : GridSpec
+    certificates : DesignPointCertificates, optional
+        Where the certificates at the study's own design point (an axis with no
+        other axis beside it) are kept and shared with the other sections.
 
     Axes of fewer than three values (two configurations, such as ``eta = [1, 0]``) and disturbance
     positions (the loop's stability does not depend on them) are not certified.
@@ -51,10 +105,12 @@ def certify_grid(study, controllers, grid_spec):
             for name, value in at.items():
                 local = local.replace(name, value)
             model = local.model()
+            shared = certificates if certificates is not None and not at else None
             for label, K in loops.items():
                 base = {"controller": label, "parameter": axis, "interval": list(interval), "at": at}
                 try:
-                    entry = certify_stability(model, K, axis, interval).to_dict()
+                    entry = (shared.certify(label, K, axis, interval) if shared is not None
+                             else certify_stability(model, K, axis, interval)).to_dict()
                 except (StudyError, NumericalError) as exc:
                     entries.append({**base, "undecided": str(exc)})
                     continue

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..errors import NumericalError, StudyError
-from .certified import certified_section, certify_grid
+from .certified import DesignPointCertificates, certified_section, certify_grid
 from .envelope import envelope_section
 from .scheduled import scheduled_section
 from .grids import design_all, robustness_grid, synthesis_analysis
@@ -228,6 +228,11 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
         sec.text("A speed-scheduled controller is judged in its own section (frozen at every speed, and along "
                  "ramps); the grids, limits and tables below hold the fixed controllers only.")
     controllers = {name: d.controller for name, d in designs.items() if d.kind != "scheduled"}
+    certificates = None
+    if spec.certify:   # the design point's certificates, shared by the grids and the limits over one parameter
+        certificates = DesignPointCertificates(study.model())
+        for item in spec.limits:
+            certificates.plan(item.over, (item.lower, item.upper))
     for k, grid_spec in enumerate(spec.grids):
         step()
         stem = f"robustness_{k}"
@@ -239,12 +244,12 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
         robustness_section(report, ds, grid_spec.title, out, stem, files, findings, certified=spec.certify)
         if spec.certify:
             step()
-            entries = certify_grid(study, controllers, grid_spec)
+            entries = certify_grid(study, controllers, grid_spec, certificates)
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
         step()
         limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings, certify=spec.certify,
-                      progress=progress)
+                      progress=progress, certificates=certificates)
     for k, item in enumerate(spec.synthesis):
         step()
         stem = f"synthesis_{k}"
@@ -282,7 +287,8 @@ def _locus_crossing(x, abscissa, margin):
     return float(x[k - 1] + (x[k] - x[k - 1]) * (-g[k - 1]) / (g[k] - g[k - 1]))
 
 
-def limit_section(report, study, controllers, spec, out, stem, files, findings=None, certify=False, progress=None):
+def limit_section(report, study, controllers, spec, out, stem, files, findings=None, certify=False, progress=None,
+                  certificates=None):
     """The largest stable value of a load, open loop and with each controller (thesis 5.8).
 
     Each limit is found by :func:`sawblade.limits.stability_limit` (a scan
@@ -294,7 +300,9 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     (:func:`sawblade.closedloop.limits.loop_limits`), with progress bars
     unless ``progress`` is False. With ``certify`` the whole range is also
     certified (:func:`sawblade.closedloop.certify.certify_stability`: every
-    value, not only samples), a third route to the limit.
+    value, not only samples), a third route to the limit; ``certificates``
+    (:class:`sawblade.studies.certified.DesignPointCertificates`) keeps them
+    for, or takes them from, the grids' certified sections.
     """
     from .. import plots
     from ..closedloop.certify import certify_stability
@@ -343,8 +351,9 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
             data[name] = curves[name]
         if certify:
             try:
-                ranges = stable_ranges_text(certify_stability(model, K, spec.over, (spec.lower, spec.upper))
-                                            .stable_intervals)
+                cert = (certificates.certify(name, K, spec.over, (spec.lower, spec.upper)) if certificates is not None
+                        else certify_stability(model, K, spec.over, (spec.lower, spec.upper)))
+                ranges = stable_ranges_text(cert.stable_intervals)
             except (StudyError, NumericalError) as error:
                 ranges = f"undecided ({error})"
             row.append(ranges)

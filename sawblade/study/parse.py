@@ -124,22 +124,33 @@ class Study:
             Basis family (overrides ``discretisation``'s).
         breakpoints : sequence of float
             Extra element ends for the polynomial basis [m].
+
+        The study's own model (no argument) is built once (models are immutable); copies and pickles drop it.
         """
         import numpy as np
 
+        own = discretisation is None and terms is None and basis is None and not tuple(breakpoints)
+        if own and "_own_model" in self.__dict__:
+            return self.__dict__["_own_model"]
         disc = self.discretisation if discretisation is None else discretisation
         if terms is not None or basis is not None:
             disc = Discretisation(basis=disc.basis if basis is None else basis,
                                   terms=disc.terms if terms is None else terms)
         try:  # magnitudes no double can hold (a span of 1e300 m) fail here, named
             with np.errstate(over="raise"):
-                return self._build(disc, breakpoints)
+                model = self._build(disc, breakpoints)
         except StudyError as error:  # a StudyError is a ValueError: already named, pass it on
             raise StudyError(str(error) if str(error).startswith(self.source) else f"{self.source}: {error}") from None
         except (ValueError, OverflowError, ZeroDivisionError, FloatingPointError) as error:
             b = self.blade
             raise StudyError(f"{self.source}: the model overflows double precision with these magnitudes (blade.span "
                              f"= {b.span:g} m, width = {b.width:g} m, thickness = {b.thickness:g} m; {error})") from None
+        if own:
+            object.__setattr__(self, "_own_model", model)
+        return model
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "_own_model"}
 
     def _build(self, disc, breakpoints):
         from ..model import build_model

@@ -105,6 +105,28 @@ def test_a_schedule_plugs_in_like_the_fixed_controller(rig):
     assert np.allclose(scheduled.command, fixed.command, rtol=0, atol=1e-12 * fixed.peak_command.max())
 
 
+def test_interpolated_step_exponentials_give_each_steps_own(rig, monkeypatch):
+    """Along the ramp the step exponentials come from a Chebyshev interpolant in the speed; with none
+    (no degree tried) each step takes its own: the records agree to rounding (1e-11 of their peaks)."""
+    from sawblade.closedloop import ramp as ramps
+
+    model, K = rig
+    ramp = SpeedRamp(0.0, 40.0, 0.2, hold=0.02)
+    forces = [sb.Disturbance(at=0.45, kind="random"), sb.Disturbance(at=0.3, kind="sinusoid")]
+    found = []
+    real = ramps._interpolated_exponentials
+    monkeypatch.setattr(ramps, "_interpolated_exponentials", lambda *args: found.append(real(*args)) or found[-1])
+    fast = simulate_ramp(model, ramp, K, forces, seed=5)
+    assert len(found) == 1 and found[0] is not None      # the ramp interpolated, the hold at constant speed
+    monkeypatch.setattr(ramps, "INTERPOLATION_DEGREES", ())
+    own = simulate_ramp(model, ramp, K, forces, seed=5)
+    assert fast.steps == own.steps > 900
+    for name in ("deflection", "command", "energy"):
+        a, b = getattr(fast, name), getattr(own, name)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-11 * np.max(np.abs(b)))
+    assert fast.amplification == pytest.approx(own.amplification, rel=1e-10)
+
+
 def test_random_forces_are_seeded_and_scale_with_the_intensity(rig):
     model, _ = rig
     force = [sb.Disturbance(at=0.45, kind="random")]

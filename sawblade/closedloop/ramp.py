@@ -35,6 +35,10 @@ is ``2 pi / (points_per_period omega_max)``, ``omega_max`` the highest frequency
 speed couples are then sampled above their Nyquist rate (a coarser step lets
 the discrete coupling alias). The states are balanced once (a diagonal
 similarity) so that each exponential is taken of a well-scaled matrix.
+Along a speed ramp the step's matrix is a polynomial in the speed, and its
+exponential is interpolated in the speed on a few Chebyshev points, exact to
+rounding (measured against the exponential itself at eight speeds; each
+step's own exponential where the interpolant is not that accurate).
 
 Growth
 ------
@@ -69,6 +73,10 @@ MAX_STEPS = 1_000_000
 MAX_SAMPLES = 20001
 #: Steps per matrix-exponential batch.
 _CHUNK = 128
+#: Chebyshev degrees tried for a ramp segment's step exponentials (then each step's own, if none is accurate).
+INTERPOLATION_DEGREES = (16, 32, 64)
+#: Largest error of an interpolated step exponential accepted, relative to its largest entry (measured).
+INTERPOLATION_TOLERANCE = 1e-13
 
 
 # ----------------------------------------------------------------------------------------------
@@ -361,6 +369,51 @@ def _disturbance_list(disturbances, model):
     return points, kinds
 
 
+def _interpolated_exponentials(matrix, low, high, h):
+    """``speeds -> expm(h matrix(speed))`` over ``[low, high]`` by Chebyshev interpolation, or None.
+
+    Along a ramp segment the step's matrix ``Z(c) = Z_0 + c Z_1 + c^2 Z_2 + c' Z_3``
+    (``c'`` fixed) is a polynomial in the speed, so ``exp(h Z(c))`` is an entire
+    function of it, and over a range whose ``h ||Z(c) - Z(c0)||`` is of order one
+    the interpolant on a few Chebyshev points (second kind, barycentric form)
+    is exact to rounding: a dozen exponentials then serve the tens of thousands
+    of steps, each step's one weighted sum of them. The error is measured, not
+    assumed: against the exponential itself at eight speeds spread over the
+    range, the ends' neighbourhoods included; the first degree of
+    :data:`INTERPOLATION_DEGREES` within :data:`INTERPOLATION_TOLERANCE` of
+    the largest entry is taken, and None (each step's own exponential) where
+    none is.
+    """
+    if not high > low:
+        return None
+    probes = low + (high - low) * np.array([0.0007, 0.013, 0.09, 0.31, 0.5037, 0.77, 0.96, 0.9993])
+    exact = scipy.linalg.expm(np.stack([matrix(c) for c in probes]) * h)
+    size = float(np.max(np.abs(exact)))
+    mid, half = 0.5 * (low + high), 0.5 * (high - low)
+    for degree in INTERPOLATION_DEGREES:
+        j = np.arange(degree + 1)
+        nodes = np.cos(np.pi * j / degree)
+        weights = (-1.0) ** j
+        weights[[0, -1]] *= 0.5
+        values = scipy.linalg.expm(np.stack([matrix(mid + half * x) for x in nodes]) * h)
+        flat = values.reshape(degree + 1, -1)
+
+        def at(speeds, nodes=nodes, weights=weights, flat=flat, shape=values.shape[1:]):
+            t = (np.asarray(speeds, dtype=float) - mid) / half
+            gap = t[:, None] - nodes[None, :]
+            hit = gap == 0.0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                basis = weights[None, :] / gap
+            rows = np.any(hit, axis=1)
+            basis[rows] = hit[rows]
+            basis /= np.sum(basis, axis=1, keepdims=True)
+            return (basis @ flat).reshape((-1,) + shape)
+
+        if float(np.max(np.abs(at(probes) - exact))) <= INTERPOLATION_TOLERANCE * size:
+            return at
+    return None
+
+
 def _light_poles(lam, count):
     """Frequencies and growth rates of the ``count`` lowest lightly damped oscillatory poles (NaN-padded)."""
     light = lam[(lam.imag > 0) & (-lam.real < RESONANCE_DAMPING * np.abs(lam))]
@@ -600,8 +653,11 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     for (t0, t1), count in zip(ramp.segments, counts):
         h = (t1 - t0) / count
         constant = ramp.speed(t0) == ramp.speed(t1) and not scheduled
+        slope = float(ramp.acceleration(0.5 * (t0 + t1)))
         if constant:
-            F_const = scipy.linalg.expm(generator(float(ramp.speed(t0)), float(ramp.acceleration(0.5 * (t0 + t1))))[0] * h)
+            F_const = scipy.linalg.expm(generator(float(ramp.speed(t0)), slope)[0] * h)
+        interpolated = None if constant or scheduled else _interpolated_exponentials(
+            lambda c: generator(c, slope)[0], *sorted((float(ramp.speed(t0)), float(ramp.speed(t1)))), h)
         noise_scale = math.sqrt(intensity / h)
         for first in range(0, count, _CHUNK):
             L = min(_CHUNK, count - first)
@@ -614,7 +670,10 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
                 F = np.broadcast_to(F_const, (L,) + F_const.shape)
             else:
                 c_mid, a_mid = ramp.speed(mids), ramp.acceleration(mids)
-                F = scipy.linalg.expm(np.stack([generator(c, a)[0] for c, a in zip(c_mid, a_mid)]) * h)
+                if interpolated is not None and np.all(a_mid == slope):
+                    F = interpolated(c_mid)
+                else:
+                    F = scipy.linalg.expm(np.stack([generator(c, a)[0] for c, a in zip(c_mid, a_mid)]) * h)
             forces = rng.standard_normal((L, nr)) * noise_scale if nr else None
             states = np.empty((L, N))
             for j in range(L):

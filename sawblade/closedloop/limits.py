@@ -416,7 +416,7 @@ def _crossing(lam):
 # Root loci
 
 
-def root_locus(model, parameter, values, K=None, count=None, progress=False):
+def root_locus(model, parameter, values, K=None, count=None, progress=False, spectra=None):
     """Eigenvalues of the open or closed loop over a parameter, modes tracked.
 
     Parameters
@@ -439,6 +439,10 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
     progress : bool or str
         A progress bar on stderr over the eigenvalue problems solved (the
         values and the tracking's intermediate ones; a string: its title).
+    spectra : dict, optional
+        ``{value: (A, eigenvalues, eigenvectors)}`` of the closed loop's state
+        matrix already decomposed (by :func:`h2_curves`): used at a value
+        whose state matrix is ``A`` exactly, instead of decomposing it again.
 
     Returns
     -------
@@ -468,12 +472,21 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False):
             modes = eigenmodes(model.at(**{key: float(value)}), count=candidates, method="arnoldi")
             return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
     else:
+        def known(value):
+            """The eigendecomposition of ``spectra`` at ``value``, if it is of this loop's state matrix."""
+            found = (spectra or {}).get(float(value))
+            if found is None or K is None:
+                return None
+            A = _state_matrix(model, K, {key: float(value)})
+            return found[1:] if found[0].shape == A.shape and np.array_equal(found[0], A) else None
+
         def solve(value):
-            lam, X = spectrum(model, K, key, value, vectors=True)
+            lam, X = known(value) or spectrum(model, K, key, value, vectors=True)
             abscissa[float(value)] = _abscissa(lam)
             return _upper_by_magnitude(lam, X)
 
-        lam0 = spectrum(model, K, key, values[0])
+        first = known(values[0])
+        lam0 = first[0] if first is not None else spectrum(model, K, key, values[0])
         count = min(count, int(np.sum(lam0.imag >= 0.0)))
 
         def refine(value):  # between the values, for the tracking only: the smallest eigenvalues suffice
@@ -564,8 +577,10 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
                               margin=margin, progress=label(name, "stability limit"))
         if values is None:
             return lim, None, None
-        locus = root_locus(model, parameter, values, K, progress=label(name, "root locus"))
-        curves = h2_curves(model, parameter, values, K, disturbances=disturbances, progress=label(name, "H2 norms"))
+        spectra = {}   # the closed loop decomposed once at each value, for its H2 norms and its root locus
+        curves = h2_curves(model, parameter, values, K, disturbances=disturbances, progress=label(name, "H2 norms"),
+                           spectra=spectra)
+        locus = root_locus(model, parameter, values, K, progress=label(name, "root locus"), spectra=spectra)
         return lim, locus, curves
 
     workers = max(1, min(int(usable_cores() if workers is None else workers), len(names)))
@@ -581,7 +596,7 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
 
 
 def h2_curves(model, parameter, values, K=None, disturbances=None, performance=None, energy=True,
-              progress=False):
+              progress=False, spectra=None):
     """H2 norms of the deflection and of the blade's energy over a parameter, open or closed loop.
 
     Parameters
@@ -605,6 +620,11 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
         blade's kinetic plus strain energy).
     progress : bool or str
         A progress bar on stderr over the values (a string: its title).
+    spectra : dict, optional
+        Filled with ``{value: (A, eigenvalues, eigenvectors)}``: the loop's
+        state matrix at each value and its eigendecomposition (the one the
+        norms come from, its vectors scaled back to the states of ``A``), for
+        :func:`root_locus`.
 
     Returns
     -------
@@ -649,6 +669,8 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
         # one eigendecomposition (of the state-scaled loop) decides stability and gives the norms
         modal = _balanced_eig(A, B[:, :nd], blocks)
         lam = modal[0]
+        if spectra is not None:
+            spectra[float(value)] = (A, lam, modal[5][:, None] * modal[1])
         is_stable = bool(lam.size == 0 or np.max(lam.real) < 0.0)
         stable.append(is_stable)
         if is_stable:
@@ -677,14 +699,15 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
 
 
 def _balanced_eig(A, B, blocks):
-    """``(lam, V, Ab, Bb, Cb)``: eigenvalues and vectors of the state-scaled ``(A, B, [blocks])``."""
+    """``(lam, V, Ab, Bb, Cb, t)``: eigenvalues and vectors of the state-scaled ``(A, B, [blocks])``
+    (``Ab = T^-1 A T``, ``t`` the diagonal of ``T``)."""
     import scipy.linalg
 
     from ..lti.scaling import balance
 
-    Ab, Bb, Cb = balance(A, B, np.vstack(blocks))
+    Ab, Bb, Cb, t = balance(A, B, np.vstack(blocks), scaling=True)
     lam, V = scipy.linalg.eig(Ab, check_finite=False)
-    return lam, V, Ab, Bb, Cb
+    return lam, V, Ab, Bb, Cb, t
 
 
 def _h2_by_column(A, B, blocks, modal=None):
@@ -710,7 +733,7 @@ def _h2_by_column(A, B, blocks, modal=None):
 
     C = np.vstack(blocks)
     edges = np.cumsum([0] + [block.shape[0] for block in blocks])
-    lam, V, Ab, Bb, Cb = _balanced_eig(A, B, blocks) if modal is None else modal
+    lam, V, Ab, Bb, Cb = (_balanced_eig(A, B, blocks) if modal is None else modal)[:5]
     factored = conditioned_lu(V, MAX_CONDITION)
     if factored is not None:
         Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)

@@ -53,3 +53,21 @@ def test_certified_ranges_agree_with_the_samples(certified):
             inside = any(lo - 1e-9 <= speed <= hi + 1e-9 for lo, hi in e["stable_intervals"])
             near = any(abs(speed - c["value"]) < 1e-6 * max(1.0, speed) for c in e["crossings"])
             assert near or inside == bool(stable), (e["controller"], e["at"], speed)
+
+
+def test_the_certificates_show_a_progress_bar_and_change_nothing(capsys):
+    """The certified-stability stage names the study and the stage on standard error, one step per certificate."""
+    from sawblade.studies.certified import certify_grid
+
+    data = tomllib.loads((EXAMPLES / "narrow_rig_robustness.toml").read_text())
+    data["discretisation"]["terms"] = 8
+    data.pop("ramp")
+    data["robustness"] = {"nugap": False, "certify": True, "grid": [{"title": "Speed", "over": {"speed": "0:60:5"}}]}
+    study = sb.parse_study(data, source="rig")
+    spec = study.robustness.grids[0]
+    quiet = certify_grid(study, {}, spec, progress=False)
+    assert not capsys.readouterr().err
+    shown = certify_grid(study, {}, spec, progress="rig: Speed: certified stability")
+    err = capsys.readouterr().err
+    assert "rig: Speed: certified stability" in err and "0/1 " in err   # one certificate: the open loop over speed
+    assert shown == quiet

@@ -444,7 +444,7 @@ def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
     return out
 
 
-def envelope_table(model, controllers, envelope, count=5, disturbances=None, certify=True, lines=3):
+def envelope_table(model, controllers, envelope, count=5, disturbances=None, certify=True, lines=3, progress=None):
     """Side by side: each controller's worst peak gain and H2 norm over the envelope grid (its stable part).
 
     Parameters
@@ -455,6 +455,8 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
         Grid values per axis of the comparison.
     certify : bool
         Also certify each axis on ``lines`` lines per other axis and report it.
+    progress : bool or str, optional
+        A progress bar on standard error over the controllers (a string: its title).
 
     Returns
     -------
@@ -465,8 +467,11 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
         (every line certified stable) and ``certified_stable_intervals``
         (per line: the stable sub-intervals).
     """
+    from ..sweep import progress_bar
+
     rows = []
     envelope = {model.parameter_key(k): (float(a), float(b)) for k, (a, b) in envelope.items()}
+    bar = progress_bar(progress, "envelope table", total=len(controllers), unit="controller")
     for name, K in controllers.items():
         ev = evaluate_envelope(model, K, envelope, count, disturbances)
         row = {"name": name, "order": int(K.nstates), "points": len(ev["points"]),
@@ -485,6 +490,8 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
                                                                                      c.stable_intervals])
                                                  for c, line in zip(certs, at)]
         rows.append(row)
+        bar.update(1)
+    bar.close()
     return rows
 
 

@@ -67,7 +67,7 @@ class DesignPointCertificates:
         return cert
 
 
-def certify_grid(study, controllers, grid_spec, certificates=None):
+def certify_grid(study, controllers, grid_spec, certificates=None, progress=None):
     """Certificates over each axis of a ``[[robustness.grid]]``, at every sample of the other axes.
 
     Parameters
@@ -79,6 +79,8 @@ def certify_grid(study, controllers, grid_spec, certificates=None):
     certificates : DesignPointCertificates, optional
         Where the certificates at the study's own design point (an axis with no
         other axis beside it) are kept and shared with the other sections.
+    progress : bool or str, optional
+        A progress bar on standard error over the certificates (a string: its title).
 
     Axes of fewer than three values (two configurations, such as ``eta = [1, 0]``) and disturbance
     positions (the loop's stability does not depend on them) are not certified.
@@ -91,14 +93,20 @@ def certify_grid(study, controllers, grid_spec, certificates=None):
         that does not enter polynomially, an undamped model) gives ``{"undecided": reason}``.
     """
     from ..closedloop.certify import certify_stability
+    from ..sweep import progress_bar
 
     entries = []
     loops = {"open loop": None, **controllers}
+    lines = []   # (axis, its interval, the other axes and their values)
     for axis, values in zip(grid_spec.names, grid_spec.values):
         interval = (float(min(values)), float(max(values)))
         if len(values) < 3 or not interval[0] < interval[1] or axis.startswith("disturbance."):
             continue  # two values are two configurations, not a range; stability does not depend on a disturbance
         others = [(n, v) for n, v in zip(grid_spec.names, grid_spec.values) if n != axis]
+        lines.append((axis, interval, others))
+    bar = progress_bar(progress, "certified stability", unit="certificate",
+                       total=len(loops) * sum(math.prod(len(v) for _, v in others) for _, _, others in lines))
+    for axis, interval, others in lines:
         for point in itertools.product(*[list(map(float, v)) for _, v in others]) or [()]:
             at = dict(zip([n for n, _ in others], point))
             local = study
@@ -114,7 +122,10 @@ def certify_grid(study, controllers, grid_spec, certificates=None):
                 except (StudyError, NumericalError) as exc:
                     entries.append({**base, "undecided": str(exc)})
                     continue
+                finally:
+                    bar.update(1)
                 entries.append({**entry, **base})
+    bar.close()
     return entries
 
 

@@ -6,6 +6,7 @@ import math
 
 from ..closedloop.envelope import envelope_grid, envelope_table
 from .output import add_figure
+from .stages import bar_title
 from .summary import parameter_title
 
 __all__ = ["envelope_section", "SCHEDULED_KIND", "COMPARISON_GRID"]
@@ -76,7 +77,7 @@ def _worst(value, point):
     return [float(value), ", ".join(f"{k} = {v:g}" for k, v in point.items())]
 
 
-def envelope_section(report, study, designs, out, files, findings=None):
+def envelope_section(report, study, designs, out, files, findings=None, progress=None):
     """Each ``kind = "envelope"`` design beside the study's other controllers over its envelope.
 
     Parameters
@@ -92,6 +93,8 @@ def envelope_section(report, study, designs, out, files, findings=None):
         Paths written are appended.
     findings : Findings, optional
         Each controller's certified verdict over the envelope.
+    progress : bool, optional
+        False: no progress bar (default: one over the controllers compared, on standard error).
 
     Notes
     -----
@@ -117,7 +120,7 @@ def envelope_section(report, study, designs, out, files, findings=None):
         words = " x ".join(_range(study, k, a, b) for k, (a, b) in envelope.items())
         fixed = {n: d.controller for n, d in designs.items() if d.kind != SCHEDULED_KIND}
         rows = envelope_table(model, fixed, envelope, count=COMPARISON_GRID, disturbances=points, certify=True,
-                              lines=lines)
+                              lines=lines, progress=bar_title(study, "envelope designs", name, progress=progress))
         sec = report.section(f"Envelope design {name}: one controller for {words}")
         timings = summary["timings"]
         sec.text(f"{name} is a fixed state-space controller of order {design.order} (u = -K y) that minimises the "

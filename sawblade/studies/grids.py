@@ -126,8 +126,10 @@ def _design_point(study):
     return {"speed": op.speed, "tension": op.tension, "eta": op.eta, "xi": op.xi}
 
 
-def design_all(study, names=None):
+def design_all(study, names=None, progress=None):
     """Design every ``[[controller]]`` of a study (or those named).
+
+    ``progress``: a progress bar on standard error over the designs (a string: its title).
 
     Returns
     -------
@@ -135,6 +137,7 @@ def design_all(study, names=None):
         ``{name: Design}`` in file order.
     """
     from ..studies.design import design
+    from ..sweep import progress_bar
 
     tables = study.controllers
     if names is not None:
@@ -144,7 +147,13 @@ def design_all(study, names=None):
                 raise StudyError(f"controller {n!r}: no [[controller]] of that name in {study.source} "
                                  f"(names: {', '.join(known)})")
         tables = [t for t in tables if t["name"] in names]
-    return {t["name"]: design(study, name=t["name"]) for t in tables}
+    bar = progress_bar(progress, "controllers", total=len(tables), unit="design")
+    designs = {}
+    for t in tables:
+        designs[t["name"]] = design(study, name=t["name"])
+        bar.update(1)
+    bar.close()
+    return designs
 
 
 class _SynthesisEvaluator:

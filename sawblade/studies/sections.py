@@ -207,7 +207,8 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     spec = study.robustness
     step = stages.next if stages is not None else (lambda title=None: None)
     step()
-    designs = design_all(study, spec.controllers)
+    designs = design_all(study, spec.controllers,
+                         progress=bar_title(study, "controllers for the robustness studies", progress=progress))
     sec = report.section("Controllers for the robustness studies")
     sec.text("Each [[controller]] designed at the study's operating point (u = -K y) and checked on the full "
              "plant there. " + plant_statement(band))
@@ -221,7 +222,7 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
             findings.note(name, "margin", f"{float(d.stability_margin):.3g} at the design point")
     if any(d.kind == "envelope" for d in designs.values()):
         step()
-        envelope_section(report, study, designs, out, files, findings)
+        envelope_section(report, study, designs, out, files, findings, progress=progress)
     if any(d.kind == "scheduled" for d in designs.values()):
         step()
         scheduled_section(report, study, designs, findings)
@@ -244,7 +245,9 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
         robustness_section(report, ds, grid_spec.title, out, stem, files, findings, certified=spec.certify)
         if spec.certify:
             step()
-            entries = certify_grid(study, controllers, grid_spec, certificates)
+            entries = certify_grid(study, controllers, grid_spec, certificates,
+                                   progress=bar_title(study, f"{grid_spec.title}: certified stability",
+                                                      progress=progress))
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
         step()

@@ -31,6 +31,7 @@ import scipy.linalg
 import scipy.sparse.linalg
 
 from ..errors import NumericalError, StudyError
+from ..lti.cache import ArrayCache
 from ..lti.norms import schur_lyapunov
 
 __all__ = ["Crossing", "StabilityCertificate", "certify_polynomial", "certify_stability", "state_polynomial",
@@ -720,6 +721,9 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     StabilityCertificate
         From :func:`certify_polynomial` on :func:`state_polynomial`;
         ``to_dict()`` is CONFIG.md's JSON; ``seconds`` includes the assembly.
+        A loop certified before over the same interval (equal coefficients:
+        a report's sections ask for some twice) gets the certificate already
+        made.
 
     Raises
     ------
@@ -737,5 +741,10 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     """
     start = time.perf_counter()
     coefficients = state_polynomial(system, K, parameter, interval, sign, **fixed)
-    cert = certify_polynomial(coefficients, interval, system.parameter_key(parameter))
+    key, interval = system.parameter_key(parameter), tuple(float(x) for x in interval)
+    cert = _CERTIFICATES.get(lambda *c: certify_polynomial(c, interval, key), *coefficients, extra=(key, interval))
     return dataclasses.replace(cert, seconds=time.perf_counter() - start)
+
+
+#: certificates made in this process, by the coefficients of their polynomial, parameter and interval
+_CERTIFICATES = ArrayCache(64)

@@ -31,6 +31,8 @@ import scipy.linalg
 import scipy.sparse.linalg
 
 from ..errors import NumericalError, StudyError
+from ..lti.cache import ArrayCache
+from ..lti.norms import schur_lyapunov
 
 __all__ = ["Crossing", "StabilityCertificate", "certify_polynomial", "certify_stability", "state_polynomial",
            "ROUNDING"]
@@ -164,6 +166,32 @@ class StabilityCertificate:
                 "stable_intervals": [[float(lo), float(hi)] for lo, hi in self.stable_intervals],
                 "crossings": [c.to_dict() for c in self.crossings]}
 
+    def restricted(self, interval):
+        """The certificate of a sub-interval ``(lo, hi)`` of :attr:`interval`, read off this one.
+
+        Every crossing and tangency of ``[lo, hi]`` is one of ``[a, b]``, so the
+        crossings, tangencies and stable intervals inside ``[lo, hi]`` are those
+        of this certificate there: the same statement as certifying ``[lo, hi]``
+        anew (whose crossings would agree to their refinement, ~1e-12
+        relative), without its Arnoldi runs. The work counts and discs stay
+        those of ``[a, b]``.
+
+        Raises
+        ------
+        StudyError
+            When ``(lo, hi)`` is not inside :attr:`interval`.
+        """
+        lo, hi = (float(x) for x in interval)
+        a, b = self.interval
+        if not a <= lo < hi <= b:
+            raise StudyError(f"interval = ({lo:g}, {hi:g}): not a sub-interval of the certified ({a:g}, {b:g})")
+        inside = [c for c in self.crossings if lo <= c.value <= hi]
+        touching = [c for c in self.tangencies if lo <= c.value <= hi]
+        stable_intervals = [(max(x, lo), min(y, hi)) for x, y in self.stable_intervals if max(x, lo) < min(y, hi)]
+        stable = not inside and not touching and stable_intervals == [(lo, hi)]
+        return dataclasses.replace(self, interval=(lo, hi), stable=stable, stable_intervals=stable_intervals,
+                                   crossings=tuple(inside), tangencies=tuple(touching))
+
     def diagnostics(self):
         """Work done and tangencies, for reports and benchmarks."""
         return {"degree": self.degree, "shifts": self.shifts, "solves": self.solves,
@@ -277,8 +305,8 @@ class _ShiftInverted:
     entries times sqrt 2, an isometry), so that the pair ``x_i x_j^T``,
     ``x_j x_i^T`` of each root counts once; the skew part, which carries the
     same roots again, is left out. Everything is in the Schur coordinates
-    ``U^T X U`` of ``A(s) = U T U^T``, so a solve is one triangular Sylvester
-    equation ``T Z + Z T^T = R``.
+    ``U^T X U`` of ``A(s) = U T U^T``, so a solve is one triangular Lyapunov
+    equation ``T Z + Z T^T = R`` (:func:`sawblade.lti.norms.schur_lyapunov`, blocked).
     """
 
     def __init__(self, B, shift):
@@ -300,15 +328,14 @@ class _ShiftInverted:
         return X + np.triu(X, 1).T
 
     def _sum(self, k, X):
-        return self.B[k] @ X + X @ self.B[k].T
+        """``B_k X + X B_k^T`` of a symmetric ``X``: ``Y + Y^T`` with ``Y = B_k X`` (one product)."""
+        Y = self.B[k] @ X
+        return Y + Y.T
 
     def _solve(self, R):
-        """``X`` with ``A(s) X + X A(s)^T = R``, in Schur coordinates."""
+        """``X`` with ``A(s) X + X A(s)^T = R`` (``R`` symmetric), in Schur coordinates (blocked)."""
         self.solves += 1
-        Z, scale, info = scipy.linalg.lapack.dtrsyl(self.T, self.T, R, tranb="T")
-        if info < 0:
-            raise NumericalError(f"Sylvester solve failed (dtrsyl info {info})")
-        return Z / scale
+        return schur_lyapunov(self.T, R)
 
     def matvec(self, v):
         s, m = self.shift, self.rows.size
@@ -694,6 +721,9 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     StabilityCertificate
         From :func:`certify_polynomial` on :func:`state_polynomial`;
         ``to_dict()`` is CONFIG.md's JSON; ``seconds`` includes the assembly.
+        A loop certified before over the same interval (equal coefficients:
+        a report's sections ask for some twice) gets the certificate already
+        made.
 
     Raises
     ------
@@ -711,5 +741,10 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     """
     start = time.perf_counter()
     coefficients = state_polynomial(system, K, parameter, interval, sign, **fixed)
-    cert = certify_polynomial(coefficients, interval, system.parameter_key(parameter))
+    key, interval = system.parameter_key(parameter), tuple(float(x) for x in interval)
+    cert = _CERTIFICATES.get(lambda *c: certify_polynomial(c, interval, key), *coefficients, extra=(key, interval))
     return dataclasses.replace(cert, seconds=time.perf_counter() - start)
+
+
+#: certificates made in this process, by the coefficients of their polynomial, parameter and interval
+_CERTIFICATES = ArrayCache(64)

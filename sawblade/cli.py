@@ -766,10 +766,14 @@ def _blas_threads():
     """Limit BLAS to ``SAWBLADE_BLAS_THREADS`` threads (default 1) while a command runs.
 
     The matrices here are small (tens to a few hundred states): threads buy
-    little and, on a shared machine, cost up to 40x (measured).
+    little and, on a shared machine, cost up to 40x (measured). numpy and
+    scipy each bring their own OpenBLAS, and a limit reaches only the libraries
+    loaded when it is set, so scipy's is loaded first (called once the study
+    file is read: a bad file's error does not wait for scipy).
     """
     import os
 
+    import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS, so that the limit covers it)
     from threadpoolctl import threadpool_limits
 
     value = os.environ.get("SAWBLADE_BLAS_THREADS", "1")
@@ -799,12 +803,12 @@ def main(argv=None):
             return 0
         from .study import is_campaign, load_campaign, load_study
 
-        limiter = _blas_threads()
         if args.command == "run" and is_campaign(args.file):
             study = load_campaign(args.file)
         else:
             study = load_study(args.file)
         _check_controllers(study)
+        limiter = _blas_threads()
         with warnings.catch_warnings():
             warnings.simplefilter("always", SawbladeWarning)
             old = warnings.showwarning

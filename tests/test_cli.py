@@ -155,3 +155,31 @@ def test_bad_study_file_exit_2(capsys, study, tmp_path):
     path.write_text(STUDY.format(speed=10.0).replace("terms = 20", "terms = 20\nterns = 3"))
     status, _, err = run(capsys, "modes", str(path))
     assert status == 2 and "terns" in err and len(err.strip().splitlines()) == 1
+
+
+def test_blas_limit_covers_scipy(study):
+    """``SAWBLADE_BLAS_THREADS`` (default 1) holds every BLAS a command uses: numpy's and scipy's own OpenBLAS.
+
+    A limit reaches only the libraries loaded when it is set; with scipy loaded later (a bad study file's error
+    does not wait for it) its OpenBLAS kept its default threads, which on a busy shared machine made an envelope
+    design about six times slower. The command here loads scipy.linalg itself and reports the thread counts in
+    force; OpenBLAS's own default is set to 2, so a library the limit missed shows 2.
+    """
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sawblade.cli as cli\n"
+            "def probe(args, study):\n"
+            "    import scipy.linalg\n"
+            "    from threadpoolctl import threadpool_info\n"
+            "    counts = sorted({p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas'})\n"
+            "    print('threads', counts, len([p for p in threadpool_info() if p['user_api'] == 'blas']))\n"
+            "    return {}, ''\n"
+            "cli.COMMANDS['modes'] = probe\n"
+            f"cli.main(['modes', {study()!r}])\n")
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2", SAWBLADE_BLAS_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    line = next(x for x in out.splitlines() if x.startswith("threads"))
+    counts, libraries = line.split(" ", 1)[1].rsplit(" ", 1)
+    assert counts == "[1]" and int(libraries) >= 2, line

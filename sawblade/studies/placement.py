@@ -178,11 +178,10 @@ def _header(study, settings):
     """The saved file's header: the study, the ``[placement]`` settings, the controllers and the version."""
     from ..grid import canonical, fingerprint
     from ..study.parameters import study_identity
-    from ..version import __version__
 
     shared = _identity(study)
     header = {"identity": {"study": study_identity(study), "placement": canonical(settings),
-                           "controllers": shared["controllers"]}, "version": __version__}
+                           "controllers": shared["controllers"]}, "version": shared["version"]}
     header["fingerprint"] = fingerprint(header)
     return header
 
@@ -440,15 +439,15 @@ def _limited_text(c, result):
     return f"{c.limited_by['kind']} at {w / (2 * math.pi):.4g} Hz" + (" (beyond the converged band)" if beyond else "")
 
 
-def _flag_band(findings, name, best, result):
-    """A flag when the best candidate's limit is a crossing beyond the model's converged band."""
+def _band_flag(name, best, result):
+    """The flag (text) when the best candidate's limit is a crossing beyond the model's converged band, else None."""
     crossing = best.limited_by if result.objective == "cutting_load" else None
     if crossing is None or crossing["frequency_rad_s"] <= result.band_rad_s:
-        return
-    findings.flag(f"placement for {name}: the best position's certified limit ends in a {crossing['kind']} at "
-                  f"{crossing['frequency_rad_s'] / (2 * math.pi):.4g} Hz, beyond the model's converged band "
-                  f"({result.band_rad_s / (2 * math.pi):.4g} Hz): the ranking rests on modes of the discretisation "
-                  "there, not of the blade")
+        return None
+    return (f"placement for {name}: the best position's certified limit ends in a {crossing['kind']} at "
+            f"{crossing['frequency_rad_s'] / (2 * math.pi):.4g} Hz, beyond the model's converged band "
+            f"({result.band_rad_s / (2 * math.pi):.4g} Hz): the ranking rests on modes of the discretisation "
+            "there, not of the blade")
 
 
 def _cell(value):
@@ -534,13 +533,16 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
             verdict += (f" The study's own position {_where(base.at)} certifies {base.value:.6g} {unit}: the best "
                         f"gives {result.ratio:.4g} times its {what}.")
         else:
-            verdict += f" The study's own position {_where(base.at)} " + (
-                f"is screened ({base.screened})." if base.screened else "has no certified design"
-                + (f" ({base.note})." if base.note else "."))
+            verdict += (f" The study's own position {_where(base.at)} has no certified design"
+                        + (f" ({base.note})." if base.note else "."))
         if findings is not None:
             findings.remark(f"Placement for {name}: " + verdict)
-            _flag_band(findings, name, best, result)
     sec.text(verdict)
+    flag = None if result.best is None else _band_flag(name, result.best, result)
+    if flag is not None:
+        sec.text("Warning: " + flag, "warning")
+        if findings is not None:
+            findings.flag(flag)
     shown = [{"at": c.at, "value": c.value if c.certified else math.nan, "screened": bool(c.screened),
               "baseline": c.baseline, "best": c is result.best} for c in result.candidates]
     add_figure(sec, files, out / "placement.png",

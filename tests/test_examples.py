@@ -207,6 +207,9 @@ def test_study_files_run(tmp_path, study):
         assert any(out.glob("robustness_*.nc")) or any(out.glob("synthesis_*.nc"))
     if loaded.robustness is not None and any(c["kind"] == "scheduled" for c in loaded.controllers):
         assert "Speed-scheduled controller" in (out / "report.html").read_text()
+    if "placement" in loaded.data:
+        assert "Placement of the collocated pair" in (out / "report.html").read_text()
+        assert (out / "placement.json").is_file() and (out / "placement.png").is_file()
 
 
 def test_study_file_through_the_command_line(tmp_path):

@@ -440,9 +440,11 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         A progress bar on stderr over the eigenvalue problems solved (the
         values and the tracking's intermediate ones; a string: its title).
     spectra : dict, optional
-        ``{value: (A, eigenvalues, eigenvectors)}`` of the closed loop's state
-        matrix already decomposed (by :func:`h2_curves`): used at a value
-        whose state matrix is ``A`` exactly, instead of decomposing it again.
+        ``{value: (A, eigenvalues, eigenvectors)}`` of the loop's state matrix
+        already decomposed (by :func:`h2_curves`), used at a value whose state
+        matrix is ``A`` exactly: a closed loop takes that decomposition; the
+        open loop its spectral abscissa, its tracked modes then solved for
+        alone (the lowest, as between the values).
 
     Returns
     -------
@@ -458,28 +460,33 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
     key = model.parameter_key(parameter)
     count = 8 if count is None else int(count)
     abscissa = {}  # by value: tracking may solve intermediate values too
+
+    def known(value):
+        """The eigendecomposition of ``spectra`` at ``value``, if it is of this loop's state matrix."""
+        found = (spectra or {}).get(float(value))
+        if found is None:
+            return None
+        A = _state_matrix(model, K, {key: float(value)})
+        return found[1:] if found[0].shape == A.shape and np.array_equal(found[0], A) else None
+
     if K is None and not _coupled_transducers(model):
         count = min(count, model.size)
         candidates = candidate_count(count, model.size)
         transducers = _transducer_poles(model)
 
-        def solve(value):
-            modes = eigenmodes(model.at(**{key: float(value)}), count=None)
-            abscissa[float(value)] = _abscissa(np.concatenate([modes.eigenvalues, transducers]))
-            return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
-
         def refine(value):  # between the values, for the tracking only: the lowest modes suffice
             modes = eigenmodes(model.at(**{key: float(value)}), count=candidates, method="arnoldi")
             return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
-    else:
-        def known(value):
-            """The eigendecomposition of ``spectra`` at ``value``, if it is of this loop's state matrix."""
-            found = (spectra or {}).get(float(value))
-            if found is None or K is None:
-                return None
-            A = _state_matrix(model, K, {key: float(value)})
-            return found[1:] if found[0].shape == A.shape and np.array_equal(found[0], A) else None
 
+        def solve(value):
+            found = known(value)
+            if found is not None:   # the plant's whole spectrum known: the tracked modes alone are solved for
+                abscissa[float(value)] = _abscissa(found[0])
+                return refine(value)
+            modes = eigenmodes(model.at(**{key: float(value)}), count=None)
+            abscissa[float(value)] = _abscissa(np.concatenate([modes.eigenvalues, transducers]))
+            return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
+    else:
         def solve(value):
             lam, X = known(value) or spectrum(model, K, key, value, vectors=True)
             abscissa[float(value)] = _abscissa(lam)

@@ -202,8 +202,13 @@ def test_hinf_norm_flexible_plant_and_mimo():
     assert norm == pytest.approx(ct.linfnorm(G)[0], rel=1e-7)
     # random stable MIMO systems against SLICOT's AB13DD
     rng = np.random.default_rng(3)
-    for _ in range(5):
-        sys = ct.rss(8, 3, 2)
+    state = np.random.get_state()  # ct.rss draws from numpy's global generator: seeded here, the same five systems
+    np.random.seed(3)              # whatever ran before in this process
+    try:
+        systems = [ct.rss(8, 3, 2) for _ in range(5)]
+    finally:
+        np.random.set_state(state)
+    for sys in systems:
         sys = ct.ss(sys.A, sys.B, sys.C, rng.normal(size=(3, 2)) * rng.integers(0, 2))
         assert hinf_norm(sys)[0] == pytest.approx(ct.linfnorm(sys, tol=1e-12)[0], rel=1e-7)
     # unstable and marginal systems have an infinite norm; a static gain its own

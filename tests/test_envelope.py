@@ -164,6 +164,51 @@ def test_gradients_against_finite_differences(objective):
     assert abs(fd - ga @ d) <= 1e-5 * abs(fd)
 
 
+def test_demand_gradient_against_finite_differences():
+    """The commands' peak gain ``max_i log(d_i / bound)`` (phase ``"demand"``): its gradient through ``Acl`` and
+    through the commands' output ``-[Dk C2, Ck]`` (a controller with feedthrough, two channels) to 1e-5, and its
+    value the certified H-infinity norm of ``w -> u``."""
+    from sawblade.control.structured import command_output
+
+    rng = np.random.default_rng(8)
+    point = _random_point(rng, n=6, nu=2, ny=2)
+    structure = StateSpaceStructure(3, 2, 2, (1.0, 0.3, 0.3, 0.1), feedthrough=True)
+    theta = 0.1 * rng.standard_normal(structure.size)
+    theta[:9] = (-2.0 * np.eye(3) + 0.3 * rng.standard_normal((3, 3))).ravel()
+    f = MultiModelObjective([point], structure, "peak_gain", demand=0.5)
+    F, g, _ = f(theta, "demand")
+    Ak, Bk, Ck, Dk = structure.matrices(theta)
+    Acl, Bcl, _ = closed_loop(point, Ak, Bk, Ck, Dk)
+    exact = hinf_norm_matrices(Acl, Bcl, command_output(point, Ck, Dk), np.zeros((2, 2)))[0]
+    assert abs(math.exp(F) * 0.5 - exact) <= 1e-8 * exact
+    for trial in range(3):
+        d = rng.standard_normal(theta.size)
+        fd = (f(theta + 1e-6 * d, "demand")[0] - f(theta - 1e-6 * d, "demand")[0]) / 2e-6
+        assert abs(fd - g @ d) <= 1e-5 * max(abs(fd), 1e-3 * np.linalg.norm(g) * np.linalg.norm(d)), (fd, g @ d)
+
+
+def test_demand_bound_hand_optimum_from_inside_and_outside():
+    """Static velocity feedback ``u = -k x'`` on ``x'' + 0.1 x' + x = w + u`` with the commands' peak gain bounded.
+
+    The damping is ``d = 0.1 + k``; ``|u / w| = k w / |1 - w^2 + j d w|`` peaks at ``w = 1`` at ``k / d``,
+    which rises with ``k``, while the peak gain of ``x / w``, ``1 / (d sqrt(1 - d^2 / 4))``, falls until
+    ``d = sqrt 2``. Unbounded, the optimum is 1 (any ``d >= sqrt 2``); with ``k / (0.1 + k) <= 1/2`` it is at the
+    bound, ``k* = 0.1``, ``d = 0.2``, peak gain ``1 / (0.2 sqrt 0.99) = 5.025189``. From a start inside the bound
+    and one outside it (``k = 0.5``, demand 0.83: brought inside first), BFGS against the barrier must reach it.
+    """
+    point = _mass(0.1, 1.0)
+    free = minimise_worst(MultiModelObjective([point], StaticStructure(1, 1)), np.array([0.05]), 200)
+    assert abs(math.exp(free.value) - 1.0) <= 1e-6 and free.theta[0] >= math.sqrt(2) - 0.1 - 1e-6
+    for start in (0.02, 0.5):
+        objective = MultiModelObjective([point], StaticStructure(1, 1), demand=0.5)
+        run = minimise_worst(objective, np.array([start]), 200)
+        k = float(run.theta[0])
+        assert 0.1 - 1e-5 <= k <= 0.1, (start, k)
+        assert abs(math.exp(run.value) - 1.0 / (0.2 * math.sqrt(0.99))) <= 5e-4, (start, math.exp(run.value))
+        (m,) = objective.measures(run.theta, gradient=False)
+        assert m.demand <= 0.5 and abs(m.demand - k / (0.1 + k)) <= 1e-9
+
+
 def test_rate_structure_pullback_against_finite_differences():
     """The rate parametrisation's chain rule (gain, log roll-off, log damping) against differences of F."""
     rng = np.random.default_rng(5)

@@ -324,6 +324,7 @@ def command_peak(loop, K, load):
 
     ``inf`` where the closed loop is unstable there.
     """
+    from ..control.structured import command_output
     from ..lti.norms import hinf_norm_matrices
     from ..lti.stability import is_stable
     from ..lti.statespace import matrices
@@ -333,7 +334,7 @@ def command_peak(loop, K, load):
     A = Acl + load * A1cl
     if not is_stable(np.linalg.eigvals(A)):
         return math.inf
-    Cu = -np.hstack([Dk @ loop.point.C2, Ck])
+    Cu = command_output(loop.point, Ck, Dk)
     return float(hinf_norm_matrices(A, Bcl, Cu, np.zeros((Cu.shape[0], Bcl.shape[1])))[0])
 
 

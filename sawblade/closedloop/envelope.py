@@ -68,6 +68,12 @@ class EnvelopeDesign:
     timings : dict
         Seconds and counts: ``closed_loops``, ``gradients``, ``certificates``,
         ``total``, ``loops``, ``evaluations``, ``rounds``.
+    demand : float or None
+        The bound on the peak gain from the disturbances to the commands at
+        every design point [command unit / N] (None: unbounded).
+    worst_demand : float
+        That peak gain's largest value over the design points (certified
+        :func:`sawblade.lti.hinf_norm`), inf if unstable at one.
     """
 
     controller: object
@@ -84,12 +90,15 @@ class EnvelopeDesign:
     history: list = field(default_factory=list)
     starts: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    demand: float = None
+    worst_demand: float = math.nan
 
     def summary(self):
         """JSON-ready numbers."""
         return {"structure": self.structure, "order": self.order, "objective": self.objective,
                 "envelope": {k: [float(a), float(b)] for k, (a, b) in self.envelope.items()},
                 "worst_value": float(self.worst_value), "worst_point": self.worst_point,
+                "demand": self.demand, "worst_demand": float(self.worst_demand),
                 "design_points": self.design_points, "certified": bool(self.certified),
                 "certificates": [dict(c.to_dict(), at=line) for c, line in zip(self.certificates, self.lines)],
                 "starts": self.starts, "timings": self.timings}
@@ -290,7 +299,7 @@ def _rate_structure(model, start, rng):
 
 def design_envelope(model, envelope, order=6, objective="peak_gain", start=None, structure="statespace",
                     starts=3, grid=3, lines=None, disturbances=None, decay=None, iterations=150,
-                    rounds=6, seed=0, perturbation=0.2):
+                    rounds=6, seed=0, perturbation=0.2, demand=None):
     """Design one fixed controller for a continuous operating envelope (see the module notes).
 
     Parameters
@@ -326,6 +335,15 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
     rounds : int
         At most this many certification rounds.
     seed : int
+    perturbation : float
+        Relative RMS size of the perturbed starts.
+    demand : float, optional
+        A bound [command unit / N: A/N for a current-driven magnet] on the
+        peak gain from the disturbance forces to the actuator commands at every
+        design point (:class:`sawblade.control.structured.MultiModelObjective`):
+        it keeps the controller's effort, and with it its loop gain beyond the
+        modes it is meant to damp, that of a real actuator. A start above it is
+        first brought below it.
 
     Returns
     -------
@@ -350,7 +368,7 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
         open_alpha = max(float(np.max(np.linalg.eigvals(lp.A).real)) for lp in loops)
         decay = 0.05 * -open_alpha if open_alpha < 0 else 0.0
     shape, candidates = starting_points(model, structure, start, loops, order, starts, perturbation, rng)
-    objective_fn = MultiModelObjective(loops, shape, objective, decay)
+    objective_fn = MultiModelObjective(loops, shape, objective, decay, demand)
     history, tried = [], []
     best = None
     for name, theta in candidates:
@@ -363,7 +381,8 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
         if best is None or run.value < best.value:
             best = run
     if best is None or not math.isfinite(best.value):
-        raise NumericalError("envelope design: no start led to a controller stabilising every design point")
+        raise NumericalError("envelope design: no start led to a controller stabilising every design point"
+                             + ("" if demand is None else f" with a command peak gain within demand = {demand:g}"))
     theta = best.theta
     certificates, cert_lines, t_cert = [], [], 0.0
     certified = False
@@ -387,26 +406,33 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
             theta = run.theta
     K = as_controller(shape, theta)
     values = _certified_values(objective_fn.points, shape.matrices(theta), objective)
+    demands = _certified_values(objective_fn.points, shape.matrices(theta), "demand")
     i = int(np.argmax(values))
     timings = {"closed_loops": objective_fn.seconds_loops, "gradients": objective_fn.seconds_gradients,
                "certificates": t_cert, "total": time.perf_counter() - t_total, "loops": objective_fn.loops,
                "evaluations": objective_fn.evaluations, "rounds": rnd, "design_points": len(points)}
     return EnvelopeDesign(K, shape.name, int(shape.order), objective, envelope, float(values[i]), dict(points[i]),
                           [dict(p) for p in points], bool(certified), certificates, cert_lines, history, tried,
-                          timings)
+                          timings, None if demand is None else float(demand), float(np.max(demands)))
 
 
 def _certified_values(loops, K, objective):
-    """The objective at each loop by the library's certified norms (inf where unstable)."""
-    from ..control.structured import closed_loop
+    """The objective (``"peak_gain"``, ``"h2"``, or ``"demand"``: the peak gain from the disturbances to the
+    commands) at each loop by the library's certified norms (inf where unstable)."""
+    from ..control.structured import closed_loop, command_output
     from ..lti.norms import h2_norm, hinf_norm_matrices
+    from ..lti.stability import is_stable
     from ..lti.statespace import statespace
 
     out = []
     for lp in loops:
         Acl, Bcl, Ccl = closed_loop(lp, *K)
+        if objective == "demand":
+            Ccl = command_output(lp, K[2], K[3])
         D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
-        if objective == "peak_gain":
+        if not is_stable(np.linalg.eigvals(Acl)):
+            out.append(math.inf)
+        elif objective in ("peak_gain", "demand"):
             out.append(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]))
         else:
             out.append(float(h2_norm(statespace(Acl, Bcl, Ccl, D))))
@@ -419,8 +445,9 @@ def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
     Returns
     -------
     dict
-        ``points`` (list of dict), ``stable`` (bool per point), ``peak_gain``
-        and ``h2`` (per point, inf where unstable), computed by
+        ``points`` (list of dict), ``stable`` (bool per point), ``peak_gain``,
+        ``h2`` and ``demand`` (the peak gain from the disturbances to the
+        commands [command unit / N]) per point, inf where unstable, computed by
         :func:`sawblade.lti.hinf_norm` and :func:`sawblade.lti.h2_norm`.
     """
     from ..lti.statespace import matrices
@@ -430,17 +457,13 @@ def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
     envelope = {model.parameter_key(k): (float(a), float(b)) for k, (a, b) in envelope.items()}
     points = envelope_points(envelope, count)
     Km = tuple(np.asarray(M, dtype=float) for M in matrices(K))
-    out = {"points": points, "stable": [], "peak_gain": [], "h2": []}
+    out = {"points": points, "stable": [], "peak_gain": [], "h2": [], "demand": []}
     for p in points:
         lp = envelope_loop(model, p, disturbances)
         stable = is_stable(np.linalg.eigvals(closed_loop(lp, *Km)[0]))
         out["stable"].append(bool(stable))
-        if stable:
-            out["peak_gain"].append(float(_certified_values([lp], Km, "peak_gain")[0]))
-            out["h2"].append(float(_certified_values([lp], Km, "h2")[0]))
-        else:
-            out["peak_gain"].append(math.inf)
-            out["h2"].append(math.inf)
+        for key in ("peak_gain", "h2", "demand"):
+            out[key].append(float(_certified_values([lp], Km, key)[0]) if stable else math.inf)
     return out
 
 
@@ -460,8 +483,9 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
     -------
     list of dict
         Per controller: ``name``, ``order``, ``stable_points`` / ``points``,
-        ``worst_peak_gain`` and ``worst_peak_point``, ``worst_h2`` and
-        ``worst_h2_point`` (over the stable grid points), ``certified``
+        ``worst_peak_gain`` and ``worst_peak_gain_point``, ``worst_h2`` and
+        ``worst_h2_point``, ``worst_demand`` and ``worst_demand_point`` (the
+        commands' peak gain; over the stable grid points), ``certified``
         (every line certified stable) and ``certified_stable_intervals``
         (per line: the stable sub-intervals).
     """
@@ -471,8 +495,9 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
         ev = evaluate_envelope(model, K, envelope, count, disturbances)
         row = {"name": name, "order": int(K.nstates), "points": len(ev["points"]),
                "stable_points": int(sum(ev["stable"]))}
-        for key in ("peak_gain", "h2"):
+        for key in ("peak_gain", "h2", "demand"):
             stable_values = [(v, p) for v, p, s in zip(ev[key], ev["points"], ev["stable"]) if s]
+
             if stable_values:
                 v, p = max(stable_values, key=lambda t: t[0])
                 row[f"worst_{key}"], row[f"worst_{key}_point"] = v, p
@@ -491,12 +516,13 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
 def format_table(rows):
     """The rows of :func:`envelope_table` as fixed-width text."""
     head = f"{'controller':<12} {'order':>5} {'stable':>9} {'certified':>9} {'worst peak [m/N]':>17} " \
-           f"{'at':<22} {'worst H2':>11}"
+           f"{'at':<22} {'worst H2':>11} {'worst demand':>12}"
     lines = [head, "-" * len(head)]
     for r in rows:
         at = r.get("worst_peak_gain_point") or {}
         where = ", ".join(f"{k}={v:g}" for k, v in at.items())
         lines.append(f"{r['name']:<12} {r['order']:>5} {r['stable_points']:>4}/{r['points']:<4} "
                      f"{str(r.get('certified', '-')):>9} {r['worst_peak_gain']:>17.5g} {where:<22} "
-                     f"{r['worst_h2']:>11.5g}")
+                     f"{r['worst_h2']:>11.5g} {r['worst_demand']:>12.5g}")
+
     return "\n".join(lines)

@@ -60,7 +60,7 @@ from ..lti.statespace import matrices
 
 __all__ = ["response_plant", "loop_maps", "frequency_grid", "frequency_response", "singular_values", "resonances",
            "peak_reduction", "time_grid", "sinusoid_response", "impulse_response", "stationary_statistics",
-           "random_response", "h2_norms", "closed_loop_analysis"]
+           "random_response", "h2_norms", "closed_loop_analysis", "command_unit"]
 
 #: Damping ratio below which an oscillatory pole counts as a resonance.
 RESONANCE_DAMPING = 0.3
@@ -82,7 +82,7 @@ def _eigenvalues(system):
     return _POLES.get(np.linalg.eigvals, np.asarray(A)).copy()
 
 
-def _units(actuator):
+def command_unit(actuator):
     """Command unit and current gain ``k_i`` [N/A] (None unless an electromagnet) of an actuator."""
     from ..transducers import linearise_electromagnet
 
@@ -150,7 +150,7 @@ def response_plant(model, disturbances=None, performance=None, **parameters):
     C = np.vstack([C[:split], C_f, C[split:]])
     D = np.vstack([D[:split], D_f, D[split:]])
     augmented = GeneralizedPlant(ct.ss(A, B, C, D), GP.exogenous, nu, GP.performance + nu, ny)
-    units = [_units(a) for a in model.actuators]
+    units = [command_unit(a) for a in model.actuators]
     channels = {"disturbances": np.arange(nd), "noises": np.arange(nd, nd + ny),
                 "deflections": np.arange(nz), "commands": np.arange(nz, nz + nu),
                 "forces": np.arange(nz + nu, nz + 2 * nu),

@@ -63,8 +63,8 @@ from ..lti.scaling import balance
 from ..lti.statespace import matrices, statespace
 
 __all__ = ["LoopPoint", "loop_point", "StateSpaceStructure", "RateStructure", "StaticStructure", "PointMeasure",
-           "abscissa_gradient", "measure", "controller_gradient", "MultiModelObjective", "Optimisation", "bfgs_max",
-           "minimise_worst", "OBJECTIVES"]
+           "abscissa_gradient", "measure", "controller_gradient", "command_output", "MultiModelObjective",
+           "Optimisation", "bfgs_max", "minimise_worst", "OBJECTIVES", "DEMAND_TARGET"]
 
 OBJECTIVES = ("peak_gain", "h2")
 
@@ -111,6 +111,11 @@ def closed_loop(point, Ak, Bk, Ck, Dk):
     Bcl = np.vstack([B1, np.zeros((nk, B1.shape[1]))])
     Ccl = np.hstack([C1, np.zeros((C1.shape[0], nk))])
     return Acl, Bcl, Ccl
+
+
+def command_output(point, Ck, Dk):
+    """``Cu`` with ``u = Cu x_cl``: the commands of ``u = -K y`` on the closed-loop state of :func:`closed_loop`."""
+    return -np.hstack([Dk @ point.C2, Ck])
 
 
 def controller_gradient(point, G):
@@ -299,17 +304,23 @@ def as_controller(structure, theta, nu=None, ny=None):
 @dataclass
 class PointMeasure:
     """What one loop gives: ``alpha`` [1/s] and its ``dalpha`` (w.r.t. ``Acl``); ``value`` (peak gain or
-    H2 norm, inf when unstable), ``omega`` [rad/s] of the peak, ``dvalue`` (w.r.t. ``Acl``, None when unstable)."""
+    H2 norm, inf when unstable), ``omega`` [rad/s] of the peak, ``dvalue`` (w.r.t. ``Acl``, None when unstable);
+    when asked, ``demand``, the peak gain from the disturbances to the commands ``u`` [command unit / N] (inf when
+    unstable), and ``ddemand``, its gradient w.r.t. ``(Ak, Bk, Ck, Dk)`` (the commands' output matrix depends on
+    the controller, so it is pulled back here)."""
 
     alpha: float
     dalpha: np.ndarray
     value: float = math.inf
     omega: float = math.nan
     dvalue: np.ndarray = None
+    demand: float = math.inf
+    ddemand: tuple = None
 
 
-def _peak_gradient(Acl, Bcl, Ccl, omega):
-    """``(sigma_max(T(j w)), d sigma / d Acl)`` by one complex LU of ``j w I - Acl``."""
+def _peak_gradient(Acl, Bcl, Ccl, omega, output=False):
+    """``(sigma_max(T(j w)), d sigma / d Acl)`` by one complex LU of ``j w I - Acl``; with ``output``, also
+    ``d sigma / d Ccl = Re(conj(u) (R Bcl v)^T)``."""
     N = Acl.shape[0]
     lu = scipy.linalg.lu_factor(1j * omega * np.eye(N) - Acl, check_finite=False)
     X = scipy.linalg.lu_solve(lu, Bcl.astype(complex), check_finite=False)       # R Bcl
@@ -318,7 +329,40 @@ def _peak_gradient(Acl, Bcl, Ccl, omega):
     u, v = U[:, 0], Vh[0].conj()
     r = X @ v
     lt = scipy.linalg.lu_solve(lu, Ccl.T @ u.conj(), trans=1, check_finite=False)  # (u^H Ccl R)^T
+    if output:
+        return float(s[0]), np.real(np.outer(lt, r)), np.real(np.outer(u.conj(), r))
     return float(s[0]), np.real(np.outer(lt, r))
+
+
+def _response(Acl, Bcl, C, lam, V, factored):
+    """The frequency response of ``(Acl, Bcl, C)``: modal sums where ``V`` is well conditioned, else Schur."""
+    D = np.zeros((C.shape[0], Bcl.shape[1]))
+    if factored is not None:
+        return ModalResponse(Acl, Bcl, C, D, lam, V, factored[0])
+    return SchurResponse(Acl, Bcl, C, D)
+
+
+def _peak(response, lam):
+    """The frequency [rad/s] of the largest singular value of a stable loop's response (0 when none is found)."""
+    _, omega = maximise(response.sigma_max, sweep_grid(lam, points_per_decade=10), jump=0.05, peaks=4, zooms=8)
+    return 0.0 if not np.isfinite(omega) else omega
+
+
+def _demand(point, Ak, Bk, Ck, Dk, Acl, Bcl, lam, V, factored, gradient):
+    """``(peak gain from the disturbances to the commands, its gradient w.r.t. (Ak, Bk, Ck, Dk) or None)``.
+
+    ``sigma = sigma_max(Cu (j w I - Acl)^-1 Bcl)`` at its peak, with ``Cu = -[Dk C2, Ck]``
+    (:func:`command_output`): through ``Acl`` as the peak gain, and directly through ``Cu``:
+    ``d sigma / d Ck = -S[:, n:]``, ``d sigma / d Dk = -S[:, :n] C2^T`` with ``S = d sigma / d Cu``.
+    """
+    Cu = command_output(point, Ck, Dk)
+    omega = _peak(_response(Acl, Bcl, Cu, lam, V, factored), lam)
+    if not gradient:
+        return _peak_gradient(Acl, Bcl, Cu, omega)[0], None
+    value, GA, S = _peak_gradient(Acl, Bcl, Cu, omega, output=True)
+    n = point.A.shape[0]
+    gA, gB, gC, gD = controller_gradient(point, GA)
+    return value, (gA, gB, gC - S[:, n:], gD - S[:, :n] @ point.C2.T)
 
 
 def abscissa_gradient(Acl, lam, V, k, factored=None):
@@ -337,10 +381,11 @@ def abscissa_gradient(Acl, lam, V, k, factored=None):
     return np.real(np.outer(yl.conj(), x) / np.vdot(yl, x))
 
 
-def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=True):
+def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=True, demand=False):
     """Spectral abscissa and objective of one loop, with gradients w.r.t. the closed-loop state matrix.
 
-    The objective is computed only where ``alpha < -decay``.
+    The objective (and with ``demand`` the commands' peak gain, :func:`_demand`) is computed only where
+    ``alpha < -decay``.
     """
     Acl, Bcl, Ccl = closed_loop(point, Ak, Bk, Ck, Dk)
     lam, V = scipy.linalg.eig(Acl, check_finite=False)
@@ -352,13 +397,10 @@ def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=Tr
     out = PointMeasure(float(lam[k].real), dalpha)
     if not out.alpha < -decay:
         return out
+    if demand:
+        out.demand, out.ddemand = _demand(point, Ak, Bk, Ck, Dk, Acl, Bcl, lam, V, factored, gradient)
     if objective == "peak_gain":
-        if factored is not None:
-            response = ModalResponse(Acl, Bcl, Ccl, np.zeros((Ccl.shape[0], Bcl.shape[1])), lam, V, factored[0])
-        else:
-            response = SchurResponse(Acl, Bcl, Ccl, np.zeros((Ccl.shape[0], Bcl.shape[1])))
-        _, omega = maximise(response.sigma_max, sweep_grid(lam, points_per_decade=10), jump=0.05, peaks=4, zooms=8)
-        omega = 0.0 if not np.isfinite(omega) else omega
+        omega = _peak(_response(Acl, Bcl, Ccl, lam, V, factored), lam)
         out.value, G = _peak_gradient(Acl, Bcl, Ccl, omega)
         out.omega = float(omega)
         out.dvalue = G if gradient else None
@@ -379,14 +421,22 @@ def measure(point, Ak, Bk, Ck, Dk, objective="peak_gain", decay=0.0, gradient=Tr
 
 
 class MultiModelObjective:
-    """``F(theta) = max_i log f_i(theta)`` (phase ``"performance"``) or ``max_i alpha_i + decay``
-    (phase ``"stabilise"``), with a gradient of the active point; counts and times its work."""
+    """``F(theta) = max_i log f_i(theta)`` (phase ``"performance"``), ``max_i alpha_i + decay``
+    (phase ``"stabilise"``) or ``max_i log(d_i / demand)`` (phase ``"demand"``), with a gradient of the active
+    point; counts and times its work.
 
-    def __init__(self, points, structure, objective="peak_gain", decay=0.0):
+    ``demand`` [command unit / N], optional: a bound on every point's peak gain ``d_i`` from the disturbances to
+    the commands; phase ``"performance"`` is ``inf`` where a point exceeds it (a barrier, as for the decay).
+    """
+
+    def __init__(self, points, structure, objective="peak_gain", decay=0.0, demand=None):
         if objective not in OBJECTIVES:
             raise StudyError(f"objective = {objective!r}: expected one of {', '.join(map(repr, OBJECTIVES))}")
+        if demand is not None and not (math.isfinite(demand) and demand > 0):
+            raise StudyError(f"demand = {demand!r}: the bound on the commands' peak gain must be finite and > 0")
         self.points, self.structure = list(points), structure
         self.objective, self.decay = objective, float(decay)
+        self.demand = None if demand is None else float(demand)
         self.evaluations, self.loops, self.seconds_loops, self.seconds_gradients = 0, 0, 0.0, 0.0
         self.last = None
 
@@ -394,7 +444,8 @@ class MultiModelObjective:
         """One :class:`PointMeasure` per point."""
         Ak, Bk, Ck, Dk = self.structure.matrices(theta)
         start = time.perf_counter()
-        out = [measure(p, Ak, Bk, Ck, Dk, self.objective, self.decay, gradient) for p in self.points]
+        out = [measure(p, Ak, Bk, Ck, Dk, self.objective, self.decay, gradient, self.demand is not None)
+               for p in self.points]
         self.seconds_loops += time.perf_counter() - start
         self.loops += len(self.points)
         return out
@@ -414,8 +465,18 @@ class MultiModelObjective:
             alphas = [v.alpha for v in values]
             i = int(np.argmax(alphas))
             G, F = values[i].dalpha, alphas[i] + self.decay
+        elif phase == "demand":
+            if any(v.ddemand is None for v in values):
+                return math.inf, None, -1
+            logs = [math.log(v.demand / self.demand) if v.demand > 0 else -math.inf for v in values]
+            i = int(np.argmax(logs))
+            grad = self.structure.pullback(theta, *(g / values[i].demand for g in values[i].ddemand))
+            self.seconds_gradients += time.perf_counter() - start
+            return float(logs[i]), grad, i
         else:
             if any(v.dvalue is None for v in values):
+                return math.inf, None, -1
+            if self.demand is not None and any(v.demand > self.demand for v in values):
                 return math.inf, None, -1
             logs = [math.log(v.value) if v.value > 0 else -math.inf for v in values]
             i = int(np.argmax(logs))
@@ -521,8 +582,13 @@ def bfgs_max(fun, theta, max_iterations=200, tolerance=1e-7, stall=8, history=No
     return Optimisation(x, f, history, reason, it)
 
 
+#: Phase 1b aims at this fraction of the demand bound (inside it, so that phase 2 starts off its barrier).
+DEMAND_TARGET = 0.98
+
+
 def minimise_worst(objective, theta, max_iterations=200, stabilise_iterations=200, tolerance=1e-7):
-    """Phase 1 (``max_i alpha_i + decay < 0``) where needed, then phase 2 (worst objective): an
+    """Phase 1 (``max_i alpha_i + decay < 0``) where needed, phase 1b (every point's command peak below
+    :data:`DEMAND_TARGET` times ``objective.demand``) where needed, then phase 2 (worst objective): an
     :class:`Optimisation` of phase 2 (``value`` inf when no stabilising point was found)."""
     history = []
     F, _, _ = objective(theta)
@@ -532,14 +598,23 @@ def minimise_worst(objective, theta, max_iterations=200, stabilise_iterations=20
         # minimise the worst abscissa until it is safely below -decay (a margin of 10 % of the decay or 1e-3 1/s)
         x = np.array(theta, dtype=float)
         margin = max(0.1 * objective.decay, 1e-3)
-        run = bfgs_max(lambda z: _shifted(stab, z, margin), x, stabilise_iterations, tolerance=0.0, stall=30,
-                       target=0.0)
-        x = run.theta
+        if not stab(x)[0] + margin < 0.0:
+            x = bfgs_max(lambda z: _shifted(stab, z, margin), x, stabilise_iterations, tolerance=0.0, stall=30,
+                         target=0.0).theta
         theta = x
         F, _, _ = objective(theta)
+        if not math.isfinite(F) and objective.demand is not None and stab(theta)[0] < 0.0:
+            def within(z):
+                return objective(z, "demand")
+            theta = bfgs_max(lambda z: _shifted(within, z, -math.log(DEMAND_TARGET)), theta, stabilise_iterations,
+                             tolerance=0.0, stall=30, target=0.0).theta
+            F, _, _ = objective(theta)
         if not math.isfinite(F):
-            return Optimisation(theta, math.inf, history, "no stabilising controller found", 0)
+            reason = "no stabilising controller found" if objective.demand is None else \
+                "no stabilising controller within the demand bound found"
+            return Optimisation(theta, math.inf, history, reason, 0)
     return bfgs_max(objective, theta, max_iterations, tolerance, history=history)
+
 
 
 def _shifted(fun, x, margin):

@@ -233,7 +233,8 @@ def _design_envelope(study, settings, seen):
     result = design_envelope(model, settings["envelope"], order=settings["order"], objective=settings["objective"],
                              start=start, structure=settings["structure"], starts=settings["starts"],
                              grid=settings["grid"], disturbances=points, iterations=settings["iterations"],
-                             seed=settings["seed"])
+                             seed=settings["seed"], demand=settings.get("demand"))
+
     details = {"envelope_design": result.summary(), "worst_value": float(result.worst_value),
                "certified": bool(result.certified),
                "envelope_history": [[r, s, i, v if math.isfinite(v) else None] for r, s, i, v in result.history]}
@@ -454,7 +455,9 @@ def design(study, name=None, _seen=()):
     (:func:`sawblade.closedloop.cutload.design_cutting_load`, ``grid`` design
     loads; ``details["limit"]`` and ``details["cutting_load_design"]``);
     ``details["envelope_design"]`` has its certificates,
-    worst case and timings. Rate feedback is oriented by the sign of each
+    worst case, the bound ``demand`` on the commands' peak gain (if given)
+    and its worst value, and timings. Rate feedback is oriented by the sign of each
+
     sensor's gain (every actuator pushes towards ``+w`` for a positive
     command).
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ..closedloop.envelope import envelope_grid, envelope_table
+from ..closedloop.responses import command_unit
 from .output import add_figure
 from .summary import parameter_title
 
@@ -16,13 +17,16 @@ SCHEDULED_KIND = "scheduled"
 #: Values per axis of the grid on which every controller's worst case over the envelope is compared.
 COMPARISON_GRID = 5
 
-_UNITS = {"speed": "m/s", "tension": "N"}
+def _unit(study, key):
+    """`` m/s``, `` N/m`` (a cutting load per metre of cut): the SI unit of a parameter, with its space; ``""``
+    for a dimensionless one."""
+    unit = study.parameter_units(key).replace("**", "^")
+    return "" if unit in ("", "1") else f" {unit}"
 
 
 def _range(study, key, low, high):
     """``speed 0 to 60 m/s``: an envelope axis in the study's words."""
-    unit = _UNITS.get(key, study.parameter_units(key) if key.startswith("load.") else "")
-    return f"{parameter_title(study, key)} {low:g} to {high:g} {unit}".rstrip()
+    return f"{parameter_title(study, key)} {low:g} to {high:g}{_unit(study, key)}"
 
 
 def _lines_text(study, envelope, lines):
@@ -32,7 +36,7 @@ def _lines_text(study, envelope, lines):
     for axis in envelope:
         others = [k for k in envelope if k != axis]
         where = " and ".join(f"{parameter_title(study, k)} = " + ", ".join(f"{v:g}" for v in grid[k])
-                             + (f" {_UNITS[k]}" if k in _UNITS else "") for k in others)
+                             + _unit(study, k) for k in others)
         parts.append(f"{parameter_title(study, axis)} over its whole range" + (f" on the lines {where}" if where
                                                                                else ""))
     return "; ".join(parts)
@@ -64,16 +68,36 @@ def _count(number, noun):
     return f"{number} {noun}" + ("" if number == 1 else "s")
 
 
-def _others(point, envelope):
-    """``eta = 1, xi = 0``: the operating parameters the envelope does not range over."""
-    return ", ".join(f"{k} = {point[k]:g}" + (f" {_UNITS[k]}" if k in _UNITS else "")
-                     for k in ("speed", "tension", "eta", "xi") if k in point and k not in envelope)
+def _others(study, point, envelope):
+    """``eta = 1, cutting load (load[0]) = 10000 N/m``: the operating parameters and loads the envelope does not
+    range over, in the study's words."""
+    return ", ".join(f"{parameter_title(study, k)} = {v:g}{_unit(study, k)}" for k, v in point.items()
+                     if k not in envelope and (k in ("speed", "tension", "eta", "xi") or k.startswith("load.")))
 
 
 def _worst(value, point):
+    """The worst value and where (``speed = 0, load.0.value = 11000``: the parameters' names and SI values, as
+    ``--over`` takes them)."""
     if not math.isfinite(value):
         return ["unstable everywhere", ""]
     return [float(value), ", ".join(f"{k} = {v:g}" for k, v in point.items())]
+
+
+def _structure_text(design):
+    """``a fixed state-space controller of order 4``, ``rate feedback with a second-order roll-off``."""
+    structure = design.settings.get("structure", "statespace")
+    if structure == "rate":
+        return ("collocated rate feedback with a second-order roll-off (its gain, roll-off frequency and damping "
+                f"designed; order {design.order})")
+    if structure == "static":
+        return "a static output-feedback gain"
+    return f"a fixed state-space controller of order {design.order}"
+
+
+def _is_range_design(design):
+    """An envelope design over ranges (``peak_gain`` or ``h2``), not a cutting-load one (it has no such section:
+    its certified limit is in the control and limit sections; here it is one more fixed controller)."""
+    return design.kind == "envelope" and "envelope_design" in design.details
 
 
 def envelope_section(report, study, designs, out, files, findings=None):
@@ -107,7 +131,7 @@ def envelope_section(report, study, designs, out, files, findings=None):
     model = study.model()
     points = [d.at for d in study.disturbances] or None
     for name, design in designs.items():
-        if design.kind != "envelope":
+        if not _is_range_design(design):
             continue
         settings = design.settings
         envelope = {k: (float(a), float(b)) for k, (a, b) in settings["envelope"].items()}
@@ -118,27 +142,38 @@ def envelope_section(report, study, designs, out, files, findings=None):
         fixed = {n: d.controller for n, d in designs.items() if d.kind != SCHEDULED_KIND}
         rows = envelope_table(model, fixed, envelope, count=COMPARISON_GRID, disturbances=points, certify=True,
                               lines=lines)
+        grid_words = " x ".join([str(COMPARISON_GRID)] * len(envelope))
         sec = report.section(f"Envelope design {name}: one controller for {words}")
         timings = summary["timings"]
-        sec.text(f"{name} is a fixed state-space controller of order {design.order} (u = -K y) that minimises the "
+        sec.text(f"{name} is {_structure_text(design)} (u = -K y) that minimises the "
                  f"worst closed-loop {settings['objective'].replace('_', ' ')} from the disturbance force to the "
                  f"deflection at the sensor over {words}, subject to stability there (BFGS on the max-function, "
                  f"from {settings['start'] or 'a random controller'} and {_count(settings['starts'], 'other start')}, "
                  f"{settings['iterations']} iterations each; MODEL.md section 7). It was designed on "
                  f"{timings['design_points']} points ({lines} per axis, then those the certificates added) in "
                  f"{timings['total']:.1f} s ({_count(timings['rounds'], 'certificate round')}). The other axes are at the "
-                 f"study's values ({_others(settings['design_point'], envelope)}).")
+                 f"study's values ({_others(study, settings['design_point'], envelope)}).")
+        units = sorted({command_unit(a)[0] for a in model.actuators})
+        demand_unit = f"{'/'.join(units)}/N"
+        if settings.get("demand") is not None:
+            sec.text(f"Actuator demand: the peak gain from the disturbance force to every actuator command is held "
+                     f"at or below demand = {settings['demand']:g} {demand_unit} at every design point (a barrier "
+                     f"in the optimisation; a start above it is first brought below it); {name} reaches "
+                     f"{summary['worst_demand']:.4g} {demand_unit} there.")
         sec.text("What is certified (guardian map, stable for every value, not only at samples): "
                  + _lines_text(study, envelope, lines) + f"; {len(rows[0]['certified_stable_intervals'])} lines "
                  "for each controller. The open cells between the lines are not certified: there the comparison "
-                 f"rests on a {COMPARISON_GRID} x {COMPARISON_GRID} grid of samples with certified norms.")
+                 f"rests on a {grid_words} grid of samples with certified norms.")
         table = []
         for row in rows:
             row["envelope"] = envelope
-            kind = designs[row["name"]].kind
+            d = designs[row["name"]]
+            kind = d.kind + (f" ({d.settings['objective']})" if d.kind == "envelope" else "")
             table.append([row["name"], kind, row["order"], f"{row['stable_points']} of {row['points']}",
-                          _certified_text(row)] + _worst(row["worst_peak_gain"], row["worst_peak_gain_point"] or {})
-                         + [row["worst_h2"] if math.isfinite(row["worst_h2"]) else "unstable everywhere"])
+                          _certified_text(row)]
+                         + _worst(row["worst_peak_gain"], row["worst_peak_gain_point"] or {})
+                         + _worst(row["worst_h2"], row["worst_h2_point"] or {})
+                         + [row["worst_demand"] if math.isfinite(row["worst_demand"]) else "unstable everywhere"])
             if findings is not None:
                 verdict = "certified stable" if row["certified"] else "not certified stable"
                 findings.note(row["name"], "stable", f"envelope {words}: {verdict} on the {lines}-per-axis lines")
@@ -148,10 +183,12 @@ def envelope_section(report, study, designs, out, files, findings=None):
         for other, d in designs.items():
             if d.kind == SCHEDULED_KIND:  # evaluated frozen at each speed by its own code (branch sched)
                 table.append([other, d.kind, d.order, "frozen-speed evaluation not implemented here", "-", "-", "-",
-                              "-"])
-        sec.table(["controller", "kind", "order", f"stable samples ({COMPARISON_GRID} x {COMPARISON_GRID})",
+                              "-", "-", "-"])
+        sec.table(["controller", "kind", "order", f"stable samples ({grid_words})",
                    "certified stable on every line", "worst peak gain [m/N] (stable samples)", "where",
-                   "worst H2 norm [m/(N s^0.5)] (stable samples)"], table,
+                   "worst H2 norm [m/(N s^0.5)] (stable samples)", "where",
+                   f"worst command peak gain [{demand_unit}] (stable samples)"], table,
+
                   caption=f"every controller over the envelope {words}; a design's worst case is over the samples "
                           "where its loop is stable (an unstable sample has no finite gain)")
         add_figure(sec, files, out / f"envelope_{name}_history.png",

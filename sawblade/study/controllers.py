@@ -24,7 +24,8 @@ CONTROLLER_KEYS = {
     "h2": ("state_weight", "control_weight", "process_noise", "sensor_noise"),
     "hinf": ("state_weight", "control_weight", "process_noise", "sensor_noise", "factor", "gamma"),
     "hinf_loopshaping": ("W1", "W2", "factor"),
-    "envelope": ("order", "objective", "envelope", "start", "structure", "starts", "grid", "seed", "iterations"),
+    "envelope": ("order", "objective", "envelope", "start", "structure", "starts", "grid", "seed", "iterations",
+                 "demand"),
 }
 
 #: The kinds a ``kind = "scheduled"`` controller may design at its grid speeds (observer-based forms).
@@ -48,7 +49,8 @@ _COMMON_KEYS = ("kind", "name", "modes", "sample_rate", "order", "reduction", "p
 MAX_WEIGHT_COEFFICIENTS = 32
 
 
-_UNITS = {"gain": "1", "rolloff": "rad/s", "damping_ratio": "1", "state_weight": "1/m**2", "control_weight": "1",
+_UNITS = {"gain": "1", "demand": "1", "rolloff": "rad/s", "damping_ratio": "1", "state_weight": "1/m**2",
+          "control_weight": "1",
           "process_noise": "N**2*s", "sensor_noise": "1", "factor": "1", "gamma": "1", "sample_rate": "Hz",
           "prewarp": "rad/s"}
 
@@ -346,7 +348,13 @@ def _envelope_settings(table):
         raise StudyError(f"controller.envelope = {brief(table['envelope'])}: objective = 'cutting_load' takes one "
                          "range, of a load magnitude (e.g. { \"load.0.value\" = \"0:60000\" }: stable from its "
                          "low end, the limit searched up to its high end)")
-    return {"order": order, "objective": objective, "envelope": ranges,
+    # the command's unit per newton (A/N for a current-driven magnet): a plain number
+    demand = _number(table, "demand", 0.0, low_open=True)
+    if demand is not None and (objective == "cutting_load" or not math.isfinite(demand)):
+        raise StudyError(f"controller.demand = {demand:g}: " + ("not used by objective = 'cutting_load'"
+                         if objective == "cutting_load" else "must be finite (allowed range is (0, inf))"))
+    return {"order": order, "objective": objective, "envelope": ranges, "demand": demand,
+
             "start": start, "structure": structure, "starts": _integer(table, "starts", 3, 0, 50),
             "grid": _integer(table, "grid", 3, 2, 9), "seed": _integer(table, "seed", 0, 0),
             "iterations": _integer(table, "iterations", 150, 1, 10000)}

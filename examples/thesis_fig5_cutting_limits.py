@@ -42,18 +42,31 @@ Figures (``main(out_dir)``): ``fig5_cutting_limits.png``: one row per
 blade: root loci (open grey, closed coloured), largest stable cutting load
 per loop, H2 norm against the cutting load, H2 norm against the tension.
 
-What to look for (12 x 8 and 28 x 7 terms; 16 x 10 and 30 x 8 terms move
-the open-loop limits by under 0.3 %, the closed-loop ones by under 0.6 %).
-Single span: the open loop flutters at 15.5 kN/m (the 150 Hz mode,
-fourth). The study's controller (b(P, K) = 0.15) raises the
-limit to 37.9 kN/m (2.4 times), rate feedback (0.01 A s/V, roll-off
-4000 rad/s) to 42.1 kN/m (2.7 times) but with b(P, K) = 0.025 only. The
-PI-like design of wide_blade_control.toml, made without the cut, LOWERS
-the limit to 13.2 kN/m (0.85 times) and raises the vibration energy at the
-design load by 6 %: a controller designed for the idling blade can make
-cutting worse. At zero load the study's controller cuts the H2 norm at the
-cut by 40 %, but the blade's energy at the design load only by 7 % (the
-energy spreads over modes the controller does not reach). Three spans: the
+What to look for (the studies' own terms: 12 x 8 on the single span, 44 x 7
+on three spans). Single span: the open loop flutters at 15.5 kN/m (the
+150 Hz mode, fourth). The study's controller (b(P, K) = 0.15) raises the
+limit to 38.1 kN/m (2.5 times), rate feedback (0.01 A s/V, roll-off
+4000 rad/s) to 43.2 kN/m (2.8 times) but with b(P, K) = 0.025 only: the
+limits of the study's report (38.13 and 43.17 kN/m; both build the same
+model). The PI-like design of wide_blade_control.toml, made without the
+cut, LOWERS the limit to 13.2 kN/m (0.85 times) and raises the vibration
+energy at the design load by 8 %: a controller designed for the idling
+blade can make cutting worse. At zero load the study's controller cuts the
+H2 norm at the cut by 40 %, but the blade's energy at the design load only
+by 9 % (the energy spreads over modes the controller does not reach).
+
+How converged the single span's limits are: the open loop's is (15.50 to
+15.51 kN/m with 16 x 8, 20 x 8, 24 x 8, 16 x 10 and 24 x 10 terms, 0.07 %
+below 12 x 8), the closed loops' are not: 37.64 to 37.68 kN/m for the
+study's controller (also 32 x 8) and 41.23 to 41.40 kN/m for rate feedback,
+so 12 x 8 terms put them 1.3 % and 4.5 % high. Rate feedback, with loop
+gain up to its 4000 rad/s roll-off, leans most on the modes above the
+255 Hz up to which 12 x 8 terms converge. The 37.9 and 42.1 kN/m this
+docstring gave before were the same 12 x 8 terms on the basis before
+transducer and disturbance points became element ends (commit 8989db4:
+x = 0.3 and 0.4 m now end elements, which moves the 12 terms along x), not
+a difference between this script and the study; tests/test_limits.py holds
+the two at 38.13 kN/m. Three spans: the
 open loop flutters at 26.9 kN/m (a 158 Hz cutting-span mode, 44 x 7 terms); neither
 controller acting through the non-cutting spans moves that limit by more
 than 0.2 % (the loop-shaping design lowers it by 0.07 %, rate feedback

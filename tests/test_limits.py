@@ -309,6 +309,10 @@ def test_cutting_limits_example_quick_single_span(tmp_path):
     assert limits_["open loop"]["limit"] == pytest.approx(15.51e3, rel=1e-3)
     assert limits_["study"]["limit"] > 2.0 * limits_["open loop"]["limit"]
     assert limits_["study"]["kind"] == "flutter"
+    # the limit the study's report gives (examples/wide_blade_cutting_control.toml, the same 12 x 8 model):
+    # 38.13 kN/m. The script's docstring once said 37.9 kN/m, measured on the basis before transducer and
+    # disturbance points became element ends; 16 x 8 to 32 x 8 terms give 37.64-37.68 kN/m (12 x 8: 1.3 % high)
+    assert limits_["study"]["limit"] == pytest.approx(38.13e3, rel=1e-3)
     h2 = r["h2_against_load"]
     assert h2["study"][0] < h2["open loop"][0]
     assert 0.0 < r["energy_ratio"]["study"] < 1.0

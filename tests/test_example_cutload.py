@@ -26,3 +26,28 @@ def test_demand_and_band_reported(results):
     assert r["bias_current_A"] == 1.0
     assert r["largest_sinusoid_N"][list(r["demand_A_per_N"])[1]] == pytest.approx(1.0 / demand[1])
     assert r["band_rad_s"] > 0 and isinstance(r["crossing_beyond_band"], bool)
+
+
+def test_start_is_the_study_rate_feedback(results):
+    """The start's parameters read back from its matrices are the study's ``gain = 0.01``, ``rolloff = 4000``
+    and the default damping 0.7; the design's are finite and positive."""
+    r = results["single"]
+    assert r["start_rate"] == pytest.approx({"gain": 0.01, "rolloff_rad_s": 4000.0, "damping_ratio": 0.7}, rel=1e-12)
+    assert all(v > 0 for v in r["design_rate"].values())
+    assert r["model_size"] == 18
+
+
+@pytest.fixture(scope="module")
+def three_span():
+    return run("wide_blade_largest_cutting_load", three_span=(16, 4), blades=("three_span",), iterations=3)
+
+
+def test_three_spans_through_the_outer_spans_certified_and_bisected(three_span):
+    """The three-span blade controlled through its non-cutting spans (small: 16 x 4 terms): the design's limit
+    certified, at or above the start's, equal to the bisection's."""
+    r = three_span["three_span"]
+    d = r["design"]
+    assert r["terms"] == [16, 4] and d["certified"]
+    assert d["limit"] >= r["start_certified_limit"] * (1 - 1e-9)
+    assert r["bisection"] == pytest.approx(d["limit"], rel=1e-6)
+    assert set(r["start_demand_A_per_N"]) == set(r["demand_A_per_N"])

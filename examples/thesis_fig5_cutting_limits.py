@@ -69,8 +69,10 @@ a difference between this script and the study; tests/test_limits.py holds
 the two at 38.13 kN/m. Three spans: the
 open loop flutters at 26.9 kN/m (a 158 Hz cutting-span mode, 44 x 7 terms); neither
 controller acting through the non-cutting spans moves that limit by more
-than 0.2 % (the loop-shaping design lowers it by 0.07 %, rate feedback
-raises it by 0.13 %): the guides pin the blade across its width, so the
+than 0.5 % (the loop-shaping design leaves it at 26.94 kN/m, rate feedback
+raises it by 0.44 %, to 27.06 kN/m; optimised for the largest load, rate
+feedback reaches 27.22 kN/m, examples/wide_blade_largest_cutting_load.py):
+the guides pin the blade across its width, so the
 cutting span's modes hardly show in the outer spans. The H2 norm at the cut
 falls by under 3 %, the energy by 1 %. Worse, the 2 x 2 loop-shaping design
 destabilises a 92.5 Hz outer-span mode for tensions from 33.2 to about

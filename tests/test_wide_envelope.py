@@ -67,7 +67,7 @@ def test_one_section_for_the_envelope_design_with_every_fixed_controller(report)
     assert titles == ["Envelope design ENVELOPE: one controller for speed 0 to 45 m/s x cutting load (load[0]) "
                       "0 to 11000 N/m"]
     part = html.unescape(sections[titles[0]])
-    assert "collocated rate feedback with a second-order roll-off" in part
+    assert "ENVELOPE is a fixed state-space controller of order 4 (u = -K y)" in part
     assert "on the lines cutting load (load[0]) = 0, 11000 N/m" in part and "demand = 1 A/N" in part
     table = _table(sections[titles[0]])
     assert table[0][-1] == "worst command peak gain [A/N] (stable samples)"

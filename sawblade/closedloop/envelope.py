@@ -416,21 +416,22 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
                           timings, None if demand is None else float(demand), float(np.max(demands)))
 
 
-def _certified_values(loops, K, objective):
+def _certified_values(loops, K, objective, stable=None):
     """The objective (``"peak_gain"``, ``"h2"``, or ``"demand"``: the peak gain from the disturbances to the
-    commands) at each loop by the library's certified norms (inf where unstable)."""
+    commands) at each loop by the library's certified norms (inf where unstable; ``stable``: each loop's
+    stability when already known)."""
     from ..control.structured import closed_loop, command_output
     from ..lti.norms import h2_norm, hinf_norm_matrices
     from ..lti.stability import is_stable
     from ..lti.statespace import statespace
 
     out = []
-    for lp in loops:
+    for k, lp in enumerate(loops):
         Acl, Bcl, Ccl = closed_loop(lp, *K)
         if objective == "demand":
             Ccl = command_output(lp, K[2], K[3])
         D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
-        if not is_stable(np.linalg.eigvals(Acl)):
+        if not (is_stable(np.linalg.eigvals(Acl)) if stable is None else stable[k]):
             out.append(math.inf)
         elif objective in ("peak_gain", "demand"):
             out.append(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]))
@@ -463,7 +464,7 @@ def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
         stable = is_stable(np.linalg.eigvals(closed_loop(lp, *Km)[0]))
         out["stable"].append(bool(stable))
         for key in ("peak_gain", "h2", "demand"):
-            out[key].append(float(_certified_values([lp], Km, key)[0]) if stable else math.inf)
+            out[key].append(float(_certified_values([lp], Km, key, [stable])[0]))
     return out
 
 

@@ -61,7 +61,13 @@ def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
         assert lim == alone                                                 # every field, bit for bit
         assert lim.status == "crossing"                                     # a limit inside the range
         locus_alone = limits.root_locus(model, key, values, K_)
-        assert locus.identical(locus_alone)
+        if K_ is None:  # the open loop's locus reuses its H2 curves' decomposition: equal to rounding, not bit for bit
+            assert locus.attrs == locus_alone.attrs and set(locus.data_vars) == set(locus_alone.data_vars)
+            for var in locus.data_vars:
+                a, b = locus[var].values, locus_alone[var].values
+                assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
+        else:
+            assert locus.identical(locus_alone)
         assert curves.identical(limits.h2_curves(model, key, values, K_))
         # each loop's bars name the stage and the loop
         for what in ("stability limit", "root locus", "H2 norms"):

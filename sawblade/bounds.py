@@ -14,7 +14,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "check_size", "brief", "read_bounded", "usable_cores", "blas_threads"]
+           "check_size", "brief", "read_bounded", "usable_cores", "blas_threads", "in_threads"]
 
 #: terms of a string or beam (degrees of freedom of the span)
 MAX_TERMS = 400
@@ -119,3 +119,23 @@ def blas_threads():
 
     counts = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
     return min(counts) if counts else 1
+
+
+def in_threads(function, items, workers=None):
+    """``[function(item) for item in items]``, the items in threads at once, the BLAS threads shared out.
+
+    For independent LAPACK-bound calls (LAPACK releases the GIL): each runs as
+    it would alone, so the results are those of one call after another.
+    ``workers`` defaults to one per usable core, at most one per item; with one
+    worker the items run in turn in this thread.
+    """
+    items = list(items)
+    workers = max(1, min(int(usable_cores() if workers is None else workers), len(items)))
+    if workers == 1:
+        return [function(item) for item in items]
+    from concurrent.futures import ThreadPoolExecutor
+
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(max(1, blas_threads() // workers)), ThreadPoolExecutor(workers) as pool:
+        return list(pool.map(function, items))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import tomllib
 import warnings
 from pathlib import Path
@@ -264,6 +265,24 @@ def test_limit_section_agrees_with_its_root_locus_and_with_stability_limit(tmp_p
     steps = [float(x) for x in re.findall(r"<td>([0-9.e+-]+)</td><td class=\"text\">(?:open|closed) loop", html)]
     assert len(steps) == 3 and max(steps) < 1.0
     assert float(ds["limit"].sel(loop="HINF")) > open_limit.limit  # the controller raises the cutting-load limit
+    # each limit also on the refined model: the open loop's equals that model's own, and the moves are flagged
+    from sawblade.convergence import refined_model
+
+    fine = refined_model(study.model())
+    refined = stability_limit(fine, "load.0.value", None, upper=40e3, tolerance=1e-5, samples=9)
+    assert "on the refined model" in html and f"({fine.discretisation.terms[0]} x " in html
+    row = re.search(r'<td class="text">open loop</td>(.*?)</tr>', html, re.S).group(1)
+    cells = re.findall(r"<td[^>]*>(.*?)</td>", row)
+    assert float(cells[4]) == pytest.approx(refined.limit, rel=5e-4)
+    assert float(cells[5]) == pytest.approx(100 * (refined.limit / open_limit.limit - 1), abs=0.06)
+    assert cells[6] == ("yes" if abs(refined.limit / open_limit.limit - 1) < 0.01 else "NO")
+    assert html.count("not converged in the number of terms; raise") == sum(
+        c == "NO" for c in re.findall(r'<td class="text">(yes|NO)</td>', html))
+    off = dataclasses.replace(spec, convergence=False)
+    report = Report("t")
+    limit_section(report, study, controllers, off, tmp_path, "limit_1", [])
+    html = "".join(report.sections[0].parts)
+    assert "convergence = false" in html and "on the refined model" not in html
 
 
 @pytest.mark.parametrize("edit, words", [
@@ -273,6 +292,7 @@ def test_limit_section_agrees_with_its_root_locus_and_with_stability_limit(tmp_p
     (lambda t: t.update(over="load.5.value"), "not a numeric parameter"),
     (lambda t: t.pop("upper"), "needs over"),
     (lambda t: t.update(over="blade.thickness", upper=1e-3), "enters the model affinely"),
+    (lambda t: t.update(convergence="yes"), r"robustness.limit\[0\].convergence = 'yes': expected true or false"),
 ])
 def test_bad_limit_tables_are_named(edit, words):
     data = rig_data()

@@ -335,6 +335,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     found = loop_limits(model, spec.over, loops, spec.upper, lower=spec.lower, tolerance=spec.tolerance,
                         samples=spec.samples, margin=spec.margin, values=values, disturbances=disturbances,
                         progress=bars)
+    refined = _refined_limits(sec, findings, study, spec, model, loops, found, title, bars)
     open_limit = None
     for name, K in loops.items():
         lim, locus, curve = found[name]
@@ -344,6 +345,8 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         row = [name, lim.limit if math.isfinite(lim.limit) else "stable over the range", lim.kind or "",
                "" if lim.frequency_hz is None else float(lim.frequency_hz),
                (lim.limit / open_limit) if math.isfinite(lim.limit) and math.isfinite(open_limit) and open_limit else ""]
+        if refined is not None:
+            row += _refined_cells(refined[name])
         if values is not None:
             loci[name] = locus
             crossing = _locus_crossing(values, locus["spectral_abscissa"].values, spec.margin)
@@ -366,6 +369,8 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         if findings is not None:
             findings.note(name, "limit", _limit_text(study, spec, lim.limit))
     header = ["loop", f"largest stable {title}", "instability", "frequency [Hz]", "ratio to open loop"]
+    if refined is not None:
+        header += ["on the refined model", "change [%]", "converged"]
     if values is not None:
         header += ["root-locus crossing", "difference / locus step"]
     if certify:
@@ -393,6 +398,41 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
                    f"at {values[len(values) // 2]:g}"], energy_rows,
                   caption="vibration energy with and without control")
     return sec
+
+
+def _refined_limits(sec, findings, study, spec, model, loops, found, title, bars):
+    """Each loop's limit on the model refined everywhere, said in ``sec`` and flagged where it moves (or None)."""
+    from ..closedloop.limit_convergence import LIMIT_CONVERGENCE, refined_limits
+
+    if not spec.convergence:
+        sec.text("The limits are not checked against a refined model (convergence = false in the study): how far "
+                 "they have converged in the number of terms is not known here.")
+        return None
+    refined = refined_limits(model, spec.over, {name: (K, found[name][0].limit) for name, K in loops.items()},
+                             spec.lower, spec.upper, spec.tolerance, spec.margin, progress=bars)
+    first = next((r for r in refined.values() if r is not None), None)
+    if first is None:
+        return refined
+    sec.text(f"Each limit is also found on the model refined everywhere ({first.terms_text} terms, the model the "
+             f"error estimate compares with), with the same controller: a limit that moves by {LIMIT_CONVERGENCE:.0%} "
+             "or more there has not converged in the number of terms, and is flagged.")
+    units = study.parameter_units(spec.over)
+    for name, r in refined.items():
+        if r is not None and not r.converged:
+            text = (f"{name}: the largest stable {title} is {r.limit:.6g} {units} on the model but "
+                    f"{r.text(units)}: not converged in the number of terms")
+            sec.text("Warning: " + text + "; raise [discretisation] terms until it settles.", "warning")
+            if findings is not None:
+                findings.flag(text, loop=None if name == "open loop" else name)
+    return refined
+
+
+def _refined_cells(r):
+    """The refined-model cells of a loop's row: value, change [%], converged."""
+    if r is None:
+        return ["", "", ""]
+    value = r.refined if math.isfinite(r.refined) else ("stable over the range" if r.refined > 0 else "not found")
+    return [value, 100.0 * r.change if math.isfinite(r.change) else "", "yes" if r.converged else "NO"]
 
 
 def _limit_text(study, spec, limit):

@@ -31,7 +31,7 @@ from ..errors import StudyError
 from ..units import to_si, to_si_any
 from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
-from .tables import controller_names, section_table as _table, string_of as _string
+from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -832,12 +832,8 @@ def _parse_robustness(table, core):
     names = table.get("controllers")
     if names is not None:
         names = controller_names(names, known, "robustness.controllers")
-    flags = {}
-    for flag, default in (("margin", True), ("nugap", True), ("peak_gain", False), ("certify", False)):
-        value = table.get(flag, default)
-        if not isinstance(value, bool):
-            raise StudyError(f"robustness.{flag} = {value!r}: expected true or false")
-        flags[flag] = value
+    flags = {flag: _flag(table, key, flag, default)
+             for flag, default in (("margin", True), ("nugap", True), ("peak_gain", False), ("certify", False))}
     grids = []
     for name, item in _sub_tables(table, "robustness", "grid"):
         over = item.get("over")
@@ -895,6 +891,7 @@ def _parse_robustness(table, core):
         if margin < 0.0:
             raise StudyError(f"{name}.margin = {margin!r}: allowed range is [0, inf) 1/s")
         title = _string(item, name, "title", f"Largest stable {over}")
-        limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin))
+        limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin,
+                                _flag(item, name, "convergence", True)))
     return Robustness(controllers=names, grids=tuple(grids), synthesis=tuple(synthesis), limits=tuple(limits),
                       **flags)

@@ -43,7 +43,7 @@ KEYS = {
     "analysis.converge": ("terms", "bases", "modes"),
     "analysis.frequency_response": ("input", "output", "lowest_hz", "highest_hz", "points", "measured", "fit_modes"),
     "robustness": ("controllers", "margin", "nugap", "peak_gain", "certify", "grid", "synthesis", "limit"),
-    "robustness.limit": ("title", "over", "lower", "upper", "tolerance", "samples", "locus", "margin"),
+    "robustness.limit": ("title", "over", "lower", "upper", "tolerance", "samples", "locus", "margin", "convergence"),
     "robustness.grid": ("title", "over"),
     "robustness.synthesis": ("title", "controller", "over", "values"),
     "ramp": ("title", "speed", "hold", "controllers", "disturbance", "intensity", "amplitude", "modes", "seed"),
@@ -341,6 +341,11 @@ class LimitSpec:
         Points of the root locus drawn and used as an independent check (0: none).
     margin : float
         Decay rate required [1/s] (0: plain stability).
+    convergence : bool
+        Also find each loop's limit on the model refined everywhere
+        (:func:`sawblade.closedloop.limit_convergence.refined_limit`) and flag
+        the limits that move by more than
+        :data:`~sawblade.closedloop.limit_convergence.LIMIT_CONVERGENCE`.
     """
 
     title: str
@@ -351,6 +356,7 @@ class LimitSpec:
     samples: int = 21
     locus: int = 41
     margin: float = 0.0
+    convergence: bool = True
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ from ..errors import StudyError
 from ..units import to_si
 from .spec import KEYS, REQUIRED
 
-__all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "pair_of", "bare_number",
-           "controller_names"]
+__all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "flag_of", "pair_of",
+           "bare_number", "controller_names"]
 
 
 def check_keys(table, name, allowed):
@@ -71,6 +71,14 @@ def string_of(table, name, key, default=REQUIRED):
     value = table[key]
     if not isinstance(value, str):
         raise StudyError(f"{name}.{key} = {brief(value)}: expected a string")
+    return value
+
+
+def flag_of(table, name, key, default):
+    """``table[key]``, ``true`` or ``false`` (``default`` when absent)."""
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise StudyError(f"{name}.{key} = {brief(value)}: expected true or false")
     return value
 
 

@@ -206,4 +206,5 @@ def main(examples=("I", "II", "III"), tol=1e-8):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     main()

@@ -83,6 +83,7 @@ def _ranges(entry):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     results = main(sys.argv[1] if len(sys.argv) > 1 else ".")
     for name, rows in results["rig"].items():
         for label, entry in rows.items():

@@ -83,6 +83,7 @@ def main(out_dir=None, duration=10.0, stop=40.0, modes=16, intensity=1e-4, seed=
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     result = main(sys.argv[1] if len(sys.argv) > 1 else ".")
     for name in ("open", "rate"):
         r = result[name]

@@ -190,6 +190,7 @@ def _figures(out_dir, out, controllers):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     import json
     import sys
 

@@ -143,6 +143,7 @@ def _plot(out, with_load, without, c_bare, c_loaded):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     import pprint
 
     pprint.pprint(main("figures"))

@@ -196,6 +196,7 @@ def _plot(out, spans, tracked, shares, fine, reference):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     import pprint
 
     pprint.pprint(main("figures"))

@@ -251,6 +251,7 @@ def _plot(out, sweeps, tension_ds, tensioning_ds, critical):
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     import pprint
 
     pprint.pprint(main("figures"))

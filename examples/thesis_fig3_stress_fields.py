@@ -200,6 +200,9 @@ def _plot(out, fields, fourier_terms):
 
 
 if __name__ == "__main__":
+    from sawblade import limit_blas_threads
+
+    limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     import pprint
 
     pprint.pprint(main("figures"))

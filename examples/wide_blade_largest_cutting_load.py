@@ -135,6 +135,7 @@ def main(out_dir=None, single=None, three_span=None, blades=tuple(BLADES), itera
 
 
 if __name__ == "__main__":
+    sb.limit_blas_threads()  # one BLAS thread (SAWBLADE_BLAS_THREADS), as the sawblade command
     for blade, r in main(sys.argv[1] if len(sys.argv) > 1 else None).items():
         d = r["design"]
         print(f"{blade} ({r['terms'][0]} x {r['terms'][1]} terms): start {r['start_certified_limit']:.6g} N/m -> "

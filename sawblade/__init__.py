@@ -28,6 +28,7 @@ __all__ = [
     "certify_stability", "StabilityCertificate",
     "simulate_ramp", "SpeedRamp",
     "ScheduledController", "certify_schedule",
+    "limit_blas_threads",
 ]
 
 # Entry points are imported on first use (PEP 562), so that ``import sawblade`` and the
@@ -39,6 +40,7 @@ _ENTRY_POINTS = {
     "SpeedRamp": (".closedloop.ramp", "SpeedRamp"),
     "certify_schedule": (".closedloop.scheduled", "certify_schedule"),
     "ScheduledController": (".control.schedule", "ScheduledController"),
+    "limit_blas_threads": (".bounds", "limit_blas_threads"),
     "Actuator": (".blade", "Actuator"),
     "Blade": (".blade", "Blade"),
     "Damping": (".blade", "Damping"),

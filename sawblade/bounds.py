@@ -14,7 +14,8 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "check_size", "brief", "read_bounded", "usable_cores", "blas_threads", "in_threads"]
+           "check_size", "brief", "read_bounded", "usable_cores", "blas_threads", "limit_blas_threads",
+           "in_threads"]
 
 #: terms of a string or beam (degrees of freedom of the span)
 MAX_TERMS = 400
@@ -119,6 +120,39 @@ def blas_threads():
 
     counts = [pool["num_threads"] for pool in threadpool_info() if pool.get("user_api") == "blas"]
     return min(counts) if counts else 1
+
+
+def limit_blas_threads():
+    """Limit BLAS to ``SAWBLADE_BLAS_THREADS`` threads (default 1), from now on.
+
+    The matrices here are small (tens to a few hundred states): threads buy
+    little and, on a shared machine, cost up to 40x (measured). numpy and
+    scipy each bring their own OpenBLAS, and a limit reaches only the libraries
+    loaded when it is set, so scipy's is loaded first. The ``sawblade``
+    command calls it once the study file is read (a bad file's error does not
+    wait for scipy); a script calls it first thing. 0 lifts the limit.
+
+    Returns
+    -------
+    threadpoolctl.threadpool_limits
+        As a context manager it puts the earlier limits back on exit.
+
+    Raises
+    ------
+    StudyError
+        For a ``SAWBLADE_BLAS_THREADS`` that is not an integer.
+    """
+    import os
+
+    import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS, so that the limit covers it)
+    from threadpoolctl import threadpool_limits
+
+    value = os.environ.get("SAWBLADE_BLAS_THREADS", "1")
+    try:
+        count = int(value)
+    except ValueError:
+        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer") from None
+    return threadpool_limits(limits=count, user_api="blas") if count > 0 else threadpool_limits(limits=None)
 
 
 def in_threads(function, items, workers=None):

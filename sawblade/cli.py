@@ -770,28 +770,6 @@ COMMANDS = {"modes": _cmd_modes, "sweep": _cmd_sweep, "converge": _cmd_converge,
             "design": _cmd_design, "analyse": _cmd_analyse, "simulate": _cmd_simulate, "init": _cmd_init}
 
 
-def _blas_threads():
-    """Limit BLAS to ``SAWBLADE_BLAS_THREADS`` threads (default 1) while a command runs.
-
-    The matrices here are small (tens to a few hundred states): threads buy
-    little and, on a shared machine, cost up to 40x (measured). numpy and
-    scipy each bring their own OpenBLAS, and a limit reaches only the libraries
-    loaded when it is set, so scipy's is loaded first (called once the study
-    file is read: a bad file's error does not wait for scipy).
-    """
-    import os
-
-    import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS, so that the limit covers it)
-    from threadpoolctl import threadpool_limits
-
-    value = os.environ.get("SAWBLADE_BLAS_THREADS", "1")
-    try:
-        count = int(value)
-    except ValueError:
-        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer") from None
-    return threadpool_limits(limits=count, user_api="blas") if count > 0 else threadpool_limits(limits=None)
-
-
 def main(argv=None):
     """Entry point of the ``sawblade`` command; returns the exit status."""
     collected = []
@@ -817,7 +795,9 @@ def main(argv=None):
         else:
             study = load_study(args.file)
         _check_controllers(study)
-        limiter = _blas_threads()
+        from .bounds import limit_blas_threads
+
+        limiter = limit_blas_threads()
         with warnings.catch_warnings():
             warnings.simplefilter("always", SawbladeWarning)
             old = warnings.showwarning

@@ -216,3 +216,36 @@ def test_study_file_through_the_command_line(tmp_path):
     out = tmp_path / "report"
     assert cli.main(["run", str(EXAMPLES / "narrow_rig.toml"), "--out", str(out)]) == 0
     assert (out / "report.html").is_file() and any(out.glob("sweep_*.png"))
+
+
+def test_every_script_limits_blas_threads_as_the_command_does():
+    """Run as a script, an example holds BLAS to SAWBLADE_BLAS_THREADS first thing (on a busy machine its
+    eigenproblems ran up to 15 times slower with OpenBLAS's default threads)."""
+    import ast
+
+    scripts = [p for p in EXAMPLES.glob("*.py") if "__main__" in p.read_text()]
+    assert len(scripts) >= 19
+    for path in scripts:
+        tree = ast.parse(path.read_text())
+        block = next(node for node in tree.body if isinstance(node, ast.If) and "__main__" in ast.unparse(node.test))
+        calls = [ast.unparse(n.value) for n in block.body if isinstance(n, ast.Expr) and isinstance(n.value, ast.Call)]
+        assert calls and calls[0].endswith("limit_blas_threads()"), path.name
+
+
+def test_limit_blas_threads_holds_numpy_and_scipy(monkeypatch):
+    """The limit covers numpy's and scipy's own OpenBLAS, and a context manager puts them back."""
+    from threadpoolctl import threadpool_info
+
+    import sawblade as sb
+
+    def counts():
+        return sorted({p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"})
+
+    monkeypatch.setenv("SAWBLADE_BLAS_THREADS", "1")
+    before = counts()
+    with sb.limit_blas_threads():
+        assert counts() == [1]
+    assert counts() == before
+    monkeypatch.setenv("SAWBLADE_BLAS_THREADS", "two")
+    with pytest.raises(sb.StudyError, match="SAWBLADE_BLAS_THREADS = 'two': expected an integer"):
+        sb.limit_blas_threads()

@@ -206,3 +206,41 @@ def test_blas_limit_covers_scipy(study):
     line = next(x for x in out.splitlines() if x.startswith("threads"))
     counts, libraries = line.split(" ", 1)[1].rsplit(" ", 1)
     assert counts == "[1]" and int(libraries) >= 2, line
+
+
+def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
+    """A campaign's worker processes end when the main process is killed outright (SIGKILL): they used to wait
+    on their pool's pipe forever (they hold its writing end themselves), idle for hours."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = ("import multiprocessing, os, sys, time\n"
+            "from concurrent.futures import ProcessPoolExecutor\n"
+            "from sawblade.studies.run import exit_with_parent\n"
+            "if __name__ == '__main__':\n"
+            "    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context('spawn'),\n"
+            "                               initializer=exit_with_parent, initargs=(os.getpid(), 0.2))\n"
+            "    print(*[f.result() for f in [pool.submit(os.getpid) for _ in range(4)]], flush=True)\n"
+            "    time.sleep(600)\n")
+    script = tmp_path / "pool.py"
+    script.write_text(code)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    workers = {int(p) for p in parent.stdout.readline().split()}
+    assert workers and parent.pid not in workers
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return os.path.exists(f"/proc/{pid}") and open(f"/proc/{pid}/stat").read().split()[2] != "Z"
+
+    deadline = time.monotonic() + 10.0
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(p) for p in workers)

@@ -8,6 +8,7 @@ writes files, and none re-implements a computation found elsewhere.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 import warnings
@@ -444,6 +445,24 @@ def _study_part(study, out, prefix, folder, progress, blas_threads):
     return report.sections, result["files"], said
 
 
+def exit_with_parent(parent, poll=1.0):
+    """In a campaign's worker process: end it within ``poll`` seconds [s] of its parent ``parent`` (a pid) ending.
+
+    A worker waits on a pipe whose writing end it holds itself (the pool's
+    queue), so when the main process is killed outright (SIGKILL, no clean-up)
+    the worker would never see end-of-file and live on idle.
+    """
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(poll)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _study_size(study):
     """Ritz coordinates of a study's model (its terms multiplied out): which studies to start first."""
     terms = np.atleast_1d(np.asarray(study.discretisation.terms, dtype=float))
@@ -498,7 +517,8 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
                       flush=True)
             say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
 
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             jobs = {}
             for k in order:
                 jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],

@@ -51,7 +51,6 @@ import math
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from ..lti.cache import ArrayCache
 from ..lti.norms import ContinuousLyapunov
@@ -66,6 +65,11 @@ __all__ = ["response_plant", "loop_maps", "frequency_grid", "frequency_response"
 RESONANCE_DAMPING = 0.3
 #: Largest number of time steps of one simulation.
 MAX_STEPS = 20000
+#: Largest share of a random record's variance in its coordinate-dependent parts (the residual of the
+#: input's projections, the start of the burn-in), per output.
+RESIDUAL_SHARE = 1e-12
+#: Most sub-intervals of a random record's step on which its white inputs are projected.
+MAX_SUBINTERVALS = 256
 
 
 #: the poles of the loops a report asks about from several sections, by the content of their state matrix
@@ -582,37 +586,33 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     StudyError
         For an unstable system or a feedthrough (infinite variance).
     """
+    from ..lti.noise import SampledNoise, principal_sqrt, stationary_start
+
     stats = statistics if statistics is not None else stationary_statistics(system, intensity, inputs)
-    A, C, X = stats["A"], stats["C"], stats["X"]
-    p = C.shape[0]
+    A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
+    n, p = A.shape[0], C.shape[0]
+    W = np.broadcast_to(np.asarray(intensity, dtype=float), (B.shape[1],))
     if duration is None:
         duration = correlation_times * float(np.max(stats["correlation_time"]))
     if step is None:
         step = 2 * math.pi / (points_per_period * float(np.max(stats["rice_frequency"])))
     steps = min(max(int(math.ceil(duration / step)), 2), max_steps)
     h = duration / steps
-    Phi = scipy.linalg.expm(A * h)
+    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS)
+    burn_in, start_share = stationary_start(noise.Phi, X, C, steps, RESIDUAL_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    # exact discretisation of the stationary process: cov(eta) = X - Phi X Phi^T
-    L = _psd_factor(X - Phi @ X @ Phi.T)
-    S = _psd_factor(X)
-    x0 = S @ rng.standard_normal(S.shape[1])
-    xi = rng.standard_normal((steps + 1, L.shape[1]))
-    t, y, _ = scipy.signal.dlsim((Phi, L, C, np.zeros((p, L.shape[1])), h), xi, x0=x0)
-    y = np.asarray(y).reshape(steps + 1, p)
+    inputs_rng, residual_rng, start_rng = rng.spawn(3)
+    x0 = principal_sqrt(X) @ start_rng.standard_normal(n)
+    x = noise.states(x0, burn_in + steps, inputs_rng, residual_rng)[burn_in:]
+    y = x @ C.T
     T = steps * h
-    return {"time": np.asarray(t).ravel(), "outputs": y, "rms": np.sqrt(np.mean(y ** 2, axis=0)),
+    return {"time": h * np.arange(steps + 1), "outputs": y, "rms": np.sqrt(np.mean(y ** 2, axis=0)),
             "peak": np.max(np.abs(y), axis=0), "predicted_rms": stats["predicted_rms"],
             "correlation_time": stats["correlation_time"], "rice_frequency": stats["rice_frequency"],
             "relative_std": np.sqrt(stats["correlation_time"] / (2 * T)), "duration": T, "step": h,
-            "seed": None if isinstance(seed, np.random.Generator) else seed}
-
-
-def _psd_factor(M, rtol=1e-15):
-    """``F`` with ``F F^T = M`` (symmetric positive semidefinite), without the negligible directions."""
-    w, U = np.linalg.eigh(0.5 * (M + M.T))
-    keep = w > rtol * max(float(w[-1]), 0.0) if w.size else np.zeros(0, dtype=bool)
-    return U[:, keep] * np.sqrt(w[keep])
+            "seed": None if isinstance(seed, np.random.Generator) else seed,
+            "subintervals": noise.subintervals, "residual_share": noise.residual_share,
+            "dropped_share": noise.dropped_share, "burn_in": burn_in, "start_share": start_share}
 
 
 # ----------------------------------------------------------------------------------------------

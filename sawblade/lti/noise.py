@@ -1,0 +1,240 @@
+r"""White noise through a linear system, sampled exactly and drawn in the input's coordinates.
+
+For ``x' = A x + B w`` with ``w`` white of unit intensity
+(``E[w(t) w(s)^T] = I delta(t - s)``; scale ``B`` by ``W^1/2`` for an intensity
+``W``), the state moves over one sample step ``h`` by
+``x_{k+1} = Phi x_k + eta_k`` with ``Phi = e^{A h}`` and
+
+    eta_k = int_0^h e^{A (h - s)} B w(t_k + s) ds,
+    cov(eta_k) = Q_d = int_0^h e^{A s} B B^T e^{A^T s} ds.
+
+:class:`SampledNoise` draws ``eta_k`` from the input itself rather than from a
+factor of ``Q_d``: the step is cut into ``m`` equal sub-intervals of length
+``d = h / m`` and ``w`` is projected on the orthonormal Legendre polynomials
+of degree ``0 .. p`` on each. The ``m (p + 1)`` projections of each input are
+independent standard normals ``xi`` (the projection of white noise on an
+orthonormal set), and they move the state by ``G xi``, with the column of
+sub-interval ``i`` and degree ``j`` equal to
+``e^{A (h - (i + 1) d)} int_0^d e^{A (d - s)} B phi_j(s) ds``. The part of ``w``
+orthogonal to those polynomials is independent of them and moves the state by
+a Gaussian vector of covariance ``R = Q_d - G G^T`` (positive semidefinite:
+Bessel's inequality); it is drawn as ``S zeta`` with ``n`` standard normals
+``zeta`` and ``S`` the principal (symmetric) square root of ``R``, which is
+unique and continuous in ``R``. So ``G xi + S zeta`` has exactly the
+distribution of ``eta``, and:
+
+* ``G xi`` does not depend on the state coordinates (for ``x = T x'`` the
+  columns become ``T^-1 G``, the outputs ``C G`` stay), and is continuous in
+  ``(A, B)``;
+* only ``S zeta`` does, and it is small: the kernel ``e^{A (h - s)} B`` is
+  entire, so its error from degree ``p`` polynomials on intervals of length
+  ``d`` falls like ``(rho d / 2)^{p + 1} / (p + 1)!`` (``rho`` the spectral
+  radius of ``A``); ``m`` (a power of two) is the smallest for which the
+  residual's share of every output's stationary variance is below a
+  tolerance.
+
+``R`` is the difference of two nearly equal matrices, so it is known to about
+``1e-12 ||Q_d||`` only; its eigenvalues are lowered by that floor (and clipped
+at zero) before the square root, which removes the rounding directions (whose
+square roots would be ``1e-6`` of ``Q_d``'s and not continuous). The variance
+so dropped is at most the floor in every direction; :attr:`SampledNoise.dropped_share`
+bounds its share of each output's variance.
+
+``Q_d`` itself is accumulated without cancellation: Van Loan's exponential on
+an interval with ``rho d_0 <= 1/2``, then doubled,
+``Q_{2t} = Q_t + e^{A t} Q_t e^{A^T t}``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["SampledNoise", "legendre_derivative", "principal_sqrt", "stationary_start"]
+
+#: Degree of the Legendre polynomials on each sub-interval.
+DEGREE = 11
+#: Relative floor of the residual covariance (its rounding, from ``Q_d - G G^T``).
+FLOOR = 1e-12
+
+
+def legendre_derivative(p):
+    """``(D, phi(0))``: ``phi' = D phi`` for the orthonormal Legendre polynomials ``phi_0 .. phi_p`` on ``[0, 1]``.
+
+    ``phi_j(u) = sqrt(2 j + 1) P_j(2 u - 1)``; from ``P_j' = sum (2 i + 1) P_i``
+    over ``i < j`` with ``j - i`` odd, ``D[j, i] = 2 sqrt((2 i + 1)(2 j + 1))``
+    there (strictly lower triangular), and ``phi_j(0) = (-1)^j sqrt(2 j + 1)``.
+    """
+    k = np.arange(p + 1)
+    root = np.sqrt(2 * k + 1.0)
+    D = np.where((k[:, None] > k[None, :]) & ((k[:, None] - k[None, :]) % 2 == 1), 2 * np.outer(root, root), 0.0)
+    return D, (-1.0) ** k * root
+
+
+def principal_sqrt(M, floor=0.0):
+    """Principal square root of a symmetric matrix, its eigenvalues first lowered by ``floor`` and clipped at 0."""
+    if not M.size:
+        return np.zeros_like(M)
+    w, U = np.linalg.eigh(0.5 * (M + M.T))
+    return (U * np.sqrt(np.clip(w - floor, 0.0, None))) @ U.T
+
+
+def _van_loan(A, BB, t):
+    """``(e^{A t}, int_0^t e^{A s} BB e^{A^T s} ds)`` for ``||A t||`` of order one."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:], M[n:, n:] = -A * t, BB * t, A.T * t
+    E = scipy.linalg.expm(M)
+    Phi = E[n:, n:].T
+    Q = Phi @ E[:n, n:]
+    return Phi, 0.5 * (Q + Q.T)
+
+
+def _doubled(Phi, Q):
+    """The pair ``(e^{A t}, Q_t)`` for twice the interval."""
+    Q = Q + Phi @ Q @ Phi.T
+    return Phi @ Phi, 0.5 * (Q + Q.T)
+
+
+def _stationary(Phi, M):
+    """``sum_k Phi^k M Phi^kT`` (the stationary covariance of a sampled process driven by covariance ``M``)."""
+    X = scipy.linalg.solve_discrete_lyapunov(Phi, M)
+    return 0.5 * (X + X.T)
+
+
+class SampledNoise:
+    """The exact sampled response of ``x' = A x + B w`` to unit white ``w``, drawn from the input's projections.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        Stable state matrix [1/s].
+    B : ndarray, shape (n, r)
+        Input matrix, scaled by the square root of each input's intensity.
+    h : float
+        Sample step [s].
+    C : ndarray, shape (p, n)
+        Outputs whose variance judges the residual.
+    X : ndarray, shape (n, n)
+        Stationary covariance (``A X + X A^T + B B^T = 0``).
+    tolerance : float
+        Largest share of the residual in an output's stationary variance.
+    max_subintervals : int
+        Most sub-intervals per step (a power of two); the residual's share may
+        stay above ``tolerance`` there, :attr:`residual_share` says how much.
+    degree : int
+        Degree of the Legendre polynomials on each sub-interval.
+
+    Attributes
+    ----------
+    Phi : ndarray
+        ``e^{A h}``.
+    G : ndarray, shape (n, m (degree + 1) r)
+        The state increment of each projection; columns by sub-interval, then
+        degree, then input.
+    S : ndarray, shape (n, n)
+        Principal square root of the residual covariance.
+    subintervals : int
+        ``m``.
+    residual_share : ndarray
+        ``c X_R c^T / c X c^T`` per output, ``X_R`` the stationary covariance
+        the residual alone drives (0 for an output that does not move).
+    dropped_share : ndarray
+        Bound on the share of the variance lost to the floor under ``R``.
+    Q : ndarray
+        ``Q_d`` (``G G^T + S S^T`` up to the floor).
+    """
+
+    def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE):
+        A, B, C = np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float)
+        n = A.shape[0]
+        self.degree, self.step = int(degree), float(h)
+        variance = np.einsum("ji,ik,jk->j", C, X, C)
+        rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if n else 0.0
+        levels = max(int(round(math.log2(max_subintervals))), 0)
+        # (e^{A t}, Q_t) for t = h / 2^l, from an interval short enough for Van Loan, doubled up to h
+        base = max(levels, math.ceil(math.log2(max(2 * rho * h, 1.0))))
+        chain = [_van_loan(A, B @ B.T, h / 2 ** base)]
+        for _ in range(base):
+            chain.append(_doubled(*chain[-1]))
+        chain = chain[::-1]          # chain[l]: the interval h / 2^l
+        self.Phi, self.Q = chain[0]
+        self.floor = FLOOR * float(np.max(np.abs(np.linalg.eigvalsh(self.Q)))) if n else 0.0
+        scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
+        unit = _stationary(self.Phi, np.eye(n)) if n else np.zeros((0, 0))
+        self.dropped_share = np.einsum("ji,ik,jk->j", C, unit, C) * self.floor * scale
+        for level in range(levels + 1):
+            self.G, R = self._pieces(A, B, chain, level)
+            self.S = principal_sqrt(R, self.floor)
+            XR = _stationary(self.Phi, self.S @ self.S) if n else unit
+            self.residual_share = np.clip(np.einsum("ji,ik,jk->j", C, XR, C), 0.0, None) * scale
+            self.subintervals = 2 ** level
+            if not self.residual_share.size or np.max(self.residual_share) <= tolerance:
+                break
+
+    def _pieces(self, A, B, chain, level):
+        """``G`` and the residual covariance ``Q_d - G G^T`` for ``2^level`` sub-intervals."""
+        n, r = B.shape
+        p, d = self.degree, self.step / 2 ** level
+        # int_0^1 e^{A d (1 - u)} B d phi_j(u) du, j = 0 .. p, from one exponential: phi(u) = e^{D u} phi(0)
+        D, start = legendre_derivative(p)
+        size = n + (p + 1) * r
+        M = np.zeros((size, size))
+        M[:n, :n] = A * d
+        M[:n, n:] = np.kron(start[None, :], B * d)
+        M[n:, n:] = np.kron(D.T, np.eye(r))
+        G = scipy.linalg.expm(M)[:n, n:] / math.sqrt(d)
+        R = chain[level][1] - G @ G.T
+        for l in range(level, 0, -1):      # two adjacent intervals of length h / 2^l, the earlier one first
+            Phi_t = chain[l][0]
+            G = np.hstack([Phi_t @ G, G])
+            R = Phi_t @ R @ Phi_t.T + R
+        return G, 0.5 * (R + R.T)
+
+    @property
+    def inputs(self):
+        """Standard normals per step for ``G``."""
+        return self.G.shape[1]
+
+    def states(self, x0, steps, inputs, residual, chunk=2 ** 21):
+        """States ``x_0 .. x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, n)``.
+
+        ``xi_k`` (:attr:`inputs` each) are drawn by rows from the generator
+        ``inputs``, ``zeta_k`` (``n`` each, whatever the residual's rank) from
+        ``residual``, a block of rows at a time (the same numbers as one draw).
+        """
+        n = self.Phi.shape[0]
+        x = np.empty((steps + 1, n))
+        x[0] = x0
+        PhiT = np.ascontiguousarray(self.Phi.T)
+        rows = max(64, chunk // max(self.inputs + n, 1))
+        for first in range(0, steps, rows):
+            count = min(rows, steps - first)
+            eta = inputs.standard_normal((count, self.inputs)) @ self.G.T
+            eta += residual.standard_normal((count, n)) @ self.S
+            for k in range(first, first + count):
+                np.dot(x[k], PhiT, out=x[k + 1])
+                x[k + 1] += eta[k - first]
+        return x
+
+
+def stationary_start(Phi, X, C, steps, tolerance=1e-12):
+    """Burn-in steps ``K`` (a power of two, at most ``steps``) and the share of a start ``N(0, X)`` left after them.
+
+    A record started at ``x_{-K} ~ N(0, X)`` and run ``K`` steps is stationary
+    at ``x_0``; the start's share of each output's variance there is
+    ``c Phi^K X Phi^KT c^T / c X c^T``. ``K`` is the least power of two
+    bringing it below ``tolerance`` (else ``steps``).
+    """
+    variance = np.einsum("ji,ik,jk->j", C, X, C)
+    scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
+    K, P = 1, np.asarray(Phi, dtype=float)
+    while True:
+        share = np.clip(np.einsum("ji,ik,jk->j", C @ P, X, C @ P), 0.0, None) * scale
+        if not share.size or np.max(share) <= tolerance or K >= steps:
+            return K, share
+        K, P = 2 * K, P @ P
+        if K > steps:
+            K, P = steps, np.linalg.matrix_power(np.asarray(Phi, dtype=float), steps)

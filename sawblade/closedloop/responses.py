@@ -68,6 +68,9 @@ MAX_STEPS = 20000
 #: Largest share of a random record's variance in its coordinate-dependent parts (the residual of the
 #: input's projections, the start of the burn-in), per output.
 RESIDUAL_SHARE = 1e-12
+#: Largest share of a random record's variance at its first sample from the start of its burn-in (at most
+#: twice the record's steps), per output.
+START_SHARE = 1e-16
 #: Most sub-intervals of a random record's step on which its white inputs are projected.
 MAX_SUBINTERVALS = 256
 
@@ -599,7 +602,7 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     steps = min(max(int(math.ceil(duration / step)), 2), max_steps)
     h = duration / steps
     noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS)
-    burn_in, start_share = stationary_start(noise.Phi, X, C, steps, RESIDUAL_SHARE)
+    burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)
     x0 = principal_sqrt(X) @ start_rng.standard_normal(n)

@@ -52,7 +52,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["SampledNoise", "legendre_derivative", "principal_sqrt", "stationary_start"]
+__all__ = ["SampledNoise", "legendre_derivative", "principal_sqrt", "recursion", "stationary_start"]
 
 #: Degree of the Legendre polynomials on each sub-interval.
 DEGREE = 11
@@ -208,33 +208,83 @@ class SampledNoise:
         n = self.Phi.shape[0]
         x = np.empty((steps + 1, n))
         x[0] = x0
-        PhiT = np.ascontiguousarray(self.Phi.T)
-        rows = max(64, chunk // max(self.inputs + n, 1))
+        rows = max(BLOCK, chunk // max(self.inputs + n, 1) // BLOCK * BLOCK)
         for first in range(0, steps, rows):
             count = min(rows, steps - first)
             eta = inputs.standard_normal((count, self.inputs)) @ self.G.T
             eta += residual.standard_normal((count, n)) @ self.S
-            for k in range(first, first + count):
-                np.dot(x[k], PhiT, out=x[k + 1])
-                x[k + 1] += eta[k - first]
+            x[first + 1:first + count + 1] = recursion(self.Phi, x[first], eta)[1:]
         return x
 
 
-def stationary_start(Phi, X, C, steps, tolerance=1e-12):
-    """Burn-in steps ``K`` (a power of two, at most ``steps``) and the share of a start ``N(0, X)`` left after them.
+#: Steps the recursion of :func:`recursion` takes at once.
+BLOCK = 32
+
+
+def recursion(Phi, x0, eta, block=BLOCK):
+    """States ``x_0 .. x_N`` of ``x_{k+1} = Phi x_k + eta_k``, shape ``(N + 1, n)``, ``block`` steps at a time.
+
+    The block's forcing ``sum_j Phi^{b-1-j} eta_{kb+j}`` and the states inside
+    the blocks are matrix products over all blocks at once; only the blocks'
+    first states are a loop (``N / b`` steps of ``Phi^b``). The same states as
+    the step-by-step loop, to rounding.
+    """
+    N, n = eta.shape
+    x = np.empty((N + 1, n))
+    x[0] = x0
+    blocks = N // block if block > 1 else 0
+    PhiT = np.ascontiguousarray(np.asarray(Phi).T)
+    if blocks:
+        E = eta[:blocks * block].reshape(blocks, block, n)
+        forcing = E[:, 0].copy()
+        for j in range(1, block):
+            forcing = forcing @ PhiT + E[:, j]
+        PhibT = np.linalg.matrix_power(PhiT, block)
+        starts = np.empty((blocks + 1, n))
+        starts[0] = x0
+        for k in range(blocks):
+            np.dot(starts[k], PhibT, out=starts[k + 1])
+            starts[k + 1] += forcing[k]
+        current = starts[:blocks]
+        inner = x[:blocks * block].reshape(blocks, block, n)
+        inner[:, 0] = current
+        for j in range(1, block):
+            current = current @ PhiT + E[:, j - 1]
+            inner[:, j] = current
+        x[blocks * block] = starts[blocks]
+    for k in range(blocks * block, N):
+        np.dot(x[k], PhiT, out=x[k + 1])
+        x[k + 1] += eta[k]
+    return x
+
+
+def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024):
+    """Burn-in steps ``K`` (at most ``steps``) and the share of a start ``N(0, X)`` left after them, per output.
 
     A record started at ``x_{-K} ~ N(0, X)`` and run ``K`` steps is stationary
     at ``x_0``; the start's share of each output's variance there is
-    ``c Phi^K X Phi^KT c^T / c X c^T``. ``K`` is the least power of two
-    bringing it below ``tolerance`` (else ``steps``).
+    ``c Phi^K X Phi^KT c^T / c X c^T``. ``K`` is the least multiple of ``unit``
+    (or power of two below it) bringing it below ``tolerance``, else ``steps``.
     """
     variance = np.einsum("ji,ik,jk->j", C, X, C)
     scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
-    K, P = 1, np.asarray(Phi, dtype=float)
-    while True:
-        share = np.clip(np.einsum("ji,ik,jk->j", C @ P, X, C @ P), 0.0, None) * scale
-        if not share.size or np.max(share) <= tolerance or K >= steps:
-            return K, share
-        K, P = 2 * K, P @ P
-        if K > steps:
-            K, P = steps, np.linalg.matrix_power(np.asarray(Phi, dtype=float), steps)
+    Phi = np.asarray(Phi, dtype=float)
+
+    def share(K):
+        CP = C @ np.linalg.matrix_power(Phi, K)
+        return np.clip(np.einsum("ji,ik,jk->j", CP, X, CP), 0.0, None) * scale
+
+    def small(found):
+        return not found.size or np.max(found) <= tolerance
+
+    K = 1
+    while K < steps and not small(share(K)):
+        K *= 2
+    K = min(K, steps)
+    if K > unit and small(share(K)):            # the least multiple of unit between K / 2 and K
+        low, high = K // 2 // unit, -(-K // unit)
+        while high - low > 1:
+            mid = (low + high) // 2
+            low, high = (low, mid) if small(share(mid * unit)) else (mid, high)
+        K = min(high * unit, steps)
+    return K, share(K)

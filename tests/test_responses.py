@@ -184,6 +184,112 @@ def test_random_rms_matches_the_h2_prediction(rig):
     assert not np.allclose(other["outputs"], r["outputs"])
 
 
+def _realisation_records(system, **options):
+    """The record of ``system`` at seed 3 (disturbance 0 white, unit intensity) and its conditioned realisation."""
+    stats = R.stationary_statistics(system, 1.0, [0])
+    return R.random_response(system, 1.0, [0], seed=3, statistics=stats, **options), stats
+
+
+def _record_change(a, b):
+    """Largest change of each output over the record, relative to its predicted RMS."""
+    return np.max(np.abs(a["outputs"] - b["outputs"]), axis=0) / a["predicted_rms"]
+
+
+def test_random_record_does_not_depend_on_the_state_coordinates(rig):
+    """The same loop in other state coordinates gives the same record.
+
+    Two records of equivalent realisations differ only by their residuals, by
+    their burn-in's starts (each a Gaussian of relative standard deviation
+    ``sqrt(share)``; their difference is at most twice that, and its largest
+    value over ``N`` samples at most ``sqrt(2 ln(2 N / 1e-6)) < 7`` standard
+    deviations but with probability 1e-6) and by rounding: the recomputed
+    realisation's poles move by about ``u ||A||`` (``u`` the unit roundoff),
+    a relative change of about ``u ||A|| T`` over the record; 100 times that.
+    """
+    base = rig["maps"]["closed"]
+    ref, stats = _realisation_records(base)
+    A, B, C = stats["A"], stats["B"], stats["C"]
+    D = np.zeros((C.shape[0], B.shape[1]))
+    n = A.shape[0]
+    rng = np.random.default_rng(11)
+    orthogonal = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    flip = np.diag(np.where(rng.random(n) < 0.5, -1.0, 1.0))
+    permutation = np.eye(n)[rng.permutation(n)]
+    balanced = _realisation_records(ct.ss(A, B, C, D))[0]
+    rounding = 100 * np.finfo(float).eps * np.linalg.norm(A, 2) * ref["duration"]
+    assert rounding < 1e-7
+    for T in (orthogonal, flip, permutation):
+        other = _realisation_records(ct.ss(T.T @ A @ T, T.T @ B, C @ T, D))[0]
+        assert other["subintervals"] == balanced["subintervals"] and other["burn_in"] == balanced["burn_in"]
+        shares = np.maximum(other["residual_share"], balanced["residual_share"])
+        starts = np.maximum(other["start_share"], balanced["start_share"])
+        bound = 2 * 7 * (np.sqrt(shares) + np.sqrt(starts)) + rounding
+        assert np.all(bound < 1e-6)                                   # the records agree to 1e-6 or better
+        assert np.all(_record_change(balanced, other) <= bound)
+    # the system as built (badly scaled, ||A|| ~ 1e10) reaches the same conditioned realisation
+    assert np.all(_record_change(balanced, ref) <= 1e-6)
+
+
+def test_random_record_is_continuous_in_the_system(rig):
+    """Relative changes of the entries of A change the record in proportion: no jump.
+
+    A relative 1e-12 moves the record by about the rounding of a recomputed
+    realisation (~1e-8, as between the coordinates above); 1e-10 and 1e-9,
+    well above that floor, move it linearly (ten times as much for ten times
+    the change). The old factorisation (rank cut-off, eigenvector signs)
+    could jump by 3-25 % under rounding-level changes.
+    """
+    _, stats = _realisation_records(rig["maps"]["closed"])
+    A, B, C = stats["A"], stats["B"], stats["C"]
+    D = np.zeros((C.shape[0], B.shape[1]))
+    E = np.random.default_rng(5).standard_normal(A.shape)
+    ref = _realisation_records(ct.ss(A, B, C, D))[0]
+
+    def change(relative):
+        return np.max(_record_change(ref, _realisation_records(ct.ss(A * (1 + relative * E), B, C, D))[0]))
+
+    assert change(1e-12) <= 1e-7
+    d1, d2 = change(1e-10), change(1e-9)
+    assert 8 < d2 / d1 < 12.5                                     # linear in the change
+
+
+@pytest.mark.parametrize("most", [1, 256])
+def test_sampled_noise_has_the_exact_step_covariance(most):
+    """``G xi + S zeta`` has the covariance ``Q_d = X - Phi X Phi^T`` of the exact discretisation.
+
+    A coarse step (w0 h = 10): with one sub-interval the residual ``S`` carries
+    much of ``Q_d``; with up to 256 its share falls below the tolerance. Both
+    are exact: ``G G^T + S S^T = Q_d`` up to the floor ``1e-12 ||Q_d||`` under the
+    residual, and the sample covariance of 200000 draws is within 5 standard
+    errors ``sqrt((Q_ii Q_jj + Q_ij^2) / N)`` of ``Q_d`` in every entry.
+    """
+    import scipy.linalg
+
+    from sawblade.lti.noise import SampledNoise
+
+    w0, zeta, W, h = 50.0, 0.05, 3.0, 0.2
+    A, B, C, _ = (np.asarray(M, dtype=float) for M in ct.ssdata(oscillator(w0, zeta)))
+    X = scipy.linalg.solve_continuous_lyapunov(A, -W * B @ B.T)
+    assert X[0, 0] == pytest.approx(W / (4 * zeta * w0 ** 3), rel=1e-12)
+    noise = SampledNoise(A, B * math.sqrt(W), h, C, X, tolerance=1e-12, max_subintervals=most)
+    Phi = scipy.linalg.expm(A * h)
+    Q = X - Phi @ X @ Phi.T
+    assert np.allclose(noise.Phi, Phi, rtol=0, atol=1e-13)
+    assert np.allclose(noise.Q, Q, rtol=0, atol=1e-11 * np.abs(Q).max())
+    assert np.allclose(noise.G @ noise.G.T + noise.S @ noise.S, Q, rtol=0, atol=1e-11 * np.abs(Q).max())
+    if most == 1:
+        assert noise.subintervals == 1 and np.linalg.norm(noise.S @ noise.S) > 1e-3 * np.linalg.norm(Q)
+        assert noise.residual_share[0] > 1e-6
+    else:
+        assert noise.subintervals > 1 and noise.residual_share[0] <= 1e-12
+    rng = np.random.default_rng(2)
+    N = 200000
+    eta = noise.increments(rng.standard_normal((N, noise.inputs)), rng.standard_normal((N, 2)))
+    sample = eta.T @ eta / N
+    stderr = np.sqrt((np.outer(np.diag(Q), np.diag(Q)) + Q ** 2) / N)
+    assert np.all(np.abs(sample - Q) <= 5 * stderr)
+
+
 # ----------------------------------------------------------------------------------------------
 # Control effort and noise
 

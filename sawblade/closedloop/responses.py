@@ -25,11 +25,17 @@ Computations
   state it settles to ``a |T(j omega)|``.
 * White forces of intensity ``W`` [N^2 s] (two-sided spectral density,
   ``E[f(t) f(s)] = W delta(t - s)``) are simulated by the exact discretisation
-  of the stationary process: ``x_{k+1} = Phi x_k + eta_k`` with
+  of the stationary process, ``x_{k+1} = Phi x_k + eta_k`` with
   ``Phi = exp(A h)`` and ``cov(eta) = X - Phi X Phi^T``, ``X`` the stationary
-  covariance (``A X + X A^T + B W B^T = 0``), started from ``x_0 ~ N(0, X)``
-  and run by :func:`scipy.signal.dlsim`. Each output's variance is
-  ``W ||T||_2^2``.
+  covariance (``A X + X A^T + B W B^T = 0``). ``eta`` is drawn from the white
+  inputs themselves, their projections on Legendre polynomials on
+  sub-intervals of each step, plus the principal square root of the small
+  residual (:class:`sawblade.lti.noise.SampledNoise`); the record starts from a
+  burn-in from ``N(0, X)``. So the record is a function of the seed and of the
+  input-output map only (not of the state coordinates of the realisation), up
+  to the residual and the burn-in's start, whose shares of each output's
+  variance are below ``RESIDUAL_SHARE`` and ``START_SHARE`` (returned). Each
+  output's variance is ``W ||T||_2^2``.
 
 Statistical tolerance of a simulated RMS
 ----------------------------------------
@@ -553,6 +559,26 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
                     points_per_period=20, max_steps=MAX_STEPS, statistics=None):
     """Stationary response to independent white inputs, simulated exactly at the samples.
 
+    The state moves from sample to sample by ``x_{k+1} = Phi x_k + eta_k``,
+    ``eta_k`` drawn from the white inputs: each input is projected on the
+    orthonormal Legendre polynomials (degree 11) on ``m`` equal sub-intervals of
+    the step, the projections are independent normals (drawn from the seed by
+    rows, input by input), and the rest of ``eta_k`` (a residual, independent of
+    them) is the principal square root of its covariance times ``n`` further
+    normals (:class:`sawblade.lti.noise.SampledNoise`). ``m``, a power of two
+    (at most ``MAX_SUBINTERVALS``), is the least for which the residual's
+    share of every output's variance is at most ``RESIDUAL_SHARE``. The first
+    sample is the end of a burn-in of ``K`` steps from ``x ~ N(0, X)`` (the
+    principal square root of ``X`` times ``n`` normals), ``K`` the least
+    multiple of 1024 steps leaving that start a share of at most
+    ``START_SHARE`` of every output's variance (at most twice the record's steps).
+    The record so depends on the seed, the input-output map, the intensity,
+    the step and the duration only, continuously in the system; the state
+    coordinates of the realisation reach it through the residual and the
+    start, of relative size ``sqrt(residual_share + start_share)``, and
+    rounding. Both samples and record are exact in distribution (up to the
+    floor under the residual, ``dropped_share``).
+
     Parameters
     ----------
     system : control.StateSpace
@@ -570,7 +596,8 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
         ``omega_R`` the largest Rice frequency of the outputs; coarsened to at
         most ``max_steps`` steps (the samples stay exact).
     seed : int or numpy.random.Generator
-        The same seed gives the same record.
+        The same seed gives the same record (three independent streams are
+        spawned from it: the inputs' projections, the residual, the start).
     statistics : dict, optional
         :func:`stationary_statistics` of the same system, inputs and intensity
         (with correlation times), if already computed.
@@ -582,7 +609,11 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
         ``peak``; from :func:`stationary_statistics` ``predicted_rms``,
         ``correlation_time`` and ``rice_frequency``; ``relative_std`` (the
         standard deviation of the simulated RMS relative to the predicted one,
-        ``sqrt(tau_c / (2 T))``), ``duration`` ``T`` and ``step`` [s], ``seed``.
+        ``sqrt(tau_c / (2 T))``), ``duration`` ``T`` and ``step`` [s], ``seed``;
+        ``subintervals`` ``m``, ``residual_share`` and ``start_share`` (per
+        output, the coordinate-dependent parts' shares of its variance),
+        ``dropped_share`` (per output, a bound on the share of its variance
+        lost to the floor under the residual), ``burn_in`` ``K`` (steps).
 
     Raises
     ------

@@ -6,7 +6,8 @@
 * :mod:`.frequency` -- frequency responses, grids through the poles, peak search;
 * :mod:`.norms` -- the H-infinity norm (certified) and the H2 norm;
 * :mod:`.loops` -- the one closed-loop builder (lower LFT), closed-loop poles;
-* :mod:`.riccati` -- refined and checked Riccati solutions.
+* :mod:`.riccati` -- refined and checked Riccati solutions;
+* :mod:`.noise` -- white noise through a system, sampled exactly, drawn from the input's projections.
 """
 
 from .frequency import ModalResponse, SchurResponse, frequency_model, maximise, sweep_grid

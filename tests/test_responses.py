@@ -257,29 +257,32 @@ def test_random_record_is_continuous_in_the_system(rig):
 def test_sampled_noise_has_the_exact_step_covariance(most):
     """``G xi + S zeta`` has the covariance ``Q_d = X - Phi X Phi^T`` of the exact discretisation.
 
-    A coarse step (w0 h = 10): with one sub-interval the residual ``S`` carries
-    much of ``Q_d``; with up to 256 its share falls below the tolerance. Both
-    are exact: ``G G^T + S S^T = Q_d`` up to the floor ``1e-12 ||Q_d||`` under the
-    residual, and the sample covariance of 200000 draws is within 5 standard
-    errors ``sqrt((Q_ii Q_jj + Q_ij^2) / N)`` of ``Q_d`` in every entry.
+    A coarse step (w0 h = 25, four periods): with one sub-interval the residual
+    ``S`` carries a fifth of ``Q_d``; with up to 256 its share falls below the
+    tolerance. Both are exact: ``G G^T + S S^T = Q_d`` up to the floor
+    ``1e-12 ||Q_d||`` under each of the residual's two eigenvalues (and the
+    rounding of ``Q_d``, ~1e-14), and the sample covariance of 200000 draws is
+    within 5 standard errors ``sqrt((Q_ii Q_jj + Q_ij^2) / N)`` of ``Q_d`` in
+    every entry.
     """
     import scipy.linalg
 
     from sawblade.lti.noise import SampledNoise
 
-    w0, zeta, W, h = 50.0, 0.05, 3.0, 0.2
+    w0, zeta, W, h = 50.0, 0.05, 3.0, 0.5
     A, B, C, _ = (np.asarray(M, dtype=float) for M in ct.ssdata(oscillator(w0, zeta)))
     X = scipy.linalg.solve_continuous_lyapunov(A, -W * B @ B.T)
     assert X[0, 0] == pytest.approx(W / (4 * zeta * w0 ** 3), rel=1e-12)
     noise = SampledNoise(A, B * math.sqrt(W), h, C, X, tolerance=1e-12, max_subintervals=most)
     Phi = scipy.linalg.expm(A * h)
     Q = X - Phi @ X @ Phi.T
-    assert np.allclose(noise.Phi, Phi, rtol=0, atol=1e-13)
-    assert np.allclose(noise.Q, Q, rtol=0, atol=1e-11 * np.abs(Q).max())
-    assert np.allclose(noise.G @ noise.G.T + noise.S @ noise.S, Q, rtol=0, atol=1e-11 * np.abs(Q).max())
+    size = np.linalg.norm(Q)
+    assert np.linalg.norm(noise.Phi - Phi) <= 1e-13 * np.linalg.norm(Phi)
+    assert np.linalg.norm(noise.Q - Q) <= 1e-13 * size
+    assert np.linalg.norm(noise.G @ noise.G.T + noise.S @ noise.S - Q) <= (2 * 1e-12 + 1e-13) * size
     if most == 1:
-        assert noise.subintervals == 1 and np.linalg.norm(noise.S @ noise.S) > 1e-3 * np.linalg.norm(Q)
-        assert noise.residual_share[0] > 1e-6
+        assert noise.subintervals == 1 and np.linalg.norm(noise.S @ noise.S) > 0.1 * size
+        assert noise.residual_share[0] > 0.01
     else:
         assert noise.subintervals > 1 and noise.residual_share[0] <= 1e-12
     rng = np.random.default_rng(2)

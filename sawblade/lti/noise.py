@@ -198,6 +198,10 @@ class SampledNoise:
         """Standard normals per step for ``G``."""
         return self.G.shape[1]
 
+    def increments(self, xi, zeta):
+        """State increments ``eta_k = G xi_k + S zeta_k``, shape ``(steps, n)``, from standard normals by rows."""
+        return xi @ self.G.T + zeta @ self.S
+
     def states(self, x0, steps, inputs, residual, chunk=2 ** 21):
         """States ``x_0 .. x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, n)``.
 
@@ -211,8 +215,7 @@ class SampledNoise:
         rows = max(BLOCK, chunk // max(self.inputs + n, 1) // BLOCK * BLOCK)
         for first in range(0, steps, rows):
             count = min(rows, steps - first)
-            eta = inputs.standard_normal((count, self.inputs)) @ self.G.T
-            eta += residual.standard_normal((count, n)) @ self.S
+            eta = self.increments(inputs.standard_normal((count, self.inputs)), residual.standard_normal((count, n)))
             x[first + 1:first + count + 1] = recursion(self.Phi, x[first], eta)[1:]
         return x
 

@@ -25,11 +25,17 @@ Computations
   state it settles to ``a |T(j omega)|``.
 * White forces of intensity ``W`` [N^2 s] (two-sided spectral density,
   ``E[f(t) f(s)] = W delta(t - s)``) are simulated by the exact discretisation
-  of the stationary process: ``x_{k+1} = Phi x_k + eta_k`` with
+  of the stationary process, ``x_{k+1} = Phi x_k + eta_k`` with
   ``Phi = exp(A h)`` and ``cov(eta) = X - Phi X Phi^T``, ``X`` the stationary
-  covariance (``A X + X A^T + B W B^T = 0``), started from ``x_0 ~ N(0, X)``
-  and run by :func:`scipy.signal.dlsim`. Each output's variance is
-  ``W ||T||_2^2``.
+  covariance (``A X + X A^T + B W B^T = 0``). ``eta`` is drawn from the white
+  inputs themselves, their projections on Legendre polynomials on
+  sub-intervals of each step, plus the principal square root of the small
+  residual (:class:`sawblade.lti.noise.SampledNoise`); the record starts from a
+  burn-in from ``N(0, X)``. So the record is a function of the seed and of the
+  input-output map only (not of the state coordinates of the realisation), up
+  to the residual and the burn-in's start, whose shares of each output's
+  variance are below ``RESIDUAL_SHARE`` and ``START_SHARE`` (returned). Each
+  output's variance is ``W ||T||_2^2``.
 
 Statistical tolerance of a simulated RMS
 ----------------------------------------
@@ -51,7 +57,6 @@ import math
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from ..lti.cache import ArrayCache
 from ..lti.norms import ContinuousLyapunov
@@ -66,6 +71,14 @@ __all__ = ["response_plant", "loop_maps", "frequency_grid", "frequency_response"
 RESONANCE_DAMPING = 0.3
 #: Largest number of time steps of one simulation.
 MAX_STEPS = 20000
+#: Largest share of a random record's variance in its coordinate-dependent parts (the residual of the
+#: input's projections, the start of the burn-in), per output.
+RESIDUAL_SHARE = 1e-12
+#: Largest share of a random record's variance at its first sample from the start of its burn-in (at most
+#: twice the record's steps), per output.
+START_SHARE = 1e-16
+#: Most sub-intervals of a random record's step on which its white inputs are projected.
+MAX_SUBINTERVALS = 256
 
 
 #: the poles of the loops a report asks about from several sections, by the content of their state matrix
@@ -546,6 +559,26 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
                     points_per_period=20, max_steps=MAX_STEPS, statistics=None):
     """Stationary response to independent white inputs, simulated exactly at the samples.
 
+    The state moves from sample to sample by ``x_{k+1} = Phi x_k + eta_k``,
+    ``eta_k`` drawn from the white inputs: each input is projected on the
+    orthonormal Legendre polynomials (degree 11) on ``m`` equal sub-intervals of
+    the step, the projections are independent normals (drawn from the seed by
+    rows, input by input), and the rest of ``eta_k`` (a residual, independent of
+    them) is the principal square root of its covariance times ``n`` further
+    normals (:class:`sawblade.lti.noise.SampledNoise`). ``m``, a power of two
+    (at most ``MAX_SUBINTERVALS``), is the least for which the residual's
+    share of every output's variance is at most ``RESIDUAL_SHARE``. The first
+    sample is the end of a burn-in of ``K`` steps from ``x ~ N(0, X)`` (the
+    principal square root of ``X`` times ``n`` normals), ``K`` the least
+    multiple of 1024 steps leaving that start a share of at most
+    ``START_SHARE`` of every output's variance (at most twice the record's steps).
+    The record so depends on the seed, the input-output map, the intensity,
+    the step and the duration only, continuously in the system; the state
+    coordinates of the realisation reach it through the residual and the
+    start, of relative size ``sqrt(residual_share + start_share)``, and
+    rounding. Both samples and record are exact in distribution (up to the
+    floor under the residual, ``dropped_share``).
+
     Parameters
     ----------
     system : control.StateSpace
@@ -563,7 +596,8 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
         ``omega_R`` the largest Rice frequency of the outputs; coarsened to at
         most ``max_steps`` steps (the samples stay exact).
     seed : int or numpy.random.Generator
-        The same seed gives the same record.
+        The same seed gives the same record (three independent streams are
+        spawned from it: the inputs' projections, the residual, the start).
     statistics : dict, optional
         :func:`stationary_statistics` of the same system, inputs and intensity
         (with correlation times), if already computed.
@@ -575,44 +609,44 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
         ``peak``; from :func:`stationary_statistics` ``predicted_rms``,
         ``correlation_time`` and ``rice_frequency``; ``relative_std`` (the
         standard deviation of the simulated RMS relative to the predicted one,
-        ``sqrt(tau_c / (2 T))``), ``duration`` ``T`` and ``step`` [s], ``seed``.
+        ``sqrt(tau_c / (2 T))``), ``duration`` ``T`` and ``step`` [s], ``seed``;
+        ``subintervals`` ``m``, ``residual_share`` and ``start_share`` (per
+        output, the coordinate-dependent parts' shares of its variance),
+        ``dropped_share`` (per output, a bound on the share of its variance
+        lost to the floor under the residual), ``burn_in`` ``K`` (steps).
 
     Raises
     ------
     StudyError
         For an unstable system or a feedthrough (infinite variance).
     """
+    from ..lti.noise import SampledNoise, principal_sqrt, stationary_start
+
     stats = statistics if statistics is not None else stationary_statistics(system, intensity, inputs)
-    A, C, X = stats["A"], stats["C"], stats["X"]
-    p = C.shape[0]
+    A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
+    n, p = A.shape[0], C.shape[0]
+    W = np.broadcast_to(np.asarray(intensity, dtype=float), (B.shape[1],))
     if duration is None:
         duration = correlation_times * float(np.max(stats["correlation_time"]))
     if step is None:
         step = 2 * math.pi / (points_per_period * float(np.max(stats["rice_frequency"])))
     steps = min(max(int(math.ceil(duration / step)), 2), max_steps)
     h = duration / steps
-    Phi = scipy.linalg.expm(A * h)
+    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS)
+    burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    # exact discretisation of the stationary process: cov(eta) = X - Phi X Phi^T
-    L = _psd_factor(X - Phi @ X @ Phi.T)
-    S = _psd_factor(X)
-    x0 = S @ rng.standard_normal(S.shape[1])
-    xi = rng.standard_normal((steps + 1, L.shape[1]))
-    t, y, _ = scipy.signal.dlsim((Phi, L, C, np.zeros((p, L.shape[1])), h), xi, x0=x0)
-    y = np.asarray(y).reshape(steps + 1, p)
+    inputs_rng, residual_rng, start_rng = rng.spawn(3)
+    x0 = principal_sqrt(X) @ start_rng.standard_normal(n)
+    x = noise.states(x0, burn_in + steps, inputs_rng, residual_rng)[burn_in:]
+    y = x @ C.T
     T = steps * h
-    return {"time": np.asarray(t).ravel(), "outputs": y, "rms": np.sqrt(np.mean(y ** 2, axis=0)),
+    return {"time": h * np.arange(steps + 1), "outputs": y, "rms": np.sqrt(np.mean(y ** 2, axis=0)),
             "peak": np.max(np.abs(y), axis=0), "predicted_rms": stats["predicted_rms"],
             "correlation_time": stats["correlation_time"], "rice_frequency": stats["rice_frequency"],
             "relative_std": np.sqrt(stats["correlation_time"] / (2 * T)), "duration": T, "step": h,
-            "seed": None if isinstance(seed, np.random.Generator) else seed}
-
-
-def _psd_factor(M, rtol=1e-15):
-    """``F`` with ``F F^T = M`` (symmetric positive semidefinite), without the negligible directions."""
-    w, U = np.linalg.eigh(0.5 * (M + M.T))
-    keep = w > rtol * max(float(w[-1]), 0.0) if w.size else np.zeros(0, dtype=bool)
-    return U[:, keep] * np.sqrt(w[keep])
+            "seed": None if isinstance(seed, np.random.Generator) else seed,
+            "subintervals": noise.subintervals, "residual_share": noise.residual_share,
+            "dropped_share": noise.dropped_share, "burn_in": burn_in, "start_share": start_share}
 
 
 # ----------------------------------------------------------------------------------------------

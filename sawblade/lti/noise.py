@@ -77,8 +77,16 @@ def principal_sqrt(M, floor=0.0):
     """Principal square root of a symmetric matrix, its eigenvalues first lowered by ``floor`` and clipped at 0."""
     if not M.size:
         return np.zeros_like(M)
+    V, s = _principal_factor(M, floor)
+    return (V * s) @ V.T
+
+
+def _principal_factor(M, floor):
+    """``(V, s)`` with ``(V * s) @ V.T`` the principal square root of :func:`principal_sqrt`: the
+    eigenvectors whose lowered eigenvalues are positive and those eigenvalues' roots (the others add 0)."""
     w, U = np.linalg.eigh(0.5 * (M + M.T))
-    return (U * np.sqrt(np.clip(w - floor, 0.0, None))) @ U.T
+    keep = w > floor
+    return U[:, keep], np.sqrt(w[keep] - floor)
 
 
 def _van_loan(A, BB, t):
@@ -98,10 +106,24 @@ def _doubled(Phi, Q):
     return Phi @ Phi, 0.5 * (Q + Q.T)
 
 
-def _stationary(Phi, M):
-    """``sum_k Phi^k M Phi^kT`` (the stationary covariance of a sampled process driven by covariance ``M``)."""
-    X = scipy.linalg.solve_discrete_lyapunov(Phi, M)
-    return 0.5 * (X + X.T)
+class _Stein:
+    """``X = sum_k Phi^k M Phi^kT`` (``X = Phi X Phi^T + M``) for one ``Phi`` and many ``M``.
+
+    The bilinear map to ``b^T X + X b = -c`` that ``scipy.linalg.solve_discrete_lyapunov``
+    takes, with the inverses and the Schur form of ``b^T`` computed once and the
+    triangular equations solved blocked (equal to rounding).
+    """
+
+    def __init__(self, Phi):
+        from .norms import ContinuousLyapunov
+
+        eye = np.eye(Phi.shape[0])
+        self.left, self.right = np.linalg.inv(Phi + eye), np.linalg.inv(Phi.T + eye)
+        self.lyapunov = ContinuousLyapunov(np.dot(Phi.T - eye, self.right).T, method="blocked")
+
+    def solve(self, M):
+        X = self.lyapunov.solve(-2.0 * np.dot(np.dot(self.left, M), self.right))
+        return 0.5 * (X + X.T)
 
 
 class SampledNoise:
@@ -163,12 +185,14 @@ class SampledNoise:
         self.Phi, self.Q = chain[0]
         self.floor = FLOOR * float(np.max(np.abs(np.linalg.eigvalsh(self.Q)))) if n else 0.0
         scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
-        unit = _stationary(self.Phi, np.eye(n)) if n else np.zeros((0, 0))
+        stein = _Stein(self.Phi) if n else None
+        unit = stein.solve(np.eye(n)) if n else np.zeros((0, 0))
         self.dropped_share = np.einsum("ji,ik,jk->j", C, unit, C) * self.floor * scale
         for level in range(levels + 1):
             self.G, R = self._pieces(A, B, chain, level)
-            self.S = principal_sqrt(R, self.floor)
-            XR = _stationary(self.Phi, self.S @ self.S) if n else unit
+            self._factor = _principal_factor(R, self.floor) if n else (np.zeros((0, 0)), np.zeros(0))
+            V, s = self._factor
+            XR = stein.solve((V * s ** 2) @ V.T) if n else unit
             self.residual_share = np.clip(np.einsum("ji,ik,jk->j", C, XR, C), 0.0, None) * scale
             self.subintervals = 2 ** level
             if not self.residual_share.size or np.max(self.residual_share) <= tolerance:
@@ -194,13 +218,20 @@ class SampledNoise:
         return G, 0.5 * (R + R.T)
 
     @property
+    def S(self):
+        """Principal square root of the residual covariance, shape ``(n, n)``."""
+        V, s = self._factor
+        return (V * s) @ V.T
+
+    @property
     def inputs(self):
         """Standard normals per step for ``G``."""
         return self.G.shape[1]
 
     def increments(self, xi, zeta):
         """State increments ``eta_k = G xi_k + S zeta_k``, shape ``(steps, n)``, from standard normals by rows."""
-        return xi @ self.G.T + zeta @ self.S
+        V, s = self._factor   # zeta @ S through S's factors: the same product, 2 n k instead of n^2 per step
+        return xi @ self.G.T + ((zeta @ V) * s) @ V.T
 
     def states(self, x0, steps, inputs, residual, chunk=2 ** 21):
         """States ``x_0 .. x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, n)``.
@@ -271,10 +302,16 @@ def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024):
     """
     variance = np.einsum("ji,ik,jk->j", C, X, C)
     scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
-    Phi = np.asarray(Phi, dtype=float)
+    squares = [np.asarray(Phi, dtype=float)]           # Phi^(2^j), squared as far as asked
 
     def share(K):
-        CP = C @ np.linalg.matrix_power(Phi, K)
+        CP, j = np.asarray(C, dtype=float), 0
+        while K:                                      # C Phi^K from the binary digits of K: p x n products only
+            if j == len(squares):
+                squares.append(squares[-1] @ squares[-1])
+            if K & 1:
+                CP = CP @ squares[j]
+            K, j = K >> 1, j + 1
         return np.clip(np.einsum("ji,ik,jk->j", CP, X, CP), 0.0, None) * scale
 
     def small(found):

@@ -313,23 +313,32 @@ class _ShiftInverted:
         self.shift, self.n, self.d = shift, B[0].shape[0], len(B) - 1
         self.T, U = scipy.linalg.schur(_value(B, shift), output="real")
         self.B = [U.T @ Bk @ U for Bk in B]
+        # degree 2: the terms B_1 f + s B_2 f of a matvec as one product, with A'(s) = B_1 + s B_2
+        self.slope = self.B[1] + shift * self.B[2] if self.d == 2 else None
         lam = np.linalg.eigvals(self.T)
         self.separation = float(np.min(np.abs(lam[:, None] + lam[None, :])) / max(np.max(np.abs(lam)), 1e-300))
-        self.rows, self.columns = np.triu_indices(self.n)
-        self.weight = np.where(self.rows == self.columns, 1.0, math.sqrt(2.0))
+        rows, columns = np.triu_indices(self.n)
+        self.weight = np.where(rows == columns, 1.0, math.sqrt(2.0))
+        # flat positions of the upper triangle and of its mirror image (the same on the diagonal)
+        self.upper, self.lower = rows * self.n + columns, columns * self.n + rows
+        self.size = rows.size
         self.solves = 0
 
     def pack(self, X):
-        return X[self.rows, self.columns] * self.weight
+        return X.ravel()[self.upper] * self.weight
 
     def unpack(self, v):
-        X = np.zeros((self.n, self.n))
-        X[self.rows, self.columns] = v / self.weight
-        return X + np.triu(X, 1).T
+        """The symmetric ``X`` of packed ``v``: both triangles written from it (no second pass)."""
+        X = np.empty(self.n * self.n)
+        w = v / self.weight
+        X[self.lower] = w
+        X[self.upper] = w
+        return X.reshape(self.n, self.n)
 
-    def _sum(self, k, X):
-        """``B_k X + X B_k^T`` of a symmetric ``X``: ``Y + Y^T`` with ``Y = B_k X`` (one product)."""
-        Y = self.B[k] @ X
+    @staticmethod
+    def _sum(M, X):
+        """``M X + X M^T`` of a symmetric ``X``: ``Y + Y^T`` with ``Y = M X`` (one product)."""
+        Y = M @ X
         return Y + Y.T
 
     def _solve(self, R):
@@ -338,11 +347,11 @@ class _ShiftInverted:
         return schur_lyapunov(self.T, R)
 
     def matvec(self, v):
-        s, m = self.shift, self.rows.size
+        s, m = self.shift, self.size
         if self.d == 1:
-            return -self.pack(self._solve(self._sum(1, self.unpack(v))))
-        f, g = self.unpack(v[:m]), self._sum(2, self.unpack(v[m:]))
-        x = -self._solve(g + self._sum(1, f) + s * self._sum(2, f))
+            return -self.pack(self._solve(self._sum(self.B[1], self.unpack(v))))
+        f, g = self.unpack(v[:m]), self._sum(self.B[2], self.unpack(v[m:]))
+        x = -self._solve(g + self._sum(self.slope, f))
         return np.concatenate([self.pack(x), self.pack(f + s * x)])
 
 

@@ -18,7 +18,7 @@ import pytest
 
 import sawblade as sb
 from sawblade.closedloop.envelope import (design_envelope, envelope_loop, envelope_points, envelope_table,
-                                          format_table)
+                                          evaluate_envelope, format_table)
 from sawblade.control.structured import (MultiModelObjective, RateStructure, StateSpaceStructure, StaticStructure,
                                          closed_loop, controller_gradient, loop_point, measure, minimise_worst)
 from sawblade.errors import StudyError
@@ -298,6 +298,41 @@ def test_rig_envelope_beats_the_named_designs(rig):
             assert env["worst_peak_gain"] < r["worst_peak_gain"], text
             assert env["worst_h2"] < r["worst_h2"], text
     assert by["classical"]["stable_points"] == 25 and by["LQG1"]["stable_points"] < 25
+
+
+def test_envelope_table_shares_its_loops_and_equals_each_evaluation(rig):
+    """The table builds the grid's loops once for every controller; each row's numbers are those of
+    evaluate_envelope building them itself, and a sample's norms those of the closed loop formed directly
+    (the certified hinf_norm and h2_norm: one closed loop per sample for its three norms)."""
+    from sawblade.control.structured import command_output
+    from sawblade.lti.statespace import matrices
+
+    model, named, _ = rig
+    picked = {k: named[k] for k in ("classical", "HINF1")}
+    rows = {r["name"]: r for r in envelope_table(model, picked, ENVELOPE, count=3, certify=False)}
+    for name, K in picked.items():
+        ev = evaluate_envelope(model, K, ENVELOPE, count=3)
+        stable = [(v, p) for v, p, s in zip(ev["peak_gain"], ev["points"], ev["stable"]) if s]
+        assert rows[name]["stable_points"] == sum(ev["stable"])
+        if stable:
+            assert (rows[name]["worst_peak_gain"], rows[name]["worst_peak_gain_point"]) == max(stable,
+                                                                                              key=lambda t: t[0])
+        Km = tuple(np.asarray(M, dtype=float) for M in matrices(K))
+        point = ev["points"][4]
+        lp = envelope_loop(model, point)
+        Acl, Bcl, Ccl = closed_loop(lp, *Km)
+        assert ev["stable"][4] == bool(np.max(np.linalg.eigvals(Acl).real) < 0.0)
+        if ev["stable"][4]:
+            D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
+            assert ev["peak_gain"][4] == float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0])
+            assert ev["h2"][4] == float(h2_norm(statespace(Acl, Bcl, Ccl, D)))
+            Cu = command_output(lp, Km[2], Km[3])
+            assert ev["demand"][4] == float(hinf_norm_matrices(Acl, Bcl, Cu, np.zeros((Cu.shape[0], Bcl.shape[1])))[0])
+    with pytest.raises(StudyError, match="loops"):
+        evaluate_envelope(model, picked["classical"], ENVELOPE, count=3, loops=[envelope_loop(model, ENVELOPE_MID)])
+
+
+ENVELOPE_MID = {"speed": 30.0, "tension": 300.0}
 
 
 # ----------------------------------------------------------------------------------------------

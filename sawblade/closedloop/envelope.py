@@ -405,8 +405,8 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
         if math.isfinite(run.value):
             theta = run.theta
     K = as_controller(shape, theta)
-    values = _certified_values(objective_fn.points, shape.matrices(theta), objective)
-    demands = _certified_values(objective_fn.points, shape.matrices(theta), "demand")
+    certified_values = _certified_values(objective_fn.points, shape.matrices(theta), (objective, "demand"))
+    values, demands = certified_values[objective], certified_values["demand"]
     i = int(np.argmax(values))
     timings = {"closed_loops": objective_fn.seconds_loops, "gradients": objective_fn.seconds_gradients,
                "certificates": t_cert, "total": time.perf_counter() - t_total, "loops": objective_fn.loops,
@@ -416,32 +416,42 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
                           timings, None if demand is None else float(demand), float(np.max(demands)))
 
 
-def _certified_values(loops, K, objective, stable=None):
-    """The objective (``"peak_gain"``, ``"h2"``, or ``"demand"``: the peak gain from the disturbances to the
-    commands) at each loop by the library's certified norms (inf where unstable; ``stable``: each loop's
-    stability when already known)."""
+def _certified_values(loops, K, objectives, stable=None):
+    """``{objective: values}``: each objective (``"peak_gain"``, ``"h2"``, or ``"demand"``: the peak gain from
+    the disturbances to the commands) at each loop by the library's certified norms (inf where unstable;
+    ``stable``: each loop's stability when already known). Each loop's closed loop is formed, and its
+    stability decided, once for all the objectives."""
     from ..control.structured import closed_loop, command_output
     from ..lti.norms import h2_norm, hinf_norm_matrices
     from ..lti.stability import is_stable
     from ..lti.statespace import statespace
 
-    out = []
+    out = {objective: [] for objective in objectives}
     for k, lp in enumerate(loops):
-        Acl, Bcl, Ccl = closed_loop(lp, *K)
-        if objective == "demand":
-            Ccl = command_output(lp, K[2], K[3])
-        D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
+        Acl, Bcl, Cz = closed_loop(lp, *K)
         if not (is_stable(np.linalg.eigvals(Acl)) if stable is None else stable[k]):
-            out.append(math.inf)
-        elif objective in ("peak_gain", "demand"):
-            out.append(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]))
-        else:
-            out.append(float(h2_norm(statespace(Acl, Bcl, Ccl, D))))
-    return np.array(out)
+            for objective in objectives:
+                out[objective].append(math.inf)
+            continue
+        for objective in objectives:
+            Ccl = command_output(lp, K[2], K[3]) if objective == "demand" else Cz
+            D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
+            if objective in ("peak_gain", "demand"):
+                out[objective].append(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]))
+            else:
+                out[objective].append(float(h2_norm(statespace(Acl, Bcl, Ccl, D))))
+    return {objective: np.array(values) for objective, values in out.items()}
 
 
-def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
+def evaluate_envelope(model, K, envelope, count=5, disturbances=None, loops=None):
     """Peak gain and H2 norm of ``u = -K y`` on a ``count``-per-axis grid of the envelope.
+
+    Parameters
+    ----------
+    loops : list of LoopPoint, optional
+        :func:`envelope_loop` at each of the grid's points, in
+        :func:`envelope_points`' order, when already built (several controllers over one grid:
+        :func:`envelope_table`); default: built here.
 
     Returns
     -------
@@ -457,15 +467,14 @@ def evaluate_envelope(model, K, envelope, count=5, disturbances=None):
 
     envelope = {model.parameter_key(k): (float(a), float(b)) for k, (a, b) in envelope.items()}
     points = envelope_points(envelope, count)
+    if loops is None:
+        loops = [envelope_loop(model, p, disturbances) for p in points]
+    elif len(loops) != len(points):
+        raise StudyError(f"loops: {len(loops)} given for the {len(points)} points of the grid")
     Km = tuple(np.asarray(M, dtype=float) for M in matrices(K))
-    out = {"points": points, "stable": [], "peak_gain": [], "h2": [], "demand": []}
-    for p in points:
-        lp = envelope_loop(model, p, disturbances)
-        stable = is_stable(np.linalg.eigvals(closed_loop(lp, *Km)[0]))
-        out["stable"].append(bool(stable))
-        for key in ("peak_gain", "h2", "demand"):
-            out[key].append(float(_certified_values([lp], Km, key, [stable])[0]))
-    return out
+    stable = [bool(is_stable(np.linalg.eigvals(closed_loop(lp, *Km)[0]))) for lp in loops]
+    values = _certified_values(loops, Km, ("peak_gain", "h2", "demand"), stable)
+    return {"points": points, "stable": stable, **{key: [float(v) for v in values[key]] for key in values}}
 
 
 def envelope_table(model, controllers, envelope, count=5, disturbances=None, certify=True, lines=3, progress=None):
@@ -497,8 +506,9 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
     rows = []
     envelope = {model.parameter_key(k): (float(a), float(b)) for k, (a, b) in envelope.items()}
     bar = progress_bar(progress, "envelope table", total=len(controllers), unit="controller")
+    loops = [envelope_loop(model, p, disturbances) for p in envelope_points(envelope, count)]   # one per point
     for name, K in controllers.items():
-        ev = evaluate_envelope(model, K, envelope, count, disturbances)
+        ev = evaluate_envelope(model, K, envelope, count, disturbances, loops=loops)
         row = {"name": name, "order": int(K.nstates), "points": len(ev["points"]),
                "stable_points": int(sum(ev["stable"]))}
         for key in ("peak_gain", "h2", "demand"):

@@ -146,14 +146,89 @@ def test_refusals():
     D = D.copy()
     D[1, 1] = 0.1                                                   # feedthrough u -> y
     assert closed_loop_spectrum(modal((A, B, C, D)), np.array([[0.1]]), 1, 1) is None
-    # a pole shared by plant and controller: the pairing of roots to poles is ambiguous
+
+
+def test_a_pole_shared_by_plant_and_controller_is_separated():
+    """A controller pole equal to a plant pole: the pairing of roots to poles would be ambiguous, so one
+    copy is moved and the move undone by a rank-one term (separate_repeated); the dense route agrees."""
     import control as ct
 
+    rng = np.random.default_rng(11)
     A, B, C, D = loop_plant(rng)
     plant = modal((A, B, C, D))
     pole = plant.poles[0]
     Kc = ct.ss(np.array([[pole.real, pole.imag], [-pole.imag, pole.real]]), np.ones((2, 1)), np.ones((1, 2)), 0.0)
-    assert closed_loop_spectrum(plant, frequency_model(*matrices(Kc)), 1, 1) is None
+    loop = closed_loop_spectrum(plant, frequency_model(*matrices(Kc)), 1, 1)
+    assert loop is not None
+    _, _, _, _, lam = dense((A, B, C, D), Kc, 1, 1)
+    assert matched(loop.poles, lam) < 1e-10
+
+
+def twin_plant(rng, modes=8):
+    """Two identical first-order actuators and two identical first-order sensors on a lightly damped
+    structure: exactly repeated poles (-a twice, -s twice) in any modal form, as on the wide blade."""
+    Ab = lightly_damped(np.geomspace(10.0, 2e3, modes), np.full(modes, 0.01), rng)
+    nb = Ab.shape[0]
+    a, s = 5e3, 2e4
+    Fa = rng.standard_normal((nb, 2))                    # where the actuator forces enter
+    Hs = rng.standard_normal((2, nb))                    # what the sensors see
+    n = nb + 4
+    A = np.zeros((n, n))
+    A[:nb, :nb] = Ab
+    A[:nb, nb:nb + 2] = Fa
+    A[nb:nb + 2, nb:nb + 2] = -a * np.eye(2)
+    A[nb + 2:, :nb] = s * Hs
+    A[nb + 2:, nb + 2:] = -s * np.eye(2)
+    B = np.zeros((n, 1 + 2))
+    B[:nb, 0] = rng.standard_normal(nb)                  # the disturbance force
+    B[nb:nb + 2, 1:] = a * np.eye(2)                     # the commands
+    C = np.zeros((1 + 2, n))
+    C[0, :nb] = rng.standard_normal(nb)                  # the deflection
+    C[1:, nb + 2:] = np.eye(2)                           # the measurements
+    return A, B, C, np.zeros((3, 3))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_exactly_repeated_poles_two_identical_actuators_and_sensors(seed):
+    """Two identical actuators and sensors, and a controller with a repeated roll-off (two identical
+    second-order filters): the structured route separates the repeated poles and agrees with the
+    dense eigensolver (spectrum) and a Lyapunov solve (H2)."""
+    import control as ct
+
+    rng = np.random.default_rng(seed)
+    P = twin_plant(rng)
+    plant = modal(P)
+    assert plant is not None
+    assert np.sum(np.isclose(plant.poles, -5e3, rtol=1e-12, atol=0)) == 2   # exactly repeated
+    w = 3e3
+    roll = np.array([[0.0, w], [-w, -1.2 * w]])
+    Kc = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
+               np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
+    K_modal = frequency_model(*matrices(Kc))
+    assert isinstance(K_modal, ModalResponse)
+    loop = closed_loop_spectrum(plant, K_modal, 1, 1)
+    assert loop is not None
+    Acl, Bcl, Ccl, Dcl, lam = dense(P, Kc, 1, 1)
+    assert matched(loop.poles, lam) < 1e-10
+    assert loop.radius < 1e-8 * np.max(np.abs(lam))
+    if np.max(lam.real) < 0:
+        np.testing.assert_allclose(loop.h2_norms(), _h2_per_input(Acl, Bcl, Ccl), rtol=1e-8)
+
+
+def test_separate_repeated_keeps_the_matrix():
+    from sawblade.closedloop.modal_loop import separate_repeated
+
+    rng = np.random.default_rng(4)
+    delta = np.array([-1.0 + 2j, -1.0 - 2j, -1.0 + 2j, -1.0 - 2j, -3.0, -3.0, -3.0, -7.0 + 1e-9], dtype=complex)
+    U = rng.standard_normal((8, 2)) + 0j
+    W = rng.standard_normal((2, 8)) + 0j
+    d2, U2, W2 = separate_repeated(delta, U, W)
+    assert U2.shape == (8, 2 + 4) and W2.shape == (2 + 4, 8)
+    gaps = np.abs(d2[:, None] - d2[None, :]) + np.eye(8)
+    assert np.min(gaps) > 1e-4
+    np.testing.assert_allclose(np.diag(d2) + U2 @ W2, np.diag(delta) + U @ W, rtol=0, atol=1e-14)
+    same = separate_repeated(delta[[0, 1, 4, 7]], U[[0, 1, 4, 7]], W[:, [0, 1, 4, 7]])
+    assert same[1].shape == (4, 2)                       # nothing repeated: nothing moved
 
 
 def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  # noqa: F811

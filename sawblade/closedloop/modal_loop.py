@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ModalLoop", "closed_loop_spectrum"]
+__all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated"]
 
 #: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
 #: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in robustness._modal_h2)
@@ -57,6 +57,10 @@ MAX_SWEEPS = 60
 #: relative step below which a root stops (rounding level; the residual check of :func:`_certify` has
 #: the last word: a looser stop, 1e-6, left nearly double roots of the benchmark loops at 1e-8)
 CONVERGED_STEP = 1e-14
+#: poles closer than this (relative to their magnitude) count as repeated (:func:`separate_repeated`)
+REPEATED = 1e-6
+#: a repeated pole is moved by this fraction of its magnitude (:func:`separate_repeated`)
+SEPARATION = 1e-3
 #: largest residual ``||A_mod x_i - mu_i x_i|| / |mu_i|`` (unit ``x_i``) accepted; these loops leave 1e-13
 MAX_RESIDUAL = 1e-10
 
@@ -164,6 +168,7 @@ def closed_loop_spectrum(plant, controller, forces, deflections, sign=-1):
     U[:n_p, :m], U[n_p:, m:] = Bu, Bk
     W = np.zeros((m + p, n), dtype=complex)
     W[:m, :n_p], W[:m, n_p:], W[m:, :n_p] = Dk @ Cy, Ck, Cy
+    delta, U, W = separate_repeated(delta, U, W)
     found = _aberth(delta, U, W)
     if found is None:
         return None
@@ -176,6 +181,57 @@ def closed_loop_spectrum(plant, controller, forces, deflections, sign=-1):
     C = np.hstack([Cz + D12 @ (Dk @ Cy), D12 @ Ck])
     D = D11 + D12 @ Dk @ D21
     return ModalLoop(poles=mu, X=X, lu=lu, B=B, C=C, D=D, radius=radius)
+
+
+def separate_repeated(delta, U, W, repeated=REPEATED, shift=SEPARATION):
+    """The same matrix ``diag(delta) + U W`` with no two of ``delta`` within ``repeated`` of each other.
+
+    A pole within ``repeated`` (relative to its magnitude) of an earlier one
+    (two identical actuators or sensors, a controller's repeated roll-off) is
+    moved by ``shift`` times its magnitude along the real axis (a conjugate
+    pair's members alike), and the move is undone exactly by a rank-one term:
+    ``diag(delta) = diag(delta') - sum_k epsilon_k e_k e_k^T``, one column
+    ``-epsilon_k e_k`` more in ``U`` and one row ``e_k^T`` more in ``W`` per
+    moved pole. The matrix is unchanged; only its split into a diagonal and
+    a low-rank part is, so that every root has a pole of its own to start
+    from (the Ehrlich-Aberth pairing needs distinct poles).
+
+    Parameters
+    ----------
+    delta : ndarray of complex, shape (n,)
+    U : ndarray, shape (n, r)
+    W : ndarray, shape (r, n)
+    repeated, shift : float
+
+    Returns
+    -------
+    delta, U, W : ndarray
+        Shapes ``(n,)``, ``(n, r + k)``, ``(r + k, n)`` with ``k`` poles moved
+        (the inputs themselves where none is).
+    """
+    n = delta.size
+    if n < 2:
+        return delta, U, W
+    size = np.maximum(np.abs(delta), np.finfo(float).tiny)
+    gap = np.abs(delta[:, None] - delta[None, :])
+    if not np.any(np.tril(gap <= repeated * size[:, None], -1)):
+        return delta, U, W
+    delta = np.array(delta, dtype=complex)
+    moved = []
+    for i in range(1, n):
+        if np.min(np.abs(delta[:i] - delta[i])) > repeated * size[i]:
+            continue
+        epsilon = shift * size[i]
+        # the first move that clears every other pole by half the shift
+        while np.min(np.abs(np.delete(delta, i) - (delta[i] + epsilon))) <= 0.5 * shift * size[i]:
+            epsilon += shift * size[i]
+        delta[i] += epsilon
+        moved.append((i, epsilon))
+    k = len(moved)
+    Ue, We = np.zeros((n, k), dtype=complex), np.zeros((k, n), dtype=complex)
+    for col, (i, epsilon) in enumerate(moved):
+        Ue[i, col], We[col, i] = -epsilon, 1.0
+    return delta, np.hstack([U, Ue]), np.vstack([W, We])
 
 
 def _rank_one_terms(U, W):

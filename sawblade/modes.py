@@ -43,8 +43,9 @@ class Modes:
     ----------
     eigenvalues : ndarray of complex
         ``sigma + i omega`` [1/s, rad/s], one per mode.
-    vectors : ndarray of complex, shape (n, modes)
-        Mode shapes in the model's coordinates, unit Euclidean norm.
+    vectors : ndarray of complex, shape (n, modes), or None
+        Mode shapes in the model's coordinates, unit Euclidean norm (None
+        where :func:`eigenmodes` was asked for eigenvalues only).
     shape_functions : callable
         ``shape_functions(x, derivative)`` of the model's coordinates.
     beyond_band : ndarray of bool, optional
@@ -156,7 +157,10 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
         ``count`` modes only (:func:`lowest_general`: shift-invert Arnoldi about
         zero; the full general solver where that does not apply).
     with_vectors : bool
-        Also return mode shapes.
+        Also return mode shapes. Without them the general solver computes the
+        eigenvalues alone (LAPACK's QR without the Schur vectors, about three
+        times faster; the same eigenvalues to rounding) and ``vectors`` is None;
+        the Hermitian and Arnoldi routes return them anyway.
 
     Returns
     -------
@@ -178,7 +182,7 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
         result = lowest_general(system, count)
         if result is not None:
             return result
-    return _general(system, count)
+    return _general(system, count, with_vectors)
 
 
 #: :func:`lowest_general` applies from this many coordinates on (below, the dense solver is as fast)
@@ -325,7 +329,7 @@ def _second(H, n, wanted, top):
     return scipy.linalg.eigh(H, subset_by_index=[2 * n - 2, 2 * n - 2], eigvals_only=True, check_finite=False)[0]
 
 
-def _general(system, count):
+def _general(system, count, with_vectors=True):
     n = system.size
     V, K, M = system.velocity_matrix, system.stiffness, system.mass
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(V)) and np.all(np.isfinite(M))):
@@ -341,7 +345,10 @@ def _general(system, count):
     if pivots.min() > 1e-13 * pivots.max():
         solved = scipy.linalg.lu_solve((lu, piv), np.hstack([V, M]), check_finite=False)
         inverse_state = np.block([[-solved[:, :n], -solved[:, n:]], [np.eye(n), np.zeros((n, n))]])
-        inverse, X = scipy.linalg.eig(inverse_state, check_finite=False)
+        if with_vectors:
+            inverse, X = scipy.linalg.eig(inverse_state, check_finite=False)
+        else:
+            inverse, X = scipy.linalg.eigvals(inverse_state, check_finite=False), None
         size = np.sort(np.abs(inverse))[::-1]
         # a (near) divergence: 1/lambda so large that rounding swamps the rest
         # (a spurious value or two may sit just below it, so look further down)
@@ -352,16 +359,22 @@ def _general(system, count):
         # every other eigenvalue, so solve the forward pencil lambda E x = F x by QZ.
         E = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
         F = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -V]])
-        lam, X = scipy.linalg.eig(F, E, check_finite=False)
+        if with_vectors:
+            lam, X = scipy.linalg.eig(F, E, check_finite=False)
+        else:
+            lam, X = scipy.linalg.eigvals(F, E, check_finite=False), None
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
             lam = 1.0 / inverse
     lam[~np.isfinite(lam)] = 0.0
     keep = select_modes(lam, n)
-    lam, q = lam[keep], X[:n, keep]
+    lam = lam[keep]
+    beyond = np.abs(lam) > converged_band(lam)
+    if X is None:
+        return Modes(lam[:count], None, system.shape_functions, beyond[:count])
+    q = X[:n, keep]
     norms = np.linalg.norm(q, axis=0)
     q = q / np.where(norms > 0, norms, 1.0)
-    beyond = np.abs(lam) > converged_band(lam)
     return Modes(lam[:count], q[:, :count], system.shape_functions, beyond[:count])
 
 

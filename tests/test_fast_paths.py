@@ -61,13 +61,12 @@ def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
         assert lim == alone                                                 # every field, bit for bit
         assert lim.status == "crossing"                                     # a limit inside the range
         locus_alone = limits.root_locus(model, key, values, K_)
-        if K_ is None:  # the open loop's locus reuses its H2 curves' decomposition: equal to rounding, not bit for bit
-            assert locus.attrs == locus_alone.attrs and set(locus.data_vars) == set(locus_alone.data_vars)
-            for var in locus.data_vars:
-                a, b = locus[var].values, locus_alone[var].values
-                assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
-        else:
-            assert locus.identical(locus_alone)
+        # each locus reuses its H2 curves' decomposition (the closed loops' from the plant's modal form through
+        # closed_loop_spectrum): equal to rounding, not bit for bit
+        assert locus.attrs == locus_alone.attrs and set(locus.data_vars) == set(locus_alone.data_vars)
+        for var in locus.data_vars:
+            a, b = locus[var].values, locus_alone[var].values
+            assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
         assert curves.identical(limits.h2_curves(model, key, values, K_))
         # each loop's bars name the stage and the loop
         for what in ("stability limit", "root locus", "H2 norms"):
@@ -143,3 +142,74 @@ def test_closed_loop_analysis_bar_names_its_steps_and_changes_nothing(small_loop
         assert np.array_equal(quiet[key], shown[key])
     assert np.array_equal(quiet["noise"]["h2_command"], shown["noise"]["h2_command"])
     assert quiet["effort"] == shown["effort"]
+
+
+# ----------------------------------------------------------------------------------------------
+# The H2 curves of closed loops from the plant's modal form, repeated poles included
+
+@pytest.fixture(scope="module")
+def twin_loop():
+    """The three-span blade at 10 x 3 terms with its two identical actuators and two identical sensors
+    (exactly repeated transducer poles) and the rate feedback (a repeated roll-off)."""
+    import tomllib
+    import warnings
+
+    import sawblade as sb
+    from example_runner import EXAMPLES
+    from sawblade.studies import design
+
+    path = EXAMPLES / "wide_blade_three_span_control.toml"
+    data = tomllib.loads(path.read_text())
+    data["discretisation"]["terms"] = [10, 3]
+    study = sb.parse_study(data, str(path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        K = design(study, name="rate").controller
+    return study.model(), K
+
+
+def test_h2_curves_modal_route_equals_the_dense_route_with_repeated_poles(twin_loop, monkeypatch):
+    import sawblade.closedloop.modal_loop as modal_loop
+    from sawblade.closedloop import limits
+
+    model, K = twin_loop
+    key = "load.0.value"
+    values = np.linspace(0.0, 60e3, 7)
+    poles = np.linalg.eigvals(K.A)
+    assert np.sum(np.isclose(poles, poles[0], rtol=1e-12, atol=0)) == 2     # the roll-off is repeated
+    calls = []
+    original = modal_loop.closed_loop_spectrum
+
+    def counted(*args, **kwargs):
+        found = original(*args, **kwargs)
+        calls.append(found is not None)
+        return found
+
+    monkeypatch.setattr(modal_loop, "closed_loop_spectrum", counted)
+    fast_spectra, dense_spectra = {}, {}
+    fast = limits.h2_curves(model, key, values, K, spectra=fast_spectra)
+    assert len(calls) == values.size and all(calls)                       # the structured route served every value
+    locus_fast = limits.root_locus(model, key, values, K, spectra=fast_spectra)
+    monkeypatch.setattr(modal_loop, "closed_loop_spectrum", lambda *args, **kwargs: None)
+    dense = limits.h2_curves(model, key, values, K, spectra=dense_spectra)
+    locus_dense = limits.root_locus(model, key, values, K, spectra=dense_spectra)
+    assert fast.attrs == dense.attrs and 0 < sum(fast.attrs["stable"]) < values.size
+    for var in ("h2_deflection", "h2_energy", "mean_energy"):
+        np.testing.assert_allclose(fast[var].values, dense[var].values, rtol=1e-8)
+    for var in locus_fast.data_vars:
+        a, b = locus_fast[var].values, locus_dense[var].values
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
+    # and the open loop: its norms from the same modal form of the plant, against the Lyapunov route
+    import control as ct
+
+    from sawblade.lti.norms import h2_norm
+    from sawblade.plant import generalized_plant
+
+    open_loop = limits.h2_curves(model, key, values[:2], None)
+    GP = generalized_plant(model, disturbances=None, performance=None, energy=True, **{key: 0.0})
+    A, B, C, _ = (np.asarray(M) for M in (GP.system.A, GP.system.B, GP.system.C, GP.system.D))
+    nd = GP.exogenous - GP.measurements
+    nz = GP.performance - GP.controls - 2 * model.size
+    for k in range(nd):
+        expected = h2_norm(ct.ss(A, B[:, [k]], C[:nz], np.zeros((nz, 1))))
+        np.testing.assert_allclose(open_loop["h2_deflection"].values[0, k], expected, rtol=1e-8)

@@ -248,3 +248,21 @@ def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  
         np.testing.assert_allclose(a["stability_margin"], b["stability_margin"], rtol=1e-8)
         stable += sum(a["stable"])
     assert stable >= 4
+
+
+def test_scaled_modal_form_maps_back_to_the_states():
+    """scaled_modal_form: ``A (t * V) = (t * V) diag(poles)`` in the given states, the response equals an
+    LU solve, and ill-conditioned eigenvectors (a nearly defective pair) are refused."""
+    from sawblade.lti.frequency import scaled_modal_form
+
+    rng = np.random.default_rng(8)
+    A, B, C, D = loop_plant(rng, modes=5)
+    A = A * np.geomspace(1e-3, 1e3, A.shape[0])[:, None] / np.geomspace(1e-3, 1e3, A.shape[0])[None, :]
+    form, t = scaled_modal_form(A, B, C, D)
+    X = t[:, None] * form.vectors
+    np.testing.assert_allclose(A @ X, X * form.poles[None, :], atol=1e-9 * np.linalg.norm(A) * np.abs(X).max())
+    w = np.array([30.0, 500.0])
+    direct = np.stack([C @ np.linalg.solve(1j * wi * np.eye(A.shape[0]) - A, B) + D for wi in w])
+    np.testing.assert_allclose(form.response(w), direct, rtol=1e-9)
+    jordan = np.array([[-1.0, 1.0], [0.0, -1.0 - 1e-13]])
+    assert scaled_modal_form(jordan, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), limit=1e6) is None

@@ -441,7 +441,8 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         values and the tracking's intermediate ones; a string: its title).
     spectra : dict, optional
         ``{value: (A, eigenvalues, eigenvectors)}`` of the loop's state matrix
-        already decomposed (by :func:`h2_curves`), used at a value whose state
+        already decomposed (by :func:`h2_curves`; the eigenvectors of the
+        eigenvalues with ``Im >= 0`` at least), used at a value whose state
         matrix is ``A`` exactly: a closed loop takes that decomposition; the
         open loop its spectral abscissa, its tracked modes then solved for
         alone (the lowest, as between the values).
@@ -539,9 +540,12 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
                 disturbances=None, workers=None, progress=False):
     """:func:`stability_limit`, and on ``values`` :func:`root_locus` and :func:`h2_curves`, of several loops.
 
-    The loops are independent: they run in threads at once (the eigenvalue
-    solvers release the GIL), each as it would alone, so the results are
-    those of one loop after another.
+    The loops' stability limits, then their root loci, run in threads at
+    once (the eigenvalue solvers release the GIL); between them the H2
+    curves of every loop are computed value by value, the values in threads,
+    one decomposition of the plant at each value serving every loop
+    (:func:`h2_curves` of one loop does the same at each value, so the
+    numbers are those of one loop after another).
 
     Parameters
     ----------
@@ -554,8 +558,8 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
     disturbances : sequence of positions, optional
         As :func:`h2_curves`.
     workers : int, optional
-        Loops at once (default: one per usable core, at most one per loop);
-        the BLAS threads are shared out between them.
+        Loops (values, for the H2 curves) at once (default: one per usable
+        core, at most one per loop); the BLAS threads are shared out between them.
     progress : bool or str
         Progress bars on stderr, one per loop and step (a string: the title
         they start with, e.g. the study and its stage).
@@ -578,24 +582,44 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
             return False
         return f"{progress}: {name}: {what}" if isinstance(progress, str) else f"{name}: {what}"
 
-    def one(name):
-        K = loops[name]
-        lim = stability_limit(model, parameter, K, upper=upper, lower=lower, tolerance=tolerance, samples=samples,
-                              margin=margin, progress=label(name, "stability limit"))
-        if values is None:
-            return lim, None, None
-        spectra = {}   # the closed loop decomposed once at each value, for its H2 norms and its root locus
-        curves = h2_curves(model, parameter, values, K, disturbances=disturbances, progress=label(name, "H2 norms"),
-                           spectra=spectra)
-        locus = root_locus(model, parameter, values, K, progress=label(name, "root locus"), spectra=spectra)
-        return lim, locus, curves
+    def limit(name):
+        return stability_limit(model, parameter, loops[name], upper=upper, lower=lower, tolerance=tolerance,
+                               samples=samples, margin=margin, progress=label(name, "stability limit"))
+
+    spectra = {name: {} for name in names}   # each loop decomposed once at each value, for its H2 norms and locus
+
+    def locus(name):
+        return root_locus(model, parameter, values, loops[name], progress=label(name, "root locus"),
+                          spectra=spectra[name])
+
+    def curves(pool_map):
+        from ..sweep import progress_bar
+
+        key = model.parameter_key(parameter)
+        bars = {name: progress_bar(label(name, "H2 norms"), f"H2 curves over {key}", np.asarray(values).size)
+                for name in names}
+        try:
+            return _h2_loops(model, key, values, loops, disturbances, None, True,
+                             {name: bar.update for name, bar in bars.items()}, spectra, pool_map)
+        finally:
+            for bar in bars.values():
+                bar.close()
 
     workers = max(1, min(int(usable_cores() if workers is None else workers), len(names)))
     if workers == 1:
-        return {name: one(name) for name in names}
+        limits = {name: limit(name) for name in names}
+        if values is None:
+            return {name: (limits[name], None, None) for name in names}
+        h2 = curves(map)
+        return {name: (limits[name], locus(name), h2[name]) for name in names}
     with threadpool_limits(max(1, blas_threads() // workers)), ThreadPoolExecutor(workers) as pool:
-        done = dict(zip(names, pool.map(one, names)))
-    return done
+        limits = dict(zip(names, pool.map(limit, names)))
+        if values is None:
+            return {name: (limits[name], None, None) for name in names}
+        # the H2 curves value by value (one plant decomposition per value for every loop), then the loci
+        h2 = curves(pool.map)
+        loci = dict(zip(names, pool.map(locus, names)))
+    return {name: (limits[name], loci[name], h2[name]) for name in names}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -630,8 +654,9 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     spectra : dict, optional
         Filled with ``{value: (A, eigenvalues, eigenvectors)}``: the loop's
         state matrix at each value and its eigendecomposition (the one the
-        norms come from, its vectors scaled back to the states of ``A``), for
-        :func:`root_locus`.
+        norms come from, its vectors in the states of ``A``; from the modal
+        route, only those of the eigenvalues with ``Im >= 0``, the others
+        zero), for :func:`root_locus`.
 
     Returns
     -------
@@ -645,64 +670,178 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
         impulse [J s / (N s)^2]. ``inf`` where the loop is unstable, NaN where
         the symmetric part of the stiffness is not positive definite (no
         energy norm). Attributes ``loop`` and ``stable`` (a list over the values).
+
+    Notes
+    -----
+    At each value the plant (disturbances and commands to deflections,
+    energy and measurements) is decomposed once, state-scaled; the open
+    loop's norms come from its modal gramian, a closed loop's spectrum from
+    the plant's and the controller's modal forms
+    (:func:`sawblade.closedloop.modal_loop.closed_loop_spectrum`: repeated
+    poles, such as two identical actuators', are separated there), certified
+    by its residuals, and its norms from its modal gramian. Where that route
+    does not certify the loop, or cannot decide its stability, the loop is
+    assembled and decomposed densely (a Lyapunov solve where its eigenvectors
+    are ill conditioned). ``tests/test_fast_paths.py`` compares the routes.
+    """
+    from ..sweep import progress_bar
+
+    key = model.parameter_key(parameter)
+    bar = progress_bar(progress, f"H2 curves over {key}", np.asarray(values).size)
+    try:
+        return _h2_loops(model, key, values, {"": K}, disturbances, performance, energy, {"": bar.update},
+                         {"": spectra})[""]
+    finally:
+        bar.close()
+
+
+def _h2_loops(model, key, values, loops, disturbances, performance, energy, ticks, spectra, pool_map=map):
+    """:func:`h2_curves` of several loops ``{name: K}`` at once: one plant decomposition per value serves them all.
+
+    At each value the plant (inputs ``[w; u]``, outputs ``[z; y]``) is
+    decomposed once; its modal form gives the open loop's norms and, through
+    :func:`sawblade.closedloop.modal_loop.closed_loop_spectrum` (with the
+    controller's modal form, made once), each closed loop's spectrum,
+    eigenvectors and norms. A closed loop that route does not certify (or
+    whose stability it cannot decide: a pole within its error radius of the
+    imaginary axis) is assembled and decomposed densely, as is every loop
+    where the plant's eigenvectors are ill conditioned. ``ticks`` and
+    ``spectra``: ``{name: callable or None}`` and ``{name: dict or None}``;
+    ``pool_map`` maps the values (a thread pool's ``map``: the values are
+    independent). Returns ``{name: Dataset}``.
     """
     import xarray as xr
 
-    from ..lti.statespace import matrices
-    from ..lti.loops import lower_lft
-    from ..plant import generalized_plant
-    from ..sweep import parameter_info, progress_bar
+    from ..sweep import parameter_info
 
     values = np.asarray(values, dtype=float)
-    key = model.parameter_key(parameter)
-    deflection, energies, stable = [], [], []
-    bar = progress_bar(progress, f"H2 curves over {key}", values.size)
-    for value in values:
-        bar.update(1)
-        point = {key: float(value)}
-        try:
-            GP = generalized_plant(model, disturbances=disturbances, performance=performance, energy=energy, **point)
-            with_energy = energy
-        except StudyError:
-            GP = generalized_plant(model, disturbances=disturbances, performance=performance, **point)
-            with_energy = False
-        ny, nu = GP.measurements, GP.controls
-        nd = GP.exogenous - ny
-        nz = GP.performance - nu - (2 * model.size if with_energy else 0)
-        # open loop: the plant's own w -> z map (u = 0); closed: the lower LFT with u = -K y
-        A, B, C, D = matrices(GP.system if K is None else lower_lft(GP, K))
-        rows_z, rows_e = slice(0, nz), slice(nz, nz + 2 * model.size)
-        blocks = [C[rows_z]] + ([C[rows_e]] if with_energy else [])
-        # one eigendecomposition (of the state-scaled loop) decides stability and gives the norms
-        modal = _balanced_eig(A, B[:, :nd], blocks)
-        lam = modal[0]
-        if spectra is not None:
-            spectra[float(value)] = (A, lam, modal[5][:, None] * modal[1])
-        is_stable = bool(lam.size == 0 or np.max(lam.real) < 0.0)
-        stable.append(is_stable)
-        if is_stable:
-            norms = _h2_by_column(A, B[:, :nd], blocks, modal)
+    forms = {name: None if K is None else _controller_form(K) for name, K in loops.items()}
+
+    def at(value):
+        rows = _h2_point(model, key, float(value), loops, forms, disturbances, performance, energy, spectra)
+        for name in loops:
+            if ticks.get(name) is not None:
+                ticks[name](1)
+        return rows
+
+    points = list(pool_map(at, values))
+    units, long_name = parameter_info(model, key)
+    dims = (key, "disturbance")
+    out = {}
+    for name, K in loops.items():
+        deflection = [p[name][0] for p in points]
+        energies = [p[name][1] for p in points]
+        stable = [p[name][2] for p in points]
+        coords = {key: (key, values, {"units": units, "long_name": long_name}),
+                  "disturbance": ("disturbance", np.arange(len(deflection[0]) if deflection else 0))}
+        data = {"h2_deflection": (dims, np.array(deflection, dtype=float),
+                                  {"units": "m/(N s^0.5)", "long_name": "H2 norm, disturbance to deflection"})}
+        if energy:
+            e = np.array(energies, dtype=float)
+            data["h2_energy"] = (dims, e, {"units": "J^0.5/(N s^0.5)", "long_name": "H2 norm, disturbance to energy"})
+            data["mean_energy"] = (dims, 0.5 * e**2, {"units": "J/(N^2 s)",
+                                                      "long_name": "mean energy per unit white-force intensity"})
+        out[name] = xr.Dataset(data, coords=coords, attrs={"parameter": key, "loop": "open" if K is None else "closed",
+                                                           "stable": [int(s) for s in stable]})
+    return out
+
+
+def _controller_form(K):
+    """``(modal form, t)`` of a controller for :func:`closed_loop_spectrum` (its states ``t * (V z)``); a static
+    gain as ``(D, None)``; None where its eigenvectors are ill conditioned (the dense route then)."""
+    from ..lti.frequency import scaled_modal_form
+    from ..lti.statespace import matrices
+    from .modal_loop import MAX_CONDITION
+
+    Ak, Bk, Ck, Dk = matrices(K, "K")
+    return (Dk, None) if Ak.shape[0] == 0 else scaled_modal_form(Ak, Bk, Ck, Dk, MAX_CONDITION)
+
+
+def _h2_point(model, key, value, loops, forms, disturbances, performance, energy, spectra):
+    """``{name: (deflection norms, energy norms, stable)}`` of every loop at one value (see :func:`_h2_loops`)."""
+    from ..lti.frequency import scaled_modal_form
+    from ..lti.loops import lft_matrices
+    from ..lti.statespace import matrices
+    from ..plant import generalized_plant
+    from .modal_loop import MAX_CONDITION, closed_loop_spectrum, gramian_norms
+
+    point = {key: value}
+    try:
+        GP = generalized_plant(model, disturbances=disturbances, performance=performance, energy=energy, **point)
+        with_energy = energy
+    except StudyError:
+        GP = generalized_plant(model, disturbances=disturbances, performance=performance, **point)
+        with_energy = False
+    ny, nu = GP.measurements, GP.controls
+    nw, nzw = GP.exogenous, GP.performance
+    nd = nw - ny
+    nz = nzw - nu - (2 * model.size if with_energy else 0)
+    edges = [0, nz] + ([nz + 2 * model.size] if with_energy else [])
+    A, B, C, D = matrices(GP.system)
+    # the plant from [w; u] to [z; y] (noise inputs and weighted commands left out), decomposed once
+    cols, rows = np.r_[0:nd, nw:nw + nu], np.r_[0:edges[-1], nzw:nzw + ny]
+    plant = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)], MAX_CONDITION)
+    out = {}
+
+    def norms_of(lam, Bt, CV):
+        return [gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]]) for j in range(len(edges) - 1)]
+
+    def record(name, lam, vectors, state_matrix, norms):
+        if spectra.get(name) is not None:
+            spectra[name][value] = (state_matrix, lam, vectors)
+        stable = bool(lam.size == 0 or np.max(lam.real) < 0.0)
+        if stable and norms is None:
+            return None
+        if stable:
             row_d = list(norms[0])
             row_e = list(norms[1]) if with_energy else [math.nan] * nd
         else:
             row_d = [math.inf] * nd
             row_e = [math.inf if with_energy else math.nan] * nd
-        deflection.append(row_d)
-        energies.append(row_e)
-    bar.close()
-    units, long_name = parameter_info(model, key)
-    dims = (key, "disturbance")
-    coords = {key: (key, values, {"units": units, "long_name": long_name}),
-              "disturbance": ("disturbance", np.arange(len(deflection[0]) if deflection else 0))}
-    data = {"h2_deflection": (dims, np.array(deflection, dtype=float),
-                              {"units": "m/(N s^0.5)", "long_name": "H2 norm, disturbance to deflection"})}
-    if energy:
-        e = np.array(energies, dtype=float)
-        data["h2_energy"] = (dims, e, {"units": "J^0.5/(N s^0.5)", "long_name": "H2 norm, disturbance to energy"})
-        data["mean_energy"] = (dims, 0.5 * e**2, {"units": "J/(N^2 s)",
-                                                  "long_name": "mean energy per unit white-force intensity"})
-    return xr.Dataset(data, coords=coords, attrs={"parameter": key, "loop": "open" if K is None else "closed",
-                                                  "stable": [int(s) for s in stable]})
+        out[name] = (row_d, row_e, stable)
+        return out[name]
+
+    for name, K in loops.items():
+        if K is None:
+            if plant is not None:
+                modal, t = plant
+                lam = modal.poles
+                Bt, CV = modal.Bt[:, :nd], modal.Ct[:edges[-1]]
+                if record(name, lam, t[:, None] * modal.vectors, A, norms_of(lam, Bt, CV) if np.max(lam.real) < 0 else []):
+                    continue
+            Ac, Bc, Cc = A, B, C
+        else:
+            Acl, Bcl, Ccl, _ = lft_matrices(A, B, C, D, nw, nzw, K, -1)
+            form = forms[name]
+            loop = None
+            if plant is not None and form is not None:
+                loop = closed_loop_spectrum(plant[0], form[0], nd, edges[-1], sign=-1)
+            if loop is not None and np.all(np.abs(loop.poles.real) > loop.radius):
+                lam, X = loop.poles, loop.X
+                vectors = None
+                if spectra.get(name) is not None:
+                    # the eigenvectors in the loop's states, for the root locus: those it tracks (Im >= 0) only
+                    n_p, upper = plant[1].size, np.flatnonzero(lam.imag >= 0.0)
+                    vectors = np.zeros((lam.size, lam.size), dtype=complex)
+                    vectors[:n_p, upper] = plant[1][:, None] * (plant[0].vectors @ X[:n_p, upper])
+                    vectors[n_p:, upper] = (X[n_p:, upper] if form[1] is None
+                                            else form[1][:, None] * (form[0].vectors @ X[n_p:, upper]))
+                norms = []
+                if np.max(lam.real) < 0:   # (as on the dense route, of the strictly proper part)
+                    import scipy.linalg
+
+                    Bt = scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex), check_finite=False)
+                    norms = norms_of(lam, Bt, loop.C @ X)
+                record(name, lam, vectors, Acl, norms)
+                continue
+            Ac, Bc, Cc = Acl, Bcl, Ccl
+        # the dense route: one eigendecomposition (of the state-scaled loop) decides stability and gives the norms
+        blocks = [Cc[edges[j]:edges[j + 1]] for j in range(len(edges) - 1)]
+        modal = _balanced_eig(Ac, Bc[:, :nd], blocks)
+        lam = modal[0]
+        norms = _h2_by_column(Ac, Bc[:, :nd], blocks, modal) if lam.size == 0 or np.max(lam.real) < 0 else []
+        record(name, lam, modal[5][:, None] * modal[1], Ac, norms)
+    return out
 
 
 def _balanced_eig(A, B, blocks):

@@ -24,7 +24,8 @@ from .scaling import balance
 from .statespace import norm1
 
 __all__ = ["SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "axis_poles", "laplace_points",
-           "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION"]
+           "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION",
+           "scaled_modal_form"]
 
 _CHUNK = 512  # frequencies per block in the vectorised frequency response
 _BLOCK = 64  # rows of the triangular solve per matrix product
@@ -261,6 +262,11 @@ class ModalResponse:
         return ModalResponse(self.A, self.B[:, cols], self.C[rows], self.D[np.ix_(rows, cols)], self.poles, self._V,
                       self._lu)
 
+    @property
+    def vectors(self):
+        """The eigenvectors ``V`` (``A = V diag(poles) V^-1``), by column; not to be modified."""
+        return self._V
+
     @classmethod
     def of(cls, A, B, C, D):
         """The modal form, or None if the eigenvectors are ill conditioned (or defective)."""
@@ -301,6 +307,35 @@ class ModalResponse:
             X = scipy.linalg.solve(1j * wi * eye - self.A, self.B, check_finite=False)
             out[i] = sigma_max((self.C @ X + self.D)[None])[0]
         return out
+
+
+def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
+    """The modal form of the state-scaled ``(A, B, C, D)`` and its scaling, or None.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        The realisation.
+    limit : float
+        Largest accepted condition number of the eigenvectors (LAPACK's 1-norm estimate).
+
+    Returns
+    -------
+    (ModalResponse, t) or None
+        The :class:`ModalResponse` of ``T^-1 A T, T^-1 B, C T, D`` (:func:`balance`, ``T =
+        diag(t)``): a state ``x`` of ``A`` is ``t * (V z)`` for the modal coordinates ``z``,
+        ``V`` its :attr:`~ModalResponse.vectors`. None where the eigenvectors are ill
+        conditioned (above ``limit``), defective or not finite.
+    """
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
+    Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
+    lam, V = scipy.linalg.eig(Ab, check_finite=False)
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
+        return None
+    factored = conditioned_lu(V, limit)
+    if factored is None:
+        return None
+    return ModalResponse(Ab, Bb, Cb, D, lam, V, factored[0]), t
 
 
 def frequency_model(A, B, C, D):

@@ -350,3 +350,28 @@ def test_report_of_a_two_by_two_plate_loop(tmp_path):
     for name in NEW_FIGURES:
         assert f'src="{name}"' in page
     assert "command u[1]" in page and "(0.55, 0.2) m" in page
+
+
+def test_frequency_response_from_the_modal_form_equals_lu_solves_with_repeated_poles():
+    """Two identical actuators and sensors (exactly repeated poles) closed by two identical roll-off
+    filters: the responses (from the whole loop's modal form, made once; a single channel and frequency
+    from the same) equal LU solves of ``(j omega - A) X = B`` on a grid through every pole."""
+    import scipy.linalg
+
+    from sawblade.lti import lft_matrices
+    from sawblade.lti.frequency import ModalResponse, frequency_model
+    from test_modal_loop import twin_plant
+
+    A, B, C, D = twin_plant(np.random.default_rng(6))
+    w = 3e3
+    roll = np.array([[0.0, w], [-w, -1.2 * w]])
+    K = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
+              np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
+    loop = ct.ss(*lft_matrices(A, B, C, D, 1, 1, K, -1))
+    assert isinstance(frequency_model(*sb.lti.matrices(loop)), ModalResponse)    # the modal route
+    omega = R.frequency_grid(loop, points_per_decade=20)
+    G = R.frequency_response(loop, omega)
+    direct = transfer(loop, omega, [0], [0])
+    np.testing.assert_allclose(G, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
+    one = R.frequency_response(loop, omega[[7]], inputs=[0], outputs=[0])
+    assert one.shape == (1, 1, 1) and abs(one[0, 0, 0] - G[7, 0, 0]) <= 1e-14 * abs(G[7, 0, 0])

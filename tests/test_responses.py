@@ -375,3 +375,31 @@ def test_frequency_response_from_the_modal_form_equals_lu_solves_with_repeated_p
     np.testing.assert_allclose(G, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
     one = R.frequency_response(loop, omega[[7]], inputs=[0], outputs=[0])
     assert one.shape == (1, 1, 1) and abs(one[0, 0, 0] - G[7, 0, 0]) <= 1e-14 * abs(G[7, 0, 0])
+
+
+def test_impulse_and_sinusoid_summed_over_the_modes_equal_the_time_stepped_responses(monkeypatch):
+    """The modal impulse and sine responses (twin actuators and sensors: exactly repeated poles) against
+    python-control's exact discretisation, on the same samples."""
+    import scipy.linalg
+
+    from sawblade.lti import lft_matrices
+    from test_modal_loop import twin_plant
+
+    A, B, C, D = twin_plant(np.random.default_rng(9))
+    w = 3e3
+    roll = np.array([[0.0, w], [-w, -1.2 * w]])
+    K = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
+              np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
+    loop = ct.ss(*lft_matrices(A, B, C, D, 1, 1, K, -1))
+    f = float(R.resonances(loop)[0])
+    t = R.time_grid(loop, f, 1e-3, points_per_period=20)
+    modal = {"impulse": R.impulse_response(loop, 0, t=t), "sinusoid": R.sinusoid_response(loop, f, 0, t=t)}
+    monkeypatch.setattr(R, "_modal_response", lambda system: None)      # the time-stepped route
+    stepped = {"impulse": R.impulse_response(loop, 0, t=t), "sinusoid": R.sinusoid_response(loop, f, 0, t=t)}
+    for key in modal:
+        a, b = modal[key]["outputs"], stepped[key]["outputs"]
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(b).max())
+        np.testing.assert_allclose(modal[key]["peak"], stepped[key]["peak"], rtol=1e-8)
+    np.testing.assert_allclose(modal["impulse"]["rms"], stepped["impulse"]["rms"], rtol=1e-8)
+    np.testing.assert_allclose(modal["sinusoid"]["input"], stepped["sinusoid"]["input"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(modal["sinusoid"]["settling_time"], stepped["sinusoid"]["settling_time"])

@@ -3,7 +3,8 @@
 * :class:`SchurResponse` -- responses from a complex Schur form of a state-scaled
   realization (backward stable, any ``A``);
 * :class:`ModalResponse` -- responses summed over the modes where the eigenvector
-  matrix is well conditioned (fast), with LU-solve confirmation;
+  matrix is well conditioned (fast), with LU-solve confirmation; also the impulse
+  and sine responses from rest, summed over the modes (exact at any time);
 * :func:`frequency_model` -- the modal evaluator where it applies, else the Schur one;
 * :func:`sweep_grid`, :func:`characteristic_frequencies` -- grids through every pole's
   frequency, dense around lightly damped ones;
@@ -294,6 +295,48 @@ class ModalResponse:
     def sigma_max(self, omega):
         """Largest singular value of ``G(j omega)`` from the modal sum (finite ``omega`` [rad/s])."""
         return sigma_max(self.response(omega))
+
+    def _modal_sum(self, t, weights):
+        """``Re sum_k Ct_k weights_k(t)``: shape ``(len(t), p)`` for ``weights(t_chunk) -> (chunk, n)``."""
+        t = np.asarray(t, dtype=float)
+        out = np.empty((t.size, self.p))
+        chunk = max(1, _MODAL_CHUNK // max(self.n, 1))
+        for start in range(0, t.size, chunk):
+            out[start:start + chunk] = (weights(t[start:start + chunk]) @ self.Ct.T).real
+        return out
+
+    def impulse(self, t, input=0):
+        """``C e^{A t} b`` at the times ``t`` [s] for the input ``input``, shape ``(len(t), p)``.
+
+        The response to a unit impulse at that input from rest, summed over the
+        modes, ``sum_k (C V)_k e^{lam_k t} (V^-1 b)_k``: exact at any time (no
+        time stepping), ``O(n p)`` per time. The impulse's direct part ``D
+        delta(t)`` is left out (as :func:`control.impulse_response` leaves it).
+        """
+        bt = self.Bt[:, input]
+        return self._modal_sum(t, lambda s: np.exp(np.outer(s, self.poles)) * bt[None, :])
+
+    def sine(self, t, omega, input=0):
+        """The response to ``sin(omega t)`` at the input ``input`` from rest, at the times ``t`` [s], shape ``(len(t), p)``.
+
+        Each mode ``z' = lam z + bt sin(omega t)``, ``z(0) = 0``, is
+        ``bt (omega e^{lam t} - lam sin(omega t) - omega cos(omega t)) / (lam^2 + omega^2)``:
+        exact at any time, ``O(n p)`` per time; plus ``D`` times the forcing.
+        Needs ``omega`` [rad/s] off the poles (``lam^2 + omega^2 != 0``: a pole on the
+        imaginary axis at ``omega``).
+        """
+        w = float(omega)
+        lam, bt = self.poles, self.Bt[:, input]
+        scale = bt / (lam ** 2 + w ** 2)
+        if not np.all(np.isfinite(scale)):
+            raise ValueError("ModalResponse.sine: the forcing frequency falls on a pole")
+
+        def weights(s):
+            s = s[:, None]
+            return (w * np.exp(s * lam[None, :]) - lam[None, :] * np.sin(w * s) - w * np.cos(w * s)) * scale[None, :]
+
+        t = np.asarray(t, dtype=float)
+        return self._modal_sum(t, weights) + np.sin(w * t)[:, None] * self.D[:, input][None, :]
 
     def confirm(self, omega):
         """``sigma_max(G(j omega))`` by one LU solve per frequency ``omega`` [rad/s] (``inf`` gives ``D``)."""

@@ -48,7 +48,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     from .. import plots
     from ..control.discrete import export_json
     from ..studies.design import design
-    from ..closedloop.responses import frequency_response, singular_values
+    from ..closedloop.responses import frequency_response, impulse_response, singular_values
     from ..sweep import progress_bar
 
     name = controller_name(study.controller)
@@ -128,12 +128,10 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     t = t[t <= 2.0]
     if t.size < 200:  # a slowly decaying or unstable loop: two seconds
         t = np.linspace(0.0, 2.0, 2000)
-    open_response = ct.impulse_response(P, t)
-    closed_response = ct.impulse_response(closed, t)
-    y_open = np.atleast_2d(np.squeeze(open_response.outputs))[0] if P.ninputs == 1 else \
-        np.asarray(open_response.outputs)[0, 0]
-    y_closed = np.atleast_2d(np.squeeze(closed_response.outputs))[0] if P.ninputs == 1 else \
-        np.asarray(closed_response.outputs)[0, 0]
+    # the first sensor's response to an impulse at the first actuator (summed over the modes where they are
+    # well conditioned)
+    y_open = impulse_response(P, 0, t=t)["outputs"][:, 0]
+    y_closed = impulse_response(closed, 0, t=t)["outputs"][:, 0]
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 3.2))

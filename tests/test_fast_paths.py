@@ -24,25 +24,29 @@ def test_blocked_schur_response_matches_dense_solves(n):
 # ----------------------------------------------------------------------------------------------
 # The limits of several loops at once: the same numbers as one loop after another
 
-@pytest.fixture(scope="module")
-def small_loop():
-    """The single-span cutting blade at 8 x 4 terms with its rate feedback (a 70-state loop)."""
+def example_loop(name, terms):
+    """An example's model at fewer terms and its rate feedback design."""
+    import tomllib
     import warnings
 
     import sawblade as sb
     from example_runner import EXAMPLES
     from sawblade.studies import design
 
-    import tomllib
-
-    path = EXAMPLES / "wide_blade_cutting_control.toml"
+    path = EXAMPLES / name
     data = tomllib.loads(path.read_text())
-    data["discretisation"]["terms"] = [8, 4]
+    data["discretisation"]["terms"] = list(terms)
     study = sb.parse_study(data, str(path))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         K = design(study, name="rate").controller
     return study.model(), K
+
+
+@pytest.fixture(scope="module")
+def small_loop():
+    """The single-span cutting blade at 8 x 4 terms with its rate feedback (a 70-state loop)."""
+    return example_loop("wide_blade_cutting_control.toml", (8, 4))
 
 
 def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
@@ -68,9 +72,10 @@ def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
             a, b = locus[var].values, locus_alone[var].values
             assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
         assert curves.identical(limits.h2_curves(model, key, values, K_))
-        # each loop's bars name the stage and the loop
-        for what in ("stability limit", "root locus", "H2 norms"):
+        # each loop's bars name the stage and the loop; one bar counts the H2 norms of all loops, value by value
+        for what in ("stability limit", "root locus"):
             assert f"study: limit: {name}: {what}" in bars
+    assert "study: limit: H2 norms (open loop, rate)" in bars
 
 
 # ----------------------------------------------------------------------------------------------
@@ -151,21 +156,7 @@ def test_closed_loop_analysis_bar_names_its_steps_and_changes_nothing(small_loop
 def twin_loop():
     """The three-span blade at 10 x 3 terms with its two identical actuators and two identical sensors
     (exactly repeated transducer poles) and the rate feedback (a repeated roll-off)."""
-    import tomllib
-    import warnings
-
-    import sawblade as sb
-    from example_runner import EXAMPLES
-    from sawblade.studies import design
-
-    path = EXAMPLES / "wide_blade_three_span_control.toml"
-    data = tomllib.loads(path.read_text())
-    data["discretisation"]["terms"] = [10, 3]
-    study = sb.parse_study(data, str(path))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        K = design(study, name="rate").controller
-    return study.model(), K
+    return example_loop("wide_blade_three_span_control.toml", (10, 3))
 
 
 def test_h2_curves_modal_route_equals_the_dense_route_with_repeated_poles(twin_loop, monkeypatch):

@@ -188,22 +188,34 @@ def twin_plant(rng, modes=8):
     return A, B, C, np.zeros((3, 3))
 
 
+def twin_rolloff(w=3e3):
+    """Two identical second-order roll-off filters from the two measurements to the two commands."""
+    import control as ct
+
+    roll = np.array([[0.0, w], [-w, -1.2 * w]])
+    return ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
+                 np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
+
+
+def twin_loop(seed):
+    """:func:`twin_plant` closed by :func:`twin_rolloff` (``u = -K y``): disturbance to deflection."""
+    import control as ct
+
+    A, B, C, D = twin_plant(np.random.default_rng(seed))
+    return ct.ss(*lft_matrices(A, B, C, D, 1, 1, twin_rolloff(), -1))
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_exactly_repeated_poles_two_identical_actuators_and_sensors(seed):
     """Two identical actuators and sensors, and a controller with a repeated roll-off (two identical
     second-order filters): the structured route separates the repeated poles and agrees with the
     dense eigensolver (spectrum) and a Lyapunov solve (H2)."""
-    import control as ct
-
     rng = np.random.default_rng(seed)
     P = twin_plant(rng)
     plant = modal(P)
     assert plant is not None
     assert np.sum(np.isclose(plant.poles, -5e3, rtol=1e-12, atol=0)) == 2   # exactly repeated
-    w = 3e3
-    roll = np.array([[0.0, w], [-w, -1.2 * w]])
-    Kc = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
-               np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
+    Kc = twin_rolloff()
     K_modal = frequency_model(*matrices(Kc))
     assert isinstance(K_modal, ModalResponse)
     loop = closed_loop_spectrum(plant, K_modal, 1, 1)

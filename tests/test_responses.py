@@ -356,18 +356,10 @@ def test_frequency_response_from_the_modal_form_equals_lu_solves_with_repeated_p
     """Two identical actuators and sensors (exactly repeated poles) closed by two identical roll-off
     filters: the responses (from the whole loop's modal form, made once; a single channel and frequency
     from the same) equal LU solves of ``(j omega - A) X = B`` on a grid through every pole."""
-    import scipy.linalg
-
-    from sawblade.lti import lft_matrices
     from sawblade.lti.frequency import ModalResponse, frequency_model
-    from test_modal_loop import twin_plant
+    from test_modal_loop import twin_loop
 
-    A, B, C, D = twin_plant(np.random.default_rng(6))
-    w = 3e3
-    roll = np.array([[0.0, w], [-w, -1.2 * w]])
-    K = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
-              np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
-    loop = ct.ss(*lft_matrices(A, B, C, D, 1, 1, K, -1))
+    loop = twin_loop(6)
     assert isinstance(frequency_model(*sb.lti.matrices(loop)), ModalResponse)    # the modal route
     omega = R.frequency_grid(loop, points_per_decade=20)
     G = R.frequency_response(loop, omega)
@@ -380,17 +372,9 @@ def test_frequency_response_from_the_modal_form_equals_lu_solves_with_repeated_p
 def test_impulse_and_sinusoid_summed_over_the_modes_equal_the_time_stepped_responses(monkeypatch):
     """The modal impulse and sine responses (twin actuators and sensors: exactly repeated poles) against
     python-control's exact discretisation, on the same samples."""
-    import scipy.linalg
+    from test_modal_loop import twin_loop
 
-    from sawblade.lti import lft_matrices
-    from test_modal_loop import twin_plant
-
-    A, B, C, D = twin_plant(np.random.default_rng(9))
-    w = 3e3
-    roll = np.array([[0.0, w], [-w, -1.2 * w]])
-    K = ct.ss(scipy.linalg.block_diag(roll, roll), np.array([[0, 0], [w, 0], [0, 0], [0, w]]) * 1e-2,
-              np.array([[0, 1, 0, 0], [0, 0, 0, 1]]) * 0.5, np.zeros((2, 2)))
-    loop = ct.ss(*lft_matrices(A, B, C, D, 1, 1, K, -1))
+    loop = twin_loop(9)
     f = float(R.resonances(loop)[0])
     t = R.time_grid(loop, f, 1e-3, points_per_period=20)
     modal = {"impulse": R.impulse_response(loop, 0, t=t), "sinusoid": R.sinusoid_response(loop, f, 0, t=t)}

@@ -561,8 +561,9 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
         Loops (values, for the H2 curves) at once (default: one per usable
         core, at most one per loop); the BLAS threads are shared out between them.
     progress : bool or str
-        Progress bars on stderr, one per loop and step (a string: the title
-        they start with, e.g. the study and its stage).
+        Progress bars on stderr, one per loop and step, one for the H2 norms
+        of all loops (a string: the title they start with, e.g. the study and
+        its stage).
 
     Returns
     -------
@@ -596,14 +597,14 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
         from ..sweep import progress_bar
 
         key = model.parameter_key(parameter)
-        bars = {name: progress_bar(label(name, "H2 norms"), f"H2 curves over {key}", np.asarray(values).size)
-                for name in names}
+        # one bar: the loops' norms come value by value together
+        title = progress and (f"{progress}: H2 norms ({', '.join(names)})" if isinstance(progress, str)
+                              else f"H2 norms ({', '.join(names)})")
+        bar = progress_bar(title, f"H2 curves over {key}", np.asarray(values).size)
         try:
-            return _h2_loops(model, key, values, loops, disturbances, None, True,
-                             {name: bar.update for name, bar in bars.items()}, spectra, pool_map)
+            return _h2_loops(model, key, values, loops, disturbances, None, True, bar.update, spectra, pool_map)
         finally:
-            for bar in bars.values():
-                bar.close()
+            bar.close()
 
     workers = max(1, min(int(usable_cores() if workers is None else workers), len(names)))
     if workers == 1:
@@ -689,13 +690,13 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     key = model.parameter_key(parameter)
     bar = progress_bar(progress, f"H2 curves over {key}", np.asarray(values).size)
     try:
-        return _h2_loops(model, key, values, {"": K}, disturbances, performance, energy, {"": bar.update},
+        return _h2_loops(model, key, values, {"": K}, disturbances, performance, energy, bar.update,
                          {"": spectra})[""]
     finally:
         bar.close()
 
 
-def _h2_loops(model, key, values, loops, disturbances, performance, energy, ticks, spectra, pool_map=map):
+def _h2_loops(model, key, values, loops, disturbances, performance, energy, tick, spectra, pool_map=map):
     """:func:`h2_curves` of several loops ``{name: K}`` at once: one plant decomposition per value serves them all.
 
     At each value the plant (inputs ``[w; u]``, outputs ``[z; y]``) is
@@ -705,8 +706,8 @@ def _h2_loops(model, key, values, loops, disturbances, performance, energy, tick
     eigenvectors and norms. A closed loop that route does not certify (or
     whose stability it cannot decide: a pole within its error radius of the
     imaginary axis) is assembled and decomposed densely, as is every loop
-    where the plant's eigenvectors are ill conditioned. ``ticks`` and
-    ``spectra``: ``{name: callable or None}`` and ``{name: dict or None}``;
+    where the plant's eigenvectors are ill conditioned. ``tick(1)`` is
+    called after each value; ``spectra``: ``{name: dict or None}``;
     ``pool_map`` maps the values (a thread pool's ``map``: the values are
     independent). Returns ``{name: Dataset}``.
     """
@@ -719,9 +720,7 @@ def _h2_loops(model, key, values, loops, disturbances, performance, energy, tick
 
     def at(value):
         rows = _h2_point(model, key, float(value), loops, forms, disturbances, performance, energy, spectra)
-        for name in loops:
-            if ticks.get(name) is not None:
-                ticks[name](1)
+        tick(1)
         return rows
 
     points = list(pool_map(at, values))

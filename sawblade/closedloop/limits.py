@@ -540,12 +540,12 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
                 disturbances=None, workers=None, progress=False):
     """:func:`stability_limit`, and on ``values`` :func:`root_locus` and :func:`h2_curves`, of several loops.
 
-    The loops' stability limits, then their root loci, run in threads at
-    once (the eigenvalue solvers release the GIL); between them the H2
-    curves of every loop are computed value by value, the values in threads,
-    one decomposition of the plant at each value serving every loop
-    (:func:`h2_curves` of one loop does the same at each value, so the
-    numbers are those of one loop after another).
+    The H2 curves of every loop are computed first, value by value, the
+    values in threads, one decomposition of the plant at each value serving
+    every loop (:func:`h2_curves` of one loop does the same at each value);
+    then the loops' stability limits, in threads at once (the eigenvalue
+    solvers release the GIL), and their root loci, from the decompositions
+    of the H2 curves. The numbers are those of one loop after another.
 
     Parameters
     ----------
@@ -583,17 +583,21 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
             return False
         return f"{progress}: {name}: {what}" if isinstance(progress, str) else f"{name}: {what}"
 
+    spectra = {name: {} for name in names}   # each loop decomposed once at each value, for its H2 norms and locus
+
     def limit(name):
         return stability_limit(model, parameter, loops[name], upper=upper, lower=lower, tolerance=tolerance,
                                samples=samples, margin=margin, progress=label(name, "stability limit"))
 
-    spectra = {name: {} for name in names}   # each loop decomposed once at each value, for its H2 norms and locus
-
     def locus(name):
+        if values is None:
+            return None
         return root_locus(model, parameter, values, loops[name], progress=label(name, "root locus"),
                           spectra=spectra[name])
 
     def curves(pool_map):
+        if values is None:
+            return {name: None for name in names}
         from ..sweep import progress_bar
 
         key = model.parameter_key(parameter)
@@ -608,19 +612,16 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
 
     workers = max(1, min(int(usable_cores() if workers is None else workers), len(names)))
     if workers == 1:
-        limits = {name: limit(name) for name in names}
-        if values is None:
-            return {name: (limits[name], None, None) for name in names}
         h2 = curves(map)
-        return {name: (limits[name], locus(name), h2[name]) for name in names}
-    with threadpool_limits(max(1, blas_threads() // workers)), ThreadPoolExecutor(workers) as pool:
-        limits = dict(zip(names, pool.map(limit, names)))
-        if values is None:
-            return {name: (limits[name], None, None) for name in names}
-        # the H2 curves value by value (one plant decomposition per value for every loop), then the loci
-        h2 = curves(pool.map)
-        loci = dict(zip(names, pool.map(locus, names)))
-    return {name: (limits[name], loci[name], h2[name]) for name in names}
+        limits = {name: limit(name) for name in names}
+    else:
+        with threadpool_limits(max(1, blas_threads() // workers)), ThreadPoolExecutor(workers) as pool:
+            # the H2 curves value by value (one plant decomposition per value for every loop), then the limits
+            h2 = curves(pool.map)
+            limits = dict(zip(names, pool.map(limit, names)))
+    # the root loci from the decompositions of the H2 curves, one after another (cheap; their bars then
+    # end the stage in order)
+    return {name: (limits[name], locus(name), h2[name]) for name in names}
 
 
 # ----------------------------------------------------------------------------------------------

@@ -459,3 +459,40 @@ def test_report_of_a_two_by_two_plate_loop(tmp_path):
     for name in NEW_FIGURES:
         assert f'src="{name}"' in page
     assert "command u[1]" in page and "(0.55, 0.2) m" in page
+
+
+def test_frequency_response_from_the_modal_form_equals_lu_solves_with_repeated_poles():
+    """Two identical actuators and sensors (exactly repeated poles) closed by two identical roll-off
+    filters: the responses (from the whole loop's modal form, made once; a single channel and frequency
+    from the same) equal LU solves of ``(j omega - A) X = B`` on a grid through every pole."""
+    from sawblade.lti.frequency import ModalResponse, frequency_model
+    from test_modal_loop import twin_loop
+
+    loop = twin_loop(6)
+    assert isinstance(frequency_model(*sb.lti.matrices(loop)), ModalResponse)    # the modal route
+    omega = R.frequency_grid(loop, points_per_decade=20)
+    G = R.frequency_response(loop, omega)
+    direct = transfer(loop, omega, [0], [0])
+    np.testing.assert_allclose(G, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
+    one = R.frequency_response(loop, omega[[7]], inputs=[0], outputs=[0])
+    assert one.shape == (1, 1, 1) and abs(one[0, 0, 0] - G[7, 0, 0]) <= 1e-14 * abs(G[7, 0, 0])
+
+
+def test_impulse_and_sinusoid_summed_over_the_modes_equal_the_time_stepped_responses(monkeypatch):
+    """The modal impulse and sine responses (twin actuators and sensors: exactly repeated poles) against
+    python-control's exact discretisation, on the same samples."""
+    from test_modal_loop import twin_loop
+
+    loop = twin_loop(9)
+    f = float(R.resonances(loop)[0])
+    t = R.time_grid(loop, f, 1e-3, points_per_period=20)
+    modal = {"impulse": R.impulse_response(loop, 0, t=t), "sinusoid": R.sinusoid_response(loop, f, 0, t=t)}
+    monkeypatch.setattr(R, "_modal_response", lambda system: None)      # the time-stepped route
+    stepped = {"impulse": R.impulse_response(loop, 0, t=t), "sinusoid": R.sinusoid_response(loop, f, 0, t=t)}
+    for key in modal:
+        a, b = modal[key]["outputs"], stepped[key]["outputs"]
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(b).max())
+        np.testing.assert_allclose(modal[key]["peak"], stepped[key]["peak"], rtol=1e-8)
+    np.testing.assert_allclose(modal["impulse"]["rms"], stepped["impulse"]["rms"], rtol=1e-8)
+    np.testing.assert_allclose(modal["sinusoid"]["input"], stepped["sinusoid"]["input"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(modal["sinusoid"]["settling_time"], stepped["sinusoid"]["settling_time"])

@@ -13,6 +13,7 @@ the model, and modes are then compared through their shapes on a fixed grid.
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 
@@ -65,10 +66,41 @@ def progress_bar(progress, default, total=None, unit="pt"):
     """
     if not progress:
         return _NoBar()
+    desc = progress if isinstance(progress, str) else default
+    return _beating_bar()(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
+
+
+#: Seconds between a bar's redraws while its step runs (its elapsed time moves on: no silent stretch).
+HEARTBEAT = 1.0
+
+
+@functools.lru_cache(maxsize=None)
+def _beating_bar():
+    """The tqdm bar class that redraws itself every :data:`HEARTBEAT` seconds until it is closed.
+
+    One step may take many seconds (a certificate, a synthesis); the redraw
+    shows the stage still running, with its elapsed time, between updates.
+    """
     from tqdm.auto import tqdm
 
-    desc = progress if isinstance(progress, str) else default
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
+    class BeatingBar(tqdm):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._stopped = threading.Event()
+            threading.Thread(target=self._beat, name="progress-heartbeat", daemon=True).start()
+
+        def _beat(self):
+            while not self._stopped.wait(HEARTBEAT):
+                try:
+                    self.refresh()
+                except Exception:  # noqa: BLE001 -- a bar torn down under the redraw: stop redrawing
+                    return
+
+        def close(self):
+            self._stopped.set()
+            super().close()
+
+    return BeatingBar
 
 
 def track(previous, candidates, predicted=None, eigenvalues=None):

@@ -168,7 +168,8 @@ MAX_SWEEP_POINTS = 9
 
 
 def _small(study):
-    """``study`` with its terms and sweep points capped (MAX_TERMS or MAX_PLATE_TERMS, MAX_SWEEP_POINTS)."""
+    """``study`` with its terms, sweep points and placement candidates capped (MAX_TERMS or MAX_PLATE_TERMS,
+    MAX_SWEEP_POINTS, two)."""
     from sawblade.study import parse_study
 
     data = copy.deepcopy(study.data)
@@ -177,6 +178,8 @@ def _small(study):
         [min(t, c) for t, c in zip(terms, MAX_PLATE_TERMS)] if study.is_plate else min(terms, MAX_TERMS))
     for sweep in data.get("analysis", {}).get("sweep", []):
         sweep["count"] = min(sweep["count"], MAX_SWEEP_POINTS)
+    if "placement" in data:   # two candidates besides the study's own position: every step of the section runs
+        data["placement"]["candidates"] = data["placement"]["candidates"][:2]
     return parse_study(data, study.source)
 
 

@@ -73,3 +73,22 @@ def test_sweep_equals_pointwise_and_flags_instability():
         assert np.allclose(row, model.modes(3, speed=c).frequencies_rad_s, rtol=1e-12)
     unstable = ds["instability"].values.any(axis=1)
     assert not unstable[below].any() and unstable[~below][0]
+
+
+def test_a_progress_bar_redraws_itself_while_a_long_step_runs(capsys, monkeypatch):
+    """A step longer than the heartbeat (a certificate, a synthesis) is not a silent stretch: the bar redraws
+    with its elapsed time until it is closed, and not after."""
+    import time
+
+    from sawblade import sweep as sw
+
+    monkeypatch.setattr(sw, "HEARTBEAT", 0.1)
+    bar = sw.progress_bar("study: a long step", "x", total=2, unit="step")
+    time.sleep(0.75)
+    drawn = capsys.readouterr().err.count("study: a long step")
+    assert drawn >= 5                                  # the first draw and about one redraw per 0.1 s
+    bar.update(1)
+    bar.close()
+    capsys.readouterr()
+    time.sleep(0.35)
+    assert "study: a long step" not in capsys.readouterr().err   # closed: no more redraws

@@ -658,7 +658,8 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     StudyError
         For an unstable system or a feedthrough (infinite variance).
     """
-    from ..lti.noise import SampledNoise, principal_sqrt, stationary_start
+    from ..lti.noise import SampledNoise, stationary_start
+    from ..lti.riccati import psd_sqrt
 
     stats = statistics if statistics is not None else stationary_statistics(system, intensity, inputs)
     A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
@@ -674,7 +675,7 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)
-    x0 = principal_sqrt(X) @ start_rng.standard_normal(n)
+    x0 = psd_sqrt(X) @ start_rng.standard_normal(n)
     x = noise.states(x0, burn_in + steps, inputs_rng, residual_rng)[burn_in:]
     y = x @ C.T
     T = steps * h

@@ -52,7 +52,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["SampledNoise", "legendre_derivative", "principal_sqrt", "recursion", "stationary_start"]
+__all__ = ["SampledNoise", "legendre_derivative", "recursion", "stationary_start"]
 
 #: Degree of the Legendre polynomials on each sub-interval.
 DEGREE = 11
@@ -73,17 +73,10 @@ def legendre_derivative(p):
     return D, (-1.0) ** k * root
 
 
-def principal_sqrt(M, floor=0.0):
-    """Principal square root of a symmetric matrix, its eigenvalues first lowered by ``floor`` and clipped at 0."""
-    if not M.size:
-        return np.zeros_like(M)
-    V, s = _principal_factor(M, floor)
-    return (V * s) @ V.T
-
-
 def _principal_factor(M, floor):
-    """``(V, s)`` with ``(V * s) @ V.T`` the principal square root of :func:`principal_sqrt`: the
-    eigenvectors whose lowered eigenvalues are positive and those eigenvalues' roots (the others add 0)."""
+    """``(V, s)`` with ``(V * s) @ V.T`` the principal square root :func:`sawblade.lti.riccati.psd_sqrt`
+    of ``M`` lowered by ``floor``: the eigenvectors whose lowered eigenvalues are positive and those
+    eigenvalues' roots (the others add 0), for products with it at the cost of its rank."""
     w, U = np.linalg.eigh(0.5 * (M + M.T))
     keep = w > floor
     return U[:, keep], np.sqrt(w[keep] - floor)

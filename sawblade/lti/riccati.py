@@ -192,10 +192,16 @@ def inverse_sqrt(S):
     return (U / np.sqrt(w)) @ U.T
 
 
-def psd_sqrt(Z):
-    """The symmetric square root of a symmetric positive semidefinite matrix (negative rounding clipped)."""
+def psd_sqrt(Z, floor=0.0):
+    """The principal (symmetric) square root of a symmetric positive semidefinite matrix.
+
+    Its eigenvalues are first lowered by ``floor`` and clipped at zero
+    (``floor = 0``: negative rounding clipped). Unique, and continuous in ``Z``.
+    """
+    if not Z.size:
+        return np.zeros_like(Z)
     w, U = np.linalg.eigh(0.5 * (Z + Z.T))
-    return (U * np.sqrt(np.clip(w, 0.0, None))) @ U.T
+    return (U * np.sqrt(np.clip(w - floor, 0.0, None))) @ U.T
 
 
 def ncf_riccati(A, B, C, D):

@@ -17,7 +17,7 @@ import scipy.linalg
 
 from ..errors import NumericalError, SawbladeWarning
 from ..lti.norms import hinf_norm, hinf_norm_matrices
-from ..lti.riccati import inverse_sqrt, ncf_riccati, refine_riccati
+from ..lti.riccati import inverse_sqrt, ncf_riccati, psd_sqrt, refine_riccati
 from ..lti.scaling import modal_scaled
 from ..lti.minimal import minimal_realization
 from ..lti.statespace import matrices, series_matrices, statespace
@@ -78,12 +78,6 @@ def _graph_symbols(P, name):
     return right, left
 
 
-def _sym_sqrt(M):
-    """Symmetric square root of a symmetric positive semidefinite matrix."""
-    w, U = np.linalg.eigh(0.5 * (M + M.T))
-    return (U * np.sqrt(np.clip(w, 0.0, None))) @ U.T
-
-
 def _truncate(A, B, C, D, atol=1e-12):
     """Balanced truncation of a stable ``(A, B, C, D)`` to its Hankel singular values above ``atol``.
 
@@ -92,8 +86,8 @@ def _truncate(A, B, C, D, atol=1e-12):
     """
     if A.shape[0] == 0:
         return A, B, C, D
-    Lc = _sym_sqrt(scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T))
-    Lo = _sym_sqrt(scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C))
+    Lc = psd_sqrt(scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T))
+    Lo = psd_sqrt(scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C))
     U, sv, Vt = np.linalg.svd(Lo @ Lc)
     r = int(np.count_nonzero(sv > atol))
     if r == A.shape[0]:
@@ -167,7 +161,7 @@ class _ModelMatching:
         else:
             X = np.zeros((0, 0))
         K = np.linalg.solve(Rg, Bp.T @ X + Dp.T @ Cp)
-        Rh = _sym_sqrt(Rg)
+        Rh = psd_sqrt(Rg)
         Rhi = np.linalg.inv(Rh)
         return (Ap, Bp, -Rh @ K, Rh), (Ap + Bp @ K, Bp @ Rhi, K, Rhi)
 
@@ -199,7 +193,7 @@ class _ModelMatching:
         UB = U.T @ Bx
         Pc = U @ _triangular_sylvester(Ta, Ta, UB @ UB.T, "T", 1) @ U.T
         Pc = 0.5 * (Pc + Pc.T)
-        Lc = _sym_sqrt(Pc)
+        Lc = psd_sqrt(Pc)
         h = math.sqrt(max(float(np.max(np.linalg.eigvalsh(Lc @ self.Qo @ Lc))), 0.0))
         return h, fac, (Y, Bx, Pc)
 

@@ -663,7 +663,7 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
 
     stats = statistics if statistics is not None else stationary_statistics(system, intensity, inputs)
     A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
-    n, p = A.shape[0], C.shape[0]
+    n = A.shape[0]
     W = np.broadcast_to(np.asarray(intensity, dtype=float), (B.shape[1],))
     if duration is None:
         duration = correlation_times * float(np.max(stats["correlation_time"]))

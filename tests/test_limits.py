@@ -349,3 +349,24 @@ def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
     lyapunov = limits._h2_by_column(A, B[:, :2], blocks)
     assert modal.shape == (2, 2) and np.all(modal > 0)
     np.testing.assert_allclose(modal, lyapunov, rtol=1e-8)
+
+
+@pytest.mark.parametrize("shape, most", [
+    (lambda p: 0.3 * (p - 1.234567) + 0.2 * (p - 1.234567) ** 2, 8),                # smooth: superlinear
+    (lambda p: math.copysign(abs(p - 1.234567) ** 0.5, p - 1.234567), 31),          # coalescence: sqrt(p - p0)
+    (lambda p: -1.0 if p < 1.234567 else 1e-3 * (p - 1.234567) + 1e-12, 31),       # another mode holds the abscissa
+])
+def test_the_bracket_closes_on_the_crossing_whatever_the_shape(shape, most):
+    """The narrowing keeps ``lo`` stable and ``hi`` unstable and stops at the relative width; a smooth excess
+    takes a few evaluations where bisection takes log2(0.5 / 1.5e-9) = 29, the others at most one more (ITP)."""
+    seen = []
+
+    def excess(p):
+        seen.append(p)
+        return shape(p), np.array([complex(shape(p), 1.0)])
+
+    lo, hi, lam = limits._narrow(excess, 1.0, shape(1.0), 1.5, shape(1.5), None, 1e-9)
+    assert shape(lo) <= 0.0 < shape(hi) and lam[0].real == shape(hi)
+    assert hi - lo <= 1e-9 * hi and lo <= 1.234567 <= hi
+    assert len(seen) <= most
+    assert all(1.0 < p < 1.5 for p in seen)

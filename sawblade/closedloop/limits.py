@@ -305,8 +305,9 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
 
     Notes
     -----
-    After the scan, the bracket ``(last stable, first unstable)`` is bisected
-    on the sign of ``alpha + margin - tol``. An undamped blade under a
+    After the scan, the bracket ``(last stable, first unstable)`` is narrowed
+    on the sign of ``alpha + margin - tol`` (:func:`_narrow`: the ITP method,
+    regula falsi held to bisection's count of steps). An undamped blade under a
     lateral (circulatory) cutting load is unstable from zero load on (the
     moving blade's complex modes are excited at first order in the load).
     Two results say so: ``status = "unstable at lower"`` when the growth at
@@ -370,22 +371,18 @@ def _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, evaluat
                       "zero load: add damping, or ask for a smaller margin")
     grid = np.linspace(lower, upper, int(samples))
     lo = hi = lam_hi = None
+    excess_of_scan = {float(lower): first}
     for a, b in zip(grid[:-1], grid[1:]):
         value, lam = excess(b)
         if value > 0.0:
             lo, hi, lam_hi = float(a), float(b), lam
             break
+        excess_of_scan[float(b)] = value
     if hi is None:
         return result(math.inf, (upper, math.inf), "stable over the range", None,
                       f"{loop} loop stable for {key} in [{lower:g}, {upper:g}] ({threshold} nowhere on a scan of "
                       f"{int(samples)} points)")
-    while hi - lo > tolerance * max(abs(hi), abs(lo), np.finfo(float).tiny):
-        mid = 0.5 * (lo + hi)
-        value, lam = excess(mid)
-        if value > 0.0:
-            hi, lam_hi = mid, lam
-        else:
-            lo = mid
+    lo, hi, lam_hi = _narrow(excess, lo, excess_of_scan[lo], hi, value, lam_hi, tolerance)
     note = f"{loop} loop: {{kind}} at {key} = {hi:.7g} ({{hz:.4g}} Hz; {threshold})"
     if marginal and hi - lower <= NEAR_LOWER * (upper - lower):
         note += (f"; marginally stable at {key} = {lower:g} (eigenvalues on the imaginary axis) and unstable from "
@@ -393,6 +390,46 @@ def _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, evaluat
                  "threshold; an undamped blade under a lateral cutting load flutters at any load, so add damping "
                  "or ask for a margin")
     return result(hi, (lo, hi), "crossing", lam_hi, note)
+
+
+def _narrow(excess, lo, f_lo, hi, f_hi, lam_hi, tolerance):
+    """Shrink a bracket ``(lo, hi)`` with ``excess(lo) <= 0 < excess(hi)`` to a relative width ``tolerance``.
+
+    The ITP method (interpolate, truncate, project; Oliveira and Takahashi,
+    ACM TOMS 47, 2020): a regula-falsi point, moved towards the midpoint by
+    ``0.2 w^2 / w_0`` (``w`` the bracket's width, ``w_0`` the first), then
+    projected into the interval around the midpoint that keeps the count of
+    evaluations within one of bisection's. The same guarantee as bisection:
+    ``lo`` stable, ``hi`` unstable, ``hi - lo <= tolerance max(|lo|, |hi|)``;
+    near a simple crossing the excess is smooth and the bracket closes in a
+    few evaluations instead of ``log2(w_0 / (tolerance |hi|))``.
+
+    Returns
+    -------
+    tuple
+        ``(lo, hi, spectrum at hi)``.
+    """
+    tiny = np.finfo(float).tiny
+    half_width = 0.5 * tolerance * max(abs(hi), abs(lo), tiny)      # the final bracket's half width
+    kappa = 0.2 / (hi - lo)
+    most = max(math.ceil(math.log2((hi - lo) / (2.0 * half_width))), 0) + 1
+    j = 0
+    while hi - lo > tolerance * max(abs(hi), abs(lo), tiny):
+        mid = 0.5 * (lo + hi)
+        falsi = (lo * f_hi - hi * f_lo) / (f_hi - f_lo) if math.isfinite(f_lo) else mid
+        side = math.copysign(1.0, mid - falsi)
+        shift = kappa * (hi - lo) ** 2
+        x = falsi + side * shift if shift <= abs(mid - falsi) else mid
+        radius = max(half_width * 2.0 ** (most - j) - 0.5 * (hi - lo), 0.0)
+        if abs(x - mid) > radius:
+            x = mid - side * radius
+        value, lam = excess(x)
+        if value > 0.0:
+            hi, f_hi, lam_hi = x, value, lam
+        else:
+            lo, f_lo = x, value
+        j += 1
+    return lo, hi, lam_hi
 
 
 def _crossing(lam):

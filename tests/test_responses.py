@@ -293,6 +293,35 @@ def test_sampled_noise_has_the_exact_step_covariance(most):
     assert np.all(np.abs(sample - Q) <= 5 * stderr)
 
 
+@pytest.mark.parametrize("block, chunk", [(32, 2 ** 21), (7, 400), (1, 2 ** 21)])
+def test_sampled_outputs_equal_the_step_by_step_recursion(block, chunk):
+    """The blocked outputs equal ``C x_k`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k`` stepped one by one with
+    the same normals (drawn by rows, so the chunks do not change them), to rounding; with a remainder after the
+    last block and several chunks."""
+    import scipy.linalg
+
+    from sawblade.lti.noise import SampledNoise
+
+    rng = np.random.default_rng(7)
+    n, steps = 6, 203
+    A = 10.0 * rng.standard_normal((n, n)) - 40.0 * np.eye(n)     # rho h ~ 20: a residual with one sub-interval
+    B, C = rng.standard_normal((n, 2)), rng.standard_normal((3, n))
+    X = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
+    noise = SampledNoise(A, B, 0.4, C, X, tolerance=1e-12, max_subintervals=1)
+    assert np.linalg.matrix_rank(noise.S) >= 2 and np.max(noise.residual_share) > 1e-6
+    x0 = rng.standard_normal(n)
+    y = noise.outputs(C, x0, steps, np.random.default_rng(1), np.random.default_rng(2), chunk=chunk, block=block)
+    xi = np.random.default_rng(1).standard_normal((steps, noise.inputs))
+    eta = noise.increments(xi, np.random.default_rng(2).standard_normal((steps, n)))
+    x, reference = x0.copy(), [C @ x0]
+    for k in range(steps):
+        x = noise.Phi @ x + eta[k]
+        reference.append(C @ x)
+    reference = np.array(reference)
+    assert y.shape == (steps + 1, 3)
+    assert np.max(np.abs(y - reference)) <= 1e-12 * np.max(np.abs(reference))
+
+
 # ----------------------------------------------------------------------------------------------
 # Control effort and noise
 

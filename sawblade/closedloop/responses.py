@@ -676,8 +676,7 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)
     x0 = psd_sqrt(X) @ start_rng.standard_normal(n)
-    x = noise.states(x0, burn_in + steps, inputs_rng, residual_rng)[burn_in:]
-    y = x @ C.T
+    y = noise.outputs(C, x0, burn_in + steps, inputs_rng, residual_rng)[burn_in:]
     T = steps * h
     return {"time": h * np.arange(steps + 1), "outputs": y, "rms": np.sqrt(np.mean(y ** 2, axis=0)),
             "peak": np.max(np.abs(y), axis=0), "predicted_rms": stats["predicted_rms"],

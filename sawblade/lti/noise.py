@@ -52,12 +52,14 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["SampledNoise", "legendre_derivative", "recursion", "stationary_start"]
+__all__ = ["SampledNoise", "legendre_derivative", "stationary_start"]
 
 #: Degree of the Legendre polynomials on each sub-interval.
 DEGREE = 11
 #: Relative floor of the residual covariance (its rounding, from ``Q_d - G G^T``).
 FLOOR = 1e-12
+#: Steps taken at once by :meth:`SampledNoise.outputs`.
+BLOCK = 32
 
 
 def legendre_derivative(p):
@@ -226,63 +228,64 @@ class SampledNoise:
         V, s = self._factor   # zeta @ S through S's factors: the same product, 2 n k instead of n^2 per step
         return xi @ self.G.T + ((zeta @ V) * s) @ V.T
 
-    def states(self, x0, steps, inputs, residual, chunk=2 ** 21):
-        """States ``x_0 .. x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, n)``.
+    def outputs(self, C, x0, steps, inputs, residual, chunk=2 ** 21, block=BLOCK):
+        """Outputs ``C x_0 .. C x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, p)``.
 
         ``xi_k`` (:attr:`inputs` each) are drawn by rows from the generator
         ``inputs``, ``zeta_k`` (``n`` each, whatever the residual's rank) from
         ``residual``, a block of rows at a time (the same numbers as one draw).
+
+        The states are never formed step by step: with ``E = [G, V]`` and the
+        step's normals ``nu_k = [xi_k; s V^T zeta_k]`` (``S = V diag(s) V^T``), a
+        block of ``b`` steps moves the state by ``Phi^b x + H nu`` (``H`` the
+        columns ``Phi^(b-1-j) E``) and its outputs are ``C Phi^j x`` plus a
+        block lower-triangular Toeplitz map of ``nu`` (blocks ``C Phi^(j-1-i) E``):
+        matrix products over all blocks at once, and a loop over the blocks'
+        first states only. The same outputs as the step-by-step recursion, to
+        rounding, at ``n (q + p) / b`` of its ``n^2`` flops per step (``q`` the
+        normals per step, ``p`` the outputs).
         """
-        n = self.Phi.shape[0]
-        x = np.empty((steps + 1, n))
-        x[0] = x0
-        rows = max(BLOCK, chunk // max(self.inputs + n, 1) // BLOCK * BLOCK)
+        C = np.atleast_2d(np.asarray(C, dtype=float))
+        Phi = self.Phi
+        n, p, b = Phi.shape[0], C.shape[0], max(int(block), 1)
+        V, s = self._factor
+        E = np.hstack([self.G, V])
+        q = E.shape[1]
+        powers_E, powers_C = [E], [C]                     # Phi^j E and C Phi^j, j = 0 .. b - 1
+        for _ in range(b - 1):
+            powers_E.append(Phi @ powers_E[-1])
+            powers_C.append(powers_C[-1] @ Phi)
+        Phi_b = np.linalg.matrix_power(Phi, b)
+        H = np.hstack(powers_E[::-1])                     # (n, b q): step j of a block enters as Phi^(b-1-j) E
+        P = np.vstack(powers_C)                           # (b p, n)
+        CE = [Cj @ E for Cj in powers_C[:-1]]             # C Phi^j E, j = 0 .. b - 2
+        L = np.zeros((b * p, b * q))
+        for j in range(1, b):
+            for i in range(j):
+                L[j * p:(j + 1) * p, i * q:(i + 1) * q] = CE[j - 1 - i]
+        y = np.empty((steps + 1, p))
+        x = np.array(x0, dtype=float)
+        rows = max(b, chunk // max(self.inputs + n, 1) // b * b)
         for first in range(0, steps, rows):
             count = min(rows, steps - first)
-            eta = self.increments(inputs.standard_normal((count, self.inputs)), residual.standard_normal((count, n)))
-            x[first + 1:first + count + 1] = recursion(self.Phi, x[first], eta)[1:]
-        return x
-
-
-#: Steps the recursion of :func:`recursion` takes at once.
-BLOCK = 32
-
-
-def recursion(Phi, x0, eta, block=BLOCK):
-    """States ``x_0 .. x_N`` of ``x_{k+1} = Phi x_k + eta_k``, shape ``(N + 1, n)``, ``block`` steps at a time.
-
-    The block's forcing ``sum_j Phi^{b-1-j} eta_{kb+j}`` and the states inside
-    the blocks are matrix products over all blocks at once; only the blocks'
-    first states are a loop (``N / b`` steps of ``Phi^b``). The same states as
-    the step-by-step loop, to rounding.
-    """
-    N, n = eta.shape
-    x = np.empty((N + 1, n))
-    x[0] = x0
-    blocks = N // block if block > 1 else 0
-    PhiT = np.ascontiguousarray(np.asarray(Phi).T)
-    if blocks:
-        E = eta[:blocks * block].reshape(blocks, block, n)
-        forcing = E[:, 0].copy()
-        for j in range(1, block):
-            forcing = forcing @ PhiT + E[:, j]
-        PhibT = np.linalg.matrix_power(PhiT, block)
-        starts = np.empty((blocks + 1, n))
-        starts[0] = x0
-        for k in range(blocks):
-            np.dot(starts[k], PhibT, out=starts[k + 1])
-            starts[k + 1] += forcing[k]
-        current = starts[:blocks]
-        inner = x[:blocks * block].reshape(blocks, block, n)
-        inner[:, 0] = current
-        for j in range(1, block):
-            current = current @ PhiT + E[:, j - 1]
-            inner[:, j] = current
-        x[blocks * block] = starts[blocks]
-    for k in range(blocks * block, N):
-        np.dot(x[k], PhiT, out=x[k + 1])
-        x[k + 1] += eta[k]
-    return x
+            nu = np.hstack([inputs.standard_normal((count, self.inputs)),
+                            (residual.standard_normal((count, n)) @ V) * s])
+            blocks = count // b
+            if blocks:
+                Nu = nu[:blocks * b].reshape(blocks, b * q)
+                forcing = Nu @ H.T
+                starts = np.empty((blocks + 1, n))
+                starts[0] = x
+                for k in range(blocks):
+                    np.dot(Phi_b, starts[k], out=starts[k + 1])
+                    starts[k + 1] += forcing[k]
+                y[first:first + blocks * b] = (starts[:blocks] @ P.T + Nu @ L.T).reshape(blocks * b, p)
+                x = starts[blocks]
+            for k in range(first + blocks * b, first + count):
+                y[k] = C @ x
+                x = Phi @ x + E @ nu[k - first]
+        y[steps] = C @ x
+        return y
 
 
 def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024):

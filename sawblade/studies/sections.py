@@ -295,7 +295,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     """The largest stable value of a load, open loop and with each controller (thesis 5.8).
 
     Each limit is found by :func:`sawblade.limits.stability_limit` (a scan
-    for the first crossing, then bisection on the spectral abscissa) and
+    for the first crossing, then the bracket narrowed on the spectral abscissa) and
     checked against the crossing of a root locus on an even grid (linear
     interpolation: they agree to within one grid step); H2 norms of the
     deflection and the mean vibration energy over the same range come from
@@ -323,8 +323,9 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     title = parameter_title(study, spec.over)
     sec.text(f"The largest {title} in [{spec.lower:g}, {spec.upper:g}] {study.parameter_units(spec.over)} "
              "at which the blade stays stable, open loop and with each controller held fixed (u = -K y): a scan "
-             f"of {spec.samples} points brackets the first loss of stability, then bisection on the closed-loop "
-             f"spectral abscissa narrows it to a relative {spec.tolerance:g}"
+             f"of {spec.samples} points brackets the first loss of stability, then the ITP method (regula falsi "
+             "held within one step of bisection's count) on the closed-loop spectral abscissa narrows it to a "
+             f"relative {spec.tolerance:g}"
              + (f", with a decay rate of at least {spec.margin:g} 1/s required" if spec.margin else "")
              + ". The root locus on an even grid is the independent check"
              + ("; the certificate (guardian map) decides stability for every value of the range." if certify
@@ -381,7 +382,8 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         sec.figure(name, "Root loci (frequency against growth rate) and the spectral abscissa against the load, "
                          "open loop (grey) and with each controller; below: the H2 norm from the (first) "
                          "disturbance force to the deflection at the sensors and the mean blade energy under a "
-                         "white disturbance force of unit intensity. Dotted: the limits found by bisection.")
+                         "white disturbance force of unit intensity. Dotted: the limits found by the scan and "
+                         "its narrowed bracket.")
         import xarray as xr
 
         ds = xr.concat([curves[n].expand_dims(loop=[n]) for n in curves], dim="loop")

@@ -641,7 +641,7 @@ def stability_limits(loci, curves=None, limits=None, title=None):
         ``{loop name: dataset}`` from :func:`sawblade.limits.root_locus` (the
         same parameter values in each).
     curves : dict, optional
-        ``{loop name: dataset}`` from :func:`sawblade.limits.h2_curves`.
+        ``{loop name: dataset}`` from :func:`sawblade.closedloop.h2.h2_curves`.
     limits : dict, optional
         ``{loop name: value}``: the largest stable value, drawn as a marker line.
     title : str, optional

@@ -20,7 +20,7 @@ import pytest
 from example_runner import EXAMPLES, load_example
 
 import sawblade as sb
-from sawblade.closedloop import limits
+from sawblade.closedloop import h2, limits
 from sawblade.lti import matrices, closed_loop_poles, h2_norm
 from sawblade.studies import design
 from sawblade.model import SecondOrderSystem
@@ -344,9 +344,9 @@ def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
     GP = generalized_plant(model, disturbances=[(0.4, 0.0), (0.6, 0.0)], performance=[(0.4, 0.0)], **{KEY: 10e3})
     A, B, C, _ = matrices(lower_lft(GP, result.controller))
     blocks = [C[:1], C[1:]]
-    modal = limits._h2_by_column(A, B[:, :2], blocks)
+    modal = h2.h2_by_column(A, B[:, :2], blocks)
     monkeypatch.setattr(sawblade.lti.frequency, "conditioned_lu", lambda *args: None)  # as if ill conditioned
-    lyapunov = limits._h2_by_column(A, B[:, :2], blocks)
+    lyapunov = h2.h2_by_column(A, B[:, :2], blocks)
     assert modal.shape == (2, 2) and np.all(modal > 0)
     np.testing.assert_allclose(modal, lyapunov, rtol=1e-8)
 

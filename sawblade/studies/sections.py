@@ -299,7 +299,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     checked against the crossing of a root locus on an even grid (linear
     interpolation: they agree to within one grid step); H2 norms of the
     deflection and the mean vibration energy over the same range come from
-    :func:`sawblade.limits.h2_curves`; the loops are computed at once
+    :func:`sawblade.closedloop.h2.h2_curves`; the loops are computed at once
     (:func:`sawblade.closedloop.limits.loop_limits`), with progress bars
     unless ``progress`` is False. With ``certify`` the whole range is also
     certified (:func:`sawblade.closedloop.certify.certify_stability`: every

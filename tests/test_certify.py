@@ -247,28 +247,24 @@ def test_spurious_kronecker_roots_are_rejected():
 
 
 @pytest.mark.parametrize("degree", [1, 2])
-def test_shift_inverted_operator_is_the_kronecker_pencils(degree):
-    """The packed operator (flat-index packing, degree 2's ``B_1 + s B_2`` in one product) against
-    ``(L - s M)^-1 M`` formed from Kronecker products on a random 5 x 5 polynomial: the symmetric
-    blocks it acts on are mapped as the pencil maps them, and its eigenvalues are ``1 / (t - s)`` of
-    the pencil's roots ``t`` with symmetric eigenvectors."""
+@pytest.mark.parametrize("varying", [5, 3])
+def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying):
+    """The operator on the rows that vary (all 5, or 3 of 5 as a blade's velocity rows) against the
+    Kronecker pencil ``K(t) = sum t^k (B_k (+) B_k)`` formed on a random 5 x 5 polynomial: its
+    nonzero eigenvalues are ``1 / (t - s)`` of the pencil's finite roots ``t``, every one of them
+    (each root has a symmetric eigenvector ``x_i x_j^T + x_j x_i^T``)."""
     import scipy.linalg
 
     rng = np.random.default_rng(7)
     n = 5
     B = [rng.standard_normal((n, n)) - 3.0 * np.eye(n) * (k == 0) for k in range(degree + 1)]
+    for Bk in B[1:]:
+        Bk[varying:] = 0.0
     shift = 0.3
     op = certify._ShiftInverted(B, shift)
-    m = n * (n + 1) // 2
-    v = np.arange(1.0, m + 1)
-    assert np.allclose(op.pack(op.unpack(v)), v, rtol=1e-15, atol=0.0)    # an isometry, inverse of each other
-    X = rng.standard_normal((n, n))
-    X = X + X.T
-    assert np.allclose(op.unpack(op.pack(X)), X, rtol=1e-15, atol=0.0)
-    assert math.isclose(np.linalg.norm(op.pack(X)), np.linalg.norm(X), rel_tol=1e-14)
-
+    assert op.r == varying and op.size == degree * varying * n
     eye = np.eye(n)
-    ksum = [np.kron(Bk, eye) + np.kron(eye, Bk) for Bk in op.B]      # vec(B X + X B^T), row-major vec
+    ksum = [np.kron(Bk, eye) + np.kron(eye, Bk) for Bk in B]
     N = n * n
     if degree == 1:
         L, M = -ksum[0], ksum[1]                                      # -(K0) x = t K1 x
@@ -276,20 +272,14 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree):
         Z, I = np.zeros((N, N)), np.eye(N)
         L = np.block([[Z, I], [-ksum[0], -ksum[1]]])
         M = np.block([[I, Z], [Z, ksum[2]]])
-    direct = np.linalg.solve(L - shift * M, M)
-    for _ in range(3):
-        blocks = [rng.standard_normal((n, n)) for _ in range(degree)]
-        blocks = [Y + Y.T for Y in blocks]
-        v = np.concatenate([op.pack(Y) for Y in blocks])
-        w = op.matvec(v)
-        expected = direct @ np.concatenate([Y.ravel() for Y in blocks])
-        got = np.concatenate([op.unpack(w[k * m:(k + 1) * m]).ravel() for k in range(degree)])
-        assert np.allclose(got, expected, rtol=0.0, atol=1e-11 * np.max(np.abs(expected)))
     roots = scipy.linalg.eigvals(L, M)
-    roots = roots[np.isfinite(roots)]
-    theta = np.linalg.eigvals(np.column_stack([op.matvec(e) for e in np.eye(degree * m)]))
-    for t in shift + 1.0 / theta:        # every root of the symmetric part is a root of the pencil
+    roots = roots[np.isfinite(roots) & (np.abs(roots) < 1e6)]
+    theta = np.linalg.eigvals(np.column_stack([op.matvec(e) for e in np.eye(op.size)]))
+    found = shift + 1.0 / theta[np.abs(theta) > 1e-6]   # 0 (a Jordan block where B_2 is singular) is infinity
+    for t in found:                      # every root of the operator is a root of the pencil
         assert np.min(np.abs(roots - t)) <= 1e-8 * max(1.0, abs(t))
+    for t in roots:                      # and every root of the pencil is found
+        assert np.min(np.abs(found - t)) <= 1e-8 * max(1.0, abs(t))
 
 
 def test_a_missed_crossing_is_an_error_not_an_answer(monkeypatch):

@@ -42,9 +42,10 @@ ROUNDING = 1e-9
 _EPS = np.finfo(float).eps
 #: Candidates: polynomial-eigenvalue roots with ``|Im t|`` below this (``t``: the parameter mapped onto [-1, 1]).
 CANDIDATE_BAND = 1e-3
-#: Up to this operator order ``d n (n + 1) / 2`` the shift-inverted operator is applied to a whole basis.
+#: Up to this operator order ``d r n`` (``r`` rows of ``A(t)`` depend on ``t``) the shift-inverted operator is applied to a whole basis.
 DENSE_ORDER = 400
 _FIRST_ARNOLDI, _MAX_ARNOLDI = 16, 96     # roots asked of one Arnoldi run: at first, at most
+_SMALL_DISC = 0.1            # a disc radius [t] below which the roots asked per shift double
 _ARNOLDI_TOL = 1e-8          # ARPACK's relative residual (the roots are refined on A(p) afterwards)
 _PROBE_POINTS = (-0.7306, 0.1932, 0.8571)   # where "singular for every p" is tested
 _SIDE_CAP = 1e-4             # largest offset [t] at which the counts either side of a crossing are taken
@@ -298,61 +299,60 @@ def _divergence_roots(B):
 
 
 class _ShiftInverted:
-    """``(L - s M)^-1 M`` of the companion linearisation of ``K(t) = sum t^k (B_k (+) B_k)``.
+    """``(L - s M)^-1 M`` of the companion linearisation of ``K(t) = sum t^k (B_k (+) B_k)``, on the rows that vary.
 
-    Its eigenvalues are ``1 / (t - s)``. It acts on symmetric n x n blocks
-    (``[X]`` or ``[X, t X]``), packed as their upper triangles (off-diagonal
-    entries times sqrt 2, an isometry), so that the pair ``x_i x_j^T``,
-    ``x_j x_i^T`` of each root counts once; the skew part, which carries the
-    same roots again, is left out. Everything is in the Schur coordinates
-    ``U^T X U`` of ``A(s) = U T U^T``, so a solve is one triangular Lyapunov
-    equation ``T Z + Z T^T = R`` (:func:`sawblade.lti.norms.schur_lyapunov`, blocked).
+    Its nonzero eigenvalues are ``1 / (t - s)``, each root once. Only the
+    rows ``S`` of ``A(t)`` that depend on ``t`` enter (``r`` of ``n``; the
+    velocity rows of a blade): with ``E`` those columns of the identity,
+    ``B_k = E G_k`` for ``k >= 1`` and ``B_k (+) B_k`` maps ``X`` to
+    ``P(G_k X)``, ``P(Z) = E Z + Z^T E^T``. A root ``t = s + 1/theta`` with
+    ``K(t) X = 0`` and ``W = K(s)^-1 P(U)`` then solves
+
+        degree 1:  theta Z = -G_1 W,                    U = Z = G_1 X
+        degree 2:  theta [U; V] = [V - G' W; -G_2 W],   U = G' X + (t - s) V, V = G_2 X
+
+    with ``G' = G_1 + 2 s G_2`` (the rows of ``A'(s)``): ``r x n`` blocks
+    instead of the ``n (n + 1) / 2`` of symmetric ``X``, and ``X = -(t - s) W``
+    symmetric, so the skew solutions (the same roots again) never appear;
+    the kernel of ``P`` adds zero eigenvalues only. Everything is in the
+    Schur coordinates of ``A(s) = Q T Q^T`` (the blocks times ``Q`` on the
+    right), so a solve is one triangular Lyapunov equation ``T W + W T^T =
+    R`` (:func:`sawblade.lti.norms.schur_lyapunov`, blocked).
     """
 
     def __init__(self, B, shift):
         self.shift, self.n, self.d = shift, B[0].shape[0], len(B) - 1
-        self.T, U = scipy.linalg.schur(_value(B, shift), output="real")
-        self.B = [U.T @ Bk @ U for Bk in B]
-        # degree 2: the terms B_1 f + s B_2 f of a matvec as one product, with A'(s) = B_1 + s B_2
-        self.slope = self.B[1] + shift * self.B[2] if self.d == 2 else None
+        rows = self.varying(B)
+        self.r = rows.size
+        self.T, Q = scipy.linalg.schur(_value(B, shift), output="real")
+        self.E = np.ascontiguousarray(Q[rows].T)                        # Q^T E, n x r
+        G = [Bk[rows] @ Q for Bk in B[1:]]
+        self.G = G[0] if self.d == 1 else np.vstack([G[0] + 2.0 * shift * G[1], G[1]])
         lam = np.linalg.eigvals(self.T)
         self.separation = float(np.min(np.abs(lam[:, None] + lam[None, :])) / max(np.max(np.abs(lam)), 1e-300))
-        rows, columns = np.triu_indices(self.n)
-        self.weight = np.where(rows == columns, 1.0, math.sqrt(2.0))
-        # flat positions of the upper triangle and of its mirror image (the same on the diagonal)
-        self.upper, self.lower = rows * self.n + columns, columns * self.n + rows
-        self.size = rows.size
+        self.block = self.r * self.n
+        self.size = self.d * self.block
         self.solves = 0
 
-    def pack(self, X):
-        return X.ravel()[self.upper] * self.weight
-
-    def unpack(self, v):
-        """The symmetric ``X`` of packed ``v``: both triangles written from it (no second pass)."""
-        X = np.empty(self.n * self.n)
-        w = v / self.weight
-        X[self.lower] = w
-        X[self.upper] = w
-        return X.reshape(self.n, self.n)
-
     @staticmethod
-    def _sum(M, X):
-        """``M X + X M^T`` of a symmetric ``X``: ``Y + Y^T`` with ``Y = M X`` (one product)."""
-        Y = M @ X
-        return Y + Y.T
+    def varying(B):
+        """The rows ``S`` of ``A(t)`` that depend on ``t`` (a nonzero entry in some ``B_k``, ``k >= 1``)."""
+        return np.flatnonzero(np.any([np.any(Bk != 0.0, axis=1) for Bk in B[1:]], axis=0))
 
-    def _solve(self, R):
-        """``X`` with ``A(s) X + X A(s)^T = R`` (``R`` symmetric), in Schur coordinates (blocked)."""
+    def _solve(self, U):
+        """``G W`` (both blocks' ``G``) with ``A(s) W + W A(s)^T = P(U)``, in Schur coordinates."""
         self.solves += 1
-        return schur_lyapunov(self.T, R)
+        Y = self.E @ U.reshape(self.r, self.n)
+        return self.G @ schur_lyapunov(self.T, Y + Y.T)
 
     def matvec(self, v):
-        s, m = self.shift, self.size
         if self.d == 1:
-            return -self.pack(self._solve(self._sum(self.B[1], self.unpack(v))))
-        f, g = self.unpack(v[:m]), self._sum(self.B[2], self.unpack(v[m:]))
-        x = -self._solve(g + self._sum(self.slope, f))
-        return np.concatenate([self.pack(x), self.pack(f + s * x)])
+            return -self._solve(v).ravel()
+        GW, m = self._solve(v[:self.block]), self.block
+        out = np.empty(self.size)
+        out[:m] = v[m:] - GW[:self.r].ravel()
+        out[m:] = -GW[self.r:].ravel()
+        return out
 
 
 def _operator(B, shift):
@@ -365,12 +365,23 @@ def _operator(B, shift):
     raise NumericalError(f"A(t) (+) A(t) is singular near t = {shift:.6g} however the shift is moved")
 
 
+def _reached(discs, covered):
+    """How far right of ``covered`` the discs ``(shift, radius)`` cover the real axis without a gap."""
+    moved = True
+    while moved:
+        moved = False
+        for shift, radius in discs:
+            if shift - radius <= covered < shift + radius:
+                covered, moved = shift + radius, True
+    return covered
+
+
 def _flutter_roots(B, stats):
     """Roots ``t`` of the Kronecker-sum problem in discs that cover [-1, 1] (see the module notes)."""
     n, d = B[0].shape[0], len(B) - 1
     if d == 0:
         return np.zeros(0, dtype=complex)
-    order = d * n * (n + 1) // 2
+    order = d * _ShiftInverted.varying(B).size * n
     if order <= DENSE_ORDER:
         # small: the Krylov space would be the whole space; apply the operator to a basis
         op = _operator(B, 0.1234567)
@@ -380,9 +391,10 @@ def _flutter_roots(B, stats):
         theta = np.linalg.eigvals(M)
         theta = theta[np.abs(theta) > 1e-12 * max(np.max(np.abs(theta)), 1e-300)]
         return op.shift + 1.0 / theta
-    roots, covered, k, rng = [], -1.0, _FIRST_ARNOLDI, np.random.default_rng(20250101)
+    # the centre first: where the roots are sparse one disc covers [-1, 1]; else discs from -1 on
+    roots, covered, shift, k, rng = [], -1.0, 0.0, _FIRST_ARNOLDI, np.random.default_rng(20250101)
     while covered <= 1.0:
-        op = _operator(B, covered)
+        op = _operator(B, shift)
         v0 = rng.standard_normal(order)
         linear = scipy.sparse.linalg.LinearOperator((order, order), matvec=op.matvec, dtype=float)
         try:
@@ -398,13 +410,14 @@ def _flutter_roots(B, stats):
         # every root with |t - s| < radius is among these k (less the Ritz values' own tolerance)
         radius = float(np.max(np.abs(t - op.shift))) * (1.0 - 100.0 * _ARNOLDI_TOL)
         stats["discs"].append((op.shift, radius))
-        reach = op.shift + radius
-        if reach <= covered or radius < 0.1:
-            if k >= _MAX_ARNOLDI and reach <= covered:
+        reached = _reached(stats["discs"], covered)
+        stuck = shift <= covered and reached <= covered
+        if stuck or radius < _SMALL_DISC:
+            if k >= _MAX_ARNOLDI and stuck:
                 raise NumericalError(f"undecided: the roots near t = {covered:.6g} are too dense to cover "
                                      f"with {k} per shift")
             k = min(2 * k, _MAX_ARNOLDI)
-        covered = max(covered, reach)
+        covered = shift = reached
     return np.concatenate(roots)
 
 
@@ -512,9 +525,12 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     roots come from QZ on the companion pencil, flutter roots from
     shift-invert Arnoldi on the Kronecker-sum problem (MODEL.md section 7;
     Saydy, Tits and Abed 1990; Elman, Meerbergen, Spence and Wu 2012).
-    Shifts start at ``t = -1``; each Arnoldi run of ``k`` roots certifies the
-    disc up to its farthest root, and the next shift sits at the disc's right
-    edge (``k`` doubles where the discs stay small). A candidate (near-real
+    The first shift is the centre ``t = 0`` (where the roots are sparse its
+    disc covers the whole interval); each Arnoldi run of ``k`` roots certifies
+    the disc up to its farthest root, and the next shifts run from ``t = -1``,
+    each at the right end of the part the discs cover without a gap (``k``
+    doubles where the discs stay small). The operator acts on the rows of
+    ``A(t)`` that depend on ``t`` only (``r x n`` blocks, ``r`` of ``n`` rows). A candidate (near-real
     root in the interval) is kept when Newton's method on the real part of
     the eigenvalue nearest the axis, with ``d lambda / dt = y^H A'(t) x /
     y^H x``, converges to a point where that real part is within the

@@ -282,6 +282,14 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying):
         assert np.min(np.abs(found - t)) <= 1e-8 * max(1.0, abs(t))
 
 
+def test_discs_cover_without_a_gap_only():
+    """``_reached`` chains discs ``(shift, radius)`` rightwards from a covered point and stops at a gap."""
+    assert certify._reached([(0.0, 0.5)], -1.0) == -1.0                       # the centre alone: a gap at -1
+    assert certify._reached([(0.0, 0.5), (-1.0, 0.6)], -1.0) == 0.5            # -1 reaches the centre's disc
+    assert certify._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3)], -1.0) == 0.5   # (0.5, 0.6) uncovered
+    assert certify._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3), (0.6, 0.2)], -1.0) == 1.2
+
+
 def test_a_missed_crossing_is_an_error_not_an_answer(monkeypatch):
     """With the flutter roots withheld, the Ziegler system's counts (2 unstable at the ends of
     [-3, 3], 0 in the middle) contradict "no crossing": the certificate must refuse."""
@@ -426,6 +434,7 @@ def test_named_designs_agree_with_ten_thousand_samples(rig_designs, name):
     study, designs = rig_designs
     model = study.model()
     cert = certify_stability(model, designs[name], "speed", (0.0, 60.0))
+    assert not cert.discs or certify._reached(cert.discs, -1.0) > 1.0     # Arnoldi discs cover [-1, 1]
     speeds = np.linspace(0.0, 60.0, 10_001)
     step = speeds[1] - speeds[0]
     alpha = _abscissae(model, designs[name], speeds)

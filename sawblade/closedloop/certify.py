@@ -45,6 +45,7 @@ CANDIDATE_BAND = 1e-3
 #: Up to this operator order ``d r n`` (``r`` rows of ``A(t)`` depend on ``t``) the shift-inverted operator is applied to a whole basis.
 DENSE_ORDER = 400
 _FIRST_ARNOLDI, _MAX_ARNOLDI = 16, 96     # roots asked of one Arnoldi run: at first, at most
+_LEAD = 0.8                  # the next shift this many last radii right of the covered part
 _SMALL_DISC = 0.1            # a disc radius [t] below which the roots asked per shift double
 _ARNOLDI_TOL = 1e-8          # ARPACK's relative residual (the roots are refined on A(p) afterwards)
 _PROBE_POINTS = (-0.7306, 0.1932, 0.8571)   # where "singular for every p" is tested
@@ -391,8 +392,10 @@ def _flutter_roots(B, stats):
         theta = np.linalg.eigvals(M)
         theta = theta[np.abs(theta) > 1e-12 * max(np.max(np.abs(theta)), 1e-300)]
         return op.shift + 1.0 / theta
-    # the centre first: where the roots are sparse one disc covers [-1, 1]; else discs from -1 on
+    # the centre first: where the roots are sparse one disc covers [-1, 1]; else discs from -1 on, each
+    # placed to reach back to the covered part if its radius is as the last one's (at it, after a gap)
     roots, covered, shift, k, rng = [], -1.0, 0.0, _FIRST_ARNOLDI, np.random.default_rng(20250101)
+    aimed = False                                    # placed right of the covered part, to reach back to it
     while covered <= 1.0:
         op = _operator(B, shift)
         v0 = rng.standard_normal(order)
@@ -411,13 +414,15 @@ def _flutter_roots(B, stats):
         radius = float(np.max(np.abs(t - op.shift))) * (1.0 - 100.0 * _ARNOLDI_TOL)
         stats["discs"].append((op.shift, radius))
         reached = _reached(stats["discs"], covered)
-        stuck = shift <= covered and reached <= covered
+        stuck = not aimed and shift <= covered and reached <= covered
         if stuck or radius < _SMALL_DISC:
             if k >= _MAX_ARNOLDI and stuck:
                 raise NumericalError(f"undecided: the roots near t = {covered:.6g} are too dense to cover "
                                      f"with {k} per shift")
             k = min(2 * k, _MAX_ARNOLDI)
-        covered = shift = reached
+        retry = aimed and reached <= covered         # it fell short: the next one at the covered part's end
+        covered = reached
+        shift, aimed = (covered, False) if retry else (min(covered + _LEAD * radius, 1.0), True)
     return np.concatenate(roots)
 
 
@@ -527,9 +532,11 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     Saydy, Tits and Abed 1990; Elman, Meerbergen, Spence and Wu 2012).
     The first shift is the centre ``t = 0`` (where the roots are sparse its
     disc covers the whole interval); each Arnoldi run of ``k`` roots certifies
-    the disc up to its farthest root, and the next shifts run from ``t = -1``,
-    each at the right end of the part the discs cover without a gap (``k``
-    doubles where the discs stay small). The operator acts on the rows of
+    the disc up to its farthest root, and the next shifts run from ``t = -1``
+    rightwards: each 0.8 of the last radius right of the part the discs cover
+    without a gap (so that a disc as large as the last reaches back to it;
+    one that falls short is followed by a shift at the covered part's end),
+    with ``k`` doubling where the discs stay small. The operator acts on the rows of
     ``A(t)`` that depend on ``t`` only (``r x n`` blocks, ``r`` of ``n`` rows). A candidate (near-real
     root in the interval) is kept when Newton's method on the real part of
     the eigenvalue nearest the axis, with ``d lambda / dt = y^H A'(t) x /

@@ -237,15 +237,18 @@ def _band(lam):
 
 
 class _Counter:
-    """Eigenvalues of ``A(t)`` by LAPACK, counted."""
+    """Eigenvalues of ``A(t)`` by LAPACK, counted, each ``t`` once (the probes, sides and refinements share them)."""
 
     def __init__(self, B):
-        self.B, self.evaluations = B, 0
+        self.B, self.evaluations, self._seen = B, 0, {}
         self.radius = float(np.max(np.abs(self.eigenvalues(0.0))))     # spectral radius, a scale for the bands
 
     def eigenvalues(self, t):
-        self.evaluations += 1
-        return np.linalg.eigvals(_value(self.B, t))
+        t = float(t)
+        if t not in self._seen:
+            self.evaluations += 1
+            self._seen[t] = np.linalg.eigvals(_value(self.B, t))
+        return self._seen[t]
 
     def unstable(self, t):
         """Number of eigenvalues right of the axis, or None when one lies in the rounding band."""

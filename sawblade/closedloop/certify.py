@@ -404,7 +404,7 @@ def _flutter_roots(B, stats):
         v0 = rng.standard_normal(order)
         linear = scipy.sparse.linalg.LinearOperator((order, order), matvec=op.matvec, dtype=float)
         try:
-            basis = (6 if not stats["discs"] else 4) * k   # the centre's disc must reach +-1: a richer space
+            basis = (6 if not stats["discs"] else 3) * k   # the centre's disc must reach +-1: a richer space
             theta = scipy.sparse.linalg.eigs(linear, k=k, which="LM", v0=v0, ncv=min(order - 1, basis),
                                              tol=_ARNOLDI_TOL, maxiter=50 * order, return_eigenvectors=False)
         except scipy.sparse.linalg.ArpackNoConvergence:
@@ -536,7 +536,7 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     Saydy, Tits and Abed 1990; Elman, Meerbergen, Spence and Wu 2012).
     The first shift is the centre ``t = 0`` (where the roots are sparse its
     disc covers the whole interval; its Arnoldi basis holds ``6 k`` vectors,
-    the others' ``4 k``); each Arnoldi run of ``k`` roots certifies
+    the others' ``3 k``); each Arnoldi run of ``k`` roots certifies
     the disc up to its farthest root, and the next shifts run from ``t = -1``
     rightwards: each 0.8 of the last radius right of the part the discs cover
     without a gap (so that a disc as large as the last reaches back to it;

@@ -42,7 +42,7 @@ ROUNDING = 1e-9
 _EPS = np.finfo(float).eps
 #: Candidates: polynomial-eigenvalue roots with ``|Im t|`` below this (``t``: the parameter mapped onto [-1, 1]).
 CANDIDATE_BAND = 1e-3
-#: Up to this operator order ``d r n`` (``r`` rows of ``A(t)`` depend on ``t``) the shift-inverted operator is applied to a whole basis.
+#: Up to this order ``d r n`` (``r`` of the ``n`` rows of ``A(t)`` vary) the flutter operator is applied to a basis.
 DENSE_ORDER = 400
 _FIRST_ARNOLDI, _MAX_ARNOLDI = 16, 96     # roots asked of one Arnoldi run: at first, at most
 _LEAD = 0.8                  # the next shift this many last radii right of the covered part

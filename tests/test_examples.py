@@ -135,7 +135,14 @@ def test_examples_write_their_figures(tmp_path, name, figures):
 
 def _thinned(study):
     """The study with each [robustness] grid and synthesis list cut to its ends (and the design point), and its
-    limits searched coarsely (the full ones are tested in tests/test_limits.py and tests/test_robustness.py)."""
+    limits searched coarsely (the full ones are tested in tests/test_limits.py and tests/test_robustness.py);
+    its envelope designs (also those of a [placement] table) made with few iterations on a coarse grid, and its
+    start-up shortened (tests/test_flagship_sections.py, tests/test_placement.py, tests/test_placement_plate.py)."""
+    # an envelope design with few iterations and a start-up of 0.2 s on 4 modes (tests/test_flagship_sections.py)
+    controllers = tuple(dict(c, starts=0, iterations=3, grid=2) if c.get("kind") == "envelope" else c
+                        for c in study.controllers)
+    ramp = study.ramp and dataclasses.replace(study.ramp, duration=0.2, modes=4)
+    study = dataclasses.replace(study, controllers=controllers, ramp=ramp)
     spec = study.robustness
     if spec is None:
         return study
@@ -152,12 +159,8 @@ def _thinned(study):
     synthesis = tuple(dataclasses.replace(s, values=tuple(ends(s.over, np.array(s.values))[:2])) for s in spec.synthesis)
     limits = tuple(dataclasses.replace(m, locus=min(m.locus, 5), samples=min(m.samples, 8), tolerance=1e-2)
                    for m in spec.limits)
-    # an envelope design with few iterations and a start-up of 0.2 s on 4 modes (tests/test_flagship_sections.py)
-    controllers = tuple(dict(c, starts=0, iterations=3, grid=2) if c.get("kind") == "envelope" else c
-                        for c in study.controllers)
-    ramp = study.ramp and dataclasses.replace(study.ramp, duration=0.2, modes=4)
-    return dataclasses.replace(study, controllers=controllers, ramp=ramp,
-                               robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis, limits=limits))
+    return dataclasses.replace(study, robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis,
+                                                                      limits=limits))
 
 
 # The study files run at most this size: their tests here are about the pipeline (every section runs and
@@ -185,10 +188,15 @@ def _small(study):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))
-def test_study_files_run(tmp_path, study):
-    """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``);
-    every campaign lists runnable studies."""
+def test_study_files_run(tmp_path, monkeypatch, study):
+    """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``; a
+    speed-scheduled controller compared at 7 frozen speeds and along ramps of 0.2 s, as the section's own test in
+    tests/test_scheduled.py does); every campaign lists runnable studies."""
     from sawblade.studies import run_study
+    from sawblade.studies import scheduled as scheduled_section
+
+    monkeypatch.setattr(scheduled_section, "FROZEN_SPEEDS", 7)
+    monkeypatch.setattr(scheduled_section, "RAMP_SECONDS", 0.2)
     from sawblade.study import is_campaign, load_campaign, load_study
 
     path = EXAMPLES / study

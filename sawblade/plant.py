@@ -22,6 +22,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import StudyError
+from .lti.statespace import block_diagonal
 from .transducers import actuator_dynamics, sensor_dynamics
 
 __all__ = ["plant", "plant_matrices", "GeneralizedPlant", "generalized_plant"]
@@ -30,7 +31,7 @@ __all__ = ["plant", "plant_matrices", "GeneralizedPlant", "generalized_plant"]
 def _blocks(items):
     """Block-diagonal ``(A, B, C, D)`` of single-input single-output blocks."""
     size = sum(b[0].shape[0] for b in items)
-    A = scipy.linalg.block_diag(*[b[0] for b in items]) if size else np.zeros((0, 0))
+    A = block_diagonal(*[b[0] for b in items]) if size else np.zeros((0, 0))
     B = np.zeros((A.shape[0], len(items)))
     C = np.zeros((len(items), A.shape[0]))
     row = 0

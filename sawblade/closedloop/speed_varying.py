@@ -23,7 +23,7 @@ import scipy.linalg
 
 from ..errors import StudyError
 from ..lti.loops import lft_matrices
-from ..lti.statespace import matrices
+from ..lti.statespace import block_diagonal, matrices
 from .responses import response_plant
 
 __all__ = ["SpeedVaryingLoop", "speed_varying_loop"]
@@ -119,7 +119,7 @@ class SpeedVaryingLoop:
     def energy_matrix(self, speed):
         """``W`` with ``E = x_b^T W x_b`` on the blade states ``x_b = [q, q']``."""
         Ka, Kb = self.stiffness_parts
-        return 0.5 * scipy.linalg.block_diag(Ka + speed ** 2 * Kb, self.mass)
+        return 0.5 * block_diagonal(Ka + speed ** 2 * Kb, self.mass)
 
 
 def speed_varying_loop(model, controller=None, disturbances=None, performance=None, **parameters):

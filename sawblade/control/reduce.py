@@ -64,7 +64,7 @@ from ..errors import NumericalError, StudyError
 from ..lti.loops import loop_matrices
 from ..lti.norms import hankel_singular_values_matrices, hinf_norm_matrices, lyapunov_factor
 from ..lti.stability import on_or_right_of_axis, right_of_axis
-from ..lti.statespace import as_statespace, matrices, statespace
+from ..lti.statespace import as_statespace, block_diagonal, matrices, statespace
 from ..robust.margin import stability_margin
 
 __all__ = ["REDUCTION_METHODS", "PlantReduction", "ControllerReduction", "reduce_plant", "reduce_controller", "modal_form",
@@ -549,7 +549,7 @@ def reduce_plant(P, order=None, method="modal", keep_band=None, damping_threshol
     A2, B2, C2 = _condition(A2, B2, C2)
     Ar2, Br2, Cr2, hsv = _balanced_truncation(A2, B2, C2, order - kept)
     bound = 2.0 * float(np.sum(hsv[Ar2.shape[0]:]))
-    Ar = scipy.linalg.block_diag(A1, Ar2)
+    Ar = block_diagonal(A1, Ar2)
     Br, Cr = np.vstack([B1, Br2]), np.hstack([C1, Cr2])
     system = statespace(Ar, Br, Cr, D, like=P)
     return PlantReduction(system, "balanced", Ar.shape[0], full, kept, _upper(_eigvals(Ar)), hsv, bound)
@@ -844,10 +844,10 @@ def reduce_controller(P, K, order, method="balanced", sign=-1, damping_threshold
                 hsv = _weighted_truncation(A2, B2, C2, 0, Wi, Wo)[3] if A2.shape[0] else np.zeros(0)
             else:
                 Ar2, Br2, Cr2, hsv = _weighted_truncation(A2, B2, C2, order - kept, Wi, Wo)
-        Ar = scipy.linalg.block_diag(A1, Ar2)
+        Ar = block_diagonal(A1, Ar2)
         Br, Cr = np.vstack([B1, Br2]), np.hstack([C1, Cr2])
         # K - K_r = K_2 - K_r2: the stable part and its truncation
-        error = _norm_of(scipy.linalg.block_diag(A2, Ar2), np.vstack([B2, Br2]), np.hstack([C2, -Cr2]))
+        error = _norm_of(block_diagonal(A2, Ar2), np.vstack([B2, Br2]), np.hstack([C2, -Cr2]))
     Kr = statespace(Ar, Br, Cr, Dk, like=K)
 
     poles, stable, norm, peak = _loop_numbers(P, Kr, sign)

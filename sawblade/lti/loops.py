@@ -7,10 +7,9 @@ negative feedback, ``u = -K y``.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from ..errors import NumericalError, StudyError
-from .statespace import matrices, statespace
+from .statespace import block_diagonal, matrices, statespace
 
 __all__ = ["lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
 
@@ -47,7 +46,7 @@ def lft_matrices(A, B, C, D, nw, nz, K, sign):
     Uw = np.linalg.solve(E, Dk @ D21)
     Yx = np.hstack([C2, np.zeros((ny, nk))]) + D22 @ Ux
     Yw = D21 + D22 @ Uw
-    Acl = scipy.linalg.block_diag(A, Ak) + np.vstack([B2 @ Ux, Bk @ Yx])
+    Acl = block_diagonal(A, Ak) + np.vstack([B2 @ Ux, Bk @ Yx])
     Bcl = np.vstack([B1 + B2 @ Uw, Bk @ Yw])
     Ccl = np.hstack([C1, np.zeros((nz, nk))]) + D12 @ Ux
     Dcl = D11 + D12 @ Uw

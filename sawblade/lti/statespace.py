@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import StudyError
 
 __all__ = ["matrices", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
-           "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices"]
+           "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices", "block_diagonal"]
 
 
 def matrices(sys, name="system", continuous=True):
@@ -47,6 +47,33 @@ def matrices(sys, name="system", continuous=True):
                          f"got {type(sys).__name__}")
     p, m = D.shape
     return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
+
+
+def block_diagonal(*blocks):
+    """The block-diagonal matrix of ``blocks``, the first at the top left.
+
+    The same matrix as ``scipy.linalg.block_diag`` (a 1-D block is one row, a
+    block may have no rows or no columns), without its per-call overhead, which
+    dominates the small loops assembled at every sampled parameter value.
+
+    Parameters
+    ----------
+    *blocks : array_like
+        Matrices (any units; the result holds them unchanged).
+
+    Returns
+    -------
+    ndarray
+        Of shape ``(sum of rows, sum of columns)``, zero off the blocks.
+    """
+    blocks = [np.atleast_2d(np.asarray(b)) for b in blocks]
+    out = np.zeros((sum(b.shape[0] for b in blocks), sum(b.shape[1] for b in blocks)),
+                   dtype=np.result_type(*blocks) if blocks else float)
+    row = col = 0
+    for b in blocks:
+        out[row:row + b.shape[0], col:col + b.shape[1]] = b
+        row, col = row + b.shape[0], col + b.shape[1]
+    return out
 
 
 def series_matrices(S2, S1):

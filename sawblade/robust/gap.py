@@ -20,7 +20,7 @@ from ..lti.norms import hinf_norm, hinf_norm_matrices
 from ..lti.riccati import inverse_sqrt, ncf_riccati, psd_sqrt, refine_riccati
 from ..lti.scaling import modal_scaled
 from ..lti.minimal import minimal_realization
-from ..lti.statespace import matrices, series_matrices, statespace
+from ..lti.statespace import block_diagonal, matrices, series_matrices, statespace
 
 __all__ = ["DirectedGap", "directed_gap", "gap"]
 
@@ -40,7 +40,7 @@ def _ss_sum(S1, S2, sign=1.0):
     """``(A, B, C, D)`` of ``S1 + sign S2``."""
     A1, B1, C1, D1 = S1
     A2, B2, C2, D2 = S2
-    return scipy.linalg.block_diag(A1, A2), np.vstack([B1, B2]), np.hstack([C1, sign * C2]), D1 + sign * D2
+    return block_diagonal(A1, A2), np.vstack([B1, B2]), np.hstack([C1, sign * C2]), D1 + sign * D2
 
 
 def _graph_symbols(P, name):

@@ -15,7 +15,7 @@ from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
 from ..lti.stability import axis_band
 from ..lti.minimal import minimal_realization
-from ..lti.statespace import matrices, norm1
+from ..lti.statespace import block_diagonal, matrices, norm1
 
 __all__ = ["chordal_distance", "nugap"]
 
@@ -133,7 +133,7 @@ def _system_zeros(A, B, C, D):
     if p != m:
         return np.zeros(0, dtype=complex)
     pencil_a = np.block([[A, B], [C, D]])
-    pencil_b = scipy.linalg.block_diag(np.eye(n), np.zeros((p, m)))
+    pencil_b = block_diagonal(np.eye(n), np.zeros((p, m)))
     try:
         z = scipy.linalg.eigvals(pencil_a, pencil_b)
     except (np.linalg.LinAlgError, ValueError):  # pragma: no cover

@@ -191,12 +191,17 @@ def _small(study):
 def test_study_files_run(tmp_path, monkeypatch, study):
     """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``; a
     speed-scheduled controller compared at 7 frozen speeds and along ramps of 0.2 s, as the section's own test in
-    tests/test_scheduled.py does); every campaign lists runnable studies."""
+    tests/test_scheduled.py does; an envelope's controllers compared on 3 values per axis, the section's full
+    grid being tested in tests/test_wide_envelope.py); every campaign lists runnable studies. narrow_rig.toml,
+    which has neither robustness nor placement, is run through the command line at full size instead
+    (``test_study_file_through_the_command_line``, the same checks)."""
+    from sawblade.studies import envelope as envelope_section
     from sawblade.studies import run_study
     from sawblade.studies import scheduled as scheduled_section
 
     monkeypatch.setattr(scheduled_section, "FROZEN_SPEEDS", 7)
     monkeypatch.setattr(scheduled_section, "RAMP_SECONDS", 0.2)
+    monkeypatch.setattr(envelope_section, "COMPARISON_GRID", 3)
     from sawblade.study import is_campaign, load_campaign, load_study
 
     path = EXAMPLES / study
@@ -205,6 +210,9 @@ def test_study_files_run(tmp_path, monkeypatch, study):
         assert all(Path(s.source).resolve().parent == EXAMPLES for s in campaign.studies)
         return
     loaded = load_study(path)
+    if study == "narrow_rig.toml":   # run at full size, with these checks, by test_study_file_through_the_command_line
+        assert loaded.robustness is None and "placement" not in loaded.data and loaded.analysis.sweeps
+        return
     small = _small(loaded)
     assert small.controllers == loaded.controllers and small.loads == loaded.loads   # the same study, smaller
     out = tmp_path / "report"
@@ -224,6 +232,8 @@ def test_study_files_run(tmp_path, monkeypatch, study):
 
 
 def test_study_file_through_the_command_line(tmp_path):
+    """``sawblade run`` on examples/narrow_rig.toml at full size: the report and its sweeps (the run of that study
+    file in ``test_study_files_run``)."""
     out = tmp_path / "report"
     assert cli.main(["run", str(EXAMPLES / "narrow_rig.toml"), "--out", str(out)]) == 0
     assert (out / "report.html").is_file() and any(out.glob("sweep_*.png"))

@@ -63,6 +63,10 @@ margin = false
 
 [[robustness.grid]]
 over = { speed = [10.0, 30.0] }
+
+[analysis]           # what these runs check is the grid and the lock: no error estimate or mode-shape figures
+error_estimate = false
+mode_shapes = 0
 """
 
 

@@ -503,8 +503,9 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
     if kind not in wanted:
         raise ValueError(f"kind = {kind!r}: use 'any', 'flutter' or 'divergence'")
 
-    def unstable(value):
-        return np.isin(model.modes(count, **{parameter: value}).stability, wanted[kind]).any()
+    def unstable(value):   # the eigenvalues alone (no mode shapes): about three times faster
+        modes = eigenmodes(model.at(**{parameter: value}), count, with_vectors=False)
+        return np.isin(modes.stability, wanted[kind]).any()
 
     grid = np.linspace(low, high, samples)
     hits = [i for i, value in enumerate(grid) if unstable(value)]

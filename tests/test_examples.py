@@ -135,7 +135,14 @@ def test_examples_write_their_figures(tmp_path, name, figures):
 
 def _thinned(study):
     """The study with each [robustness] grid and synthesis list cut to its ends (and the design point), and its
-    limits searched coarsely (the full ones are tested in tests/test_limits.py and tests/test_robustness.py)."""
+    limits searched coarsely (the full ones are tested in tests/test_limits.py and tests/test_robustness.py);
+    its envelope designs (also those of a [placement] table) made with few iterations on a coarse grid, and its
+    start-up shortened (tests/test_flagship_sections.py, tests/test_placement.py, tests/test_placement_plate.py)."""
+    # an envelope design with few iterations and a start-up of 0.2 s on 4 modes (tests/test_flagship_sections.py)
+    controllers = tuple(dict(c, starts=0, iterations=3, grid=2) if c.get("kind") == "envelope" else c
+                        for c in study.controllers)
+    ramp = study.ramp and dataclasses.replace(study.ramp, duration=0.2, modes=4)
+    study = dataclasses.replace(study, controllers=controllers, ramp=ramp)
     spec = study.robustness
     if spec is None:
         return study
@@ -152,12 +159,8 @@ def _thinned(study):
     synthesis = tuple(dataclasses.replace(s, values=tuple(ends(s.over, np.array(s.values))[:2])) for s in spec.synthesis)
     limits = tuple(dataclasses.replace(m, locus=min(m.locus, 5), samples=min(m.samples, 8), tolerance=1e-2)
                    for m in spec.limits)
-    # an envelope design with few iterations and a start-up of 0.2 s on 4 modes (tests/test_flagship_sections.py)
-    controllers = tuple(dict(c, starts=0, iterations=3, grid=2) if c.get("kind") == "envelope" else c
-                        for c in study.controllers)
-    ramp = study.ramp and dataclasses.replace(study.ramp, duration=0.2, modes=4)
-    return dataclasses.replace(study, controllers=controllers, ramp=ramp,
-                               robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis, limits=limits))
+    return dataclasses.replace(study, robustness=dataclasses.replace(spec, grids=grids, synthesis=synthesis,
+                                                                      limits=limits))
 
 
 # The study files run at most this size: their tests here are about the pipeline (every section runs and
@@ -185,10 +188,20 @@ def _small(study):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("study", sorted(p.name for p in EXAMPLES.glob("*.toml")))
-def test_study_files_run(tmp_path, study):
-    """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``);
-    every campaign lists runnable studies."""
+def test_study_files_run(tmp_path, monkeypatch, study):
+    """Every study file runs, small (``_small``; its robustness grids thinned to their ends, ``_thinned``; a
+    speed-scheduled controller compared at 7 frozen speeds and along ramps of 0.2 s, as the section's own test in
+    tests/test_scheduled.py does; an envelope's controllers compared on 3 values per axis, the section's full
+    grid being tested in tests/test_wide_envelope.py); every campaign lists runnable studies. narrow_rig.toml,
+    which has neither robustness nor placement, is run through the command line at full size instead
+    (``test_study_file_through_the_command_line``, the same checks)."""
+    from sawblade.studies import envelope as envelope_section
     from sawblade.studies import run_study
+    from sawblade.studies import scheduled as scheduled_section
+
+    monkeypatch.setattr(scheduled_section, "FROZEN_SPEEDS", 7)
+    monkeypatch.setattr(scheduled_section, "RAMP_SECONDS", 0.2)
+    monkeypatch.setattr(envelope_section, "COMPARISON_GRID", 3)
     from sawblade.study import is_campaign, load_campaign, load_study
 
     path = EXAMPLES / study
@@ -197,6 +210,9 @@ def test_study_files_run(tmp_path, study):
         assert all(Path(s.source).resolve().parent == EXAMPLES for s in campaign.studies)
         return
     loaded = load_study(path)
+    if study == "narrow_rig.toml":   # run at full size, with these checks, by test_study_file_through_the_command_line
+        assert loaded.robustness is None and "placement" not in loaded.data and loaded.analysis.sweeps
+        return
     small = _small(loaded)
     assert small.controllers == loaded.controllers and small.loads == loaded.loads   # the same study, smaller
     out = tmp_path / "report"
@@ -216,6 +232,8 @@ def test_study_files_run(tmp_path, study):
 
 
 def test_study_file_through_the_command_line(tmp_path):
+    """``sawblade run`` on examples/narrow_rig.toml at full size: the report and its sweeps (the run of that study
+    file in ``test_study_files_run``)."""
     out = tmp_path / "report"
     assert cli.main(["run", str(EXAMPLES / "narrow_rig.toml"), "--out", str(out)]) == 0
     assert (out / "report.html").is_file() and any(out.glob("sweep_*.png"))

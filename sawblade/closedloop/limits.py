@@ -220,7 +220,7 @@ class StabilityLimit:
     frequency_hz : float or None
         ``|Im(eigenvalue)| / 2 pi`` [Hz] (0 for divergence).
     evaluations : int
-        Spectra computed (scan and bisection).
+        Spectra computed (scan and narrowing).
     abscissa_at_lower : float
         The spectral abscissa at ``lower`` [1/s].
     margin : float
@@ -342,13 +342,14 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
         return _excess(lam, margin), lam
 
     try:
-        return _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: evaluations)
+        return _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: evaluations)
     finally:
         bar.close()
 
 
-def _bisect(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations):
-    """:func:`stability_limit`'s scan and bisection on ``excess(value) -> (excess, spectrum)``."""
+def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations):
+    """:func:`stability_limit`'s scan and the narrowing of its bracket (:func:`_narrow`) on
+    ``excess(value) -> (excess, spectrum)``."""
     first, lam_lower = excess(lower)
     alpha_lower = _abscissa(lam_lower)
     # on the boundary within rounding at lower (undamped: eigenvalues on the imaginary axis)

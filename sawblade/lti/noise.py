@@ -223,10 +223,20 @@ class SampledNoise:
         """Standard normals per step for ``G``."""
         return self.G.shape[1]
 
+    @property
+    def E(self):
+        """``[G, V]``: the increments' input matrix for the step's normals ``nu_k`` (:meth:`normals`)."""
+        return np.hstack([self.G, self._factor[0]])
+
+    def normals(self, xi, zeta):
+        """``nu_k = [xi_k; s V^T zeta_k]`` by rows (``S = V diag(s) V^T``), so that ``eta_k = E nu_k``: the
+        residual ``S zeta_k`` through its factors, ``2 n r`` flops instead of ``n^2`` per step."""
+        V, s = self._factor
+        return np.hstack([xi, (zeta @ V) * s])
+
     def increments(self, xi, zeta):
         """State increments ``eta_k = G xi_k + S zeta_k``, shape ``(steps, n)``, from standard normals by rows."""
-        V, s = self._factor   # zeta @ S through S's factors: the same product, 2 n k instead of n^2 per step
-        return xi @ self.G.T + ((zeta @ V) * s) @ V.T
+        return self.normals(xi, zeta) @ self.E.T
 
     def outputs(self, C, x0, steps, inputs, residual, chunk=2 ** 21, block=BLOCK):
         """Outputs ``C x_0 .. C x_steps`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k``, shape ``(steps + 1, p)``.
@@ -248,8 +258,7 @@ class SampledNoise:
         C = np.atleast_2d(np.asarray(C, dtype=float))
         Phi = self.Phi
         n, p, b = Phi.shape[0], C.shape[0], max(int(block), 1)
-        V, s = self._factor
-        E = np.hstack([self.G, V])
+        E = self.E
         q = E.shape[1]
         powers_E, powers_C = [E], [C]                     # Phi^j E and C Phi^j, j = 0 .. b - 1
         for _ in range(b - 1):
@@ -268,8 +277,7 @@ class SampledNoise:
         rows = max(b, chunk // max(self.inputs + n, 1) // b * b)
         for first in range(0, steps, rows):
             count = min(rows, steps - first)
-            nu = np.hstack([inputs.standard_normal((count, self.inputs)),
-                            (residual.standard_normal((count, n)) @ V) * s])
+            nu = self.normals(inputs.standard_normal((count, self.inputs)), residual.standard_normal((count, n)))
             blocks = count // b
             if blocks:
                 Nu = nu[:blocks * b].reshape(blocks, b * q)

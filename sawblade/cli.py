@@ -464,7 +464,7 @@ def _announce_campaign(args):
     scheduler = _scheduler(args.scheduler)
     _output_folder("--out", args.out)
     count = len(campaign_table(args.file)[1])
-    workers = campaign_workers(count, scheduler) if args.workers is None else args.workers
+    workers = campaign_workers(count, scheduler) if args.workers is None else min(args.workers, count)
     plan = campaign_plan(args.file, count, 1 if scheduler is not None else workers)
     if plan:
         print(plan, file=sys.stderr, flush=True)
@@ -476,7 +476,7 @@ def _cmd_run(args, study):
     scheduler = _scheduler(args.scheduler)
     _output_folder("--out", args.out)
     if isinstance(study, Campaign):
-        from .studies.run import run_campaign
+        from .studies.campaign import run_campaign
 
         result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
     else:
@@ -488,7 +488,7 @@ def _cmd_run(args, study):
 
 
 def _cmd_design(args, study):
-    from .studies.design import design
+    from .studies.designs import design
 
     from .robust.margins import format_gain_ranges, loop_margins
 
@@ -562,7 +562,7 @@ def _cmd_analyse(args, study):
     import os
 
     from .control.discrete import load_json
-    from .studies.design import analyse
+    from .studies.designs import analyse
 
     overs = [_parse_over(text, study) for text in (args.over or [])]
     names = [study.canonical(name) for name, _ in overs]
@@ -794,6 +794,9 @@ def main(argv=None):
             study = load_campaign(args.file)
         else:
             study = load_study(args.file)
+            if getattr(args, "workers", None) is not None:
+                raise StudyError(f"--workers {args.workers}: {args.file} is one study; --workers sets how many "
+                                 "studies of a [campaign] file run at once")
         _check_controllers(study)
         from .bounds import limit_blas_threads
 

@@ -219,7 +219,7 @@ def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
 
     code = ("import multiprocessing, os, sys, time\n"
             "from concurrent.futures import ProcessPoolExecutor\n"
-            "from sawblade.studies.run import exit_with_parent\n"
+            "from sawblade.studies.campaign import exit_with_parent\n"
             "if __name__ == '__main__':\n"
             "    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context('spawn'),\n"
             "                               initializer=exit_with_parent, initargs=(os.getpid(), 0.2))\n"
@@ -244,3 +244,27 @@ def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
     while any(alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(alive(p) for p in workers)
+
+
+def test_workers_refused_for_one_study_and_capped_at_the_campaigns_studies(capsys, study, tmp_path):
+    """``--workers`` acts on a campaign only: given with one study it is an error, not silently ignored; more
+    workers than studies run one per study, and the plan line says so."""
+    status, out, err = run(capsys, "run", study(), "--out", str(tmp_path / "one"), "--workers", "2")
+    assert status == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "--workers 2:" in err and "one study" in err
+    for name, speed in (("a", 10.0), ("b", 20.0)):
+        (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
+    (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["a.toml", "b.toml"]\n')
+    status, _, err = run(capsys, "run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"),
+                         "--workers", "64")
+    assert status == 0, err
+    assert err.splitlines()[0] == "camp.toml: 2 studies, 2 at a time (one process each, the largest first)"
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_run_campaign_refuses_bad_worker_counts(tmp_path, workers):
+    from sawblade.errors import StudyError
+    from sawblade.studies.campaign import run_campaign
+
+    with pytest.raises(StudyError, match=r"workers = .*: expected an integer, at least 1"):
+        run_campaign(None, tmp_path / "out", workers=workers)

@@ -116,7 +116,7 @@ def rig_design():
     from pathlib import Path
 
     import sawblade as sb
-    from sawblade.studies.design import design
+    from sawblade.studies.designs import design
 
     study = sb.load_study(Path(__file__).parent.parent / "examples" / "narrow_rig_control.toml")
     with warnings.catch_warnings():

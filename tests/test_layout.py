@@ -176,6 +176,20 @@ def test_command_line_starts_without_heavy_libraries():
     assert out == "", f"importing the command line loads {out}"
 
 
+def test_a_campaigns_main_process_imports_no_analysis():
+    """The process that starts a campaign's workers and gathers their sections imports neither the analyses
+    nor python-control, matplotlib or xarray: the workers import them themselves, and would otherwise wait
+    (``spawn``) for the main process to finish the same imports first."""
+    import subprocess
+    import sys
+
+    heavy = ("matplotlib", "control", "slycot", "xarray", "sawblade.studies.run", "sawblade.closedloop")
+    code = ("import sys, sawblade.studies.campaign; "
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "", f"importing the campaign runner loads {out}"
+
+
 def test_bad_study_file_is_refused_before_heavy_libraries_load(tmp_path):
     """A study file's error is the first output of ``sawblade run``: it must not wait for scipy and the rest."""
     import subprocess

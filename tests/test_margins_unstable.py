@@ -99,7 +99,7 @@ def rate_rig(tmp_path_factory):
 
 def test_rig_rate_loop_reports_the_stabilising_range_not_margins(capsys, rate_rig):
     import sawblade as sb
-    from sawblade.studies.design import design
+    from sawblade.studies.designs import design
 
     assert main(["design", str(rate_rig), "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)

@@ -163,7 +163,7 @@ def test_placement_through_the_command_line(tmp_path, capsys, monkeypatch, place
     from studyfile import to_toml
 
     _, expected = placed
-    design_module = importlib.import_module("sawblade.studies.design")   # the package exports a function of its name
+    design_module = importlib.import_module("sawblade.studies.designs")
     designed = []
     plain = design_module.design
 

@@ -75,7 +75,7 @@ def test_plate_centre_line_screened_mirrors_equal(placed):
 def test_plate_values_are_the_bisected_limits(placed):
     """Each certified limit is the first crossing that bisection finds for that candidate's controller; the
     baseline's is the study's own design."""
-    from sawblade.studies.design import design
+    from sawblade.studies.designs import design
 
     study, result = placed
     check_bisected(result, _data(), UPPER, 41)

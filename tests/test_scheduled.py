@@ -28,7 +28,7 @@ from sawblade.control.schedule import RULE, ScheduledController
 from sawblade.errors import StudyError
 from sawblade.lti.loops import closed_loop_poles
 from sawblade.plant import plant
-from sawblade.studies.design import design
+from sawblade.studies.designs import design
 from sawblade.study.controllers import controller_settings
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -47,7 +47,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
 
     from .. import plots
     from ..control.discrete import export_json
-    from ..studies.design import design
+    from ..studies.designs import design
     from ..closedloop.responses import frequency_response, impulse_response, singular_values
     from ..sweep import progress_bar
 

@@ -136,7 +136,7 @@ def design_all(study, names=None, progress=None):
     dict
         ``{name: Design}`` in file order.
     """
-    from ..studies.design import design
+    from ..studies.designs import design
     from ..sweep import progress_bar
 
     tables = study.controllers
@@ -164,7 +164,7 @@ class _SynthesisEvaluator:
         self.values = [float(v) for v in values]
 
     def __call__(self, point):
-        from ..studies.design import design
+        from ..studies.designs import design
 
         value = point[self.parameter]
         edited = self.study.replace(self.parameter, value)

@@ -1,8 +1,36 @@
-"""Where a report section puts what it makes: figures and data files, listed and shown."""
+"""Where a run puts what it makes: figures and data files, listed and shown; its output folder's lock and
+its report's footer."""
 
 from __future__ import annotations
 
-__all__ = ["save_figure", "add_figure"]
+import time
+
+__all__ = ["save_figure", "add_figure", "output_lock", "run_footer", "LOCK_NAME"]
+
+#: the lock file a run holds in its output folder
+LOCK_NAME = ".sawblade.lock"
+
+
+def output_lock(out):
+    """The lock a run holds on its output folder ``out`` (a ``pathlib.Path``, made if missing) while it writes.
+
+    A second run into the same folder gets a :class:`sawblade.errors.StudyError`
+    naming it; the lock is released when the holder ends, however it ends.
+    """
+    from ..grid import OutputLock
+
+    out.mkdir(parents=True, exist_ok=True)
+    return OutputLock(out / LOCK_NAME, f"another sawblade run is writing into {out}")
+
+
+def run_footer(started):
+    """The report's last line: version, git commit, run time since ``started`` (``time.perf_counter()`` [s])."""
+    from ..version import __version__, git_commit
+
+    commit = git_commit()
+    return (f"sawblade {__version__}" + (f", git commit {commit}" if commit else ", git commit not available")
+            + f"; run time {time.perf_counter() - started:.1f} s; finished "
+            + time.strftime("%Y-%m-%d %H:%M:%S") + ".")
 
 
 def save_figure(files, path, fig):

@@ -4,10 +4,10 @@ For each candidate position of one collocated actuator-sensor pair
 (:func:`sawblade.study.placement.placement_settings`), the study is rebuilt
 with the pair there and screened first: a candidate on (or near) a node of a
 stationary mode below the model's converged band (``|phi_k(x)| / max |phi_k|
-< node_tolerance``, :func:`sawblade.studies.design.nodal_ratios`) leaves that
+< node_tolerance``, :func:`sawblade.studies.designs.nodal_ratios`) leaves that
 mode nearly uncontrollable and unobservable, so it is not designed for. Every
 other candidate gets the named ``kind = "envelope"`` design
-(:func:`sawblade.studies.design.design`): the certified cutting-load limit
+(:func:`sawblade.studies.designs.design`): the certified cutting-load limit
 (``objective = "cutting_load"``, larger is better) or the worst-case peak
 gain / H2 norm over the envelope (smaller is better; its deflections are at
 the sensor points, so they move with the pair). The study's own position (the
@@ -257,7 +257,7 @@ def _row(at, baseline, near, ratio, mode, design):
 def _design_entry(moved, name, larger, key):
     """Design ``name`` for the moved study: the JSON-ready entry (a failed design is a result too)."""
     from ..grid import canonical
-    from .design import design
+    from .designs import design
 
     try:
         with warnings.catch_warnings():
@@ -316,7 +316,7 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
     from ..study.controllers import controller_settings, controller_table
     from ..study.placement import placement_settings
     from ..sweep import progress_bar
-    from .design import nodal_ratios
+    from .designs import nodal_ratios
 
     settings = settings or placement_settings(study)
     if settings is None:

@@ -1,0 +1,181 @@
+"""A ``[campaign]``: several studies into one report, run at once in worker processes.
+
+This module imports only what the main process needs to start the workers and
+gather their sections (the report, the plan line); each worker imports the
+analyses itself (:func:`sawblade.studies.run.run_study`), so the workers start
+without waiting for the main process to import them as well.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import SawbladeWarning, StudyError
+from ..study.campaign import campaign_plan, campaign_workers
+from .output import output_lock, run_footer
+
+__all__ = ["run_campaign", "exit_with_parent"]
+
+
+def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None, announce=True):
+    """Run several studies into one report (the flagship study).
+
+    Parameters
+    ----------
+    campaign : Campaign
+        From :func:`sawblade.study.load_campaign`.
+    out_dir : path
+        The report goes to ``out_dir/report.html``; each study's data and
+        figures to ``out_dir/<study file stem>/``.
+    progress, scheduler
+        As :func:`sawblade.studies.run.run_study`.
+    workers : int, optional
+        Studies run at once, each in its own process, the largest first
+        (default: one per usable core, at most one per study; 1 with a
+        ``scheduler``); more than the studies runs one per study. The report
+        is the same whatever the number: its sections keep the campaign's
+        order, and each study's warnings are issued again here, in that order.
+    announce : bool
+        Start with :func:`sawblade.study.campaign.campaign_plan`'s line on
+        standard error (False: the caller has written it).
+
+    Returns
+    -------
+    dict
+        ``{"report": path, "files": [paths]}``.
+
+    Raises
+    ------
+    StudyError
+        When another run is writing into ``out_dir`` (see :func:`sawblade.studies.run.run_study`), or
+        ``workers`` is less than 1.
+    """
+    if workers is not None and (not isinstance(workers, (int, np.integer)) or isinstance(workers, bool)
+                                or workers < 1):
+        raise StudyError(f"workers = {workers!r}: expected an integer, at least 1")
+    out = Path(out_dir)
+    with output_lock(out):
+        return _run_campaign(campaign, out, progress, scheduler, workers, announce)
+
+
+def _study_part(study, out, prefix, folder, progress, blas_threads):
+    """One study of a campaign in a worker process: its sections, files and warnings."""
+    from threadpoolctl import threadpool_limits
+
+    from ..report import Report
+    from .run import run_study
+
+    report = Report("")
+    report.prefix, report.folder = prefix, folder
+    with warnings.catch_warnings(record=True) as caught, threadpool_limits(blas_threads):
+        warnings.simplefilter("always", SawbladeWarning)
+        result = run_study(study, out, progress=progress, report=report)
+    said = [(w.category, str(w.message)) for w in caught]
+    return report.sections, result["files"], said
+
+
+def exit_with_parent(parent, poll=1.0):
+    """In a campaign's worker process: end it within ``poll`` seconds [s] of its parent ``parent`` (a pid) ending.
+
+    A worker waits on a pipe whose writing end it holds itself (the pool's
+    queue), so when the main process is killed outright (SIGKILL, no clean-up)
+    the worker would never see end-of-file and live on idle.
+    """
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(poll)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _study_size(study):
+    """Ritz coordinates of a study's model (its terms multiplied out): which studies to start first."""
+    terms = np.atleast_1d(np.asarray(study.discretisation.terms, dtype=float))
+    return float(np.prod(terms))
+
+
+def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True):
+    from ..report import Report, software_versions
+
+    started = time.perf_counter()
+    report = Report(campaign.title)
+    sec = report.section("Contents")
+    sec.text(f"{len(campaign.studies)} studies from {Path(campaign.source).name}, each section titled by its "
+             "study file; every study's data and figures are in the folder of its name. The studies' summaries "
+             "come first, then their sections in order.")
+    sec.table(["study", "blade", "actuators", "sensors", "controllers"],
+              [[Path(s.source).name, s.blade.model, len(s.actuators), len(s.sensors),
+                ", ".join(c["name"] for c in s.controllers) or "none"] for s in campaign.studies])
+    files = []
+    count = len(campaign.studies)
+    stems = [Path(study.source).stem for study in campaign.studies]
+    workers = campaign_workers(count, scheduler) if workers is None else min(int(workers), count)
+    summaries = []  # each study's first section: its summary, moved to the top
+    if workers == 1 or scheduler is not None:
+        from .run import run_study
+
+        for study, stem in zip(campaign.studies, stems):
+            report.prefix, report.folder = f"{stem}: ", stem
+            summaries.append(len(report.sections))
+            files += run_study(study, out / stem, progress=progress, scheduler=scheduler, report=report)["files"]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        from ..bounds import blas_threads
+
+        blas = blas_threads()  # what each worker process is limited to
+        if announce:
+            print(campaign_plan(campaign.source, count, workers), file=sys.stderr, flush=True)
+        order = sorted(range(count), key=lambda k: -_study_size(campaign.studies[k]))  # the largest first
+        waiting = [stems[k] for k in order[workers:]]
+
+        quiet = progress is not None and not progress
+
+        def say_started(names):
+            # a worker is silent for seconds while it imports the analyses and builds its model
+            if names and not quiet:
+                print(f"started: {', '.join(names)} (each process imports the analyses, then builds its model)",
+                      file=sys.stderr, flush=True)
+
+        def finished(job, stem):
+            if not quiet:
+                print(f"{stem}: finished, {time.perf_counter() - started:.0f} s into the campaign", file=sys.stderr,
+                      flush=True)
+            say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
+
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
+            jobs = {}
+            for k in order:
+                jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],
+                                      progress, blas)
+            say_started([stems[k] for k in order[:workers]])
+            for k in order:
+                jobs[k].add_done_callback(lambda job, stem=stems[k]: finished(job, stem))
+            for job in (jobs[k] for k in range(count)):  # in the campaign's order
+                sections, part_files, said = job.result()
+                summaries.append(len(report.sections))
+                report.sections += sections
+                files += part_files
+                for category, message in said:
+                    warnings.warn(message, category, stacklevel=2)
+    report.sections = ([report.sections[0]] + [report.sections[k] for k in summaries]
+                       + [s for k, s in enumerate(report.sections) if k and k not in summaries])
+    report.prefix, report.folder = "", ""
+    sec = report.section("Settings and software")
+    sec.preformatted(Path(campaign.source).read_text())
+    sec.table(["software", "version"], software_versions())
+    report.footer = run_footer(started)
+    path = report.write(out / "report.html")
+    return {"report": str(path), "files": files}

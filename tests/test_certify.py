@@ -423,7 +423,28 @@ def rig_designs():
 
 
 def _abscissae(model, K, speeds):
-    return np.array([limits.closed_loop_abscissa(model, K, "speed", c) for c in speeds])
+    """The loop's spectral abscissa at each speed, its state matrix assembled (plant, then loop) apart from the
+    certificate's polynomial: a quadratic in the speed (gyroscopic terms ~ c, axial stiffness ~ c^2), so three
+    assemblies give it exactly, a fourth checks that, and the samples' eigenvalues are one batched call."""
+    from sawblade.lti.loops import lft_matrices
+    from sawblade.plant import plant_matrices
+
+    def assembled(c):
+        A, B, C, D, _ = plant_matrices(model.at(speed=c), model.actuators, model.sensors)
+        return lft_matrices(A, B, C, D, 0, 0, K, -1)[0]
+
+    nodes = np.array([0.0, 30.0, 60.0])
+    coefficients = np.linalg.solve(np.vander(nodes, 3, increasing=True), np.stack([assembled(c).ravel() for c in nodes]))
+    check = 17.3
+    quadratic = (np.array([1.0, check, check**2]) @ coefficients).reshape(assembled(0.0).shape)
+    assert np.max(np.abs(quadratic - assembled(check))) <= 1e-11 * np.max(np.abs(assembled(check)))
+    n = quadratic.shape[0]
+    alpha = np.empty(len(speeds))
+    for start in range(0, len(speeds), 1000):
+        c = np.asarray(speeds[start:start + 1000], dtype=float)
+        stack = (np.vander(c, 3, increasing=True) @ coefficients).reshape(-1, n, n)
+        alpha[start:start + c.size] = np.max(np.linalg.eigvals(stack).real, axis=1)
+    return alpha
 
 
 @pytest.mark.slow

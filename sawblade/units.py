@@ -62,13 +62,35 @@ def registry():
     if _REGISTRY is None:
         from fractions import Fraction
 
-        import pint
-
+        pint = _import_pint()
         try:  # pint's own cache of its parsed definitions (the user's cache folder): 0.5 s -> 0.1 s
             _REGISTRY = pint.UnitRegistry(non_int_type=Fraction, cache_folder=":auto:")
         except Exception:  # noqa: BLE001 -- no writable cache folder, or a damaged cache: parse the definitions
             _REGISTRY = pint.UnitRegistry(non_int_type=Fraction)
     return _REGISTRY
+
+
+def _import_pint():
+    """``import pint`` without the dask it imports where dask is installed (``dask.base``, 0.2 s).
+
+    pint looks for dask to let quantities wrap dask arrays; here units only
+    turn a study file's strings into SI floats, so while dask is not yet
+    imported it is hidden for the moment pint looks (a ``None`` entry in
+    ``sys.modules`` makes ``find_spec`` answer None) and imports as usual
+    afterwards.
+    """
+    import sys
+
+    if "pint" in sys.modules or "dask" in sys.modules:
+        import pint
+
+        return pint
+    sys.modules["dask"] = None
+    try:
+        import pint
+    finally:
+        del sys.modules["dask"]
+    return pint
 
 
 def describe_unit(unit):
@@ -174,8 +196,6 @@ def to_si_any(value, units, key):
 
 
 def _convert(text, unit, key):
-    import pint
-
     if len(text) > MAX_UNIT_TEXT:
         raise StudyError(f"{key} = {brief(text)}: too long for a number with a unit (at most {MAX_UNIT_TEXT} "
                          "characters, such as '0.9 mm')")
@@ -184,7 +204,7 @@ def _convert(text, unit, key):
     if not _QUANTITY.fullmatch(text):
         raise StudyError(f"{key} = {text!r}: cannot read this as a number with a unit (a number, then a unit "
                          "such as '0.9 mm', '40 kN/m', '7850 kg/m**3' or '3 N s/m')")
-    ureg = registry()
+    ureg, pint = registry(), _import_pint()
     try:
         quantity = ureg.Quantity(text)
     except pint.UndefinedUnitError as error:

@@ -204,3 +204,21 @@ def test_bad_study_file_is_refused_before_heavy_libraries_load(tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "bad.toml" in run.stderr and "length" in run.stderr, run.stderr
     assert run.stdout.split() == ["2"], f"refusing a bad study file loads {run.stdout.split()[1:]}"
+
+
+def test_a_bad_value_with_a_unit_is_refused_with_pint_alone(tmp_path):
+    """A value with a unit needs pint to be judged, and nothing more: pint's own look for dask (``dask.base``,
+    0.2 s) is kept out, and dask still imports afterwards where a grid needs it."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[blade]\nmodel = 'beam'\nspan = '-0.8 m'\nwidth = '30 mm'\nthickness = '0.9 mm'\n")
+    heavy = ("matplotlib", "control", "slycot", "h5py", "dask", "xarray")
+    code = ("import sys\nfrom sawblade.cli import main\n"
+            f"try:\n    code = main(['run', {str(bad)!r}])\nexcept SystemExit as stop:\n    code = stop.code\n"
+            f"print(code, 'pint' in sys.modules, ','.join(m for m in {heavy!r} if m in sys.modules))\n"
+            "import dask.base\nprint(dask.base.__name__)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "bad.toml" in run.stderr and "blade.span" in run.stderr and "(0, inf]" in run.stderr, run.stderr
+    assert run.stdout.split() == ["2", "True", "dask.base"], f"refusing it loads {run.stdout.split()[2:-1]}"

@@ -133,7 +133,10 @@ class Design:
         H-infinity methods: the bound designed for and the smallest achievable
         (verified) one.
     stability_margin : float
-        ``b(P, K)`` with the full plant ``P`` at the design point (0 if unstable).
+        ``b(P, K)`` with the full plant ``P`` at the design point (0 if unstable),
+        computed when first read (a Hamiltonian-certified H-infinity norm:
+        the costliest number of most designs, which a synthesis grid, using
+        the controller only, never reads).
     closed_loop_poles : ndarray
         Poles of the loop with the full plant [1/s], by increasing magnitude.
     stable : bool
@@ -153,13 +156,21 @@ class Design:
     order: int
     gamma: float | None
     gamma_min: float | None
-    stability_margin: float
     closed_loop_poles: np.ndarray
     stable: bool
     settings: dict
     plant: object = None
     details: dict = field(default_factory=dict)
     schedule: object = None
+
+    @property
+    def stability_margin(self):
+        """``b(P, K)`` at the design point, 0 if unstable (:func:`sawblade.robust.stability_margin`, once)."""
+        value = self.__dict__.get("_stability_margin")
+        if value is None:
+            value = float(stability_margin(self.plant, self.controller, sign=-1)) if self.stable else 0.0
+            object.__setattr__(self, "_stability_margin", value)     # frozen: the one value, kept
+        return value
 
     def summary(self):
         """A JSON-ready dict with the keys of ``sawblade design --json``."""
@@ -264,7 +275,6 @@ def _envelope_design(model, K, settings, details, worst_point=None, points=None)
     P0 = plant(model)
     poles = closed_loop_poles(P0, K)
     stable = is_stable(poles)
-    margin = stability_margin(P0, K, sign=-1) if stable else 0.0
     full = dict(settings)
     full["envelope"] = {k: list(v) for k, v in settings["envelope"].items()}
     full["design_point"] = {k: float(v) for k, v in model.parameters.items()}
@@ -276,7 +286,7 @@ def _envelope_design(model, K, settings, details, worst_point=None, points=None)
         Kd = discretise(K, settings["sample_rate"], prewarp=settings["prewarp"])
         details["sampled_loop"] = _sampled_warning(sampled_loop_check(model, K, Kd, worst_point, points))
     return Design(kind="envelope", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
-                  stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
+                  closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)
 
 
@@ -392,7 +402,6 @@ def _design_scheduled(study, settings):
     K = schedule(model.parameters["speed"])
     poles = closed_loop_poles(P0, K)
     stable = is_stable(poles)
-    margin = stability_margin(P0, K, sign=-1) if stable else 0.0
     try:
         certificate = certify_schedule(model, schedule).to_dict()
     except NumericalError as err:
@@ -406,7 +415,7 @@ def _design_scheduled(study, settings):
     if settings["sample_rate"] is not None:
         details["sampled_loop"] = _sampled_schedule(model, study, schedule, settings)
     return Design(kind="scheduled", controller=K, order=int(K.nstates), gamma=None, gamma_min=None,
-                  stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
+                  closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details, schedule=schedule)
 
 
@@ -566,7 +575,6 @@ def _design(study, table, _seen):
                       f"{format_eigenvalue(poles[np.argmax(poles.real)])})", SawbladeWarning, stacklevel=2)
     if settings["order"] is not None:
         K, poles, stable, details["reduction_result"] = _reduce(P0, K, settings)
-    margin = stability_margin(P0, K, sign=-1) if stable else 0.0
     full = dict(settings)
     if "reduction_result" in details:
         full["reduction_result"] = details["reduction_result"]
@@ -576,7 +584,7 @@ def _design(study, table, _seen):
     if notes:
         details["nodes"] = notes
     return Design(kind=kind, controller=K, order=int(K.nstates), gamma=gamma, gamma_min=gamma_min,
-                  stability_margin=float(margin), closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
+                  closed_loop_poles=poles, stable=stable, settings=full, plant=P0,
                   details=details)
 
 

@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from ..lti.cache import ArrayCache
 from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
 from ..lti.stability import axis_band
@@ -68,8 +69,28 @@ class _Winding(NamedTuple):
     zeros: np.ndarray    # zeros of det(I + P2^~ P1), for the sweep
 
 
-def _winding_condition(M1, M2):
-    """Vinnicombe's winding-number condition for ``(P1, P2)`` from their realizations.
+class _Side(NamedTuple):
+    response: object     # frequency_model of the realization (modal sums where the eigenvectors allow)
+    minimal: tuple       # (A, B, C) minimal (TB01PD) and balanced
+    poles: np.ndarray    # eigenvalues of the minimal A
+    zeros: np.ndarray    # invariant zeros (for the sweep)
+
+
+def _side(A, B, C, D):
+    """What :func:`nugap` needs of one plant alone (a grid's reference plant is the same at every point)."""
+    Am, Bm, Cm = balance(*minimal_realization(A, B, C, D))
+    poles = np.linalg.eigvals(Am) if Am.shape[0] else np.zeros(0, dtype=complex)
+    R = frequency_model(A, B, C, D)
+    return _Side(R, (Am, Bm, Cm), poles, _system_zeros(R.A, R.B, R.C, R.D))
+
+
+#: each plant's side of the nu-gap, by the contents of its realization
+_SIDES = ArrayCache(8)
+
+
+def _winding_condition(M1, M2, S1, S2):
+    """Vinnicombe's winding-number condition for ``(P1, P2)`` from their realizations (``S1``, ``S2``: their
+    :func:`_side`).
 
     ``g(s) = det(I + P2^~(s) P1(s))``, ``P2^~(s) = P2(-s)^T``. With ``(A1, B1, C1, D1)``
     and ``(A2, B2, C2, D2)`` minimal, ``P2^~ P1`` is realized by
@@ -87,12 +108,8 @@ def _winding_condition(M1, M2):
     cancelling poles on it, excluded). An eigenvalue of ``Az`` on the axis that no
     eigenvalue of ``Ag`` cancels is a zero of ``g`` on the axis.
     """
-    A1, B1, C1, D1 = M1
-    A2, B2, C2, D2 = M2
-    A1, B1, C1 = minimal_realization(A1, B1, C1, D1)
-    A2, B2, C2 = minimal_realization(A2, B2, C2, D2)
-    A1, B1, C1 = balance(A1, B1, C1)
-    A2, B2, C2 = balance(A2, B2, C2)
+    D1, D2 = M1[3], M2[3]
+    (A1, B1, C1), (A2, B2, C2) = S1.minimal, S2.minimal
     n1, n2, m = A1.shape[0], A2.shape[0], D1.shape[1]
     Dg = np.eye(m) + D2.T @ D1
     if np.linalg.cond(Dg) > 1e12:  # det(I + P2^* P1) vanishes at infinite frequency
@@ -104,7 +121,7 @@ def _winding_condition(M1, M2):
     Cg = np.hstack([D2.T @ C1, -B2.T])
     Az = Ag - Bg @ np.linalg.solve(Dg, Cg)
     z = scipy.linalg.eigvals(Az)
-    poles = np.concatenate([np.linalg.eigvals(A1) if n1 else [], -np.linalg.eigvals(A2) if n2 else []])
+    poles = np.concatenate([S1.poles, -S2.poles])
     scale = max(norm1(Az), norm1(Ag), 1e-300)
     band_z = axis_band(z, scale)
     on_axis = np.abs(z.real) <= band_z
@@ -213,8 +230,9 @@ def nugap(P1, P2, return_frequency=False):
     if M1[3].shape != M2[3].shape:
         raise ValueError(f"P1 is {M1[3].shape[0]}x{M1[3].shape[1]} and P2 is {M2[3].shape[0]}x{M2[3].shape[1]}: "
                          "the shapes must agree")
-    R1, R2 = frequency_model(*M1), frequency_model(*M2)   # modal sums where the eigenvectors allow
-    winding = _winding_condition(M1, M2)
+    S1, S2 = (_SIDES.get(_side, *M) for M in (M1, M2))
+    R1, R2 = S1.response, S2.response
+    winding = _winding_condition(M1, M2, S1, S2)
 
     def kappa(w):
         return _kappa(R1.response(w), R2.response(w))
@@ -222,8 +240,7 @@ def nugap(P1, P2, return_frequency=False):
     if not math.isnan(winding.axis_zero):
         gap, omega = 1.0, winding.axis_zero
     else:
-        eigs = np.concatenate([R1.poles, R2.poles, _system_zeros(R1.A, R1.B, R1.C, R1.D),
-                               _system_zeros(R2.A, R2.B, R2.C, R2.D), winding.zeros])
+        eigs = np.concatenate([R1.poles, R2.poles, S1.zeros, S2.zeros, winding.zeros])
         gap, omega = maximise(kappa, sweep_grid(eigs, points_per_decade=40), jump=0.01)
         at_inf = float(kappa([math.inf])[0])
         if at_inf > gap:

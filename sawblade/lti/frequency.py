@@ -150,6 +150,9 @@ def sweep_grid(eigs, points_per_decade=30, offsets=OFFSETS):
     return np.unique(grid)
 
 
+_FIRST_ZOOM, _ZOOM = np.linspace(0.0, 1.0, 33), np.linspace(0.0, 1.0, 129)   # sample positions in a bracket
+
+
 def maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
     """Supremum over ``omega >= 0`` of ``f`` (vectorised in omega): sweep, refine, polish.
 
@@ -192,11 +195,11 @@ def maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
     hi = w[np.minimum(candidates + 2, w.size - 1)]
     keep = hi > lo
     lo, hi = lo[keep], hi[keep]
-    samples = 33
+    samples, fractions = 33, _FIRST_ZOOM
     for zoom in range(zooms):
         if lo.size == 0:
             break
-        local = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, samples)[None, :]
+        local = lo[:, None] + (hi - lo)[:, None] * fractions[None, :]
         values = np.asarray(f(local.ravel()), dtype=float).reshape(local.shape)
         j = np.argmax(values, axis=1)
         rows = np.arange(lo.size)
@@ -208,7 +211,7 @@ def maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
         keep = hi - lo > 1e-12 * np.maximum(hi, 1e-300)
         if zoom == 0:
             keep &= values[rows, j] >= (1.0 - prune) * best
-            samples = 129
+            samples, fractions = 129, _ZOOM
         lo, hi = lo[keep], hi[keep]
     return best, wbest
 
@@ -281,11 +284,14 @@ class ModalResponse:
         """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``
         (a frequency exactly on an imaginary-axis pole is moved as in :class:`SchurResponse`)."""
         w = np.atleast_1d(np.asarray(omega, dtype=float))
+        chunk = max(1, _MODAL_CHUNK // self.n)
+        if w.ndim == 1 and w.size <= chunk and np.all(np.isfinite(w)):   # one block (a sweep's refinement, a zoom)
+            resolvent = 1.0 / (laplace_points(w, self._on_axis, self.scale)[:, None] - self.poles[None, :])
+            return (resolvent @ self._residues).reshape(w.size, self.p, self.m) + self.D
         out = np.empty((w.size, self.p, self.m), dtype=complex)
         finite = np.isfinite(w)
         out[~finite] = self.D
         idx = np.flatnonzero(finite)
-        chunk = max(1, _MODAL_CHUNK // self.n)
         for start in range(0, idx.size, chunk):
             sel = idx[start:start + chunk]
             resolvent = 1.0 / (laplace_points(w[sel], self._on_axis, self.scale)[:, None] - self.poles[None, :])

@@ -106,8 +106,10 @@ def loop_point(A, B1, B2, C1, C2, label=None):
 def closed_loop(point, Ak, Bk, Ck, Dk):
     """``(Acl, Bcl, Ccl)`` of ``u = -K y`` (states of the plant, then of the controller)."""
     A, B1, B2, C1, C2 = point.A, point.B1, point.B2, point.C1, point.C2
-    nk = Ak.shape[0]
-    Acl = np.block([[A - B2 @ Dk @ C2, -B2 @ Ck], [Bk @ C2, Ak]]) if nk else A - B2 @ Dk @ C2
+    n, nk = A.shape[0], Ak.shape[0]
+    Acl = np.empty((n + nk, n + nk))
+    Acl[:n, :n] = A - B2 @ Dk @ C2
+    Acl[:n, n:], Acl[n:, :n], Acl[n:, n:] = -B2 @ Ck, Bk @ C2, Ak
     Bcl = np.vstack([B1, np.zeros((nk, B1.shape[1]))])
     Ccl = np.hstack([C1, np.zeros((C1.shape[0], nk))])
     return Acl, Bcl, Ccl

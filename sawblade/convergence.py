@@ -83,7 +83,8 @@ def error_estimate(model, count=6, modes=None, **parameters):
     count : int
         Number of modes.
     modes : Modes, optional
-        Already computed modes of ``model`` at ``parameters``.
+        Already computed modes of ``model`` at ``parameters`` (their eigenvalues
+        are read; the ones solved for here are eigenvalues alone, no mode shapes).
     **parameters : float
         Parameter values.
 
@@ -98,9 +99,9 @@ def error_estimate(model, count=6, modes=None, **parameters):
         error is small; for sines it is of the order of the error.
     """
     if modes is None:
-        modes = model.modes(count, **parameters)
+        modes = model.modes(count, with_vectors=False, **parameters)
     fine = refined_model(model)
-    reference = fine.modes(min(fine.size, count + 6), **parameters).eigenvalues
+    reference = fine.modes(min(fine.size, count + 6), with_vectors=False, **parameters).eigenvalues
     lam = modes.eigenvalues[:count]
     return _relative(lam, match_eigenvalues(reference, lam))
 
@@ -220,7 +221,7 @@ def estimated_band(model, tolerance=BAND_TOLERANCE, **parameters):
     """
     if not (isinstance(tolerance, (int, float)) and 0.0 < tolerance < 1.0):
         raise ValueError(f"tolerance = {tolerance!r}: expected a number in (0, 1)")
-    modes = model.modes(model.size, **parameters)
+    modes = model.modes(model.size, with_vectors=False, **parameters)   # (the eigenvalues alone are compared)
     order = np.argsort(np.abs(modes.eigenvalues))
     magnitudes = np.abs(modes.eigenvalues)[order]
     errors = error_estimate(model, model.size, modes=modes, **parameters)[order]

@@ -170,11 +170,11 @@ class SecondOrderSystem:
         return control.ss(A, B, C, D, inputs=list(self.input_names) or None,
                           outputs=list(self.output_names) or None, states=states)
 
-    def modes(self, count=None, method="auto"):
+    def modes(self, count=None, method="auto", with_vectors=True):
         """Eigenvalues and complex mode shapes; see :func:`sawblade.modes.eigenmodes`."""
         from .modes import eigenmodes
 
-        return eigenmodes(self, count=count, method=method)
+        return eigenmodes(self, count=count, method=method, with_vectors=with_vectors)
 
     def frequency_response(self, omega, inputs=None, outputs=None):
         """Frequency response from actuator forces to sensor outputs.
@@ -456,9 +456,10 @@ class ParametricSystem:
             structural_damping=self.damping.structural,
         )
 
-    def modes(self, count=None, method="auto", **overrides):
-        """Eigenmodes at a parameter point; see :func:`sawblade.modes.eigenmodes`."""
-        return self.at(**overrides).modes(count=count, method=method)
+    def modes(self, count=None, method="auto", with_vectors=True, **overrides):
+        """Eigenmodes at a parameter point; see :func:`sawblade.modes.eigenmodes` (``with_vectors=False``:
+        the eigenvalues alone where the general solver serves)."""
+        return self.at(**overrides).modes(count=count, method=method, with_vectors=with_vectors)
 
     def state_space(self, **overrides):
         """``control.StateSpace`` at a parameter point (actuator forces to sensors)."""
@@ -547,7 +548,7 @@ class ParametricSystem:
         new.transform = V if self.transform is None else self.transform @ V
         return new
 
-    def reduced(self, samples, count=None, parameter="speed", tolerance=1e-10, **overrides):
+    def reduced(self, samples, count=None, parameter="speed", tolerance=1e-10, shapes=None, **overrides):
         """A model projected on eigenvectors computed at a few sample values.
 
         Parameters
@@ -561,6 +562,10 @@ class ParametricSystem:
             The affine parameter the samples vary.
         tolerance : float
             Relative singular-value cut when orthonormalising.
+        shapes : dict, optional
+            ``{value: mode shapes}`` at samples already solved for with the same
+            ``count``, ``parameter`` and ``overrides`` (a basis grown sample by
+            sample: each solved once); filled with those solved here.
         **overrides : float
             The other parameters.
 
@@ -574,9 +579,11 @@ class ParametricSystem:
             far better than as many stationary modes (MODEL.md section 1).
         """
         count = 12 if count is None else int(count)
-        columns = []
+        columns, shapes = [], {} if shapes is None else shapes
         for value in samples:
-            vectors = self.modes(min(count, self.size), **{**overrides, parameter: value}).vectors
+            if float(value) not in shapes:
+                shapes[float(value)] = self.modes(min(count, self.size), **{**overrides, parameter: value}).vectors
+            vectors = shapes[float(value)]
             columns += [vectors.real, vectors.imag]
         S = np.hstack(columns)
         U, sigma, _ = np.linalg.svd(S, full_matrices=False)

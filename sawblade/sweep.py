@@ -613,8 +613,9 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
     The model is projected on the real and imaginary parts of its mode shapes
     at the two ends and the middle of the range
     (:meth:`~sawblade.model.ParametricSystem.reduced`); the reduced sweep is
-    then checked against full solves half-way between samples, and every
-    point that misses ``tolerance`` becomes a sample of the next round.
+    then checked against full solves (the eigenvalues alone) half-way between
+    samples, and every point that misses ``tolerance`` becomes a sample of the
+    next round (the mode shapes of the earlier samples are kept, not solved again).
 
     Parameters
     ----------
@@ -645,8 +646,9 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
     keep = min(model.size, max(12, 2 * count))
     grid = np.unique(np.round(np.linspace(0, values.size - 1, 3)).astype(int))
     samples = list(values[grid])
+    shapes = {}     # each sample's mode shapes solved once, whatever the rounds
     for _ in range(max_rounds):
-        reduced = model.reduced(samples, keep, parameter=key)
+        reduced = model.reduced(samples, keep, parameter=key, shapes=shapes)
         ds = sweep_model(reduced, key, values, count, progress, workers)
         lam = ds["growth_rate"].values + 1j * ds["frequency"].values
         # check half-way between neighbouring samples
@@ -654,7 +656,7 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
         checks = np.unique(((order[:-1] + order[1:]) // 2))
         worst, misses = 0.0, []
         for i in checks:
-            full = model.modes(min(model.size, count + 6), **{key: values[i]}).eigenvalues
+            full = model.modes(min(model.size, count + 6), with_vectors=False, **{key: values[i]}).eigenvalues
             scale = np.maximum(np.abs(full), 1e-300)
             err = np.array([np.min(np.abs(full - z) / scale) for z in lam[i]])
             worst = max(worst, float(err.max()))

@@ -62,7 +62,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from ..lti.cache import ArrayCache
+from ..lti.cache import ArrayCache, eigenvalues
 from ..lti.norms import ContinuousLyapunov
 from ..lti.scaling import modal_balanced
 from ..lti.statespace import matrices
@@ -85,18 +85,13 @@ START_SHARE = 1e-16
 MAX_SUBINTERVALS = 256
 
 
-#: the poles of the loops a report asks about from several sections, by the content of their state matrix
-_POLES = ArrayCache(8)
 #: the frequency-response evaluators of the systems whose responses several sections ask for (a band check's plant)
 _RESPONSES = ArrayCache(8)
 
 
 def _eigenvalues(system):
     """Poles of a python-control system (its state matrix's eigenvalues); a copy, computed once per matrix."""
-    A = matrices(system)[0]
-    if not A.size:
-        return np.zeros(0, dtype=complex)
-    return _POLES.get(np.linalg.eigvals, np.asarray(A)).copy()
+    return eigenvalues(matrices(system)[0])
 
 
 def command_unit(actuator):
@@ -671,7 +666,9 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
         step = 2 * math.pi / (points_per_period * float(np.max(stats["rice_frequency"])))
     steps = min(max(int(math.ceil(duration / step)), 2), max_steps)
     h = duration / steps
-    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS)
+    # the spectral radius from the system's poles (computed once per matrix), not from another eigensolve
+    radius = float(np.max(np.abs(_eigenvalues(system)))) if n else 0.0
+    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS, radius=radius)
     burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)

@@ -14,7 +14,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-__all__ = ["ArrayCache", "array_key"]
+__all__ = ["ArrayCache", "array_key", "eigenvalues"]
 
 
 def array_key(*arrays):
@@ -53,3 +53,19 @@ class ArrayCache:
     def clear(self):
         with self._lock:
             self._items.clear()
+
+
+#: the eigenvalues of the state matrices a report asks about from several sections (a loop's poles)
+_EIGENVALUES = ArrayCache(8)
+
+
+def eigenvalues(A):
+    """The eigenvalues of a square matrix (``numpy.linalg.eigvals``), computed once per content; a copy.
+
+    For the poles of a loop that several sections ask for (its design, its margins, its responses):
+    the same numbers as one call, at the cost of one.
+    """
+    A = np.asarray(A)
+    if not A.size:
+        return np.zeros(0, dtype=complex)
+    return _EIGENVALUES.get(np.linalg.eigvals, A).copy()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import NumericalError, StudyError
+from .cache import eigenvalues
 from .statespace import block_diagonal, matrices, statespace
 
 __all__ = ["lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
@@ -93,7 +94,7 @@ def closed_loop_poles(P, K, sign=-1):
     """
     A, B, C, D = matrices(P, "P")
     Acl = lft_matrices(A, B, C, D, 0, 0, K, sign)[0]
-    poles = np.linalg.eigvals(Acl) if Acl.size else np.zeros(0, dtype=complex)
+    poles = eigenvalues(Acl)     # (computed once for a loop asked about again: its design, then its margins)
     return poles[np.argsort(np.abs(poles), kind="stable")]
 
 

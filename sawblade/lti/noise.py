@@ -143,6 +143,9 @@ class SampledNoise:
         stay above ``tolerance`` there, :attr:`residual_share` says how much.
     degree : int
         Degree of the Legendre polynomials on each sub-interval.
+    radius : float, optional
+        The spectral radius of ``A`` [1/s] where its eigenvalues are known (it
+        only sets the shortest interval of the exponentials); else computed.
 
     Attributes
     ----------
@@ -164,12 +167,12 @@ class SampledNoise:
         ``Q_d`` (``G G^T + S S^T`` up to the floor).
     """
 
-    def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE):
+    def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE, radius=None):
         A, B, C = np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float)
         n = A.shape[0]
         self.degree, self.step = int(degree), float(h)
         variance = np.einsum("ji,ik,jk->j", C, X, C)
-        rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if n else 0.0
+        rho = (float(radius) if radius is not None else float(np.max(np.abs(np.linalg.eigvals(A))))) if n else 0.0
         levels = max(int(round(math.log2(max_subintervals))), 0)
         # (e^{A t}, Q_t) for t = h / 2^l, from an interval short enough for Van Loan, doubled up to h
         base = max(levels, math.ceil(math.log2(max(2 * rho * h, 1.0))))

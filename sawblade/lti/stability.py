@@ -17,6 +17,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import NumericalError
+from .cache import ArrayCache
 from .statespace import describe_mode
 
 __all__ = ["AXIS_RTOL", "AXIS_ATOL", "axis_band", "stability_slack", "is_stable", "on_axis", "right_of_axis", "on_or_right_of_axis",
@@ -69,6 +70,15 @@ def on_or_right_of_axis(poles, scale=0.0):
     return poles.real >= -axis_band(poles, scale)
 
 
+#: the left and right eigenvectors of the plants tested (a plant is tested from its inputs and its outputs,
+#: and again by each design of a study): one decomposition per matrix
+_EIGENVECTORS = ArrayCache(4)
+
+
+def _both_eigenvectors(A):
+    return scipy.linalg.eig(A, left=True, right=True)
+
+
 def pbh_test(A, M, *, columns, region, failure):
     """PBH test of the modes of ``A`` in ``region`` against an input (or output) matrix ``M``.
 
@@ -78,14 +88,16 @@ def pbh_test(A, M, *, columns, region, failure):
     eigenspace: the smallest singular value of ``W^H M`` (``M V``), with ``W``
     (``V``) an orthonormal basis of the eigenvectors, relative to ``||M||``,
     must exceed 1e-10. Raises NumericalError with ``failure`` formatted with
-    the mode's description.
+    the mode's description. The eigendecomposition of ``A`` is computed once
+    for equal matrices (:class:`sawblade.lti.cache.ArrayCache`): testing a
+    plant from both sides, or again, costs one.
     """
     n = A.shape[0]
     if n == 0:
         return
     scale = max(np.linalg.norm(A, 1), np.finfo(float).tiny)
     size = max(np.linalg.norm(M, 2), np.finfo(float).tiny)
-    lam, left, right = scipy.linalg.eig(A, left=True, right=True)
+    lam, left, right = _EIGENVECTORS.get(_both_eigenvectors, np.asarray(A))   # (read, never modified)
     pick = on_or_right_of_axis(lam, scale) if region == "closed right half plane" else on_axis(lam, scale)
     for i in np.flatnonzero(pick):
         if lam[i].imag < 0:

@@ -646,7 +646,7 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
     keep = min(model.size, max(12, 2 * count))
     grid = np.unique(np.round(np.linspace(0, values.size - 1, 3)).astype(int))
     samples = list(values[grid])
-    shapes = {}     # each sample's mode shapes solved once, whatever the rounds
+    shapes, checked = {}, {}    # each sample's shapes and each check's eigenvalues solved once over the rounds
     for _ in range(max_rounds):
         reduced = model.reduced(samples, keep, parameter=key, shapes=shapes)
         ds = sweep_model(reduced, key, values, count, progress, workers)
@@ -656,7 +656,9 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
         checks = np.unique(((order[:-1] + order[1:]) // 2))
         worst, misses = 0.0, []
         for i in checks:
-            full = model.modes(min(model.size, count + 6), with_vectors=False, **{key: values[i]}).eigenvalues
+            if i not in checked:
+                checked[i] = model.modes(min(model.size, count + 6), with_vectors=False, **{key: values[i]}).eigenvalues
+            full = checked[i]
             scale = np.maximum(np.abs(full), 1e-300)
             err = np.array([np.min(np.abs(full - z) / scale) for z in lam[i]])
             worst = max(worst, float(err.max()))

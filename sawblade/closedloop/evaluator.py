@@ -158,6 +158,7 @@ def _closed_loop(loop, loop_plant, K, K_modal):
     stability boundary); else a dense eigensolver on the assembled loop, with a
     Lyapunov solve where its eigenvectors are ill conditioned.
     """
+    from ..lti.cache import eigendecomposition
     from ..lti.stability import is_stable, stability_slack
     from ..closedloop.modal_loop import closed_loop_spectrum
 
@@ -173,7 +174,7 @@ def _closed_loop(loop, loop_plant, K, K_modal):
                 return lam, stable, spectrum.h2_norms().tolist()
             return lam, stable, [math.inf] * forces
     Acl, Bcl, Ccl, Dcl = _dense_loop(loop, K)
-    lam, V = scipy.linalg.eig(Acl, check_finite=False)
+    lam, V = eigendecomposition(Acl)
     stable = is_stable(lam)
     if not stable or np.any(Dcl):
         return lam, stable, [math.inf] * forces

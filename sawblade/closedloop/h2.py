@@ -263,12 +263,11 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
 def _balanced_eig(A, B, blocks):
     """``(lam, V, Ab, Bb, Cb, t)``: eigenvalues and vectors of the state-scaled ``(A, B, [blocks])``
     (``Ab = T^-1 A T``, ``t`` the diagonal of ``T``)."""
-    import scipy.linalg
-
+    from ..lti.cache import eigendecomposition
     from ..lti.scaling import balance
 
     Ab, Bb, Cb, t = balance(A, B, np.vstack(blocks), scaling=True)
-    lam, V = scipy.linalg.eig(Ab, check_finite=False)
+    lam, V = eigendecomposition(Ab)
     return lam, V, Ab, Bb, Cb, t
 
 

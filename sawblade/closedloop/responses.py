@@ -62,7 +62,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from ..lti.cache import ArrayCache, eigenvalues
+from ..lti.cache import ArrayCache, eigendecomposition, eigenvalues
 from ..lti.norms import ContinuousLyapunov
 from ..lti.scaling import modal_balanced
 from ..lti.statespace import matrices
@@ -367,7 +367,7 @@ def h2_norms(system, inputs, outputs):
         # one eigendecomposition of the (state-scaled) system for every channel, where its
         # eigenvectors are well conditioned (as the H2 curves of sawblade.closedloop.limits)
         Ab, Bb, Cb = balance(A, B[:, inputs], C[outputs])
-        lam, V = scipy.linalg.eig(Ab, check_finite=False)
+        lam, V = eigendecomposition(Ab)
         factored = conditioned_lu(V, MAX_CONDITION) if np.all(np.isfinite(lam)) else None
         if factored is not None and is_stable(lam):
             Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)

@@ -13,8 +13,9 @@ import threading
 from collections import OrderedDict
 
 import numpy as np
+import scipy.linalg
 
-__all__ = ["ArrayCache", "array_key", "eigenvalues"]
+__all__ = ["ArrayCache", "array_key", "eigenvalues", "eigendecomposition"]
 
 
 def array_key(*arrays):
@@ -69,3 +70,22 @@ def eigenvalues(A):
     if not A.size:
         return np.zeros(0, dtype=complex)
     return _EIGENVALUES.get(np.linalg.eigvals, A).copy()
+
+
+#: the eigendecompositions of the (state-scaled) loops and plants that several sections decompose: a design's
+#: margin, the loop's margins, responses and noise norms, the plant's band check, responses and H2 curves
+_DECOMPOSITIONS = ArrayCache(8)
+
+
+def _eig(A):
+    return scipy.linalg.eig(A, check_finite=False)
+
+
+def eigendecomposition(A):
+    """``(lam, V)``: the eigenvalues and right eigenvectors of a square matrix (``scipy.linalg.eig``),
+    computed once per content.
+
+    The same numbers as one call of :func:`scipy.linalg.eig` on ``A``; the arrays are those stored and
+    must not be modified (take a copy to change them).
+    """
+    return _DECOMPOSITIONS.get(_eig, np.asarray(A))

@@ -15,12 +15,14 @@ Frequencies are in rad/s.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
 import numpy as np
 import scipy.linalg
 
+from .cache import eigendecomposition
 from .scaling import balance
 from .statespace import norm1
 
@@ -254,8 +256,12 @@ class ModalResponse:
         #: ``V^-1 B`` and ``C V``: the realization in modal coordinates
         self.Bt = scipy.linalg.lu_solve(lu, B.astype(complex), check_finite=False)
         self.Ct = C @ V
-        # residues (C V)_ik (V^-1 B)_kj, mode k by row: G(s) = D + sum_k residue_k / (s - lam_k)
-        self._residues = (self.Ct.T[:, :, None] * self.Bt[:, None, :]).reshape(self.n, self.p * self.m)
+
+    @functools.cached_property
+    def _residues(self):
+        """Residues ``(C V)_ik (V^-1 B)_kj``, mode ``k`` by row: ``G(s) = D + sum_k residue_k / (s - lam_k)``
+        (formed when a response is first asked for: a modal form for norms or loops alone needs none)."""
+        return (self.Ct.T[:, :, None] * self.Bt[:, None, :]).reshape(self.n, self.p * self.m)
 
     def channel(self, rows, cols):
         """The same modes from the inputs ``cols`` to the outputs ``rows`` (no new eigendecomposition)."""
@@ -271,7 +277,7 @@ class ModalResponse:
     @classmethod
     def of(cls, A, B, C, D):
         """The modal form, or None if the eigenvectors are ill conditioned (or defective)."""
-        lam, V = scipy.linalg.eig(A, check_finite=False)
+        lam, V = eigendecomposition(A)
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
             return None
         factored = conditioned_lu(V, MODAL_CONDITION)
@@ -372,7 +378,7 @@ def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
     """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
     Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
-    lam, V = scipy.linalg.eig(Ab, check_finite=False)
+    lam, V = eigendecomposition(Ab)
     if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
         return None
     factored = conditioned_lu(V, limit)

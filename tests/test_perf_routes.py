@@ -127,6 +127,39 @@ def test_array_cache_returns_what_was_computed_for_equal_arrays():
     assert len(calls) == 4
 
 
+def test_array_cache_keeps_no_more_than_max_bytes_but_the_newest():
+    cache = ArrayCache(10, max_bytes=2 * 3 * 8)      # two results of three float64 each
+    calls = []
+
+    def f(M):
+        calls.append(1)
+        return np.diag(M).copy()
+
+    A = np.diag([1.0, 2.0, 3.0])
+    for k in (1, 2, 3):
+        cache.get(f, k * A)
+    cache.get(f, 3 * A)
+    cache.get(f, 2 * A)
+    assert len(calls) == 3                            # the two newest kept
+    cache.get(f, A)                                   # the oldest went
+    assert len(calls) == 4
+    big = ArrayCache(10, max_bytes=8)                 # a result larger than the bound: still the newest kept
+    big.get(f, A)
+    big.get(f, A)
+    assert len(calls) == 5
+
+
+def test_eigendecomposition_is_scipy_eig_computed_once():
+    from sawblade.lti.cache import eigendecomposition
+
+    A = np.random.default_rng(3).standard_normal((40, 40))
+    lam, V = eigendecomposition(A)
+    reference = scipy.linalg.eig(A)
+    assert np.array_equal(lam, reference[0]) and np.array_equal(V, reference[1])
+    again = eigendecomposition(A.copy())
+    assert again[0] is lam and again[1] is V
+
+
 def test_h2_norms_of_all_channels_equal_one_norm_per_channel():
     rng = np.random.default_rng(5)
     n = 30

@@ -27,15 +27,23 @@ def array_key(*arrays):
     return tuple(parts)
 
 
+def _nbytes(value):
+    """Bytes held by a result's arrays (an array, or a tuple of them)."""
+    return sum(getattr(item, "nbytes", 0) for item in (value if isinstance(value, tuple) else (value,)))
+
+
 class ArrayCache:
-    """``get(compute, *arrays)``: ``compute(*arrays)``, computed once for equal arrays (at most ``size`` kept).
+    """``get(compute, *arrays)``: ``compute(*arrays)``, computed once for equal arrays (at most ``size`` kept,
+    and, with ``max_bytes``, no more than that many bytes of their arrays but the newest).
 
     Results are returned as stored: callers must not modify them in place.
     """
 
-    def __init__(self, size=16):
+    def __init__(self, size=16, max_bytes=None):
         self.size = int(size)
+        self.max_bytes = None if max_bytes is None else int(max_bytes)
         self._items = OrderedDict()
+        self._bytes = 0
         self._lock = threading.Lock()
 
     def get(self, compute, *arrays, extra=()):
@@ -43,17 +51,22 @@ class ArrayCache:
         with self._lock:
             if key in self._items:
                 self._items.move_to_end(key)
-                return self._items[key]
+                return self._items[key][0]
         value = compute(*arrays)
         with self._lock:
-            self._items[key] = value
-            while len(self._items) > self.size:
-                self._items.popitem(last=False)
+            if key not in self._items:
+                size = _nbytes(value)
+                self._items[key] = (value, size)
+                self._bytes += size
+            while len(self._items) > self.size or (self.max_bytes is not None and len(self._items) > 1
+                                                   and self._bytes > self.max_bytes):
+                self._bytes -= self._items.popitem(last=False)[1][1]
         return value
 
     def clear(self):
         with self._lock:
             self._items.clear()
+            self._bytes = 0
 
 
 #: the eigenvalues of the state matrices a report asks about from several sections (a loop's poles)
@@ -73,8 +86,10 @@ def eigenvalues(A):
 
 
 #: the eigendecompositions of the (state-scaled) loops and plants that several sections decompose: a design's
-#: margin, the loop's margins, responses and noise norms, the plant's band check, responses and H2 curves
-_DECOMPOSITIONS = ArrayCache(8)
+#: margin, the loop's margins, responses and noise norms; the plant's band check, responses, robustness grid
+#: points and H2 curves (a grid's points are met again by the H2 curves over the same load, after the other
+#: grids: up to 32 kept within 192 MiB, about 30 of a 600-state matrix)
+_DECOMPOSITIONS = ArrayCache(32, max_bytes=192 * 2 ** 20)
 
 
 def _eig(A):

@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 
 from ..errors import SawbladeWarning
+from ..lti.cache import eigenvalues
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
 from ..lti.norms import hinf_norm
@@ -70,8 +71,16 @@ def _crossings(g, w, values):
     return np.sort(np.concatenate([0.5 * (lo + hi), w[sign == 0]]))
 
 
+def _poles(system):
+    """A system's poles (python-control's ``poles()``), a state-space one's from
+    :func:`sawblade.lti.cache.eigenvalues`: the same eigenvalues, computed once for its state matrix."""
+    import control as ct
+
+    return eigenvalues(system.A).astype(complex) if isinstance(system, ct.StateSpace) else system.poles()
+
+
 def _frequency_grid(P, K):
-    poles = np.abs(np.concatenate([P.poles(), K.poles()]))
+    poles = np.abs(np.concatenate([_poles(P), _poles(K)]))
     poles = poles[poles > 0]
     low, high = (poles.min() / 10, poles.max() * 10) if poles.size else (1e-2, 1e5)
     return np.unique(np.concatenate([np.geomspace(low, high, 3000), poles]))

@@ -15,7 +15,7 @@ from collections import OrderedDict
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ArrayCache", "array_key", "eigenvalues", "eigendecomposition"]
+__all__ = ["ArrayCache", "array_key", "eigenvalues", "poles", "eigendecomposition"]
 
 
 def array_key(*arrays):
@@ -83,6 +83,14 @@ def eigenvalues(A):
     if not A.size:
         return np.zeros(0, dtype=complex)
     return _EIGENVALUES.get(np.linalg.eigvals, A).copy()
+
+
+def poles(system):
+    """A python-control system's ``poles()``; a state-space system's (numpy's eigenvalues of its state
+    matrix, complex) from :func:`eigenvalues`, computed once per state matrix."""
+    import control as ct
+
+    return eigenvalues(system.A).astype(complex) if isinstance(system, ct.StateSpace) else system.poles()
 
 
 #: the eigendecompositions of the (state-scaled) loops and plants that several sections decompose: a design's

@@ -14,7 +14,7 @@ import warnings
 import numpy as np
 
 from ..errors import SawbladeWarning
-from ..lti.cache import eigenvalues
+from ..lti.cache import poles
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
 from ..lti.norms import hinf_norm
@@ -71,19 +71,11 @@ def _crossings(g, w, values):
     return np.sort(np.concatenate([0.5 * (lo + hi), w[sign == 0]]))
 
 
-def _poles(system):
-    """A system's poles (python-control's ``poles()``), a state-space one's from
-    :func:`sawblade.lti.cache.eigenvalues`: the same eigenvalues, computed once for its state matrix."""
-    import control as ct
-
-    return eigenvalues(system.A).astype(complex) if isinstance(system, ct.StateSpace) else system.poles()
-
-
 def _frequency_grid(P, K):
-    poles = np.abs(np.concatenate([_poles(P), _poles(K)]))
-    poles = poles[poles > 0]
-    low, high = (poles.min() / 10, poles.max() * 10) if poles.size else (1e-2, 1e5)
-    return np.unique(np.concatenate([np.geomspace(low, high, 3000), poles]))
+    found = np.abs(np.concatenate([poles(P), poles(K)]))   # (the plant's as its other sections have them)
+    found = found[found > 0]
+    low, high = (found.min() / 10, found.max() * 10) if found.size else (1e-2, 1e5)
+    return np.unique(np.concatenate([np.geomspace(low, high, 3000), found]))
 
 
 def _scaled(K, k):

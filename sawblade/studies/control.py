@@ -7,8 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..lti.cache import eigenvalues
-from ..lti.statespace import matrices
+from ..lti.cache import poles as poles_of
 from ..robust.margins import format_gain_ranges, loop_margins
 from ..transducers import actuator_parameters
 from .output import save_figure
@@ -106,7 +105,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     sec.table(["closed-loop pole", "real [1/s]", "imaginary [rad/s]", "damping ratio"],
               [[k + 1, float(z.real), float(z.imag), float(-z.real / abs(z)) if abs(z) > 0 else 0.0]
                for k, z in enumerate(slow)], caption="the eight least damped closed-loop poles")
-    open_poles = eigenvalues(matrices(P)[0]).astype(complex)   # (computed once per state matrix)
+    open_poles = poles_of(P)    # (python-control's poles(), computed once per state matrix)
     high = max(np.max(np.abs(open_poles)), 1.0)
     omega = np.geomspace(max(np.min(np.abs(open_poles[np.abs(open_poles) > 0])) / 3, 1.0), 3 * high, 800) \
         if np.any(np.abs(open_poles) > 0) else np.geomspace(1.0, 1e4, 800)

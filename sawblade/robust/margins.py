@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 
 from ..errors import SawbladeWarning
+from ..lti.cache import poles
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
 from ..lti.norms import hinf_norm
@@ -71,10 +72,10 @@ def _crossings(g, w, values):
 
 
 def _frequency_grid(P, K):
-    poles = np.abs(np.concatenate([P.poles(), K.poles()]))
-    poles = poles[poles > 0]
-    low, high = (poles.min() / 10, poles.max() * 10) if poles.size else (1e-2, 1e5)
-    return np.unique(np.concatenate([np.geomspace(low, high, 3000), poles]))
+    found = np.abs(np.concatenate([poles(P), poles(K)]))   # (the plant's as its other sections have them)
+    found = found[found > 0]
+    low, high = (found.min() / 10, found.max() * 10) if found.size else (1e-2, 1e5)
+    return np.unique(np.concatenate([np.geomspace(low, high, 3000), found]))
 
 
 def _scaled(K, k):

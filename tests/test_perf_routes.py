@@ -149,6 +149,27 @@ def test_array_cache_keeps_no_more_than_max_bytes_but_the_newest():
     assert len(calls) == 5
 
 
+def test_array_cache_results_are_read_only_and_apart_from_the_inputs():
+    """A caller that modifies a cached result in place would change every later caller's numbers: the stored
+    arrays are read-only. A result that is a view of an input is stored as a copy, so that the caller's array
+    stays writeable and changing it later leaves the cache alone."""
+    from collections import namedtuple
+
+    Pair = namedtuple("Pair", "values diagonal")
+    cache = ArrayCache(4)
+    A = np.diag([1.0, 2.0, 3.0])
+    lam = cache.get(np.linalg.eigvals, A)
+    with pytest.raises(ValueError, match="read-only"):
+        lam *= 2.0
+    assert np.array_equal(cache.get(np.linalg.eigvals, A.copy()), [1.0, 2.0, 3.0])
+    pair = cache.get(lambda M: Pair(np.linalg.eigvals(M), np.diagonal(M)), 2 * A)   # the diagonal: a view of M
+    assert isinstance(pair, Pair) and not pair.diagonal.flags.writeable and not pair.values.flags.writeable
+    B = 3 * A
+    view = cache.get(lambda M: M[0], B)
+    B[0, 0] = 7.0                                     # the caller's array is its own to change
+    assert view[0] == 3.0 and cache.get(lambda M: M[0], 3 * A)[0] == 3.0
+
+
 def test_eigendecomposition_is_scipy_eig_computed_once():
     from sawblade.lti.cache import eigendecomposition
 

@@ -27,16 +27,40 @@ def array_key(*arrays):
     return tuple(parts)
 
 
+def _arrays(value):
+    """A result's arrays: itself, or the members of a tuple, that are arrays."""
+    return [item for item in (value if isinstance(value, tuple) else (value,)) if isinstance(item, np.ndarray)]
+
+
 def _nbytes(value):
     """Bytes held by a result's arrays (an array, or a tuple of them)."""
-    return sum(getattr(item, "nbytes", 0) for item in (value if isinstance(value, tuple) else (value,)))
+    return sum(item.nbytes for item in _arrays(value))
+
+
+def _owned(value, arrays):
+    """``value`` with any array that shares memory with an input replaced by a copy (kept apart from the
+    caller's arrays, which stay writeable and may change after the call)."""
+    inputs = [a for a in arrays if isinstance(a, np.ndarray)]
+
+    def own(item):
+        if isinstance(item, np.ndarray) and any(np.shares_memory(item, a) for a in inputs):
+            return item.copy()
+        return item
+
+    if not isinstance(value, tuple):
+        return own(value)
+    items = [own(item) for item in value]
+    if all(a is b for a, b in zip(items, value)):
+        return value
+    return value._make(items) if hasattr(value, "_make") else tuple(items)   # a named tuple stays one
 
 
 class ArrayCache:
     """``get(compute, *arrays)``: ``compute(*arrays)``, computed once for equal arrays (at most ``size`` kept,
     and, with ``max_bytes``, no more than that many bytes of their arrays but the newest).
 
-    Results are returned as stored: callers must not modify them in place.
+    Results are returned as stored, their arrays made read-only: a caller that would modify one in place
+    (and so every later caller's result) gets an error instead.
     """
 
     def __init__(self, size=16, max_bytes=None):
@@ -52,7 +76,9 @@ class ArrayCache:
             if key in self._items:
                 self._items.move_to_end(key)
                 return self._items[key][0]
-        value = compute(*arrays)
+        value = _owned(compute(*arrays), arrays)
+        for item in _arrays(value):
+            item.flags.writeable = False
         with self._lock:
             if key not in self._items:
                 size = _nbytes(value)
@@ -108,7 +134,7 @@ def eigendecomposition(A):
     """``(lam, V)``: the eigenvalues and right eigenvectors of a square matrix (``scipy.linalg.eig``),
     computed once per content.
 
-    The same numbers as one call of :func:`scipy.linalg.eig` on ``A``; the arrays are those stored and
-    must not be modified (take a copy to change them).
+    The same numbers as one call of :func:`scipy.linalg.eig` on ``A``; the arrays are those stored,
+    read-only (take a copy to change them).
     """
     return _DECOMPOSITIONS.get(_eig, np.asarray(A))

@@ -14,7 +14,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "check_size", "brief", "read_bounded", "usable_cores", "blas_threads", "limit_blas_threads",
+           "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
            "in_threads"]
 
 #: terms of a string or beam (degrees of freedom of the span)
@@ -104,14 +104,39 @@ def read_bounded(path, what, limit=None):
     return raw
 
 
+#: the environment variable that holds a process's threads to fewer cores than it may run on
+CORES_VARIABLE = "SAWBLADE_CORES"
+
+
 def usable_cores():
-    """The number of cores this process may run on (its CPU affinity; all cores where that is not known)."""
+    """The number of cores this process may run on and spread its threads over.
+
+    Its CPU affinity (all cores where that is not known), or fewer where the
+    environment variable ``SAWBLADE_CORES`` says so: a campaign gives each of
+    its worker processes its share of the cores this way, since threads beyond
+    a process's share only compete with the other workers for the same cores.
+
+    Raises
+    ------
+    StudyError
+        For a ``SAWBLADE_CORES`` that is not an integer of at least 1.
+    """
     import os
 
     try:
-        return len(os.sched_getaffinity(0))
+        cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+        cores = os.cpu_count() or 1
+    value = os.environ.get(CORES_VARIABLE)
+    if value is None:
+        return cores
+    try:
+        share = int(value)
+    except ValueError:
+        share = 0
+    if share < 1:
+        raise StudyError(f"{CORES_VARIABLE} = {value!r}: expected an integer, at least 1")
+    return min(share, cores)
 
 
 def blas_threads():

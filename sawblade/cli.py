@@ -798,8 +798,9 @@ def main(argv=None):
                 raise StudyError(f"--workers {args.workers}: {args.file} is one study; --workers sets how many "
                                  "studies of a [campaign] file run at once")
         _check_controllers(study)
-        from .bounds import limit_blas_threads
+        from .bounds import limit_blas_threads, usable_cores
 
+        usable_cores()   # a bad SAWBLADE_CORES is refused now, not when a section first threads
         limiter = limit_blas_threads()
         with warnings.catch_warnings():
             warnings.simplefilter("always", SawbladeWarning)

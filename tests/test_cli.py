@@ -210,7 +210,8 @@ def test_blas_limit_covers_scipy(study):
 
 def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
     """A campaign's worker processes end when the main process is killed outright (SIGKILL): they used to wait
-    on their pool's pipe forever (they hold its writing end themselves), idle for hours."""
+    on their pool's pipe forever (they hold its writing end themselves), idle for hours. Each thread of theirs
+    is held to its share of the cores (here 1: ``usable_cores`` in the worker)."""
     import os
     import signal
     import subprocess
@@ -219,15 +220,18 @@ def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
 
     code = ("import multiprocessing, os, sys, time\n"
             "from concurrent.futures import ProcessPoolExecutor\n"
-            "from sawblade.studies.campaign import exit_with_parent\n"
+            "from sawblade.bounds import usable_cores\n"
+            "from sawblade.studies.campaign import start_worker\n"
             "if __name__ == '__main__':\n"
             "    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context('spawn'),\n"
-            "                               initializer=exit_with_parent, initargs=(os.getpid(), 0.2))\n"
+            "                               initializer=start_worker, initargs=(os.getpid(), 1, 0.2))\n"
+            "    print(*{f.result() for f in [pool.submit(usable_cores) for _ in range(4)]}, flush=True)\n"
             "    print(*[f.result() for f in [pool.submit(os.getpid) for _ in range(4)]], flush=True)\n"
             "    time.sleep(600)\n")
     script = tmp_path / "pool.py"
     script.write_text(code)
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout.readline().split() == ["1"]
     workers = {int(p) for p in parent.stdout.readline().split()}
     assert workers and parent.pid not in workers
     os.kill(parent.pid, signal.SIGKILL)
@@ -268,3 +272,33 @@ def test_run_campaign_refuses_bad_worker_counts(tmp_path, workers):
 
     with pytest.raises(StudyError, match=r"workers = .*: expected an integer, at least 1"):
         run_campaign(None, tmp_path / "out", workers=workers)
+
+
+@pytest.mark.parametrize("value, expected", [("1", 1), ("64", None), (None, None)])
+def test_sawblade_cores_holds_a_process_to_its_share(monkeypatch, value, expected):
+    """``SAWBLADE_CORES`` (what a campaign sets in its workers) caps the cores a process threads over, never
+    above its CPU affinity."""
+    import os
+
+    from sawblade.bounds import CORES_VARIABLE, usable_cores
+
+    monkeypatch.delenv(CORES_VARIABLE, raising=False)
+    affinity = usable_cores()
+    if value is not None:
+        monkeypatch.setenv(CORES_VARIABLE, value)
+    assert usable_cores() == (affinity if expected is None else expected) == min(affinity, int(value or affinity))
+    assert len(os.sched_getaffinity(0)) == affinity
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two", "1.5", ""])
+@pytest.mark.parametrize("campaign", [True, False])
+def test_bad_sawblade_cores_is_one_line_before_anything_runs(capsys, study, tmp_path, monkeypatch, value, campaign):
+    for name, speed in (("a", 10.0), ("b", 20.0)):
+        (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
+    (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["a.toml", "b.toml"]\n')
+    monkeypatch.setenv("SAWBLADE_CORES", value)
+    path = str(tmp_path / "camp.toml") if campaign else study()
+    status, out, err = run(capsys, "run", path, "--out", str(tmp_path / "out"))
+    assert status == 2 and out == ""
+    assert err.strip() == f"sawblade: error: SAWBLADE_CORES = {value!r}: expected an integer, at least 1"
+    assert not (tmp_path / "out").exists()

@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
 from ..errors import SawbladeWarning, StudyError
 from ..study.campaign import campaign_plan, campaign_workers
 from .output import output_lock, run_footer
 
-__all__ = ["run_campaign", "exit_with_parent"]
+__all__ = ["run_campaign", "start_worker", "exit_with_parent"]
 
 
 def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None, announce=True):
@@ -98,6 +99,19 @@ def exit_with_parent(parent, poll=1.0):
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
+def start_worker(parent, cores, poll=1.0):
+    """A campaign's worker process at its start: its threads held to ``cores`` (its share of the machine's:
+    :data:`sawblade.bounds.CORES_VARIABLE`), and ended within ``poll`` seconds [s] of its parent ``parent``
+    (a pid) ending (:func:`exit_with_parent`).
+
+    Two workers on two cores that each thread their stability limits over both cores only take turns on
+    them, at a cost: in the flagship, one thread per worker took 63-69 s where two took 76-79 s, in one
+    sitting.
+    """
+    os.environ[CORES_VARIABLE] = str(int(cores))
+    exit_with_parent(parent, poll)
+
+
 def _study_size(study):
     """Ritz coordinates of a study's model (its terms multiplied out): which studies to start first."""
     terms = np.atleast_1d(np.asarray(study.discretisation.terms, dtype=float))
@@ -132,8 +146,6 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        from ..bounds import blas_threads
-
         blas = blas_threads()  # what each worker process is limited to
         if announce:
             print(campaign_plan(campaign.source, count, workers), file=sys.stderr, flush=True)
@@ -154,8 +166,9 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
                       flush=True)
             say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
 
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=exit_with_parent,
-                                 initargs=(os.getpid(),)) as pool:
+        share = max(1, usable_cores() // workers)   # each worker's cores for its own threads
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=start_worker,
+                                 initargs=(os.getpid(), share)) as pool:
             jobs = {}
             for k in order:
                 jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],

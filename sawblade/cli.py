@@ -464,8 +464,7 @@ def _announce_campaign(args):
     scheduler = _scheduler(args.scheduler)
     _output_folder("--out", args.out)
     count = len(campaign_table(args.file)[1])
-    workers = campaign_workers(count, scheduler) if args.workers is None else min(args.workers, count)
-    plan = campaign_plan(args.file, count, 1 if scheduler is not None else workers)
+    plan = campaign_plan(args.file, count, campaign_workers(count, scheduler, args.workers))
     if plan:
         print(plan, file=sys.stderr, flush=True)
 

@@ -105,8 +105,8 @@ def start_worker(parent, cores, poll=1.0):
     (a pid) ending (:func:`exit_with_parent`).
 
     Two workers on two cores that each thread their stability limits over both cores only take turns on
-    them, at a cost: in the flagship, one thread per worker took 63-69 s where two took 76-79 s, in one
-    sitting.
+    them, at a cost (the flagship: 7.3 s less wall on average with one thread each, over four alternating
+    pairs of runs; ``benchmarks/RESULTS.md``).
     """
     os.environ[CORES_VARIABLE] = str(int(cores))
     exit_with_parent(parent, poll)
@@ -133,9 +133,9 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
     files = []
     count = len(campaign.studies)
     stems = [Path(study.source).stem for study in campaign.studies]
-    workers = campaign_workers(count, scheduler) if workers is None else min(int(workers), count)
+    workers = campaign_workers(count, scheduler, workers)
     summaries = []  # each study's first section: its summary, moved to the top
-    if workers == 1 or scheduler is not None:
+    if workers == 1:
         from .run import run_study
 
         for study, stem in zip(campaign.studies, stems):

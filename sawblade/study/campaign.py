@@ -13,11 +13,16 @@ from .spec import Campaign
 __all__ = ["is_campaign", "campaign_table", "load_campaign", "campaign_workers", "campaign_plan"]
 
 
-def campaign_workers(studies, scheduler=None):
-    """How many studies :func:`sawblade.studies.run_campaign` runs at once by default."""
+def campaign_workers(studies, scheduler=None, requested=None):
+    """How many studies :func:`sawblade.studies.run_campaign` runs at once.
+
+    ``requested`` (``--workers``; default one per usable core), at most one
+    per study; 1 with a ``scheduler`` (the studies then run one by one, their
+    grids on the cluster).
+    """
     if scheduler is not None or studies < 2:
         return 1
-    return max(1, min(usable_cores(), studies))
+    return max(1, min(usable_cores() if requested is None else int(requested), studies))
 
 
 def campaign_plan(source, count, workers):

@@ -16,6 +16,7 @@ import warnings
 import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
+from .optional import write_netcdf
 
 __all__ = ["main"]
 
@@ -355,7 +356,7 @@ def _cmd_sweep(args, study):
     _output_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
-        ds.to_netcdf(args.out, engine="h5netcdf")
+        write_netcdf(ds, args.out)
     if args.plot:
         from .plots import campbell, save
 
@@ -413,7 +414,7 @@ def _cmd_converge(args, study):
     _output_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
-        ds.to_netcdf(args.out, engine="h5netcdf")
+        write_netcdf(ds, args.out)
     if args.plot:
         from .plots import convergence_plot, save
 
@@ -741,7 +742,7 @@ def _cmd_simulate(args, study):
             out.mkdir(exist_ok=True)
             data, figure = out / "ramp.nc", out / "ramp.png"
         ds = result.dataset()
-        ds.to_netcdf(data, engine="h5netcdf")
+        write_netcdf(ds, data)
         from .plots import ramp_response, save
 
         loop = "open loop" if K is None else f"with {args.controller}"

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .bounds import MAX_COUNT, brief
+from .optional import write_netcdf
 from .errors import StudyError
 
 __all__ = ["Grid", "parse_axis", "evaluate_grid", "journal_path", "lock_path", "fingerprint", "array_digest",
@@ -655,7 +656,7 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
         ds.attrs["grid_header"] = json.dumps(header)
         ds.attrs["fingerprint"] = header["fingerprint"]
         partial = path.with_name(path.name + ".writing")
-        ds.to_netcdf(partial, engine="h5netcdf")
+        write_netcdf(ds, partial)
         os.replace(partial, path)
         journal_path(path).unlink()
     return ds

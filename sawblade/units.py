@@ -74,22 +74,12 @@ def _import_pint():
     """``import pint`` without the dask it imports where dask is installed (``dask.base``, 0.2 s).
 
     pint looks for dask to let quantities wrap dask arrays; here units only
-    turn a study file's strings into SI floats, so while dask is not yet
-    imported it is hidden for the moment pint looks (a ``None`` entry in
-    ``sys.modules`` makes ``find_spec`` answer None) and imports as usual
-    afterwards.
+    turn a study file's strings into SI floats (:func:`sawblade.optional.hidden`).
     """
-    import sys
+    from .optional import hidden
 
-    if "pint" in sys.modules or "dask" in sys.modules:
+    with hidden("dask"):
         import pint
-
-        return pint
-    sys.modules["dask"] = None
-    try:
-        import pint
-    finally:
-        del sys.modules["dask"]
     return pint
 
 

@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "sawblade"
 
 #: lowest first; a module is named by its first component under sawblade/
 LAYERS = [
-    ("base", {"errors", "bounds", "units", "version"}),
+    ("base", {"errors", "bounds", "units", "version", "optional"}),
     ("lti", {"lti"}),
     ("physics", {"blade", "basis", "operators", "stress", "stress_convergence", "transducers"}),
     ("eigen-analysis", {"modes", "sweep"}),
@@ -222,3 +222,39 @@ def test_a_bad_value_with_a_unit_is_refused_with_pint_alone(tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "bad.toml" in run.stderr and "blade.span" in run.stderr and "(0, inf]" in run.stderr, run.stderr
     assert run.stdout.split() == ["2", "True", "dask.base"], f"refusing it loads {run.stdout.split()[2:-1]}"
+
+
+def test_netcdf_is_written_without_importing_dask_distributed(tmp_path):
+    """xarray's writer looks for a dask.distributed cluster (0.45 s to import); ``write_netcdf`` keeps that
+    look out while distributed is not imported, writes the same file, and distributed still imports after it
+    (and, imported, is left in place for the next write)."""
+    import subprocess
+    import sys
+
+    path, again = tmp_path / "a.nc", tmp_path / "b.nc"
+    code = ("import sys\nimport numpy as np\nimport xarray as xr\nfrom sawblade.optional import write_netcdf\n"
+            "ds = xr.Dataset({'h2': (('x',), np.arange(4.0))}, coords={'x': [0.0, 1.0, 2.0, 3.0]}, "
+            "attrs={'study': 's.toml'})\n"
+            f"write_netcdf(ds, {str(path)!r})\nprint('distributed' in sys.modules)\n"
+            f"back = xr.load_dataset({str(path)!r}, engine='h5netcdf')\n"
+            "print(back.identical(ds))\n"
+            "import distributed\n"
+            f"write_netcdf(ds, {str(again)!r})\nprint(sys.modules['distributed'] is distributed)\n"
+            f"print(xr.load_dataset({str(again)!r}, engine='h5netcdf').identical(ds))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.split() == ["False", "True", "True", "True"], run.stdout + run.stderr
+
+
+def test_hidden_module_imports_as_usual_after_the_block():
+    import sys
+
+    from sawblade.optional import hidden
+
+    name = "sawblade_no_such_module_for_this_test"
+    with hidden(name):
+        assert sys.modules[name] is None
+        with pytest.raises(ImportError):
+            __import__(name)
+    assert name not in sys.modules
+    with hidden("sys"):                 # imported already: left alone
+        assert sys.modules["sys"] is sys

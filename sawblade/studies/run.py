@@ -19,6 +19,7 @@ import numpy as np
 from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES
+from ..optional import write_netcdf
 from ..sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
 from .output import add_figure, output_lock, run_footer
@@ -277,7 +278,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         bars = f"{Path(str(study.source)).stem}: Campbell diagram over the {title}" if progress is None else progress
         ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, bars)
         stem = f"sweep_{k}_{spec.over.replace('.', '_')}"
-        ds.to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
+        write_netcdf(ds, out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         sec = report.section(f"Campbell diagram over the {title}")
         add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
@@ -296,7 +297,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         terms = np.unique(np.linspace(spec.terms[0], spec.terms[1], min(12, spec.terms[1] - spec.terms[0] + 1)).astype(int))
         stages.next()
         ds = convergence(model, terms, tuple(spec.bases), spec.modes or analysis.modes)
-        ds.to_netcdf(out / "convergence.nc", engine="h5netcdf")
+        write_netcdf(ds, out / "convergence.nc")
         files.append(out / "convergence.nc")
         sec = report.section("Convergence in the number of terms")
         add_figure(sec, files, out / "convergence.png", plots.convergence_plot(ds),

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..errors import NumericalError, StudyError
+from ..optional import write_netcdf
 from .certified import DesignPointCertificates, certified_section, certify_grid
 from .envelope import envelope_section
 from .scheduled import scheduled_section
@@ -389,7 +390,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         ds = xr.concat([curves[n].expand_dims(loop=[n]) for n in curves], dim="loop")
         ds["limit"] = (("loop",), np.array([limits[n] for n in curves]))
         ds.attrs.update(study=str(study.source), feedback="u = -K y", parameter=spec.over)
-        ds.to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
+        write_netcdf(ds, out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         sec.files([f"{stem}.nc"])
         energy_rows = []

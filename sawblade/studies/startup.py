@@ -11,6 +11,7 @@ import numpy as np
 from ..closedloop.linear_limits import actuator_limits, judge, point_limits
 from ..closedloop.ramp import simulate_ramp
 from ..errors import StudyError
+from ..optional import write_netcdf
 from .grids import design_all
 from .output import add_figure
 from .stages import bar_title
@@ -123,7 +124,7 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     stems = []
     for name, result in results.items():
         stem = "startup_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
-        result.dataset().to_netcdf(out / f"{stem}.nc", engine="h5netcdf")
+        write_netcdf(result.dataset(), out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         stems.append(f"{stem}.nc")
     add_figure(sec, files, out / "startup.png",

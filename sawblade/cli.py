@@ -9,6 +9,7 @@ progress bars and warnings go to standard error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import warnings
@@ -16,7 +17,7 @@ import warnings
 import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
-from .optional import write_netcdf
+from .optional import hidden, write_netcdf
 
 __all__ = ["main"]
 
@@ -807,7 +808,9 @@ def main(argv=None):
             old = warnings.showwarning
             warnings.showwarning = show
             try:
-                with limiter:
+                # dask only for --scheduler: without, pint and xarray are kept from importing it to look for it
+                local = hidden("dask") if getattr(args, "scheduler", None) is None else contextlib.nullcontext()
+                with limiter, local:
                     payload, text = COMMANDS[args.command](args, study)
             finally:
                 warnings.showwarning = old

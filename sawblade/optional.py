@@ -3,9 +3,13 @@
 Some libraries look for dask.distributed or dask just in case (pint, to wrap
 dask arrays; xarray's NetCDF writer, to ask whether a cluster runs the
 computation): importing them costs 0.2-0.5 s in a process that never uses
-them. :func:`hidden` makes such a module look absent for the moment of the
-look, and only while nothing in the process has imported it: a process that
-uses dask (a grid sent to a scheduler) imports it first and keeps it.
+them; xarray imports ``dask.array`` (0.4-0.6 s) at the first array it
+wraps, to know whether it is a dask array. :func:`hidden` makes such a module
+look absent for the moment of the look, :func:`hide` for the rest of a
+process (the ``sawblade`` command without ``--scheduler``, a campaign's
+worker processes), and only while nothing in the process has imported it: a
+process that uses dask (a grid sent to a scheduler) imports it first and
+keeps it.
 """
 
 from __future__ import annotations
@@ -13,25 +17,45 @@ from __future__ import annotations
 import contextlib
 import sys
 
-__all__ = ["hidden", "write_netcdf"]
+__all__ = ["hide", "reveal", "hidden", "write_netcdf", "REMEMBERING"]
+
+#: ``{module: libraries that remember whether it is installed once they have looked}`` (xarray's
+#: ``module_available`` is cached: hidden after xarray looked, dask would be imported half way)
+REMEMBERING = {"dask": ("xarray",)}
+
+
+def hide(name):
+    """From now on, ``import name`` fails in this process as if ``name`` were not installed (a ``None`` entry
+    in ``sys.modules``), unless it or one of its submodules is imported already, or a library of
+    :data:`REMEMBERING` for ``name`` is (it may have seen ``name`` installed, and would import it later).
+
+    Returns
+    -------
+    bool
+        True where it was hidden (:func:`reveal` undoes it).
+    """
+    remembering = REMEMBERING.get(name, ())
+    if any(key == name or key.startswith(name + ".") or key in remembering for key in sys.modules):
+        return False
+    sys.modules[name] = None
+    return True
+
+
+def reveal(name):
+    """Undo :func:`hide`: a later ``import name`` loads the module as usual."""
+    if name in sys.modules and sys.modules[name] is None:
+        del sys.modules[name]
 
 
 @contextlib.contextmanager
 def hidden(name):
-    """Within the block, ``import name`` fails as if ``name`` were not installed, unless it is imported already.
-
-    A ``None`` entry in ``sys.modules`` makes the import raise ImportError;
-    the entry is removed afterwards, so a later import loads the module as usual.
-    """
-    if name in sys.modules or any(key.startswith(name + ".") for key in sys.modules):
-        yield
-        return
-    sys.modules[name] = None
+    """:func:`hide` ``name`` within the block only."""
+    hid = hide(name)
     try:
         yield
     finally:
-        if name in sys.modules and sys.modules[name] is None:
-            del sys.modules[name]
+        if hid:
+            reveal(name)
 
 
 def write_netcdf(ds, path):

@@ -302,3 +302,24 @@ def test_bad_sawblade_cores_is_one_line_before_anything_runs(capsys, study, tmp_
     assert status == 2 and out == ""
     assert err.strip() == f"sawblade: error: SAWBLADE_CORES = {value!r}: expected an integer, at least 1"
     assert not (tmp_path / "out").exists()
+
+
+def test_a_command_without_scheduler_imports_no_dask(tmp_path):
+    """pint and xarray look for dask (0.5-1 s to import); a command run in this process keeps it out and
+    writes its NetCDF all the same, and a later import in the same process finds dask as usual."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY.format(speed=20.0))
+    out = tmp_path / "sweep.nc"
+    code = ("import sys\nfrom sawblade.cli import main\n"
+            f"status = main(['sweep', {str(path)!r}, '--over', 'speed=0:30:4', '--modes', '2', '--out', {str(out)!r}])\n"
+            "print(status, sorted({m.split('.')[0] for m, v in sys.modules.items() if v is not None "
+            "and m.split('.')[0] in ('dask', 'distributed')}))\n"
+            "import dask.array\nprint(dask.array.__name__)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.split()[-3:] == ["0", "[]", "dask.array"], run.stdout + run.stderr
+    import xarray as xr
+
+    assert xr.load_dataset(out, engine="h5netcdf").sizes["speed"] == 4

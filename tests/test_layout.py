@@ -245,16 +245,20 @@ def test_netcdf_is_written_without_importing_dask_distributed(tmp_path):
     assert run.stdout.split() == ["False", "True", "True", "True"], run.stdout + run.stderr
 
 
-def test_hidden_module_imports_as_usual_after_the_block():
+def test_hidden_module_imports_as_usual_after_the_block(monkeypatch):
     import sys
 
-    from sawblade.optional import hidden
+    from sawblade import optional
 
     name = "sawblade_no_such_module_for_this_test"
-    with hidden(name):
+    monkeypatch.setattr(optional, "REMEMBERING", {})
+    with optional.hidden(name):
         assert sys.modules[name] is None
         with pytest.raises(ImportError):
             __import__(name)
     assert name not in sys.modules
-    with hidden("sys"):                 # imported already: left alone
+    with optional.hidden("sys"):        # imported already: left alone
         assert sys.modules["sys"] is sys
+    monkeypatch.setattr(optional, "REMEMBERING", {name: ("sys",)})
+    with optional.hidden(name):         # a library that remembers what it found is loaded: left alone
+        assert name not in sys.modules

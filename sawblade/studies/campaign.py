@@ -18,6 +18,7 @@ import numpy as np
 
 from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
 from ..errors import SawbladeWarning, StudyError
+from ..optional import hide
 from ..study.campaign import campaign_plan, campaign_workers
 from .output import output_lock, run_footer
 
@@ -102,13 +103,15 @@ def exit_with_parent(parent, poll=1.0):
 def start_worker(parent, cores, poll=1.0):
     """A campaign's worker process at its start: its threads held to ``cores`` (its share of the machine's:
     :data:`sawblade.bounds.CORES_VARIABLE`), and ended within ``poll`` seconds [s] of its parent ``parent``
-    (a pid) ending (:func:`exit_with_parent`).
+    (a pid) ending (:func:`exit_with_parent`); dask hidden (:func:`sawblade.optional.hide`: pint and xarray
+    look for it, 0.5 s).
 
     Two workers on two cores that each thread their stability limits over both cores only take turns on
     them, at a cost (the flagship: 7.3 s less wall on average with one thread each, over four alternating
     pairs of runs; ``benchmarks/RESULTS.md``).
     """
     os.environ[CORES_VARIABLE] = str(int(cores))
+    hide("dask")   # a worker runs its study in this process (a campaign with a scheduler has none)
     exit_with_parent(parent, poll)
 
 

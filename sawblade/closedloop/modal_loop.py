@@ -111,10 +111,22 @@ class ModalLoop:
 
 
 def gramian_norms(lam, Bt, Ct):
-    """``||Ct (s - diag(lam))^-1 bt_k||_2`` for each column ``bt_k`` of ``Bt`` (``lam`` stable)."""
-    W = Ct.conj().T @ Ct                               # (n, n), W_ji
-    E = 1.0 / (lam[:, None] + lam.conj()[None, :])    # 1 / (lam_i + conj lam_j)
-    values = -np.einsum("ik,ij,ji,jk->k", Bt, E, W, Bt.conj())
+    """``||Ct (s - diag(lam))^-1 bt_k||_2`` for each column ``bt_k`` of ``Bt`` (``lam`` stable).
+
+    ``||.||^2 = -sum_ij G_ij conj(W_ij)`` with ``G_ij = bt_i conj(bt_j) / (lam_i + conj lam_j)`` and
+    ``W = Ct^H Ct``, both Hermitian: twice the real part of the sum over the upper triangle, diagonal
+    halved, ``W``'s triangle from one ``zherk`` (half a product's flops) and the sum as a product by ``Bt``.
+    """
+    n = lam.size
+    if n == 0:
+        return np.zeros(Bt.shape[1])
+    from scipy.linalg.blas import zherk
+
+    # conj(W) = Ct^T conj(Ct): the upper triangle of (Ct^T)(Ct^T)^H, Ct^T Fortran-ordered without a copy
+    Wc = zherk(1.0, np.asarray(Ct, dtype=complex).T, trans=0, lower=0)
+    Wc[np.diag_indices(n)] *= 0.5
+    F = Wc / (lam[:, None] + lam.conj()[None, :])      # conj(W_ij) / (lam_i + conj lam_j), i <= j
+    values = -2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)
     return np.sqrt(np.maximum(values.real, 0.0))
 
 

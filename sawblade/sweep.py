@@ -138,19 +138,80 @@ def track(previous, candidates, predicted=None, eigenvalues=None):
 
 def _pairing(previous, candidates, predicted, eigenvalues):
     """:func:`track`'s assignment with its correlation matrix and eigenvalue distances (None without them)."""
+    return _scored_pairing(previous, candidates, predicted, eigenvalues)[:3]
+
+
+def _scored_pairing(previous, candidates, predicted, eigenvalues):
+    """:func:`_pairing` with the assignment's total cost and each row's distance scale (None without distances)."""
     correlation = np.abs(previous.conj().T @ candidates)
     correlation /= np.maximum(np.linalg.norm(previous, axis=0), 1e-300)[:, None]
     correlation /= np.maximum(np.linalg.norm(candidates, axis=0), 1e-300)[None, :]
     cost = 1.0 - correlation
-    distance = None
+    distance = scale = None
     if predicted is not None and eigenvalues is not None and eigenvalues.size > 1:
         distance = np.abs(np.asarray(eigenvalues)[None, :] - np.asarray(predicted)[:, None])
         second = np.partition(distance, 1, axis=1)[:, 1]
-        cost = cost + distance / (second + 1e-12 * (np.abs(predicted) + 1.0))[:, None]
+        scale = second + 1e-12 * (np.abs(predicted) + 1.0)
+        cost = cost + distance / scale[:, None]
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
     out = np.empty(previous.shape[1], dtype=int)
     out[rows] = cols
-    return out, correlation, distance
+    return out, correlation, distance, float(np.sum(cost[rows, cols])), scale
+
+
+#: a point whose signatures are built on demand gives first those of this many candidates per tracked mode
+#: (:func:`_prefix_pairing`; doubled while a left-out candidate might win)
+PREFIX_PER_MODE = 3
+#: a left-out candidate's lower bound on cost must beat the assignment's total by this (rounding of the costs:
+#: a correlation may exceed 1 by a few ulps)
+PREFIX_SLACK = 1e-9
+
+
+def _columns(signatures, columns):
+    """Those columns of a point's signatures: an array's, or what a callable builds for them."""
+    return signatures(np.asarray(columns)) if callable(signatures) else signatures[:, columns]
+
+
+def _prefix_pairing(previous, signatures, predicted, lam, count):
+    """:func:`_pairing` over all candidates, from the signatures of the first ``k`` only where that is the same.
+
+    ``signatures`` is an array (every candidate's; :func:`_pairing` itself)
+    or a callable building the columns asked for (an eigenvector basis
+    change costs ``O(n^2)`` a column). Then ``k`` starts at
+    ``PREFIX_PER_MODE * count`` (and covers :func:`_lowest_set`) and is
+    doubled until every left-out candidate provably loses: each is at least
+    ``gap_i = min_{j >= k} |lam_j| - |predicted_i|`` from row ``i``'s
+    prediction, so with ``second_i <= gap_i`` (the prefix's second-nearest
+    distance, then the whole set's: the distances and their scale are
+    those of all candidates) its cost is at least ``gap_i / scale_i`` (a
+    correlation is at most 1), and an assignment using it costs more than
+    the prefix's optimum when ``gap_i / scale_i`` exceeds that optimum's total
+    (with :data:`PREFIX_SLACK`). The assignment, correlations and distances
+    returned are then the whole set's (its optimum unique, as it is but for
+    exact ties), restricted to the prefix; they cover the columns the caller
+    reads (the assignment and :func:`_lowest`). Effective where the candidates
+    ascend in magnitude (the first ``k`` nearest the tracked ones).
+
+    Returns
+    -------
+    tuple
+        As :func:`_pairing` (correlations and distances over the first ``k`` candidates).
+    """
+    if not callable(signatures):
+        return _pairing(previous, signatures, predicted, lam)
+    n = lam.size
+    k = min(n, max(PREFIX_PER_MODE * count, max(_lowest_set(lam, count)) + 1, 2))
+    while True:
+        order, correlation, distance, total, scale = _scored_pairing(previous, signatures(np.arange(k)),
+                                                                      predicted, lam[:k])
+        if k == n:
+            return order, correlation, distance
+        if distance is not None:
+            gap = float(np.min(np.abs(lam[k:]))) - np.abs(np.asarray(predicted))
+            second = np.partition(distance, 1, axis=1)[:, 1]
+            if np.all(second <= gap) and np.all(gap / scale > total + PREFIX_SLACK):
+                return order, correlation, distance
+        k = min(n, 2 * k)
 
 
 def candidate_count(count, size):
@@ -169,7 +230,10 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
         ``solve()`` returning such a function instead (one per worker, so
         that each may keep its own buffers). Where a step is ambiguous it is also
         called at intermediate values (:func:`_track_sweep`), so it must not
-        record anything by call order.
+        record anything by call order. ``signatures`` may be a callable
+        building the columns of an index array, for candidates ascending in
+        magnitude: only those the tracking can pick are built
+        (:func:`_prefix_pairing`).
     values : array_like
         Parameter values.
     count : int
@@ -238,7 +302,7 @@ def _assignment(previous, signatures, predicted, lam, count):
     :func:`_lowest` gives its column to the mode that entered at the next
     requested point, and bisecting towards the crossing would not change that.)
     """
-    order, correlation, distance = _pairing(previous, signatures, predicted, lam)
+    order, correlation, distance = _prefix_pairing(previous, signatures, predicted, lam, count)
     rows = np.arange(order.size)
     correlation = correlation[rows, order]
     if len(set(order.tolist()) - _lowest_set(lam, count)):
@@ -283,7 +347,7 @@ def _track_sweep(solve, values, solved, count):
             return advance(previous, value, point, depth + 1)
         history.append((value, lam[order]))
         del history[:-2]
-        return signatures[:, order], order
+        return _columns(signatures, order), order
 
     previous = None
     for i, (lam, signatures) in enumerate(solved):
@@ -294,7 +358,7 @@ def _track_sweep(solve, values, solved, count):
             _, order = advance(previous, values[i], (lam, signatures), 0)
         order = _lowest(order, count, lam)
         out[i] = lam[order]
-        previous = signatures[:, order]
+        previous = _columns(signatures, order)
         history[-1] = (values[i], lam[order])
     return out
 

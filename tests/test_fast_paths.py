@@ -204,3 +204,54 @@ def test_h2_curves_modal_route_equals_the_dense_route_with_repeated_poles(twin_l
     for k in range(nd):
         expected = h2_norm(ct.ss(A, B[:, [k]], C[:nz], np.zeros((nz, 1))))
         np.testing.assert_allclose(open_loop["h2_deflection"].values[0, k], expected, rtol=1e-8)
+
+
+# ----------------------------------------------------------------------------------------------
+# The tracker builds the vectors of the candidates it can pick only; the limits reuse certified spectra
+
+def test_tracking_from_a_prefix_of_lazy_vectors_pairs_as_from_all_of_them():
+    import importlib
+
+    sweep = importlib.import_module("sawblade.sweep")
+    rng = np.random.default_rng(3)
+    n, count = 60, 4
+    for trial in range(20):
+        lam = np.sort_complex(rng.uniform(-1, 0, n) + 1j * np.cumsum(rng.uniform(0.5, 1.5, n)))
+        lam = lam[np.argsort(np.abs(lam), kind="stable")]
+        X = rng.standard_normal((30, n)) + 1j * rng.standard_normal((30, n))
+        previous = X[:, :count] + 0.3 * (rng.standard_normal((30, count)) + 1j * rng.standard_normal((30, count)))
+        predicted = lam[:count] + 0.4 * rng.standard_normal(count)
+        if trial == 0:   # a prediction far out: the first prefix cannot decide, the whole set does
+            predicted[-1] = lam[40]
+        built = []
+        lazy = lambda columns: built.append(columns.size) or X[:, columns]  # noqa: E731
+        full = sweep._pairing(previous, X, predicted, lam)
+        part = sweep._prefix_pairing(previous, lazy, predicted, lam, count)
+        k = part[1].shape[1]
+        assert np.array_equal(part[0], full[0]) and np.all(part[0] < k)
+        # (the correlations of fewer columns by one product: equal to rounding)
+        assert np.allclose(part[1], full[1][:, :k], rtol=1e-13, atol=0) and np.array_equal(part[2], full[2][:, :k])
+        assert built[0] == sweep.PREFIX_PER_MODE * count and (trial != 0 or built[-1] > built[0])
+
+
+def test_loop_limits_reuse_the_certified_spectra_of_their_h2_curves(small_loop, monkeypatch):
+    from sawblade.closedloop import limits
+
+    model, K = small_loop
+    key = "load.0.value"
+    alone = limits.stability_limit(model, key, K, upper=60e3, tolerance=1e-4)
+    computed = []
+    original = limits.spectrum
+
+    def counted(*args, **kwargs):
+        computed.append(args[3])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(limits, "spectrum", counted)
+    # the H2 values 0, 6, ..., 60 kN/m coincide with every other value of the scan's 21
+    found = limits.loop_limits(model, key, {"rate": K}, 60e3, tolerance=1e-4, values=np.linspace(0.0, 60e3, 11),
+                               workers=1)["rate"][0]
+    assert found == alone                                  # every field, bit for bit, evaluations included
+    scan = np.linspace(0.0, 60e3, 21)
+    reused = [v for v in scan[1:] if v < found.bracket[0] and v % 6e3 == 0.0 and v not in computed]
+    assert reused and len(computed) == alone.evaluations - len(reused)

@@ -49,11 +49,15 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     progress : bool or str
         A progress bar on stderr over the values (a string: its title).
     spectra : dict, optional
-        Filled with ``{value: (A, eigenvalues, eigenvectors)}``: the loop's
+        Filled with ``{value: (A, eigenvalues, vectors, radius)}``: the loop's
         state matrix at each value and its eigendecomposition (the one the
-        norms come from, its vectors in the states of ``A``; from the modal
-        route, only those of the eigenvalues with ``Im >= 0``, the others
-        zero), for :func:`root_locus`.
+        norms come from), for :func:`root_locus` and :func:`stability_limit`:
+        ``vectors(columns)`` builds the eigenvectors of ``eigenvalues[columns]``
+        (an index array) in the states of ``A`` (on demand: a basis change of
+        ``O(n^2)`` a column); ``radius`` [1/s] bounds the distance of every
+        eigenvalue of ``A`` from one of ``eigenvalues`` where the closed
+        loop's modal route certified them
+        (:func:`sawblade.closedloop.modal_loop.closed_loop_spectrum`), else None.
 
     Returns
     -------
@@ -202,9 +206,9 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
     def norms_of(lam, Bt, CV):
         return [gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]]) for j in range(len(edges) - 1)]
 
-    def record(name, lam, vectors, state_matrix, norms):
+    def record(name, lam, vectors, state_matrix, norms, radius=None):
         if spectra.get(name) is not None:
-            spectra[name][value] = (state_matrix, lam, vectors)
+            spectra[name][value] = (state_matrix, lam, vectors, radius)
         stable = bool(lam.size == 0 or np.max(lam.real) < 0.0)
         if stable and norms is None:
             return None
@@ -223,7 +227,8 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
                 modal, t = plant
                 lam = modal.poles
                 Bt, CV = modal.Bt[:, :nd], modal.Ct[:edges[-1]]
-                if record(name, lam, t[:, None] * modal.vectors, A, norms_of(lam, Bt, CV) if np.max(lam.real) < 0 else []):
+                if record(name, lam, _scaled_columns(t, modal.vectors), A,
+                          norms_of(lam, Bt, CV) if np.max(lam.real) < 0 else []):
                     continue
             Ac, Bc, Cc = A, B, C
         else:
@@ -234,21 +239,13 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
                 loop = closed_loop_spectrum(plant[0], form[0], nd, edges[-1], sign=-1)
             if loop is not None and np.all(np.abs(loop.poles.real) > loop.radius):
                 lam, X = loop.poles, loop.X
-                vectors = None
-                if spectra.get(name) is not None:
-                    # the eigenvectors in the loop's states, for the root locus: those it tracks (Im >= 0) only
-                    n_p, upper = plant[1].size, np.flatnonzero(lam.imag >= 0.0)
-                    vectors = np.zeros((lam.size, lam.size), dtype=complex)
-                    vectors[:n_p, upper] = plant[1][:, None] * (plant[0].vectors @ X[:n_p, upper])
-                    vectors[n_p:, upper] = (X[n_p:, upper] if form[1] is None
-                                            else form[1][:, None] * (form[0].vectors @ X[n_p:, upper]))
                 norms = []
                 if np.max(lam.real) < 0:   # (as on the dense route, of the strictly proper part)
                     import scipy.linalg
 
                     Bt = scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex), check_finite=False)
                     norms = norms_of(lam, Bt, loop.C @ X)
-                record(name, lam, vectors, Acl, norms)
+                record(name, lam, _loop_columns(plant, form, X), Acl, norms, loop.radius)
                 continue
             Ac, Bc, Cc = Acl, Bcl, Ccl
         # the dense route: one eigendecomposition (of the state-scaled loop) decides stability and gives the norms
@@ -256,8 +253,30 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
         modal = _balanced_eig(Ac, Bc[:, :nd], blocks)
         lam = modal[0]
         norms = h2_by_column(Ac, Bc[:, :nd], blocks, modal) if lam.size == 0 or np.max(lam.real) < 0 else []
-        record(name, lam, modal[5][:, None] * modal[1], Ac, norms)
+        record(name, lam, _scaled_columns(modal[5], modal[1]), Ac, norms)
     return out
+
+
+def _scaled_columns(t, V):
+    """``columns -> (t V)[:, columns]``: eigenvectors ``V`` of a state-scaled matrix (``T^-1 A T``, ``t`` the
+    diagonal of ``T``) in the states of ``A``, built on demand."""
+    return lambda columns: t[:, None] * V[:, columns]
+
+
+def _loop_columns(plant, form, X):
+    """``columns -> ...``: the eigenvectors ``X[:, columns]`` of a closed loop in the modal coordinates of
+    plant and controller (``plant = (modal form, t)``, ``form`` the controller's, ``t`` None for a static gain)
+    in the loop's states, built on demand."""
+    n_p = plant[1].size
+
+    def columns_of(columns):
+        x = X[:, columns]
+        out = np.empty(x.shape, dtype=complex)
+        out[:n_p] = plant[1][:, None] * (plant[0].vectors @ x[:n_p])
+        out[n_p:] = x[n_p:] if form[1] is None else form[1][:, None] * (form[0].vectors @ x[n_p:])
+        return out
+
+    return columns_of
 
 
 def _balanced_eig(A, B, blocks):

@@ -141,10 +141,24 @@ def spectrum(model, K, parameter, value, vectors=False):
 
 
 def _upper_by_magnitude(lam, X):
-    """The eigenvalues with ``Im >= 0`` and their vectors, ascending in magnitude."""
+    """The eigenvalues with ``Im >= 0``, ascending in magnitude, and a function building their vectors' columns
+    (``X`` an array, or a function of the columns of ``lam``: those the tracking asks for only, see
+    :func:`sawblade.sweep.sweep_points`)."""
     keep = np.flatnonzero(lam.imag >= 0.0)
     keep = keep[np.argsort(np.abs(lam[keep]), kind="stable")]
-    return lam[keep], X[:, keep]
+    if callable(X):
+        return lam[keep], lambda columns: X(keep[columns])
+    return lam[keep], lambda columns: X[:, keep[columns]]
+
+
+def _known(spectra, model, K, key, value):
+    """The entry of ``spectra`` (as :func:`h2_curves` fills it) at ``value``, if of this loop's state matrix
+    exactly; else None."""
+    found = (spectra or {}).get(float(value))
+    if found is None:
+        return None
+    A = _state_matrix(model, K, {key: float(value)})
+    return found if found[0].shape == A.shape and np.array_equal(found[0], A) else None
 
 
 def _abscissa(lam):
@@ -220,7 +234,8 @@ class StabilityLimit:
     frequency_hz : float or None
         ``|Im(eigenvalue)| / 2 pi`` [Hz] (0 for divergence).
     evaluations : int
-        Spectra computed (scan and narrowing).
+        Values whose stability was judged (scan and narrowing; a spectrum
+        computed there, or a certified one reused: see :func:`stability_limit`).
     abscissa_at_lower : float
         The spectral abscissa at ``lower`` [1/s].
     margin : float
@@ -268,7 +283,7 @@ class StabilityLimit:
 
 
 def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1e-6, samples=21, margin=0.0,
-                    progress=False):
+                    progress=False, spectra=None):
     """The smallest value of a parameter in ``[lower, upper]`` at which the loop is unstable.
 
     Parameters
@@ -295,6 +310,13 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
         (see the module notes). 0 asks for plain stability.
     progress : bool or str
         A progress bar on stderr over the spectra (a string: its title).
+    spectra : dict, optional
+        As :func:`h2_curves` fills it: at a scan value between ``lower`` and
+        the bracket, a spectrum of this loop's state matrix exactly, certified
+        (its ``radius``) below the threshold by more than its error
+        (:func:`_certified_stable`), decides that value stable without a
+        spectrum (the open loop's own spectrum is the blade's: none is taken).
+        The result is the same, bit for bit.
 
     Returns
     -------
@@ -328,28 +350,53 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     key = model.parameter_key(parameter)
     loop = "open" if K is None else "closed"
     margin = float(margin)
-    evaluations = 0
+    judged = set()   # the values whose stability was decided (a spectrum computed or a certified one reused)
     from ..sweep import progress_bar
 
     bar = progress_bar(progress, f"stability limit over {key}", unit="eig")
 
     def excess(value):
         """How far the loop is past the threshold at a value [1/s] (see :func:`_excess`), and the spectrum."""
-        nonlocal evaluations
-        evaluations += 1
+        judged.add(float(value))
         lam = spectrum(model, K, key, value)
         bar.update(1)
         return _excess(lam, margin), lam
 
+    def known_stable(value):
+        found = None if spectrum_is_blades else _known(spectra, model, K, key, value)
+        if found is None or not _certified_stable(found[1], found[3], margin):
+            return False
+        judged.add(float(value))
+        bar.update(1)
+        return True
+
+    spectrum_is_blades = K is None and not _coupled_transducers(model)
     try:
-        return _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: evaluations)
+        return _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: len(judged),
+                                known_stable if spectra else None)
     finally:
         bar.close()
 
 
-def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations):
+def _certified_stable(lam, radius, margin):
+    """True if every eigenvalue within ``radius`` of one of ``lam`` is below :func:`_excess`'s threshold, by
+    more than ``radius`` again plus the threshold's rounding band (so that a dense solver decides the same).
+
+    The excess moves by at most ``radius (1 + ROUNDING + 1e3 eps)`` when each eigenvalue moves by
+    ``radius``; the band ``ROUNDING max |lam|`` also covers the rounding of the plant's decomposition, which
+    ``radius`` (of the loop in its modal coordinates) leaves out. None (no certified radius) is never stable here.
+    """
+    if radius is None or lam.size == 0:
+        return False
+    moved = radius * (1.0 + ROUNDING + 1e3 * np.finfo(float).eps)
+    return _excess(lam, margin) < -(2.0 * moved + ROUNDING * float(np.max(np.abs(lam))))
+
+
+def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations, known_stable=None):
     """:func:`stability_limit`'s scan and the narrowing of its bracket (:func:`_narrow`) on
-    ``excess(value) -> (excess, spectrum)``."""
+    ``excess(value) -> (excess, spectrum)``; ``known_stable(value)``, True where a scan value is decided
+    stable without ``excess`` (computed there after all if it ends the scan's stable run: the narrowing
+    starts from its excess)."""
     first, lam_lower = excess(lower)
     alpha_lower = _abscissa(lam_lower)
     # on the boundary within rounding at lower (undamped: eigenvalues on the imaginary axis)
@@ -371,6 +418,9 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
     lo = hi = lam_hi = None
     excess_of_scan = {float(lower): first}
     for a, b in zip(grid[:-1], grid[1:]):
+        if known_stable is not None and known_stable(float(b)):
+            excess_of_scan[float(b)] = None
+            continue
         value, lam = excess(b)
         if value > 0.0:
             lo, hi, lam_hi = float(a), float(b), lam
@@ -380,7 +430,8 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
         return result(math.inf, (upper, math.inf), "stable over the range", None,
                       f"{loop} loop stable for {key} in [{lower:g}, {upper:g}] ({threshold} nowhere on a scan of "
                       f"{int(samples)} points)")
-    lo, hi, lam_hi = _narrow(excess, lo, excess_of_scan[lo], hi, value, lam_hi, tolerance)
+    f_lo = excess_of_scan[lo] if excess_of_scan[lo] is not None else excess(lo)[0]
+    lo, hi, lam_hi = _narrow(excess, lo, f_lo, hi, value, lam_hi, tolerance)
     note = f"{loop} loop: {{kind}} at {key} = {hi:.7g} ({{hz:.4g}} Hz; {threshold})"
     if marginal and hi - lower <= NEAR_LOWER * (upper - lower):
         note += (f"; marginally stable at {key} = {lower:g} (eigenvalues on the imaginary axis) and unstable from "
@@ -475,9 +526,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         A progress bar on stderr over the eigenvalue problems solved (the
         values and the tracking's intermediate ones; a string: its title).
     spectra : dict, optional
-        ``{value: (A, eigenvalues, eigenvectors)}`` of the loop's state matrix
-        already decomposed (by :func:`h2_curves`; the eigenvectors of the
-        eigenvalues with ``Im >= 0`` at least), used at a value whose state
+        ``{value: (A, eigenvalues, vectors, radius)}`` of the loop's state
+        matrix already decomposed, as :func:`h2_curves` fills it (``vectors``
+        building the eigenvectors' columns asked for), used at a value whose state
         matrix is ``A`` exactly: a closed loop takes that decomposition; the
         open loop its spectral abscissa, its tracked modes then solved for
         alone (the lowest, as between the values).
@@ -498,12 +549,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
     abscissa = {}  # by value: tracking may solve intermediate values too
 
     def known(value):
-        """The eigendecomposition of ``spectra`` at ``value``, if it is of this loop's state matrix."""
-        found = (spectra or {}).get(float(value))
-        if found is None:
-            return None
-        A = _state_matrix(model, K, {key: float(value)})
-        return found[1:] if found[0].shape == A.shape and np.array_equal(found[0], A) else None
+        """``(eigenvalues, vectors)`` of ``spectra`` at ``value``, if of this loop's state matrix."""
+        found = _known(spectra, model, K, key, value)
+        return None if found is None else found[1:3]
 
     if K is None and not _coupled_transducers(model):
         count = min(count, model.size)
@@ -579,8 +627,10 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
     values in threads, one decomposition of the plant at each value serving
     every loop (:func:`h2_curves` of one loop does the same at each value);
     then the loops' stability limits, in threads at once (the eigenvalue
-    solvers release the GIL), and their root loci, from the decompositions
-    of the H2 curves. The numbers are those of one loop after another.
+    solvers release the GIL; a closed loop's scan decided stable by a
+    certified spectrum of its H2 curves where their values coincide), and
+    their root loci, from the decompositions of the H2 curves. The numbers
+    are those of one loop after another.
 
     Parameters
     ----------
@@ -622,7 +672,8 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
 
     def limit(name):
         return stability_limit(model, parameter, loops[name], upper=upper, lower=lower, tolerance=tolerance,
-                               samples=samples, margin=margin, progress=label(name, "stability limit"))
+                               samples=samples, margin=margin, progress=label(name, "stability limit"),
+                               spectra=spectra[name])
 
     def locus(name):
         if values is None:

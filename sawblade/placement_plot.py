@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from .plots import pyplot
+from .plots import finish, pyplot
 
 __all__ = ["placement_map"]
 
@@ -138,5 +138,4 @@ def placement_map(candidates, span, width=None, shapes=None, label="certified va
                   ncol=3, frameon=False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)

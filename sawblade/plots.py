@@ -7,11 +7,14 @@ called, never when sawblade is imported.
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
 from .errors import StudyError
 
-__all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
+__all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save", "finish",
            "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
            "shade_beyond_band", "envelope_history", "stability_limits"]
 
@@ -30,6 +33,53 @@ def _interactive():
     import sys
 
     return hasattr(sys, "ps1")
+
+
+def finish(fig):
+    """``fig``, ready to be drawn: log axes labelled in plain text, the tight layout made once.
+
+    matplotlib labels log and symlog ticks in mathtext (``$10^{2}$``), slow to
+    parse; here they are plain numbers (``0.01``, ``20``, ``1000``) where the
+    axis lies within 1e-3 to 1e5, else powers in Unicode (``10⁻⁶``, ``2×10⁻⁶``),
+    on the ticks matplotlib labels. No layout engine is left on the figure, so
+    that ``savefig`` draws it once.
+    """
+    from matplotlib.ticker import LogFormatterMathtext
+
+    plain = _plain_log_formatter()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            for ticks, put in ((axis.major, axis.set_major_formatter), (axis.minor, axis.set_minor_formatter)):
+                if isinstance(ticks.formatter, LogFormatterMathtext):   # matplotlib's default on a log axis
+                    put(plain(ticks.formatter._base, ticks.formatter.labelOnlyBase))
+    fig.tight_layout()
+    fig.set_layout_engine(None)     # tight_layout leaves a placeholder, for which savefig draws twice
+    return fig
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+@functools.cache
+def _plain_log_formatter():
+    """The class of :func:`finish`'s log tick labels (made on first use: matplotlib is imported late)."""
+    from matplotlib.ticker import LogFormatter
+
+    class PlainLogFormatter(LogFormatter):
+        def __call__(self, x, pos=None):
+            if x == 0 or not super().__call__(x, pos):      # matplotlib's choice of the ticks labelled
+                return "0" if x == 0 else ""
+            view = [abs(v) for v in self.axis.get_view_interval()]
+            low = min([v for v in view if v > 0] + [getattr(self.axis.get_transform(), "linthresh", math.inf)])
+            if 1e-3 <= low and max(view) <= 1e5:
+                return self.fix_minus(f"{x:g}")
+            exponent = math.floor(math.log(abs(x), self._base) + 1e-9)
+            coeff = abs(x) / self._base ** exponent
+            power = f"{self._base:g}" + str(exponent).translate(_SUPERSCRIPT)
+            return self.fix_minus(("-" if x < 0 else "") + ("" if math.isclose(coeff, 1.0) else f"{coeff:.3g}×")
+                                  + power)
+
+    return PlainLogFormatter
 
 
 def _label(da):
@@ -76,8 +126,7 @@ def campbell(dataset, hz=True, title=None):
     top.legend(fontsize="small", ncol=2)
     if title:
         top.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def _shade(ax, x, mask):
@@ -126,8 +175,7 @@ def mode_shapes(modes, span, count=4, points=201, title=None):
     axes[-1, 0].set_xlabel("x [m]")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None):
@@ -154,8 +202,7 @@ def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None):
     ax.set_ylabel("w / max|w|")
     ax.set_title(f"mode {mode + 1} over one period ({modes.frequencies_hz[mode]:.2f} Hz), dark to light")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
@@ -200,8 +247,7 @@ def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
         ax.set_ylabel("y [m]")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def convergence_plot(dataset, title=None):
@@ -228,8 +274,7 @@ def convergence_plot(dataset, title=None):
     ax.legend(fontsize="x-small", ncol=2)
     ax.set_title(title or f"against {dataset.attrs.get('reference_basis')} "
                           f"basis with {dataset.attrs.get('reference_terms')} terms", fontsize="small")
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def bode(omega, response, labels=None, title=None, overlays=None, band_hz=None):
@@ -274,8 +319,7 @@ def bode(omega, response, labels=None, title=None, overlays=None, band_hz=None):
         _legend(mag, fontsize="small")
     if title:
         mag.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def _db(gain):
@@ -321,8 +365,7 @@ def disturbance_response(omega, open_gain, closed_gain, labels=None, resonances=
     ax.legend(fontsize="small")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def _loop_style(label, k):
@@ -369,8 +412,7 @@ def time_histories(panels, title=None):
     axes[-1, 0].set_xlabel("time [s]")
     if title:
         axes[0, 0].set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True):
@@ -429,8 +471,7 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
     axes[-1].set_xlabel("time [s]")
     if title:
         axes[0].set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def noise_sensitivity(omega, to_command, to_deflection, controller=None, labels=None, title=None, band_hz=None):
@@ -469,8 +510,7 @@ def noise_sensitivity(omega, to_command, to_deflection, controller=None, labels=
         top.legend(fontsize="small")
     if title:
         top.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def singular_value_plot(omega, sigmas, labels, title=None, band_hz=None):
@@ -503,8 +543,7 @@ def singular_value_plot(omega, sigmas, labels, title=None, band_hz=None):
     ax.legend(fontsize="small")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def save(fig, path, dpi=120):
@@ -628,8 +667,7 @@ def robustness(dataset, title=None, disturbance=0):
         ax.grid(True, alpha=0.3)
     if title:
         axes[0].set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def stability_limits(loci, curves=None, limits=None, title=None):
@@ -689,8 +727,7 @@ def stability_limits(loci, curves=None, limits=None, title=None):
         ax.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def envelope_history(history, ylabel="worst case over the design points", title=None):
@@ -726,8 +763,7 @@ def envelope_history(history, ylabel="worst case over the design points", title=
     _legend(ax, fontsize="x-small")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def plot_stress(field, span, width, components=None, points=(161, 61), levels=21, title=None):
@@ -793,8 +829,7 @@ def plot_stress(field, span, width, components=None, points=(161, 61), levels=21
     axes[-1, 0].set_xlabel("x [m]")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)
 
 
 def plot_fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 800), part="tangential",
@@ -860,5 +895,4 @@ def plot_fourier_convergence(span, width, x1, x2, terms=(25, 50, 100, 200, 400, 
     right.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig)

@@ -14,9 +14,9 @@ import numpy as np
 
 from .errors import StudyError
 
-__all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save", "finish",
+__all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
            "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
-           "shade_beyond_band", "envelope_history", "stability_limits"]
+           "shade_beyond_band", "envelope_history", "stability_limits", "finish"]
 
 
 def pyplot():
@@ -547,8 +547,8 @@ def singular_value_plot(omega, sigmas, labels, title=None, band_hz=None):
 
 
 def save(fig, path, dpi=120):
-    """Write a figure to ``path`` and close it."""
-    fig.savefig(path, dpi=dpi)
+    """Write a figure to ``path`` and close it; a PNG at zlib level 3 (the default 6: 60 % slower, 7 % smaller)."""
+    fig.savefig(path, dpi=dpi, **({"pil_kwargs": {"compress_level": 3}} if str(path).lower().endswith(".png") else {}))
     import matplotlib.pyplot as plt
 
     plt.close(fig)

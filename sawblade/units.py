@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 
 from .bounds import MAX_UNIT_TEXT, brief
 from .errors import StudyError
@@ -78,6 +79,8 @@ def _import_pint():
     """
     from .optional import hidden
 
+    if "pint" in sys.modules:   # imported already: no look for dask (a scan of sys.modules) per value
+        return sys.modules["pint"]
     with hidden("dask"):
         import pint
     return pint

@@ -33,16 +33,22 @@ def _h2_per_input(A, B, C):
     return np.sqrt(np.maximum(np.einsum("ik,ij,jk->k", B, Wo, B), 0.0))
 
 
-def _peak(A, B, C, stable, D=None):
-    """``(||C (sI - A)^-1 B + D||_inf, frequency)``; ``(inf, inf)`` when unstable."""
-    import control as ct
+def _peak(A, B, C, stable, D=None, eigenvectors=None):
+    """``(||C (sI - A)^-1 B + D||_inf, frequency)``; ``(inf, inf)`` when unstable.
 
-    from ..lti.norms import hinf_norm
+    ``eigenvectors``: ``(lam, V)`` of ``A`` where known (the plant's modal form, a certified modal loop's), for the
+    modal sweep, up to the modal loop's condition limit (see
+    :func:`sawblade.lti.norms.hinf_norm_matrices`: the norm is certified on ``A`` all the same).
+    """
+    from ..closedloop.modal_loop import MAX_CONDITION
+    from ..lti.frequency import MODAL_CONDITION
+    from ..lti.norms import hinf_norm_matrices
 
     if not stable:
         return math.inf, math.inf
     D = np.zeros((C.shape[0], B.shape[1])) if D is None else D
-    gain, omega = hinf_norm(ct.ss(A, B, C, D))
+    gain, omega = hinf_norm_matrices(A, B, C, D, eigenvectors=eigenvectors,
+                                     condition=MODAL_CONDITION if eigenvectors is None else MAX_CONDITION)
     return float(gain), float(omega)
 
 
@@ -141,45 +147,50 @@ def _siso_loop_gain(plant, controller, sign):
 
 
 def _dense_loop(loop, K):
-    """The closed loop ``u = -K y`` of ``loop = (A, B, C, D, forces, deflections)``, state-scaled."""
+    """The closed loop ``u = -K y`` of ``loop = (A, B, C, D, forces, deflections)``, state-scaled:
+    ``(Acl, Bcl, Ccl, Dcl, t)``, ``t`` the diagonal of the scaling (see :func:`sawblade.lti.scaling.balance`)."""
     from ..lti.loops import lft_matrices
     from ..lti.scaling import balance
 
     Acl, Bcl, Ccl, Dcl = lft_matrices(*loop, K, -1)
-    return (*balance(Acl, Bcl, Ccl), Dcl)
+    Acl, Bcl, Ccl, t = balance(Acl, Bcl, Ccl, scaling=True)
+    return Acl, Bcl, Ccl, Dcl, t
 
 
-def _closed_loop(loop, loop_plant, K, K_modal):
-    """``(poles, stable, [H2 per force])`` of the loop ``u = -K y`` (H2 ``inf`` where unstable).
+def _closed_loop(loop, plant_form, K, K_form):
+    """``(poles, stable, [H2 per force], dense, vectors)`` of the loop ``u = -K y`` (H2 ``inf`` where unstable).
 
     The structured route (:func:`sawblade.modal_loop.closed_loop_spectrum`,
-    from the modal forms of plant and controller) when it certifies the
-    spectrum and the stability decision (no eigenvalue disc straddles the
-    stability boundary); else a dense eigensolver on the assembled loop, with a
-    Lyapunov solve where its eigenvectors are ill conditioned.
+    from the modal forms of plant and controller, ``(modal form, t)``) when it
+    certifies the spectrum and the stability decision (no eigenvalue disc
+    straddles the stability boundary); else a dense eigensolver on the
+    assembled loop, with a Lyapunov solve where its eigenvectors are ill
+    conditioned. ``dense``: :func:`_dense_loop` where it was assembled, else
+    None; ``vectors``: the structured route's eigenvectors in the loop's
+    states, built on demand (``() -> V``), else None.
     """
     from ..lti.cache import eigendecomposition
     from ..lti.stability import is_stable, stability_slack
-    from ..closedloop.modal_loop import closed_loop_spectrum
+    from ..closedloop.modal_loop import closed_loop_spectrum, state_vectors
 
     forces = loop[4]
     spectrum = None
-    if loop_plant is not None and K_modal is not None:
-        spectrum = closed_loop_spectrum(loop_plant, K_modal, forces, loop[5], sign=-1)
+    if plant_form is not None and K_form is not None:
+        spectrum = closed_loop_spectrum(plant_form[0], K_form[0], forces, loop[5], sign=-1)
     if spectrum is not None:
         lam = spectrum.poles
         if np.all(np.abs(stability_slack(lam)) > spectrum.radius):
             stable = is_stable(lam)
-            if stable and not np.any(spectrum.D):
-                return lam, stable, spectrum.h2_norms().tolist()
-            return lam, stable, [math.inf] * forces
-    Acl, Bcl, Ccl, Dcl = _dense_loop(loop, K)
+            h2 = spectrum.h2_norms().tolist() if stable and not np.any(spectrum.D) else [math.inf] * forces
+            return lam, stable, h2, None, lambda: state_vectors(plant_form, K_form, spectrum.X)
+    dense = _dense_loop(loop, K)
+    Acl, Bcl, Ccl, Dcl, _ = dense
     lam, V = eigendecomposition(Acl)
     stable = is_stable(lam)
     if not stable or np.any(Dcl):
-        return lam, stable, [math.inf] * forces
+        return lam, stable, [math.inf] * forces, dense, None
     norms = _modal_h2(lam, V, Bcl, Ccl)
-    return lam, stable, (_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist()
+    return lam, stable, (_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist(), dense, None
 
 
 class ClosedLoopEvaluator:
@@ -231,6 +242,7 @@ class ClosedLoopEvaluator:
         from ..lti.statespace import matrices
         from ..plant import plant
         from ..lti.frequency import ModalResponse, frequency_model
+        from ..lti.scaling import balance
 
         if not study.actuators or not study.sensors:
             raise StudyError(f"{study.source}: closing a loop needs at least one [[actuator]] and one [[sensor]]")
@@ -241,8 +253,10 @@ class ClosedLoopEvaluator:
             check_controller(K, study, f"controller {name!r}")
         self.controllers = tuple(matrices(K) for K in controllers.values())
         self._responses = tuple(frequency_model(*K) for K in self.controllers)
-        # the modal forms closed_loop_spectrum takes (a static gain as its matrix; None: dense route only)
-        self._modal = tuple(r if isinstance(r, ModalResponse) else (K[3] if K[0].shape[0] == 0 else None)
+        # the modal forms closed_loop_spectrum takes, with their state scalings (:func:`scaled_modal_form`'s
+        # pairs; a static gain as (its matrix, None); None: dense route only)
+        self._forms = tuple((r, balance(*K[:3], scaling=True)[3]) if isinstance(r, ModalResponse)
+                            else ((K[3], None) if K[0].shape[0] == 0 else None)
                             for r, K in zip(self._responses, self.controllers))
         self._systems = tuple(ct.ss(*K) for K in self.controllers)
         self.certified = bool(certified)
@@ -333,8 +347,7 @@ class ClosedLoopEvaluator:
         from ..lti.statespace import matrices
         from ..lti.stability import is_stable
         from ..plant import generalized_plant
-        from ..lti.frequency import ModalResponse, frequency_model
-        from ..lti.scaling import balance
+        from ..lti.frequency import frequency_model, scaled_modal_form
         from ..robust.nugap import nugap
         from ..robust.margin import stability_margin
 
@@ -349,9 +362,10 @@ class ClosedLoopEvaluator:
         rows = np.r_[0:deflections, nz:nz + ny]
         cols = np.r_[0:forces, nw:B.shape[1]]
         loop = (A, B[:, cols], C[rows], D[np.ix_(rows, cols)], forces, deflections)
-        # one eigendecomposition of the plant serves its frequency response and every closed loop
-        loop_plant = ModalResponse.of(*balance(*loop[:3]), loop[3])
-        if loop_plant is not None:
+        # one eigendecomposition of the plant serves its frequency response, its peaks and every closed loop
+        plant_form = scaled_modal_form(*loop[:4])
+        if plant_form is not None:
+            loop_plant, scale = plant_form
             plant_response = loop_plant.channel(np.arange(deflections, deflections + ny),
                                                 np.arange(forces, forces + B.shape[1] - nw))
         else:
@@ -365,11 +379,13 @@ class ClosedLoopEvaluator:
         if self.peak:
             out.update(peak_gain=[], peak_frequency=[])
             stable_open = is_stable(open_poles)
-            peaks = [_peak(A, loop[1][:, [k]], loop[2][:deflections], stable_open) for k in range(forces)]
+            eigen = None if plant_form is None else (loop_plant.poles, scale[:, None] * loop_plant.vectors)
+            peaks = [_peak(A, loop[1][:, [k]], loop[2][:deflections], stable_open, eigenvectors=eigen)
+                     for k in range(forces)]
             out["open_loop_peak_gain"] = [g for g, _ in peaks]
             out["open_loop_peak_frequency"] = [w for _, w in peaks]
-        for Kss, K_response, K_modal in zip(self._systems, self._responses, self._modal):
-            lam, stable, h2 = _closed_loop(loop, loop_plant, Kss, K_modal)
+        for Kss, K_response, K_form in zip(self._systems, self._responses, self._forms):
+            lam, stable, h2, dense, vectors = _closed_loop(loop, plant_form, Kss, K_form)
             out["stable"].append(stable)
             out["spectral_abscissa"].append(float(np.max(lam.real)))
             out["h2_norm"].append(h2)
@@ -382,8 +398,11 @@ class ClosedLoopEvaluator:
                     b = _grid_margin(plant_response, K_response, lam)
                 out["stability_margin"].append(float(b))
             if self.peak:
-                Acl, Bcl, Ccl, Dcl = _dense_loop(loop, Kss)
-                peaks = [_peak(Acl, Bcl[:, [k]], Ccl, stable, Dcl[:, [k]]) for k in range(forces)]
+                peaks = [(math.inf, math.inf)] * forces
+                if stable:   # certified on the dense loop; the modal loop's eigenvectors spare its eigensolver
+                    Acl, Bcl, Ccl, Dcl, t = _dense_loop(loop, Kss) if dense is None else dense
+                    eigen = None if vectors is None else (lam, vectors() / t[:, None])
+                    peaks = [_peak(Acl, Bcl[:, [k]], Ccl, stable, Dcl[:, [k]], eigen) for k in range(forces)]
                 out["peak_gain"].append([g for g, _ in peaks])
                 out["peak_frequency"].append([w for _, w in peaks])
             if poles:

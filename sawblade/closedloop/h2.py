@@ -267,16 +267,9 @@ def _loop_columns(plant, form, X):
     """``columns -> ...``: the eigenvectors ``X[:, columns]`` of a closed loop in the modal coordinates of
     plant and controller (``plant = (modal form, t)``, ``form`` the controller's, ``t`` None for a static gain)
     in the loop's states, built on demand."""
-    n_p = plant[1].size
+    from .modal_loop import state_vectors
 
-    def columns_of(columns):
-        x = X[:, columns]
-        out = np.empty(x.shape, dtype=complex)
-        out[:n_p] = plant[1][:, None] * (plant[0].vectors @ x[:n_p])
-        out[n_p:] = x[n_p:] if form[1] is None else form[1][:, None] * (form[0].vectors @ x[n_p:])
-        return out
-
-    return columns_of
+    return lambda columns: state_vectors(plant, form, X[:, columns])
 
 
 def _balanced_eig(A, B, blocks):

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated"]
+__all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated", "state_vectors"]
 
 #: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
 #: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in robustness._modal_h2)
@@ -128,6 +128,33 @@ def gramian_norms(lam, Bt, Ct):
     F = Wc / (lam[:, None] + lam.conj()[None, :])      # conj(W_ij) / (lam_i + conj lam_j), i <= j
     values = -2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)
     return np.sqrt(np.maximum(values.real, 0.0))
+
+
+def state_vectors(plant, controller, x):
+    """Vectors ``x`` in the modal coordinates of a loop's plant and controller, in the loop's states.
+
+    Parameters
+    ----------
+    plant : tuple
+        ``(modal form, t)`` of the plant (:func:`sawblade.lti.frequency.scaled_modal_form`: its
+        states are ``t * (V z)``).
+    controller : tuple
+        The controller's ``(modal form, t)``, or ``(D, None)`` for a static gain.
+    x : ndarray, shape (n, k)
+        Columns in the coordinates of :func:`closed_loop_spectrum` (plant modes, then controller modes),
+        such as :attr:`ModalLoop.X`'s.
+
+    Returns
+    -------
+    ndarray, shape (n, k)
+        The same columns in the states of :func:`sawblade.lti.loops.lft_matrices`'s loop (plant states,
+        then controller states).
+    """
+    n_p = plant[1].size
+    out = np.empty(x.shape, dtype=complex)
+    out[:n_p] = plant[1][:, None] * (plant[0].vectors @ x[:n_p])
+    out[n_p:] = x[n_p:] if controller[1] is None else controller[1][:, None] * (controller[0].vectors @ x[n_p:])
+    return out
 
 
 def _parts(modal, n_inputs, n_outputs):

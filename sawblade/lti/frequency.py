@@ -278,12 +278,17 @@ class ModalResponse:
         return self._V
 
     @classmethod
-    def of(cls, A, B, C, D):
-        """The modal form, or None if the eigenvectors are ill conditioned (or defective)."""
-        lam, V = eigendecomposition(A)
+    def of(cls, A, B, C, D, limit=MODAL_CONDITION):
+        """The modal form, or None if the eigenvectors are ill conditioned (above ``limit``) or defective."""
+        return cls.from_eigen(A, B, C, D, *eigendecomposition(A), limit=limit)
+
+    @classmethod
+    def from_eigen(cls, A, B, C, D, lam, V, limit=MODAL_CONDITION):
+        """The modal form from a known eigendecomposition ``A V = V diag(lam)``, or None where ``V`` is not
+        finite or its condition number (LAPACK's 1-norm estimate) is above ``limit``."""
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
             return None
-        factored = conditioned_lu(V, MODAL_CONDITION)
+        factored = conditioned_lu(V, limit)
         return None if factored is None else cls(A, B, C, D, lam, V, factored[0])
 
     def response(self, omega):
@@ -384,13 +389,8 @@ def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
     """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
     Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
-    lam, V = eigendecomposition(Ab)
-    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
-        return None
-    factored = conditioned_lu(V, limit)
-    if factored is None:
-        return None
-    return ModalResponse(Ab, Bb, Cb, D, lam, V, factored[0]), t
+    modal = ModalResponse.from_eigen(Ab, Bb, Cb, D, *eigendecomposition(Ab), limit=limit)
+    return None if modal is None else (modal, t)
 
 
 def frequency_model(A, B, C, D):

@@ -30,8 +30,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..errors import NumericalError, SawbladeWarning
-from .frequency import (ModalResponse, SchurResponse, maximise,
-                        sweep_grid)
+from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
 from .scaling import balance, modal_balanced
 from .stability import is_stable
 from .statespace import matrices, norm1
@@ -94,7 +93,7 @@ def _hinf_hamiltonian(real, gamma_lb, w_lb, tol, max_iter=60):
     return gamma_lb, w_lb, math.inf
 
 
-def _hinf_modal(A, B, C, D, tol):
+def _hinf_modal(A, B, C, D, tol, eigenvectors=None, condition=MODAL_CONDITION):
     """The fast route of :func:`hinf_norm_matrices`: a modal sweep certified by one Hamiltonian test.
 
     Returns None where it does not apply (no states, eigenvectors ill conditioned,
@@ -104,8 +103,14 @@ def _hinf_modal(A, B, C, D, tol):
     """
     if A.shape[0] == 0:
         return None
-    A, B, C = balance(A, B, C)
-    modal = ModalResponse.of(A, B, C, D)
+    if eigenvectors is None:
+        A, B, C = balance(A, B, C)
+        modal = ModalResponse.of(A, B, C, D, condition)
+    else:   # the given eigenvectors in the state-scaled coordinates, unit columns (as a dense solver's)
+        A, B, C, t = balance(A, B, C, scaling=True)
+        lam, V = eigenvectors
+        V = V / t[:, None]
+        modal = ModalResponse.from_eigen(A, B, C, D, lam, V / np.linalg.norm(V, axis=0)[None, :], condition)
     if modal is None or not is_stable(modal.poles, norm1(A)):
         return None
     d_norm = float(np.linalg.norm(D, 2)) if D.size else 0.0
@@ -163,16 +168,27 @@ def _flat_screen(modal, mids, at_mids, near, value, gamma, peak_error):
     return near if near.size <= 32 else None
 
 
-def hinf_norm_matrices(A, B, C, D, tol=1e-8, method="auto"):
+def hinf_norm_matrices(A, B, C, D, tol=1e-8, method="auto", eigenvectors=None, condition=MODAL_CONDITION):
     """H-infinity norm of ``(A, B, C, D)``; ``(inf, omega)`` if unstable. See :func:`hinf_norm`.
 
     ``method``: ``"auto"`` (the modal route where it is certified, else the full route),
     ``"full"`` (the full route alone) or ``"modal"`` (the modal route alone: NumericalError
     where it does not apply or is not certified, an unstable system included).
+
+    ``eigenvectors``: ``(lam, V)`` with ``A V = V diag(lam)`` already known (a structured
+    eigensolver's, certified by its residuals): the modal route sweeps with them instead of
+    a dense eigendecomposition of ``A``. What certifies the norm is unchanged: the LU
+    solves and the Hamiltonian test on ``(A, B, C, D)`` itself.
+
+    ``condition``: the largest condition number of the (state-scaled, unit) eigenvectors
+    for which the modal route sweeps (LAPACK's 1-norm estimate). The modal sums lose about
+    ``log10(condition)`` digits, which only the sweep's search sees: the value returned is
+    confirmed by an LU solve, and a sweep that missed a higher peak is caught by the
+    Hamiltonian test, as ever.
     """
     if method not in ("auto", "full", "modal"):
         raise ValueError(f"hinf_norm: method = {method!r}; allowed: 'auto', 'full', 'modal'")
-    fast = _hinf_modal(A, B, C, D, tol) if method != "full" else None
+    fast = _hinf_modal(A, B, C, D, tol, eigenvectors, condition) if method != "full" else None
     if fast is not None and fast[0]:
         return fast[1], fast[2]
     if method == "modal":

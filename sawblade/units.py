@@ -8,6 +8,7 @@ floats, and units are stated in docstrings and data attributes.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import sys
@@ -188,6 +189,7 @@ def to_si_any(value, units, key):
     raise errors[0]
 
 
+@functools.lru_cache(maxsize=4096)   # a study edited point by point (a grid's disturbance position) repeats its values
 def _convert(text, unit, key):
     if len(text) > MAX_UNIT_TEXT:
         raise StudyError(f"{key} = {brief(text)}: too long for a number with a unit (at most {MAX_UNIT_TEXT} "

@@ -278,3 +278,61 @@ def test_scaled_modal_form_maps_back_to_the_states():
     np.testing.assert_allclose(form.response(w), direct, rtol=1e-9)
     jordan = np.array([[-1.0, 1.0], [0.0, -1.0 - 1e-13]])
     assert scaled_modal_form(jordan, np.ones((2, 1)), np.ones((1, 2)), np.zeros((1, 1)), limit=1e6) is None
+
+
+def test_evaluator_peaks_from_the_modal_loops_eigenvectors_equal_dense_hinf_norms(rig, monkeypatch):  # noqa: F811
+    """The evaluator's peak gains, swept with the certified modal loop's eigenvectors (and the plant's for the
+    open loop), against :func:`hinf_norm` of the lower LFT of the full generalised plant, decomposed densely."""
+    import sawblade.lti.norms
+    from sawblade.lti import hinf_norm, lower_lft, statespace
+    from sawblade.plant import generalized_plant
+
+    study, controllers = rig
+    given = []
+    route = sawblade.lti.norms.hinf_norm_matrices
+
+    def spy(*args, eigenvectors=None, **kwargs):
+        given.append(eigenvectors is not None)
+        return route(*args, eigenvectors=eigenvectors, **kwargs)
+
+    monkeypatch.setattr(sawblade.lti.norms, "hinf_norm_matrices", spy)
+    evaluator = ClosedLoopEvaluator(study, controllers, margin=False, nugap=False, peak=True)
+    model = study.model()
+    compared = 0
+    for speed in (0.0, 30.0, 40.0):
+        out = evaluator.evaluate({"speed": speed})
+        GP = generalized_plant(model, disturbances=[d.at for d in study.disturbances], speed=speed)
+        A, B, C, D = matrices(GP.system)
+        gain, omega = route(A, B[:, :1], C[:1], D[:1, :1])
+        assert out["open_loop_peak_gain"][0] == pytest.approx(gain, rel=1e-9)
+        assert out["open_loop_peak_frequency"][0] == pytest.approx(omega, rel=1e-6)
+        for k, K in enumerate(controllers.values()):
+            if not out["stable"][k]:
+                assert out["peak_gain"][k] == [np.inf]
+                continue
+            A, B, C, D = matrices(lower_lft(GP, K))
+            gain, omega = hinf_norm(statespace(A, B[:, :1], C[:1], D[:1, :1]))
+            assert out["peak_gain"][k][0] == pytest.approx(gain, rel=1e-9)
+            assert out["peak_frequency"][k][0] == pytest.approx(omega, rel=1e-6)
+            compared += 1
+    assert compared >= 4 and sum(given) >= compared    # every loop swept on known eigenvectors
+
+
+def test_state_vectors_are_the_dense_loops_eigenvectors():
+    """modal_loop.state_vectors: the modal loop's X in the states of lft_matrices' loop solve A V = V diag(mu),
+    for a dynamic controller and a static gain."""
+    import control as ct
+
+    from sawblade.closedloop.modal_loop import state_vectors
+    from sawblade.lti.frequency import scaled_modal_form
+
+    rng = np.random.default_rng(3)
+    plant = loop_plant(rng, modes=6)
+    plant_form = scaled_modal_form(*plant)
+    gain = np.array([[0.2]])
+    for K, form in ((controller(rng, 4), None), (ct.ss([], [], [], gain), (gain, None))):
+        form = form or scaled_modal_form(*matrices(K))
+        loop = closed_loop_spectrum(plant_form[0], form[0], 1, 1, sign=-1)
+        V = state_vectors(plant_form, form, loop.X)
+        Acl = lft_matrices(*plant, 1, 1, K, -1)[0]
+        np.testing.assert_allclose(Acl @ V, V * loop.poles[None, :], atol=1e-9 * np.linalg.norm(Acl) * np.abs(V).max())

@@ -522,6 +522,22 @@ def test_hinf_fast_route_large_lightly_damped_mimo(full_route_calls):
     assert omega == pytest.approx(w_full, rel=1e-5)
 
 
+def test_hinf_norm_on_given_eigenvectors_equals_the_dense_route(full_route_calls):
+    """hinf_norm_matrices(eigenvectors=...): eigenvectors of A in its own (unscaled) states, columns of any
+    length, give the dense route's norm (certified on A as ever); eigenvectors that are not A's are caught."""
+    A, B, C, D = structure(modes=20, seed=4)
+    A = A * np.geomspace(1e-2, 1e2, A.shape[0])[None, :] / np.geomspace(1e-2, 1e2, A.shape[0])[:, None]
+    dense = norms.hinf_norm_matrices(A, B, C, D)
+    lam, V = np.linalg.eig(A)
+    V = V * np.geomspace(1.0, 1e3, V.shape[1])[None, :]
+    given = norms.hinf_norm_matrices(A, B, C, D, eigenvectors=(lam, V))
+    assert full_route_calls == []
+    assert given[0] == pytest.approx(dense[0], rel=1e-12) and given[1] == pytest.approx(dense[1], rel=1e-6)
+    rng = np.random.default_rng(0)   # eigenvectors of another matrix: the sweep is wrong, the norm is not
+    wrong = norms.hinf_norm_matrices(A, B, C, D, eigenvectors=(lam, V + 1e-3 * rng.standard_normal(V.shape)))
+    assert wrong[0] == pytest.approx(dense[0], rel=1e-8)
+
+
 def test_hinf_fast_route_is_certified_not_trusted(monkeypatch, full_route_calls):
     """A sweep that returns a low peak: the Hamiltonian test finds a singular value above it
     and the full route, started from the higher value it found, gets the norm."""

@@ -80,8 +80,9 @@ def _import_pint():
     """
     from .optional import hidden
 
-    if "pint" in sys.modules:   # imported already: no look for dask (a scan of sys.modules) per value
-        return sys.modules["pint"]
+    pint = sys.modules.get("pint")
+    if pint is not None:   # imported already: no look for dask (a scan of sys.modules) per value
+        return pint
     with hidden("dask"):
         import pint
     return pint

@@ -8,8 +8,10 @@ floats, and units are stated in docstrings and data attributes.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
+import sys
 
 from .bounds import MAX_UNIT_TEXT, brief
 from .errors import StudyError
@@ -78,6 +80,9 @@ def _import_pint():
     """
     from .optional import hidden
 
+    pint = sys.modules.get("pint")
+    if pint is not None:   # imported already: no look for dask (a scan of sys.modules) per value
+        return pint
     with hidden("dask"):
         import pint
     return pint
@@ -185,6 +190,7 @@ def to_si_any(value, units, key):
     raise errors[0]
 
 
+@functools.lru_cache(maxsize=4096)   # a study edited point by point (a grid's disturbance position) repeats its values
 def _convert(text, unit, key):
     if len(text) > MAX_UNIT_TEXT:
         raise StudyError(f"{key} = {brief(text)}: too long for a number with a unit (at most {MAX_UNIT_TEXT} "

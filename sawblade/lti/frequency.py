@@ -278,12 +278,17 @@ class ModalResponse:
         return self._V
 
     @classmethod
-    def of(cls, A, B, C, D):
-        """The modal form, or None if the eigenvectors are ill conditioned (or defective)."""
-        lam, V = eigendecomposition(A)
+    def of(cls, A, B, C, D, limit=MODAL_CONDITION):
+        """The modal form, or None if the eigenvectors are ill conditioned (above ``limit``) or defective."""
+        return cls.from_eigen(A, B, C, D, *eigendecomposition(A), limit=limit)
+
+    @classmethod
+    def from_eigen(cls, A, B, C, D, lam, V, limit=MODAL_CONDITION):
+        """The modal form from a known eigendecomposition ``A V = V diag(lam)``, or None where ``V`` is not
+        finite or its condition number (LAPACK's 1-norm estimate) is above ``limit``."""
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
             return None
-        factored = conditioned_lu(V, MODAL_CONDITION)
+        factored = conditioned_lu(V, limit)
         return None if factored is None else cls(A, B, C, D, lam, V, factored[0])
 
     def response(self, omega):
@@ -292,17 +297,21 @@ class ModalResponse:
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         chunk = max(1, _MODAL_CHUNK // self.n)
         if w.ndim == 1 and w.size <= chunk and np.all(np.isfinite(w)):   # one block (a sweep's refinement, a zoom)
-            resolvent = 1.0 / (laplace_points(w, self._on_axis, self.scale)[:, None] - self.poles[None, :])
-            return (resolvent @ self._residues).reshape(w.size, self.p, self.m) + self.D
+            return (self._resolvent(w) @ self._residues).reshape(w.size, self.p, self.m) + self.D
         out = np.empty((w.size, self.p, self.m), dtype=complex)
         finite = np.isfinite(w)
         out[~finite] = self.D
         idx = np.flatnonzero(finite)
         for start in range(0, idx.size, chunk):
             sel = idx[start:start + chunk]
-            resolvent = 1.0 / (laplace_points(w[sel], self._on_axis, self.scale)[:, None] - self.poles[None, :])
-            out[sel] = (resolvent @ self._residues).reshape(sel.size, self.p, self.m) + self.D
+            out[sel] = (self._resolvent(w[sel]) @ self._residues).reshape(sel.size, self.p, self.m) + self.D
         return out
+
+    def _resolvent(self, w):
+        """``1 / (j w - poles)``, shape ``(len(w), n)``: ``np.reciprocal`` in place (three times faster than
+        ``1.0 / z``, a division in full complex arithmetic; equal to it to an ulp)."""
+        z = laplace_points(w, self._on_axis, self.scale)[:, None] - self.poles[None, :]
+        return np.reciprocal(z, out=z)
 
     def sigma_max(self, omega):
         """Largest singular value of ``G(j omega)`` from the modal sum (finite ``omega`` [rad/s])."""
@@ -384,13 +393,8 @@ def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
     """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
     Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
-    lam, V = eigendecomposition(Ab)
-    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
-        return None
-    factored = conditioned_lu(V, limit)
-    if factored is None:
-        return None
-    return ModalResponse(Ab, Bb, Cb, D, lam, V, factored[0]), t
+    modal = ModalResponse.from_eigen(Ab, Bb, Cb, D, *eigendecomposition(Ab), limit=limit)
+    return None if modal is None else (modal, t)
 
 
 def frequency_model(A, B, C, D):

@@ -297,21 +297,17 @@ class ModalResponse:
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         chunk = max(1, _MODAL_CHUNK // self.n)
         if w.ndim == 1 and w.size <= chunk and np.all(np.isfinite(w)):   # one block (a sweep's refinement, a zoom)
-            return (self._resolvent(w) @ self._residues).reshape(w.size, self.p, self.m) + self.D
+            resolvent = 1.0 / (laplace_points(w, self._on_axis, self.scale)[:, None] - self.poles[None, :])
+            return (resolvent @ self._residues).reshape(w.size, self.p, self.m) + self.D
         out = np.empty((w.size, self.p, self.m), dtype=complex)
         finite = np.isfinite(w)
         out[~finite] = self.D
         idx = np.flatnonzero(finite)
         for start in range(0, idx.size, chunk):
             sel = idx[start:start + chunk]
-            out[sel] = (self._resolvent(w[sel]) @ self._residues).reshape(sel.size, self.p, self.m) + self.D
+            resolvent = 1.0 / (laplace_points(w[sel], self._on_axis, self.scale)[:, None] - self.poles[None, :])
+            out[sel] = (resolvent @ self._residues).reshape(sel.size, self.p, self.m) + self.D
         return out
-
-    def _resolvent(self, w):
-        """``1 / (j w - poles)``, shape ``(len(w), n)``: ``np.reciprocal`` in place (three times faster than
-        ``1.0 / z``, a division in full complex arithmetic; equal to it to an ulp)."""
-        z = laplace_points(w, self._on_axis, self.scale)[:, None] - self.poles[None, :]
-        return np.reciprocal(z, out=z)
 
     def sigma_max(self, omega):
         """Largest singular value of ``G(j omega)`` from the modal sum (finite ``omega`` [rad/s])."""

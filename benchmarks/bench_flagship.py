@@ -38,6 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FLAGSHIP = ROOT / "examples" / "flagship.toml"
 #: a stage header; searched, not matched: another process's progress bar may stand before it in the same line
 STAGE = re.compile(r"\[\d+/\d+\] ([^:\s]+): (.*)$")
+#: a campaign's line when one of its studies has finished
+FINISHED = re.compile(r"(?:^|\s)([^:\s]+): finished, ")
 
 
 def parse(argv=None):
@@ -101,19 +103,23 @@ def stages(lines, total):
     """``{study: [(stage, seconds)]}`` and ``{study: seconds}`` from the stage lines.
 
     Each stage lasts until the next stage line of its study; the last one
-    (``report``) until the end of the run (studies may end before that when
-    several run at once).
+    (``report``) until the study's ``finished`` line (a campaign's), else the
+    end of the run. A study's span runs from its first stage line to that end.
     """
-    marks = {}
+    marks, finished = {}, {}
     for t, line in lines:
         m = STAGE.search(line)
         if m:
             marks.setdefault(m.group(1), []).append((t, m.group(2)))
+        done = FINISHED.search(line)
+        if done:
+            finished.setdefault(done.group(1), t)
     split, spans = {}, {}
     for study, items in marks.items():
-        ends = [t for t, _ in items[1:]] + [total]
+        end = finished.get(study, total)
+        ends = [t for t, _ in items[1:]] + [end]
         split[study] = [(text, e - t) for (t, text), e in zip(items, ends)]
-        spans[study] = items[-1][0] - items[0][0]
+        spans[study] = end - items[0][0]
     return split, spans
 
 
@@ -147,7 +153,7 @@ def report(data):
             f"| longest silent stretch on stderr [s] | {data['silent'][0]:.1f} (ending at {data['silent'][1]:.1f} s, "
             f"after `{data['silent'][2].strip()[:80]}`) |",
             ""]
-    out += ["| study | first to last stage line [s] | ratio to the workload |", "|---|---:|---:|"]
+    out += ["| study | first stage line to finished [s] | ratio to the workload |", "|---|---:|---:|"]
     for study, span in data["spans"].items():
         out.append(f"| {study} | {span:.1f} | {span / ref:.1f} |")
     out += ["", "Stages longer than 1 s, by study (each lasts until the next stage line of its study; studies "

@@ -9,7 +9,9 @@ look absent for the moment of the look, :func:`hide` for the rest of a
 process (the ``sawblade`` command without ``--scheduler``, a campaign's
 worker processes), and only while nothing in the process has imported it: a
 process that uses dask (a grid sent to a scheduler) imports it first and
-keeps it.
+keeps it. A library that looked while dask was hidden may remember it as
+absent (xarray does): Python code that calls :func:`sawblade.cli.main` and
+then wraps dask arrays in xarray should import xarray first.
 """
 
 from __future__ import annotations

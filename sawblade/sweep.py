@@ -400,14 +400,6 @@ def _solve_chunk(solve, values, bar):
     return out
 
 
-def _extrapolate(values, tracked, i):
-    """Linear prediction of the tracked eigenvalues at point ``i``."""
-    if i < 2 or values[i - 1] == values[i - 2]:
-        return tracked[i - 1]
-    ratio = (values[i] - values[i - 1]) / (values[i - 1] - values[i - 2])
-    return tracked[i - 1] + ratio * (tracked[i - 1] - tracked[i - 2])
-
-
 def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     """Sweep one affine parameter of a :class:`~sawblade.model.ParametricSystem`.
 

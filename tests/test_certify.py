@@ -246,13 +246,15 @@ def test_spurious_kronecker_roots_are_rejected():
     assert cert.stable_intervals == [] and not cert.stable
 
 
+@pytest.mark.parametrize("modal", [True, False])
 @pytest.mark.parametrize("degree", [1, 2])
 @pytest.mark.parametrize("varying", [5, 3])
-def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying):
+def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying, modal):
     """The operator on the rows that vary (all 5, or 3 of 5 as a blade's velocity rows) against the
     Kronecker pencil ``K(t) = sum t^k (B_k (+) B_k)`` formed on a random 5 x 5 polynomial: its
     nonzero eigenvalues are ``1 / (t - s)`` of the pencil's finite roots ``t``, every one of them
-    (each root has a symmetric eigenvector ``x_i x_j^T + x_j x_i^T``)."""
+    (each root has a symmetric eigenvector ``x_i x_j^T + x_j x_i^T``), in the modal coordinates of
+    ``A(s)`` and in its Schur coordinates."""
     import scipy.linalg
 
     rng = np.random.default_rng(7)
@@ -261,8 +263,8 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying):
     for Bk in B[1:]:
         Bk[varying:] = 0.0
     shift = 0.3
-    op = certify._ShiftInverted(B, shift)
-    assert op.r == varying and op.size == degree * varying * n
+    op = certify._ShiftInverted(B, shift, modal=modal)
+    assert op.r == varying and op.size == degree * varying * n and op.route == ("modal" if modal else "schur")
     eye = np.eye(n)
     ksum = [np.kron(Bk, eye) + np.kron(eye, Bk) for Bk in B]
     N = n * n
@@ -474,6 +476,35 @@ def test_named_designs_agree_with_ten_thousand_samples(rig_designs, name):
                   for v in (c.value - delta, c.value + delta)]
         change = (1 if c.kind == "divergence" else 2) * (1 if c.direction == "destabilising" else -1)
         assert counts[1] - counts[0] == change, (c, counts)
+
+
+@pytest.mark.parametrize("name", ["LQG1", "HINF2"])
+def test_modal_and_schur_coordinates_give_one_certificate(rig_designs, monkeypatch, name):
+    """The rig's speed certificates with the flutter operator in the modal coordinates of each shift
+    (where accepted) and in its Schur coordinates only (MODAL_CONDITION = 0 refuses every modal form):
+    the same crossings, kinds and directions, their values equal to 1e-9 relative (both are Newton
+    refinements on A(p) from Ritz values that differ at the Arnoldi tolerance)."""
+    study, designs = rig_designs
+    model = study.replace("operation.eta", 0.0).model()
+    coefficients = certify.state_polynomial(model, designs[name], "speed", (0.0, 60.0))
+    routes = []
+    original = certify._ShiftInverted.__init__
+
+    def recording(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        routes.append(self.route)
+    monkeypatch.setattr(certify._ShiftInverted, "__init__", recording)
+    modal = certify_polynomial(coefficients, (0.0, 60.0), "speed")
+    used = set(routes)
+    monkeypatch.setattr(certify, "MODAL_CONDITION", 0.0)
+    routes.clear()
+    schur = certify_polynomial(coefficients, (0.0, 60.0), "speed")
+    assert "modal" in used and set(routes) == {"schur"}
+    assert len(modal.crossings) == len(schur.crossings) >= 2
+    for a, b in zip(modal.crossings, schur.crossings):
+        assert (a.kind, a.direction, a.eigenvalues) == (b.kind, b.direction, b.eigenvalues)
+        assert a.value == pytest.approx(b.value, rel=1e-9, abs=1e-9)
+    assert len(modal.stable_intervals) == len(schur.stable_intervals)
 
 
 def test_lqg1_window_edges_to_1e8(rig_designs):

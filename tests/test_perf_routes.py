@@ -19,7 +19,8 @@ import sawblade as sb
 from sawblade.closedloop import limits
 from sawblade.closedloop.responses import h2_norms
 from sawblade.lti.cache import ArrayCache, array_key
-from sawblade.lti.norms import SCHUR_BLOCK, ContinuousLyapunov, h2_norm, schur_lyapunov, schur_sylvester
+from sawblade.lti.norms import (SCHUR_BLOCK, ContinuousLyapunov, ModalLyapunov, h2_norm, schur_lyapunov,
+                                schur_sylvester)
 from sawblade.lti.statespace import smallest_eigenpairs
 from sawblade.modes import eigenmodes, lowest_general
 
@@ -97,6 +98,30 @@ def test_blocked_lyapunov_and_sylvester_solve_the_equations_trsyl_solves(n):
     C = rng.standard_normal((S.shape[0], n))
     Y = schur_sylvester(S, T, C)
     np.testing.assert_allclose(Y, scipy.linalg.solve_sylvester(S, T.T, C), rtol=0, atol=1e-12 * np.abs(Y).max())
+
+
+@pytest.mark.parametrize("reals", [0, 5, 40])
+def test_modal_lyapunov_solves_the_equation_scipy_solves(reals):
+    """The elementwise solve in real modal coordinates, with complex pairs only, a few real eigenvalues and
+    mostly real ones (each block of its formula exercised), against Bartels-Stewart: the same solution to
+    rounding, symmetric, and a backward error at rounding level; ill-conditioned eigenvectors are refused."""
+    rng = np.random.default_rng(reals)
+    pairs = 30 if reals < 40 else 4
+    blocks = [np.array([[-0.3 - k, 2.0 + 3.0 * k], [-(2.0 + 3.0 * k), -0.3 - k]]) for k in range(pairs)]
+    blocks += [np.array([[-0.5 - 2.0 * k]]) for k in range(reals)]
+    S = rng.standard_normal((2 * pairs + reals,) * 2) + 4.0 * np.eye(2 * pairs + reals)
+    A = S @ scipy.linalg.block_diag(*blocks) @ np.linalg.inv(S)
+    Q = rng.standard_normal(A.shape)
+    Q = Q + Q.T
+    solver = ModalLyapunov(A)
+    assert solver.transform is not None and np.sum(solver.eigenvalues.imag > 0) == pairs
+    X = solver.solve(Q)
+    reference = scipy.linalg.solve_continuous_lyapunov(A, Q)
+    np.testing.assert_allclose(X, reference, rtol=0, atol=1e-11 * np.abs(reference).max())
+    np.testing.assert_allclose(X, X.T, rtol=0, atol=1e-13 * np.abs(X).max())
+    assert np.linalg.norm(A @ X + X @ A.T - Q) <= 1e-13 * np.linalg.norm(A) * np.linalg.norm(X)
+    J = np.array([[-1.0, 1.0], [0.0, -1.0]])        # a Jordan block: no eigenvector basis
+    assert ModalLyapunov(scipy.linalg.block_diag(J, A)).transform is None
 
 
 def test_one_schur_form_blocked_for_many_lyapunov_equations():

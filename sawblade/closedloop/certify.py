@@ -9,9 +9,10 @@ roots of two polynomial eigenvalue problems in ``p``:
     det (A(p) (x) I + I (x) A(p)) = 0      a pair +-i w (flutter; also 0)
 
 The first is solved by QZ on a companion pencil of order ``d n``. The second,
-of order ``d n^2``, is never formed: ``A(s) X + X A(s)^T = Y`` is solved by
-Bartels-Stewart on one real Schur form of ``A(s)`` per shift ``s``, and
-shift-invert Arnoldi finds the roots nearest each shift until the discs in
+of order ``d n^2``, is never formed: ``A(s) X + X A(s)^T = Y`` is solved
+entry by entry in the real modal coordinates of ``A(s)`` (or, where its
+eigenvectors are ill conditioned, by Bartels-Stewart on its real Schur form),
+one decomposition per shift ``s``, and shift-invert Arnoldi finds the roots nearest each shift until the discs in
 which every root was found cover the interval. Real candidates are checked
 and refined on the eigenvalues of ``A(p)``; eigenvalue counts between the
 crossings give the stable sub-intervals. :func:`certify_polynomial` is the
@@ -32,7 +33,7 @@ import scipy.sparse.linalg
 
 from ..errors import NumericalError, StudyError
 from ..lti.cache import ArrayCache
-from ..lti.norms import schur_lyapunov
+from ..lti.norms import ModalLyapunov, schur_lyapunov
 
 __all__ = ["Crossing", "StabilityCertificate", "certify_polynomial", "certify_stability", "state_polynomial",
            "ROUNDING"]
@@ -50,6 +51,9 @@ _SMALL_DISC = 0.1            # a disc radius [t] below which the roots asked per
 _ARNOLDI_TOL = 1e-8          # ARPACK's relative residual (the roots are refined on A(p) afterwards)
 _PROBE_POINTS = (-0.7306, 0.1932, 0.8571)   # where "singular for every p" is tested
 _SIDE_CAP = 1e-4             # largest offset [t] at which the counts either side of a crossing are taken
+#: The flutter operator's modal coordinates: largest condition number of the eigenvector transform, and largest
+#: relative backward error of its test Lyapunov solve (else the Schur coordinates)
+MODAL_CONDITION, MODAL_BACKWARD = 1e6, 1e-11
 
 
 @dataclass(frozen=True)
@@ -130,7 +134,8 @@ class StabilityCertificate:
     the middle of every sub-interval, at ``a`` and ``b``, must equal the
     counts just either side of the neighbouring crossings. "Up to rounding"
     means: the polynomial eigenvalue problems are solved by backward-stable
-    methods (QZ; Bartels-Stewart solves, ARPACK residuals below 1e-8), so a
+    methods (QZ; Lyapunov solves with a backward error at rounding level,
+    checked on each shift's modal form, ARPACK residuals below 1e-8), so a
     root moves by about its condition number times the backward error; a
     real root whose computed imaginary part exceeds :data:`CANDIDATE_BAND`
     (of the half interval) would not be examined. A crossing is "divergence"
@@ -318,21 +323,33 @@ class _ShiftInverted:
     with ``G' = G_1 + 2 s G_2`` (the rows of ``A'(s)``): ``r x n`` blocks
     instead of the ``n (n + 1) / 2`` of symmetric ``X``, and ``X = -(t - s) W``
     symmetric, so the skew solutions (the same roots again) never appear;
-    the kernel of ``P`` adds zero eigenvalues only. Everything is in the
-    Schur coordinates of ``A(s) = Q T Q^T`` (the blocks times ``Q`` on the
-    right), so a solve is one triangular Lyapunov equation ``T W + W T^T =
-    R`` (:func:`sawblade.lti.norms.schur_lyapunov`, blocked).
+    the kernel of ``P`` adds zero eigenvalues only. Everything is in one set
+    of coordinates ``A(s) = Z L Z^-1`` (the blocks times ``Z`` on the right,
+    ``E`` as ``Z^-1 E``): the real modal form of ``A(s)``, where a solve is
+    elementwise (:class:`sawblade.lti.norms.ModalLyapunov`; ``modal``), or,
+    where its eigenvectors are ill conditioned or its test solve misses,
+    the real Schur form, where a solve is one triangular Lyapunov equation
+    (:func:`sawblade.lti.norms.schur_lyapunov`, blocked). The operator's
+    eigenvalues do not depend on the coordinates.
     """
 
-    def __init__(self, B, shift):
+    def __init__(self, B, shift, modal=True):
         self.shift, self.n, self.d = shift, B[0].shape[0], len(B) - 1
         rows = self.varying(B)
         self.r = rows.size
-        self.T, Q = scipy.linalg.schur(_value(B, shift), output="real")
-        self.E = np.ascontiguousarray(Q[rows].T)                        # Q^T E, n x r
-        G = [Bk[rows] @ Q for Bk in B[1:]]
+        A = _value(B, shift)
+        lyapunov = ModalLyapunov(A, MODAL_CONDITION) if modal else None
+        if lyapunov is not None and lyapunov.transform is not None and _solves_accurately(A, lyapunov):
+            Z, lam, self.route = lyapunov.transform, lyapunov.eigenvalues, "modal"
+            self.E = np.ascontiguousarray(np.linalg.solve(Z, np.eye(self.n)[:, rows]))     # Z^-1 E, n x r
+            self._lyapunov = lyapunov.solve_modal
+        else:
+            T, Z = scipy.linalg.schur(A, output="real")
+            lam, self.route = np.linalg.eigvals(T), "schur"
+            self.E = np.ascontiguousarray(Z[rows].T)                                      # Z^T E, n x r
+            self._lyapunov = lambda R: schur_lyapunov(T, R)
+        G = [Bk[rows] @ Z for Bk in B[1:]]
         self.G = G[0] if self.d == 1 else np.vstack([G[0] + 2.0 * shift * G[1], G[1]])
-        lam = np.linalg.eigvals(self.T)
         self.separation = float(np.min(np.abs(lam[:, None] + lam[None, :])) / max(np.max(np.abs(lam)), 1e-300))
         self.block = self.r * self.n
         self.size = self.d * self.block
@@ -344,10 +361,10 @@ class _ShiftInverted:
         return np.flatnonzero(np.any([np.any(Bk != 0.0, axis=1) for Bk in B[1:]], axis=0))
 
     def _solve(self, U):
-        """``G W`` (both blocks' ``G``) with ``A(s) W + W A(s)^T = P(U)``, in Schur coordinates."""
+        """``G W`` (both blocks' ``G``) with ``A(s) W + W A(s)^T = P(U)``, in the operator's coordinates."""
         self.solves += 1
         Y = self.E @ U.reshape(self.r, self.n)
-        return self.G @ schur_lyapunov(self.T, Y + Y.T)
+        return self.G @ self._lyapunov(Y + Y.T)
 
     def matvec(self, v):
         if self.d == 1:
@@ -357,6 +374,15 @@ class _ShiftInverted:
         out[:m] = v[m:] - GW[:self.r].ravel()
         out[m:] = -GW[self.r:].ravel()
         return out
+
+
+def _solves_accurately(A, lyapunov):
+    """Whether the modal route's backward error on one random symmetric right-hand side is at rounding level."""
+    Q = np.random.default_rng(5).standard_normal(A.shape)
+    Q += Q.T
+    X = lyapunov.solve(Q)
+    residual = np.linalg.norm(A @ X + X @ A.T - Q)
+    return bool(residual <= MODAL_BACKWARD * np.linalg.norm(A) * np.linalg.norm(X))
 
 
 def _operator(B, shift):

@@ -15,7 +15,9 @@
 * :func:`schur_lyapunov`, :func:`schur_sylvester` -- Lyapunov and Sylvester
   equations in real Schur coordinates, blocked (recursive splitting, matrix
   products between LAPACK ``TRSYL`` calls on small diagonal blocks);
-  :class:`ContinuousLyapunov` -- one Schur form for many right-hand sides.
+  :class:`ContinuousLyapunov` -- one Schur form for many right-hand sides;
+  :class:`ModalLyapunov` -- the same equation in the real modal coordinates of
+  ``A``, solved elementwise (``O(n^2)`` a right-hand side).
 
 Frequencies are in rad/s.
 """
@@ -31,13 +33,13 @@ import scipy.optimize
 
 from ..errors import NumericalError, SawbladeWarning
 from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
-from .scaling import balance, modal_balanced
+from .scaling import balance, modal_balanced, real_modal_transform
 from .stability import is_stable
 from .statespace import matrices, norm1
 
 __all__ = ["hinf_norm", "hinf_norm_matrices", "h2_norm", "imaginary_crossings", "psd_factor", "lyapunov_factor",
-           "hankel_singular_values_matrices", "ContinuousLyapunov", "schur_lyapunov", "schur_sylvester",
-           "SCHUR_BLOCK"]
+           "hankel_singular_values_matrices", "ContinuousLyapunov", "ModalLyapunov", "schur_lyapunov",
+           "schur_sylvester", "SCHUR_BLOCK"]
 
 
 def imaginary_crossings(A, B, C, D, gamma):
@@ -621,3 +623,96 @@ class ContinuousLyapunov:
                           "solution is obtained via perturbing the coefficients.", RuntimeWarning, stacklevel=2)
         y *= scale
         return u.dot(y).dot(u.conj().T)
+
+
+class ModalLyapunov:
+    """``A X + X A^T = Q`` for one diagonalisable ``A`` and many symmetric ``Q``, in its real modal coordinates.
+
+    With ``A T = T L`` (``T`` the real modal transform of
+    :func:`sawblade.lti.scaling.real_modal_transform`, its columns reordered
+    as ``[x | y | r]``: the real and imaginary parts of the eigenvectors of
+    the ``m`` pairs ``sigma + i omega``, ``omega > 0``, then the ``k`` real
+    ones), ``X = T Xm T^T`` and ``Q = T Qm T^T`` turn the equation into
+    ``L Xm + Xm L^T = Qm``, which decouples entry by entry in the complex
+    eigenvector coordinates: :meth:`solve_modal` is ``O(n^2)`` arithmetic
+    on four blocks, against the ``O(n^3)`` of a Schur-form solve.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        Real; no eigenvalue the negative of another (``A (+) A`` regular).
+    limit : float
+        Largest accepted condition number of ``T``; above it, where ``A`` is
+        defective, or where two eigenvalues sum to exactly 0, :attr:`transform`
+        is None and the Schur route (:func:`schur_lyapunov`) is the one to use.
+
+    Attributes
+    ----------
+    transform : ndarray or None
+        ``T``, columns ``[x | y | r]``.
+    eigenvalues : ndarray
+        ``sigma + i omega`` of the pairs, then the real ones (complex; each pair once).
+
+    Notes
+    -----
+    In the coordinates ``v = x + i y``, ``v-bar``, ``r`` the solution is
+    ``W_jl = Q_jl / (lambda_j + lambda_l)``. For the blocks ``X11, X12, X21,
+    X22`` (pairs by pairs, ``x`` and ``y`` parts), ``X13, X23`` (pairs by
+    reals) and ``X33`` this reads ``Z1 = (X11 - X22) - i (X12 + X21)``
+    divided by ``lambda_j + lambda_l``, ``Z2 = (X11 + X22) + i (X12 - X21)``
+    by ``lambda_j + conj(lambda_l)``, ``Z3 = X13 - i X23`` by ``lambda_j +
+    r_l`` and ``X33`` by ``r_j + r_l``. The backward error is at rounding
+    level where ``T`` is well conditioned (``tests/test_perf_routes.py``
+    checks it against :func:`scipy.linalg.solve_continuous_lyapunov`).
+    """
+
+    def __init__(self, A, limit=1e6):
+        A = np.asarray(A, dtype=float)
+        self.transform, self.eigenvalues = None, np.zeros(0, dtype=complex)
+        form = real_modal_transform(A, limit)
+        if form is None:
+            return
+        T, blocks = form
+        pairs = np.array([first for first, size in blocks if size == 2], dtype=int)
+        reals = np.array([first for first, size in blocks if size == 1], dtype=int)
+        self.transform = T = np.ascontiguousarray(T[:, np.concatenate([pairs, pairs + 1, reals])])
+        m = pairs.size
+        L = np.linalg.solve(T, A @ T)
+        lam = L.diagonal()[:m] + 1j * L.diagonal(m)[:m]
+        r = L.diagonal()[2 * m:]
+        self.eigenvalues = np.concatenate([lam, r.astype(complex)])
+        self._m = m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._pair_pair = 1.0 / (lam[:, None] + lam[None, :])
+            self._pair_conj = 1.0 / (lam[:, None] + lam.conj()[None, :])
+            self._pair_real = 1.0 / (lam[:, None] + r[None, :])
+            self._real_real = 1.0 / (r[:, None] + r[None, :])
+        if not all(np.all(np.isfinite(D)) for D in (self._pair_pair, self._pair_conj, self._pair_real,
+                                                     self._real_real)):
+            self.transform = None          # A (+) A singular: no unique solution
+
+    def solve_modal(self, Q):
+        """``Xm`` with ``L Xm + Xm L^T = Qm``: a symmetric ``Qm`` in the modal coordinates, ``Xm`` symmetric."""
+        m = self._m
+        x, y, r = slice(0, m), slice(m, 2 * m), slice(2 * m, None)
+        Q11, Q12, Q22 = Q[x, x], Q[x, y], Q[y, y]
+        Q21 = Q[y, x]
+        z1 = ((Q11 - Q22) - 1j * (Q12 + Q21)) * self._pair_pair
+        z2 = ((Q11 + Q22) + 1j * (Q12 - Q21)) * self._pair_conj
+        z3 = (Q[x, r] - 1j * Q[y, r]) * self._pair_real
+        X = np.empty(Q.shape)
+        X[x, x] = 0.5 * (z1.real + z2.real)
+        X[y, y] = 0.5 * (z2.real - z1.real)
+        X[x, y] = 0.5 * (z2.imag - z1.imag)
+        X[y, x] = -0.5 * (z1.imag + z2.imag)
+        X[x, r] = z3.real
+        X[y, r] = -z3.imag
+        X[r, :2 * m] = X[:2 * m, r].T
+        X[r, r] = Q[r, r] * self._real_real
+        return X
+
+    def solve(self, Q):
+        """``X`` with ``A X + X A^T = Q`` (symmetric ``Q``), through :meth:`solve_modal`."""
+        T = self.transform
+        Qm = np.linalg.solve(T, np.linalg.solve(T, np.asarray(Q, dtype=float)).T)
+        return T @ self.solve_modal(0.5 * (Qm + Qm.T)) @ T.T

@@ -63,6 +63,30 @@ def test_static_gain_two_points_hand_optimum():
         assert abs(math.exp(run.value) - value) <= 1e-6 * value, (objective, math.exp(run.value), value)
 
 
+@pytest.mark.parametrize("demand", [None, 1.2])
+def test_trial_steps_decided_on_the_first_failing_point_change_nothing(monkeypatch, demand):
+    """The line search passes its sufficient-decrease level to the max-function, which stops measuring
+    points at the first one above it. On four points (one unstable at the start: a stabilising phase first;
+    with ``demand``, a bound on the commands that ends at a kink) the
+    runs with and without that stop are bitwise equal (theta, value, history), with fewer loops measured."""
+    import sawblade.control.structured as structured
+
+    points = [_mass(c, beta, s) for c, beta, s in ((0.1, 1.0, 1.0), (1.0, -1.0, 1.0), (0.3, 0.5, 2.0),
+                                                   (-0.05, 1.0, 0.5))]
+    runs = {}
+    for bounded in (True, False):
+        if not bounded:
+            real = structured.bfgs_max
+            monkeypatch.setattr(structured, "bfgs_max", lambda *a, **k: real(*a, **{**k, "bounded": False}))
+        objective = MultiModelObjective(points, StaticStructure(1, 1), demand=demand)
+        run = minimise_worst(objective, np.array([0.0]), 200)
+        runs[bounded] = (run, objective.loops)
+    (fast, fast_loops), (full, full_loops) = runs[True], runs[False]
+    assert math.isfinite(full.value) and np.array_equal(fast.theta, full.theta) and fast.value == full.value
+    assert fast.history == full.history and fast.reason == full.reason
+    assert fast_loops < full_loops
+
+
 def _lagged_mode(zeta=0.02, omega=1.0, lag=2.0):
     """A single mode ``1 / (s^2 + 2 zeta omega s + omega^2)`` driven through two lags ``lag / (s + lag)``;
     velocity sensor, velocity as performance (states ``[x, x', f_1, f_2]``)."""

@@ -440,28 +440,56 @@ class MultiModelObjective:
         self.objective, self.decay = objective, float(decay)
         self.demand = None if demand is None else float(demand)
         self.evaluations, self.loops, self.seconds_loops, self.seconds_gradients = 0, 0, 0.0, 0.0
-        self.last = None
+        self.active = 0
 
-    def measures(self, theta, gradient=True):
-        """One :class:`PointMeasure` per point."""
+    def measures(self, theta, gradient=True, phase="performance", bound=math.inf):
+        """One :class:`PointMeasure` per point; None as soon as one point's term of ``phase`` exceeds ``bound``.
+
+        The last active point is measured first (where a trial step fails, it is usually the one that fails).
+        """
         Ak, Bk, Ck, Dk = self.structure.matrices(theta)
         start = time.perf_counter()
-        out = [measure(p, Ak, Bk, Ck, Dk, self.objective, self.decay, gradient, self.demand is not None)
-               for p in self.points]
-        self.seconds_loops += time.perf_counter() - start
-        self.loops += len(self.points)
+        out = [None] * len(self.points)
+        order = [self.active] + [i for i in range(len(self.points)) if i != self.active]
+        try:
+            for i in order:
+                out[i] = measure(self.points[i], Ak, Bk, Ck, Dk, self.objective, self.decay, gradient,
+                                 self.demand is not None)
+                self.loops += 1
+                if self._term(out[i], phase) > bound + 1e-12 * (abs(bound) + 1.0):   # past rounding: F > bound
+                    return None
+        finally:
+            self.seconds_loops += time.perf_counter() - start
         return out
 
-    def __call__(self, theta, phase="performance"):
-        """``(F, dF/dtheta, index of the active point)``; ``F = inf`` (gradient None) outside the domain."""
+    def _term(self, v, phase):
+        """One point's term of the max-function in ``phase`` (inf outside the domain)."""
+        if phase == "stabilise":
+            return v.alpha + self.decay
+        if phase == "demand":
+            if v.ddemand is None:
+                return math.inf
+            return math.log(v.demand / self.demand) if v.demand > 0 else -math.inf
+        if v.dvalue is None or (self.demand is not None and v.demand > self.demand):
+            return math.inf
+        return math.log(v.value) if v.value > 0 else -math.inf
+
+    def __call__(self, theta, phase="performance", bound=math.inf):
+        """``(F, dF/dtheta, index of the active point)``; ``F = inf`` (gradient None) outside the domain.
+
+        With ``bound``, the points are measured until one's term exceeds it; then ``(inf, None, -1)``
+        (``F > bound``: a line search's trial step that fails its sufficient decrease, decided without
+        the other points).
+        """
         self.evaluations += 1
         if not np.all(np.isfinite(theta)):
             return math.inf, None, -1
         try:
-            values = self.measures(theta)
+            values = self.measures(theta, phase=phase, bound=bound)
         except (NumericalError, np.linalg.LinAlgError, ValueError):
             return math.inf, None, -1
-        self.last = values
+        if values is None:
+            return math.inf, None, -1
         start = time.perf_counter()
         if phase == "stabilise":
             alphas = [v.alpha for v in values]
@@ -474,6 +502,7 @@ class MultiModelObjective:
             i = int(np.argmax(logs))
             grad = self.structure.pullback(theta, *(g / values[i].demand for g in values[i].ddemand))
             self.seconds_gradients += time.perf_counter() - start
+            self.active = i
             return float(logs[i]), grad, i
         else:
             if any(v.dvalue is None for v in values):
@@ -485,6 +514,7 @@ class MultiModelObjective:
             F, G = logs[i], values[i].dvalue / values[i].value
         grad = self.structure.pullback(theta, *controller_gradient(self.points[i], G))
         self.seconds_gradients += time.perf_counter() - start
+        self.active = i
         return float(F), grad, i
 
 
@@ -500,8 +530,12 @@ class Optimisation:
     iterations: int
 
 
-def _weak_wolfe(fun, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40):
-    """Lewis-Overton weak Wolfe line search by bisection and doubling; ``(t, x, f, g)`` or None."""
+def _weak_wolfe(fun, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40, bounded=False):
+    """Lewis-Overton weak Wolfe line search by bisection and doubling; ``(t, x, f, g)`` or None.
+
+    ``bounded``: ``fun`` takes ``bound=``, the sufficient-decrease level of the trial step, and may return
+    ``inf`` as soon as it knows ``F`` exceeds it.
+    """
     lo, hi, t = 0.0, math.inf, 1.0
     slope = float(g @ d)
     if not slope < 0:
@@ -509,8 +543,9 @@ def _weak_wolfe(fun, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40):
     best = None
     for _ in range(max_steps):
         xt = x + t * d
-        ft, gt, _ = fun(xt)
-        if not (math.isfinite(ft) and ft <= f + c1 * t * slope):
+        level = f + c1 * t * slope
+        ft, gt, _ = fun(xt, bound=level) if bounded else fun(xt)
+        if not (math.isfinite(ft) and ft <= level):
             hi = t
         else:
             best = (t, xt, ft, gt)
@@ -524,7 +559,8 @@ def _weak_wolfe(fun, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40):
     return best          # an Armijo step without the curvature condition (at a kink), or None
 
 
-def bfgs_max(fun, theta, max_iterations=200, tolerance=1e-7, stall=8, history=None, target=-math.inf):
+def bfgs_max(fun, theta, max_iterations=200, tolerance=1e-7, stall=8, history=None, target=-math.inf,
+             bounded=False):
     """Minimise a max-function by BFGS with a weak Wolfe line search (HIFOO's method, no gradient sampling).
 
     Parameters
@@ -538,6 +574,9 @@ def bfgs_max(fun, theta, max_iterations=200, tolerance=1e-7, stall=8, history=No
         Stop after ``stall`` iterations whose total decrease is below ``tolerance`` (absolute, in ``F``).
     target : float
         Stop as soon as ``F < target``.
+    bounded : bool
+        ``fun`` takes ``bound=`` (the line search's sufficient-decrease level) and may return ``inf``
+        once it knows ``F`` exceeds it (:class:`MultiModelObjective`).
 
     Returns
     -------
@@ -555,10 +594,10 @@ def bfgs_max(fun, theta, max_iterations=200, tolerance=1e-7, stall=8, history=No
     it = 0
     for it in range(1, max_iterations + 1):
         d = -H @ g
-        step = _weak_wolfe(fun, x, f, g, d)
+        step = _weak_wolfe(fun, x, f, g, d, bounded=bounded)
         if step is None:
             H = np.eye(n) * min(1.0, 0.01 / max(np.linalg.norm(g), 1e-300))     # restart along -g
-            step = _weak_wolfe(fun, x, f, g, -H @ g)
+            step = _weak_wolfe(fun, x, f, g, -H @ g, bounded=bounded)
             if step is None:
                 reason = "line search failed (a kink: no descent along the gradient of the active point)"
                 break
@@ -595,30 +634,30 @@ def minimise_worst(objective, theta, max_iterations=200, stabilise_iterations=20
     history = []
     F, _, _ = objective(theta)
     if not math.isfinite(F):
-        def stab(x):
-            return objective(x, "stabilise")
+        def stab(x, bound=math.inf):
+            return objective(x, "stabilise", bound)
         # minimise the worst abscissa until it is safely below -decay (a margin of 10 % of the decay or 1e-3 1/s)
         x = np.array(theta, dtype=float)
         margin = max(0.1 * objective.decay, 1e-3)
         if not stab(x)[0] + margin < 0.0:
-            x = bfgs_max(lambda z: _shifted(stab, z, margin), x, stabilise_iterations, tolerance=0.0, stall=30,
-                         target=0.0).theta
+            x = bfgs_max(lambda z, bound=math.inf: _shifted(stab, z, margin, bound), x, stabilise_iterations,
+                         tolerance=0.0, stall=30, target=0.0, bounded=True).theta
         theta = x
         F, _, _ = objective(theta)
         if not math.isfinite(F) and objective.demand is not None and stab(theta)[0] < 0.0:
-            def within(z):
-                return objective(z, "demand")
-            theta = bfgs_max(lambda z: _shifted(within, z, -math.log(DEMAND_TARGET)), theta, stabilise_iterations,
-                             tolerance=0.0, stall=30, target=0.0).theta
+            def within(z, bound=math.inf):
+                return objective(z, "demand", bound)
+            theta = bfgs_max(lambda z, bound=math.inf: _shifted(within, z, -math.log(DEMAND_TARGET), bound), theta,
+                             stabilise_iterations, tolerance=0.0, stall=30, target=0.0, bounded=True).theta
             F, _, _ = objective(theta)
         if not math.isfinite(F):
             reason = "no stabilising controller found" if objective.demand is None else \
                 "no stabilising controller within the demand bound found"
             return Optimisation(theta, math.inf, history, reason, 0)
-    return bfgs_max(objective, theta, max_iterations, tolerance, history=history)
+    return bfgs_max(objective, theta, max_iterations, tolerance, history=history, bounded=True)
 
 
 
-def _shifted(fun, x, margin):
-    F, g, i = fun(x)
+def _shifted(fun, x, margin, bound=math.inf):
+    F, g, i = fun(x, bound - margin)
     return F + margin, g, i

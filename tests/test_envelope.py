@@ -327,7 +327,8 @@ def test_rig_envelope_beats_the_named_designs(rig):
 def test_envelope_table_shares_its_loops_and_equals_each_evaluation(rig):
     """The table builds the grid's loops once for every controller; each row's numbers are those of
     evaluate_envelope building them itself, and a sample's norms those of the closed loop formed directly
-    (the certified hinf_norm and h2_norm: one closed loop per sample for its three norms)."""
+    by the certified hinf_norm and h2_norm to their tolerances (the table forms one closed loop per sample
+    and sweeps its eigendecomposition for the three norms: the H2 norm from its modal gramian)."""
     from sawblade.control.structured import command_output
     from sawblade.lti.statespace import matrices
 
@@ -348,10 +349,11 @@ def test_envelope_table_shares_its_loops_and_equals_each_evaluation(rig):
         assert ev["stable"][4] == bool(np.max(np.linalg.eigvals(Acl).real) < 0.0)
         if ev["stable"][4]:
             D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
-            assert ev["peak_gain"][4] == float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0])
-            assert ev["h2"][4] == float(h2_norm(statespace(Acl, Bcl, Ccl, D)))
+            assert ev["peak_gain"][4] == pytest.approx(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]), rel=2e-8)
+            assert ev["h2"][4] == pytest.approx(float(h2_norm(statespace(Acl, Bcl, Ccl, D))), rel=1e-9)
             Cu = command_output(lp, Km[2], Km[3])
-            assert ev["demand"][4] == float(hinf_norm_matrices(Acl, Bcl, Cu, np.zeros((Cu.shape[0], Bcl.shape[1])))[0])
+            demand = hinf_norm_matrices(Acl, Bcl, Cu, np.zeros((Cu.shape[0], Bcl.shape[1])))[0]
+            assert ev["demand"][4] == pytest.approx(float(demand), rel=2e-8)
     with pytest.raises(StudyError, match="loops"):
         evaluate_envelope(model, picked["classical"], ENVELOPE, count=3, loops=[envelope_loop(model, ENVELOPE_MID)])
 

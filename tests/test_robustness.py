@@ -306,7 +306,8 @@ def test_bad_limit_tables_are_named(edit, words):
 def test_swept_margin_and_modal_h2_agree_with_the_certified_routes(rig):
     """The grid's fast b(P, K) (loop sweep) and H2 (modal gramian) against Hamiltonian and Lyapunov routes."""
     from sawblade.lti import lft_matrices
-    from sawblade.closedloop.evaluator import _h2_per_input, _modal_h2
+    from sawblade.closedloop.evaluator import _h2_per_input
+    from sawblade.closedloop.modal_loop import modal_h2_norms as _modal_h2
 
     study, controllers = rig
     fast = ClosedLoopEvaluator(study, controllers)

@@ -419,12 +419,17 @@ def design_envelope(model, envelope, order=6, objective="peak_gain", start=None,
 def _certified_values(loops, K, objectives, stable=None):
     """``{objective: values}``: each objective (``"peak_gain"``, ``"h2"``, or ``"demand"``: the peak gain from
     the disturbances to the commands) at each loop by the library's certified norms (inf where unstable;
-    ``stable``: each loop's stability when already known). Each loop's closed loop is formed, and its
-    stability decided, once for all the objectives."""
+    ``stable``: each loop's stability when already known). Each loop's closed loop is formed, its
+    stability decided and its eigenvectors computed once for all the objectives: the peak gains sweep
+    its modes (certified on the loop itself, :func:`sawblade.lti.norms.hinf_norm_matrices`), the H2 norm
+    is its modal gramian's (a Lyapunov solve, :func:`sawblade.lti.norms.h2_norm`, where the eigenvectors
+    are ill conditioned)."""
     from ..control.structured import closed_loop, command_output
+    from ..lti.cache import eigendecomposition
     from ..lti.norms import h2_norm, hinf_norm_matrices
     from ..lti.stability import is_stable
     from ..lti.statespace import statespace
+    from .modal_loop import MAX_CONDITION, modal_h2_norms
 
     out = {objective: [] for objective in objectives}
     for k, lp in enumerate(loops):
@@ -433,13 +438,16 @@ def _certified_values(loops, K, objectives, stable=None):
             for objective in objectives:
                 out[objective].append(math.inf)
             continue
+        lam, V = eigendecomposition(Acl)
         for objective in objectives:
             Ccl = command_output(lp, K[2], K[3]) if objective == "demand" else Cz
             D = np.zeros((Ccl.shape[0], Bcl.shape[1]))
             if objective in ("peak_gain", "demand"):
-                out[objective].append(float(hinf_norm_matrices(Acl, Bcl, Ccl, D)[0]))
+                value = hinf_norm_matrices(Acl, Bcl, Ccl, D, eigenvectors=(lam, V), condition=MAX_CONDITION)[0]
             else:
-                out[objective].append(float(h2_norm(statespace(Acl, Bcl, Ccl, D))))
+                norms = modal_h2_norms(lam, V, Bcl, Ccl)
+                value = h2_norm(statespace(Acl, Bcl, Ccl, D)) if norms is None else math.sqrt(np.sum(norms**2))
+            out[objective].append(float(value))
     return {objective: np.array(values) for objective, values in out.items()}
 
 

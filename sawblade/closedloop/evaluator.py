@@ -52,24 +52,6 @@ def _peak(A, B, C, stable, D=None, eigenvectors=None):
     return float(gain), float(omega)
 
 
-def _modal_h2(lam, V, B, C):
-    """H2 norms of ``C (sI - A)^-1 b_k`` per column from ``A = V diag(lam) V^-1`` (``A`` stable).
-
-    In modal coordinates the controllability gramian of column ``b`` is
-    ``X_ij = -bt_i conj(bt_j) / (lam_i + conj(lam_j))`` with ``bt = V^-1 b``, and
-    ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V``. Returns None when ``V`` is
-    ill conditioned (the caller then solves a Lyapunov equation).
-    """
-    from ..closedloop.modal_loop import MAX_CONDITION, gramian_norms
-    from ..lti.frequency import conditioned_lu
-
-    factored = conditioned_lu(V, MAX_CONDITION)
-    if factored is None:
-        return None
-    Bt = scipy.linalg.lu_solve(factored[0], B.astype(complex), check_finite=False)
-    return gramian_norms(lam, Bt, C @ V)
-
-
 def _grid_margin(plant, controller, closed_poles, sign=-1):
     """``b(P, K)`` from a frequency sweep of the loop (:func:`sawblade.robust.loop_sigma`).
 
@@ -171,7 +153,7 @@ def _closed_loop(loop, plant_form, K, K_form):
     """
     from ..lti.cache import eigendecomposition
     from ..lti.stability import is_stable, stability_slack
-    from ..closedloop.modal_loop import closed_loop_spectrum, state_vectors
+    from ..closedloop.modal_loop import closed_loop_spectrum, modal_h2_norms, state_vectors
 
     forces = loop[4]
     spectrum = None
@@ -189,7 +171,7 @@ def _closed_loop(loop, plant_form, K, K_form):
     stable = is_stable(lam)
     if not stable or np.any(Dcl):
         return lam, stable, [math.inf] * forces, dense, None
-    norms = _modal_h2(lam, V, Bcl, Ccl)
+    norms = modal_h2_norms(lam, V, Bcl, Ccl)
     return lam, stable, (_h2_per_input(Acl, Bcl, Ccl) if norms is None else norms).tolist(), dense, None
 
 

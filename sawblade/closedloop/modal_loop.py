@@ -47,10 +47,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated", "state_vectors"]
+__all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated", "state_vectors", "gramian_norms",
+           "modal_h2_norms"]
 
 #: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
-#: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in robustness._modal_h2)
+#: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in :func:`modal_h2_norms`)
 MAX_CONDITION = 1e8
 #: Ehrlich-Aberth sweeps before giving up (the benchmark loops converge in 4 to 10)
 MAX_SWEEPS = 60
@@ -128,6 +129,24 @@ def gramian_norms(lam, Bt, Ct):
     F = Wc / (lam[:, None] + lam.conj()[None, :])      # conj(W_ij) / (lam_i + conj lam_j), i <= j
     values = -2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)
     return np.sqrt(np.maximum(values.real, 0.0))
+
+
+def modal_h2_norms(lam, V, B, C):
+    """H2 norms of ``C (sI - A)^-1 b_k`` per column from ``A = V diag(lam) V^-1`` (``A`` stable).
+
+    In modal coordinates the controllability gramian of column ``b`` is
+    ``X_ij = -bt_i conj(bt_j) / (lam_i + conj(lam_j))`` with ``bt = V^-1 b``, and
+    ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V`` (:func:`gramian_norms`). None
+    when ``V`` is ill conditioned (beyond :data:`MAX_CONDITION`: the caller then
+    solves a Lyapunov equation).
+    """
+    from ..lti.frequency import conditioned_lu
+
+    factored = conditioned_lu(V, MAX_CONDITION)
+    if factored is None:
+        return None
+    Bt = scipy.linalg.lu_solve(factored[0], np.asarray(B).astype(complex), check_finite=False)
+    return gramian_norms(lam, Bt, C @ V)
 
 
 def state_vectors(plant, controller, x):

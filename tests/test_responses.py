@@ -293,6 +293,31 @@ def test_sampled_noise_has_the_exact_step_covariance(most):
     assert np.all(np.abs(sample - Q) <= 5 * stderr)
 
 
+def test_stein_equations_in_the_schur_form_of_a_equal_their_own():
+    """``X = Phi X Phi^T + M`` for ``Phi = e^{A h}`` solved in a real Schur form of ``A`` (complex pairs and real
+    poles: 2 x 2 and 1 x 1 blocks) equals the solve on the Cayley transform's own Schur form to rounding and
+    satisfies the equation; a ``Phi`` that is not a function of ``A`` is decomposed on its own instead."""
+    import scipy.linalg
+
+    from sawblade.lti.noise import _Stein
+
+    rng = np.random.default_rng(4)
+    n = 40
+    A = rng.standard_normal((n, n)) - 7.0 * np.eye(n)
+    T, U = scipy.linalg.schur(A, output="real")
+    assert np.count_nonzero(np.diag(T, -1)) >= 4 and np.sum(np.diag(T, -1) == 0.0) >= 4
+    Phi = scipy.linalg.expm(0.05 * A)
+    M = rng.standard_normal((n, n))
+    M = M @ M.T
+    shared, own = _Stein(Phi, (T, U)), _Stein(Phi)
+    assert shared.lyapunov.schur[1] is U and own.lyapunov.schur[1] is not U
+    X = shared.solve(M)
+    np.testing.assert_allclose(X, own.solve(M), rtol=0, atol=1e-12 * np.abs(X).max())
+    assert np.linalg.norm(Phi @ X @ Phi.T + M - X) <= 1e-12 * np.linalg.norm(X)
+    other = scipy.linalg.expm(0.05 * (A + rng.standard_normal((n, n))))
+    assert _Stein(other, (T, U)).lyapunov.schur[1] is not U
+
+
 @pytest.mark.parametrize("block, chunk", [(32, 2 ** 21), (7, 400), (1, 2 ** 21)])
 def test_sampled_outputs_equal_the_step_by_step_recursion(block, chunk):
     """The blocked outputs equal ``C x_k`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k`` stepped one by one with

@@ -550,7 +550,8 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
         unless ``correlation``),
         ``rice_frequency`` ``sqrt(E[y'^2] / E[y^2])`` [rad/s] (0 for an output
         that does not move), and the conditioned realisation ``A``, ``B``,
-        ``C`` with the stationary state covariance ``X`` it was computed on.
+        ``C`` with the stationary state covariance ``X`` it was computed on,
+        and ``schur``, the real Schur form ``(T, U)`` of that ``A``.
 
     Raises
     ------
@@ -585,7 +586,7 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
         ca = c @ A  # y' = c A x (no white part: c B = 0 for these outputs)
         rice[j] = math.sqrt(max(float(ca @ X @ ca), 0.0) / variance[j])
     return {"predicted_rms": np.sqrt(variance), "correlation_time": tau, "rice_frequency": rice,
-            "A": A, "B": B, "C": C, "X": X}
+            "A": A, "B": B, "C": C, "X": X, "schur": lyapunov.schur}
 
 
 def random_response(system, intensity, inputs=None, duration=None, step=None, seed=0, correlation_times=200,
@@ -668,7 +669,8 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     h = duration / steps
     # the spectral radius from the system's poles (computed once per matrix), not from another eigensolve
     radius = float(np.max(np.abs(_eigenvalues(system)))) if n else 0.0
-    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS, radius=radius)
+    noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS, radius=radius,
+                         schur=stats.get("schur"))
     burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)

@@ -105,20 +105,40 @@ class _Stein:
     """``X = sum_k Phi^k M Phi^kT`` (``X = Phi X Phi^T + M``) for one ``Phi`` and many ``M``.
 
     The bilinear map to ``b^T X + X b = -c`` that ``scipy.linalg.solve_discrete_lyapunov``
-    takes, with the inverses and the Schur form of ``b^T`` computed once and the
-    triangular equations solved blocked (equal to rounding).
+    takes, with the inverses and the Schur form of ``b^T = (Phi + I)^-1 (Phi - I)`` computed
+    once and the triangular equations solved blocked (equal to rounding). With ``schur``,
+    ``(T, U)`` a real Schur form of ``A`` where ``Phi = e^{A h}``, that of ``b^T`` is read
+    off it: ``U^T Phi U = e^{T h}`` and its Cayley transform are quasi-triangular with the
+    blocks of ``T`` (equal diagonal entries and opposite-signed off-diagonal ones in each
+    2 x 2 block, as a function of such a block has), so ``U`` serves and only their
+    rounding below those blocks is dropped; where that is not at rounding level (``Phi``
+    not a function of ``A``), ``b^T`` is decomposed as without.
     """
 
-    def __init__(self, Phi):
+    def __init__(self, Phi, schur=None):
         from .norms import ContinuousLyapunov
 
         eye = np.eye(Phi.shape[0])
         self.left, self.right = np.linalg.inv(Phi + eye), np.linalg.inv(Phi.T + eye)
-        self.lyapunov = ContinuousLyapunov(np.dot(Phi.T - eye, self.right).T, method="blocked")
+        cayley = np.dot(Phi.T - eye, self.right).T                  # (Phi + I)^-1 (Phi - I)
+        form = None if schur is None else _shared_schur(cayley, *schur)
+        self.lyapunov = ContinuousLyapunov(cayley, method="blocked", schur=form)
 
     def solve(self, M):
         X = self.lyapunov.solve(-2.0 * np.dot(np.dot(self.left, M), self.right))
         return 0.5 * (X + X.T)
+
+
+def _shared_schur(F, T, U):
+    """``(U^T F U, U)`` as a real Schur form of ``F``, its part below the blocks of ``T`` dropped; None where
+    that part exceeds rounding (``F`` is not a function of the matrix ``U T U^T``)."""
+    S = U.T @ F @ U
+    keep = np.triu(np.ones(S.shape, dtype=bool))
+    blocks = np.flatnonzero(np.diag(T, -1) != 0.0)
+    keep[blocks + 1, blocks] = True
+    if not np.linalg.norm(np.where(keep, 0.0, S)) <= 1e3 * np.finfo(float).eps * max(np.linalg.norm(S), 1e-300):
+        return None
+    return np.where(keep, S, 0.0), U
 
 
 class SampledNoise:
@@ -146,6 +166,10 @@ class SampledNoise:
     radius : float, optional
         The spectral radius of ``A`` [1/s] where its eigenvalues are known (it
         only sets the shortest interval of the exponentials); else computed.
+    schur : tuple, optional
+        ``(T, U)``, a real Schur form of ``A`` (``A = U T U^T``) where one is at
+        hand (the stationary covariance's): the discrete Lyapunov equations of
+        ``Phi`` are solved in it, without decomposing again.
 
     Attributes
     ----------
@@ -167,7 +191,8 @@ class SampledNoise:
         ``Q_d`` (``G G^T + S S^T`` up to the floor).
     """
 
-    def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE, radius=None):
+    def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE, radius=None,
+                 schur=None):
         A, B, C = np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float)
         n = A.shape[0]
         self.degree, self.step = int(degree), float(h)
@@ -183,7 +208,7 @@ class SampledNoise:
         self.Phi, self.Q = chain[0]
         self.floor = FLOOR * float(np.max(np.abs(np.linalg.eigvalsh(self.Q)))) if n else 0.0
         scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
-        stein = _Stein(self.Phi) if n else None
+        stein = _Stein(self.Phi, schur) if n else None
         unit = stein.solve(np.eye(n)) if n else np.zeros((0, 0))
         self.dropped_share = np.einsum("ji,ik,jk->j", C, unit, C) * self.floor * scale
         for level in range(levels + 1):

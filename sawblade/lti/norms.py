@@ -598,15 +598,24 @@ class ContinuousLyapunov:
         numbers) without repeating the Schur decomposition for every right-hand
         side. ``"blocked"``: the same equation by :func:`schur_lyapunov` (equal
         to rounding; several times faster from order ~100 on), for symmetric ``Q``.
+    schur : tuple, optional
+        ``(T, U)``, a real Schur form of ``A`` (``A = U T U^T``, ``T`` upper
+        quasi-triangular in standard form) already at hand: used instead of
+        decomposing ``A`` again.
     """
 
-    def __init__(self, A, method="trsyl"):
+    def __init__(self, A, method="trsyl", schur=None):
         if method not in ("trsyl", "blocked"):
             raise ValueError(f"method = {method!r}: use 'trsyl' or 'blocked'")
         self.A = np.atleast_2d(np.asarray(A, dtype=float))
         self.method = method
-        self._r, self._u = scipy.linalg.schur(self.A, output="real")
+        self._r, self._u = scipy.linalg.schur(self.A, output="real") if schur is None else schur
         self._trsyl = scipy.linalg.get_lapack_funcs("trsyl", (self._r, self._r))
+
+    @property
+    def schur(self):
+        """``(T, U)``: the real Schur form the equations are solved in (``A = U T U^T``)."""
+        return self._r, self._u
 
     def solve(self, Q):
         """``X`` with ``A X + X A^T = Q`` (real ``Q``; symmetric for ``method = "blocked"``)."""

@@ -255,3 +255,33 @@ def test_loop_limits_reuse_the_certified_spectra_of_their_h2_curves(small_loop, 
     scan = np.linspace(0.0, 60e3, 21)
     reused = [v for v in scan[1:] if v < found.bracket[0] and v % 6e3 == 0.0 and v not in computed]
     assert reused and len(computed) == alone.evaluations - len(reused)
+
+
+def test_open_loop_locus_takes_its_blade_modes_from_the_h2_curves_plant_decomposition(small_loop, monkeypatch):
+    """At the H2 curves' values the open loop's tracked modes are the plant's eigenvalues less the transducers'
+    poles (no eigenvalue problem solved there): the blade's modes, as eigenmodes gives them, to rounding."""
+    from sawblade.closedloop import limits
+    from sawblade.modes import eigenmodes
+
+    model, _ = small_loop
+    key = "load.0.value"
+    values = np.linspace(0.0, 40e3, 5)
+    spectra = {}
+    limits.h2_curves(model, key, values, None, spectra=spectra)
+    transducers = limits._transducer_poles(model)
+    for value in values:
+        A, lam, vectors, _ = spectra[value]
+        found = limits._blade_modes(lam, vectors, transducers, model.size, 12)
+        modes = eigenmodes(model.at(**{key: value}), count=12)
+        np.testing.assert_allclose(found[0], modes.eigenvalues, rtol=1e-10)
+        # the same unit shapes up to each column's phase
+        overlap = np.abs(np.sum(found[1].conj() * modes.vectors, axis=0))
+        np.testing.assert_allclose(overlap, 1.0, rtol=1e-8)
+    alone = limits.root_locus(model, key, values, None)
+    solved = []
+    monkeypatch.setattr(limits, "eigenmodes", lambda *a, **k: solved.append(1) or eigenmodes(*a, **k))
+    reused = limits.root_locus(model, key, values, None, spectra=spectra)
+    assert len(solved) < values.size                     # the tracking's intermediate values only, if any
+    for var in reused.data_vars:
+        a, b = reused[var].values, alone[var].values
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var

@@ -140,6 +140,32 @@ def spectrum(model, K, parameter, value, vectors=False):
     return lam, X
 
 
+def _blade_modes(lam, vectors, transducers, n, count):
+    """The lowest ``count`` blade modes ``(eigenvalues, unit mode shapes)`` of an uncoupled plant decomposed whole,
+    or None.
+
+    ``lam`` and ``vectors(columns)`` are the plant's eigenvalues and eigenvectors in its states (the blade's
+    ``[q, q']`` first), as :func:`h2_curves` records them. The plant is block triangular (no transducer acts
+    back on the blade), so its spectrum is the blade's and the transducers' poles: the eigenvalue nearest each
+    of ``transducers`` is set aside, the rest ordered as :func:`sawblade.modes.eigenmodes` orders the blade's
+    (:func:`sawblade.modes.select_modes`), and each mode's shape is the ``q`` part of its vector, made unit as
+    there. None where the eigenvalues left are not the blade's ``2 n``.
+    """
+    from ..modes import select_modes
+
+    rest = np.ones(lam.size, dtype=bool)
+    for pole in transducers:
+        left = np.flatnonzero(rest)
+        rest[left[np.argmin(np.abs(lam[left] - pole))]] = False
+    blade = np.flatnonzero(rest)
+    if blade.size != 2 * n:
+        return None
+    chosen = blade[select_modes(lam[blade], n)[:count]]
+    q = vectors(chosen)[:n]
+    norms = np.linalg.norm(q, axis=0)
+    return lam[chosen], q / np.where(norms > 0, norms, 1.0)
+
+
 def _upper_by_magnitude(lam, X):
     """The eigenvalues with ``Im >= 0``, ascending in magnitude, and a function building their vectors' columns
     (``X`` an array, or a function of the columns of ``lam``: those the tracking asks for only, see
@@ -530,8 +556,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         matrix already decomposed, as :func:`h2_curves` fills it (``vectors``
         building the eigenvectors' columns asked for), used at a value whose state
         matrix is ``A`` exactly: a closed loop takes that decomposition; the
-        open loop its spectral abscissa, its tracked modes then solved for
-        alone (the lowest, as between the values).
+        open loop its spectral abscissa and its blade modes (the plant's
+        eigenvalues less the transducers' poles, :func:`_blade_modes`), no
+        eigenvalue problem solved there.
 
     Returns
     -------
@@ -564,9 +591,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
 
         def solve(value):
             found = known(value)
-            if found is not None:   # the plant's whole spectrum known: the tracked modes alone are solved for
+            if found is not None:   # the plant's whole spectrum known: its blade modes are the tracked ones
                 abscissa[float(value)] = _abscissa(found[0])
-                return refine(value)
+                return _blade_modes(*found, transducers, model.size, candidates) or refine(value)
             modes = eigenmodes(model.at(**{key: float(value)}), count=None)
             abscissa[float(value)] = _abscissa(np.concatenate([modes.eigenvalues, transducers]))
             return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]

@@ -285,3 +285,22 @@ def test_open_loop_locus_takes_its_blade_modes_from_the_h2_curves_plant_decompos
     for var in reused.data_vars:
         a, b = reused[var].values, alone[var].values
         assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
+
+
+def test_loop_limits_own_spectra_hold_each_loops_state_matrix_exactly(small_loop):
+    """What _OwnSpectra takes on trust: the H2 curves of loop_limits record, at each value, the very state matrix
+    (bit for bit) that the loop's limit and locus would build there, open loop and closed."""
+    from sawblade.closedloop import limits
+
+    model, K = small_loop
+    key = "load.0.value"
+    loops = {"open loop": None, "rate": K}
+    values = np.linspace(0.0, 60e3, 4)
+    spectra = {name: limits._OwnSpectra() for name in loops}
+    limits.h2_loops(model, key, values, loops, None, None, True, lambda _: None, spectra)
+    for name, K_ in loops.items():
+        assert sorted(spectra[name]) == list(values)
+        for value, entry in spectra[name].items():
+            assert np.array_equal(entry[0], limits._state_matrix(model, K_, {key: value}))
+            assert limits._known(spectra[name], model, K_, key, value) is entry
+            assert limits._known(dict(spectra[name]), model, K_, key, value) is entry   # the check agrees

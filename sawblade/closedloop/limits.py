@@ -177,12 +177,18 @@ def _upper_by_magnitude(lam, X):
     return lam[keep], lambda columns: X[:, keep[columns]]
 
 
+class _OwnSpectra(dict):
+    """``{value: (A, eigenvalues, vectors, radius)}`` that :func:`loop_limits` has its H2 curves fill for one
+    loop and hands to that loop's limit and locus: each entry's ``A`` is that loop's state matrix by construction,
+    so :func:`_known` takes it without building the matrix again to compare."""
+
+
 def _known(spectra, model, K, key, value):
     """The entry of ``spectra`` (as :func:`h2_curves` fills it) at ``value``, if of this loop's state matrix
-    exactly; else None."""
+    exactly; else None (a :class:`_OwnSpectra` entry is taken as it is)."""
     found = (spectra or {}).get(float(value))
-    if found is None:
-        return None
+    if found is None or isinstance(spectra, _OwnSpectra):
+        return found
     A = _state_matrix(model, K, {key: float(value)})
     return found if found[0].shape == A.shape and np.array_equal(found[0], A) else None
 
@@ -695,7 +701,8 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
             return False
         return f"{progress}: {name}: {what}" if isinstance(progress, str) else f"{name}: {what}"
 
-    spectra = {name: {} for name in names}   # each loop decomposed once at each value, for its H2 norms and locus
+    # each loop decomposed once at each value, for its H2 norms, limit and locus
+    spectra = {name: _OwnSpectra() for name in names}
 
     def limit(name):
         return stability_limit(model, parameter, loops[name], upper=upper, lower=lower, tolerance=tolerance,

@@ -671,7 +671,8 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
     (:meth:`~sawblade.model.ParametricSystem.reduced`); the reduced sweep is
     then checked against full solves (the eigenvalues alone) half-way between
     samples, and every point that misses ``tolerance`` becomes a sample of the
-    next round (the mode shapes of the earlier samples are kept, not solved again).
+    next round (the modes of the earlier samples are kept, not solved again: a
+    later round's check that falls on a sample reads that sample's eigenvalues).
 
     Parameters
     ----------
@@ -702,9 +703,13 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
     keep = min(model.size, max(12, 2 * count))
     grid = np.unique(np.round(np.linspace(0, values.size - 1, 3)).astype(int))
     samples = list(values[grid])
-    shapes, checked = {}, {}    # each sample's shapes and each check's eigenvalues solved once over the rounds
+    solved, checked = {}, {}    # each sample's modes and each check's eigenvalues solved once over the rounds
+    check_count = min(model.size, count + 6)
     for _ in range(max_rounds):
-        reduced = model.reduced(samples, keep, parameter=key, shapes=shapes)
+        for value in samples:   # (the solve reduced() makes; its eigenvalues serve a check there too)
+            if float(value) not in solved:
+                solved[float(value)] = model.modes(keep, **{key: value})
+        reduced = model.reduced(samples, keep, parameter=key, shapes={v: m.vectors for v, m in solved.items()})
         ds = sweep_model(reduced, key, values, count, progress, workers)
         lam = ds["growth_rate"].values + 1j * ds["frequency"].values
         # check half-way between neighbouring samples
@@ -712,8 +717,10 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
         checks = np.unique(((order[:-1] + order[1:]) // 2))
         worst, misses = 0.0, []
         for i in checks:
-            if i not in checked:
-                checked[i] = model.modes(min(model.size, count + 6), with_vectors=False, **{key: values[i]}).eigenvalues
+            if i not in checked:   # a sample's own eigenvalues where the check falls on one (a later round's)
+                sample = solved.get(float(values[i]))
+                checked[i] = (sample.eigenvalues[:check_count] if sample is not None else
+                              model.modes(check_count, with_vectors=False, **{key: values[i]}).eigenvalues)
             full = checked[i]
             scale = np.maximum(np.abs(full), 1e-300)
             err = np.array([np.min(np.abs(full - z) / scale) for z in lam[i]])

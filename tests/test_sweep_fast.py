@@ -164,3 +164,38 @@ def test_gil_free_lapack_call_equals_scipy_eigh():
     w_ref, v_ref = scipy.linalg.eigh(H, subset_by_index=[25, 29], driver="evr")
     assert np.allclose(w, w_ref, rtol=1e-13)
     assert np.allclose(np.abs(v.conj().T @ v_ref), np.eye(5), atol=1e-10)
+
+
+def test_reduced_sweep_checks_on_its_samples_read_their_eigenvalues(monkeypatch):
+    """Five values: the first round's two checks miss and become samples, so every check of the second round
+    falls on a sample; those read the sample's eigenvalues (no solve of their own), and the basis, the sweep and
+    the measured error are those of eigenvalue-only solves there, to rounding."""
+    import sawblade as sb
+    from sawblade import model as model_module
+    from sawblade.plate import PlateSystem
+    from sawblade.sweep import sweep_reduced
+
+    blade = sb.Blade(model="plate", span=0.8, width=0.25, thickness=1.5e-3)
+    load = sb.Load("follower", 0.0, region=(0.2, 0.6), edge="cutting", components="lateral")
+    m = PlateSystem(blade, sb.Operation(tension=37.5e3, speed=40.0, eta=1.0), (load,),
+                    discretisation=sb.Discretisation(terms=(14, 6)))
+    values = np.linspace(0.0, 3e4, 5)
+    calls = []
+    original = model_module.ParametricSystem.modes
+
+    def counted(self, count=None, method="auto", with_vectors=True, **overrides):
+        calls.append((float(overrides["load.0.value"]), with_vectors))
+        return original(self, count, method, with_vectors, **overrides)
+
+    monkeypatch.setattr(model_module.ParametricSystem, "modes", counted)
+    ds = sweep_reduced(m, "load.0.value", values, 4, tolerance=1e-12)
+    eigenvalue_only = [v for v, vectors in calls if not vectors]
+    assert len(eigenvalue_only) == len(set(eigenvalue_only)) and set(eigenvalue_only) <= {values[1], values[3]}
+    assert sorted(v for v, vectors in calls if vectors) == sorted(set(values))   # every value a sample, once
+    # the second round's checks are at samples: their error is rounding only
+    assert ds.attrs["reduction_error"] < 1e-11
+    monkeypatch.setattr(model_module.ParametricSystem, "modes", original)
+    for i in range(values.size):
+        full = m.modes(10, with_vectors=False, **{"load.0.value": values[i]}).eigenvalues
+        lam = ds["growth_rate"].values[i] + 1j * ds["frequency"].values[i]
+        assert max(np.min(np.abs(full - z)) / abs(z) for z in lam) < 1e-11

@@ -304,3 +304,37 @@ def test_loop_limits_own_spectra_hold_each_loops_state_matrix_exactly(small_loop
             assert np.array_equal(entry[0], limits._state_matrix(model, K_, {key: value}))
             assert limits._known(spectra[name], model, K_, key, value) is entry
             assert limits._known(dict(spectra[name]), model, K_, key, value) is entry   # the check agrees
+
+
+def test_h2_curves_plant_is_scaled_as_the_robustness_grids_plant(small_loop):
+    """The H2 curves balance their plant on the deflection and measurement rows alone (the energy rows scaled
+    alike): the scaled state matrix is then the one ClosedLoopEvaluator decomposes at the same point, so the
+    decomposition is shared, and the energy norms still equal the Lyapunov route's."""
+    import control as ct
+
+    from sawblade.closedloop import limits
+    from sawblade.lti.frequency import scaled_modal_form
+    from sawblade.lti.norms import h2_norm
+    from sawblade.lti.statespace import matrices
+    from sawblade.plant import generalized_plant
+
+    model, _ = small_loop
+    key, value = "load.0.value", 20e3
+    GP = generalized_plant(model, energy=True, **{key: value})
+    A, B, C, D = matrices(GP.system)
+    nw, nzw, ny, nu = GP.exogenous, GP.performance, GP.measurements, GP.controls
+    nd, nz = nw - ny, nzw - nu - 2 * model.size
+    edges = nz + 2 * model.size
+    cols, rows = np.r_[0:nd, nw:nw + nu], np.r_[0:edges, nzw:nzw + ny]
+    form, t = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)],
+                                balanced_rows=np.r_[0:nz, edges:edges + ny])
+    grid = generalized_plant(model, **{key: value})           # a robustness grid point's plant
+    Ag, Bg, Cg, Dg = matrices(grid.system)
+    g_rows, g_cols = np.r_[0:nz, grid.performance:grid.performance + ny], np.r_[0:nd, grid.exogenous:Bg.shape[1]]
+    grid_form, grid_t = scaled_modal_form(Ag, Bg[:, g_cols], Cg[g_rows], Dg[np.ix_(g_rows, g_cols)])
+    assert np.array_equal(form.A, grid_form.A) and np.array_equal(t, grid_t)
+    assert form.vectors is grid_form.vectors                   # one decomposition (kept for equal matrices)
+    energy = limits.h2_curves(model, key, [value], None)["h2_energy"].values[0]
+    for k in range(nd):
+        expected = h2_norm(ct.ss(A, B[:, [k]], C[nz:edges], np.zeros((edges - nz, 1))))
+        np.testing.assert_allclose(energy[k], expected, rtol=1e-8)

@@ -198,9 +198,12 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
     nz = nzw - nu - (2 * model.size if with_energy else 0)
     edges = [0, nz] + ([nz + 2 * model.size] if with_energy else [])
     A, B, C, D = matrices(GP.system)
-    # the plant from [w; u] to [z; y] (noise inputs and weighted commands left out), decomposed once
+    # the plant from [w; u] to [z; y] (noise inputs and weighted commands left out), decomposed once; scaled on
+    # its deflections and measurements (not the energy rows): the realisation a robustness grid's point over
+    # the same parameter decomposes (ClosedLoopEvaluator), whose decomposition then serves here
     cols, rows = np.r_[0:nd, nw:nw + nu], np.r_[0:edges[-1], nzw:nzw + ny]
-    plant = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)], MAX_CONDITION)
+    balanced = np.r_[0:nz, edges[-1]:edges[-1] + ny]
+    plant = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)], MAX_CONDITION, balanced_rows=balanced)
     out = {}
 
     def norms_of(lam, Bt, CV):

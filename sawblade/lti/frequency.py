@@ -369,7 +369,7 @@ class ModalResponse:
         return out
 
 
-def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
+def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION, balanced_rows=None):
     """The modal form of the state-scaled ``(A, B, C, D)`` and its scaling, or None.
 
     Parameters
@@ -378,6 +378,13 @@ def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
         The realisation.
     limit : float
         Largest accepted condition number of the eigenvectors (LAPACK's 1-norm estimate).
+    balanced_rows : array_like of int, optional
+        The rows of ``C`` the scaling balances (default: all); the others are
+        scaled alike. Outputs a caller adds to a realisation that another also
+        decomposes (the H2 curves' energy outputs, to a robustness grid's plant)
+        then leave the scaled ``A``, and so its decomposition
+        (:func:`eigendecomposition`, computed once for equal matrices), as the
+        other's; and the balancing works on the smaller matrix.
 
     Returns
     -------
@@ -388,7 +395,11 @@ def scaled_modal_form(A, B, C, D, limit=MODAL_CONDITION):
         conditioned (above ``limit``), defective or not finite.
     """
     A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
-    Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
+    if balanced_rows is None:
+        Ab, Bb, Cb, t = balance(A, B, C, scaling=True)
+    else:
+        Ab, Bb, _, t = balance(A, B, C[np.asarray(balanced_rows, dtype=int)], scaling=True)
+        Cb = C * t[None, :]
     modal = ModalResponse.from_eigen(Ab, Bb, Cb, D, *eigendecomposition(Ab), limit=limit)
     return None if modal is None else (modal, t)
 

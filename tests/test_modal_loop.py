@@ -243,6 +243,62 @@ def test_separate_repeated_keeps_the_matrix():
     assert same[1].shape == (4, 2)                       # nothing repeated: nothing moved
 
 
+def _summed(step, k):
+    """``step`` added to itself ``k`` times, as the move is grown one step at a time (rounding included)."""
+    total = step
+    for _ in range(k - 1):
+        total += step
+    return total
+
+
+def _separate_one_by_one(delta, U, W, repeated=1e-6, shift=1e-3):
+    """separate_repeated as first written: every pole after the first checked against all earlier ones."""
+    n = delta.size
+    size = np.maximum(np.abs(delta), np.finfo(float).tiny)
+    poles = [complex(z) for z in delta]
+    moved = []
+    for i in range(1, n):
+        if all(abs(poles[j] - poles[i]) > repeated * size[i] for j in range(i)):
+            continue
+        step, k = shift * size[i], 1
+        # the least multiple of the step that clears every other pole by half a step
+        while any(abs(poles[j] - (poles[i] + _summed(step, k))) <= 0.5 * step for j in range(n) if j != i):
+            k += 1
+        moved.append((i, _summed(step, k)))
+        poles[i] += moved[-1][1]
+    delta = np.array(poles, dtype=complex)
+    Ue, We = np.zeros((n, len(moved)), dtype=complex), np.zeros((len(moved), n), dtype=complex)
+    for col, (i, epsilon) in enumerate(moved):
+        Ue[i, col], We[col, i] = -epsilon, 1.0
+    return delta, np.hstack([U, Ue]), np.vstack([W, We])
+
+
+def test_separate_repeated_checks_only_the_poles_that_can_be_close_and_moves_the_same():
+    """Only poles near an earlier one as given, or near one a move put next to them, are checked: the same
+    moves, bit for bit, as checking every pole against all earlier ones; with triples, and a later pole where
+    a repeat's first move would land (the move steps past it)."""
+    from sawblade.closedloop.modal_loop import separate_repeated
+
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        n = int(rng.integers(5, 40))
+        delta = rng.uniform(-5, -0.1, n) + 1j * rng.uniform(-50, 50, n)
+        for _ in range(int(rng.integers(1, 6))):          # repeats, some of them several times over
+            delta[rng.integers(0, n)] = delta[rng.integers(0, n)]
+        for _ in range(int(rng.integers(0, 3))):          # near repeats, either side of the 1e-6 threshold
+            delta[rng.integers(0, n)] = delta[rng.integers(0, n)] * (1.0 + rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-8, -5))
+        if trial % 3 == 0:   # real poles (one imaginary part shared by many)
+            delta[rng.integers(0, n, 4)] = -rng.choice([1.0, 2.0, 2.0 * (1 + 1e-7)], 4)
+        if trial % 4 == 0:   # a pole where the first move of another's repeat lands (1e-3 of its size along +re)
+            delta[-1] = delta[0] + 1e-3 * abs(delta[0])
+            delta[1] = delta[0]
+        U = rng.standard_normal((n, 3)) + 0j
+        W = rng.standard_normal((3, n)) + 0j
+        got, expected = separate_repeated(delta, U, W), _separate_one_by_one(delta, U, W)
+        for a, b in zip(got, expected):
+            assert a.shape == b.shape and np.array_equal(a, b)
+
+
 def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  # noqa: F811
     """On the narrow rig: the evaluator with the structured route against the same with it switched off."""
     import sawblade.closedloop.modal_loop

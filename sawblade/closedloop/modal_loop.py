@@ -41,6 +41,7 @@ back where a disc of radius ``rho`` straddles the stability boundary.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -252,13 +253,18 @@ def separate_repeated(delta, U, W, repeated=REPEATED, shift=SEPARATION):
     if n < 2:
         return delta, U, W
     size = np.maximum(np.abs(delta), np.finfo(float).tiny)
-    gap = np.abs(delta[:, None] - delta[None, :])
-    if not np.any(np.tril(gap <= repeated * size[:, None], -1)):
+    near = repeated * size
+    pending = _near_an_earlier(delta, near)
+    if not pending:
         return delta, U, W
     delta = np.array(delta, dtype=complex)
     moved = []
-    for i in range(1, n):
-        if np.min(np.abs(delta[:i] - delta[i])) > repeated * size[i]:
+    # in ascending order, each pole within `near` of an earlier one (as moved so far): those close to an earlier
+    # pole as given, and those a move brings close (the others keep every earlier pole beyond `near`)
+    queued = set(pending)
+    while pending:
+        i = int(heapq.heappop(pending))
+        if np.min(np.abs(delta[:i] - delta[i])) > near[i]:
             continue
         epsilon = shift * size[i]
         # the first move that clears every other pole by half the shift
@@ -266,11 +272,33 @@ def separate_repeated(delta, U, W, repeated=REPEATED, shift=SEPARATION):
             epsilon += shift * size[i]
         delta[i] += epsilon
         moved.append((i, epsilon))
+        for j in i + 1 + np.flatnonzero(np.abs(delta[i + 1:] - delta[i]) <= near[i + 1:]):
+            if j not in queued:
+                queued.add(j)
+                heapq.heappush(pending, j)
     k = len(moved)
     Ue, We = np.zeros((n, k), dtype=complex), np.zeros((k, n), dtype=complex)
     for col, (i, epsilon) in enumerate(moved):
         Ue[i, col], We[col, i] = -epsilon, 1.0
     return delta, np.hstack([U, Ue]), np.vstack([W, We])
+
+
+def _near_an_earlier(delta, near):
+    """The indices ``i``, ascending, with some ``j < i`` and ``|delta_i - delta_j| <= near_i``.
+
+    Such a pair's imaginary parts differ by ``near_i`` at most, so only the poles within ``2 max(near)`` of
+    each other in imaginary part (sorted by it) are compared: the same pairs as all ``n^2`` distances.
+    """
+    order = np.argsort(delta.imag, kind="stable")
+    im = delta.imag[order]
+    reach = np.searchsorted(im, im + 2.0 * np.max(near), side="right")   # sorted positions (a margin over max(near))
+    found = set()
+    for k in np.flatnonzero(reach > np.arange(im.size) + 1):
+        a, others = order[k], order[k + 1:reach[k]]
+        distance = np.abs(delta[others] - delta[a])
+        later, earlier = np.maximum(others, a), np.minimum(others, a)
+        found.update(int(i) for i in later[(distance <= near[later]) & (earlier < later)])
+    return sorted(found)
 
 
 def _rank_one_terms(U, W):

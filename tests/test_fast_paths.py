@@ -255,3 +255,86 @@ def test_loop_limits_reuse_the_certified_spectra_of_their_h2_curves(small_loop, 
     scan = np.linspace(0.0, 60e3, 21)
     reused = [v for v in scan[1:] if v < found.bracket[0] and v % 6e3 == 0.0 and v not in computed]
     assert reused and len(computed) == alone.evaluations - len(reused)
+
+
+def test_open_loop_locus_takes_its_blade_modes_from_the_h2_curves_plant_decomposition(small_loop, monkeypatch):
+    """At the H2 curves' values the open loop's tracked modes are the plant's eigenvalues less the transducers'
+    poles (no eigenvalue problem solved there): the blade's modes, as eigenmodes gives them, to rounding."""
+    from sawblade.closedloop import limits
+    from sawblade.modes import eigenmodes
+
+    model, _ = small_loop
+    key = "load.0.value"
+    values = np.linspace(0.0, 40e3, 5)
+    spectra = {}
+    limits.h2_curves(model, key, values, None, spectra=spectra)
+    transducers = limits._transducer_poles(model)
+    for value in values:
+        A, lam, vectors, _ = spectra[value]
+        found = limits._blade_modes(lam, vectors, transducers, model.size, 12)
+        modes = eigenmodes(model.at(**{key: value}), count=12)
+        np.testing.assert_allclose(found[0], modes.eigenvalues, rtol=1e-10)
+        # the same unit shapes up to each column's phase
+        overlap = np.abs(np.sum(found[1].conj() * modes.vectors, axis=0))
+        np.testing.assert_allclose(overlap, 1.0, rtol=1e-8)
+    alone = limits.root_locus(model, key, values, None)
+    solved = []
+    monkeypatch.setattr(limits, "eigenmodes", lambda *a, **k: solved.append(1) or eigenmodes(*a, **k))
+    reused = limits.root_locus(model, key, values, None, spectra=spectra)
+    assert len(solved) < values.size                     # the tracking's intermediate values only, if any
+    for var in reused.data_vars:
+        a, b = reused[var].values, alone[var].values
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
+
+
+def test_loop_limits_own_spectra_hold_each_loops_state_matrix_exactly(small_loop):
+    """What _OwnSpectra takes on trust: the H2 curves of loop_limits record, at each value, the very state matrix
+    (bit for bit) that the loop's limit and locus would build there, open loop and closed."""
+    from sawblade.closedloop import limits
+
+    model, K = small_loop
+    key = "load.0.value"
+    loops = {"open loop": None, "rate": K}
+    values = np.linspace(0.0, 60e3, 4)
+    spectra = {name: limits._OwnSpectra() for name in loops}
+    limits.h2_loops(model, key, values, loops, None, None, True, lambda _: None, spectra)
+    for name, K_ in loops.items():
+        assert sorted(spectra[name]) == list(values)
+        for value, entry in spectra[name].items():
+            assert np.array_equal(entry[0], limits._state_matrix(model, K_, {key: value}))
+            assert limits._known(spectra[name], model, K_, key, value) is entry
+            assert limits._known(dict(spectra[name]), model, K_, key, value) is entry   # the check agrees
+
+
+def test_h2_curves_plant_is_scaled_as_the_robustness_grids_plant(small_loop):
+    """The H2 curves balance their plant on the deflection and measurement rows alone (the energy rows scaled
+    alike): the scaled state matrix is then the one ClosedLoopEvaluator decomposes at the same point, so the
+    decomposition is shared, and the energy norms still equal the Lyapunov route's."""
+    import control as ct
+
+    from sawblade.closedloop import limits
+    from sawblade.lti.frequency import scaled_modal_form
+    from sawblade.lti.norms import h2_norm
+    from sawblade.lti.statespace import matrices
+    from sawblade.plant import generalized_plant
+
+    model, _ = small_loop
+    key, value = "load.0.value", 20e3
+    GP = generalized_plant(model, energy=True, **{key: value})
+    A, B, C, D = matrices(GP.system)
+    nw, nzw, ny, nu = GP.exogenous, GP.performance, GP.measurements, GP.controls
+    nd, nz = nw - ny, nzw - nu - 2 * model.size
+    edges = nz + 2 * model.size
+    cols, rows = np.r_[0:nd, nw:nw + nu], np.r_[0:edges, nzw:nzw + ny]
+    form, t = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)],
+                                balanced_rows=np.r_[0:nz, edges:edges + ny])
+    grid = generalized_plant(model, **{key: value})           # a robustness grid point's plant
+    Ag, Bg, Cg, Dg = matrices(grid.system)
+    g_rows, g_cols = np.r_[0:nz, grid.performance:grid.performance + ny], np.r_[0:nd, grid.exogenous:Bg.shape[1]]
+    grid_form, grid_t = scaled_modal_form(Ag, Bg[:, g_cols], Cg[g_rows], Dg[np.ix_(g_rows, g_cols)])
+    assert np.array_equal(form.A, grid_form.A) and np.array_equal(t, grid_t)
+    assert form.vectors is grid_form.vectors                   # one decomposition (kept for equal matrices)
+    energy = limits.h2_curves(model, key, [value], None)["h2_energy"].values[0]
+    for k in range(nd):
+        expected = h2_norm(ct.ss(A, B[:, [k]], C[nz:edges], np.zeros((edges - nz, 1))))
+        np.testing.assert_allclose(energy[k], expected, rtol=1e-8)

@@ -265,6 +265,9 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying, modal
     shift = 0.3
     op = certify._ShiftInverted(B, shift, modal=modal)
     assert op.r == varying and op.size == degree * varying * n and op.route == ("modal" if modal else "schur")
+    lam = np.linalg.eigvals(B[0] + shift * B[1] + (shift**2 * B[2] if degree == 2 else 0.0))
+    separation = np.min(np.abs(lam[:, None] + lam[None, :])) / np.max(np.abs(lam))   # both members of each pair
+    assert op.separation == pytest.approx(separation, rel=1e-8)
     eye = np.eye(n)
     ksum = [np.kron(Bk, eye) + np.kron(eye, Bk) for Bk in B]
     N = n * n

@@ -12,8 +12,9 @@ The first is solved by QZ on a companion pencil of order ``d n``. The second,
 of order ``d n^2``, is never formed: ``A(s) X + X A(s)^T = Y`` is solved
 entry by entry in the real modal coordinates of ``A(s)`` (or, where its
 eigenvectors are ill conditioned, by Bartels-Stewart on its real Schur form),
-one decomposition per shift ``s``, and shift-invert Arnoldi finds the roots nearest each shift until the discs in
-which every root was found cover the interval. Real candidates are checked
+one decomposition per shift ``s``, and shift-invert Arnoldi finds the roots
+nearest each shift until the discs in which every root was found cover the
+interval. Real candidates are checked
 and refined on the eigenvalues of ``A(p)``; eigenvalue counts between the
 crossings give the stable sub-intervals. :func:`certify_polynomial` is the
 core (numpy, scipy, :mod:`sawblade.errors`); :func:`certify_stability` builds
@@ -341,6 +342,7 @@ class _ShiftInverted:
         lyapunov = ModalLyapunov(A, MODAL_CONDITION) if modal else None
         if lyapunov is not None and lyapunov.transform is not None and _solves_accurately(A, lyapunov):
             Z, lam, self.route = lyapunov.transform, lyapunov.eigenvalues, "modal"
+            lam = np.concatenate([lam, lam[lam.imag > 0].conj()])                          # each pair's both members
             self.E = np.ascontiguousarray(np.linalg.solve(Z, np.eye(self.n)[:, rows]))     # Z^-1 E, n x r
             self._lyapunov = lyapunov.solve_modal
         else:

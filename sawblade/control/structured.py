@@ -495,22 +495,16 @@ class MultiModelObjective:
             alphas = [v.alpha for v in values]
             i = int(np.argmax(alphas))
             G, F = values[i].dalpha, alphas[i] + self.decay
-        elif phase == "demand":
-            if any(v.ddemand is None for v in values):
-                return math.inf, None, -1
-            logs = [math.log(v.demand / self.demand) if v.demand > 0 else -math.inf for v in values]
-            i = int(np.argmax(logs))
-            grad = self.structure.pullback(theta, *(g / values[i].demand for g in values[i].ddemand))
-            self.seconds_gradients += time.perf_counter() - start
-            self.active = i
-            return float(logs[i]), grad, i
         else:
-            if any(v.dvalue is None for v in values):
+            logs = [self._term(v, phase) for v in values]
+            if math.inf in logs:
                 return math.inf, None, -1
-            if self.demand is not None and any(v.demand > self.demand for v in values):
-                return math.inf, None, -1
-            logs = [math.log(v.value) if v.value > 0 else -math.inf for v in values]
             i = int(np.argmax(logs))
+            if phase == "demand":
+                grad = self.structure.pullback(theta, *(g / values[i].demand for g in values[i].ddemand))
+                self.seconds_gradients += time.perf_counter() - start
+                self.active = i
+                return float(logs[i]), grad, i
             F, G = logs[i], values[i].dvalue / values[i].value
         grad = self.structure.pullback(theta, *controller_gradient(self.points[i], G))
         self.seconds_gradients += time.perf_counter() - start

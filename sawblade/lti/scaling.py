@@ -12,7 +12,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from .cache import ArrayCache
+from .cache import ArrayCache, eigendecomposition
 
 __all__ = ["balance", "real_modal_transform", "modal_balanced", "modal_scaled"]
 
@@ -98,7 +98,7 @@ def real_modal_transform(A, limit):
 def _real_modal_transform(A, limit):
     n = A.shape[0]
     try:
-        lam, V = scipy.linalg.eig(A)
+        lam, V = eigendecomposition(A)     # the decomposition other sections of the same matrix share
     except (np.linalg.LinAlgError, ValueError):
         return None
     if not np.all(np.isfinite(lam)):

@@ -100,6 +100,31 @@ def test_blocked_lyapunov_and_sylvester_solve_the_equations_trsyl_solves(n):
     np.testing.assert_allclose(Y, scipy.linalg.solve_sylvester(S, T.T, C), rtol=0, atol=1e-12 * np.abs(Y).max())
 
 
+def test_blocked_lyapunov_backward_stable_on_a_lightly_damped_ill_separated_loop():
+    """A lightly damped modal system (zeta = 1e-5, so lambda_i + conj(lambda_i) ~ 1e-5 |lambda|) in random
+    orthogonal coordinates: the solution is ~1e5 times larger than the data, so the residual relative to
+    ``||Q||`` is ~1e-10 for any backward-stable solver; relative to ``2 ||A|| ||X|| + ||Q||`` (the normwise
+    backward error) the blocked solver stays at rounding, as one TRSYL call and scipy's solver do."""
+    rng = np.random.default_rng(7)
+    n = 4 * SCHUR_BLOCK + 6
+    omega = np.sort(rng.uniform(1.0, 1e4, n // 2))
+    modal = scipy.linalg.block_diag(*[np.array([[-1e-5 * w, w], [-w, -1e-5 * w]]) for w in omega])
+    rotation = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    A = rotation @ modal @ rotation.T
+    b = rng.standard_normal((n, 2))
+    Q = -b @ b.T
+    eps = np.finfo(float).eps
+
+    def backward(X):
+        return np.linalg.norm(A @ X + X @ A.T - Q) / (2.0 * np.linalg.norm(A) * np.linalg.norm(X) + np.linalg.norm(Q))
+
+    blocked = ContinuousLyapunov(A, method="blocked").solve(Q)
+    reference = scipy.linalg.solve_continuous_lyapunov(A, Q)
+    assert backward(blocked) <= 10.0 * eps and backward(reference) <= 10.0 * eps
+    # the condition of the equation ~ ||A|| / min |lambda_i + conj(lambda_j)| ~ 1e5: the solutions agree to that
+    np.testing.assert_allclose(blocked, reference, rtol=0, atol=1e5 * n * eps * np.abs(reference).max())
+
+
 @pytest.mark.parametrize("reals", [0, 5, 40])
 def test_modal_lyapunov_solves_the_equation_scipy_solves(reals):
     """The elementwise solve in real modal coordinates, with complex pairs only, a few real eigenvalues and

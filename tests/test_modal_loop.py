@@ -8,6 +8,8 @@ below what the dense solver resolves).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -392,3 +394,18 @@ def test_state_vectors_are_the_dense_loops_eigenvectors():
         V = state_vectors(plant_form, form, loop.X)
         Acl = lft_matrices(*plant, 1, 1, K, -1)[0]
         np.testing.assert_allclose(Acl @ V, V * loop.poles[None, :], atol=1e-9 * np.linalg.norm(Acl) * np.abs(V).max())
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7])
+def test_modal_h2_near_a_defective_pole_is_refused_or_within_its_budget(delta):
+    """``1 / ((s + 1)(s + 1 + delta))`` as ``A = [[-1, 1], [0, -1 - delta]]``: ``cond(V) ~ 2 / delta``, below
+    MAX_CONDITION for every delta here, yet the modal gramian's terms (``~ 1 / delta^2``) cancel to
+    ``||T||^2 = 1 / (2 (1 + delta) (2 + delta))``. The modal route either refuses (the caller solves a Lyapunov
+    equation) or is within the ``MAX_CONDITION eps`` relative budget it claims (it was 2.4e-4 off at 1e-6)."""
+    from sawblade.closedloop.modal_loop import MAX_CONDITION, modal_h2_norms
+
+    A = np.array([[-1.0, 1.0], [0.0, -1.0 - delta]])
+    lam, V = scipy.linalg.eig(A)
+    norms = modal_h2_norms(lam, V, np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]))
+    exact = 1.0 / math.sqrt(2.0 * (1.0 + delta) * (2.0 + delta))
+    assert norms is None or abs(norms[0] - exact) <= MAX_CONDITION * np.finfo(float).eps * exact

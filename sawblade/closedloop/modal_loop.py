@@ -52,7 +52,8 @@ __all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated", "state_vect
            "modal_h2_norms"]
 
 #: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
-#: error is about cond(X) n eps: at most ~8 of 16 digits lost (here and in :func:`modal_h2_norms`)
+#: error is about cond(X) n eps where its terms do not cancel: at most ~8 of 16 digits lost
+#: (:func:`modal_h2_norms` also bounds the terms' cancellation near a defective eigenvalue)
 MAX_CONDITION = 1e8
 #: Ehrlich-Aberth sweeps before giving up (the benchmark loops converge in 4 to 10)
 MAX_SWEEPS = 60
@@ -138,8 +139,15 @@ def modal_h2_norms(lam, V, B, C):
     In modal coordinates the controllability gramian of column ``b`` is
     ``X_ij = -bt_i conj(bt_j) / (lam_i + conj(lam_j))`` with ``bt = V^-1 b``, and
     ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V`` (:func:`gramian_norms`). None
-    when ``V`` is ill conditioned (beyond :data:`MAX_CONDITION`: the caller then
-    solves a Lyapunov equation).
+    (the caller then solves a Lyapunov equation) when the sum loses more digits
+    than :data:`MAX_CONDITION` allows: the eigendecomposition's backward error
+    ``eps ||A||``, magnified by ``cond(V)``, perturbs each term relatively, so
+    the squared norm's relative error is about ``eps cond(V) S / ||T||^2`` with
+    ``S = sum_ij |bt_i| |bt_j| (|Ct|^T |Ct|)_ij / |lam_i + conj(lam_j)|`` the
+    terms' total size. ``S`` is ``||T||^2`` where the terms do not cancel (an
+    ill-scaled but well-separated ``V``), and up to ``cond(V)`` times larger
+    near a defective eigenvalue, where the terms are huge and cancel: the test
+    is ``cond(V) S <= MAX_CONDITION ||T||^2`` per column.
     """
     from ..lti.frequency import conditioned_lu
 
@@ -147,7 +155,14 @@ def modal_h2_norms(lam, V, B, C):
     if factored is None:
         return None
     Bt = scipy.linalg.lu_solve(factored[0], np.asarray(B).astype(complex), check_finite=False)
-    return gramian_norms(lam, Bt, C @ V)
+    Ct = C @ V
+    norms = gramian_norms(lam, Bt, Ct)
+    if lam.size:
+        Ca, Ba = np.abs(Ct), np.abs(Bt)
+        size = np.sum(Ba * (((Ca.T @ Ca) / np.abs(lam[:, None] + lam.conj()[None, :])) @ Ba), axis=0)
+        if np.any(size > factored[1] * MAX_CONDITION * norms**2):     # cond(V) S > MAX_CONDITION ||T||^2
+            return None
+    return norms
 
 
 def state_vectors(plant, controller, x):

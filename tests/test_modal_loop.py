@@ -409,3 +409,58 @@ def test_modal_h2_near_a_defective_pole_is_refused_or_within_its_budget(delta):
     norms = modal_h2_norms(lam, V, np.array([[0.0], [1.0]]), np.array([[1.0, 0.0]]))
     exact = 1.0 / math.sqrt(2.0 * (1.0 + delta) * (2.0 + delta))
     assert norms is None or abs(norms[0] - exact) <= MAX_CONDITION * np.finfo(float).eps * exact
+
+
+@pytest.mark.parametrize("gap", [1e-2, 1e-4, 1e-8, 1e-12])
+def test_modal_loop_h2_near_a_double_closed_loop_pole_is_refused_or_within_its_budget(gap):
+    """Plant ``diag(-1, -2)``, ``u = -k y`` with ``k = 1/4 - gap``: the closed loop ``s^2 + 3 s + 2 + k`` has
+    poles ``-1.5 +- sqrt(gap)``, a double pole as ``gap -> 0``. The structured route diagonalises it (its
+    eigenvectors' condition ~ 1 / sqrt(gap), accepted), but the modal gramian's terms cancel: without the
+    budget its H2 norm was 1.5e-4 off at gap = 1e-12. It is now None there (the callers take the dense loop
+    and a Lyapunov solve) or within the budget it claims; every other H2 route shares the guard."""
+    from sawblade.closedloop.modal_loop import H2_BUDGET, gramian_norms
+    from sawblade.closedloop.h2 import h2_by_column
+    from sawblade.closedloop.responses import h2_norms
+    from sawblade.lti import statespace
+
+    A = np.diag([-1.0, -2.0])
+    B = np.array([[0.0, 1.0], [1.0, 1.0]])          # inputs [w, u]
+    C = np.array([[1.0, 0.0], [1.0, -1.0]])         # outputs [z, y]
+    k = 0.25 - gap
+    Acl = A - k * np.outer(B[:, 1], C[1])
+    exact = math.sqrt(C[0] @ scipy.linalg.solve_continuous_lyapunov(Acl, -np.outer(B[:, 0], B[:, 0])) @ C[0])
+    loop = closed_loop_spectrum(modal((A, B, C, np.zeros((2, 2)))), np.array([[k]]), 1, 1)
+    assert loop is not None
+    norms = loop.h2_norms()
+    assert norms is None or abs(norms[0] - exact) <= H2_BUDGET * exact
+    unguarded = gramian_norms(loop.poles, scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex)), loop.C @ loop.X)
+    if gap == 1e-12:     # the case is discriminating: the unguarded sum is far outside the budget
+        assert norms is None and abs(unguarded[0] - exact) > 100 * H2_BUDGET * exact
+    # the dense routes of the H2 curves and of the closed-loop responses: the same guard, then a Lyapunov solve
+    dense = h2_by_column(Acl, B[:, [0]], [C[[0]]])
+    assert abs(dense[0, 0] - exact) <= H2_BUDGET * exact
+    channel = h2_norms(statespace(Acl, B[:, [0]], C[[0]], np.zeros((1, 1))), [0], [0])
+    assert abs(channel[0, 0] - exact) <= H2_BUDGET * exact
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-3, 1e-5])
+def test_modal_loop_h2_near_a_double_plant_pole_the_controller_leaves_is_refused_or_within_its_budget(delta):
+    """The plant's own near-double pole ``[[-1, 1], [0, -1 - delta]]`` (the disturbance in, the deflection out),
+    beside a mode ``-3`` that the loop ``u = -y`` moves alone: the loop's eigenvectors are well conditioned in
+    the plant's modal coordinates, but the plant's are not (``cond ~ 2 / delta``) and the modal gramian's terms
+    cancel as in the open loop: the sum is refused or within its budget; unguarded, the norm was 1.8e-6 off at
+    delta = 1e-5 (80 times the budget)."""
+    from sawblade.closedloop.modal_loop import H2_BUDGET, gramian_norms
+
+    A = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0 - delta, 0.0], [0.0, 0.0, -3.0]])
+    B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])        # inputs [w, u]
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])          # outputs [z, y]
+    exact = 1.0 / math.sqrt(2.0 * (1.0 + delta) * (2.0 + delta))
+    loop = closed_loop_spectrum(modal((A, B, C, np.zeros((2, 2)))), np.array([[1.0]]), 1, 1)
+    assert loop is not None
+    norms = loop.h2_norms()
+    assert norms is None or abs(norms[0] - exact) <= H2_BUDGET * exact
+    if delta == 1e-5:
+        unguarded = gramian_norms(loop.poles, scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex)),
+                                  loop.C @ loop.X)
+        assert norms is None and abs(unguarded[0] - exact) > 10 * H2_BUDGET * exact

@@ -446,7 +446,8 @@ def _certified_values(loops, K, objectives, stable=None):
                 value = hinf_norm_matrices(Acl, Bcl, Ccl, D, eigenvectors=(lam, V), condition=MAX_CONDITION)[0]
             else:
                 norms = modal_h2_norms(lam, V, Bcl, Ccl)
-                value = h2_norm(statespace(Acl, Bcl, Ccl, D)) if norms is None else math.sqrt(np.sum(norms**2))
+                value = (h2_norm(statespace(Acl, Bcl, Ccl, D), modal=False) if norms is None
+                         else math.sqrt(np.sum(norms**2)))
             out[objective].append(float(value))
     return {objective: np.array(values) for objective, values in out.items()}
 

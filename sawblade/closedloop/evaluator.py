@@ -23,11 +23,12 @@ def _h2_per_input(A, B, C):
     """H2 norms of ``C (sI - A)^-1 b_k`` for each column ``b_k`` of ``B`` (``A`` stable).
 
     One observability gramian serves every column: ``||T_k||^2 = b_k^T W_o b_k``
-    with ``A^T W_o + W_o A + C^T C = 0``, solved on a balanced realisation.
+    with ``A^T W_o + W_o A + C^T C = 0``, solved on a TB01ID-balanced realisation (the fallback of the modal
+    gramian: not on the modal one, whose transform would lose what the modal sum lost).
     """
-    from ..lti.scaling import modal_balanced
+    from ..lti.scaling import balance
 
-    A, B, C, _ = modal_balanced(A, B, C)
+    A, B, C = balance(A, B, C, method="tb01id")
     Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
     Wo = 0.5 * (Wo + Wo.T)
     return np.sqrt(np.maximum(np.einsum("ik,ij,jk->k", B, Wo, B), 0.0))
@@ -163,8 +164,9 @@ def _closed_loop(loop, plant_form, K, K_form):
         lam = spectrum.poles
         if np.all(np.abs(stability_slack(lam)) > spectrum.radius):
             stable = is_stable(lam)
-            h2 = spectrum.h2_norms().tolist() if stable and not np.any(spectrum.D) else [math.inf] * forces
-            return lam, stable, h2, None, lambda: state_vectors(plant_form, K_form, spectrum.X)
+            h2 = spectrum.h2_norms() if stable and not np.any(spectrum.D) else np.full(forces, math.inf)
+            if h2 is not None:   # (None: the modal gramian's terms cancel beyond its budget; the dense loop)
+                return lam, stable, h2.tolist(), None, lambda: state_vectors(plant_form, K_form, spectrum.X)
     dense = _dense_loop(loop, K)
     Acl, Bcl, Ccl, Dcl, _ = dense
     lam, V = eigendecomposition(Acl)

@@ -183,7 +183,7 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
     from ..lti.loops import lft_matrices
     from ..lti.statespace import matrices
     from ..plant import generalized_plant
-    from .modal_loop import MAX_CONDITION, closed_loop_spectrum, gramian_norms
+    from .modal_loop import EPS, MAX_CONDITION, closed_loop_spectrum, gramian_norms
 
     point = {key: value}
     try:
@@ -206,8 +206,10 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
     plant = scaled_modal_form(A, B[:, cols], C[rows], D[np.ix_(rows, cols)], MAX_CONDITION, balanced_rows=balanced)
     out = {}
 
-    def norms_of(lam, Bt, CV):
-        return [gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]]) for j in range(len(edges) - 1)]
+    def norms_of(lam, Bt, CV, perturbation):
+        """The norms of each output block, or None where a modal gramian's terms cancel beyond its budget."""
+        norms = [gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]], perturbation) for j in range(len(edges) - 1)]
+        return None if any(block is None for block in norms) else norms
 
     def record(name, lam, vectors, state_matrix, norms, radius=None):
         if spectra.get(name) is not None:
@@ -231,7 +233,7 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
                 lam = modal.poles
                 Bt, CV = modal.Bt[:, :nd], modal.Ct[:edges[-1]]
                 if record(name, lam, _scaled_columns(t, modal.vectors), A,
-                          norms_of(lam, Bt, CV) if np.max(lam.real) < 0 else []):
+                          norms_of(lam, Bt, CV, EPS * modal.condition) if np.max(lam.real) < 0 else []):
                     continue
             Ac, Bc, Cc = A, B, C
         else:
@@ -247,9 +249,9 @@ def _h2_point(model, key, value, loops, forms, disturbances, performance, energy
                     import scipy.linalg
 
                     Bt = scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex), check_finite=False)
-                    norms = norms_of(lam, Bt, loop.C @ X)
-                record(name, lam, _loop_columns(plant, form, X), Acl, norms, loop.radius)
-                continue
+                    norms = norms_of(lam, Bt, loop.C @ X, loop.perturbation)
+                if record(name, lam, _loop_columns(plant, form, X), Acl, norms, loop.radius):
+                    continue
             Ac, Bc, Cc = Acl, Bcl, Ccl
         # the dense route: one eigendecomposition (of the state-scaled loop) decides stability and gives the norms
         blocks = [Cc[edges[j]:edges[j + 1]] for j in range(len(edges) - 1)]
@@ -290,12 +292,13 @@ def h2_by_column(A, B, blocks, modal=None):
     """H2 norms of ``(A, b_k, C_j)`` for every column ``b_k`` of ``B`` and output block ``C_j`` (stable ``A``).
 
     From the modal gramian of one eigendecomposition of the (state-scaled)
-    loop where its eigenvectors are well conditioned (one factorisation of
-    them serves every block); else one controllability gramian
-    per column serves every output block
-    (``||C_j (sI - A)^-1 b_k||_2^2 = trace(C_j W_k C_j^T)``), computed, as
-    :func:`sawblade.control.synthesis.h2_norm` does, on a real modal,
-    balanced realisation. The tests check both against ``h2_norm``.
+    loop where its eigenvectors are well conditioned and its terms do not
+    cancel beyond its budget (:func:`sawblade.closedloop.modal_loop.gramian_norms`;
+    one factorisation of them serves every block); else one controllability
+    gramian per column serves every output block
+    (``||C_j (sI - A)^-1 b_k||_2^2 = trace(C_j W_k C_j^T)``), on a
+    TB01ID-balanced realisation. The tests check both against
+    :func:`sawblade.lti.norms.h2_norm`.
 
     Returns
     -------
@@ -303,8 +306,8 @@ def h2_by_column(A, B, blocks, modal=None):
     """
     import scipy.linalg
 
-    from ..lti.scaling import modal_balanced
-    from ..closedloop.modal_loop import MAX_CONDITION, gramian_norms
+    from ..lti.scaling import balance
+    from ..closedloop.modal_loop import EPS, MAX_CONDITION, gramian_norms
     from ..lti.frequency import conditioned_lu
 
     C = np.vstack(blocks)
@@ -314,8 +317,11 @@ def h2_by_column(A, B, blocks, modal=None):
     if factored is not None:
         Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)
         CV = Cb @ V
-        return np.array([gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]]) for j in range(len(blocks))])
-    A, B, C, _ = modal_balanced(A, B, C)
+        norms = [gramian_norms(lam, Bt, CV[edges[j]:edges[j + 1]], EPS / factored[1]) for j in range(len(blocks))]
+        if all(block is not None for block in norms):   # (else the terms cancel beyond the budget: Lyapunov)
+            return np.array(norms)
+    # (on the balanced states as given: the modal transform would lose what the modal sum lost)
+    A, B, C = balance(A, B, C, method="tb01id")
     out = np.empty((len(blocks), B.shape[1]))
     for k in range(B.shape[1]):
         W = scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B[:, k], B[:, k]))

@@ -53,8 +53,12 @@ __all__ = ["ModalLoop", "closed_loop_spectrum", "separate_repeated", "state_vect
 
 #: largest eigenvector condition number (LAPACK's 1-norm estimate) for the modal gramian, whose relative
 #: error is about cond(X) n eps where its terms do not cancel: at most ~8 of 16 digits lost
-#: (:func:`modal_h2_norms` also bounds the terms' cancellation near a defective eigenvalue)
+#: (:func:`gramian_norms` also bounds the terms' cancellation near a defective eigenvalue)
 MAX_CONDITION = 1e8
+EPS = float(np.finfo(float).eps)
+#: largest relative error of a squared H2 norm from a modal gramian (:func:`gramian_norms`): what
+#: MAX_CONDITION allows where the gramian's terms do not cancel
+H2_BUDGET = EPS * MAX_CONDITION
 #: Ehrlich-Aberth sweeps before giving up (the benchmark loops converge in 4 to 10)
 MAX_SWEEPS = 60
 #: relative step below which a root stops (rounding level; the residual check of :func:`_certify` has
@@ -86,6 +90,15 @@ class ModalLoop:
     radius : float
         Every eigenvalue of the loop lies within ``radius`` [1/s] of one of
         ``poles``.
+    perturbation : float
+        Relative size of the errors in the loop's modal data (for
+        :func:`gramian_norms`): ``eps`` times the largest condition number of
+        the eigenvectors involved, the plant's, the controller's (the errors
+        of the modal data ``X`` was computed from) and ``X``'s own: the
+        model ``eps cond(V)`` of one dense eigendecomposition of the loop,
+        whose eigenvectors' condition the larger of these stands for (their
+        product bounds it, and overstated it 100 to 1000 times on the
+        three-span loops, refusing sums that the dense route then accepted).
     """
 
     poles: np.ndarray
@@ -95,6 +108,7 @@ class ModalLoop:
     C: np.ndarray
     D: np.ndarray
     radius: float
+    perturbation: float
 
     @property
     def spectral_abscissa(self):
@@ -106,19 +120,44 @@ class ModalLoop:
 
         The controllability gramian of column ``b`` in the eigenvector basis is
         ``G_ij = -bt_i conj(bt_j) / (mu_i + conj(mu_j))``, ``bt = X^-1 b``, and
-        ``||T||^2 = trace(Ct G Ct^H)`` with ``Ct = C X``.
+        ``||T||^2 = trace(Ct G Ct^H)`` with ``Ct = C X``. None where that sum may
+        lose more than :data:`H2_BUDGET` (:func:`gramian_norms`): the caller then
+        takes the dense loop.
         """
         Bt = scipy.linalg.lu_solve(self.lu, self.B.astype(complex), check_finite=False)
         Ct = self.C @ self.X
-        return gramian_norms(self.poles, Bt, Ct)
+        return gramian_norms(self.poles, Bt, Ct, perturbation=self.perturbation)
 
 
-def gramian_norms(lam, Bt, Ct):
+def gramian_norms(lam, Bt, Ct, perturbation=None):
     """``||Ct (s - diag(lam))^-1 bt_k||_2`` for each column ``bt_k`` of ``Bt`` (``lam`` stable).
 
     ``||.||^2 = -sum_ij G_ij conj(W_ij)`` with ``G_ij = bt_i conj(bt_j) / (lam_i + conj lam_j)`` and
     ``W = Ct^H Ct``, both Hermitian: twice the real part of the sum over the upper triangle, diagonal
     halved, ``W``'s triangle from one ``zherk`` (half a product's flops) and the sum as a product by ``Bt``.
+
+    Parameters
+    ----------
+    lam : ndarray
+        Stable eigenvalues [1/s].
+    Bt, Ct : ndarray
+        The inputs and outputs in the eigenvector basis (``V^-1 B`` and ``C V``).
+    perturbation : float, optional
+        Relative size of the errors in ``(lam, Bt, Ct)``: an eigendecomposition's backward error times the
+        condition of its eigenvectors (``eps cond(V)`` for one LAPACK eigendecomposition). Given, the
+        result is None (the caller then solves a Lyapunov equation) where the sum may lose more than
+        :data:`H2_BUDGET` of the squared norm: each term is perturbed relatively, so the error is about
+        ``perturbation S`` with ``S = sum_ij |bt_i| |bt_j| (|Ct|^T |Ct|)_ij / |lam_i + conj(lam_j)|``, the
+        terms' total size. ``S`` is about ``||.||^2`` where the terms do not cancel, and up to ``cond(V)``
+        times larger near a defective eigenvalue, where they are huge and cancel. ``S`` is bounded first by
+        Cauchy-Schwarz (``(|Ct|^T |Ct|)_ij <= |ct_i| |ct_j|``, ``O(n^2)``), and formed only where that
+        bound fails. The estimate is a worst case: on the narrow rig's LQG1 loops (``cond(V) ~ 1e7``) it
+        exceeds the measured error 1e5 times, and such sums are recomputed (the same values to 2e-11).
+
+    Returns
+    -------
+    ndarray or None
+        One norm per column of ``Bt``.
     """
     n = lam.size
     if n == 0:
@@ -129,8 +168,22 @@ def gramian_norms(lam, Bt, Ct):
     Wc = zherk(1.0, np.asarray(Ct, dtype=complex).T, trans=0, lower=0)
     Wc[np.diag_indices(n)] *= 0.5
     F = Wc / (lam[:, None] + lam.conj()[None, :])      # conj(W_ij) / (lam_i + conj lam_j), i <= j
-    values = -2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)
-    return np.sqrt(np.maximum(values.real, 0.0))
+    squares = np.maximum((-2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)).real, 0.0)
+    if perturbation is not None and not _within_budget(lam, Bt, Ct, squares, float(perturbation)):
+        return None
+    return np.sqrt(squares)
+
+
+def _within_budget(lam, Bt, Ct, squares, perturbation):
+    """True if ``perturbation S <= H2_BUDGET ||.||^2`` for every column (:func:`gramian_norms`)."""
+    allowed = H2_BUDGET * squares
+    distance = np.abs(lam[:, None] + lam.conj()[None, :])
+    Ba = np.abs(Bt)
+    weighted = Ba * np.linalg.norm(Ct, axis=0)[:, None]                 # |bt_i| |ct_i|
+    if np.all(perturbation * np.sum(weighted * ((1.0 / distance) @ weighted), axis=0) <= allowed):
+        return True
+    Ca = np.abs(Ct)
+    return bool(np.all(perturbation * np.sum(Ba * (((Ca.T @ Ca) / distance) @ Ba), axis=0) <= allowed))
 
 
 def modal_h2_norms(lam, V, B, C):
@@ -139,15 +192,9 @@ def modal_h2_norms(lam, V, B, C):
     In modal coordinates the controllability gramian of column ``b`` is
     ``X_ij = -bt_i conj(bt_j) / (lam_i + conj(lam_j))`` with ``bt = V^-1 b``, and
     ``||T||^2 = trace(Ct X Ct^H)``, ``Ct = C V`` (:func:`gramian_norms`). None
-    (the caller then solves a Lyapunov equation) when the sum loses more digits
-    than :data:`MAX_CONDITION` allows: the eigendecomposition's backward error
-    ``eps ||A||``, magnified by ``cond(V)``, perturbs each term relatively, so
-    the squared norm's relative error is about ``eps cond(V) S / ||T||^2`` with
-    ``S = sum_ij |bt_i| |bt_j| (|Ct|^T |Ct|)_ij / |lam_i + conj(lam_j)|`` the
-    terms' total size. ``S`` is ``||T||^2`` where the terms do not cancel (an
-    ill-scaled but well-separated ``V``), and up to ``cond(V)`` times larger
-    near a defective eigenvalue, where the terms are huge and cancel: the test
-    is ``cond(V) S <= MAX_CONDITION ||T||^2`` per column.
+    (the caller then solves a Lyapunov equation) when ``V`` is ill conditioned
+    (beyond :data:`MAX_CONDITION`) or the sum loses more than :data:`H2_BUDGET`
+    (:func:`gramian_norms` with the perturbation ``eps cond(V)``).
     """
     from ..lti.frequency import conditioned_lu
 
@@ -155,14 +202,7 @@ def modal_h2_norms(lam, V, B, C):
     if factored is None:
         return None
     Bt = scipy.linalg.lu_solve(factored[0], np.asarray(B).astype(complex), check_finite=False)
-    Ct = C @ V
-    norms = gramian_norms(lam, Bt, Ct)
-    if lam.size:
-        Ca, Ba = np.abs(Ct), np.abs(Bt)
-        size = np.sum(Ba * (((Ca.T @ Ca) / np.abs(lam[:, None] + lam.conj()[None, :])) @ Ba), axis=0)
-        if np.any(size > factored[1] * MAX_CONDITION * norms**2):     # cond(V) S > MAX_CONDITION ||T||^2
-            return None
-    return norms
+    return gramian_norms(lam, Bt, C @ V, perturbation=EPS / factored[1])
 
 
 def state_vectors(plant, controller, x):
@@ -250,11 +290,12 @@ def closed_loop_spectrum(plant, controller, forces, deflections, sign=-1):
     certified = _certify(delta, U, W, mu, X)
     if certified is None:
         return None
-    lu, radius = certified
+    lu, radius, condition = certified
     B = np.vstack([Bw + Bu @ (Dk @ D21), Bk @ D21])
     C = np.hstack([Cz + D12 @ (Dk @ Cy), D12 @ Ck])
     D = D11 + D12 @ Dk @ D21
-    return ModalLoop(poles=mu, X=X, lu=lu, B=B, C=C, D=D, radius=radius)
+    forms = max(plant.condition, getattr(controller, "condition", 1.0))   # (a static gain: no decomposition)
+    return ModalLoop(poles=mu, X=X, lu=lu, B=B, C=C, D=D, radius=radius, perturbation=EPS * max(forms, condition))
 
 
 def separate_repeated(delta, U, W, repeated=REPEATED, shift=SEPARATION):
@@ -445,10 +486,10 @@ def _aberth(delta, U, W):
 
 
 def _certify(delta, U, W, mu, X):
-    """``(lu, radius)`` if ``(mu, X)`` is certified to be the whole eigendecomposition, else None."""
+    """``(lu, radius, cond(X))`` if ``(mu, X)`` is certified to be the whole eigendecomposition, else None."""
     n = mu.size
     if n == 0:
-        return (np.zeros((0, 0), dtype=complex), np.zeros(0, dtype=np.int32)), 0.0
+        return (np.zeros((0, 0), dtype=complex), np.zeros(0, dtype=np.int32)), 0.0, 1.0
     from ..lti.frequency import conditioned_lu
 
     factored = conditioned_lu(X, MAX_CONDITION)
@@ -464,4 +505,4 @@ def _certify(delta, U, W, mu, X):
     radius = 3.0 * math.sqrt(n) * float(np.linalg.norm(residual)) / (rcond * norm1)
     if not np.isfinite(radius):
         return None
-    return lu, radius
+    return lu, radius, 1.0 / rcond

@@ -359,7 +359,7 @@ def h2_norms(system, inputs, outputs):
     from ..lti.frequency import conditioned_lu
     from ..lti.scaling import balance
     from ..lti.stability import is_stable
-    from .modal_loop import MAX_CONDITION, gramian_norms
+    from .modal_loop import EPS, MAX_CONDITION, gramian_norms
 
     A, B, C, D = matrices(system)
     inputs, outputs = [int(i) for i in inputs], [int(j) for j in outputs]
@@ -372,9 +372,11 @@ def h2_norms(system, inputs, outputs):
         if factored is not None and is_stable(lam):
             Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)
             CV = Cb @ V
-            out = np.array([gramian_norms(lam, Bt, CV[[k]]) for k in range(len(outputs))])
-            return np.where(D[np.ix_(outputs, inputs)] != 0, np.inf, out)
-    return np.array([[h2_norm(ct.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]])) for i in inputs] for j in outputs])
+            out = [gramian_norms(lam, Bt, CV[[k]], EPS / factored[1]) for k in range(len(outputs))]
+            if all(row is not None for row in out):   # (else the terms cancel beyond the budget: Lyapunov)
+                return np.where(D[np.ix_(outputs, inputs)] != 0, np.inf, np.array(out))
+    return np.array([[h2_norm(ct.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]]), modal=False) for i in inputs]
+                     for j in outputs])
 
 
 # ----------------------------------------------------------------------------------------------

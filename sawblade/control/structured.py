@@ -340,7 +340,7 @@ def _response(Acl, Bcl, C, lam, V, factored):
     """The frequency response of ``(Acl, Bcl, C)``: modal sums where ``V`` is well conditioned, else Schur."""
     D = np.zeros((C.shape[0], Bcl.shape[1]))
     if factored is not None:
-        return ModalResponse(Acl, Bcl, C, D, lam, V, factored[0])
+        return ModalResponse(Acl, Bcl, C, D, lam, V, factored[0], 1.0 / factored[1])
     return SchurResponse(Acl, Bcl, C, D)
 
 

@@ -249,9 +249,12 @@ class ModalResponse:
     ``(j omega I - A) X = B`` (backward stable, independent of ``V``).
     """
 
-    def __init__(self, A, B, C, D, lam, V, lu):
+    def __init__(self, A, B, C, D, lam, V, lu, condition):
         self.A, self.B, self.C, self.D = A, B, C, D
         self.poles = lam
+        #: the condition number of ``V`` (LAPACK's 1-norm estimate): errors in the modal data are about
+        #: ``eps`` times it
+        self.condition = float(condition)
         self.n, self.p, self.m = A.shape[0], D.shape[0], D.shape[1]
         self.scale = norm1(A)
         self._on_axis = axis_poles(lam, self.scale)
@@ -270,7 +273,7 @@ class ModalResponse:
         """The same modes from the inputs ``cols`` to the outputs ``rows`` (no new eigendecomposition)."""
         rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
         return ModalResponse(self.A, self.B[:, cols], self.C[rows], self.D[np.ix_(rows, cols)], self.poles, self._V,
-                      self._lu)
+                      self._lu, self.condition)
 
     @property
     def vectors(self):
@@ -289,7 +292,7 @@ class ModalResponse:
         if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(V))):
             return None
         factored = conditioned_lu(V, limit)
-        return None if factored is None else cls(A, B, C, D, lam, V, factored[0])
+        return None if factored is None else cls(A, B, C, D, lam, V, factored[0], 1.0 / factored[1])
 
     def response(self, omega):
         """``G(j omega)`` from the modal sum, shape ``(len(omega), p, m)``; ``omega = inf`` gives ``D``

@@ -338,12 +338,18 @@ def hinf_norm(sys, tol=1e-8):
     return hinf_norm_matrices(*matrices(sys), tol=tol)
 
 
-def h2_norm(sys):
+def h2_norm(sys, modal=True):
     """H2 norm of a continuous-time system.
 
     Parameters
     ----------
     sys : control.StateSpace or control.TransferFunction
+    modal : bool
+        Solve on the real modal form where the eigenvectors are conditioned
+        better than 1e7 (:func:`sawblade.lti.scaling.modal_balanced`); False:
+        on the TB01ID-balanced states as given, for a system whose modal
+        gramian was refused (near a defective eigenvalue the modal transform
+        loses digits the Lyapunov solve keeps).
 
     Returns
     -------
@@ -366,7 +372,7 @@ def h2_norm(sys):
     poles = np.linalg.eigvals(A)
     if not is_stable(poles):
         return math.inf
-    A, B, C, _ = modal_balanced(A, B, C)
+    A, B, C = modal_balanced(A, B, C)[:3] if modal else balance(A, B, C, method="tb01id")
     Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
     Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
     first = float(np.trace(C @ Wc @ C.T))

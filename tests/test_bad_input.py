@@ -67,6 +67,8 @@ terms = [8, 4]
 
 #: a static controller u = -K y for the one sensor and one actuator of BASE
 GOOD_K = {"A": [], "B": [], "C": [], "D": [[0.5]], "sign": "u = -K y"}
+#: its discrete form (as ``sawblade design`` writes it with a sample rate)
+GOOD_KD = {"A": [], "B": [], "C": [], "D": [[0.5]], "dt": 1e-3, "method": "tustin", "prewarp": None}
 
 
 def _replace(text, pairs):
@@ -155,6 +157,28 @@ CASES = [
          K=dict(GOOD_K, sign="u = +K y")),
     case("K-against-the-study", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "1 sensor", "1 actuator"],
          K={"A": [], "B": [], "C": [], "D": [[1.0], [2.0]]}),
+    case("K-empty-B-with-states", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "B is 0 x 0", "1 x 1"],
+         K={"A": [[-1.0]], "B": [], "C": [[1.0]], "D": [[0.0]]}),
+    case("K-no-columns-C", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "C is 1 x 0", "1 x 1"],
+         K={"A": [[-1.0]], "B": [[1.0]], "C": [[]], "D": [[0.0]]}),
+    case("K-entry-overflows", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "B has an entry 1e+308",
+                                                                              "at most 1e+100"],
+         K={"A": [[-1.0]], "B": [[1e308]], "C": [[1.0]], "D": [[0.0]]}),
+    case("K-entry-huge-integer", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "D has an entry", "1e+100"],
+         K='{"A": [], "B": [], "C": [], "D": [[' + "9" * 400 + "]]}"),
+    case("K-key-twice", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "'D' given twice"],
+         K='{"A": [], "B": [], "C": [], "D": [[0.5]], "D": [[5.0]]}'),
+    case("K-kind-a-number", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "kind = 3", "a string"],
+         K=dict(GOOD_K, kind=3)),
+    case("K-dt-boolean", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "discrete.dt = True", "seconds"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, dt=True))),
+    case("K-dt-text", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "discrete.dt = '1e-3'"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, dt="1e-3"))),
+    case("K-discrete-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json", "discrete: unknown key 'rate'"], K=dict(GOOD_K, discrete=dict(GOOD_KD, rate=1e3))),
+    case("K-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json", "discrete.method = 'euler'", "'tustin', 'zoh'"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, method="euler"))),
     case("K-is-a-folder", ["analyse", "{study}", "--controller", "{out}"], ["--controller", "is a folder"]),
     case("K-missing", ["analyse", "{study}", "--controller", "{tmp}/none.json"], ["--controller", "no such file"]),
     # -- sizes --------------------------------------------------------------------------------------------------

@@ -50,6 +50,10 @@ __all__ = ["discretise", "discrete_schedule", "discrete_at", "export_json", "loa
 SIGN = "u = -K y"
 #: the top-level keys of a K.json (:func:`export_json`)
 JSON_KEYS = ("A", "B", "C", "D", "inputs", "outputs", "order", "kind", "settings", "sign", "discrete", "schedule")
+#: the keys of its ``"discrete"`` object
+DISCRETE_KEYS = ("A", "B", "C", "D", "dt", "method", "prewarp")
+#: the largest magnitude of a K.json entry: beyond it the closed loop's products overflow
+MAX_ENTRY = 1e100
 
 
 def _discrete(Kd, name="Kd"):
@@ -259,6 +263,11 @@ def _read_matrices(block, where):
             raise StudyError(f"{where}: {key} must be a matrix (a list of rows of numbers)")
         if value.size and not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value.flat):
             raise StudyError(f"{where}: {key} has an entry that is not a number")
+        large = next((v for v in value.flat if not abs(v) <= MAX_ENTRY), None)
+        if large is not None:
+            shown = f"{large:.6g}" if isinstance(large, float) or large.bit_length() < 1000 else "above 1e300"
+            raise StudyError(f"{where}: {key} has an entry {shown} (allowed: finite numbers of magnitude at most "
+                             f"{MAX_ENTRY:g})")
         value = value.astype(float).reshape(value.shape if value.ndim == 2 else (0, 0))
         if not np.all(np.isfinite(value)):
             raise StudyError(f"{where}: {key} has a NaN or infinite entry (allowed: finite numbers)")
@@ -268,7 +277,9 @@ def _read_matrices(block, where):
     if n > MAX_ORDER:
         raise StudyError(f"{where}: order {n}; allowed: at most {MAX_ORDER} states")
     p, m = D.shape
-    A, B, C = (np.zeros(shape) if not x.size else x for x, shape in ((A, (n, n)), (B, (n, m)), (C, (p, n))))
+    # an empty list stands for a matrix without entries (a static controller's A, B, C), never for zeros
+    A, B, C = (np.zeros(shape) if not x.size and 0 in shape else x
+               for x, shape in ((A, (n, n)), (B, (n, m)), (C, (p, n))))
     for key, x, shape in (("A", A, (n, n)), ("B", B, (n, m)), ("C", C, (p, n))):
         if x.shape != shape:
             raise StudyError(f"{where}: {key} is {x.shape[0]} x {x.shape[1]}, expected {shape[0]} x {shape[1]} "
@@ -278,6 +289,41 @@ def _read_matrices(block, where):
 
 def _reject_constant(name):
     raise ValueError(f"{name} is not a finite number")
+
+
+class _KeyTwice(ValueError):
+    pass
+
+
+def _unique_keys(pairs):
+    """A JSON object's pairs as a dict; a key given twice is refused (the second would silently win)."""
+    data = {}
+    for key, value in pairs:
+        if key in data:
+            raise _KeyTwice(f"key {key!r} given twice (each key once)")
+        data[key] = value
+    return data
+
+
+def _json_positive(where, value, unit="seconds"):
+    """A positive finite number of a K.json (``dt`` [s], ``prewarp`` [rad/s]): not a string, not true."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StudyError(f"{where} = {brief(value)}: expected a positive number of {unit}")
+    return _positive(where, value)
+
+
+def _discrete_settings(block, where):
+    """The keys of a K.json's ``"discrete"`` object besides its matrices: none unknown, ``method`` and
+    ``prewarp`` as :func:`export_json` writes them."""
+    if not isinstance(block, dict):
+        raise StudyError(f"{where}: expected a JSON object with A, B, C, D and dt")
+    unknown = sorted(set(block) - set(DISCRETE_KEYS))
+    if unknown:
+        raise StudyError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(DISCRETE_KEYS)})")
+    if block.get("method", "tustin") not in ("tustin", "zoh"):
+        raise StudyError(f"{where}.method = {brief(block.get('method'))}: allowed values are 'tustin', 'zoh'")
+    if block.get("prewarp") is not None:
+        _json_positive(f"{where}.prewarp", block["prewarp"], "rad/s")
 
 
 def load_json(path):
@@ -304,12 +350,14 @@ def load_json(path):
     path = os.fspath(path)
     raw = read_bounded(path, "controller file (K.json)")
     try:
-        data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+        data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except UnicodeDecodeError:
         raise StudyError(f"{path}: not a text file (a controller file is UTF-8 JSON, as written by "
                          "'sawblade design --out')") from None
     except json.JSONDecodeError as exc:
         raise StudyError(f"{path}: not valid JSON ({exc})") from None
+    except _KeyTwice as exc:
+        raise StudyError(f"{path}: {exc}") from None
     except ValueError as exc:
         raise StudyError(f"{path}: {exc} (allowed: finite numbers; NaN and Infinity are not)") from None
     except RecursionError:
@@ -322,6 +370,9 @@ def load_json(path):
         raise StudyError(f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(JSON_KEYS)})")
     if data.get("sign", SIGN) != SIGN:
         raise StudyError(f"{path}: sign = {data.get('sign')!r}, expected {SIGN!r}")
+    for key, kind, expected in (("kind", str, "a string"), ("settings", dict, "a JSON object")):
+        if key in data and not isinstance(data[key], kind):
+            raise StudyError(f"{path}: {key} = {brief(data[key])}: expected {expected}")
     A, B, C, D = _read_matrices(data, path)
     if "order" in data and data["order"] != A.shape[0]:
         raise StudyError(f"{path}: order = {brief(data['order'])}, but A is {A.shape[0]} x {A.shape[0]} "
@@ -338,11 +389,12 @@ def load_json(path):
     data["K"] = ct.ss(A, B, C, D, **names)
     if "discrete" in data:
         where = f"{path}: discrete"
+        _discrete_settings(data["discrete"], where)
         Ad, Bd, Cd, Dd = _read_matrices(data["discrete"], where)
         if Dd.shape != D.shape:
             raise StudyError(f"{where}: D is {Dd.shape[0]} x {Dd.shape[1]}, but the continuous D is "
                              f"{D.shape[0]} x {D.shape[1]}")
-        dt = _positive(f"{where}.dt", data["discrete"].get("dt"))
+        dt = _json_positive(f"{where}.dt", data["discrete"].get("dt"))
         data["Kd"] = ct.ss(Ad, Bd, Cd, Dd, dt, **names)
     if "schedule" in data:
         where = f"{path}: schedule"
@@ -353,7 +405,7 @@ def load_json(path):
             if not isinstance(table, dict) or not all(isinstance(table.get(k), list) and
                                                       len(table[k]) == data["scheduled"].speeds.size for k in "ABCD"):
                 raise StudyError(f"{where}.discrete: expected A, B, C, D, each a list with one matrix per grid speed")
-            dt = _positive(f"{where}.discrete.dt", table.get("dt"))
+            dt = _json_positive(f"{where}.discrete.dt", table.get("dt"))
             data["Kd_schedule"] = [ct.ss(*_read_matrices({k: table[k][i] for k in "ABCD"}, f"{where}.discrete[{i}]"),
                                          dt, **names) for i in range(data["scheduled"].speeds.size)]
     return data

@@ -825,7 +825,7 @@ def main(argv=None):
     except StudyError as err:
         print(f"sawblade: error: {err}", file=sys.stderr)
         return 2
-    except (NumericalError, np.linalg.LinAlgError, FloatingPointError) as err:
+    except (NumericalError, np.linalg.LinAlgError, FloatingPointError, OverflowError) as err:
         print(f"sawblade: numerical failure: {err}", file=sys.stderr)
         return 1
     except SystemExit as exc:  # --help, --version

@@ -76,11 +76,23 @@ class Term:
 
 
 def _combine(terms, p, size):
+    """``sum_k c_k(p) T_k``; a :class:`StudyError` naming the parameters where a double cannot hold it."""
     out = np.zeros((size, size))
-    for term in terms:
-        c = term.coefficient(p)
-        if c != 0.0:
-            out += c * term.matrix
+    largest = (0.0, None)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for term in terms:
+            try:
+                c = term.coefficient(p)
+            except (OverflowError, ZeroDivisionError):
+                c = math.inf
+            if c != 0.0:
+                out += c * term.matrix
+            if not abs(c) <= largest[0]:
+                largest = (abs(c), term.name)
+    if not np.isfinite(out).all():
+        values = ", ".join(f"{k} = {v:g}" for k, v in p.items())
+        raise StudyError(f"the model overflows double precision in its {largest[1]} term at {values} "
+                         "(allowed: magnitudes whose products stay below 1.8e308)")
     return out
 
 

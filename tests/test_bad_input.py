@@ -248,6 +248,12 @@ CASES = [
          ["discretisation.terms", "whole numbers"]),
     case("over-terms-too-many", ["sweep", "{study}", "--over", "discretisation.terms=10:1000:3"],
          ["discretisation.terms", "[1, 400]"]),
+    case("over-speed-overflows", ["sweep", "{study}", "--over", "speed=0:1e300:3"],
+         ["overflows double precision", "speed term", "speed = 5e+299"]),
+    case("speed-overflows-in-file", ["modes", "{study}"], ["overflows double precision", "speed = 1e+300"],
+         replace=[("speed = 20.0", "speed = 1e300")]),
+    case("certify-speed-overflows", ["analyse", "{study}", "--certify", "speed=0:1e300"],
+         ["overflows double precision", "speed = 1e+300"]),
     case("over-nonfinite", ["sweep", "{study}", "--over", "speed=0:inf:3"], ["--over", "finite"]),
     case("over-nan", ["sweep", "{study}", "--over", "speed=nan:1:3"], ["--over", "finite"]),
     case("over-start-equals-stop", ["sweep", "{study}", "--over", "speed=5:5:3"], ["--over", "START and STOP"]),
@@ -447,6 +453,21 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert len(lines[0]) < 1000
     assert _snapshot(tmp_path) == before  # nothing written, nothing touched
     assert elapsed < 30  # refused before anything is computed
+
+
+def test_overflow_in_the_loop_is_a_one_line_numerical_failure(capsys, tmp_path, monkeypatch):
+    """An overflow deep in the numerics (a damper of 1e300 N s/m: the loop's frequency grid of infinite
+    frequencies, int(inf) in sweep_grid) is a numerical failure, not a traceback."""
+    import sawblade.studies.designs
+
+    def overflow(*args, **kwargs):
+        raise OverflowError("cannot convert float infinity to integer")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.studies.designs, "analyse", overflow)
+    status = main(["analyse", names["{study}"], "--controller", names["{K}"]])
+    out, err = capsys.readouterr()
+    assert status == 1 and out == "" and err == "sawblade: numerical failure: cannot convert float infinity to integer\n"
 
 
 @pytest.mark.skipif(os.access("/sys", os.W_OK) is False or not Path("/sys").is_dir(), reason="needs Linux /sys")

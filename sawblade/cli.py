@@ -250,6 +250,9 @@ def _output_file(option, path):
     target = Path(path)
     if target.is_dir():
         raise StudyError(f"{option} {path!r}: is a folder; expected a file name in an existing folder")
+    if target.exists() and not target.is_file():
+        raise StudyError(f"{option} {path!r}: is not a regular file (a device, pipe or socket, which writing the "
+                         "results would replace or fill); expected a file name")
     folder = target.parent
     if not folder.exists():
         raise StudyError(f"{option} {path!r}: no such folder {str(folder)!r} (the folder must exist)")
@@ -274,10 +277,37 @@ def _output_file(option, path):
     return path
 
 
+#: the figure formats matplotlib writes, by the file name's suffix (none: PNG)
+FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "gif", "avif", "pgf",
+                  "raw", "rgba")
+
+
+def _figure_file(option, path):
+    """:func:`_output_file` for a figure: its suffix, if any, must be a format matplotlib writes."""
+    from pathlib import Path
+
+    suffix = Path(path).suffix.lower().lstrip(".") if path else ""
+    if suffix and suffix not in FIGURE_FORMATS:
+        raise StudyError(f"{option} {path!r}: .{suffix} is not a figure format (allowed: {', '.join(FIGURE_FORMATS)})")
+    return _output_file(option, path)
+
+
+@contextlib.contextmanager
+def _writing(option, path):
+    """Writing ``path`` (given as ``option``): an error of the file system (a full disk) is one line naming it."""
+    try:
+        yield
+    except OSError as error:
+        reason = " ".join(str(error.strerror or error).split())
+        raise StudyError(f"{option} {path!r}: cannot write there ({reason[:200]})") from None
+
+
 def _output_folder(option, path):
     """Refuse an output folder that cannot be made or written (its parent must exist)."""
     from pathlib import Path
 
+    if not path.strip():
+        raise StudyError(f"{option} {path!r}: expected a folder name")
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise StudyError(f"{option} {path!r}: is a file; expected a folder (made if missing, in an existing folder)")
@@ -354,14 +384,16 @@ def _cmd_sweep(args, study):
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
     _output_file("--out", args.out)
-    _output_file("--plot", args.plot)
+    _figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
-        write_netcdf(ds, args.out)
+        with _writing("--out", args.out):
+            write_netcdf(ds, args.out)
     if args.plot:
         from .plots import campbell, save
 
-        save(campbell(ds, title=f"{name} sweep"), args.plot)
+        with _writing("--plot", args.plot):
+            save(campbell(ds, title=f"{name} sweep"), args.plot)
     lam = eigenvalues_of(ds)
     key = ds.attrs["parameter"]
     payload = {
@@ -412,14 +444,16 @@ def _cmd_converge(args, study):
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
     _output_file("--out", args.out)
-    _output_file("--plot", args.plot)
+    _figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
-        write_netcdf(ds, args.out)
+        with _writing("--out", args.out):
+            write_netcdf(ds, args.out)
     if args.plot:
         from .plots import convergence_plot, save
 
-        save(convergence_plot(ds), args.plot)
+        with _writing("--plot", args.plot):
+            save(convergence_plot(ds), args.plot)
     payload = {
         "terms": ds["terms"].values.tolist(),
         "bases": list(bases),
@@ -479,11 +513,13 @@ def _cmd_run(args, study):
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign
 
-        result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
+        with _writing("--out", args.out):
+            result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
     else:
         from .studies.run import run_study
 
-        result = run_study(study, args.out, scheduler=scheduler)
+        with _writing("--out", args.out):
+            result = run_study(study, args.out, scheduler=scheduler)
     text = f"report: {result['report']}\n" + "\n".join(f"  {f}" for f in result["files"])
     return result, text
 
@@ -493,8 +529,14 @@ def _cmd_design(args, study):
 
     from .robust.margins import format_gain_ranges, loop_margins
 
+    if args.header is not None:  # refused before anything is designed or written
+        from .study import controller_settings, controller_table
+
+        if controller_settings(controller_table(study, args.name), study.source).get("sample_rate") is None:
+            raise StudyError(f"--header {args.header!r}: needs controller.sample_rate (the header holds the "
+                             "discrete controller)")
     _output_file("--out", args.out)
-    if args.header:
+    if args.header is not None:
         _output_file("--header", args.header)
     result = design(study, name=args.name)
     payload = result.summary()
@@ -504,12 +546,14 @@ def _cmd_design(args, study):
     if args.out:
         from .control.discrete import export_json
 
-        export_json(result.controller, args.out, result.kind, result.settings,
-                    sample_rate=result.settings.get("sample_rate"), prewarp=result.settings.get("prewarp"),
-                    schedule=result.schedule)
+        with _writing("--out", args.out):
+            export_json(result.controller, args.out, result.kind, result.settings,
+                        sample_rate=result.settings.get("sample_rate"), prewarp=result.settings.get("prewarp"),
+                        schedule=result.schedule)
         payload["out"] = args.out
-    if args.header:
-        payload["header"] = _write_header(result, args.header)
+    if args.header is not None:
+        with _writing("--header", args.header):
+            payload["header"] = _write_header(result, args.header)
     poles = result.closed_loop_poles
     slowest = poles[np.argmax(poles.real)] if poles.size else None
     lines = [f"{result.kind} controller: order {result.order}, u = -K y"]
@@ -731,7 +775,7 @@ def _cmd_simulate(args, study):
         saved = load_json(args.controller)
         check_controller(saved["K"], study, args.controller)
         K = saved.get("scheduled", saved["K"])   # a schedule is interpolated on the instantaneous speed
-    if args.out:
+    if args.out is not None:
         (_output_file if Path(args.out).suffix == ".nc" else _output_folder)("--out", args.out)
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
@@ -743,11 +787,12 @@ def _cmd_simulate(args, study):
             out.mkdir(exist_ok=True)
             data, figure = out / "ramp.nc", out / "ramp.png"
         ds = result.dataset()
-        write_netcdf(ds, data)
         from .plots import ramp_response, save
 
         loop = "open loop" if K is None else f"with {args.controller}"
-        save(ramp_response(ds, title=f"speed {ramp.describe()}, {loop}"), figure)
+        with _writing("--out", args.out):
+            write_netcdf(ds, data)
+            save(ramp_response(ds, title=f"speed {ramp.describe()}, {loop}"), figure)
         payload["out"] = [str(data), str(figure)]
     units = result.command_units
     lines = [f"{ramp.describe()} ({result.loop} loop): {result.steps} steps of up to {result.step:.3g} s "

@@ -136,6 +136,21 @@ CASES = [
          ["--out", "no such folder"]),
     case("analyse-out-is-a-folder", ["analyse", "{study}", "--controller", "{K}", "--out", "{out}"],
          ["--out", "is a folder"]),
+    case("plot-not-a-figure-format", ["sweep", "{study}", "--over", "speed=0:10:3", "--plot", "{K}"],
+         ["--plot", ".json is not a figure format", "png"]),
+    case("converge-plot-text-suffix", ["converge", "{study}", "--terms", "4:6", "--plot", "{out}/c.txt"],
+         ["--plot", ".txt is not a figure format"]),
+    case("out-is-a-device", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "/dev/null"],
+         ["--out", "'/dev/null'", "not a regular file"]),
+    case("header-is-a-device", ["design", "{study}", "--header", "/dev/null"], ["--header", "not a regular file"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("header-without-sample-rate", ["design", "{study}", "--out", "{out}/K.json", "--header", "{out}/K.h"],
+         ["--header", "needs controller.sample_rate"]),
+    case("header-empty", ["design", "{study}", "--header", ""], ["--header ''", "expected a file name"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("simulate-out-empty", ["simulate", "{study}", "--ramp", "speed=0:1:0.01", "--out", ""],
+         ["--out ''", "expected a folder name"]),
+    case("run-out-empty", ["run", "{study}", "--out", ""], ["--out ''", "expected a folder name"]),
     # -- controller files ---------------------------------------------------------------------------------------
     case("K-not-an-object", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "expected a JSON object"],
          K=[1, 2, 3]),
@@ -453,6 +468,26 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert len(lines[0]) < 1000
     assert _snapshot(tmp_path) == before  # nothing written, nothing touched
     assert elapsed < 30  # refused before anything is computed
+
+
+@pytest.mark.parametrize("argv, writer", [
+    (["sweep", "{study}", "--over", "speed=0:1:2", "--out", "{out}/s.nc"], "write_netcdf"),
+    (["design", "{study}", "--out", "{out}/K.json"], "export_json")])
+def test_full_disk_while_writing_is_one_line(capsys, tmp_path, monkeypatch, argv, writer):
+    """An error of the file system while the results are written (a full disk) names the option and the file."""
+    import sawblade.cli
+    import sawblade.control.discrete
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device\n(file write failed)")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.cli if writer == "write_netcdf" else sawblade.control.discrete, writer, full)
+    status = main([names.get(a, a.replace("{out}", names["{out}"])) for a in argv])
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert status == 2 and out == "" and len(lines) == 1, err
+    assert "--out" in lines[0] and "cannot write there (No space left on device (file write failed))" in lines[0]
 
 
 def test_overflow_in_the_loop_is_a_one_line_numerical_failure(capsys, tmp_path, monkeypatch):

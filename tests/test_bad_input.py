@@ -309,6 +309,12 @@ CASES = [
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nfactor = 1e300')]),
     case("controller-order-too-large", ["run", "{study}", "--out", "{out}/r"], ["controller.order", "[1, 5000]"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\norder = 100000')]),
+    case("controller-start-unknown", ["modes", "{study}"], ["controller[1].start", "'R2'", "names: R, E"],
+         replace=[('[controller]\nkind = "rate"\ngain = 1.0', '[[controller]]\nname = "R"\nkind = "rate"\ngain = 1.0\n\n'
+                   '[[controller]]\nname = "E"\nkind = "envelope"\norder = 2\nenvelope = { speed = "0:30" }\n'
+                   'start = "R2"')]),
+    case("controller-sensor-noise-empty", ["design", "{study}"], ["controller.sensor_noise = []", "one per sensor"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = []')]),
     case("controller-kind-not-a-string", ["modes", "{study}"], ["controller.kind", "expected a string"],
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),

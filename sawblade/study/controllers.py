@@ -209,6 +209,9 @@ def controller_settings(table, source="<study>"):
             out[key] = _DEFAULTS[key] if value is None else value
         if "sensor_noise" in table and isinstance(table["sensor_noise"], list):
             values = table["sensor_noise"]
+            if not values:
+                raise StudyError("controller.sensor_noise = []: expected a positive number, or a list of them with "
+                                 "one per sensor")
             out["sensor_noise"] = [_number({"sensor_noise": v}, "sensor_noise", 0.0, low_open=True) for v in values]
         else:
             out["sensor_noise"] = _number(table, "sensor_noise", 0.0, low_open=True)

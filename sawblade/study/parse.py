@@ -592,6 +592,9 @@ def _parse_controllers(value):
                              " give each a name)")
         names.add(name)
         out.append(table)
+    for k, start in enumerate(t.get("start") for t in out):  # an envelope's start: another [[controller]] here
+        if isinstance(start, str) and start:
+            controller_names([start], [t["name"] for t in out], f"controller{'' if len(out) == 1 else [k]}.start")
     return tuple(out)
 
 

@@ -237,8 +237,9 @@ def _outputs_are_not_inputs(args):
                              "would destroy it (choose another name)")
 
 
-def _output_file(option, path):
-    """Refuse an output file that cannot be written, before anything is computed; nothing is left behind."""
+def _output_file(option, path, netcdf=False):
+    """Refuse an output file that cannot be written, before anything is computed; nothing is left behind.
+    An existing file that NetCDF results (``netcdf``, or a name ending .nc) would replace must be NetCDF."""
     import os
     import tempfile
     from pathlib import Path
@@ -262,7 +263,7 @@ def _output_file(option, path):
         if target.exists():
             with open(target, "ab"):
                 pass
-            if target.suffix == ".nc":
+            if netcdf or target.suffix == ".nc":
                 with open(target, "rb") as stream:
                     magic = stream.read(4)
                 if not (magic.startswith(b"CDF") or magic == b"\x89HDF"):
@@ -383,7 +384,7 @@ def _cmd_sweep(args, study):
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
-    _output_file("--out", args.out)
+    _output_file("--out", args.out, netcdf=True)
     _figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
@@ -443,7 +444,7 @@ def _cmd_converge(args, study):
         raise StudyError(f"--bases {args.bases!r}: sines hold pinned ends only, and this study's [[end]] tables "
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
-    _output_file("--out", args.out)
+    _output_file("--out", args.out, netcdf=True)
     _figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
@@ -635,7 +636,7 @@ def _cmd_analyse(args, study):
         if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
             K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
-    _output_file("--out", args.out)
+    _output_file("--out", args.out, netcdf=True)
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)

@@ -872,7 +872,8 @@ def main(argv=None):
         print(f"sawblade: error: {err}", file=sys.stderr)
         return 2
     except (NumericalError, np.linalg.LinAlgError, FloatingPointError, OverflowError) as err:
-        print(f"sawblade: numerical failure: {err}", file=sys.stderr)
+        reason = " ".join(str(err).split())  # one line, also where a solver's own message has several
+        print(f"sawblade: numerical failure: {reason}", file=sys.stderr)
         return 1
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)

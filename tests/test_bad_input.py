@@ -500,6 +500,24 @@ def test_full_disk_while_writing_is_one_line(capsys, tmp_path, monkeypatch, argv
     assert "--out" in lines[0] and "cannot write there (No space left on device (file write failed))" in lines[0]
 
 
+def test_solver_message_of_several_lines_is_one_line(capsys, tmp_path, monkeypatch):
+    """A Riccati solver's own message spans lines (LQG with state_weight = 1e300): the failure is still one line."""
+    import sawblade.studies.designs
+    from sawblade.errors import NumericalError
+
+    def fail(*args, **kwargs):
+        raise NumericalError("LQG: a Riccati solver failed: \nThe Hamiltonian or symplectic matrix H has less\n"
+                             "than n stable eigenvalues;\n")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.studies.designs, "design", fail)
+    status = main(["design", names["{study}"]])
+    out, err = capsys.readouterr()
+    assert status == 1 and out == "" and err == ("sawblade: numerical failure: LQG: a Riccati solver failed: The "
+                                                 "Hamiltonian or symplectic matrix H has less than n stable "
+                                                 "eigenvalues;\n")
+
+
 def test_overflow_in_the_loop_is_a_one_line_numerical_failure(capsys, tmp_path, monkeypatch):
     """An overflow deep in the numerics (a damper of 1e300 N s/m: the loop's frequency grid of infinite
     frequencies, int(inf) in sweep_grid) is a numerical failure, not a traceback."""

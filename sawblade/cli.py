@@ -510,6 +510,10 @@ def _cmd_run(args, study):
     from .study import Campaign
 
     scheduler = _scheduler(args.scheduler)
+    if not isinstance(study, Campaign):
+        from .studies.run import check_mode_counts
+
+        check_mode_counts(study)   # before the folder is made or probed
     _output_folder("--out", args.out)
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign

@@ -27,7 +27,7 @@ from .stages import Stages
 from .summary import Findings, fill_summary, parameter_title
 from .trust import band_text
 
-__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "SHAPE_GRID"]
+__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "check_mode_counts", "SHAPE_GRID"]
 
 
 def parse_range(text, name="--over", integer=False):
@@ -178,9 +178,23 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
         When another run is writing into ``out_dir`` (it holds
         ``out_dir/.sawblade.lock``, released when that run ends, however it ends).
     """
+    check_mode_counts(study)
     out = Path(out_dir)
     with output_lock(out):
         return _run_study(study, out, progress, scheduler, report, sys.stderr if log is None else log)
+
+
+def check_mode_counts(study):
+    """The numbers of modes ``[ramp]`` and the controllers keep, against the model's coordinates: refused before
+    any section runs or anything is written (else the ramp or a design fails after the sections before it)."""
+    size = study.model().size
+    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None)]
+    asks += [("controller.modes" if len(study.controllers) == 1 else f"controller[{k}].modes", table.get("modes"))
+             for k, table in enumerate(study.controllers)]
+    for key, count in asks:
+        if isinstance(count, int) and count > size:
+            raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
+                             f"(allowed range is [1, {size}])")
 
 
 def _needs_band(study):

@@ -67,6 +67,8 @@ terms = [8, 4]
 
 #: a static controller u = -K y for the one sensor and one actuator of BASE
 GOOD_K = {"A": [], "B": [], "C": [], "D": [[0.5]], "sign": "u = -K y"}
+#: its discrete form (as ``sawblade design`` writes it with a sample rate)
+GOOD_KD = {"A": [], "B": [], "C": [], "D": [[0.5]], "dt": 1e-3, "method": "tustin", "prewarp": None}
 
 
 def _replace(text, pairs):
@@ -134,6 +136,21 @@ CASES = [
          ["--out", "no such folder"]),
     case("analyse-out-is-a-folder", ["analyse", "{study}", "--controller", "{K}", "--out", "{out}"],
          ["--out", "is a folder"]),
+    case("plot-not-a-figure-format", ["sweep", "{study}", "--over", "speed=0:10:3", "--plot", "{K}"],
+         ["--plot", ".json is not a figure format", "png"]),
+    case("converge-plot-text-suffix", ["converge", "{study}", "--terms", "4:6", "--plot", "{out}/c.txt"],
+         ["--plot", ".txt is not a figure format"]),
+    case("out-is-a-device", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "/dev/null"],
+         ["--out", "'/dev/null'", "not a regular file"]),
+    case("header-is-a-device", ["design", "{study}", "--header", "/dev/null"], ["--header", "not a regular file"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("header-without-sample-rate", ["design", "{study}", "--out", "{out}/K.json", "--header", "{out}/K.h"],
+         ["--header", "needs controller.sample_rate"]),
+    case("header-empty", ["design", "{study}", "--header", ""], ["--header ''", "expected a file name"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("simulate-out-empty", ["simulate", "{study}", "--ramp", "speed=0:1:0.01", "--out", ""],
+         ["--out ''", "expected a folder name"]),
+    case("run-out-empty", ["run", "{study}", "--out", ""], ["--out ''", "expected a folder name"]),
     # -- controller files ---------------------------------------------------------------------------------------
     case("K-not-an-object", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "expected a JSON object"],
          K=[1, 2, 3]),
@@ -155,6 +172,28 @@ CASES = [
          K=dict(GOOD_K, sign="u = +K y")),
     case("K-against-the-study", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "1 sensor", "1 actuator"],
          K={"A": [], "B": [], "C": [], "D": [[1.0], [2.0]]}),
+    case("K-empty-B-with-states", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "B is 0 x 0", "1 x 1"],
+         K={"A": [[-1.0]], "B": [], "C": [[1.0]], "D": [[0.0]]}),
+    case("K-no-columns-C", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "C is 1 x 0", "1 x 1"],
+         K={"A": [[-1.0]], "B": [[1.0]], "C": [[]], "D": [[0.0]]}),
+    case("K-entry-overflows", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "B has an entry 1e+308",
+                                                                              "at most 1e+100"],
+         K={"A": [[-1.0]], "B": [[1e308]], "C": [[1.0]], "D": [[0.0]]}),
+    case("K-entry-huge-integer", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "D has an entry", "1e+100"],
+         K='{"A": [], "B": [], "C": [], "D": [[' + "9" * 400 + "]]}"),
+    case("K-key-twice", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "'D' given twice"],
+         K='{"A": [], "B": [], "C": [], "D": [[0.5]], "D": [[5.0]]}'),
+    case("K-kind-a-number", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "kind = 3", "a string"],
+         K=dict(GOOD_K, kind=3)),
+    case("K-dt-boolean", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "discrete.dt = True", "seconds"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, dt=True))),
+    case("K-dt-text", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "discrete.dt = '1e-3'"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, dt="1e-3"))),
+    case("K-discrete-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json", "discrete: unknown key 'rate'"], K=dict(GOOD_K, discrete=dict(GOOD_KD, rate=1e3))),
+    case("K-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json", "discrete.method = 'euler'", "'tustin', 'zoh'"],
+         K=dict(GOOD_K, discrete=dict(GOOD_KD, method="euler"))),
     case("K-is-a-folder", ["analyse", "{study}", "--controller", "{out}"], ["--controller", "is a folder"]),
     case("K-missing", ["analyse", "{study}", "--controller", "{tmp}/none.json"], ["--controller", "no such file"]),
     # -- sizes --------------------------------------------------------------------------------------------------
@@ -224,6 +263,12 @@ CASES = [
          ["discretisation.terms", "whole numbers"]),
     case("over-terms-too-many", ["sweep", "{study}", "--over", "discretisation.terms=10:1000:3"],
          ["discretisation.terms", "[1, 400]"]),
+    case("over-speed-overflows", ["sweep", "{study}", "--over", "speed=0:1e300:3"],
+         ["overflows double precision", "speed term", "speed = 5e+299"]),
+    case("speed-overflows-in-file", ["modes", "{study}"], ["overflows double precision", "speed = 1e+300"],
+         replace=[("speed = 20.0", "speed = 1e300")]),
+    case("certify-speed-overflows", ["analyse", "{study}", "--certify", "speed=0:1e300"],
+         ["overflows double precision", "speed = 1e+300"]),
     case("over-nonfinite", ["sweep", "{study}", "--over", "speed=0:inf:3"], ["--over", "finite"]),
     case("over-nan", ["sweep", "{study}", "--over", "speed=nan:1:3"], ["--over", "finite"]),
     case("over-start-equals-stop", ["sweep", "{study}", "--over", "speed=5:5:3"], ["--over", "START and STOP"]),
@@ -264,6 +309,17 @@ CASES = [
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nfactor = 1e300')]),
     case("controller-order-too-large", ["run", "{study}", "--out", "{out}/r"], ["controller.order", "[1, 5000]"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\norder = 100000')]),
+    case("controller-start-unknown", ["modes", "{study}"], ["controller[1].start", "'R2'", "names: R, E"],
+         replace=[('[controller]\nkind = "rate"\ngain = 1.0', '[[controller]]\nname = "R"\nkind = "rate"\ngain = 1.0\n\n'
+                   '[[controller]]\nname = "E"\nkind = "envelope"\norder = 2\nenvelope = { speed = "0:30" }\n'
+                   'start = "R2"')]),
+    case("controller-sensor-noise-empty", ["design", "{study}"], ["controller.sensor_noise = []", "one per sensor"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = []')]),
+    case("ramp-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["ramp.modes = 40", "[1, 12]"],
+         extra="\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n"),
+    case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",
+                                                                                      "[1, 12]"],
+         replace=[("gain = 1.0", "gain = 1.0\nmodes = 40")]),
     case("controller-kind-not-a-string", ["modes", "{study}"], ["controller.kind", "expected a string"],
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),
@@ -281,6 +337,10 @@ CASES = [
          ["--plot", "is the study file"]),
     case("out-nc-not-netcdf", ["analyse", "{study}", "--controller", "{K}", "--out", "{tmp}/notes.nc"],
          ["--out", "exists and is not a NetCDF file"], files={"notes.nc": "my notes"}),
+    case("sweep-out-replaces-the-controller", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{K}"],
+         ["--out", "K.json", "exists and is not a NetCDF file"]),
+    case("converge-out-replaces-notes", ["converge", "{study}", "--terms", "4:6", "--out", "{tmp}/notes.txt"],
+         ["--out", "notes.txt", "exists and is not a NetCDF file"], files={"notes.txt": "my notes"}),
     case("controller-unknown-key", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "unknown key 'gain'"],
          K=dict(GOOD_K, gain=3.0)),
     case("controller-order-mismatch", ["analyse", "{study}", "--controller", "{K}"], ["order = 4", "A is 0 x 0"],
@@ -423,6 +483,59 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert len(lines[0]) < 1000
     assert _snapshot(tmp_path) == before  # nothing written, nothing touched
     assert elapsed < 30  # refused before anything is computed
+
+
+@pytest.mark.parametrize("argv, writer", [
+    (["sweep", "{study}", "--over", "speed=0:1:2", "--out", "{out}/s.nc"], "write_netcdf"),
+    (["design", "{study}", "--out", "{out}/K.json"], "export_json")])
+def test_full_disk_while_writing_is_one_line(capsys, tmp_path, monkeypatch, argv, writer):
+    """An error of the file system while the results are written (a full disk) names the option and the file."""
+    import sawblade.cli
+    import sawblade.control.discrete
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device\n(file write failed)")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.cli if writer == "write_netcdf" else sawblade.control.discrete, writer, full)
+    status = main([names.get(a, a.replace("{out}", names["{out}"])) for a in argv])
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert status == 2 and out == "" and len(lines) == 1, err
+    assert "--out" in lines[0] and "cannot write there (No space left on device (file write failed))" in lines[0]
+
+
+def test_solver_message_of_several_lines_is_one_line(capsys, tmp_path, monkeypatch):
+    """A Riccati solver's own message spans lines (LQG with state_weight = 1e300): the failure is still one line."""
+    import sawblade.studies.designs
+    from sawblade.errors import NumericalError
+
+    def fail(*args, **kwargs):
+        raise NumericalError("LQG: a Riccati solver failed: \nThe Hamiltonian or symplectic matrix H has less\n"
+                             "than n stable eigenvalues;\n")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.studies.designs, "design", fail)
+    status = main(["design", names["{study}"]])
+    out, err = capsys.readouterr()
+    assert status == 1 and out == "" and err == ("sawblade: numerical failure: LQG: a Riccati solver failed: The "
+                                                 "Hamiltonian or symplectic matrix H has less than n stable "
+                                                 "eigenvalues;\n")
+
+
+def test_overflow_in_the_loop_is_a_one_line_numerical_failure(capsys, tmp_path, monkeypatch):
+    """An overflow deep in the numerics (a damper of 1e300 N s/m: the loop's frequency grid of infinite
+    frequencies, int(inf) in sweep_grid) is a numerical failure, not a traceback."""
+    import sawblade.studies.designs
+
+    def overflow(*args, **kwargs):
+        raise OverflowError("cannot convert float infinity to integer")
+
+    names = _write_inputs(tmp_path, {})
+    monkeypatch.setattr(sawblade.studies.designs, "analyse", overflow)
+    status = main(["analyse", names["{study}"], "--controller", names["{K}"]])
+    out, err = capsys.readouterr()
+    assert status == 1 and out == "" and err == "sawblade: numerical failure: cannot convert float infinity to integer\n"
 
 
 @pytest.mark.skipif(os.access("/sys", os.W_OK) is False or not Path("/sys").is_dir(), reason="needs Linux /sys")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import json
 import sys
 import warnings
@@ -293,12 +294,19 @@ def _figure_file(option, path):
     return _output_file(option, path)
 
 
+#: the errors of a file system that refuses a write (a full disk or quota, read-only, no permission, I/O)
+_WRITE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.EFBIG}
+
+
 @contextlib.contextmanager
 def _writing(option, path):
-    """Writing ``path`` (given as ``option``): an error of the file system (a full disk) is one line naming it."""
+    """Writing ``path`` (given as ``option``): a file system's refusal (a full disk) is one line naming it; any
+    other error passes on as it is."""
     try:
         yield
     except OSError as error:
+        if error.errno not in _WRITE_ERRORS:
+            raise
         reason = " ".join(str(error.strerror or error).split())
         raise StudyError(f"{option} {path!r}: cannot write there ({reason[:200]})") from None
 

@@ -289,7 +289,8 @@ def _balanced_eig(A, B, blocks):
 
 
 def h2_by_column(A, B, blocks, modal=None):
-    """H2 norms of ``(A, b_k, C_j)`` for every column ``b_k`` of ``B`` and output block ``C_j`` (stable ``A``).
+    """H2 norms of ``(A, b_k, C_j)`` for every column ``b_k`` of ``B`` and output block ``C_j`` (``inf`` where
+    ``A`` is not stable).
 
     From the modal gramian of one eigendecomposition of the (state-scaled)
     loop where its eigenvectors are well conditioned and its terms do not
@@ -313,6 +314,8 @@ def h2_by_column(A, B, blocks, modal=None):
     C = np.vstack(blocks)
     edges = np.cumsum([0] + [block.shape[0] for block in blocks])
     lam, V, Ab, Bb, Cb = (_balanced_eig(A, B, blocks) if modal is None else modal)[:5]
+    if lam.size and not np.max(lam.real) < 0.0:
+        return np.full((len(blocks), B.shape[1]), math.inf)
     factored = conditioned_lu(V, MAX_CONDITION)
     if factored is not None:
         Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)

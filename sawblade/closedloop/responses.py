@@ -60,9 +60,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
-from ..lti.cache import ArrayCache, eigendecomposition, eigenvalues
+from ..lti.cache import ArrayCache, eigenvalues
 from ..lti.norms import ContinuousLyapunov
 from ..lti.scaling import modal_balanced
 from ..lti.statespace import matrices
@@ -351,32 +350,18 @@ def h2_norms(system, inputs, outputs):
     """H2 norm of each channel, shape ``(len(outputs), len(inputs))`` (``inf`` with feedthrough or unstable).
 
     For white inputs of intensity ``W_i`` the output ``j`` has the variance
-    ``sum_i W_i ||T_ji||_2^2``.
+    ``sum_i W_i ||T_ji||_2^2``. From :func:`sawblade.closedloop.h2.h2_by_column`,
+    each output one block.
     """
-    import control as ct
-
-    from ..lti.norms import h2_norm
-    from ..lti.frequency import conditioned_lu
-    from ..lti.scaling import balance
-    from ..lti.stability import is_stable
-    from .modal_loop import EPS, MAX_CONDITION, gramian_norms
+    from .h2 import h2_by_column
 
     A, B, C, D = matrices(system)
     inputs, outputs = [int(i) for i in inputs], [int(j) for j in outputs]
-    if A.shape[0] and inputs and outputs:
-        # one eigendecomposition of the (state-scaled) system for every channel, where its
-        # eigenvectors are well conditioned (as the H2 curves of sawblade.closedloop.limits)
-        Ab, Bb, Cb = balance(A, B[:, inputs], C[outputs])
-        lam, V = eigendecomposition(Ab)
-        factored = conditioned_lu(V, MAX_CONDITION) if np.all(np.isfinite(lam)) else None
-        if factored is not None and is_stable(lam):
-            Bt = scipy.linalg.lu_solve(factored[0], Bb.astype(complex), check_finite=False)
-            CV = Cb @ V
-            out = [gramian_norms(lam, Bt, CV[[k]], EPS / factored[1]) for k in range(len(outputs))]
-            if all(row is not None for row in out):   # (else the terms cancel beyond the budget: Lyapunov)
-                return np.where(D[np.ix_(outputs, inputs)] != 0, np.inf, np.array(out))
-    return np.array([[h2_norm(ct.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]]), modal=False) for i in inputs]
-                     for j in outputs])
+    feedthrough = D[np.ix_(outputs, inputs)] != 0
+    if not (A.shape[0] and inputs and outputs):
+        return np.where(feedthrough, np.inf, 0.0)
+    # one eigendecomposition of the (state-scaled) system for every channel, as the H2 curves
+    return np.where(feedthrough, np.inf, h2_by_column(A, B[:, inputs], [C[[j]] for j in outputs]))
 
 
 # ----------------------------------------------------------------------------------------------

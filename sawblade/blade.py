@@ -49,6 +49,15 @@ BASES = ("polynomial", "sine")
 MAX_END_STIFFNESS = 1e12
 
 
+#: Upper bounds of the physical inputs, far beyond any band, belt, tape or web (and below the magnitudes
+#: at which the model's products leave double precision), so that a mistyped exponent is refused by
+#: name instead of computed: span [m], width [m], thickness [m], Young's modulus [Pa] (diamond's is
+#: 1.2e12), density [kg/m^3] (osmium's is 2.26e4), |tension| [N] and speed [m/s]
+MAX_SPAN, MAX_WIDTH, MAX_THICKNESS = 1e5, 1e3, 10.0
+MAX_MODULUS, MAX_DENSITY = 1e13, 1e5
+MAX_TENSION, MAX_SPEED = 1e12, 1e5
+
+
 def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
     """Return ``float(value)`` if it is finite and within the range, else raise.
 
@@ -134,8 +143,9 @@ class Material:
     poisson_ratio: float = 0.3
 
     def __post_init__(self):
-        _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, low_open=True))
-        _set(self, "density", check_range("material.density", self.density, 0.0, low_open=True))
+        _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, MAX_MODULUS,
+                                                 low_open=True))
+        _set(self, "density", check_range("material.density", self.density, 0.0, MAX_DENSITY, low_open=True))
         _set(self, "poisson_ratio", check_range("material.poisson_ratio", self.poisson_ratio, -1.0, 0.5, low_open=True, high_open=True))
 
 
@@ -165,9 +175,9 @@ class Blade:
 
     def __post_init__(self):
         _check_choice("blade.model", self.model, BLADE_MODELS)
-        _set(self, "span", check_range("blade.span", self.span, 0.0, low_open=True))
-        _set(self, "width", check_range("blade.width", self.width, 0.0, low_open=True))
-        _set(self, "thickness", check_range("blade.thickness", self.thickness, 0.0, low_open=True))
+        _set(self, "span", check_range("blade.span", self.span, 0.0, MAX_SPAN, low_open=True))
+        _set(self, "width", check_range("blade.width", self.width, 0.0, MAX_WIDTH, low_open=True))
+        _set(self, "thickness", check_range("blade.thickness", self.thickness, 0.0, MAX_THICKNESS, low_open=True))
 
     @property
     def area(self):
@@ -222,8 +232,8 @@ class Operation:
     xi: float = 0.0
 
     def __post_init__(self):
-        _set(self, "tension", check_range("operation.tension", self.tension))
-        _set(self, "speed", check_range("operation.speed", self.speed, 0.0))
+        _set(self, "tension", check_range("operation.tension", self.tension, -MAX_TENSION, MAX_TENSION))
+        _set(self, "speed", check_range("operation.speed", self.speed, 0.0, MAX_SPEED))
         _set(self, "eta", check_range("operation.eta", self.eta, 0.0, 1.0))
         _set(self, "xi", check_range("operation.xi", self.xi, 0.0, 1.0))
 

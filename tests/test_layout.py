@@ -220,7 +220,7 @@ def test_a_bad_value_with_a_unit_is_refused_with_pint_alone(tmp_path):
             f"print(code, 'pint' in sys.modules, ','.join(m for m in {heavy!r} if m in sys.modules))\n"
             "import dask.base\nprint(dask.base.__name__)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert "bad.toml" in run.stderr and "blade.span" in run.stderr and "(0, inf]" in run.stderr, run.stderr
+    assert "bad.toml" in run.stderr and "blade.span" in run.stderr and "(0, 100000]" in run.stderr, run.stderr
     assert run.stdout.split() == ["2", "True", "dask.base"], f"refusing it loads {run.stdout.split()[2:-1]}"
 
 

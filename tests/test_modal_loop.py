@@ -464,3 +464,25 @@ def test_modal_loop_h2_near_a_double_plant_pole_the_controller_leaves_is_refused
         unguarded = gramian_norms(loop.poles, scipy.linalg.lu_solve(loop.lu, loop.B.astype(complex)),
                                   loop.C @ loop.X)
         assert norms is None and abs(unguarded[0] - exact) > 10 * H2_BUDGET * exact
+
+
+@pytest.mark.parametrize("gap", [1e-10, 1e-12])
+def test_h2_norm_near_a_double_pole_recomputes_on_the_states_as_given(gap):
+    """``h2_norm`` solves on the real modal form; near a double pole (the loop of the tests above) its two
+    gramians disagree there (the modal transform lost 4e-7 and 1e-4 of the norm, with a warning); it now
+    solves again on the balanced states as given, where both agree, and returns the norm without a warning."""
+    import warnings
+
+    from sawblade.errors import SawbladeWarning
+    from sawblade.lti import statespace
+    from sawblade.lti.norms import h2_norm
+
+    A = np.diag([-1.0, -2.0])
+    B = np.array([[0.0, 1.0], [1.0, 1.0]])
+    C = np.array([[1.0, 0.0], [1.0, -1.0]])
+    Acl = A - (0.25 - gap) * np.outer(B[:, 1], C[1])
+    exact = math.sqrt(C[0] @ scipy.linalg.solve_continuous_lyapunov(Acl, -np.outer(B[:, 0], B[:, 0])) @ C[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SawbladeWarning)
+        value = h2_norm(statespace(Acl, B[:, [0]], C[[0]], np.zeros((1, 1))))
+    assert abs(value - exact) <= 1e-12 * exact

@@ -360,9 +360,12 @@ def h2_norm(sys, modal=True):
     Notes
     -----
     The Lyapunov equation is solved on a balanced (TB01ID) realisation; the
-    observability-gramian route ``sqrt(trace(B^T W_o B))`` is computed too; if
-    the two differ by more than 1e-6 (relative), a :class:`SawbladeWarning` says
-    so and the larger is returned.
+    observability-gramian route ``sqrt(trace(B^T W_o B))`` is computed too. If
+    the two differ by more than 1e-6 (relative) on the modal form, both are
+    solved again on the balanced states as given (near a double pole the modal
+    transform loses the digits: 1e-4 of the norm at a gap of 1e-12, where the
+    states as given keep 1e-16); if they still differ, a
+    :class:`SawbladeWarning` says so and the larger is returned.
     """
     A, B, C, D = matrices(sys)
     if A.shape[0] == 0:
@@ -372,17 +375,27 @@ def h2_norm(sys, modal=True):
     poles = np.linalg.eigvals(A)
     if not is_stable(poles):
         return math.inf
-    A, B, C = modal_balanced(A, B, C)[:3] if modal else balance(A, B, C, method="tb01id")
-    Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
-    Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
-    first = float(np.trace(C @ Wc @ C.T))
-    second = float(np.trace(B.T @ Wo @ B))
-    if abs(first - second) > 1e-6 * max(abs(first), abs(second), np.finfo(float).tiny):
+    first, second = _gramian_traces(*(modal_balanced(A, B, C)[:3] if modal else balance(A, B, C, method="tb01id")))
+    if modal and not _traces_agree(first, second):
+        first, second = _gramian_traces(*balance(A, B, C, method="tb01id"))
+    if not _traces_agree(first, second):
         warnings.warn(f"H2 norm: the controllability and observability gramians disagree "
                       f"({math.sqrt(max(first, 0)):.6g} vs {math.sqrt(max(second, 0)):.6g}); the larger is returned",
                       SawbladeWarning, stacklevel=2)
         return math.sqrt(max(first, second, 0.0))
     return math.sqrt(max(0.5 * (first + second), 0.0))
+
+
+def _gramian_traces(A, B, C):
+    """``(trace(C W_c C^T), trace(B^T W_o B))``: the squared H2 norm from each gramian."""
+    Wc = scipy.linalg.solve_continuous_lyapunov(A, -B @ B.T)
+    Wo = scipy.linalg.solve_continuous_lyapunov(A.T, -C.T @ C)
+    return float(np.trace(C @ Wc @ C.T)), float(np.trace(B.T @ Wo @ B))
+
+
+def _traces_agree(first, second):
+    """The two squared norms of :func:`_gramian_traces` within 1e-6 of each other (relative)."""
+    return abs(first - second) <= 1e-6 * max(abs(first), abs(second), np.finfo(float).tiny)
 
 
 def psd_factor(X):

@@ -655,9 +655,7 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     if path is not None:
         ds.attrs["grid_header"] = json.dumps(header)
         ds.attrs["fingerprint"] = header["fingerprint"]
-        partial = path.with_name(path.name + ".writing")
-        write_netcdf(ds, partial)
-        os.replace(partial, path)
+        write_netcdf(ds, path)
         journal_path(path).unlink()
     return ds
 

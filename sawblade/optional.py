@@ -63,8 +63,11 @@ def hidden(name):
 def write_netcdf(ds, path):
     """Write an xarray Dataset as NetCDF-4 (h5netcdf) at ``path`` (a path or a string).
 
+    The file is replaced whole or not at all (:func:`sawblade.files.replacing`).
     xarray's writer imports dask.distributed (0.45 s) to see whether a
     cluster is computing; none is where distributed is not imported yet.
     """
-    with hidden("distributed"):
-        ds.to_netcdf(path, engine="h5netcdf")
+    from .files import replacing
+
+    with hidden("distributed"), replacing(path) as temporary:
+        ds.to_netcdf(temporary, engine="h5netcdf")

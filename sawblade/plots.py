@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from .errors import StudyError
+from .files import replacing
 
 __all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
            "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
@@ -22,17 +25,11 @@ __all__ = ["pyplot", "plot_stress", "plot_fourier_convergence", "campbell", "mod
 def pyplot():
     import matplotlib
 
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and not _interactive():
+    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg") and not hasattr(sys, "ps1"):  # not interactive
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def _interactive():
-    import sys
-
-    return hasattr(sys, "ps1")
 
 
 def finish(fig):
@@ -547,10 +544,13 @@ def singular_value_plot(omega, sigmas, labels, title=None, band_hz=None):
 
 
 def save(fig, path, dpi=120):
-    """Write a figure to ``path`` and close it; a PNG at zlib level 3 (the default 6: 60 % slower, 7 % smaller)."""
-    fig.savefig(path, dpi=dpi, **({"pil_kwargs": {"compress_level": 3}} if str(path).lower().endswith(".png") else {}))
+    """Write a figure to ``path``, replaced whole or not at all (format: the suffix, else matplotlib's default), and
+    close it; a PNG at zlib level 3 (the default 6: 60 % slower, 7 % smaller)."""
     import matplotlib.pyplot as plt
 
+    kind = Path(path).suffix.lower().lstrip(".") or plt.rcParams["savefig.format"]
+    with replacing(path) as temporary:
+        fig.savefig(temporary, dpi=dpi, format=kind, **({"pil_kwargs": {"compress_level": 3}} if kind == "png" else {}))
     plt.close(fig)
     return path
 

@@ -12,6 +12,8 @@ import platform
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .files import write_text
+
 __all__ = ["Report", "Section", "software_versions"]
 
 _STYLE = """
@@ -115,8 +117,7 @@ class Report:
                 f"<p>Generated {stamp} by sawblade.</p><ul>{toc}</ul>{body}"
                 f"<footer><hr><p>{html.escape(self.footer or f'Generated {stamp} by sawblade.')}</p></footer>"
                 "</body></html>")
-        path.write_text(page, encoding="utf-8")
-        return path
+        return write_text(path, page)
 
 
 def software_versions():

@@ -19,6 +19,7 @@ import scipy.optimize
 
 from .bounds import read_bounded
 from .errors import NumericalError, StudyError
+from .files import replacing
 
 __all__ = ["MeasuredResponse", "read_frequency_response", "write_frequency_response", "DampingFit",
            "fit_modal_damping"]
@@ -100,7 +101,7 @@ def read_frequency_response(path):
 
 def write_frequency_response(path, omega, response):
     """Write a response as CSV (``frequency_hz, magnitude, phase_deg``)."""
-    with open(path, "w", newline="") as f:
+    with replacing(path) as temporary, open(temporary, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["frequency_hz", "magnitude", "phase_deg"])
         for om, h in zip(omega, response):

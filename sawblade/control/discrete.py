@@ -42,6 +42,7 @@ import scipy.linalg
 
 from ..bounds import MAX_ORDER, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
+from ..files import write_text
 from ..lti.statespace import as_statespace, matrices
 from .schedule import RULE, ScheduledController, interpolation_weights
 
@@ -212,9 +213,7 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
                 {key: [_listed(b[k]) for b in blocks] for k, key in enumerate("ABCD")},
                 at=[float(c) for c in schedule.speeds], dt=float(table[0].dt), method=method,
                 prewarp=None if prewarp is None else float(prewarp), rule=RULE)
-    with open(os.fspath(path), "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
+    write_text(path, json.dumps(data, indent=1) + "\n")
     return data
 
 
@@ -546,8 +545,7 @@ static inline void {name}_step(double *x, {signature})
 
 #endif /* {up}_H */
 """
-    with open(os.fspath(path), "w", encoding="utf-8") as f:
-        f.write(text)
+    write_text(path, text)
     return text
 
 

@@ -7,6 +7,7 @@ import json
 import math
 
 from ..errors import NumericalError, StudyError
+from ..files import write_text
 
 __all__ = ["certify_grid", "certified_section", "stable_ranges_text", "DesignPointCertificates"]
 
@@ -135,7 +136,7 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
     ``findings`` (:class:`sawblade.studies.summary.Findings`) gets each loop's certified ranges.
     """
     path = out / f"{stem}.json"
-    path.write_text(json.dumps(entries, indent=1))
+    write_text(path, json.dumps(entries, indent=1))
     files.append(path)
     sec = report.section(f"{title}: certified stability")
     sec.text("Stability decided for every value of each axis between its first and last sample (not only at the "

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError, StudyError
+from ..files import write_text
 
 __all__ = ["PlacementCandidate", "Placement", "choose_placement", "format_placement", "placement_section", "SHAPE_POINTS",
            "PLATE_SHAPE_POINTS"]
@@ -282,9 +283,7 @@ def _write(path, header, result, designs):
     for row, entry in zip(data["candidates"], designs):
         row["design"] = entry
     text = json.dumps({"header": header, **_plain(data)}, indent=1)
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text)
-    partial.replace(path)
+    write_text(path, text)
 
 
 def choose_placement(study, settings=None, *, path=None, progress=None, log=None):

@@ -517,11 +517,11 @@ def _announce_campaign(args):
 def _cmd_run(args, study):
     from .study import Campaign
 
-    scheduler = _scheduler(args.scheduler)
-    if not isinstance(study, Campaign):
-        from .studies.run import check_mode_counts
+    from .study.controllers import check_mode_counts
 
-        check_mode_counts(study)   # before the folder is made or probed
+    scheduler = _scheduler(args.scheduler)
+    for each in study.studies if isinstance(study, Campaign) else (study,):
+        check_mode_counts(each)   # before the folder is made or probed
     _output_folder("--out", args.out)
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign

@@ -495,6 +495,31 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert elapsed < 30  # refused before anything is computed
 
 
+@pytest.mark.parametrize("order, extra, expect", [
+    ("a, b", "\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n", "b.toml: ramp.modes = 40: the model has only 12"),
+    ("b, a", "", "b.toml: controller.modes = 40: the model has only 12")])
+def test_campaign_mode_counts_refused_before_the_folder_is_made(capsys, tmp_path, order, extra, expect):
+    """Every study of a campaign has its ``ramp.modes`` and controllers' ``modes`` checked against its model before
+    the output folder is made or any study runs (the command, and :func:`sawblade.studies.run_campaign` itself)."""
+    from sawblade.errors import StudyError
+    from sawblade.study import load_campaign
+    from sawblade.studies.campaign import run_campaign
+
+    (tmp_path / "a.toml").write_text(BASE)
+    (tmp_path / "b.toml").write_text(BASE.replace("gain = 1.0", "gain = 1.0\nmodes = 40" if not extra else "gain = 1.0")
+                                     + extra)
+    names = [f'"{name.strip()}.toml"' for name in order.split(",")]
+    (tmp_path / "camp.toml").write_text(f"[campaign]\nstudies = [{', '.join(names)}]\n")
+    files = {p: p.read_bytes() for p in tmp_path.iterdir()}
+    status = main(["run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "1"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert expect in err and "(allowed range is [1, 12])" in err, err
+    with pytest.raises(StudyError, match=expect.replace(".", r"\.")):
+        run_campaign(load_campaign(tmp_path / "camp.toml"), tmp_path / "out")
+    assert {p: p.read_bytes() for p in tmp_path.iterdir()} == files  # no folder made, nothing written
+
+
 @pytest.mark.parametrize("argv, writer", [
     (["sweep", "{study}", "--over", "speed=0:1:2", "--out", "{out}/s.nc"], "write_netcdf"),
     (["design", "{study}", "--out", "{out}/K.json"], "export_json")])

@@ -20,6 +20,7 @@ from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
 from ..errors import SawbladeWarning, StudyError
 from ..optional import hide
 from ..study.campaign import campaign_plan, campaign_workers
+from ..study.controllers import check_mode_counts
 from .output import output_lock, run_footer
 
 __all__ = ["run_campaign", "start_worker", "exit_with_parent"]
@@ -55,12 +56,15 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None,
     Raises
     ------
     StudyError
-        When another run is writing into ``out_dir`` (see :func:`sawblade.studies.run.run_study`), or
-        ``workers`` is less than 1.
+        When another run is writing into ``out_dir`` (see :func:`sawblade.studies.run.run_study`), a study keeps
+        more modes than its model has (:func:`sawblade.study.controllers.check_mode_counts`), or ``workers`` is
+        less than 1.
     """
     if workers is not None and (not isinstance(workers, (int, np.integer)) or isinstance(workers, bool)
                                 or workers < 1):
         raise StudyError(f"workers = {workers!r}: expected an integer, at least 1")
+    for study in campaign.studies:  # before the folder is made, or any study runs
+        check_mode_counts(study)
     out = Path(out_dir)
     with output_lock(out):
         return _run_campaign(campaign, out, progress, scheduler, workers, announce)

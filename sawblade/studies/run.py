@@ -20,6 +20,7 @@ from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES
 from ..optional import write_netcdf
+from ..study.controllers import check_mode_counts
 from ..sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
 from .output import add_figure, output_lock, run_footer
@@ -182,19 +183,6 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     out = Path(out_dir)
     with output_lock(out):
         return _run_study(study, out, progress, scheduler, report, sys.stderr if log is None else log)
-
-
-def check_mode_counts(study):
-    """The numbers of modes ``[ramp]`` and the controllers keep, against the model's coordinates: refused before
-    any section runs or anything is written (else the ramp or a design fails after the sections before it)."""
-    size = study.model().size
-    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None)]
-    asks += [("controller.modes" if len(study.controllers) == 1 else f"controller[{k}].modes", table.get("modes"))
-             for k, table in enumerate(study.controllers)]
-    for key, count in asks:
-        if isinstance(count, int) and count > size:
-            raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
-                             f"(allowed range is [1, {size}])")
 
 
 def _needs_band(study):

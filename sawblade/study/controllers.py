@@ -13,7 +13,7 @@ from ..units import to_si
 from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
-           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges"]
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -419,3 +419,18 @@ def controller_table(study, name=None):
             return table
     names = ", ".join(repr(t.get("name")) for t in study.controllers) or "none"
     raise StudyError(f"{study.source}: no [[controller]] named {name!r} (names: {names})")
+
+
+def check_mode_counts(study):
+    """The numbers of modes ``[ramp]`` and the controllers keep, against the model's coordinates: refused before
+    any section runs or anything is written (else the ramp or a design fails after the sections before it). The
+    model is built only where a study gives such a number."""
+    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None)]
+    asks += [("controller.modes" if len(study.controllers) == 1 else f"controller[{k}].modes", table.get("modes"))
+             for k, table in enumerate(study.controllers)]
+    asks = [(key, count) for key, count in asks if isinstance(count, int)]
+    size = study.model().size if asks else None
+    for key, count in asks:
+        if count > size:
+            raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
+                             f"(allowed range is [1, {size}])")

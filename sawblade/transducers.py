@@ -85,8 +85,10 @@ def linearise_electromagnet(force_constant, bias_current, gap, arrangement="diff
         magnet. It enters the stiffness matrix as ``-k_w phi(x_a) phi(x_a)^T``.
     """
     factor = 4.0 if arrangement == "differential" else 2.0
-    return (factor * force_constant * bias_current / gap**2,
-            factor * force_constant * bias_current**2 / gap**3)
+    gains = (factor * force_constant * bias_current / gap**2, factor * force_constant * bias_current**2 / gap**3)
+    if not all(math.isfinite(g) for g in gains):
+        raise OverflowError("the linearised electromagnet's current gain or stiffness is not finite")
+    return gains
 
 
 def gap_inductance(force_constant, gap, arrangement="differential"):

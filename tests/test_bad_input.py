@@ -279,6 +279,16 @@ CASES = [
     # an overflow the ranges leave (a damper of 1e308 N s/m) is named by the model's term
     case("over-load-overflows", ["sweep", "{study}", "--over", "load.0.value=0:1e308:3"],
          ["overflows double precision", "load.0 term", "load.0.value = 5e+307"]),
+    # an overflow while the model is assembled names the study's extreme input, not the blade's size
+    *[case(f"model-overflows-{key}", ["modes", "{study}"],
+           ["overflows double precision", f"actuator[0].{key} = {value}", "1e-100 to 1e+100"], absent=["blade.span"],
+           replace=[("[[actuator]]\nat = 0.3", f'[[actuator]]\nat = 0.3\nmodel = "electromagnet"\n{key} = {value}')])
+      for key, value in (("gap", "1e+300"), ("gap", "1e-300"), ("force_constant", "1e+300"),
+                         ("bias_current", "1e+300"))],
+    case("model-overflows-no-extreme-input", ["modes", "{study}"],
+         ["overflows double precision", "the most extreme: actuator[0].", "1.8e308"], absent=["blade.span ="],
+         replace=[("[[actuator]]\nat = 0.3", '[[actuator]]\nat = 0.3\nmodel = "electromagnet"\n'
+                   'force_constant = 1e90\nbias_current = 1e90\ngap = 1e-90')]),
     case("over-nonfinite", ["sweep", "{study}", "--over", "speed=0:inf:3"], ["--over", "finite"]),
     case("over-nan", ["sweep", "{study}", "--over", "speed=nan:1:3"], ["--over", "finite"]),
     case("over-start-equals-stop", ["sweep", "{study}", "--over", "speed=5:5:3"], ["--over", "START and STOP"]),

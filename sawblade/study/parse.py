@@ -32,6 +32,7 @@ from ..units import to_si, to_si_any
 from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
+from .tables import overflow_message
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -142,9 +143,7 @@ class Study:
         except StudyError as error:  # a StudyError is a ValueError: already named, pass it on
             raise StudyError(str(error) if str(error).startswith(self.source) else f"{self.source}: {error}") from None
         except (ValueError, OverflowError, ZeroDivisionError, FloatingPointError) as error:
-            b = self.blade
-            raise StudyError(f"{self.source}: the model overflows double precision with these magnitudes (blade.span "
-                             f"= {b.span:g} m, width = {b.width:g} m, thickness = {b.thickness:g} m; {error})") from None
+            raise StudyError(f"{self.source}: {overflow_message(self.data, error)}") from None
         if own:
             object.__setattr__(self, "_own_model", model)
         return model

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import math
+import re
 
 from ..bounds import MAX_ITEMS, brief
 from ..errors import StudyError
@@ -10,7 +12,13 @@ from ..units import to_si
 from .spec import KEYS, REQUIRED
 
 __all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "flag_of", "pair_of",
-           "bare_number", "controller_names"]
+           "bare_number", "controller_names", "MODEL_SECTIONS", "overflow_message"]
+
+#: the sections of a study file its model is built from
+MODEL_SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "guide", "end", "load",
+                  "actuator", "sensor", "disturbance")
+#: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on
+EXTREME_DECADES = 100
 
 
 def check_keys(table, name, allowed):
@@ -110,3 +118,45 @@ def controller_names(value, known, key):
     if len(set(value)) != len(value):
         raise StudyError(f"{key} = {brief(value)}: a controller is named twice")
     return tuple(value)
+
+
+def overflow_message(data, error):
+    """What a model that overflowed double precision (``error``) is blamed on: the numbers of the study file's
+    :data:`MODEL_SECTIONS` (``data``) more than :data:`EXTREME_DECADES` decades from 1, named as in the file
+    (``actuator[0].gap = 1e+300``); where none is, the three farthest."""
+    found = []
+
+    def walk(node, key):
+        if isinstance(node, dict):
+            for name, value in node.items():
+                walk(value, f"{key}.{name}")
+        elif isinstance(node, list):
+            for k, value in enumerate(node):
+                walk(value, f"{key}[{k}]")
+        else:
+            number = _magnitude(node)
+            if number:
+                found.append((abs(math.log10(number)), key, node))
+
+    for section in MODEL_SECTIONS:
+        walk(data.get(section), section)
+    found.sort(key=lambda entry: -entry[0])
+    extreme = [f"{key} = {value:g}" if isinstance(value, (int, float)) else f"{key} = {brief(value)}"
+               for decades, key, value in found if decades > EXTREME_DECADES]
+    reason = " ".join(str(error.args[-1] if error.args else type(error).__name__).split())[:200]
+    if extreme:
+        return (f"the model overflows double precision with {', '.join(extreme[:3])} (allowed: magnitudes within "
+                f"1e-{EXTREME_DECADES} to 1e+{EXTREME_DECADES}, whose products stay below 1.8e308; {reason})")
+    near = ", ".join(f"{key} = {brief(value)}" for _, key, value in found[:3])
+    return (f"the model overflows double precision with these magnitudes (the most extreme: {near}; allowed: "
+            f"magnitudes whose products stay below 1.8e308; {reason})")
+
+
+def _magnitude(value):
+    """``|value|`` of a number, or of a unit string's number (``"1e300 m"``); None for zero and anything else."""
+    if isinstance(value, str):
+        match = re.match(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", value)
+        value = float(match.group(0)) if match else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value == 0:
+        return None
+    return abs(value)

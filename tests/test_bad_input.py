@@ -340,6 +340,11 @@ CASES = [
     case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",
                                                                                       "[1, 12]"],
          replace=[("gain = 1.0", "gain = 1.0\nmodes = 40")]),
+    case("controller-kind-empty", ["modes", "{study}"], ["controller.kind = ''", "allowed values are 'rate'"],
+         replace=[('kind = "rate"', 'kind = ""')], absent=["controller.name"]),
+    case("controllers-kind-empty", ["modes", "{study}"], ["controller[1].kind = ''", "allowed values are 'rate'"],
+         replace=[('[controller]\nkind = "rate"\ngain = 1.0', '[[controller]]\nkind = "rate"\ngain = 1.0\n\n'
+                   '[[controller]]\nkind = ""')], absent=["name"]),
     case("controller-kind-not-a-string", ["modes", "{study}"], ["controller.kind", "expected a string"],
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),

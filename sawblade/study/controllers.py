@@ -13,7 +13,7 @@ from ..units import to_si
 from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
-           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts"]
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts", "check_kind"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -434,3 +434,13 @@ def check_mode_counts(study):
         if count > size:
             raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
                              f"(allowed range is [1, {size}])")
+
+
+def check_kind(table, label):
+    """A controller table's ``kind``, where it gives one: a string, one of :data:`CONTROLLER_KEYS` (``label``: the
+    table in messages, ``controller`` or ``controller[K]``)."""
+    kind = table.get("kind")
+    if "kind" in table and not isinstance(kind, str):
+        raise StudyError(f"{label}.kind = {kind!r}: expected a string")
+    if isinstance(kind, str) and kind not in CONTROLLER_KEYS:
+        raise StudyError(f"{label}.kind = {kind!r}: allowed values are {', '.join(map(repr, CONTROLLER_KEYS))}")

@@ -33,6 +33,7 @@ from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
 from .tables import overflow_message
+from .controllers import check_kind
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -580,8 +581,7 @@ def _parse_controllers(value):
     out, names = [], set()
     for k, table in enumerate(tables):
         label = "controller" if isinstance(value, dict) else f"controller[{k}]"
-        if "kind" in table and not isinstance(table["kind"], str):
-            raise StudyError(f"{label}.kind = {table['kind']!r}: expected a string")
+        check_kind(table, label)   # before a name defaults to it (kind = "": no name either)
         table = copy.deepcopy(table)
         name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
         if not isinstance(name, str) or not name:

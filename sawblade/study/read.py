@@ -8,6 +8,7 @@ recursion a deeply nested array would exhaust) or any check sees it.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -58,11 +59,42 @@ def read_toml(path):
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"{path}: invalid TOML: {error}") from None
+        raise StudyError(f"{path}: invalid TOML: {_named(text, error)}") from None
     except RecursionError:
         raise StudyError(f"{path}: tables or arrays nested too deeply (allowed: at most {MAX_DEPTH} levels)") from None
     check_depth(data, str(path))
     return data
+
+
+#: a TOML key as written (bare, quoted, dotted)
+_KEY = r"""(?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*'))*"""
+_ASSIGNMENT = re.compile(rf"\s*({_KEY})\s*=")
+_HEADER = re.compile(rf"\s*(\[\[?)\s*({_KEY})\s*\]")
+
+
+def _named(text, error):
+    """tomllib's message, with the key where it names none: ``Cannot overwrite a value (at line 3, column 9)``
+    gets ``: key 'blade.span' given twice``, read off that line (or the line its value starts on) and the table
+    header above it (``load[1].value`` in the second ``[[load]]``)."""
+    message = " ".join(str(error).split())
+    where = re.search(r"at line (\d+), column \d+", message)
+    if not message.startswith("Cannot overwrite a value") or not where:
+        return message
+    lines = text.splitlines()[:int(where.group(1))]
+    key, table, counts = None, None, {}
+    for k, line in enumerate(lines):
+        header, assignment = _HEADER.match(line), _ASSIGNMENT.match(line)
+        if header:
+            name = re.sub(r"\s*\.\s*", ".", header.group(2))
+            counts[name] = counts.get(name, 0) + 1
+            table = f"{name}[{counts[name] - 1}]" if header.group(1) == "[[" else name
+            key = table
+        elif assignment:
+            key = re.sub(r"\s*\.\s*", ".", assignment.group(1))
+            key = f"{table}.{key}" if table else key
+    if key is None:
+        return message
+    return f"{message}: key {key!r} given twice (or inside a key that already holds a value)"
 
 
 def _check_brackets(path, text):

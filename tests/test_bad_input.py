@@ -342,6 +342,14 @@ CASES = [
                    'start = "R2"')]),
     case("controller-sensor-noise-empty", ["design", "{study}"], ["controller.sensor_noise = []", "one per sensor"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = []')]),
+    *[case(f"controller-sensor-noise-{kind}-wrong-length", [command, "{study}"],
+           [f"{label}.sensor_noise = [1.0, 2.0]", "2 entries for 1 sensor", "one per sensor"],
+           replace=[('[controller]\nkind = "rate"\ngain = 1.0', table + "\nsensor_noise = [1.0, 2.0]")])
+      for kind, command, label, table in (
+          ("lqg", "modes", "controller", '[controller]\nkind = "lqg"'),
+          ("hinf", "plant", "controller", '[controller]\nkind = "hinf"'),
+          ("scheduled", "modes", "controller[1]", '[[controller]]\nkind = "rate"\n\n[[controller]]\nkind = "scheduled"'
+                                                  '\non = "speed"\nat = [5.0, 20.0]\ndesign = "lqg"'))],
     case("ramp-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["ramp.modes = 40", "[1, 12]"],
          extra="\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n"),
     case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",
@@ -540,6 +548,17 @@ def test_campaign_mode_counts_refused_before_the_folder_is_made(capsys, tmp_path
     with pytest.raises(StudyError, match=expect.replace(".", r"\.")):
         run_campaign(load_campaign(tmp_path / "camp.toml"), tmp_path / "out")
     assert {p: p.read_bytes() for p in tmp_path.iterdir()} == files  # no folder made, nothing written
+
+
+def test_sensor_noise_list_of_one_per_sensor_is_read(tmp_path):
+    """The length check refuses only lists of the wrong length: one entry per sensor is read as it is."""
+    from sawblade.study import controller_settings
+
+    path = tmp_path / "study.toml"
+    path.write_text(BASE.replace("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\n\n[[sensor]]\nat = 0.6")
+                    .replace('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = [1.0, 2.0]'))
+    study = load_study(path)
+    assert controller_settings(study.controllers[0], study.source)["sensor_noise"] == [1.0, 2.0]
 
 
 @pytest.mark.parametrize("argv, writer", [

@@ -13,7 +13,8 @@ from ..units import to_si
 from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
-           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts", "check_kind"]
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
+           "check_read"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -436,11 +437,17 @@ def check_mode_counts(study):
                              f"(allowed range is [1, {size}])")
 
 
-def check_kind(table, label):
-    """A controller table's ``kind``, where it gives one: a string, one of :data:`CONTROLLER_KEYS` (``label``: the
-    table in messages, ``controller`` or ``controller[K]``)."""
+def check_read(table, label, sensors):
+    """What a controller table is checked for as the study is read (``label``: the table in messages,
+    ``controller`` or ``controller[K]``; ``sensors``: how many the study has): its ``kind``, where given, a string
+    and one of :data:`CONTROLLER_KEYS`; a ``sensor_noise`` list, one entry per sensor."""
     kind = table.get("kind")
     if "kind" in table and not isinstance(kind, str):
         raise StudyError(f"{label}.kind = {kind!r}: expected a string")
     if isinstance(kind, str) and kind not in CONTROLLER_KEYS:
         raise StudyError(f"{label}.kind = {kind!r}: allowed values are {', '.join(map(repr, CONTROLLER_KEYS))}")
+    noise = table.get("sensor_noise")
+    if "sensor_noise" in CONTROLLER_KEYS.get(kind, ()) and isinstance(noise, list) and len(noise) != sensors:
+        raise StudyError(f"{label}.sensor_noise = {brief(noise)}: {len(noise)} entries for {sensors} sensor"
+                         f"{'' if sensors == 1 else 's'} (allowed: a positive number, or a list of them with one "
+                         "per sensor)")

@@ -33,7 +33,7 @@ from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
 from .tables import overflow_message
-from .controllers import check_kind
+from .controllers import check_read
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -561,7 +561,7 @@ def _parse_core(data, source):
                                       for k, (y, n) in enumerate(points))
         stress = Stress(**kwargs)
 
-    controllers = _parse_controllers(data.get("controller"))
+    controllers = _parse_controllers(data.get("controller"), len(sensors))
     written = data.get("controller")
     controller = copy.deepcopy(written if isinstance(written, dict) else written[0]) if controllers else None
 
@@ -571,8 +571,8 @@ def _parse_core(data, source):
                  controller=controller, controllers=controllers, analysis=Analysis(), data=data)
 
 
-def _parse_controllers(value):
-    """``[controller]`` or ``[[controller]]`` as a tuple of tables, each with a unique ``name``."""
+def _parse_controllers(value, sensors):
+    """The ``[controller]`` tables, each with a unique ``name``; ``sensors``: the study's number of sensors."""
     if value is None:
         return ()
     tables = [value] if isinstance(value, dict) else value
@@ -581,7 +581,7 @@ def _parse_controllers(value):
     out, names = [], set()
     for k, table in enumerate(tables):
         label = "controller" if isinstance(value, dict) else f"controller[{k}]"
-        check_kind(table, label)   # before a name defaults to it (kind = "": no name either)
+        check_read(table, label, sensors)   # the kind before a name defaults to it (kind = "": no name either)
         table = copy.deepcopy(table)
         name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
         if not isinstance(name, str) or not name:

@@ -246,6 +246,13 @@ CASES = [
          extra="\nx" + ".a" * 3000 + " = 1\n"),
     case("toml-deep-multiline", ["modes", "{study}"], ["study.toml", "nested too deeply"],
          extra="\n[analysis]\nmodes = " + "[\n" * 3000 + "]\n" * 3000),
+    case("toml-key-twice", ["modes", "{study}"], ["study.toml", "line 5", "key 'blade.span' given twice"],
+         replace=[("span = 0.8", "span = 0.8\nspan = 0.9")]),
+    case("toml-key-twice-in-array-table", ["sweep", "{study}", "--over", "speed=0:1:2"],
+         ["study.toml", "line 24", "key 'load[1].value' given twice"],
+         replace=[("[[actuator]]", '[[load]]\nkind = "spring"\nvalue = 1.0\n  value =  2.0 # again\n\n[[actuator]]')]),
+    case("toml-dotted-key-twice", ["modes", "{study}"], ["study.toml", "key 'controller.W1.num' given twice"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1.num = [1.0]\nW1 . num = [2.0]')]),
     case("toml-huge", ["modes", "{study}"], ["study.toml", "too large", "1024 KiB"],
          extra="\n# " + "x" * (2 << 20) + "\n"),
     case("toml-binary", ["modes", "{study}"], ["study.toml", "not a UTF-8 text file"], text=BINARY),
@@ -279,6 +286,16 @@ CASES = [
     # an overflow the ranges leave (a damper of 1e308 N s/m) is named by the model's term
     case("over-load-overflows", ["sweep", "{study}", "--over", "load.0.value=0:1e308:3"],
          ["overflows double precision", "load.0 term", "load.0.value = 5e+307"]),
+    # an overflow while the model is assembled names the study's extreme input, not the blade's size
+    *[case(f"model-overflows-{key}", ["modes", "{study}"],
+           ["overflows double precision", f"actuator[0].{key} = {value}", "1e-100 to 1e+100"], absent=["blade.span"],
+           replace=[("[[actuator]]\nat = 0.3", f'[[actuator]]\nat = 0.3\nmodel = "electromagnet"\n{key} = {value}')])
+      for key, value in (("gap", "1e+300"), ("gap", "1e-300"), ("force_constant", "1e+300"),
+                         ("bias_current", "1e+300"))],
+    case("model-overflows-no-extreme-input", ["modes", "{study}"],
+         ["overflows double precision", "the most extreme: actuator[0].", "1.8e308"], absent=["blade.span ="],
+         replace=[("[[actuator]]\nat = 0.3", '[[actuator]]\nat = 0.3\nmodel = "electromagnet"\n'
+                   'force_constant = 1e90\nbias_current = 1e90\ngap = 1e-90')]),
     case("over-nonfinite", ["sweep", "{study}", "--over", "speed=0:inf:3"], ["--over", "finite"]),
     case("over-nan", ["sweep", "{study}", "--over", "speed=nan:1:3"], ["--over", "finite"]),
     case("over-start-equals-stop", ["sweep", "{study}", "--over", "speed=5:5:3"], ["--over", "START and STOP"]),
@@ -325,11 +342,24 @@ CASES = [
                    'start = "R2"')]),
     case("controller-sensor-noise-empty", ["design", "{study}"], ["controller.sensor_noise = []", "one per sensor"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = []')]),
+    *[case(f"controller-sensor-noise-{kind}-wrong-length", [command, "{study}"],
+           [f"{label}.sensor_noise = [1.0, 2.0]", "2 entries for 1 sensor", "one per sensor"],
+           replace=[('[controller]\nkind = "rate"\ngain = 1.0', table + "\nsensor_noise = [1.0, 2.0]")])
+      for kind, command, label, table in (
+          ("lqg", "modes", "controller", '[controller]\nkind = "lqg"'),
+          ("hinf", "plant", "controller", '[controller]\nkind = "hinf"'),
+          ("scheduled", "modes", "controller[1]", '[[controller]]\nkind = "rate"\n\n[[controller]]\nkind = "scheduled"'
+                                                  '\non = "speed"\nat = [5.0, 20.0]\ndesign = "lqg"'))],
     case("ramp-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["ramp.modes = 40", "[1, 12]"],
          extra="\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n"),
     case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",
                                                                                       "[1, 12]"],
          replace=[("gain = 1.0", "gain = 1.0\nmodes = 40")]),
+    case("controller-kind-empty", ["modes", "{study}"], ["controller.kind = ''", "allowed values are 'rate'"],
+         replace=[('kind = "rate"', 'kind = ""')], absent=["controller.name"]),
+    case("controllers-kind-empty", ["modes", "{study}"], ["controller[1].kind = ''", "allowed values are 'rate'"],
+         replace=[('[controller]\nkind = "rate"\ngain = 1.0', '[[controller]]\nkind = "rate"\ngain = 1.0\n\n'
+                   '[[controller]]\nkind = ""')], absent=["name"]),
     case("controller-kind-not-a-string", ["modes", "{study}"], ["controller.kind", "expected a string"],
          replace=[('kind = "rate"', 'kind = 3')]),
     case("design-unknown-name", ["design", "{study}", "--name", "LQG9"], ["LQG9", "names"]),
@@ -493,6 +523,42 @@ def test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     assert len(lines[0]) < 1000
     assert _snapshot(tmp_path) == before  # nothing written, nothing touched
     assert elapsed < 30  # refused before anything is computed
+
+
+@pytest.mark.parametrize("order, extra, expect", [
+    ("a, b", "\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n", "b.toml: ramp.modes = 40: the model has only 12"),
+    ("b, a", "", "b.toml: controller.modes = 40: the model has only 12")])
+def test_campaign_mode_counts_refused_before_the_folder_is_made(capsys, tmp_path, order, extra, expect):
+    """Every study of a campaign has its ``ramp.modes`` and controllers' ``modes`` checked against its model before
+    the output folder is made or any study runs (the command, and :func:`sawblade.studies.run_campaign` itself)."""
+    from sawblade.errors import StudyError
+    from sawblade.study import load_campaign
+    from sawblade.studies.campaign import run_campaign
+
+    (tmp_path / "a.toml").write_text(BASE)
+    (tmp_path / "b.toml").write_text(BASE.replace("gain = 1.0", "gain = 1.0\nmodes = 40" if not extra else "gain = 1.0")
+                                     + extra)
+    names = [f'"{name.strip()}.toml"' for name in order.split(",")]
+    (tmp_path / "camp.toml").write_text(f"[campaign]\nstudies = [{', '.join(names)}]\n")
+    files = {p: p.read_bytes() for p in tmp_path.iterdir()}
+    status = main(["run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "1"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert expect in err and "(allowed range is [1, 12])" in err, err
+    with pytest.raises(StudyError, match=expect.replace(".", r"\.")):
+        run_campaign(load_campaign(tmp_path / "camp.toml"), tmp_path / "out")
+    assert {p: p.read_bytes() for p in tmp_path.iterdir()} == files  # no folder made, nothing written
+
+
+def test_sensor_noise_list_of_one_per_sensor_is_read(tmp_path):
+    """The length check refuses only lists of the wrong length: one entry per sensor is read as it is."""
+    from sawblade.study import controller_settings
+
+    path = tmp_path / "study.toml"
+    path.write_text(BASE.replace("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\n\n[[sensor]]\nat = 0.6")
+                    .replace('kind = "rate"\ngain = 1.0', 'kind = "lqg"\nsensor_noise = [1.0, 2.0]'))
+    study = load_study(path)
+    assert controller_settings(study.controllers[0], study.source)["sensor_noise"] == [1.0, 2.0]
 
 
 @pytest.mark.parametrize("argv, writer", [

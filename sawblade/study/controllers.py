@@ -13,7 +13,8 @@ from ..units import to_si
 from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
-           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges"]
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
+           "check_read"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -419,3 +420,34 @@ def controller_table(study, name=None):
             return table
     names = ", ".join(repr(t.get("name")) for t in study.controllers) or "none"
     raise StudyError(f"{study.source}: no [[controller]] named {name!r} (names: {names})")
+
+
+def check_mode_counts(study):
+    """The numbers of modes ``[ramp]`` and the controllers keep, against the model's coordinates: refused before
+    any section runs or anything is written (else the ramp or a design fails after the sections before it). The
+    model is built only where a study gives such a number."""
+    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None)]
+    asks += [("controller.modes" if len(study.controllers) == 1 else f"controller[{k}].modes", table.get("modes"))
+             for k, table in enumerate(study.controllers)]
+    asks = [(key, count) for key, count in asks if isinstance(count, int)]
+    size = study.model().size if asks else None
+    for key, count in asks:
+        if count > size:
+            raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
+                             f"(allowed range is [1, {size}])")
+
+
+def check_read(table, label, sensors):
+    """What a controller table is checked for as the study is read (``label``: the table in messages,
+    ``controller`` or ``controller[K]``; ``sensors``: how many the study has): its ``kind``, where given, a string
+    and one of :data:`CONTROLLER_KEYS`; a ``sensor_noise`` list, one entry per sensor."""
+    kind = table.get("kind")
+    if "kind" in table and not isinstance(kind, str):
+        raise StudyError(f"{label}.kind = {kind!r}: expected a string")
+    if isinstance(kind, str) and kind not in CONTROLLER_KEYS:
+        raise StudyError(f"{label}.kind = {kind!r}: allowed values are {', '.join(map(repr, CONTROLLER_KEYS))}")
+    noise = table.get("sensor_noise")
+    if "sensor_noise" in CONTROLLER_KEYS.get(kind, ()) and isinstance(noise, list) and len(noise) != sensors:
+        raise StudyError(f"{label}.sensor_noise = {brief(noise)}: {len(noise)} entries for {sensors} sensor"
+                         f"{'' if sensors == 1 else 's'} (allowed: a positive number, or a list of them with one "
+                         "per sensor)")

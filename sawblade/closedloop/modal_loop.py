@@ -167,17 +167,18 @@ def gramian_norms(lam, Bt, Ct, perturbation=None):
     # conj(W) = Ct^T conj(Ct): the upper triangle of (Ct^T)(Ct^T)^H, Ct^T Fortran-ordered without a copy
     Wc = zherk(1.0, np.asarray(Ct, dtype=complex).T, trans=0, lower=0)
     Wc[np.diag_indices(n)] *= 0.5
-    F = Wc / (lam[:, None] + lam.conj()[None, :])      # conj(W_ij) / (lam_i + conj lam_j), i <= j
+    sums = lam[:, None] + lam.conj()[None, :]
+    F = Wc / sums                                       # conj(W_ij) / (lam_i + conj lam_j), i <= j
     squares = np.maximum((-2.0 * np.sum(Bt * (F @ Bt.conj()), axis=0)).real, 0.0)
-    if perturbation is not None and not _within_budget(lam, Bt, Ct, squares, float(perturbation)):
+    if perturbation is not None and not _within_budget(np.abs(sums), Bt, Ct, squares, float(perturbation)):
         return None
     return np.sqrt(squares)
 
 
-def _within_budget(lam, Bt, Ct, squares, perturbation):
-    """True if ``perturbation S <= H2_BUDGET ||.||^2`` for every column (:func:`gramian_norms`)."""
+def _within_budget(distance, Bt, Ct, squares, perturbation):
+    """True if ``perturbation S <= H2_BUDGET ||.||^2`` for every column (:func:`gramian_norms`; ``distance``:
+    ``|lam_i + conj(lam_j)|``)."""
     allowed = H2_BUDGET * squares
-    distance = np.abs(lam[:, None] + lam.conj()[None, :])
     Ba = np.abs(Bt)
     weighted = Ba * np.linalg.norm(Ct, axis=0)[:, None]                 # |bt_i| |ct_i|
     if np.all(perturbation * np.sum(weighted * ((1.0 / distance) @ weighted), axis=0) <= allowed):

@@ -57,6 +57,14 @@ MAX_SPAN, MAX_WIDTH, MAX_THICKNESS = 1e5, 1e3, 10.0
 MAX_MODULUS, MAX_DENSITY = 1e13, 1e5
 MAX_TENSION, MAX_SPEED = 1e12, 1e5
 
+#: Upper bounds of the exogenous influences, on the same footing: |value| of a spring, damper, follower or
+#: feed load (N/m, N s/m, N or per metre or square metre of what they act on) and of an in-plane stress
+#: [N/m], a guide's pad pressure per deflection [N/m^3], an added mass [kg, kg/m] (a thousand tonnes),
+#: damping ratios and the loss factor [-] (a hundred times critical), and the Rayleigh coefficients alpha
+#: [1/s] and beta [s]
+MAX_LOAD, MAX_STRESS, MAX_PAD_STIFFNESS, MAX_MASS = 1e12, 1e12, 1e15, 1e6
+MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
+
 
 def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
     """Return ``float(value)`` if it is finite and within the range, else raise.
@@ -305,7 +313,8 @@ class Load:
 
     def __post_init__(self):
         _check_choice(f"{self.name}.kind", self.kind, LOAD_KINDS)
-        _set(self, "value", check_range(f"{self.name}.value", self.value))
+        bound = MAX_MASS if self.kind == "mass" else MAX_LOAD
+        _set(self, "value", check_range(f"{self.name}.value", self.value, -bound, bound))
         if self.kind in ("spring", "damper", "mass") and self.value < 0:
             raise StudyError(f"{self.name}.value = {self.value:g}: a {self.kind} must be >= 0")
         _check_choice(f"{self.name}.components", self.components, FOLLOWER_COMPONENTS)
@@ -561,7 +570,8 @@ class Guide:
     def __post_init__(self):
         _set(self, "at", check_range(f"{self.name}.at", self.at))
         _check_choice(f"{self.name}.model", self.model, GUIDE_MODELS)
-        _set(self, "stiffness", check_range(f"{self.name}.stiffness", self.stiffness, 0.0, low_open=True))
+        _set(self, "stiffness", check_range(f"{self.name}.stiffness", self.stiffness, 0.0, MAX_PAD_STIFFNESS,
+                                                    low_open=True))
         _set(self, "length", check_range(f"{self.name}.length", self.length, 0.0, low_open=True))
         if self.pad is not None:
             _set(self, "pad", check_interval(f"{self.name}.pad", self.pad, ("y1", "y2")))
@@ -741,8 +751,9 @@ class Stress:
 
     def __post_init__(self):
         for name in ("tilt", "crown", "tensioning"):
-            _set(self, name, check_range(f"stress.{name}", getattr(self, name)))
-        points = tuple((check_range(f"stress.profile[{k}][0]", y), check_range(f"stress.profile[{k}][1]", n))
+            _set(self, name, check_range(f"stress.{name}", getattr(self, name), -MAX_STRESS, MAX_STRESS))
+        points = tuple((check_range(f"stress.profile[{k}][0]", y),
+                        check_range(f"stress.profile[{k}][1]", n, -MAX_STRESS, MAX_STRESS))
                        for k, (y, n) in enumerate(self.profile))
         if points and (len(points) < 2 or any(b[0] <= a[0] for a, b in zip(points, points[1:]))):
             raise StudyError("stress.profile: needs at least two points [y, N_x] with increasing y")
@@ -782,13 +793,15 @@ class Damping:
     structural: float = 0.0
 
     def __post_init__(self):
-        _set(self, "rayleigh_mass", check_range("damping.rayleigh[0]", self.rayleigh_mass, 0.0))
-        _set(self, "rayleigh_stiffness", check_range("damping.rayleigh[1]", self.rayleigh_stiffness, 0.0))
-        _set(self, "structural", check_range("damping.structural", self.structural, 0.0))
+        _set(self, "rayleigh_mass", check_range("damping.rayleigh[0]", self.rayleigh_mass, 0.0, MAX_RAYLEIGH_MASS))
+        _set(self, "rayleigh_stiffness", check_range("damping.rayleigh[1]", self.rayleigh_stiffness, 0.0,
+                                                     MAX_RAYLEIGH_STIFFNESS))
+        _set(self, "structural", check_range("damping.structural", self.structural, 0.0, MAX_DAMPING_RATIO))
         if isinstance(self.modal, (list, tuple)):
-            _set(self, "modal", tuple(check_range(f"damping.modal[{k}]", z, 0.0) for k, z in enumerate(self.modal)))
+            _set(self, "modal", tuple(check_range(f"damping.modal[{k}]", z, 0.0, MAX_DAMPING_RATIO)
+                                      for k, z in enumerate(self.modal)))
         else:
-            _set(self, "modal", check_range("damping.modal", self.modal, 0.0))
+            _set(self, "modal", check_range("damping.modal", self.modal, 0.0, MAX_DAMPING_RATIO))
 
     @property
     def any(self):

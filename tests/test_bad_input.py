@@ -283,9 +283,20 @@ CASES = [
          ["operation.tension = ", "[-1e+12, 1e+12]"]),
     case("span-beyond-range-in-file", ["modes", "{study}"], ["blade.span = 1e+300", "(0, 100000]"],
          replace=[("span = ", "span = 1e300 # ")]),
-    # an overflow the ranges leave (a damper of 1e308 N s/m) is named by the model's term
-    case("over-load-overflows", ["sweep", "{study}", "--over", "load.0.value=0:1e308:3"],
-         ["overflows double precision", "load.0 term", "load.0.value = 5e+307"]),
+    # loads, stresses and damping far beyond any band: before, a spring, follower or stress of 1e300 ran and
+    # reported divergence at 1e289 1/s, a damping ratio of 1e300 reported every mode at 0 Hz and stable, an
+    # added mass of 1e300 ended in an unnamed 'not positive definite'
+    case("over-load-beyond-range", ["sweep", "{study}", "--over", "load.0.value=0:1e308:3"],
+         ["--over load.0.value=0:1e308:3", "load[0].value = 1e+308", "[-1e+12, 1e+12]"]),
+    *[case(f"load-{kind}-beyond-range", ["modes", "{study}"], [f"load[0].value = {value}", allowed],
+           replace=[('kind = "damper"\nvalue = 0.5', f'kind = "{kind}"\nvalue = {value}')])
+      for kind, value, allowed in (("spring", "1e+300", "[-1e+12, 1e+12]"), ("follower", "-1e+300", "[-1e+12, 1e+12]"),
+                                   ("mass", "1e+300", "[-1e+06, 1e+06]"))],
+    *[case(f"damping-{key}-beyond-range", ["modes", "{study}"], [f"damping.{key}", allowed],
+           extra=f"\n[damping]\n{text}\n")
+      for key, text, allowed in (("modal", "modal = 1e300", "[0, 100]"), ("structural", "structural = 1e3", "[0, 100]"),
+                                 ("rayleigh[0]", "rayleigh = [1e300, 0.0]", "[0, 1e+12]"),
+                                 ("rayleigh[1]", "rayleigh = [0.0, 1e300]", "[0, 1000]"))],
     # an overflow while the model is assembled names the study's extreme input, not the blade's size
     *[case(f"model-overflows-{key}", ["modes", "{study}"],
            ["overflows double precision", f"actuator[0].{key} = {value}", "1e-100 to 1e+100"], absent=["blade.span"],
@@ -471,12 +482,16 @@ CASES = [
          replace=[("[[actuator]]\nat = 0.3", "[[actuator]]\nat = 0.3\nforce_limit = nan")]),
     case("actuator-model-unknown", ["modes", "{study}"], ["actuator[0].model", "'piezo'"],
          replace=[("[[actuator]]\nat = 0.3", "[[actuator]]\nat = 0.3\nmodel = 'piezo'")]),
-    case("damping-modal-negative", ["modes", "{study}"], ["damping.modal[1] = -0.1", "[0, inf]"],
+    case("damping-modal-negative", ["modes", "{study}"], ["damping.modal[1] = -0.1", "[0, 100]"],
          extra="\n[damping]\nmodal = [0.01, -0.1]\n"),
     case("damping-rayleigh-short", ["modes", "{study}"], ["damping.rayleigh", "alpha"],
          extra="\n[damping]\nrayleigh = [0.01]\n"),
-    case("damping-structural-negative", ["modes", "{study}"], ["damping.structural = -1", "[0, inf]"],
+    case("damping-structural-negative", ["modes", "{study}"], ["damping.structural = -1", "[0, 100]"],
          extra="\n[damping]\nstructural = -1.0\n"),
+    case("plate-stress-beyond-range", ["modes", "{study}"], ["stress.tensioning = 1e+300", "[-1e+12, 1e+12]"],
+         text=PLATE, extra="\n[stress]\ntensioning = 1e300\n"),
+    case("plate-guide-pad-beyond-range", ["modes", "{study}"], ["guide[0].stiffness = 1e+300", "(0, 1e+15]"],
+         text=PLATE, extra='\n[[guide]]\nat = 0.4\nmodel = "springs"\nstiffness = 1e300\n'),
     case("stress-on-a-beam", ["modes", "{study}"], ["[stress]", "plate"], extra="\n[stress]\ntilt = 1.0\n"),
     case("guide-on-a-beam", ["modes", "{study}"], ["guide[0]", "plate"], extra="\n[[guide]]\nat = 0.4\n"),
     case("plate-point-needs-y", ["modes", "{study}"], ["load[0].at", "[x, y]"], text=PLATE,

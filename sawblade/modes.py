@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import NumericalError, SawbladeWarning
+from .lti.stability import AXIS_ATOL, axis_band
 
 __all__ = ["hermitian", "Modes", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
            "DIVERGENCE", "FLUTTER"]
@@ -53,12 +54,18 @@ class Modes:
         the model, the lower half of its spectrum (of ``n`` modes, the
         ``ceil(n / 2)`` of smallest ``|lambda|``). Such modes are the
         discretisation's, not the blade's; converge them with more terms.
+    rounding_scale : float or ndarray
+        Per mode, the 1-norm of a matrix whose rounding the eigenvalue carries
+        (:func:`sawblade.lti.stability.axis_band`'s ``scale``): 0 where the
+        solver keeps the real parts exact (the Hermitian form) or does not know
+        it. A mode whose growth rate lies within that band counts as stable.
     """
 
     eigenvalues: np.ndarray
     vectors: np.ndarray
     shape_functions: object = None
     beyond_band: np.ndarray | None = None
+    rounding_scale: float | np.ndarray = 0.0
 
     def __len__(self):
         return self.eigenvalues.size
@@ -87,8 +94,9 @@ class Modes:
 
     @property
     def stability(self):
-        """Per mode: ``STABLE``, ``DIVERGENCE`` (real eigenvalue > 0) or ``FLUTTER`` (complex, growing)."""
-        return classify(self.eigenvalues)
+        """Per mode: ``STABLE``, ``DIVERGENCE`` (real eigenvalue > 0) or ``FLUTTER`` (complex, growing), each
+        beyond the imaginary-axis band of :mod:`sawblade.lti.stability` and its solver's rounding."""
+        return classify(self.eigenvalues, self.rounding_scale)
 
     @property
     def stable(self):
@@ -129,15 +137,16 @@ def _normalise_shapes(w, reference):
     return w / peak[None, :]
 
 
-def classify(eigenvalues, tolerance=None):
-    """Stability codes of eigenvalues (see :attr:`Modes.stability`)."""
-    lam = np.asarray(eigenvalues)
-    scale = np.max(np.abs(lam)) if lam.size else 1.0
-    tol = 1e-9 * max(scale, 1.0) if tolerance is None else tolerance
+def classify(eigenvalues, scale=0.0):
+    """Stability codes of eigenvalues (see :attr:`Modes.stability`): growing beyond the one imaginary-axis band
+    (:func:`sawblade.lti.stability.axis_band`, ``scale`` the 1-norm its rounding comes from, per mode or one
+    for all), and real (divergence) where the imaginary part lies within that band too."""
+    lam = np.asarray(eigenvalues, dtype=complex)
+    band = axis_band(lam) + AXIS_ATOL * np.asarray(scale, dtype=float)
     codes = np.full(lam.shape, STABLE)
-    growing = lam.real > tol
-    codes[growing & (np.abs(lam.imag) <= tol)] = DIVERGENCE
-    codes[growing & (np.abs(lam.imag) > tol)] = FLUTTER
+    growing = lam.real > band
+    codes[growing & (np.abs(lam.imag) <= band)] = DIVERGENCE
+    codes[growing & (np.abs(lam.imag) > band)] = FLUTTER
     return codes
 
 
@@ -370,12 +379,20 @@ def _general(system, count, with_vectors=True):
     keep = select_modes(lam, n)
     lam = lam[keep]
     beyond = np.abs(lam) > converged_band(lam)
+    # the rounding each eigenvalue carries: 1 / lambda of the inverse moves by eps ||A^-1||, so lambda by
+    # eps |lambda|^2 ||A^-1||; lambda of the pencil by eps (||F|| + |lambda| ||E||) ||E^-1||
+    if inverse is not None:
+        rounding = np.abs(lam) ** 2 * np.linalg.norm(inverse_state, 1)
+    else:
+        least = min(1.0, float(scipy.linalg.eigvalsh(M, subset_by_index=[0, 0])[0]))
+        rounding = (np.linalg.norm(F, 1) + np.abs(lam) * np.linalg.norm(E, 1)) / max(least, np.finfo(float).tiny)
+    rounding = rounding[:count]
     if X is None:
-        return Modes(lam[:count], None, system.shape_functions, beyond[:count])
+        return Modes(lam[:count], None, system.shape_functions, beyond[:count], rounding)
     q = X[:n, keep]
     norms = np.linalg.norm(q, axis=0)
     q = q / np.where(norms > 0, norms, 1.0)
-    return Modes(lam[:count], q[:, :count], system.shape_functions, beyond[:count])
+    return Modes(lam[:count], q[:, :count], system.shape_functions, beyond[:count], rounding)
 
 
 def _band_count(n):
@@ -407,14 +424,15 @@ def select_modes(eigenvalues, n):
     of a model with stiffness-proportional damping) ascending in ``|lambda|``.
     """
     lam = np.asarray(eigenvalues)
-    scale = max(np.max(np.abs(lam)), 1.0)
-    tol = 1e-10 * scale
+    # real within 1e-10 of its own modulus (a pair of a low mode is not taken for two real eigenvalues
+    # beside a stiff load's eigenvalue ten orders of magnitude larger)
+    tol = 1e-10 * np.maximum(np.abs(lam), 1.0)
     positive = np.flatnonzero(lam.imag > tol)
     real = np.flatnonzero(np.abs(lam.imag) <= tol)
     real = real[np.argsort(-lam[real].real)][: max(n - positive.size, 0)]
     chosen = np.concatenate([real, positive])
     band = converged_band(lam[chosen])
-    values = lam[chosen]
+    values, tol = lam[chosen], tol[chosen]
     is_real = np.abs(values.imag) <= tol
     late = is_real & (values.real <= tol) & (np.abs(values) > band * (1 + 1e-12))
     frequency = np.where(is_real, 0.0, values.imag)

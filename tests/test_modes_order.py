@@ -47,3 +47,30 @@ def test_hermitian_modes_flag_the_upper_half():
     assert not bare.modes(6).beyond_band.any()
     flags = bare.modes().beyond_band
     assert flags.sum() == 15 and flags[15:].all()
+
+
+def test_stability_counts_each_modes_own_rounding():
+    """A point damper of 1e9 N s/m on the rig: dissipative, so no mode can grow. Its inverse first-order matrix
+    spans ~1e11 of the blade's own scale, and its lowest computed modes carry growth rates of rounding, of
+    either sign; each mode's band (eps |lambda|^2 ||A^-1||, with the one axis rule's factor 1e3) holds them,
+    where the old band, 1e-9 of the largest |lambda| listed, called such modes flutter (at 1e12 N s/m). A follower load
+    beyond the flutter onset still flutters, far outside its band."""
+    from sawblade.modes import FLUTTER, STABLE, classify
+
+    for value in (1e9, 1e12):
+        stiff = sb.build_model(RIG, OPERATION, loads=[sb.Load("damper", value, at=0.5)],
+                               discretisation=sb.Discretisation("polynomial", 12)).modes(6)
+        rounding = 1e3 * np.finfo(float).eps * np.asarray(stiff.rounding_scale)
+        assert np.all(stiff.stability == STABLE), (stiff.eigenvalues, rounding)
+        assert np.all(stiff.growth_rates <= rounding + 1e-9 * np.abs(stiff.eigenvalues))
+        # one member of each pair, ascending (before, beside the damper's eigenvalue of ~1e14 1/s, a pair
+        # within 1e-10 of that counted as two real eigenvalues and was listed at +f and -f)
+        assert np.all(stiff.frequencies_rad_s >= 0) and np.all(np.diff(stiff.frequencies_rad_s) > 0)
+    # the damper's effect on the lowest mode at an ordinary value is far outside its band
+    light = sb.build_model(RIG, OPERATION, loads=[sb.Load("damper", 0.5, at=0.5)],
+                           discretisation=sb.Discretisation("polynomial", 12)).modes(6)
+    assert np.all(light.growth_rates < -100 * 1e3 * np.finfo(float).eps * np.asarray(light.rounding_scale))
+    # a growing complex pair outside the band is flutter, inside it stable
+    lam = np.array([0.5 + 100j, 1e-8 + 100j])
+    assert list(classify(lam)) == [FLUTTER, STABLE]
+    assert list(classify(lam, scale=np.array([1e15, 0.0]))) == [STABLE, STABLE]

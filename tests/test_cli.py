@@ -211,31 +211,46 @@ def test_blas_limit_covers_scipy(study):
 def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
     """A campaign's worker processes end when the main process is killed outright (SIGKILL): they used to wait
     on their pool's pipe forever (they hold its writing end themselves), idle for hours. Each thread of theirs
-    is held to its share of the cores (here 1: ``usable_cores`` in the worker)."""
+    is held to its share of the cores (here 1: ``usable_cores`` in the worker). So with the campaign's own
+    context (forked from a server that imported the analyses, which then ends with the main process) and
+    with spawn."""
     import os
     import signal
     import subprocess
     import sys
-    import time
 
-    code = ("import multiprocessing, os, sys, time\n"
-            "from concurrent.futures import ProcessPoolExecutor\n"
-            "from sawblade.bounds import usable_cores\n"
-            "from sawblade.studies.campaign import start_worker\n"
-            "if __name__ == '__main__':\n"
-            "    pool = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context('spawn'),\n"
-            "                               initializer=start_worker, initargs=(os.getpid(), 1, 0.2))\n"
-            "    print(*{f.result() for f in [pool.submit(usable_cores) for _ in range(4)]}, flush=True)\n"
-            "    print(*[f.result() for f in [pool.submit(os.getpid) for _ in range(4)]], flush=True)\n"
-            "    time.sleep(600)\n")
-    script = tmp_path / "pool.py"
-    script.write_text(code)
-    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
-    assert parent.stdout.readline().split() == ["1"]
-    workers = {int(p) for p in parent.stdout.readline().split()}
-    assert workers and parent.pid not in workers
-    os.kill(parent.pid, signal.SIGKILL)
-    parent.wait()
+    (tmp_path / "probe.py").write_text("import sys\n\ndef loaded():\n"
+                                       "    return 'sawblade.studies.run' in sys.modules\n")
+    for context in ("worker_context()", "multiprocessing.get_context('spawn')"):
+        code = ("import multiprocessing, os, sys, time\n"
+                "from concurrent.futures import ProcessPoolExecutor\n"
+                "from probe import loaded\n"
+                "from sawblade.bounds import usable_cores\n"
+                "from sawblade.studies.campaign import start_worker, worker_context\n"
+                "if __name__ == '__main__':\n"
+                f"    pool = ProcessPoolExecutor(2, mp_context={context},\n"
+                "                               initializer=start_worker, initargs=(os.getpid(), 1, 0.2))\n"
+                "    print(*{f.result() for f in [pool.submit(usable_cores) for _ in range(4)]}, flush=True)\n"
+                "    print(*{f.result() for f in [pool.submit(loaded) for _ in range(4)]}, flush=True)\n"
+                "    print(*[f.result() for f in [pool.submit(os.getpid) for _ in range(4)]], flush=True)\n"
+                "    time.sleep(600)\n")
+        script = tmp_path / "pool.py"
+        script.write_text(code)
+        parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+        assert parent.stdout.readline().split() == ["1"]
+        # forked from the campaign's server, a worker has the analyses before it imports anything itself
+        assert parent.stdout.readline().split() == (["True"] if context.startswith("worker") else ["False"])
+        workers = {int(p) for p in parent.stdout.readline().split()}
+        assert workers and parent.pid not in workers
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        _all_end(workers)
+
+
+def _all_end(workers):
+    """Wait up to 10 s for the processes ``workers`` to end; assert that they did."""
+    import os
+    import time
 
     def alive(pid):
         try:

@@ -1,9 +1,10 @@
 """A ``[campaign]``: several studies into one report, run at once in worker processes.
 
 This module imports only what the main process needs to start the workers and
-gather their sections (the report, the plan line); each worker imports the
-analyses itself (:func:`sawblade.studies.run.run_study`), so the workers start
-without waiting for the main process to import them as well.
+gather their sections (the report, the plan line). The workers are forked from
+one server process that imports the analyses once (:func:`worker_context`,
+:mod:`sawblade.studies.preload`), while the main process checks the studies;
+where the platform has no fork server, each worker imports them itself.
 """
 
 from __future__ import annotations
@@ -23,7 +24,10 @@ from ..study.campaign import campaign_plan, campaign_workers
 from ..study.controllers import check_mode_counts
 from .output import output_lock, run_footer
 
-__all__ = ["run_campaign", "start_worker", "exit_with_parent"]
+__all__ = ["run_campaign", "start_worker", "exit_with_parent", "worker_context"]
+
+#: the module a campaign's fork server imports before it forks the workers
+PRELOAD = "sawblade.studies.preload"
 
 
 def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None, announce=True):
@@ -63,11 +67,13 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None,
     if workers is not None and (not isinstance(workers, (int, np.integer)) or isinstance(workers, bool)
                                 or workers < 1):
         raise StudyError(f"workers = {workers!r}: expected an integer, at least 1")
+    # the workers' server imports the analyses while the studies are checked
+    context = worker_context() if campaign_workers(len(campaign.studies), scheduler, workers) > 1 else None
     for study in campaign.studies:  # before the folder is made, or any study runs
         check_mode_counts(study)
     out = Path(out_dir)
     with output_lock(out):
-        return _run_campaign(campaign, out, progress, scheduler, workers, announce)
+        return _run_campaign(campaign, out, progress, scheduler, workers, announce, context)
 
 
 def _study_part(study, out, prefix, folder, progress, blas_threads):
@@ -86,19 +92,55 @@ def _study_part(study, out, prefix, folder, progress, blas_threads):
     return report.sections, result["files"], said
 
 
+def worker_context():
+    """The multiprocessing context a campaign's workers start in.
+
+    A fork server (Linux, macOS) that imports :data:`PRELOAD` once, started
+    here so that it imports while the caller goes on; each worker is forked
+    from it with the analyses loaded. ``spawn`` where there is no fork server:
+    each worker then imports them itself.
+    """
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    from multiprocessing import forkserver
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([PRELOAD])
+    forkserver.ensure_running()
+    return context
+
+
+def _alive(pid):
+    """True while a process ``pid`` exists."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def exit_with_parent(parent, poll=1.0):
-    """In a campaign's worker process: end it within ``poll`` seconds [s] of its parent ``parent`` (a pid) ending.
+    """In a campaign's worker process: end it within ``poll`` seconds [s] of the main process ``parent`` (a pid)
+    ending.
 
     A worker waits on a pipe whose writing end it holds itself (the pool's
     queue), so when the main process is killed outright (SIGKILL, no clean-up)
-    the worker would never see end-of-file and live on idle.
+    the worker would never see end-of-file and live on idle. The worker ends
+    when its own parent changes (the main process, or the fork server it was
+    forked from, which ends with the main process) or the main process is gone.
     """
     import threading
+
+    first = os.getppid()
 
     def watch():
         while True:
             time.sleep(poll)
-            if os.getppid() != parent:
+            if os.getppid() != first or not _alive(parent):
                 os._exit(3)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
@@ -125,7 +167,7 @@ def _study_size(study):
     return float(np.prod(terms))
 
 
-def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True):
+def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=True, context=None):
     from ..report import Report, software_versions
 
     started = time.perf_counter()
@@ -150,7 +192,6 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
             summaries.append(len(report.sections))
             files += run_study(study, out / stem, progress=progress, scheduler=scheduler, report=report)["files"]
     else:
-        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         blas = blas_threads()  # what each worker process is limited to
@@ -162,9 +203,9 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
         quiet = progress is not None and not progress
 
         def say_started(names):
-            # a worker is silent for seconds while it imports the analyses and builds its model
+            # a worker is silent for seconds while the analyses are imported and it builds its model
             if names and not quiet:
-                print(f"started: {', '.join(names)} (each process imports the analyses, then builds its model)",
+                print(f"started: {', '.join(names)} (the analyses are imported, then each study builds its model)",
                       file=sys.stderr, flush=True)
 
         def finished(job, stem):
@@ -174,13 +215,14 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
             say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
 
         share = max(1, usable_cores() // workers)   # each worker's cores for its own threads
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=start_worker,
+        with ProcessPoolExecutor(workers, mp_context=context or worker_context(), initializer=start_worker,
                                  initargs=(os.getpid(), share)) as pool:
+            # said first: the first submissions wait for the fork server's imports
+            say_started([stems[k] for k in order[:workers]])
             jobs = {}
             for k in order:
                 jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],
                                       progress, blas)
-            say_started([stems[k] for k in order[:workers]])
             for k in order:
                 jobs[k].add_done_callback(lambda job, stem=stems[k]: finished(job, stem))
             for job in (jobs[k] for k in range(count)):  # in the campaign's order

@@ -12,7 +12,8 @@ Saved points are tied to what made them: the journal's header and the NetCDF
 file's attributes hold a fingerprint (:func:`fingerprint`, a sha256 of
 canonical JSON) of the grid, the declared results, the settings, an
 ``identity`` the caller gives (the normalised study, the controllers'
-matrices...) and the package version. Anything else is recomputed, and
+matrices...) and the code's version (:func:`sawblade.version.code_version`: the
+package version and a digest of its source files). Anything else is recomputed, and
 standard error says what changed. While a grid runs its output is locked
 (:class:`OutputLock`, ``fcntl.flock``): a second run into the same file is
 refused instead of writing the same journal.
@@ -562,7 +563,7 @@ def _header(grid, variables, coords, attrs, identity):
 
     header = {"grid": grid.describe(), "variables": {k: list(v) for k, v in variables.items()},
               "coords": canonical(coords or {}), "attrs": canonical(attrs), "identity": canonical(identity or {}),
-              "version": version.__version__}
+              "version": version.code_version()}
     header["fingerprint"] = fingerprint(header)
     return header
 

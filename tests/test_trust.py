@@ -118,6 +118,10 @@ def test_an_unchanged_rerun_reuses_and_every_edit_recomputes(tmp_path, monkeypat
     monkeypatch.setattr("sawblade.version.__version__", "99.0")
     _, said = grid_of(study, static(1.0), path)
     assert "sawblade version changed since F.nc: recomputing 2 points" in said
+    # the same version number, other source files (an edited checkout): recomputed too
+    monkeypatch.setattr("sawblade.version.source_digest", lambda: "0123456789abcdef")
+    _, said = grid_of(study, static(1.0), path)
+    assert "sawblade version changed since F.nc: recomputing 2 points" in said
     # other measures asked for
     _, said = grid_of(study, static(1.0), path, peak=True)
     assert "options changed" in said and "peak" in said

@@ -168,11 +168,12 @@ def _screen_count(model, modes):
 
 
 def _identity(study):
-    """What every candidate's design depends on besides the pair's position: the controller tables, the version."""
+    """What every candidate's design depends on besides the pair's position: the controller tables, the code's version
+    (:func:`sawblade.version.code_version`)."""
     from ..grid import canonical
-    from ..version import __version__
+    from ..version import code_version
 
-    return {"controllers": {str(t["name"]): canonical(t) for t in study.controllers}, "version": __version__}
+    return {"controllers": {str(t["name"]): canonical(t) for t in study.controllers}, "version": code_version()}
 
 
 def _header(study, settings):

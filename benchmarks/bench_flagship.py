@@ -168,6 +168,9 @@ def report(data):
 
 def main(args):
     data = {"workers": args.workers}
+    for kept in ([Path(args.keep), Path(args.keep + "_baseline")] if args.keep else []):
+        if kept.exists() and any(kept.iterdir()):   # a run into it would resume the saved grids, not time them
+            sys.exit(f"bench_flagship: --keep {args.keep}: {kept} is not empty; give a new folder")
     before = lapack_workload()
     with tempfile.TemporaryDirectory() as tmp:
         if args.baseline:

@@ -13,8 +13,6 @@ the model, and modes are then compared through their shapes on a fixed grid.
 
 from __future__ import annotations
 
-import functools
-import sys
 import threading
 
 import numpy as np
@@ -23,9 +21,9 @@ import scipy.optimize
 import xarray as xr
 
 from .modes import STABILITY_NAMES, hermitian, eigenmodes
+from .progress import progress_bar
 
-__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO",
-           "progress_bar"]
+__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -37,70 +35,6 @@ PARAMETER_INFO = {
 
 #: number of points from which a sweep shows a progress bar by default
 PROGRESS_THRESHOLD = 200
-
-
-class _NoBar:
-    """What :func:`progress_bar` gives when no bar is asked for."""
-
-    def update(self, n=1):
-        pass
-
-    def close(self):
-        pass
-
-
-def progress_bar(progress, default, total=None, unit="pt"):
-    """A tqdm bar on standard error, or an object that draws nothing.
-
-    Parameters
-    ----------
-    progress : bool, str or None
-        False or None: no bar; True: a bar titled ``default``; a string: the
-        bar's title (a study and its stage, ``"study: stage: open loop"``).
-    default : str
-        The title when ``progress`` is True.
-    total : int, optional
-        Steps expected (None: a counter).
-    unit : str
-        What one step is.
-    """
-    if not progress:
-        return _NoBar()
-    desc = progress if isinstance(progress, str) else default
-    return _beating_bar()(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)
-
-
-#: Seconds between a bar's redraws while its step runs (its elapsed time moves on: no silent stretch).
-HEARTBEAT = 1.0
-
-
-@functools.lru_cache(maxsize=None)
-def _beating_bar():
-    """The tqdm bar class that redraws itself every :data:`HEARTBEAT` seconds until it is closed.
-
-    One step may take many seconds (a certificate, a synthesis); the redraw
-    shows the stage still running, with its elapsed time, between updates.
-    """
-    from tqdm.auto import tqdm
-
-    class BeatingBar(tqdm):
-        def __init__(self, *args, **kwargs):
-            super().__init__(*args, **kwargs)
-            self._stopped = threading.Event()
-            threading.Thread(target=self._beat, name="progress-heartbeat", daemon=True).start()
-
-        def _beat(self):
-            while not self._stopped.wait(HEARTBEAT):
-                try:
-                    self.refresh()
-                except Exception:  # noqa: BLE001 -- a bar torn down under the redraw: stop redrawing
-                    return
-
-        def close(self):
-            self._stopped.set()
-            super().close()
-
-    return BeatingBar
 
 
 def track(previous, candidates, predicted=None, eigenvalues=None):

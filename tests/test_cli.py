@@ -159,7 +159,10 @@ def test_bad_study_file_exit_2(capsys, study, tmp_path):
 
 def test_campaign_says_what_it_runs_as_its_studies_start(capsys, tmp_path):
     """The plan line comes first (before any study is read), then which studies start and when each finishes,
-    so that the seconds a worker spends importing the analyses are not silent."""
+    so that the seconds a worker spends importing the analyses are not silent (a bar counts those of the
+    workers' server)."""
+    import multiprocessing
+
     for name, speed in (("a", 10.0), ("b", 20.0), ("c", 30.0)):
         (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
     (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["a.toml", "b.toml", "c.toml"]\n')
@@ -169,6 +172,8 @@ def test_campaign_says_what_it_runs_as_its_studies_start(capsys, tmp_path):
     lines = [line for line in err.splitlines() if line.strip()]
     assert lines[0] == "camp.toml: 3 studies, 2 at a time (one process each, the largest first)"
     assert lines[1].startswith("started: a, b (")
+    if "forkserver" in multiprocessing.get_all_start_methods():   # the wait for the server's imports is counted
+        assert "camp.toml: the analyses imported once, for every study's process" in err
     done = [line.split(":")[0] for line in lines if line.endswith("s into the campaign")]
     assert sorted(done) == ["a", "b", "c"]
     assert "started: c (" in "\n".join(lines[lines.index(next(x for x in lines if x.endswith("into the campaign"))):])

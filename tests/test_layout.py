@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "sawblade"
 
 #: lowest first; a module is named by its first component under sawblade/
 LAYERS = [
-    ("base", {"errors", "bounds", "units", "version", "optional", "files"}),
+    ("base", {"errors", "bounds", "units", "version", "optional", "files", "progress"}),
     ("lti", {"lti"}),
     ("physics", {"blade", "basis", "operators", "stress", "stress_convergence", "transducers"}),
     ("eigen-analysis", {"modes", "sweep"}),

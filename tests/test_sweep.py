@@ -80,7 +80,7 @@ def test_a_progress_bar_redraws_itself_while_a_long_step_runs(capsys, monkeypatc
     with its elapsed time until it is closed, and not after."""
     import time
 
-    from sawblade import sweep as sw
+    from sawblade import progress as sw
 
     monkeypatch.setattr(sw, "HEARTBEAT", 0.1)
     bar = sw.progress_bar("study: a long step", "x", total=2, unit="step")

@@ -510,7 +510,7 @@ def envelope_table(model, controllers, envelope, count=5, disturbances=None, cer
         (every line certified stable) and ``certified_stable_intervals``
         (per line: the stable sub-intervals).
     """
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     rows = []
     envelope = {model.parameter_key(k): (float(a), float(b)) for k, (a, b) in envelope.items()}

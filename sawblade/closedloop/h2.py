@@ -85,7 +85,7 @@ def h2_curves(model, parameter, values, K=None, disturbances=None, performance=N
     assembled and decomposed densely (a Lyapunov solve where its eigenvectors
     are ill conditioned). ``tests/test_fast_paths.py`` compares the routes.
     """
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     key = model.parameter_key(parameter)
     bar = progress_bar(progress, f"H2 curves over {key}", np.asarray(values).size)

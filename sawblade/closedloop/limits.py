@@ -383,7 +383,7 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     loop = "open" if K is None else "closed"
     margin = float(margin)
     judged = set()   # the values whose stability was decided (a spectrum computed or a certified one reused)
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     bar = progress_bar(progress, f"stability limit over {key}", unit="eig")
 
@@ -574,7 +574,8 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         ``"closed"``), ``controller_order`` and ``spectral_abscissa`` (over
         ``values``, from every eigenvalue, not only the tracked ones).
     """
-    from ..sweep import candidate_count, modes_dataset, parameter_info, progress_bar, sweep_points
+    from ..progress import progress_bar
+    from ..sweep import candidate_count, modes_dataset, parameter_info, sweep_points
 
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
@@ -718,7 +719,7 @@ def loop_limits(model, parameter, loops, upper, lower=0.0, tolerance=1e-6, sampl
     def curves(pool_map):
         if values is None:
             return {name: None for name in names}
-        from ..sweep import progress_bar
+        from ..progress import progress_bar
 
         key = model.parameter_key(parameter)
         # one bar: the loops' norms come value by value together

@@ -61,7 +61,7 @@ import scipy.linalg
 
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
-from ..sweep import progress_bar
+from ..progress import progress_bar
 from .responses import RESONANCE_DAMPING
 from .speed_varying import speed_varying_loop
 

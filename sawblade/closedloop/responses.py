@@ -745,7 +745,7 @@ def closed_loop_analysis(model, K, disturbances=None, intensity=1.0, frequency=N
         ``(case, actuator, quantity, unit, peak, rms)``; ``open_stable`` and
         ``closed_stable``.
     """
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     bar = progress_bar(progress, "closed-loop responses", total=8, unit="step")
     try:

@@ -20,6 +20,7 @@ import numpy as np
 from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
 from ..errors import SawbladeWarning, StudyError
 from ..optional import hide
+from ..progress import progress_bar
 from ..study.campaign import campaign_plan, campaign_workers
 from ..study.controllers import check_mode_counts
 from .output import output_lock, run_footer
@@ -215,14 +216,19 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
             say_started([waiting.pop(0)] if waiting else [])  # the pool takes the next study in the order submitted
 
         share = max(1, usable_cores() // workers)   # each worker's cores for its own threads
-        with ProcessPoolExecutor(workers, mp_context=context or worker_context(), initializer=start_worker,
+        context = context or worker_context()
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=start_worker,
                                  initargs=(os.getpid(), share)) as pool:
-            # said first: the first submissions wait for the fork server's imports
+            # said first: the first submissions wait for the fork server's imports, which a bar counts
             say_started([stems[k] for k in order[:workers]])
+            forked = context is not None and context.get_start_method() == "forkserver"
+            bar = progress_bar(forked and not quiet and f"{Path(campaign.source).name}: the analyses imported once, "
+                               "for every study's process", "", unit="s")
             jobs = {}
             for k in order:
                 jobs[k] = pool.submit(_study_part, campaign.studies[k], out / stems[k], f"{stems[k]}: ", stems[k],
                                       progress, blas)
+            bar.close()
             for k in order:
                 jobs[k].add_done_callback(lambda job, stem=stems[k]: finished(job, stem))
             for job in (jobs[k] for k in range(count)):  # in the campaign's order

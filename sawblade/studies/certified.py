@@ -94,7 +94,7 @@ def certify_grid(study, controllers, grid_spec, certificates=None, progress=None
         that does not enter polynomially, an undamped model) gives ``{"undecided": reason}``.
     """
     from ..closedloop.certify import certify_stability
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     entries = []
     loops = {"open loop": None, **controllers}

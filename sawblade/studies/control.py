@@ -50,7 +50,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     from ..control.discrete import export_json
     from ..studies.designs import design
     from ..closedloop.responses import frequency_response, impulse_response, singular_values
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     name = controller_name(study.controller)
     label = bar_title(study, "control", name, progress=progress)

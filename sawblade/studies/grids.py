@@ -137,7 +137,7 @@ def design_all(study, names=None, progress=None):
         ``{name: Design}`` in file order.
     """
     from ..studies.designs import design
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
 
     tables = study.controllers
     if names is not None:

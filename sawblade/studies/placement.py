@@ -315,7 +315,7 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
     """
     from ..study.controllers import controller_settings, controller_table
     from ..study.placement import placement_settings
-    from ..sweep import progress_bar
+    from ..progress import progress_bar
     from .designs import nodal_ratios
 
     settings = settings or placement_settings(study)

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import NumericalError, SawbladeWarning
-from .lti.stability import AXIS_ATOL, axis_band
+from .lti.stability import axis_band
 
 __all__ = ["hermitian", "Modes", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
            "DIVERGENCE", "FLUTTER"]
@@ -142,7 +142,7 @@ def classify(eigenvalues, scale=0.0):
     (:func:`sawblade.lti.stability.axis_band`, ``scale`` the 1-norm its rounding comes from, per mode or one
     for all), and real (divergence) where the imaginary part lies within that band too."""
     lam = np.asarray(eigenvalues, dtype=complex)
-    band = axis_band(lam) + AXIS_ATOL * np.asarray(scale, dtype=float)
+    band = axis_band(lam, scale)
     codes = np.full(lam.shape, STABLE)
     growing = lam.real > band
     codes[growing & (np.abs(lam.imag) <= band)] = DIVERGENCE

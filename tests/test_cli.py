@@ -161,7 +161,7 @@ def test_campaign_says_what_it_runs_as_its_studies_start(capsys, tmp_path):
     """The plan line comes first (before any study is read), then which studies start and when each finishes,
     so that the seconds a worker spends importing the analyses are not silent (a bar counts those of the
     workers' server)."""
-    import multiprocessing
+    import sys
 
     for name, speed in (("a", 10.0), ("b", 20.0), ("c", 30.0)):
         (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
@@ -172,7 +172,7 @@ def test_campaign_says_what_it_runs_as_its_studies_start(capsys, tmp_path):
     lines = [line for line in err.splitlines() if line.strip()]
     assert lines[0] == "camp.toml: 3 studies, 2 at a time (one process each, the largest first)"
     assert lines[1].startswith("started: a, b (")
-    if "forkserver" in multiprocessing.get_all_start_methods():   # the wait for the server's imports is counted
+    if sys.platform.startswith("linux"):   # the wait for the fork server's imports is counted
         assert "camp.toml: the analyses imported once, for every study's process" in err
     done = [line.split(":")[0] for line in lines if line.endswith("s into the campaign")]
     assert sorted(done) == ["a", "b", "c"]
@@ -244,7 +244,8 @@ def test_campaign_workers_end_with_a_killed_main_process(tmp_path):
         parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
         assert parent.stdout.readline().split() == ["1"]
         # forked from the campaign's server, a worker has the analyses before it imports anything itself
-        assert parent.stdout.readline().split() == (["True"] if context.startswith("worker") else ["False"])
+        forked = context.startswith("worker") and sys.platform.startswith("linux")
+        assert parent.stdout.readline().split() == (["True"] if forked else ["False"])
         workers = {int(p) for p in parent.stdout.readline().split()}
         assert workers and parent.pid not in workers
         os.kill(parent.pid, signal.SIGKILL)

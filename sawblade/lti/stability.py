@@ -34,10 +34,11 @@ AXIS_FLOOR = 1.0
 def axis_band(poles, scale=0.0):
     """Half-width [1/s] of the band around the imaginary axis in which each of ``poles`` counts as on it.
 
-    ``scale`` is the 1-norm of the matrix the poles are eigenvalues of (0 when unknown).
+    ``scale`` is the 1-norm of the matrix the poles are eigenvalues of (0 when unknown), or one such scale per
+    pole (the rounding each carries, where a solver knows it: :attr:`sawblade.modes.Modes.rounding_scale`).
     """
     poles = np.asarray(poles, dtype=complex)
-    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * float(scale)
+    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * np.asarray(scale, dtype=float)
 
 
 def stability_slack(poles, scale=0.0):

@@ -96,14 +96,14 @@ def _study_part(study, out, prefix, folder, progress, blas_threads):
 def worker_context():
     """The multiprocessing context a campaign's workers start in.
 
-    A fork server (Linux, macOS) that imports :data:`PRELOAD` once, started
-    here so that it imports while the caller goes on; each worker is forked
-    from it with the analyses loaded. ``spawn`` where there is no fork server:
-    each worker then imports them itself.
+    A fork server (Linux) that imports :data:`PRELOAD` once, started here so
+    that it imports while the caller goes on; each worker is forked from it
+    with the analyses loaded. ``spawn`` elsewhere (macOS's system libraries
+    are not safe to fork once loaded): each worker then imports them itself.
     """
     import multiprocessing
 
-    if "forkserver" not in multiprocessing.get_all_start_methods():
+    if not sys.platform.startswith("linux") or "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
     from multiprocessing import forkserver
 

@@ -27,7 +27,7 @@ import numpy as np
 import scipy.linalg
 
 from .errors import NumericalError, SawbladeWarning
-from .lti.stability import axis_band
+from .lti.stability import AXIS_ATOL, axis_band
 
 __all__ = ["hermitian", "Modes", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
            "DIVERGENCE", "FLUTTER"]
@@ -97,6 +97,26 @@ class Modes:
         """Per mode: ``STABLE``, ``DIVERGENCE`` (real eigenvalue > 0) or ``FLUTTER`` (complex, growing), each
         beyond the imaginary-axis band of :mod:`sawblade.lti.stability` and its solver's rounding."""
         return classify(self.eigenvalues, self.rounding_scale)
+
+    @property
+    def rounding_band(self):
+        """Per mode, how far [1/s] rounding may have moved its growth rate: the part of its imaginary-axis band
+        that :attr:`rounding_scale` adds (0 where the solver keeps the real parts exact)."""
+        return AXIS_ATOL * np.broadcast_to(np.asarray(self.rounding_scale, dtype=float), self.eigenvalues.shape)
+
+    def unresolved_damping(self, ratio=1e-6):
+        """A sentence when rounding hides damping ratios above ``ratio`` in some modes (their growth rates
+        known only within a band wider than ``ratio |lambda|``), else None."""
+        size = np.maximum(np.abs(self.eigenvalues), 1.0)
+        worst = self.rounding_band / size
+        if not worst.size or not np.max(worst) > ratio:
+            return None
+        modes = np.flatnonzero(worst > ratio) + 1
+        listed = ", ".join(str(k) for k in modes[:8]) + (", ..." if modes.size > 8 else "")
+        return (f"mode {listed}: growth rates known only within {float(np.max(self.rounding_band[modes - 1])):.3g} "
+                f"1/s of rounding (more than {ratio:g} of |lambda|): the model's matrices span too many orders of "
+                "magnitude (a load or support far stiffer, more damped or heavier than the blade); a mode inside "
+                "that band is listed as stable")
 
     @property
     def stable(self):

@@ -49,6 +49,22 @@ def run(capsys, *argv):
     return status, out, err
 
 
+def test_modes_say_when_rounding_hides_their_damping(capsys, study):
+    """A point damper of 1e12 N s/m on a 0.9 mm blade: the low modes' growth rates are known only within ~30 1/s.
+    The table lists them stable (the damper is dissipative) and a warning says how far they are known; an
+    ordinary damper says nothing."""
+    damper = '\n[[load]]\nkind = "damper"\nvalue = {value}\nat = 0.5\n'
+    status, out, err = run(capsys, "modes", study(extra=damper.format(value="1e12")), "--json", "--modes", "4")
+    assert status == 0, err
+    result = json.loads(out)
+    assert result["stability"] == ["stable"] * 4
+    said = [w for w in result["warnings"] if "growth rates known only within" in w]
+    assert len(said) == 1 and said[0].startswith("mode 1, 2, 3, 4:") and "1/s of rounding" in said[0]
+    assert said[0] in err
+    status, out, err = run(capsys, "modes", study(extra=damper.format(value="0.5")), "--json", "--modes", "4")
+    assert status == 0 and not any("rounding" in w for w in json.loads(out)["warnings"])
+
+
 def test_modes_json_contract(capsys, study):
     status, out, err = run(capsys, "modes", study(), "--json", "--modes", "4")
     assert status == 0

@@ -60,16 +60,24 @@ def test_stability_counts_each_modes_own_rounding():
     for value in (1e9, 1e12):
         stiff = sb.build_model(RIG, OPERATION, loads=[sb.Load("damper", value, at=0.5)],
                                discretisation=sb.Discretisation("polynomial", 12)).modes(6)
-        rounding = 1e3 * np.finfo(float).eps * np.asarray(stiff.rounding_scale)
+        rounding = stiff.rounding_band
+        assert np.all(rounding == 1e3 * np.finfo(float).eps * np.asarray(stiff.rounding_scale))
         assert np.all(stiff.stability == STABLE), (stiff.eigenvalues, rounding)
         assert np.all(stiff.growth_rates <= rounding + 1e-9 * np.abs(stiff.eigenvalues))
         # one member of each pair, ascending (before, beside the damper's eigenvalue of ~1e14 1/s, a pair
         # within 1e-10 of that counted as two real eigenvalues and was listed at +f and -f)
         assert np.all(stiff.frequencies_rad_s >= 0) and np.all(np.diff(stiff.frequencies_rad_s) > 0)
-    # the damper's effect on the lowest mode at an ordinary value is far outside its band
+        # and the modes table says so
+        said = stiff.unresolved_damping()
+        assert said and said.startswith("mode 1, 2, 3, 4, 5, 6: growth rates known only within") and "1/s" in said
+    # the damper's effect on the lowest mode at an ordinary value is far outside its band; nothing to say
     light = sb.build_model(RIG, OPERATION, loads=[sb.Load("damper", 0.5, at=0.5)],
                            discretisation=sb.Discretisation("polynomial", 12)).modes(6)
-    assert np.all(light.growth_rates < -100 * 1e3 * np.finfo(float).eps * np.asarray(light.rounding_scale))
+    assert np.all(light.growth_rates < -100 * light.rounding_band)
+    assert light.unresolved_damping() is None
+    # nor on an undamped conservative model (the Hermitian form: exact real parts)
+    assert sb.build_model(RIG, OPERATION, discretisation=sb.Discretisation("polynomial", 12)).modes(6) \
+        .unresolved_damping() is None
     # a growing complex pair outside the band is flutter, inside it stable
     lam = np.array([0.5 + 100j, 1e-8 + 100j])
     assert list(classify(lam)) == [FLUTTER, STABLE]

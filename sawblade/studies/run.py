@@ -77,6 +77,9 @@ def modes_summary(model, count=6, with_error_estimate=False):
     critical = model.critical_speed()
     analytic = model.analytic_critical_speed()
     notes = speed_warnings(model, critical)
+    unresolved = modes.unresolved_damping()
+    if unresolved:
+        notes.append(unresolved)
     for text in notes:
         warnings.warn(text, SawbladeWarning, stacklevel=2)
     lam = modes.eigenvalues

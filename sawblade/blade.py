@@ -313,10 +313,11 @@ class Load:
 
     def __post_init__(self):
         _check_choice(f"{self.name}.kind", self.kind, LOAD_KINDS)
+        value = check_range(f"{self.name}.value", self.value)
+        if self.kind in ("spring", "damper", "mass") and value < 0:
+            raise StudyError(f"{self.name}.value = {value:g}: a {self.kind} must be >= 0")
         bound = MAX_MASS if self.kind == "mass" else MAX_LOAD
-        _set(self, "value", check_range(f"{self.name}.value", self.value, -bound, bound))
-        if self.kind in ("spring", "damper", "mass") and self.value < 0:
-            raise StudyError(f"{self.name}.value = {self.value:g}: a {self.kind} must be >= 0")
+        _set(self, "value", check_range(f"{self.name}.value", value, -bound, bound))
         _check_choice(f"{self.name}.components", self.components, FOLLOWER_COMPONENTS)
         if self.components != "both" and self.kind != "follower":
             raise StudyError(f"{self.name}.components = {self.components!r}: only follower loads have components")

@@ -288,6 +288,8 @@ CASES = [
     # added mass of 1e300 ended in an unnamed 'not positive definite'
     case("over-load-beyond-range", ["sweep", "{study}", "--over", "load.0.value=0:1e308:3"],
          ["--over load.0.value=0:1e308:3", "load[0].value = 1e+308", "[-1e+12, 1e+12]"]),
+    case("over-damper-negative-beyond-range", ["sweep", "{study}", "--over", "load.0.value=-2e12:0:3"],
+         ["--over load.0.value=-2e12:0:3", "load[0].value = -2e+12", "a damper must be >= 0"]),
     *[case(f"load-{kind}-beyond-range", ["modes", "{study}"], [f"load[0].value = {value}", allowed],
            replace=[('kind = "damper"\nvalue = 0.5', f'kind = "{kind}"\nvalue = {value}')])
       for kind, value, allowed in (("spring", "1e+300", "[-1e+12, 1e+12]"), ("follower", "-1e+300", "[-1e+12, 1e+12]"),

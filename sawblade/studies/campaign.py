@@ -119,8 +119,8 @@ def _alive(pid):
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
-        return True
+    except PermissionError:   # there, but another user's
+        pass
     return True
 
 
@@ -221,7 +221,7 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
                                  initargs=(os.getpid(), share)) as pool:
             # said first: the first submissions wait for the fork server's imports, which a bar counts
             say_started([stems[k] for k in order[:workers]])
-            forked = context is not None and context.get_start_method() == "forkserver"
+            forked = context.get_start_method() == "forkserver"
             bar = progress_bar(forked and not quiet and f"{Path(campaign.source).name}: the analyses imported once, "
                                "for every study's process", "", unit="s")
             jobs = {}

@@ -360,3 +360,25 @@ def test_a_command_without_scheduler_imports_no_dask(tmp_path):
     import xarray as xr
 
     assert xr.load_dataset(out, engine="h5netcdf").sizes["speed"] == 4
+
+
+def test_a_campaign_from_a_script_on_standard_input_runs_its_studies_one_by_one(tmp_path, monkeypatch):
+    """A worker process (fork server or spawn) runs the main script again from its file: from ``python -`` that
+    file is ``<stdin>``, and every worker died on it (BrokenProcessPool). There the studies run in the main
+    process, one after another; from a script file (or ``python -m``), at once."""
+    import subprocess
+    import sys
+    import types
+
+    from sawblade.study.campaign import campaign_workers
+
+    code = "from sawblade.study.campaign import campaign_workers\nprint(campaign_workers(3, requested=2))\n"
+    piped = subprocess.run([sys.executable, "-"], input=code, capture_output=True, text=True, cwd=tmp_path)
+    assert piped.stdout.split() == ["1"], piped.stderr
+    (tmp_path / "script.py").write_text(code)
+    main = types.ModuleType("__main__")
+    main.__file__ = str(tmp_path / "script.py")
+    monkeypatch.setitem(sys.modules, "__main__", main)
+    assert campaign_workers(3, requested=2) == 2
+    main.__file__ = str(tmp_path / "<stdin>")
+    assert campaign_workers(3, requested=2) == 1

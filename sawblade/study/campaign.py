@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 from ..bounds import MAX_ITEMS, brief, usable_cores
@@ -18,11 +20,24 @@ def campaign_workers(studies, scheduler=None, requested=None):
 
     ``requested`` (``--workers``; default one per usable core), at most one
     per study; 1 with a ``scheduler`` (the studies then run one by one, their
-    grids on the cluster).
+    grids on the cluster), and 1 where worker processes cannot start: a
+    script read from standard input (``python - < script.py``), which a fork
+    server's or a spawned worker runs again from a file of that name (the
+    same report, one study after another).
     """
-    if scheduler is not None or studies < 2:
+    if scheduler is not None or studies < 2 or not _main_runs_again():
         return 1
     return max(1, min(usable_cores() if requested is None else int(requested), studies))
+
+
+def _main_runs_again():
+    """True unless the main script is named by a file that does not exist (``<stdin>``), which a worker process
+    started by multiprocessing's fork server or ``spawn`` would fail to run again."""
+    main = sys.modules.get("__main__")
+    if getattr(getattr(main, "__spec__", None), "name", None) is not None:   # python -m: run again by name
+        return True
+    path = getattr(main, "__file__", None)
+    return path is None or os.path.isfile(path)
 
 
 def campaign_plan(source, count, workers):

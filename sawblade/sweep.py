@@ -152,7 +152,8 @@ def candidate_count(count, size):
     return min(size, count + max(4, count // 2))
 
 
-def sweep_points(solve, values, count, parameter="parameter", progress=None, workers=1, refine=None):
+def sweep_points(solve, values, count, parameter="parameter", progress=None, workers=1, refine=None,
+                 with_rounding=False):
     """Tracked eigenvalues from a function that solves each point.
 
     Parameters
@@ -167,7 +168,9 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
         record anything by call order. ``signatures`` may be a callable
         building the columns of an index array, for candidates ascending in
         magnitude: only those the tracking can pick are built
-        (:func:`_prefix_pairing`).
+        (:func:`_prefix_pairing`). A third item, where the solver knows it:
+        each eigenvalue's rounding scale (as :attr:`sawblade.modes.Modes.rounding_scale`:
+        the 1-norm its growth rate's rounding comes from; a number for all).
     values : array_like
         Parameter values.
     count : int
@@ -185,10 +188,14 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
         Solves the intermediate values of ambiguous steps instead of ``solve``
         (same returns, for the lowest candidates at least): these only steer the
         tracking, so a cheaper partial solver may serve there.
+    with_rounding : bool
+        Also return the tracked eigenvalues' rounding scales (0 where ``solve``
+        gives none), for :func:`modes_dataset`.
 
     Returns
     -------
     ndarray of complex, shape (len(values), count)
+        With ``with_rounding``, a pair: that and the rounding scales, of the same shape.
     """
     values = np.asarray(values, dtype=float)
     if progress is None:
@@ -214,7 +221,8 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     if bar is not None:
         bar.close()
     single = solve() if workers > 1 else solve
-    return _track_sweep(refine or single, values, solved, count)
+    eigenvalues, rounding = _track_sweep(refine or single, values, solved, count)
+    return (eigenvalues, rounding) if with_rounding else eigenvalues
 
 
 #: bisections of one step at most when tracking is ambiguous there (:func:`_track_sweep`)
@@ -258,9 +266,11 @@ def _track_sweep(solve, values, solved, count):
     levels, and at most ``8 (len(values) + 10)`` extra solves in all); only the
     requested points are returned. A mode that has left the lowest ``count`` at
     a requested point gives its column to the one that entered, so that every
-    row holds the lowest modes whatever the spacing.
+    row holds the lowest modes whatever the spacing. Returns the tracked
+    eigenvalues and their rounding scales (see :func:`sweep_points`).
     """
     out = np.empty((values.size, count), dtype=complex)
+    rounding = np.zeros((values.size, count))
     history = []  # (value, tracked eigenvalues) of the last two tracked points, refinements included
     budget = [8 * (values.size + 10)]
 
@@ -271,7 +281,7 @@ def _track_sweep(solve, values, solved, count):
         return l1 + (value - v1) / (v1 - v0) * (l1 - l0)
 
     def advance(previous, value, point, depth):
-        lam, signatures = point
+        lam, signatures = point[:2]
         order, confident = _assignment(previous, signatures, predict(value), lam, count)
         start = history[-1][0]
         middle = 0.5 * (start + value)
@@ -284,7 +294,8 @@ def _track_sweep(solve, values, solved, count):
         return _columns(signatures, order), order
 
     previous = None
-    for i, (lam, signatures) in enumerate(solved):
+    for i, point in enumerate(solved):
+        lam, signatures = point[:2]
         if previous is None:
             order = np.arange(count)
             history.append((values[i], lam[order]))
@@ -292,9 +303,11 @@ def _track_sweep(solve, values, solved, count):
             _, order = advance(previous, values[i], (lam, signatures), 0)
         order = _lowest(order, count, lam)
         out[i] = lam[order]
+        if len(point) > 2:
+            rounding[i] = np.broadcast_to(np.asarray(point[2], dtype=float), lam.shape)[order]
         previous = _columns(signatures, order)
         history[-1] = (values[i], lam[order])
-    return out
+    return out, rounding
 
 
 def _lowest_set(lam, count):
@@ -367,14 +380,14 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
         def solve_each(value):
             p[key] = float(value)
             modes = eigenmodes(model._at(p), count=candidates)
-            return modes.eigenvalues, modes.vectors
+            return modes.eigenvalues, modes.vectors, modes.rounding_scale
 
         return (_speed_solver(model, p, candidates) if key == "speed" else None) or solve_each
 
     solve = make_solver if workers > 1 else make_solver()
-    eigenvalues = sweep_points(solve, values, count, key, progress, workers)
+    eigenvalues, rounding = sweep_points(solve, values, count, key, progress, workers, with_rounding=True)
     units, long_name = parameter_info(model, key)
-    return modes_dataset(key, values, eigenvalues, units, long_name)
+    return modes_dataset(key, values, eigenvalues, units, long_name, rounding)
 
 
 class _UnlockedTopEigenpairs:
@@ -515,7 +528,7 @@ def _speed_solver(model, p, candidates):
             else:
                 p["speed"] = c
                 modes = eigenmodes(model._at(p), count=candidates, method="general")
-            return modes.eigenvalues, modes.vectors
+            return modes.eigenvalues, modes.vectors, modes.rounding_scale
 
         return solve
     return None
@@ -543,7 +556,7 @@ def load_units(load):
     return (point if load.is_point else distributed)[load.kind]
 
 
-def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None):
+def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None, rounding=None):
     """Label tracked eigenvalues as an ``xarray.Dataset``.
 
     Parameters
@@ -556,13 +569,20 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None):
         Tracked eigenvalues ``sigma + i omega``.
     units, long_name : str
         Attributes of the parameter coordinate.
+    rounding : ndarray, optional
+        Each eigenvalue's rounding scale (:func:`sweep_points` ``with_rounding``):
+        a growth rate inside the band it gives counts as stable (the stability
+        codes of :attr:`sawblade.modes.Modes.stability`).
 
     Returns
     -------
     xarray.Dataset
         ``growth_rate`` [1/s], ``frequency`` [rad/s], ``frequency_hz`` [Hz],
-        ``damping_ratio`` [1], ``instability`` (0 stable, 1 divergence, 2 flutter).
+        ``damping_ratio`` [1], ``instability`` (0 stable, 1 divergence, 2 flutter);
+        with ``rounding``, ``rounding_band`` [1/s]: how far rounding may have
+        moved each growth rate.
     """
+    from .lti.stability import AXIS_ATOL
     from .modes import classify
 
     lam = np.asarray(eigenvalues)
@@ -574,7 +594,8 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None):
     mag = np.abs(lam)
     with np.errstate(invalid="ignore", divide="ignore"):
         zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
-    codes = np.stack([classify(row) for row in lam]) if lam.size else np.zeros(lam.shape, int)
+    scale = np.zeros(lam.shape) if rounding is None else np.broadcast_to(np.asarray(rounding, dtype=float), lam.shape)
+    codes = np.stack([classify(row, s) for row, s in zip(lam, scale)]) if lam.size else np.zeros(lam.shape, int)
     data = {
         "growth_rate": (dims, lam.real, {"units": "1/s", "long_name": "growth rate Re(lambda)"}),
         "frequency": (dims, lam.imag, {"units": "rad/s", "long_name": "frequency Im(lambda)"}),
@@ -585,6 +606,8 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None):
             "flag_values": np.array(sorted(STABILITY_NAMES), dtype=np.int8),
             "flag_meanings": " ".join(STABILITY_NAMES[k] for k in sorted(STABILITY_NAMES))}),
     }
+    if rounding is not None:
+        data["rounding_band"] = (dims, AXIS_ATOL * scale, {"units": "1/s", "long_name": "rounding band of the growth rate"})
     return xr.Dataset(data, coords=coords, attrs={"parameter": parameter})
 
 

@@ -68,7 +68,7 @@ def test_loop_limits_in_threads_equal_the_loops_one_by_one(small_loop, capsys):
         # each locus reuses its H2 curves' decomposition (the closed loops' from the plant's modal form through
         # closed_loop_spectrum): equal to rounding, not bit for bit
         assert locus.attrs == locus_alone.attrs and set(locus.data_vars) == set(locus_alone.data_vars)
-        for var in locus.data_vars:
+        for var in set(locus.data_vars) - {"rounding_band"}:   # (each solver's own; the codes it gives agree)
             a, b = locus[var].values, locus_alone[var].values
             assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
         assert curves.identical(limits.h2_curves(model, key, values, K_))
@@ -241,13 +241,13 @@ def test_loop_limits_reuse_the_certified_spectra_of_their_h2_curves(small_loop, 
     key = "load.0.value"
     alone = limits.stability_limit(model, key, K, upper=60e3, tolerance=1e-4)
     computed = []
-    original = limits.spectrum
+    original = limits._spectrum
 
     def counted(*args, **kwargs):
         computed.append(args[3])
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(limits, "spectrum", counted)
+    monkeypatch.setattr(limits, "_spectrum", counted)
     # the H2 values 0, 6, ..., 60 kN/m coincide with every other value of the scan's 21
     found = limits.loop_limits(model, key, {"rate": K}, 60e3, tolerance=1e-4, values=np.linspace(0.0, 60e3, 11),
                                workers=1)["rate"][0]
@@ -282,7 +282,7 @@ def test_open_loop_locus_takes_its_blade_modes_from_the_h2_curves_plant_decompos
     monkeypatch.setattr(limits, "eigenmodes", lambda *a, **k: solved.append(1) or eigenmodes(*a, **k))
     reused = limits.root_locus(model, key, values, None, spectra=spectra)
     assert len(solved) < values.size                     # the tracking's intermediate values only, if any
-    for var in reused.data_vars:
+    for var in set(reused.data_vars) - {"rounding_band"}:   # (each solver's own; the codes it gives agree)
         a, b = reused[var].values, alone[var].values
         assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.nanmax(np.abs(b))), var
 

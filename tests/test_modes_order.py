@@ -82,3 +82,38 @@ def test_stability_counts_each_modes_own_rounding():
     lam = np.array([0.5 + 100j, 1e-8 + 100j])
     assert list(classify(lam)) == [FLUTTER, STABLE]
     assert list(classify(lam, scale=np.array([1e15, 0.0]))) == [STABLE, STABLE]
+
+
+def test_sweeps_and_root_loci_count_each_modes_own_rounding():
+    """The same damper of 1e12 N s/m swept over speed (0-60 m/s, tension held: no divergence) and over its own
+    value: dissipative at every point, so nothing grows. The sweep classified without the solver's rounding and
+    flagged modes 1 to 6 as diverging or fluttering at 9 of 13 speeds (and at 4 of 5 damper values); now each
+    growth rate lies within its ``rounding_band`` and counts as stable. The root locus uses the band its
+    stability limit decides by, which holds each mode's rounding too. A follower load past its flutter onset
+    still flutters on all three."""
+    from sawblade.closedloop.limits import root_locus, stability_limit
+    from sawblade.modes import FLUTTER
+
+    stiff = sb.build_model(RIG, OPERATION, loads=[sb.Load("damper", 1e12, at=0.5)],
+                           discretisation=sb.Discretisation("polynomial", 12))
+    for parameter, values in (("speed", np.linspace(0.0, 60.0, 13)), ("load.0.value", np.linspace(0.0, 1e12, 5))):
+        ds = stiff.sweep(parameter, values, count=6)
+        assert not ds["instability"].values.any(), (parameter, ds["growth_rate"].values)
+        assert np.all(ds["growth_rate"].values <= ds["rounding_band"].values + 1e-9 * np.abs(ds["frequency"].values))
+        assert ds["rounding_band"].attrs["units"] == "1/s" and ds["rounding_band"].values.max() > 1e-9
+    locus = root_locus(stiff, "speed", np.linspace(0.0, 60.0, 7), count=4)
+    assert not locus["instability"].values.any()
+    # the stability limits too: they said "unstable already at speed = 0" (flutter at 141 Hz, alpha = 1e-3 1/s)
+    # and flutter at a damper of 2.3e9 N s/m
+    for parameter, upper in (("speed", 60.0), ("load.0.value", 1e12)):
+        assert stability_limit(stiff, parameter, upper=upper).status == "stable over the range", parameter
+    # a follower beyond its onset: flutter outside any band, on the sweep, the locus and the limit alike
+    follower = sb.build_model(RIG, OPERATION, loads=[sb.Load("follower", 0.0, at=0.8)],
+                              discretisation=sb.Discretisation("polynomial", 12), damping=sb.Damping(modal=0.01))
+    onset = stability_limit(follower, "load.0.value", upper=2000.0, tolerance=1e-6).limit
+    assert 0.0 < onset < 2000.0
+    past = [0.5 * onset, 1.5 * onset]
+    every = follower.size   # (the first to flutter, at 12 terms, is the top mode)
+    for ds in (follower.sweep("load.0.value", past, count=every), root_locus(follower, "load.0.value", past, count=every)):
+        codes = ds["instability"].values
+        assert not codes[0].any() and (codes[1] == FLUTTER).any(), codes

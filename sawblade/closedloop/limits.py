@@ -37,9 +37,12 @@ an undamped, gyroscopic conservative blade with its eigenvalues on the
 imaginary axis counts as stable, and the crossing of a damped loop is
 moved by less than ``1e-9 |lambda| / (d sigma / d p)``. A positive
 ``margin`` asks for a decay rate: the "limit" is then where the slowest
-mode's decay rate falls to ``margin``. (:func:`sawblade.modes.instability_onset`
-uses one band for all eigenvalues, ``1e-9`` times the largest ``|lambda|``,
-which can put its onset a few parts in a million higher.)
+mode's decay rate falls to ``margin``. Where the blade's solver knows an
+eigenvalue's rounding to be larger (:attr:`sawblade.modes.Modes.rounding_scale`:
+a load or support far stiffer or more damped than the blade), its band
+grows to hold it. (:func:`sawblade.modes.instability_onset` uses the axis
+band of :mod:`sawblade.lti.stability`, ``1e-9 max(|lambda|, 1)`` plus each
+mode's rounding, which can put its onset a few parts in a million away.)
 
 H2 norms
 --------
@@ -126,18 +129,28 @@ def spectrum(model, K, parameter, value, vectors=False):
     vectors : ndarray, optional
         Columns matching ``eigenvalues`` (open loop: the blade modes only).
     """
-    point = {model.parameter_key(parameter): float(value)}
+    lam, X, _ = _spectrum(model, K, model.parameter_key(parameter), value, vectors)
+    return (lam, X) if vectors else lam
+
+
+def _spectrum(model, K, key, value, vectors=False):
+    """:func:`spectrum`'s ``(eigenvalues, vectors or None, rounding scales or None)``: the scales those of
+    :attr:`sawblade.modes.Modes.rounding_scale` for the blade's modes (0 for the transducers' poles), None where
+    the whole state matrix was decomposed (see :func:`_rounding_scale`)."""
+    point = {key: float(value)}
     if K is None and not _coupled_transducers(model):
         modes = eigenmodes(model.at(**point), with_vectors=vectors)
-        lam = np.concatenate([modes.eigenvalues, _transducer_poles(model)])
-        return (lam, modes.vectors) if vectors else lam
+        transducers = _transducer_poles(model)
+        lam = np.concatenate([modes.eigenvalues, transducers])
+        blade = np.broadcast_to(np.asarray(modes.rounding_scale, dtype=float), modes.eigenvalues.shape)
+        return lam, modes.vectors, np.concatenate([blade, np.zeros(transducers.size)])
     if (not model.actuators or not model.sensors) and K is not None:
         raise StudyError("a closed loop needs a model with at least one actuator and one sensor")
     A = _state_matrix(model, K, point)
     if not vectors:
-        return np.linalg.eigvals(A)
+        return np.linalg.eigvals(A), None, None
     lam, X = np.linalg.eig(A)
-    return lam, X
+    return lam, X, None
 
 
 def _blade_modes(lam, vectors, transducers, n, count):
@@ -193,24 +206,38 @@ def _known(spectra, model, K, key, value):
     return found if found[0].shape == A.shape and np.array_equal(found[0], A) else None
 
 
+def _rounding_scale(lam, scale=None):
+    """Each eigenvalue's rounding scale [1/s] in :func:`_excess` (times ``1e3 eps``, its band's absolute part):
+    the spectral radius of the whole spectrum ``lam``, or the solver's own scale of that eigenvalue
+    (``scale``, as :attr:`sawblade.modes.Modes.rounding_scale`) where larger. A root locus's stability codes
+    use the same (:func:`sawblade.sweep.modes_dataset`'s ``rounding``: ``AXIS_RTOL = ROUNDING``,
+    ``AXIS_ATOL = 1e3 eps``)."""
+    radius = float(np.max(np.abs(lam))) if lam.size else 0.0
+    return np.full(lam.shape, radius) if scale is None else np.maximum(radius, scale)
+
+
 def _abscissa(lam):
     """Spectral abscissa [1/s] of a set of eigenvalues."""
     return float(np.max(lam.real)) if lam.size else -math.inf
 
 
-def _excess(lam, margin):
+def _excess(lam, margin, scale=None):
     """``max_k (Re lam_k + margin - tol_k)`` [1/s]: positive where the loop counts as unstable.
 
-    ``tol_k = ROUNDING |lam_k| + 1e3 eps max |lam|``: each eigenvalue's own
-    rounding band, as :func:`sawblade.control.synthesis.closed_loop_poles`'
-    stability test uses, so that imaginary-axis eigenvalues of an undamped
-    blade count as stable while a damped loop's crossing is not moved.
+    ``tol_k = ROUNDING |lam_k| + 1e3 eps s_k``, ``s_k`` the spectral radius
+    (or, where larger, the solver's own rounding scale of ``lam_k``,
+    ``scale``: :func:`_rounding_scale`): each eigenvalue's own rounding band,
+    as :func:`sawblade.control.synthesis.closed_loop_poles`' stability test
+    uses, so that imaginary-axis eigenvalues of an undamped blade count as
+    stable while a damped loop's crossing is not moved. (A damper of 1e12
+    N s/m leaves the blade's lowest modes growth rates of rounding, of either
+    sign, up to 26 1/s: within their scale, far beyond the radius's band.)
     """
     if lam.size == 0:
         return -math.inf
     size = np.abs(lam)
-    floor = 1e3 * np.finfo(float).eps * float(np.max(size))
-    return float(np.max(lam.real + margin - ROUNDING * size)) - floor
+    floor = 1e3 * np.finfo(float).eps * _rounding_scale(lam, scale)
+    return float(np.max(lam.real + margin - ROUNDING * size - floor))
 
 
 def closed_loop_abscissa(model, K, parameter, value):
@@ -390,9 +417,9 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     def excess(value):
         """How far the loop is past the threshold at a value [1/s] (see :func:`_excess`), and the spectrum."""
         judged.add(float(value))
-        lam = spectrum(model, K, key, value)
+        lam, _, scale = _spectrum(model, K, key, value)
         bar.update(1)
-        return _excess(lam, margin), lam
+        return _excess(lam, margin, scale), (lam, scale)
 
     def known_stable(value):
         found = None if spectrum_is_blades else _known(spectra, model, K, key, value)
@@ -426,10 +453,11 @@ def _certified_stable(lam, radius, margin):
 
 def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations, known_stable=None):
     """:func:`stability_limit`'s scan and the narrowing of its bracket (:func:`_narrow`) on
-    ``excess(value) -> (excess, spectrum)``; ``known_stable(value)``, True where a scan value is decided
+    ``excess(value) -> (excess, (eigenvalues, rounding scales or None))``; ``known_stable(value)``, True where a scan value is decided
     stable without ``excess`` (computed there after all if it ends the scan's stable run: the narrowing
     starts from its excess)."""
-    first, lam_lower = excess(lower)
+    first, lowest = excess(lower)
+    lam_lower = lowest[0]
     alpha_lower = _abscissa(lam_lower)
     # on the boundary within rounding at lower (undamped: eigenvalues on the imaginary axis)
     band = 2.0 * ROUNDING * float(np.max(np.abs(lam_lower))) if lam_lower.size else 0.0
@@ -437,12 +465,12 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
     threshold = f"alpha > {-margin:g} 1/s" if margin else "alpha > 0"
 
     def result(limit, bracket, status, lam, note):
-        kind, z, hz = _crossing(lam) if lam is not None else (None, None, None)
+        kind, z, hz = _crossing(*lam) if lam is not None else (None, None, None)
         return StabilityLimit(key, limit, bracket, status, kind, z, hz, evaluations(), alpha_lower, margin, marginal,
                               loop, note.format(kind=kind, hz=hz))
 
     if first > 0.0:
-        return result(lower, (lower, lower), "unstable at lower", lam_lower,
+        return result(lower, (lower, lower), "unstable at lower", lowest,
                       f"{loop} loop unstable already at {key} = {lower:g} ({threshold}: alpha = {alpha_lower:.4g} "
                       "1/s, {kind} at {hz:.4g} Hz); an undamped blade under a lateral cutting load is unstable from "
                       "zero load: add damping, or ask for a smaller margin")
@@ -513,14 +541,20 @@ def _narrow(excess, lo, f_lo, hi, f_hi, lam_hi, tolerance):
     return lo, hi, lam_hi
 
 
-def _crossing(lam):
+def _crossing(lam, scale=None):
     """What the fastest-growing eigenvalue does: kind, eigenvalue and frequency [Hz].
+
+    The fastest-growing is the one with the largest real part or, given the
+    solver's rounding ``scale`` (as :func:`_excess`), the one furthest past its
+    band: near a divergence the inverse route can give a far larger mode a
+    larger real part, still within its band.
 
     Real (divergence) when ``|Im| <= 1e-6`` times the spectral radius: near a
     double root at zero the computed pair may carry an imaginary part of
     order ``sqrt(eps)`` of the spectrum, far below any flutter frequency.
     """
-    k = int(np.argmax(lam.real))
+    past = lam.real if scale is None else lam.real - 1e3 * np.finfo(float).eps * _rounding_scale(lam, scale)
+    k = int(np.argmax(past))
     z = complex(lam[k])
     radius = float(np.max(np.abs(lam)))
     kind = "divergence" if abs(z.imag) <= 1e-6 * max(radius, 1.0) else "flutter"
@@ -600,15 +634,16 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
             found = known(value)
             if found is not None:   # the plant's whole spectrum known: its blade modes are the tracked ones
                 abscissa[float(value)] = _abscissa(found[0])
-                return _blade_modes(*found, transducers, model.size, candidates) or refine(value)
-            modes = eigenmodes(model.at(**{key: float(value)}), count=None)
-            abscissa[float(value)] = _abscissa(np.concatenate([modes.eigenvalues, transducers]))
-            return modes.eigenvalues[:candidates], modes.vectors[:, :candidates]
+                blade = _blade_modes(*found, transducers, model.size, candidates)
+                return refine(value) if blade is None else (*blade, _rounding_scale(found[0])[:candidates])
+            lam, X, scale = _spectrum(model, None, key, value, vectors=True)
+            abscissa[float(value)] = _abscissa(lam)
+            return lam[:candidates], X[:, :candidates], _rounding_scale(lam, scale)[:candidates]
     else:
         def solve(value):
             lam, X = known(value) or spectrum(model, K, key, value, vectors=True)
             abscissa[float(value)] = _abscissa(lam)
-            return _upper_by_magnitude(lam, X)
+            return (*_upper_by_magnitude(lam, X), _rounding_scale(lam).max(initial=0.0))
 
         first = known(values[0])
         lam0 = first[0] if first is not None else spectrum(model, K, key, values[0])
@@ -632,11 +667,12 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         return solved
 
     try:
-        eigenvalues = sweep_points(ticked(solve), values, count, key, progress=False, refine=ticked(refine))
+        eigenvalues, rounding = sweep_points(ticked(solve), values, count, key, progress=False,
+                                             refine=ticked(refine), with_rounding=True)
     finally:
         bar.close()
     units, long_name = parameter_info(model, key)
-    ds = modes_dataset(key, values, eigenvalues, units, long_name)
+    ds = modes_dataset(key, values, eigenvalues, units, long_name, rounding)
     ds.attrs["loop"] = "open" if K is None else "closed"
     if K is None:
         order = 0

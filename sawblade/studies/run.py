@@ -131,11 +131,11 @@ def sweep_study(study, parameter, values, count=6, progress=None):
     def solve(value):
         m = study.replace(parameter, float(value)).model()
         modes = m.modes(min(m.size, count + max(4, count // 2)))
-        return modes.eigenvalues, m.shape_functions(_shape_points(m.blade)) @ modes.vectors
+        return modes.eigenvalues, m.shape_functions(_shape_points(m.blade)) @ modes.vectors, modes.rounding_scale
 
-    eigenvalues = sweep_points(solve, values, count, parameter, progress)
+    eigenvalues, rounding = sweep_points(solve, values, count, parameter, progress, with_rounding=True)
     units = study.parameter_units(parameter)
-    return modes_dataset(parameter, values, eigenvalues, units, parameter)
+    return modes_dataset(parameter, values, eigenvalues, units, parameter, rounding)
 
 
 def _shape_points(blade):

@@ -129,6 +129,36 @@ def test_divergence_speed_of_a_moving_beam():
     assert abs(r.eigenvalue.imag) <= 1e-6 * abs(r.eigenvalue) or r.eigenvalue.imag == 0.0
 
 
+def test_a_divergence_window_between_scan_points_is_found_from_the_stiffness():
+    """Fixed wheels at 12 terms: the stiffness loses its first eigenvalue at the critical speed (37.8996 m/s)
+    and its second before 39 m/s, where the undamped blade is gyroscopically stable again (an even count). The
+    scan's 21 points (3 m/s apart) saw 36 and 39 m/s stable, and the limit was a flutter at 39.11 m/s (1.7 Hz).
+    Now a rise in the count of negative stiffness eigenvalues between stable scan points places the divergence
+    at its zero. The same with a damper of 1e12 N s/m, whose rounding band hid the growth up to 40.76 m/s."""
+    import scipy.linalg
+
+    blade = sb.Blade(model="beam", span=0.9, width=0.03, thickness=0.9e-3)
+    fixed = sb.Operation(tension=300.0, speed=0.0, eta=0.0)
+    for loads in ([], [sb.Load("damper", 1e12, at=0.5)]):
+        model = sb.build_model(blade, fixed, loads=loads, discretisation=sb.Discretisation("polynomial", 12))
+        exact = model.analytic_critical_speed()
+        r = limits.stability_limit(model, "speed", upper=60.0, tolerance=1e-6)
+        assert r.kind == "divergence" and r.frequency_hz == 0.0 and r.status == "crossing", r
+        assert r.bracket[0] <= exact <= r.bracket[1] and r.limit == pytest.approx(exact, rel=1e-6)
+        assert "between the stable scan values 36 and 39" in r.note
+        # an independent route: the first-order matrix just above the limit has a real positive eigenvalue
+        system = model.at(speed=r.limit * (1 + 1e-4))
+        n = model.size
+        M, D, K = system.mass, system.damping + system.gyroscopic, system.stiffness
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-scipy.linalg.solve(M, K), -scipy.linalg.solve(M, D)]])
+        lam = scipy.linalg.eigvals(A)
+        assert np.any((np.abs(lam.imag) < 1e-6 * np.abs(lam).max()) & (lam.real > 0)), lam
+    # and the window is real: at 39 m/s the undamped blade is stable, with two negative stiffness eigenvalues
+    model = sb.build_model(blade, fixed, discretisation=sb.Discretisation("polynomial", 12))
+    assert np.sum(np.linalg.eigvalsh(model.at(speed=39.0).stiffness) < 0) == 2
+    assert limits.stability_limit(model, "speed", lower=39.0, upper=39.05, samples=3).status == "stable over the range"
+
+
 # ----------------------------------------------------------------------------------------------
 # The wide blade under a cutting load
 

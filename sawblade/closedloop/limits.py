@@ -430,9 +430,15 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
         return True
 
     spectrum_is_blades = K is None and not _coupled_transducers(model)
+
+    def stiffness(value):
+        judged.add(float(value))
+        return _symmetric_stiffness_eigenvalues(model, key, value)
+
     try:
         return _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, lambda: len(judged),
-                                known_stable if spectra else None)
+                                known_stable if spectra else None,
+                                stiffness if spectrum_is_blades and margin == 0.0 else None)
     finally:
         bar.close()
 
@@ -451,11 +457,40 @@ def _certified_stable(lam, radius, margin):
     return _excess(lam, margin) < -(2.0 * moved + ROUNDING * float(np.max(np.abs(lam))))
 
 
-def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations, known_stable=None):
+def _symmetric_stiffness_eigenvalues(model, key, value):
+    """The eigenvalues of the blade's stiffness at a value [N/m per unit coordinate], ascending, where it is
+    symmetric (no follower load), else None."""
+    import scipy.linalg
+
+    stiffness = model.at(**{key: float(value)}).stiffness
+    if not np.array_equal(stiffness, stiffness.T):
+        return None
+    return scipy.linalg.eigvalsh(stiffness, check_finite=False)
+
+
+def _negative_count(eigenvalues):
+    """How many of a symmetric stiffness's ``eigenvalues`` are negative beyond their rounding (None for None)."""
+    if eigenvalues is None:
+        return None
+    return int(np.sum(eigenvalues < -1e3 * np.finfo(float).eps * float(np.max(np.abs(eigenvalues)))))
+
+
+def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations, known_stable=None,
+                     stiffness=None):
     """:func:`stability_limit`'s scan and the narrowing of its bracket (:func:`_narrow`) on
-    ``excess(value) -> (excess, (eigenvalues, rounding scales or None))``; ``known_stable(value)``, True where a scan value is decided
-    stable without ``excess`` (computed there after all if it ends the scan's stable run: the narrowing
-    starts from its excess)."""
+    ``excess(value) -> (excess, (eigenvalues, rounding scales or None))``; ``known_stable(value)``, True where a
+    scan value is decided stable without ``excess`` (computed there after all if it ends the scan's stable run:
+    the narrowing starts from its excess).
+
+    ``stiffness(value)``: the ascending eigenvalues of the blade's stiffness where it is symmetric (else None),
+    for an open loop asked for plain stability. Where more of them are negative at a stable scan value than at
+    the one before, a stiffness eigenvalue passed zero in between: the loop diverges from there (an odd count of
+    negative stiffness eigenvalues leaves ``det(lambda^2 M + lambda (D + G) + K)`` negative at ``lambda = 0``
+    and positive for large real ``lambda``, so a real eigenvalue is positive, whatever the gyroscopic coupling
+    and damping), although the count is even again at the scan value (gyroscopic stabilisation) or the growth
+    lies within the rounding band there. The limit is then that zero of the stiffness eigenvalue, narrowed on
+    its sign.
+    """
     first, lowest = excess(lower)
     lam_lower = lowest[0]
     alpha_lower = _abscissa(lam_lower)
@@ -477,6 +512,7 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
     grid = np.linspace(lower, upper, int(samples))
     lo = hi = lam_hi = None
     excess_of_scan = {float(lower): first}
+    negative = _negative_count(stiffness(lower)) if stiffness is not None else None
     for a, b in zip(grid[:-1], grid[1:]):
         if known_stable is not None and known_stable(float(b)):
             excess_of_scan[float(b)] = None
@@ -486,6 +522,12 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
             lo, hi, lam_hi = float(a), float(b), lam
             break
         excess_of_scan[float(b)] = value
+        if negative is not None:
+            now = _negative_count(stiffness(b))
+            if now is not None and now > negative:
+                return _stiffness_crossing(stiffness, negative, now, float(a), float(b), tolerance, result, key,
+                                           loop)
+            negative = now
     if hi is None:
         return result(math.inf, (upper, math.inf), "stable over the range", None,
                       f"{loop} loop stable for {key} in [{lower:g}, {upper:g}] ({threshold} nowhere on a scan of "
@@ -499,6 +541,22 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
                  "threshold; an undamped blade under a lateral cutting load flutters at any load, so add damping "
                  "or ask for a margin")
     return result(hi, (lo, hi), "crossing", lam_hi, note)
+
+
+def _stiffness_crossing(stiffness, index, count, a, b, tolerance, result, key, loop):
+    """:func:`_scan_and_narrow`'s divergence where the ``index``-th stiffness eigenvalue (ascending) passes zero
+    between the stable scan values ``a`` and ``b`` (``count`` negative at ``b``)."""
+    def negative(value):   # positive where that eigenvalue is negative: the loop diverges
+        eigenvalues = stiffness(value)
+        return (-float(eigenvalues[index]) if eigenvalues is not None else math.inf), (np.zeros(1, complex), None)
+
+    f_a = min(negative(a)[0], 0.0)
+    f_b = negative(b)[0]
+    lo, hi, _ = _narrow(negative, a, f_a, b, f_b, None, tolerance)
+    return result(hi, (lo, hi), "crossing", (np.zeros(1, complex), None),
+                  f"{loop} loop: divergence at {key} = {hi:.7g} (0 Hz; alpha > 0): a stiffness eigenvalue passes "
+                  f"zero there, between the stable scan values {a:.7g} and {b:.7g} ({count} negative at {b:.7g}, "
+                  "where the gyroscopic coupling or the rounding band hides the divergence)")
 
 
 def _narrow(excess, lo, f_lo, hi, f_hi, lam_hi, tolerance):

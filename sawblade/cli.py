@@ -772,6 +772,7 @@ def _cmd_simulate(args, study):
     if not np.isfinite(args.hold) or args.hold < 0:
         raise StudyError(f"--hold {args.hold:g}: must be a finite number of seconds >= 0")
     ramp = parse_ramp(args.ramp, hold=args.hold)
+    study.check_values("operation.speed", (ramp.start, ramp.stop), f"--ramp {args.ramp}")
     if args.modes is not None:
         _positive("modes", args.modes)
     if args.step is not None and not (np.isfinite(args.step) and args.step > 0):

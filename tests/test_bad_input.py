@@ -363,6 +363,27 @@ CASES = [
           ("hinf", "plant", "controller", '[controller]\nkind = "hinf"'),
           ("scheduled", "modes", "controller[1]", '[[controller]]\nkind = "rate"\n\n[[controller]]\nkind = "scheduled"'
                                                   '\non = "speed"\nat = [5.0, 20.0]\ndesign = "lqg"'))],
+    # operating points of envelopes, schedules and ramps are held to the file's ranges as it is read: before, an
+    # envelope over eta = 0:2 was designed, one over speed = 0:1e300 ended in an overflow naming no key, a load.5
+    # of a study with one load was refused only by `design`, and --ramp speed=0:1e300:1 was a numerical failure
+    case("envelope-speed-beyond-range", ["modes", "{study}"],
+         ["controller.envelope.speed = '0:1e300'", "operation.speed = 1e+300", "[0, 100000]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { speed = "0:1e300" }')]),
+    case("envelope-eta-above-one", ["plant", "{study}"], ["controller.envelope.eta = '0:2'", "operation.eta = 2", "[0, 1]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { eta = "0:2" }')]),
+    case("envelope-negative-damper", ["modes", "{study}"],
+         ["controller.envelope.load.0.value = '-5:1'", "load[0].value = -5", "a damper must be >= 0"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { "load.0.value" = "-5:1" }')]),
+    case("envelope-load-not-in-study", ["modes", "{study}"],
+         ["controller.envelope.load.3.value", "not a load of this study", "allowed: load.0.value)"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { "load.3.value" = "0:1" }')]),
+    case("scheduled-speed-beyond-range", ["modes", "{study}"],
+         ["controller.at = [0.0, 1e+300]", "operation.speed = 1e+300", "[0, 100000]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "scheduled"\nat = [0.0, 1e300]\ndesign = "lqg"')]),
+    case("ramp-speed-beyond-range", ["modes", "{study}"], ["ramp.speed = '0:1e6:1'", "operation.speed = 1e+06",
+                                                           "[0, 100000]"], extra="\n[ramp]\nspeed = '0:1e6:1'\n"),
+    case("simulate-ramp-beyond-range", ["simulate", "{study}", "--ramp", "speed=0:1e300:1"],
+         ["--ramp speed=0:1e300:1", "operation.speed = 1e+300", "[0, 100000]"]),
     case("ramp-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["ramp.modes = 40", "[1, 12]"],
          extra="\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n"),
     case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",

@@ -14,7 +14,7 @@ from .tables import bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
            "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
-           "check_read"]
+           "check_read", "check_operating_points"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -451,3 +451,25 @@ def check_read(table, label, sensors):
         raise StudyError(f"{label}.sensor_noise = {brief(noise)}: {len(noise)} entries for {sensors} sensor"
                          f"{'' if sensors == 1 else 's'} (allowed: a positive number, or a list of them with one "
                          "per sensor)")
+
+
+def check_operating_points(study):
+    """The operating points a study's controllers are designed for, held to the ranges of the study file as it is
+    read: an envelope's ranges (``speed = "0:1e300"``, ``eta = "0:2"``, ``load.5.value`` of a study with one
+    load) and a schedule's grid speeds, each end checked as ``--over`` values are (:meth:`Study.check_values`), so
+    that a design never starts from operating points the file itself would refuse."""
+    for k, table in enumerate(study.controllers):
+        if table.get("kind") not in ("envelope", "scheduled"):
+            continue
+        many = len(study.controllers) > 1
+        label = f"controller[{k}]" if many else "controller"
+        settings = controller_settings(table, f"[[controller]] {k} ({table.get('name')!r})" if many else "[controller]")
+        if settings["kind"] == "envelope":
+            for key, ends in settings["envelope"].items():
+                if key.startswith("load.") and key not in study.numeric_parameters():
+                    loads = ", ".join(f"load.{i}.value" for i in range(len(study.loads)))
+                    raise StudyError(f"{label}.envelope.{key}: not a load of this study (allowed: "
+                                     f"{loads or 'none, it has no [[load]]'})")
+                study.check_values(key, ends, f"{label}.envelope.{key} = {brief(table['envelope'][key])}")
+        else:
+            study.check_values("operation.speed", settings["at"], f"{label}.at = {brief(table['at'])}")

@@ -33,7 +33,7 @@ from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
 from .tables import overflow_message
-from .controllers import check_read
+from .controllers import check_operating_points, check_read
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -438,6 +438,7 @@ def parse_study(data, source="<study>"):
         ramp = parse_ramp_table(data["ramp"], core) if "ramp" in data else None
         study = dataclasses.replace(core, analysis=analysis, robustness=robustness, ramp=ramp)
         placement_settings(study)
+        check_operating_points(study)
         return study
     except StudyError as error:
         raise StudyError(f"{source}: {error}") from None

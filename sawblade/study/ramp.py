@@ -77,6 +77,7 @@ def parse_ramp_table(table, core):
     if "speed" not in table:
         raise StudyError("ramp.speed: missing (required, \"START:STOP:SECONDS\", e.g. \"0:40:10\")")
     start, stop, seconds = _speed(table["speed"])
+    core.check_values("operation.speed", (start, stop), f"ramp.speed = {brief(table['speed'])}")
     names = controller_names(table.get("controllers", []), [c["name"] for c in core.controllers], "ramp.controllers")
     disturbance = string_of(table, "ramp", "disturbance", None)
     if disturbance is not None and disturbance not in RAMP_DISTURBANCES:

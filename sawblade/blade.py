@@ -55,6 +55,10 @@ MAX_END_STIFFNESS = 1e12
 #: 1.2e12), density [kg/m^3] (osmium's is 2.26e4), |tension| [N] and speed [m/s]
 MAX_SPAN, MAX_WIDTH, MAX_THICKNESS = 1e5, 1e3, 10.0
 MAX_MODULUS, MAX_DENSITY = 1e13, 1e5
+#: Lower bounds on the same footing: width and thickness [m] (a micrometre, below the thinnest foil) and density
+#: [kg/m^3] (a hundredth of air's). Below them the mass per length leaves the model's matrices to rounding: a
+#: width of 1e-300 m listed every mode at 0 Hz and one growing at 1.8e20 1/s as stable
+MIN_WIDTH, MIN_THICKNESS, MIN_DENSITY = 1e-6, 1e-6, 1e-2
 MAX_TENSION, MAX_SPEED = 1e12, 1e5
 
 #: Upper bounds of the exogenous influences, on the same footing: |value| of a spring, damper, follower or
@@ -141,7 +145,7 @@ class Material:
     youngs_modulus : float
         Young's modulus E [Pa].
     density : float
-        Density rho [kg/m^3].
+        Density rho [kg/m^3], in [1e-2, 1e5].
     poisson_ratio : float
         Poisson's ratio nu [-], in (-1, 0.5).
     """
@@ -153,7 +157,7 @@ class Material:
     def __post_init__(self):
         _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, MAX_MODULUS,
                                                  low_open=True))
-        _set(self, "density", check_range("material.density", self.density, 0.0, MAX_DENSITY, low_open=True))
+        _set(self, "density", check_range("material.density", self.density, MIN_DENSITY, MAX_DENSITY))
         _set(self, "poisson_ratio", check_range("material.poisson_ratio", self.poisson_ratio, -1.0, 0.5, low_open=True, high_open=True))
 
 
@@ -168,9 +172,9 @@ class Blade:
     span : float
         Length between the supports l [m].
     width : float
-        Band width b [m].
+        Band width b [m], in [1e-6, 1e3].
     thickness : float
-        Band thickness h [m].
+        Band thickness h [m], in [1e-6, 10].
     material : Material
         The band's material.
     """
@@ -184,8 +188,8 @@ class Blade:
     def __post_init__(self):
         _check_choice("blade.model", self.model, BLADE_MODELS)
         _set(self, "span", check_range("blade.span", self.span, 0.0, MAX_SPAN, low_open=True))
-        _set(self, "width", check_range("blade.width", self.width, 0.0, MAX_WIDTH, low_open=True))
-        _set(self, "thickness", check_range("blade.thickness", self.thickness, 0.0, MAX_THICKNESS, low_open=True))
+        _set(self, "width", check_range("blade.width", self.width, MIN_WIDTH, MAX_WIDTH))
+        _set(self, "thickness", check_range("blade.thickness", self.thickness, MIN_THICKNESS, MAX_THICKNESS))
 
     @property
     def area(self):

@@ -333,7 +333,7 @@ def test_nan_and_inf(tmp_path):
 
 
 def test_negative_thickness():
-    with pytest.raises(StudyError, match=r"^study\.toml: blade\.thickness = -0\.001: allowed range is \(0, 10\]$"):
+    with pytest.raises(StudyError, match=r"^study\.toml: blade\.thickness = -0\.001: allowed range is \[1e-06, 10\]$"):
         study(blade={"span": 0.9, "width": 0.03, "thickness": "-1 mm"})
 
 
@@ -498,7 +498,7 @@ def test_replace_blade_thickness(full):
     assert new.blade.thickness == pytest.approx(1.1e-3, rel=1e-15)
     assert new.blade.mass_per_length == pytest.approx(full.blade.mass_per_length * 1.1 / 0.9)
     assert new.model().modes(count=1).frequencies_rad_s[0] != full.model().modes(count=1).frequencies_rad_s[0]
-    with pytest.raises(StudyError, match=r"blade\.thickness = 0: allowed range is \(0, 10\]"):
+    with pytest.raises(StudyError, match=r"blade\.thickness = 0: allowed range is \[1e-06, 10\]"):
         full.replace("blade.thickness", 0.0)
 
 

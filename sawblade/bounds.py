@@ -14,6 +14,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
+           "MAX_ENTRY",
            "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
            "in_threads"]
 
@@ -43,6 +44,9 @@ MAX_DEPTH = 16
 MAX_UNIT_TEXT = 64
 #: states of a controller read from K.json
 MAX_ORDER = 5000
+#: the largest magnitude of an entry of a matrix read from K.json (its schedule's too): beyond it the closed
+#: loop's products overflow
+MAX_ENTRY = 1e100
 
 
 def check_size(key, value, low, high):

@@ -69,6 +69,15 @@ terms = [8, 4]
 GOOD_K = {"A": [], "B": [], "C": [], "D": [[0.5]], "sign": "u = -K y"}
 #: its discrete form (as ``sawblade design`` writes it with a sample rate)
 GOOD_KD = {"A": [], "B": [], "C": [], "D": [[0.5]], "dt": 1e-3, "method": "tustin", "prewarp": None}
+#: a speed schedule of one state for BASE's sensor and actuator (the form ``sawblade design`` writes)
+SCHEDULE = {"on": "speed", "at": [0.0, 10.0], "design": "lqg", "plant": {"A": [[[-1.0]]], "B": [[1.0]], "C": [[1.0]]},
+            "F": [[[0.5]], [[0.6]]], "L": [[[0.5]], [[0.6]]], "W1": None, "W2": None}
+
+
+def _scheduled(**changes):
+    """GOOD_K with SCHEDULE, ``changes`` made to the schedule (a value None removes the key)."""
+    schedule = {k: v for k, v in dict(SCHEDULE, **changes).items() if v is not None or k in ("W1", "W2")}
+    return dict(GOOD_K, kind="scheduled", schedule=schedule)
 
 
 def _replace(text, pairs):
@@ -194,6 +203,32 @@ CASES = [
     case("K-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
          ["K.json", "discrete.method = 'euler'", "'tustin', 'zoh'"],
          K=dict(GOOD_K, discrete=dict(GOOD_KD, method="euler"))),
+    # a schedule is read as strictly as the matrices beside it: before, an entry of 1e308 ended in a traceback
+    # (ValueError: array must not contain infs or NaNs), and text, true, unknown keys or another rule were read
+    case("K-schedule-entry-overflows", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.F", "an entry 1e+308", "at most 1e+100"], K=_scheduled(F=[[[0.5]], [[1e308]]])),
+    case("K-schedule-plant-entry-overflows", ["simulate", "{study}", "--controller", "{K}", "--ramp", "speed=0:1:1"],
+         ["K.json: schedule.plant.A", "at most 1e+100"], K=_scheduled(plant=dict(SCHEDULE["plant"], A=[[[1e300]]]))),
+    case("K-schedule-text-entry", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.L", "array of numbers"], K=_scheduled(L=[[["0.5"]], [[0.6]]])),
+    case("K-schedule-boolean-entry", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.plant.B", "array of numbers"], K=_scheduled(plant=dict(SCHEDULE["plant"], B=[[True]]))),
+    case("K-schedule-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule: unknown key 'gain'", "allowed: on, at"], K=_scheduled(gain=2.0)),
+    case("K-schedule-plant-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.plant: unknown key 'D'"], K=_scheduled(plant=dict(SCHEDULE["plant"], D=[[0.0]]))),
+    case("K-schedule-another-rule", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.rule = 'nearest'", "the rule sawblade writes"], K=_scheduled(rule="nearest")),
+    case("K-schedule-design-a-number", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.design = 3", "a string"], K=_scheduled(design=3)),
+    case("K-schedule-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.discrete.method = 'euler'", "'tustin', 'zoh'"],
+         K=_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]], "at": [0.0, 10.0],
+                                "dt": 1e-3, "method": "euler"})),
+    case("K-schedule-discrete-other-speeds", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.discrete", "the schedule's own"],
+         K=_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]], "at": [0.0, 20.0],
+                                "dt": 1e-3, "method": "tustin"})),
     case("K-is-a-folder", ["analyse", "{study}", "--controller", "{out}"], ["--controller", "is a folder"]),
     case("K-missing", ["analyse", "{study}", "--controller", "{tmp}/none.json"], ["--controller", "no such file"]),
     # -- sizes --------------------------------------------------------------------------------------------------
@@ -596,6 +631,18 @@ def test_campaign_mode_counts_refused_before_the_folder_is_made(capsys, tmp_path
     with pytest.raises(StudyError, match=expect.replace(".", r"\.")):
         run_campaign(load_campaign(tmp_path / "camp.toml"), tmp_path / "out")
     assert {p: p.read_bytes() for p in tmp_path.iterdir()} == files  # no folder made, nothing written
+
+
+def test_schedule_of_the_bad_input_cases_is_read(tmp_path):
+    """The schedule the K.json cases above break is read as it is (empty matrices of a static controller too)."""
+    from sawblade.control.discrete import load_json
+
+    path = tmp_path / "K.json"
+    path.write_text(json.dumps(_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]],
+                                                    "at": [0.0, 10.0], "dt": 1e-3, "method": "tustin"})))
+    saved = load_json(path)
+    assert saved["scheduled"].gains(5.0)[0].ravel().tolist() == pytest.approx([0.55])
+    assert len(saved["Kd_schedule"]) == 2
 
 
 def test_sensor_noise_list_of_one_per_sensor_is_read(tmp_path):

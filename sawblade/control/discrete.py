@@ -40,7 +40,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_ORDER, brief, read_bounded
+from ..bounds import MAX_ENTRY, MAX_ORDER, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
 from ..files import write_text
 from ..lti.statespace import as_statespace, matrices
@@ -53,8 +53,6 @@ SIGN = "u = -K y"
 JSON_KEYS = ("A", "B", "C", "D", "inputs", "outputs", "order", "kind", "settings", "sign", "discrete", "schedule")
 #: the keys of its ``"discrete"`` object
 DISCRETE_KEYS = ("A", "B", "C", "D", "dt", "method", "prewarp")
-#: the largest magnitude of a K.json entry: beyond it the closed loop's products overflow
-MAX_ENTRY = 1e100
 
 
 def _discrete(Kd, name="Kd"):
@@ -311,14 +309,14 @@ def _json_positive(where, value, unit="seconds"):
     return _positive(where, value)
 
 
-def _discrete_settings(block, where):
-    """The keys of a K.json's ``"discrete"`` object besides its matrices: none unknown, ``method`` and
-    ``prewarp`` as :func:`export_json` writes them."""
+def _discrete_settings(block, where, keys=DISCRETE_KEYS):
+    """The keys of a K.json's ``"discrete"`` object (``keys``: those it may have; a schedule's also ``at`` and
+    ``rule``) besides its matrices: none unknown, ``method`` and ``prewarp`` as :func:`export_json` writes them."""
     if not isinstance(block, dict):
         raise StudyError(f"{where}: expected a JSON object with A, B, C, D and dt")
-    unknown = sorted(set(block) - set(DISCRETE_KEYS))
+    unknown = sorted(set(block) - set(keys))
     if unknown:
-        raise StudyError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(DISCRETE_KEYS)})")
+        raise StudyError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(keys)})")
     if block.get("method", "tustin") not in ("tustin", "zoh"):
         raise StudyError(f"{where}.method = {brief(block.get('method'))}: allowed values are 'tustin', 'zoh'")
     if block.get("prewarp") is not None:
@@ -404,6 +402,10 @@ def load_json(path):
             if not isinstance(table, dict) or not all(isinstance(table.get(k), list) and
                                                       len(table[k]) == data["scheduled"].speeds.size for k in "ABCD"):
                 raise StudyError(f"{where}.discrete: expected A, B, C, D, each a list with one matrix per grid speed")
+            _discrete_settings(table, f"{where}.discrete", DISCRETE_KEYS + ("at", "rule"))
+            if table.get("at", data["schedule"]["at"]) != data["schedule"]["at"] or table.get("rule", RULE) != RULE:
+                raise StudyError(f"{where}.discrete: its at and rule must be the schedule's own (at = "
+                                 f"{brief(data['schedule']['at'])}, the rule sawblade writes)")
             dt = _json_positive(f"{where}.discrete.dt", table.get("dt"))
             data["Kd_schedule"] = [ct.ss(*_read_matrices({k: table[k][i] for k in "ABCD"}, f"{where}.discrete[{i}]"),
                                          dt, **names) for i in range(data["scheduled"].speeds.size)]

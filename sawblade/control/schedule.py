@@ -28,11 +28,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bounds import MAX_ENTRY, brief
 from ..errors import StudyError
 from ..lti.statespace import series_matrices, statespace
 
 __all__ = ["ScheduledController", "RULE", "interpolation_weights"]
 
+#: The keys of a schedule as :meth:`ScheduledController.to_dict` writes them (with ``"discrete"`` from
+#: :func:`sawblade.control.discrete.export_json`), and of its design plant.
+SCHEDULE_KEYS = ("on", "at", "rule", "design", "plant", "F", "L", "W1", "W2", "discrete")
+PLANT_KEYS = ("A", "B", "C")
 #: The interpolation rule, as written into exported files.
 RULE = ("piecewise linear in the measured speed c between the grid speeds (for c_i <= c <= c_i+1: "
         "M(c) = (1 - s) M_i + s M_i+1 with s = (c - c_i) / (c_i+1 - c_i)), held at the first and last grid "
@@ -47,12 +52,19 @@ def interpolation_weights(speeds, speed):
 
 
 def _array(value, where, ndim):
+    """``value`` (nested lists) as a float array of ``ndim`` dimensions: numbers only (no text, no true or false,
+    which numpy would read as numbers), finite and of magnitude at most :data:`~sawblade.bounds.MAX_ENTRY`."""
     try:
         out = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+        entries = np.array(value, dtype=object).ravel() if out.ndim else np.array([value], dtype=object)
+    except (TypeError, ValueError, OverflowError):
         raise StudyError(f"{where}: expected an array of numbers") from None
-    if out.ndim != ndim or not np.all(np.isfinite(out)):
+    if out.ndim != ndim or not np.all(np.isfinite(out)) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in entries):
         raise StudyError(f"{where}: expected a finite {ndim}-dimensional array of numbers")
+    if out.size and np.max(np.abs(out)) > MAX_ENTRY:
+        raise StudyError(f"{where}: an entry {np.max(np.abs(out)):.6g} (allowed: finite numbers of magnitude at most "
+                         f"{MAX_ENTRY:g})")
     return out
 
 
@@ -61,7 +73,8 @@ def _system(block, where):
         return None
     if not isinstance(block, dict) or set(block) != {"A", "B", "C", "D"}:
         raise StudyError(f"{where}: expected {{\"A\", \"B\", \"C\", \"D\"}} or null")
-    A, B, C, D = (_array(block[k], f"{where}.{k}", 2) if np.size(block[k]) else np.zeros((0, 0)) for k in "ABCD")
+    A, B, C, D = (np.zeros((0, 0)) if isinstance(block[k], list) and all(v == [] for v in block[k])  # no entries
+                  else _array(block[k], f"{where}.{k}", 2) for k in "ABCD")
     n, (p, m) = A.shape[0], D.shape
     A, B, C = (x if x.size else np.zeros(shape) for x, shape in ((A, (n, n)), (B, (n, m)), (C, (p, n))))
     if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n):
@@ -180,9 +193,17 @@ class ScheduledController:
         missing = [k for k in ("on", "at", "plant", "F", "L") if k not in data]
         if missing:
             raise StudyError(f"{where}: {', '.join(missing)} missing")
-        if data["on"] != "speed":
-            raise StudyError(f"{where}.on = {data['on']!r}: allowed value is 'speed'")
         plant = data["plant"]
+        for table, keys, name in ((data, SCHEDULE_KEYS, where), (plant, PLANT_KEYS, f"{where}.plant")):
+            unknown = sorted(set(table) - set(keys)) if isinstance(table, dict) else ()
+            if unknown:
+                raise StudyError(f"{name}: unknown key {unknown[0]!r} (allowed: {', '.join(keys)})")
+        if data["on"] != "speed":
+            raise StudyError(f"{where}.on = {brief(data['on'])}: allowed value is 'speed'")
+        if data.get("rule", RULE) != RULE:  # another rule would be read as this one
+            raise StudyError(f"{where}.rule = {brief(data['rule'])}: expected the rule sawblade writes, {RULE!r}")
+        if not isinstance(data.get("design", ""), str):
+            raise StudyError(f"{where}.design = {brief(data['design'])}: expected a string (the kind designed)")
         if not isinstance(plant, dict) or not {"A", "B", "C"} <= set(plant):
             raise StudyError(f"{where}.plant: expected {{\"A\": [A_0, A_1, ...], \"B\", \"C\"}}")
         parts = _array(plant["A"], f"{where}.plant.A", 3)

@@ -225,17 +225,18 @@ def _positive(name, value):
 
 
 def _outputs_are_not_inputs(args):
-    """Refuse an output path that names one of the command's input files (writing would destroy it)."""
+    """Refuse an output path that names an input file of the command or another of its outputs (it would destroy it)."""
     from pathlib import Path
 
-    inputs = {Path(path).resolve(): option for option, path in
-              (("the study file", getattr(args, "file", None)), ("--controller", getattr(args, "controller", None)))
-              if path}
-    for option in ("out", "plot") if args.command != "run" else ():  # run writes a folder: refused as a file
+    taken = {Path(path).resolve(): option for option, path in
+             (("the study file", getattr(args, "file", None)), ("--controller", getattr(args, "controller", None)))
+             if path}
+    for option in ("out", "plot", "header") if args.command != "run" else ():  # run writes a folder: refused as a file
         path = getattr(args, option, None)
-        if path and Path(path).resolve() in inputs:
-            raise StudyError(f"--{option} {path!r}: is {inputs[Path(path).resolve()]} of this command; writing there "
+        if path and Path(path).resolve() in taken:
+            raise StudyError(f"--{option} {path!r}: is {taken[Path(path).resolve()]} of this command; writing there "
                              "would destroy it (choose another name)")
+        taken.update({Path(path).resolve(): f"--{option}"} if path else {})
 
 
 def _output_file(option, path, netcdf=False):
@@ -318,7 +319,7 @@ def _output_folder(option, path):
     if not path.strip():
         raise StudyError(f"{option} {path!r}: expected a folder name")
     target = Path(path)
-    if target.exists() and not target.is_dir():
+    if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
         raise StudyError(f"{option} {path!r}: is a file; expected a folder (made if missing, in an existing folder)")
     if target.is_dir():
         _output_file(option, str(target / "report.html"))

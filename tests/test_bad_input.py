@@ -444,6 +444,15 @@ CASES = [
     case("out-is-the-study", ["design", "{study}", "--out", "{study}"], ["--out", "is the study file", "destroy"]),
     case("plot-is-the-study", ["sweep", "{study}", "--over", "speed=0:10:3", "--plot", "{study}"],
          ["--plot", "is the study file"]),
+    # two outputs of one command on one file, or the header on the study: before, the header replaced the study
+    # file and --plot the NetCDF file --out had just written
+    case("header-is-the-study", ["design", "{study}", "--out", "{out}/K.json", "--header", "{study}"],
+         ["--header", "is the study file of this command", "destroy"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("header-is-out", ["design", "{study}", "--out", "{out}/K.h", "--header", "{out}/K.h"],
+         ["--header", "K.h", "is --out of this command"], replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("plot-is-out", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{out}/x.png", "--plot", "{out}/x.png"],
+         ["--plot", "x.png", "is --out of this command"]),
     case("out-nc-not-netcdf", ["analyse", "{study}", "--controller", "{K}", "--out", "{tmp}/notes.nc"],
          ["--out", "exists and is not a NetCDF file"], files={"notes.nc": "my notes"}),
     case("sweep-out-replaces-the-controller", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{K}"],
@@ -643,6 +652,33 @@ def test_schedule_of_the_bad_input_cases_is_read(tmp_path):
     saved = load_json(path)
     assert saved["scheduled"].gains(5.0)[0].ravel().tolist() == pytest.approx([0.55])
     assert len(saved["Kd_schedule"]) == 2
+
+
+@pytest.mark.parametrize("name", ["..toml", "...toml", ".sawblade.lock.toml", "report.html.toml"])
+def test_campaign_study_whose_folder_is_not_its_own(capsys, tmp_path, name):
+    """A study of a campaign writes into the folder of its file's stem: '..toml' would write into the output folder
+    itself (and found its own lock held), '...toml' into the folder above it, 'report.html.toml' where the report
+    goes (a traceback, IsADirectoryError, after every study had run). Refused before anything is made."""
+    (tmp_path / name).write_text(BASE)
+    (tmp_path / "camp.toml").write_text(f"[campaign]\nstudies = ['{name}']\n")
+    before = _snapshot(tmp_path)
+    status = main(["run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "1"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"campaign.studies[0] = {name!r}: its output folder would be" in err and "does not start with '.'" in err
+    assert _snapshot(tmp_path) == before
+
+
+def test_run_out_a_link_to_nothing(capsys, tmp_path):
+    """--out a symbolic link to nothing: before, a traceback (FileExistsError) when the folder was made."""
+    names = _write_inputs(tmp_path, {})
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere")
+    status = main(["run", names["{study}"], "--out", str(link)])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"--out {str(link)!r}: is a file; expected a folder" in err
+    assert not (tmp_path / "nowhere").exists()
 
 
 def test_sensor_noise_list_of_one_per_sensor_is_read(tmp_path):

@@ -21,7 +21,7 @@ from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
 from ..errors import SawbladeWarning, StudyError
 from ..optional import hide
 from ..progress import progress_bar
-from ..study.campaign import campaign_plan, campaign_workers
+from ..study.campaign import REPORT_NAME, campaign_plan, campaign_workers
 from ..study.controllers import check_mode_counts
 from .output import output_lock, run_footer
 
@@ -245,5 +245,5 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
     sec.preformatted(Path(campaign.source).read_text())
     sec.table(["software", "version"], software_versions())
     report.footer = run_footer(started)
-    path = report.write(out / "report.html")
+    path = report.write(out / REPORT_NAME)
     return {"report": str(path), "files": files}

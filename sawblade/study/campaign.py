@@ -10,7 +10,10 @@ from .parse import load_study
 from .read import read_toml
 from .spec import Campaign
 
-__all__ = ["is_campaign", "campaign_table", "load_campaign", "campaign_workers", "campaign_plan"]
+__all__ = ["is_campaign", "campaign_table", "load_campaign", "campaign_workers", "campaign_plan", "REPORT_NAME"]
+
+#: the report a campaign writes at the top of its output folder (each study's files go into a folder of its name)
+REPORT_NAME = "report.html"
 
 
 def campaign_workers(studies, scheduler=None, requested=None):
@@ -87,6 +90,11 @@ def campaign_table(path):
     if not isinstance(title, str):
         raise StudyError(f"{path}: campaign.title = {brief(title)}: expected a string")
     stems = [Path(s).stem for s in studies]
+    for k, stem in enumerate(stems):  # each study writes into out/STEM, beside the campaign's report.html
+        if stem.startswith(".") or stem == REPORT_NAME:
+            raise StudyError(f"{path}: campaign.studies[{k}] = {studies[k]!r}: its output folder would be "
+                             f"{stem!r} in the campaign's folder (allowed: a file name that does not start with '.' "
+                             f"and is not {REPORT_NAME}.toml)")
     if len(set(stems)) != len(stems):
         raise StudyError(f"{path}: campaign.studies: two studies share a file name (their output folders would "
                          "collide)")

@@ -375,6 +375,13 @@ CASES = [
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nfactor = -1')]),
     case("controller-empty-weight", ["modes", "{study}"], ["controller.W1.num", "non-empty list"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [], den = [1.0] }')]),
+    # a weight's coefficient far from 1: before, a leading 1e-320 put a zero at -3e320 and every command ended in
+    # a numerical failure 'Array must not contain infs or NaNs' after a raw numpy warning
+    case("controller-weight-tiny-coefficient", ["modes", "{study}"],
+         ["controller.W1.num = [1e-320, 3.0]", "each 0 or of magnitude in [1e-100, 1e+100]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [1e-320, 3.0], den = [1.0, 1.0] }')]),
+    case("controller-weight-huge-coefficient", ["plant", "{study}"], ["controller.W2.den = [1.0, 1e+300]", "1e+100]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW2 = { num = [1.0], den = [1.0, 1e300] }')]),
     case("controller-weight-unstable-pole", ["run", "{study}", "--out", "{out}/r"],
          ["controller.W1.den", "right half plane", "Re <= 0"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [1.0, 1.0], den = [1.0, -2.0] }')]),

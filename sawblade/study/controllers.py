@@ -10,7 +10,7 @@ import numpy as np
 from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
 from ..units import to_si
-from .tables import bare_number
+from .tables import EXTREME_DECADES, bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
            "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
@@ -91,9 +91,13 @@ def _weight_table(table, key):
     out = {}
     for part in ("num", "den"):
         coefficients = value[part]
+        # each 0 or within EXTREME_DECADES of 1: a leading 1e-320 put a root at -3e320 (inf) and ended the
+        # command in a numerical failure, 'Array must not contain infs or NaNs'
         if not isinstance(coefficients, list) or not coefficients or not all(
-                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in coefficients):
-            raise StudyError(f"{name}.{part} = {brief(coefficients)}: expected a non-empty list of finite numbers")
+                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                and (c == 0 or 10.0 ** -EXTREME_DECADES <= abs(c) <= 10.0 ** EXTREME_DECADES) for c in coefficients):
+            raise StudyError(f"{name}.{part} = {brief(coefficients)}: expected a non-empty list of finite numbers, "
+                             f"each 0 or of magnitude in [1e-{EXTREME_DECADES}, 1e+{EXTREME_DECADES}]")
         if len(coefficients) > MAX_WEIGHT_COEFFICIENTS:
             raise StudyError(f"{name}.{part}: {len(coefficients)} coefficients; allowed: at most "
                              f"{MAX_WEIGHT_COEFFICIENTS} (a weight of degree {MAX_WEIGHT_COEFFICIENTS - 1})")

@@ -12,7 +12,7 @@ from ..units import to_si
 from .spec import KEYS, REQUIRED
 
 __all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "flag_of", "pair_of",
-           "bare_number", "controller_names", "MODEL_SECTIONS", "overflow_message"]
+           "bare_number", "controller_names", "MODEL_SECTIONS", "EXTREME_DECADES", "overflow_message"]
 
 #: the sections of a study file its model is built from
 MODEL_SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "guide", "end", "load",

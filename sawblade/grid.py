@@ -553,6 +553,9 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
     if path is None:
         return _evaluate(evaluate, grid, variables, coords, None, scheduler, progress, chunk, attrs, description,
                          identity, info, stale, log)
+    if Path(path).is_dir():  # refused now: the results would be computed, then fail to replace it
+        raise StudyError(f"{path}: is a folder, where this grid's results are to be saved (remove it or choose "
+                         "another output)")
     with OutputLock(lock_path(path), f"another process is computing {Path(path).name}"):
         return _evaluate(evaluate, grid, variables, coords, Path(path), scheduler, progress, chunk, attrs,
                          description, identity, info, stale, log)
@@ -583,6 +586,17 @@ def _saved_header(path):
     return ds, header if isinstance(header, dict) else None
 
 
+def _complete(ds, grid, variables, coords):
+    """True when a saved grid file holds every variable with the dimensions and sizes this grid gives it (a file
+    of this fingerprint cut down or with a variable removed by hand is recomputed, not shown or failed on)."""
+    sizes = dict(zip(grid.names, grid.shape), **{k: len(v) for k, v in (coords or {}).items()})
+    for name, dims in variables.items():
+        wanted = tuple(grid.names) + tuple(dims)
+        if name not in ds or ds[name].dims != wanted or any(ds.sizes[d] != sizes.get(d, ds.sizes[d]) for d in wanted):
+            return False
+    return True
+
+
 def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chunk, attrs, description, identity,
               info, stale, log):
     import xarray as xr
@@ -596,11 +610,13 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     if path is not None:
         if path.exists():
             ds, saved = _saved_header(path)
-            if saved is not None and saved.get("fingerprint") == header["fingerprint"]:
+            if saved is not None and saved.get("fingerprint") == header["fingerprint"] and _complete(ds, grid, variables,
+                                                                                                  coords):
                 print(f"reusing {path.name}: nothing it depends on changed ({grid.size} points)", file=log)
                 return ds
-            changed = (f"{describe_changes(saved, header)} since {path.name}" if saved is not None else
-                       f"{path.name} cannot be read or has no fingerprint")
+            changed = (f"{path.name} cannot be read or has no fingerprint" if saved is None else
+                       f"{path.name} lacks variables or points" if saved.get("fingerprint") == header["fingerprint"]
+                       else f"{describe_changes(saved, header)} since {path.name}")
         journal = _Journal(journal_path(path), header, grid.size, _entry_shapes(variables, coords), stale)
         done_before = len(journal.done)
         if journal.discarded is not None:

@@ -84,6 +84,36 @@ def test_interrupted_grid_resumes_without_recomputing(tmp_path):
     np.testing.assert_array_equal(again["f"].values, reference["f"].values)
 
 
+@pytest.mark.parametrize("damage", ["drop a variable", "fewer points"])
+def test_finished_grid_cut_down_by_hand_is_recomputed(tmp_path, capsys, damage):
+    """A finished grid file of this fingerprint without one of its variables, or with fewer points, is computed
+    again: before, the first ended the run in a traceback (KeyError) and the second was shown as the grid."""
+    import xarray as xr
+
+    path = tmp_path / "grid.nc"
+    reference = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    saved = xr.load_dataset(path, engine="h5netcdf")
+    saved = saved.drop_vars("g") if damage == "drop a variable" else saved.isel(x=slice(0, 2))
+    path.unlink()
+    saved.to_netcdf(path, engine="h5netcdf")
+    capsys.readouterr()
+    counted = Interrupting()
+    ds = evaluate_grid(counted, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert counted.calls == 6 and "grid.nc lacks variables or points: recomputing 6 points" in capsys.readouterr().err
+    for name in VARIABLES:
+        np.testing.assert_array_equal(ds[name].values, reference[name].values)
+        np.testing.assert_array_equal(xr.load_dataset(path, engine="h5netcdf")[name].values, reference[name].values)
+
+
+def test_grid_file_that_is_a_folder_is_refused_before_computing(tmp_path):
+    path = tmp_path / "grid.nc"
+    path.mkdir()
+    counted = Interrupting()
+    with pytest.raises(StudyError, match="grid.nc: is a folder, where this grid's results are to be saved"):
+        evaluate_grid(counted, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert counted.calls == 0 and path.is_dir() and not list(path.iterdir())
+
+
 def test_a_line_cut_short_is_recomputed_and_a_foreign_journal_refused(tmp_path):
     path = tmp_path / "grid.nc"
     with pytest.raises(KeyboardInterrupt):

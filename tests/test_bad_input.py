@@ -69,6 +69,15 @@ terms = [8, 4]
 GOOD_K = {"A": [], "B": [], "C": [], "D": [[0.5]], "sign": "u = -K y"}
 #: its discrete form (as ``sawblade design`` writes it with a sample rate)
 GOOD_KD = {"A": [], "B": [], "C": [], "D": [[0.5]], "dt": 1e-3, "method": "tustin", "prewarp": None}
+#: a speed schedule of one state for BASE's sensor and actuator (the form ``sawblade design`` writes)
+SCHEDULE = {"on": "speed", "at": [0.0, 10.0], "design": "lqg", "plant": {"A": [[[-1.0]]], "B": [[1.0]], "C": [[1.0]]},
+            "F": [[[0.5]], [[0.6]]], "L": [[[0.5]], [[0.6]]], "W1": None, "W2": None}
+
+
+def _scheduled(**changes):
+    """GOOD_K with SCHEDULE, ``changes`` made to the schedule (a value None removes the key)."""
+    schedule = {k: v for k, v in dict(SCHEDULE, **changes).items() if v is not None or k in ("W1", "W2")}
+    return dict(GOOD_K, kind="scheduled", schedule=schedule)
 
 
 def _replace(text, pairs):
@@ -194,6 +203,32 @@ CASES = [
     case("K-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
          ["K.json", "discrete.method = 'euler'", "'tustin', 'zoh'"],
          K=dict(GOOD_K, discrete=dict(GOOD_KD, method="euler"))),
+    # a schedule is read as strictly as the matrices beside it: before, an entry of 1e308 ended in a traceback
+    # (ValueError: array must not contain infs or NaNs), and text, true, unknown keys or another rule were read
+    case("K-schedule-entry-overflows", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.F", "an entry 1e+308", "at most 1e+100"], K=_scheduled(F=[[[0.5]], [[1e308]]])),
+    case("K-schedule-plant-entry-overflows", ["simulate", "{study}", "--controller", "{K}", "--ramp", "speed=0:1:1"],
+         ["K.json: schedule.plant.A", "at most 1e+100"], K=_scheduled(plant=dict(SCHEDULE["plant"], A=[[[1e300]]]))),
+    case("K-schedule-text-entry", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.L", "array of numbers"], K=_scheduled(L=[[["0.5"]], [[0.6]]])),
+    case("K-schedule-boolean-entry", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.plant.B", "array of numbers"], K=_scheduled(plant=dict(SCHEDULE["plant"], B=[[True]]))),
+    case("K-schedule-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule: unknown key 'gain'", "allowed: on, at"], K=_scheduled(gain=2.0)),
+    case("K-schedule-plant-unknown-key", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.plant: unknown key 'D'"], K=_scheduled(plant=dict(SCHEDULE["plant"], D=[[0.0]]))),
+    case("K-schedule-another-rule", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.rule = 'nearest'", "the rule sawblade writes"], K=_scheduled(rule="nearest")),
+    case("K-schedule-design-a-number", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.design = 3", "a string"], K=_scheduled(design=3)),
+    case("K-schedule-discrete-method", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.discrete.method = 'euler'", "'tustin', 'zoh'"],
+         K=_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]], "at": [0.0, 10.0],
+                                "dt": 1e-3, "method": "euler"})),
+    case("K-schedule-discrete-other-speeds", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule.discrete", "the schedule's own"],
+         K=_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]], "at": [0.0, 20.0],
+                                "dt": 1e-3, "method": "tustin"})),
     case("K-is-a-folder", ["analyse", "{study}", "--controller", "{out}"], ["--controller", "is a folder"]),
     case("K-missing", ["analyse", "{study}", "--controller", "{tmp}/none.json"], ["--controller", "no such file"]),
     # -- sizes --------------------------------------------------------------------------------------------------
@@ -340,6 +375,13 @@ CASES = [
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nfactor = -1')]),
     case("controller-empty-weight", ["modes", "{study}"], ["controller.W1.num", "non-empty list"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [], den = [1.0] }')]),
+    # a weight's coefficient far from 1: before, a leading 1e-320 put a zero at -3e320 and every command ended in
+    # a numerical failure 'Array must not contain infs or NaNs' after a raw numpy warning
+    case("controller-weight-tiny-coefficient", ["modes", "{study}"],
+         ["controller.W1.num = [1e-320, 3.0]", "each 0 or of magnitude in [1e-100, 1e+100]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [1e-320, 3.0], den = [1.0, 1.0] }')]),
+    case("controller-weight-huge-coefficient", ["plant", "{study}"], ["controller.W2.den = [1.0, 1e+300]", "1e+100]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW2 = { num = [1.0], den = [1.0, 1e300] }')]),
     case("controller-weight-unstable-pole", ["run", "{study}", "--out", "{out}/r"],
          ["controller.W1.den", "right half plane", "Re <= 0"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [1.0, 1.0], den = [1.0, -2.0] }')]),
@@ -363,6 +405,27 @@ CASES = [
           ("hinf", "plant", "controller", '[controller]\nkind = "hinf"'),
           ("scheduled", "modes", "controller[1]", '[[controller]]\nkind = "rate"\n\n[[controller]]\nkind = "scheduled"'
                                                   '\non = "speed"\nat = [5.0, 20.0]\ndesign = "lqg"'))],
+    # operating points of envelopes, schedules and ramps are held to the file's ranges as it is read: before, an
+    # envelope over eta = 0:2 was designed, one over speed = 0:1e300 ended in an overflow naming no key, a load.5
+    # of a study with one load was refused only by `design`, and --ramp speed=0:1e300:1 was a numerical failure
+    case("envelope-speed-beyond-range", ["modes", "{study}"],
+         ["controller.envelope.speed = '0:1e300'", "operation.speed = 1e+300", "[0, 100000]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { speed = "0:1e300" }')]),
+    case("envelope-eta-above-one", ["plant", "{study}"], ["controller.envelope.eta = '0:2'", "operation.eta = 2", "[0, 1]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { eta = "0:2" }')]),
+    case("envelope-negative-damper", ["modes", "{study}"],
+         ["controller.envelope.load.0.value = '-5:1'", "load[0].value = -5", "a damper must be >= 0"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { "load.0.value" = "-5:1" }')]),
+    case("envelope-load-not-in-study", ["modes", "{study}"],
+         ["controller.envelope.load.3.value", "not a load of this study", "allowed: load.0.value)"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "envelope"\norder = 2\nenvelope = { "load.3.value" = "0:1" }')]),
+    case("scheduled-speed-beyond-range", ["modes", "{study}"],
+         ["controller.at = [0.0, 1e+300]", "operation.speed = 1e+300", "[0, 100000]"],
+         replace=[('kind = "rate"\ngain = 1.0', 'kind = "scheduled"\nat = [0.0, 1e300]\ndesign = "lqg"')]),
+    case("ramp-speed-beyond-range", ["modes", "{study}"], ["ramp.speed = '0:1e6:1'", "operation.speed = 1e+06",
+                                                           "[0, 100000]"], extra="\n[ramp]\nspeed = '0:1e6:1'\n"),
+    case("simulate-ramp-beyond-range", ["simulate", "{study}", "--ramp", "speed=0:1e300:1"],
+         ["--ramp speed=0:1e300:1", "operation.speed = 1e+300", "[0, 100000]"]),
     case("ramp-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["ramp.modes = 40", "[1, 12]"],
          extra="\n[ramp]\nspeed = '0:10:1'\nmodes = 40\n"),
     case("controller-modes-beyond-the-model", ["run", "{study}", "--out", "{out}/r"], ["controller.modes = 40",
@@ -388,6 +451,15 @@ CASES = [
     case("out-is-the-study", ["design", "{study}", "--out", "{study}"], ["--out", "is the study file", "destroy"]),
     case("plot-is-the-study", ["sweep", "{study}", "--over", "speed=0:10:3", "--plot", "{study}"],
          ["--plot", "is the study file"]),
+    # two outputs of one command on one file, or the header on the study: before, the header replaced the study
+    # file and --plot the NetCDF file --out had just written
+    case("header-is-the-study", ["design", "{study}", "--out", "{out}/K.json", "--header", "{study}"],
+         ["--header", "is the study file of this command", "destroy"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("header-is-out", ["design", "{study}", "--out", "{out}/K.h", "--header", "{out}/K.h"],
+         ["--header", "K.h", "is --out of this command"], replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    case("plot-is-out", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{out}/x.png", "--plot", "{out}/x.png"],
+         ["--plot", "x.png", "is --out of this command"]),
     case("out-nc-not-netcdf", ["analyse", "{study}", "--controller", "{K}", "--out", "{tmp}/notes.nc"],
          ["--out", "exists and is not a NetCDF file"], files={"notes.nc": "my notes"}),
     case("sweep-out-replaces-the-controller", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{K}"],
@@ -429,7 +501,7 @@ CASES = [
     case("span-nan", ["modes", "{study}"], ["blade.span = nan", "finite"], replace=[("span = 0.8", "span = nan")]),
     case("span-inf", ["modes", "{study}"], ["blade.span = inf", "finite"], replace=[("span = 0.8", "span = inf")]),
     case("span-zero", ["modes", "{study}"], ["blade.span = 0", "(0, 100000]"], replace=[("span = 0.8", "span = 0")]),
-    case("thickness-negative", ["modes", "{study}"], ["blade.thickness", "(0, 10]"],
+    case("thickness-negative", ["modes", "{study}"], ["blade.thickness", "[1e-06, 10]"],
          replace=[('thickness = "0.9 mm"', 'thickness = "-0.9 mm"')]),
     case("span-a-list", ["modes", "{study}"], ["blade.span", "expected a number"],
          replace=[("span = 0.8", "span = [0.8]")]),
@@ -439,7 +511,17 @@ CASES = [
          text="blade = 3\n"),
     case("poisson-half", ["modes", "{study}"], ["material.poisson_ratio = 0.5", "(-1, 0.5)"],
          extra="\n[material]\npoisson_ratio = 0.5\n"),
-    case("density-zero", ["modes", "{study}"], ["material.density", "(0, 100000]"], extra="\n[material]\ndensity = 0\n"),
+    case("density-zero", ["modes", "{study}"], ["material.density", "[0.01, 100000]"], extra="\n[material]\ndensity = 0\n"),
+    # widths, thicknesses and densities far below any band: before, a width of 1e-300 m listed every mode at
+    # 0 Hz and one growing at 1.8e20 1/s as stable
+    case("width-below-range", ["modes", "{study}"], ["blade.width = 1e-300", "[1e-06, 1000]"],
+         replace=[('width = "30 mm"', "width = 1e-300")]),
+    case("thickness-below-range", ["modes", "{study}"], ["blade.thickness = 1e-30", "[1e-06, 10]"],
+         replace=[('thickness = "0.9 mm"', "thickness = 1e-30")]),
+    case("density-below-range", ["modes", "{study}"], ["material.density = 1e-300", "[0.01, 100000]"],
+         extra="\n[material]\ndensity = 1e-300\n"),
+    case("over-thickness-below-range", ["sweep", "{study}", "--over", "blade.thickness=1e-9:1e-3:3"],
+         ["--over blade.thickness=1e-9:1e-3:3", "blade.thickness = 1e-09", "[1e-06, 10]"]),
     case("eta-in-file", ["modes", "{study}"], ["operation.eta = 1.5", "[0, 1]"],
          replace=[("eta = 1.0", "eta = 1.5")]),
     case("speed-negative-in-file", ["modes", "{study}"], ["operation.speed = -1", "[0, 100000]"],
@@ -565,6 +647,45 @@ def test_campaign_mode_counts_refused_before_the_folder_is_made(capsys, tmp_path
     with pytest.raises(StudyError, match=expect.replace(".", r"\.")):
         run_campaign(load_campaign(tmp_path / "camp.toml"), tmp_path / "out")
     assert {p: p.read_bytes() for p in tmp_path.iterdir()} == files  # no folder made, nothing written
+
+
+def test_schedule_of_the_bad_input_cases_is_read(tmp_path):
+    """The schedule the K.json cases above break is read as it is (empty matrices of a static controller too)."""
+    from sawblade.control.discrete import load_json
+
+    path = tmp_path / "K.json"
+    path.write_text(json.dumps(_scheduled(discrete={"A": [[], []], "B": [[], []], "C": [[], []], "D": [[[0.5]], [[0.6]]],
+                                                    "at": [0.0, 10.0], "dt": 1e-3, "method": "tustin"})))
+    saved = load_json(path)
+    assert saved["scheduled"].gains(5.0)[0].ravel().tolist() == pytest.approx([0.55])
+    assert len(saved["Kd_schedule"]) == 2
+
+
+@pytest.mark.parametrize("name", ["..toml", "...toml", ".sawblade.lock.toml", "report.html.toml"])
+def test_campaign_study_whose_folder_is_not_its_own(capsys, tmp_path, name):
+    """A study of a campaign writes into the folder of its file's stem: '..toml' would write into the output folder
+    itself (and found its own lock held), '...toml' into the folder above it, 'report.html.toml' where the report
+    goes (a traceback, IsADirectoryError, after every study had run). Refused before anything is made."""
+    (tmp_path / name).write_text(BASE)
+    (tmp_path / "camp.toml").write_text(f"[campaign]\nstudies = ['{name}']\n")
+    before = _snapshot(tmp_path)
+    status = main(["run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "1"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"campaign.studies[0] = {name!r}: its output folder would be" in err and "does not start with '.'" in err
+    assert _snapshot(tmp_path) == before
+
+
+def test_run_out_a_link_to_nothing(capsys, tmp_path):
+    """--out a symbolic link to nothing: before, a traceback (FileExistsError) when the folder was made."""
+    names = _write_inputs(tmp_path, {})
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "nowhere")
+    status = main(["run", names["{study}"], "--out", str(link)])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert f"--out {str(link)!r}: is a file; expected a folder" in err
+    assert not (tmp_path / "nowhere").exists()
 
 
 def test_sensor_noise_list_of_one_per_sensor_is_read(tmp_path):

@@ -10,11 +10,11 @@ import numpy as np
 from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
 from ..units import to_si
-from .tables import bare_number
+from .tables import EXTREME_DECADES, bare_number
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
            "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
-           "check_read"]
+           "check_read", "check_operating_points"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -91,9 +91,13 @@ def _weight_table(table, key):
     out = {}
     for part in ("num", "den"):
         coefficients = value[part]
+        # each 0 or within EXTREME_DECADES of 1: a leading 1e-320 put a root at -3e320 (inf) and ended the
+        # command in a numerical failure, 'Array must not contain infs or NaNs'
         if not isinstance(coefficients, list) or not coefficients or not all(
-                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in coefficients):
-            raise StudyError(f"{name}.{part} = {brief(coefficients)}: expected a non-empty list of finite numbers")
+                isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                and (c == 0 or 10.0 ** -EXTREME_DECADES <= abs(c) <= 10.0 ** EXTREME_DECADES) for c in coefficients):
+            raise StudyError(f"{name}.{part} = {brief(coefficients)}: expected a non-empty list of finite numbers, "
+                             f"each 0 or of magnitude in [1e-{EXTREME_DECADES}, 1e+{EXTREME_DECADES}]")
         if len(coefficients) > MAX_WEIGHT_COEFFICIENTS:
             raise StudyError(f"{name}.{part}: {len(coefficients)} coefficients; allowed: at most "
                              f"{MAX_WEIGHT_COEFFICIENTS} (a weight of degree {MAX_WEIGHT_COEFFICIENTS - 1})")
@@ -451,3 +455,25 @@ def check_read(table, label, sensors):
         raise StudyError(f"{label}.sensor_noise = {brief(noise)}: {len(noise)} entries for {sensors} sensor"
                          f"{'' if sensors == 1 else 's'} (allowed: a positive number, or a list of them with one "
                          "per sensor)")
+
+
+def check_operating_points(study):
+    """The operating points a study's controllers are designed for, held to the ranges of the study file as it is
+    read: an envelope's ranges (``speed = "0:1e300"``, ``eta = "0:2"``, ``load.5.value`` of a study with one
+    load) and a schedule's grid speeds, each end checked as ``--over`` values are (:meth:`Study.check_values`), so
+    that a design never starts from operating points the file itself would refuse."""
+    for k, table in enumerate(study.controllers):
+        if table.get("kind") not in ("envelope", "scheduled"):
+            continue
+        many = len(study.controllers) > 1
+        label = f"controller[{k}]" if many else "controller"
+        settings = controller_settings(table, f"[[controller]] {k} ({table.get('name')!r})" if many else "[controller]")
+        if settings["kind"] == "envelope":
+            for key, ends in settings["envelope"].items():
+                if key.startswith("load.") and key not in study.numeric_parameters():
+                    loads = ", ".join(f"load.{i}.value" for i in range(len(study.loads)))
+                    raise StudyError(f"{label}.envelope.{key}: not a load of this study (allowed: "
+                                     f"{loads or 'none, it has no [[load]]'})")
+                study.check_values(key, ends, f"{label}.envelope.{key} = {brief(table['envelope'][key])}")
+        else:
+            study.check_values("operation.speed", settings["at"], f"{label}.at = {brief(table['at'])}")

@@ -157,6 +157,10 @@ CASES = [
          ["--header", "needs controller.sample_rate"]),
     case("header-empty", ["design", "{study}", "--header", ""], ["--header ''", "expected a file name"],
          replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+    # 1e300 Hz exported a discrete A = I (the Tustin step T A_K below rounding), with exit 0
+    case("sample-rate-beyond-a-gigahertz", ["design", "{study}", "--out", "{out}/K.json"],
+         ["controller.sample_rate = 1e+300", "allowed range is (0, 1e+09]"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1e300")]),
     case("simulate-out-empty", ["simulate", "{study}", "--ramp", "speed=0:1:0.01", "--out", ""],
          ["--out ''", "expected a folder name"]),
     case("run-out-empty", ["run", "{study}", "--out", ""], ["--out ''", "expected a folder name"]),

@@ -62,6 +62,8 @@ _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "
 
 #: the largest gamma / gamma_min a design may ask for (beyond it the controller is practically zero)
 MAX_FACTOR = 100.0
+#: the fastest sample rate [Hz] of a discretised controller
+MAX_SAMPLE_RATE = 1e9
 
 
 def _number(table, key, low=None, *, low_open=False, required=False, kind=None, high=None):
@@ -189,7 +191,8 @@ def controller_settings(table, source="<study>"):
         out["modes"] = modes
     else:
         out["modes"] = None
-    out["sample_rate"] = _number(table, "sample_rate", 0.0, low_open=True)
+    # above a GHz a Tustin step T |A_K| of a blade controller falls towards rounding: 1e300 Hz exported A = I
+    out["sample_rate"] = _number(table, "sample_rate", 0.0, low_open=True, high=MAX_SAMPLE_RATE)
     if kind == "scheduled":
         for key in ("order", "reduction"):
             if key in table:

@@ -29,7 +29,7 @@ import scipy.linalg
 from .errors import NumericalError, SawbladeWarning
 from .lti.stability import AXIS_ATOL, axis_band
 
-__all__ = ["hermitian", "Modes", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
+__all__ = ["hermitian", "Modes", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
            "DIVERGENCE", "FLUTTER"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
@@ -106,17 +106,8 @@ class Modes:
 
     def unresolved_damping(self, ratio=1e-6):
         """A sentence when rounding hides damping ratios above ``ratio`` in some modes (their growth rates
-        known only within a band wider than ``ratio |lambda|``), else None."""
-        size = np.maximum(np.abs(self.eigenvalues), 1.0)
-        worst = self.rounding_band / size
-        if not worst.size or not np.max(worst) > ratio:
-            return None
-        modes = np.flatnonzero(worst > ratio) + 1
-        listed = ", ".join(str(k) for k in modes[:8]) + (", ..." if modes.size > 8 else "")
-        return (f"mode {listed}: growth rates known only within {float(np.max(self.rounding_band[modes - 1])):.3g} "
-                f"1/s of rounding (more than {ratio:g} of |lambda|): the model's matrices span too many orders of "
-                "magnitude (a load or support far stiffer, more damped or heavier than the blade); a mode inside "
-                "that band is listed as stable")
+        known only within a band wider than ``ratio |lambda|``), else None (:func:`unresolved_damping`)."""
+        return unresolved_damping(self.eigenvalues, self.rounding_band, ratio)
 
     @property
     def stable(self):
@@ -155,6 +146,28 @@ def _normalise_shapes(w, reference):
     peak = reference[idx, np.arange(reference.shape[1])]
     peak = np.where(np.abs(peak) > 0, peak, 1.0)
     return w / peak[None, :]
+
+
+def unresolved_damping(eigenvalues, band, ratio=1e-6):
+    """A sentence when rounding hides damping ratios above ``ratio`` (growth rates known only within a band
+    [1/s] wider than ``ratio |lambda|``), else None.
+
+    ``eigenvalues`` and ``band`` (:attr:`Modes.rounding_band`, or a sweep's ``rounding_band``) are per mode,
+    or per value and mode (a sweep: the modes named are its tracked columns, the band the widest over the values).
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    band = np.broadcast_to(np.asarray(band, dtype=float), lam.shape)
+    worst = band / np.maximum(np.abs(lam), 1.0)
+    if not worst.size or not np.max(worst) > ratio:
+        return None
+    if worst.ndim == 2:
+        worst, band = worst.max(axis=0), band.max(axis=0)
+    modes = np.flatnonzero(worst > ratio) + 1
+    listed = ", ".join(str(k) for k in modes[:8]) + (", ..." if modes.size > 8 else "")
+    return (f"mode {listed}: growth rates known only within {float(np.max(band[modes - 1])):.3g} "
+            f"1/s of rounding (more than {ratio:g} of |lambda|): the model's matrices span too many orders of "
+            "magnitude (a load or support far stiffer, more damped or heavier than the blade); a mode inside "
+            "that band is listed as stable")
 
 
 def classify(eigenvalues, scale=0.0):

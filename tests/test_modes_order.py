@@ -117,3 +117,22 @@ def test_sweeps_and_root_loci_count_each_modes_own_rounding():
     for ds in (follower.sweep("load.0.value", past, count=every), root_locus(follower, "load.0.value", past, count=every)):
         codes = ds["instability"].values
         assert not codes[0].any() and (codes[1] == FLUTTER).any(), codes
+
+
+def test_a_campbell_section_says_when_rounding_hides_the_growth_rates(tmp_path, capsys):
+    """The report's sweep section says what the modes table says: with the damper of 1e12 N s/m the tracked
+    modes' growth rates are known only within about 29 1/s of rounding (the plot shows their noise, the
+    stability codes count them stable); without it, nothing is said."""
+    from sawblade.cli import main
+
+    study = ('[blade]\nmodel = "beam"\nspan = 0.8\nwidth = "30 mm"\nthickness = "0.9 mm"\n'
+             '[operation]\ntension = 300.0\nspeed = 20.0\neta = 1.0\n[discretisation]\nterms = 12\n'
+             '[analysis]\nmodes = 4\nerror_estimate = false\n'
+             '[[analysis.sweep]]\nover = "speed"\nstart = 0.0\nstop = 60.0\ncount = 5\n')
+    damper = '[[load]]\nkind = "damper"\nvalue = 1e12\nat = 0.5\n'
+    for name, text, said in (("stiff", study + damper, True), ("plain", study, False)):
+        (tmp_path / f"{name}.toml").write_text(text)
+        assert main(["run", str(tmp_path / f"{name}.toml"), "--out", str(tmp_path / name)]) == 0
+        html = (tmp_path / name / "report.html").read_text()
+        assert ("Rounding: mode 1, 2, 3, 4: growth rates known only within" in html) == said
+        assert ("warning: speed sweep: mode 1, 2, 3, 4" in capsys.readouterr().err) == said

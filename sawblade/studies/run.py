@@ -18,10 +18,10 @@ import numpy as np
 
 from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
-from ..modes import STABILITY_NAMES
+from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
-from ..sweep import REDUCE_ABOVE, modes_dataset, sweep_points, sweep_reduced
+from ..sweep import REDUCE_ABOVE, eigenvalues_of, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
 from .output import add_figure, output_lock, run_footer
 from .stages import Stages
@@ -288,6 +288,11 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         sec = report.section(f"Campbell diagram over the {title}")
         add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
                    "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
+        unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values) if "rounding_band" in ds \
+            else None
+        if unresolved:
+            sec.text(f"Rounding: {unresolved}.")
+            warnings.warn(f"{title} sweep: {unresolved}", SawbladeWarning, stacklevel=2)
         unstable = (ds["instability"] > 0).any("mode").values
         if unstable.any():
             first = float(ds[spec.over].values[np.argmax(unstable)])

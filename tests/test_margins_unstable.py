@@ -72,6 +72,19 @@ def test_stable_loop_keeps_its_margins_and_its_range_contains_one():
     assert lo == 0.0 and hi == pytest.approx(4.0, rel=1e-10) == m["gain_margin"]
 
 
+def test_a_negative_static_loop_gain_is_a_phase_crossover_of_the_gain_margin():
+    # L = 5 (s - 1) / ((s + 5)(s + 1)(s + 2)(s + 3)): L(0) = -1/6, so a real pole crosses the origin at k = 6;
+    # the phase also crosses -180 degrees at a finite frequency, with a factor near 98 (reported before)
+    P = ct.ss(ct.tf([1.0], np.polymul([1.0, 1.0], np.polymul([1.0, 2.0], [1.0, 3.0]))))
+    K = ct.ss(ct.tf([5.0, -5.0], [1.0, 5.0]))
+    m = loop_margins(P, K)
+    assert m["stable"] is True
+    assert m["gain_margin"] == pytest.approx(6.0, rel=1e-10)
+    (lo, hi), = m["stabilising_gain_range"]
+    assert hi == pytest.approx(m["gain_margin"], rel=1e-10)
+    assert stable_at(P, K, 0.999 * m["gain_margin"]) and not stable_at(P, K, 1.001 * m["gain_margin"])
+
+
 def test_two_stabilising_windows_against_a_pole_scan():
     # two lightly damped modes (3 and 5 rad/s) under a low-pass controller: stable for small k, unstable,
     # stable again, unstable; the three crossing gains come from three phase crossovers, checked by a scan

@@ -33,7 +33,9 @@ def classical_margins(loop, omega):
     degrees, so a loop whose phase has wound past -180 degrees several times
     is not reported with a spurious negative margin); the gain margin is the
     smallest factor ``1 / |L(j w_p)| > 1`` over the phase crossovers (``L``
-    real and negative).
+    real and negative), ``w = 0`` and ``w = inf`` (a negative static gain or
+    feedthrough) included: there a real pole crosses, through the origin or
+    through infinity.
     """
     model = frequency_model(*matrices(loop))
 
@@ -48,13 +50,12 @@ def classical_margins(loop, omega):
     else:
         out["phase_margin_deg"] = None
     wp = _crossings(lambda w: L(w).imag, omega, Lw.imag)
-    if wp.size:
-        values = L(wp)
-        factors = 1.0 / np.abs(values[values.real < 0])
-        factors = factors[factors > 1.0]
-        out["gain_margin"] = float(np.min(factors)) if factors.size else None
-    else:
-        out["gain_margin"] = None
+    with np.errstate(all="ignore"):
+        ends = np.array([L(np.zeros(1))[0], np.asarray(matrices(loop)[3]).item()], dtype=complex)
+    values = np.concatenate([L(wp) if wp.size else np.zeros(0, dtype=complex), ends[np.isfinite(ends)]])
+    factors = 1.0 / np.abs(values[values.real < 0])
+    factors = factors[factors > 1.0]
+    out["gain_margin"] = float(np.min(factors)) if factors.size else None
     return out
 
 

@@ -360,7 +360,7 @@ def test_control_effort_of_the_loop_shaping_design(rig):
                          for q in ("command u", "actuator force", "coil current")}
     U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
     assert rows["sinusoid", "command u"][1] == pytest.approx(U / math.sqrt(2), rel=1e-10)
-    assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=2e-2)   # no overshoot beyond 2 %
+    assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=1e-10)  # the steady-state amplitude
     k_i = maps["current_gains"][0]
     for case in ("impulse", "sinusoid", "random"):
         assert rows[case, "coil current"][1] == pytest.approx(rows[case, "actuator force"][1] / k_i)
@@ -369,6 +369,21 @@ def test_control_effort_of_the_loop_shaping_design(rig):
     assert abs(random["rms"][c] / random["predicted_rms"][c] - 1) < 4 * random["relative_std"][c]
     assert rows["impulse", "command u"][0] > 1.0                              # a 1 N s kick needs amperes
     assert a["noise"]["rms_command"][0] == pytest.approx(math.sqrt(5e-11) * a["noise"]["h2_command"][0, 0])
+
+
+def test_sinusoid_effort_is_the_steady_state_off_resonance(rig):
+    # at three times the first natural frequency the record from rest is dominated by the free vibration of
+    # the first mode (its peak was 37 times the steady amplitude, shown under "sinusoid: steady state")
+    model, K = rig["model"], rig["design"].controller
+    f0 = 3 * R.resonances(rig["maps"]["open"], 1)[0]
+    a = R.closed_loop_analysis(model, K, [0.45], frequency=f0)
+    maps = a["maps"]
+    rows = {(case.split()[0], quantity): (peak, rms) for case, _, quantity, _, peak, rms in a["effort"]}
+    U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
+    F = abs(transfer(maps["closed"], f0, [0], [int(maps["forces"][0])])[0, 0, 0])
+    assert rows["sinusoid", "command u"] == pytest.approx((U, U / math.sqrt(2)), rel=1e-10)
+    assert rows["sinusoid", "actuator force"] == pytest.approx((F, F / math.sqrt(2)), rel=1e-10)
+    assert rows["sinusoid", "coil current"][0] == pytest.approx(F / maps["current_gains"][0], rel=1e-10)
 
 
 def octave_gain(sys, maps, w):

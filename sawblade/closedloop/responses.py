@@ -819,7 +819,8 @@ def _analysis(model, K, disturbances, intensity, frequency, noise_intensity, see
     acts = model.actuators
     imp, sin, rnd = impulse["closed"], sinusoid["closed"], random["closed"]
     effort = _effort_rows("impulse 1 N s", imp["peak"], imp["rms"], maps, acts)
-    effort += _effort_rows(f"sinusoid 1 N at {f0 / (2 * math.pi):.4g} Hz", sin["peak"],
+    # the steady state (the record from rest also holds the transient, which can be far larger off resonance)
+    effort += _effort_rows(f"sinusoid 1 N at {f0 / (2 * math.pi):.4g} Hz", sin["amplitude"],
                            sin["amplitude"] / math.sqrt(2), maps, acts)
     if rnd is not None:
         effort += _effort_rows(f"random {intensity:g} N^2 s", rnd["peak"], rnd["rms"], maps, acts)

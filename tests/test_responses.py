@@ -9,6 +9,7 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.integrate
+import scipy.optimize
 
 import sawblade as sb
 from sawblade.closedloop import responses as R
@@ -131,6 +132,38 @@ def test_loop_shaping_lowers_the_first_resonant_peak(rig):
     assert peaks["open_peak_frequency"][0] == pytest.approx(found[0], rel=1e-3)
     assert peaks["open_peak"][0] == pytest.approx(abs(transfer(maps["open"], found[0], [0], [0])[0, 0, 0]),
                                                   rel=1e-3)
+
+
+def test_resonant_peaks_are_each_resonances_own_polished_on_the_response():
+    # three modes at 8, 20 and 30 rad/s, the last seen ten times more strongly; two reported. The second
+    # resonance's band ends midway to the third (cut at two, it reached 31.6 rad/s and took in the third's
+    # peak), and every peak is polished on the response, not read off a coarse grid
+    def response(modes, zeta=0.01):
+        def gain(w):
+            s = 1j * np.asarray(w, dtype=float)
+            return sum(r / (s ** 2 + 2 * zeta * wk * s + wk ** 2) for wk, r in modes)
+        return gain
+
+    gain = response(((8.0, 1.0), (20.0, 1.0), (30.0, 10.0)))
+    omega = np.geomspace(1.0, 100.0, 41)       # 20 points per decade: far coarser than the resonances
+    peaks = R.peak_reduction(omega, np.abs(gain(omega)), np.abs(gain(omega)) / 2, np.array([8.0, 20.0, 30.0]), 2,
+                             (gain, lambda w: gain(w) / 2))
+    assert peaks["frequency"].tolist() == [8.0, 20.0]
+    for k, (lo, hi) in enumerate([(8.0 / math.sqrt(2.5), math.sqrt(160.0)), (math.sqrt(160.0), math.sqrt(600.0))]):
+        fine = np.linspace(lo, hi, 20001)
+        j = int(np.argmax(np.abs(gain(fine))))
+        assert 0 < j < fine.size - 1
+        reference = -scipy.optimize.minimize_scalar(lambda x: -abs(gain(x)), bounds=(fine[j - 1], fine[j + 1]),
+                                                    method="bounded", options={"xatol": 1e-13}).fun
+        assert peaks["open_peak"][k] == pytest.approx(reference, rel=1e-9)
+        assert peaks["closed_peak"][k] == pytest.approx(reference / 2, rel=1e-9)
+        assert peaks["reduction_db"][k] == pytest.approx(20 * math.log10(2.0), rel=1e-9)
+    # a mode the response barely sees between two strong ones (an antiresonance in its band): no peak of its own
+    gain = response(((20.0, 1.0), (21.0, 1e-3), (22.0, 1.0)))
+    weak = R.peak_reduction(omega, np.abs(gain(omega)), np.abs(gain(omega)), np.array([20.0, 21.0, 22.0]), None,
+                            (gain, gain))
+    assert np.isnan(weak["open_peak"][1]) and np.isnan(weak["reduction_db"][1])
+    assert np.isfinite(weak["open_peak"][[0, 2]]).all()
 
 
 # ----------------------------------------------------------------------------------------------

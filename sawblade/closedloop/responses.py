@@ -298,12 +298,18 @@ def resonances(system, count=None, damping=RESONANCE_DAMPING):
     return freq if count is None else freq[:count]
 
 
-def peak_reduction(omega, open_gain, closed_gain, frequencies):
+def peak_reduction(omega, open_gain, closed_gain, frequencies, count=None, exact=None):
     """Resonant peaks of the open and the closed loop and the reduction in dB.
 
     Each resonance owns the band between the geometric midpoints to its
-    neighbours (the first and last bands as wide on their outer side); in it
-    the largest open- and closed-loop gains are compared.
+    neighbours (the first and last bands as wide on their outer side; every
+    resonance in ``frequencies`` counts as a neighbour, also beyond ``count``);
+    in it the highest local maximum of the open loop's gain (the resonance's
+    own peak, not the flank of a neighbour's) is compared with that of the
+    closed loop (where the loop leaves none, its gain at the open-loop peak).
+    A resonance without an open-loop local maximum in its band has no peak of
+    its own in this response (a mode the input or the output barely sees): its
+    entries are NaN.
 
     Parameters
     ----------
@@ -313,6 +319,12 @@ def peak_reduction(omega, open_gain, closed_gain, frequencies):
         Gains (magnitudes) on ``omega``.
     frequencies : ndarray
         Open-loop resonance frequencies [rad/s], increasing.
+    count : int, optional
+        Report the lowest ``count`` resonances (default: all).
+    exact : (callable, callable), optional
+        The open- and closed-loop gains at any frequencies (vectorised): each
+        band's maximum is then polished on them
+        (:func:`sawblade.lti.frequency.maximise`), not taken from the grid.
 
     Returns
     -------
@@ -322,27 +334,49 @@ def peak_reduction(omega, open_gain, closed_gain, frequencies):
         ``reduction_db`` ``= 20 log10(open_peak / closed_peak)`` (positive: the
         loop lowers the peak).
     """
+    from ..lti.frequency import maximise
+
     w = np.asarray(omega, dtype=float)
     go, gc = np.abs(np.asarray(open_gain)), np.abs(np.asarray(closed_gain))
-    f = np.asarray(frequencies, dtype=float)
+    every = np.asarray(frequencies, dtype=float)
+    f = every[:count] if count is not None else every
     out = {k: np.full(f.size, np.nan) for k in ("open_peak", "closed_peak", "open_peak_frequency",
                                                   "closed_peak_frequency", "reduction_db")}
     out["frequency"] = f
     if not f.size:
         return out
-    mids = np.sqrt(f[1:] * f[:-1])
-    first = f[0] / math.sqrt(f[1] / f[0]) if f.size > 1 else f[0] / 1.5
-    last = f[-1] * math.sqrt(f[-1] / f[-2]) if f.size > 1 else f[-1] * 1.5
+    mids = np.sqrt(every[1:] * every[:-1])
+    first = every[0] / math.sqrt(every[1] / every[0]) if every.size > 1 else every[0] / 1.5
+    last = every[-1] * math.sqrt(every[-1] / every[-2]) if every.size > 1 else every[-1] * 1.5
     edges = np.concatenate([[first], mids, [last]])
     for k in range(f.size):
         band = (w >= edges[k]) & (w <= edges[k + 1])
         if not np.any(band):
             continue
-        io, ic = np.argmax(np.where(band, go, -np.inf)), np.argmax(np.where(band, gc, -np.inf))
-        out["open_peak"][k], out["closed_peak"][k] = go[io], gc[ic]
-        out["open_peak_frequency"][k], out["closed_peak_frequency"][k] = w[io], w[ic]
+        peaks = []
+        for gain, fn in zip((go, gc), exact or (None, None)):
+            wb, gb = np.concatenate([[edges[k]], w[band], [edges[k + 1]]]), gain[band]
+            gb = np.abs(fn(wb)) if fn is not None else np.concatenate([[gb[0]], gb, [gb[-1]]])
+            inner = np.flatnonzero((gb[1:-1] > gb[:-2]) & (gb[1:-1] >= gb[2:])) + 1
+            if not inner.size:   # no peak of its own in the band: none (open loop), the gain at the open-loop peak
+                peaks.append(None if not peaks else (float(np.abs(fn(np.array([peaks[0][1]])))[0])
+                                                     if fn is not None else float(np.interp(peaks[0][1], w, gain)),
+                                                     peaks[0][1]))
+                if peaks[0] is None:
+                    break
+                continue
+            i = int(inner[np.argmax(gb[inner])])   # the highest local maximum inside the band
+            value, at = float(gb[i]), float(wb[i])
+            if fn is not None:
+                value, at = maximise(lambda x: np.abs(fn(x)), wb[i - 1:i + 2])
+            peaks.append((value, at))
+        if peaks[0] is None:
+            continue  # the open-loop gain rises out of the band: no resonant peak of its own here
+        (vo, wo), (vc, wc) = peaks
+        out["open_peak"][k], out["closed_peak"][k] = vo, vc
+        out["open_peak_frequency"][k], out["closed_peak_frequency"][k] = wo, wc
         with np.errstate(divide="ignore"):
-            out["reduction_db"][k] = 20 * np.log10(go[io] / gc[ic])
+            out["reduction_db"][k] = 20 * np.log10(vo / vc)
     return out
 
 
@@ -770,7 +804,13 @@ def _analysis(model, K, disturbances, intensity, frequency, noise_intensity, see
     H_closed = frequency_response(Cl, omega)
     tick()
     found = resonances(Op, modes)
-    peaks = [(j, i, peak_reduction(omega, H_open[:, j, i], H_closed[:, j, i], found)) for i in d for j in z]
+    every = resonances(Op)   # the neighbours that bound each resonance's band, also beyond ``modes``
+
+    def gains(j, i):
+        return tuple(lambda x, s=s: frequency_response(s, x, [i], [j])[:, 0, 0] for s in (Op, Cl))
+
+    peaks = [(j, i, peak_reduction(omega, H_open[:, j, i], H_closed[:, j, i], every, found.size, gains(j, i)))
+             for i in d for j in z]
     f0 = float(frequency) if frequency is not None else (float(found[0]) if found.size else _first_frequency(Op))
 
     # sinusoid at disturbance 0, both loops on one grid long enough for the slower to settle

@@ -227,15 +227,22 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     rows = []
     for j, i, peaks in a["peaks"][:4]:
         for k, f in enumerate(peaks["frequency"]):
-            rows.append([f"{at_z[j]} / {at_d[i]}", k + 1, float(f / (2 * np.pi)), float(peaks["open_peak"][k]),
-                         float(peaks["closed_peak"][k]), float(peaks["reduction_db"][k])])
+            if np.isfinite(peaks["open_peak"][k]):
+                rows.append([f"{at_z[j]} / {at_d[i]}", k + 1, float(f / (2 * np.pi)), float(peaks["open_peak"][k]),
+                             float(peaks["closed_peak"][k]), float(peaks["reduction_db"][k])])
     sec.table(["deflection / force", "resonance", "frequency [Hz]", "open-loop peak [m/N]",
                "closed-loop peak [m/N]", "peak reduction [dB]"], rows,
-              caption="resonant peaks of the disturbance-to-deflection response (positive: lowered by the loop)")
+              caption="resonant peaks of the disturbance-to-deflection response (positive: lowered by the loop); "
+                      "the highest local maximum in each resonance's band (closed loop without one: the gain at "
+                      "the open-loop peak); a resonance without an open-loop one (its gain only rises into a "
+                      "neighbour's peak) is left out")
     first = a["peaks"][0][2]
-    if first["frequency"].size:
-        sec.text(f"The loop changes the first resonant peak ({first['frequency'][0] / (2 * np.pi):.4g} Hz) of "
-                 f"the deflection at {at_z[0]} per force at {at_d[0]} by {-first['reduction_db'][0]:+.3g} dB.")
+    shown = np.flatnonzero(np.isfinite(first["open_peak"]))
+    if shown.size:
+        k = int(shown[0])
+        sec.text(f"The loop changes the first resonant peak ({first['frequency'][k] / (2 * np.pi):.4g} Hz, "
+                 f"resonance {k + 1}) of the deflection at {at_z[0]} per force at {at_d[0]} by "
+                 f"{-first['reduction_db'][k]:+.3g} dB.")
     s = a["sinusoid"]
     f_hz = s["frequency"] / (2 * np.pi)
     so, sc = s["open"], s["closed"]

@@ -104,7 +104,8 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     slow = poles[np.argsort(-poles.real)][:8]
     sec.table(["closed-loop pole", "real [1/s]", "imaginary [rad/s]", "damping ratio"],
               [[k + 1, float(z.real), float(z.imag), float(-z.real / abs(z)) if abs(z) > 0 else 0.0]
-               for k, z in enumerate(slow)], caption="the eight least damped closed-loop poles")
+               for k, z in enumerate(slow)],
+              caption="the eight closed-loop poles nearest the imaginary axis (the slowest to decay)")
     open_poles = poles_of(P)    # (python-control's poles(), computed once per state matrix)
     high = max(np.max(np.abs(open_poles)), 1.0)
     omega = np.geomspace(max(np.min(np.abs(open_poles[np.abs(open_poles) > 0])) / 3, 1.0), 3 * high, 800) \

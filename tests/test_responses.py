@@ -9,6 +9,7 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.integrate
+import scipy.optimize
 
 import sawblade as sb
 from sawblade.closedloop import responses as R
@@ -131,6 +132,38 @@ def test_loop_shaping_lowers_the_first_resonant_peak(rig):
     assert peaks["open_peak_frequency"][0] == pytest.approx(found[0], rel=1e-3)
     assert peaks["open_peak"][0] == pytest.approx(abs(transfer(maps["open"], found[0], [0], [0])[0, 0, 0]),
                                                   rel=1e-3)
+
+
+def test_resonant_peaks_are_each_resonances_own_polished_on_the_response():
+    # three modes at 8, 20 and 30 rad/s, the last seen ten times more strongly; two reported. The second
+    # resonance's band ends midway to the third (cut at two, it reached 31.6 rad/s and took in the third's
+    # peak), and every peak is polished on the response, not read off a coarse grid
+    def response(modes, zeta=0.01):
+        def gain(w):
+            s = 1j * np.asarray(w, dtype=float)
+            return sum(r / (s ** 2 + 2 * zeta * wk * s + wk ** 2) for wk, r in modes)
+        return gain
+
+    gain = response(((8.0, 1.0), (20.0, 1.0), (30.0, 10.0)))
+    omega = np.geomspace(1.0, 100.0, 41)       # 20 points per decade: far coarser than the resonances
+    peaks = R.peak_reduction(omega, np.abs(gain(omega)), np.abs(gain(omega)) / 2, np.array([8.0, 20.0, 30.0]), 2,
+                             (gain, lambda w: gain(w) / 2))
+    assert peaks["frequency"].tolist() == [8.0, 20.0]
+    for k, (lo, hi) in enumerate([(8.0 / math.sqrt(2.5), math.sqrt(160.0)), (math.sqrt(160.0), math.sqrt(600.0))]):
+        fine = np.linspace(lo, hi, 20001)
+        j = int(np.argmax(np.abs(gain(fine))))
+        assert 0 < j < fine.size - 1
+        reference = -scipy.optimize.minimize_scalar(lambda x: -abs(gain(x)), bounds=(fine[j - 1], fine[j + 1]),
+                                                    method="bounded", options={"xatol": 1e-13}).fun
+        assert peaks["open_peak"][k] == pytest.approx(reference, rel=1e-9)
+        assert peaks["closed_peak"][k] == pytest.approx(reference / 2, rel=1e-9)
+        assert peaks["reduction_db"][k] == pytest.approx(20 * math.log10(2.0), rel=1e-9)
+    # a mode the response barely sees between two strong ones (an antiresonance in its band): no peak of its own
+    gain = response(((20.0, 1.0), (21.0, 1e-3), (22.0, 1.0)))
+    weak = R.peak_reduction(omega, np.abs(gain(omega)), np.abs(gain(omega)), np.array([20.0, 21.0, 22.0]), None,
+                            (gain, gain))
+    assert np.isnan(weak["open_peak"][1]) and np.isnan(weak["reduction_db"][1])
+    assert np.isfinite(weak["open_peak"][[0, 2]]).all()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -360,7 +393,7 @@ def test_control_effort_of_the_loop_shaping_design(rig):
                          for q in ("command u", "actuator force", "coil current")}
     U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
     assert rows["sinusoid", "command u"][1] == pytest.approx(U / math.sqrt(2), rel=1e-10)
-    assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=2e-2)   # no overshoot beyond 2 %
+    assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=1e-10)  # the steady-state amplitude
     k_i = maps["current_gains"][0]
     for case in ("impulse", "sinusoid", "random"):
         assert rows[case, "coil current"][1] == pytest.approx(rows[case, "actuator force"][1] / k_i)
@@ -369,6 +402,21 @@ def test_control_effort_of_the_loop_shaping_design(rig):
     assert abs(random["rms"][c] / random["predicted_rms"][c] - 1) < 4 * random["relative_std"][c]
     assert rows["impulse", "command u"][0] > 1.0                              # a 1 N s kick needs amperes
     assert a["noise"]["rms_command"][0] == pytest.approx(math.sqrt(5e-11) * a["noise"]["h2_command"][0, 0])
+
+
+def test_sinusoid_effort_is_the_steady_state_off_resonance(rig):
+    # at three times the first natural frequency the record from rest is dominated by the free vibration of
+    # the first mode (its peak was 37 times the steady amplitude, shown under "sinusoid: steady state")
+    model, K = rig["model"], rig["design"].controller
+    f0 = 3 * R.resonances(rig["maps"]["open"], 1)[0]
+    a = R.closed_loop_analysis(model, K, [0.45], frequency=f0)
+    maps = a["maps"]
+    rows = {(case.split()[0], quantity): (peak, rms) for case, _, quantity, _, peak, rms in a["effort"]}
+    U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
+    F = abs(transfer(maps["closed"], f0, [0], [int(maps["forces"][0])])[0, 0, 0])
+    assert rows["sinusoid", "command u"] == pytest.approx((U, U / math.sqrt(2)), rel=1e-10)
+    assert rows["sinusoid", "actuator force"] == pytest.approx((F, F / math.sqrt(2)), rel=1e-10)
+    assert rows["sinusoid", "coil current"][0] == pytest.approx(F / maps["current_gains"][0], rel=1e-10)
 
 
 def octave_gain(sys, maps, w):

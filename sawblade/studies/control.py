@@ -104,7 +104,8 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     slow = poles[np.argsort(-poles.real)][:8]
     sec.table(["closed-loop pole", "real [1/s]", "imaginary [rad/s]", "damping ratio"],
               [[k + 1, float(z.real), float(z.imag), float(-z.real / abs(z)) if abs(z) > 0 else 0.0]
-               for k, z in enumerate(slow)], caption="the eight least damped closed-loop poles")
+               for k, z in enumerate(slow)],
+              caption="the eight closed-loop poles nearest the imaginary axis (the slowest to decay)")
     open_poles = poles_of(P)    # (python-control's poles(), computed once per state matrix)
     high = max(np.max(np.abs(open_poles)), 1.0)
     omega = np.geomspace(max(np.min(np.abs(open_poles[np.abs(open_poles) > 0])) / 3, 1.0), 3 * high, 800) \
@@ -227,15 +228,22 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     rows = []
     for j, i, peaks in a["peaks"][:4]:
         for k, f in enumerate(peaks["frequency"]):
-            rows.append([f"{at_z[j]} / {at_d[i]}", k + 1, float(f / (2 * np.pi)), float(peaks["open_peak"][k]),
-                         float(peaks["closed_peak"][k]), float(peaks["reduction_db"][k])])
+            if np.isfinite(peaks["open_peak"][k]):
+                rows.append([f"{at_z[j]} / {at_d[i]}", k + 1, float(f / (2 * np.pi)), float(peaks["open_peak"][k]),
+                             float(peaks["closed_peak"][k]), float(peaks["reduction_db"][k])])
     sec.table(["deflection / force", "resonance", "frequency [Hz]", "open-loop peak [m/N]",
                "closed-loop peak [m/N]", "peak reduction [dB]"], rows,
-              caption="resonant peaks of the disturbance-to-deflection response (positive: lowered by the loop)")
+              caption="resonant peaks of the disturbance-to-deflection response (positive: lowered by the loop); "
+                      "the highest local maximum in each resonance's band (closed loop without one: the gain at "
+                      "the open-loop peak); a resonance without an open-loop one (its gain only rises into a "
+                      "neighbour's peak) is left out")
     first = a["peaks"][0][2]
-    if first["frequency"].size:
-        sec.text(f"The loop changes the first resonant peak ({first['frequency'][0] / (2 * np.pi):.4g} Hz) of "
-                 f"the deflection at {at_z[0]} per force at {at_d[0]} by {-first['reduction_db'][0]:+.3g} dB.")
+    shown = np.flatnonzero(np.isfinite(first["open_peak"]))
+    if shown.size:
+        k = int(shown[0])
+        sec.text(f"The loop changes the first resonant peak ({first['frequency'][k] / (2 * np.pi):.4g} Hz, "
+                 f"resonance {k + 1}) of the deflection at {at_z[0]} per force at {at_d[0]} by "
+                 f"{-first['reduction_db'][k]:+.3g} dB.")
     s = a["sinusoid"]
     f_hz = s["frequency"] / (2 * np.pi)
     so, sc = s["open"], s["closed"]

@@ -597,6 +597,18 @@ def _complete(ds, grid, variables, coords):
     return True
 
 
+def _data_digest(ds, variables):
+    """The sha256 of a grid dataset's values (:func:`array_digest` of its variables, in order): saved beside
+    them, so that a file whose values were edited or damaged is recomputed, not shown. NaN counts as one value
+    whatever its bits (the file's fill value may come back as another NaN)."""
+    parts = []
+    for name in variables:
+        values = np.asarray(ds[name].values, dtype=float)
+        missing = np.isnan(values)
+        parts += [np.where(missing, 0.0, values), missing]
+    return array_digest(*parts)
+
+
 def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chunk, attrs, description, identity,
               info, stale, log):
     import xarray as xr
@@ -610,12 +622,14 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     if path is not None:
         if path.exists():
             ds, saved = _saved_header(path)
-            if saved is not None and saved.get("fingerprint") == header["fingerprint"] and _complete(ds, grid, variables,
-                                                                                                  coords):
+            same = saved is not None and saved.get("fingerprint") == header["fingerprint"]
+            complete = same and _complete(ds, grid, variables, coords)
+            if complete and ds.attrs.get("data_digest") == _data_digest(ds, variables):
                 print(f"reusing {path.name}: nothing it depends on changed ({grid.size} points)", file=log)
                 return ds
             changed = (f"{path.name} cannot be read or has no fingerprint" if saved is None else
-                       f"{path.name} lacks variables or points" if saved.get("fingerprint") == header["fingerprint"]
+                       f"{path.name}'s values differ from the digest saved with them (edited or damaged)" if complete
+                       else f"{path.name} lacks variables or points" if same
                        else f"{describe_changes(saved, header)} since {path.name}")
         journal = _Journal(journal_path(path), header, grid.size, _entry_shapes(variables, coords), stale)
         done_before = len(journal.done)
@@ -672,6 +686,7 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     if path is not None:
         ds.attrs["grid_header"] = json.dumps(header)
         ds.attrs["fingerprint"] = header["fingerprint"]
+        ds.attrs["data_digest"] = _data_digest(ds, variables)
         write_netcdf(ds, path)
         journal_path(path).unlink()
     return ds

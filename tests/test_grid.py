@@ -105,6 +105,42 @@ def test_finished_grid_cut_down_by_hand_is_recomputed(tmp_path, capsys, damage):
         np.testing.assert_array_equal(xr.load_dataset(path, engine="h5netcdf")[name].values, reference[name].values)
 
 
+def test_finished_grid_whose_values_were_edited_is_recomputed(tmp_path, capsys):
+    """A finished grid file of this fingerprint, complete, whose values were changed afterwards (by hand, or
+    damaged): the fingerprint covers what determines the values, not the values, so it was reused and shown.
+    The digest of the values saved beside them tells; an untouched file is still reused."""
+    import xarray as xr
+
+    path = tmp_path / "grid.nc"
+    reference = evaluate_grid(quadratic, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    capsys.readouterr()
+    counted = Interrupting()
+    evaluate_grid(counted, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert counted.calls == 0 and "reusing grid.nc" in capsys.readouterr().err
+    saved = xr.load_dataset(path, engine="h5netcdf")
+    saved["f"].values[1, 0] += 1.0
+    path.unlink()
+    saved.to_netcdf(path, engine="h5netcdf")
+    counted = Interrupting()
+    ds = evaluate_grid(counted, grid(), variables=VARIABLES, coords=COORDS, path=path, progress=False)
+    assert counted.calls == 6
+    assert "grid.nc's values differ from the digest saved with them (edited or damaged): recomputing 6 points" \
+        in capsys.readouterr().err
+    for name in VARIABLES:
+        np.testing.assert_array_equal(ds[name].values, reference[name].values)
+    # NaN values (an unstable point's norm) of any bits are reused too
+    odd_nan = np.frombuffer(np.array([0xFFF8000000000001], dtype="<u8").tobytes(), dtype="<f8")[0]
+
+    def with_nan(point):
+        return {"f": odd_nan if point["x"] == 1.0 else 1.0, "g": [math.nan, 0.0, -0.0]}
+
+    other = tmp_path / "nan.nc"
+    evaluate_grid(with_nan, grid(), variables=VARIABLES, coords=COORDS, path=other, progress=False)
+    counted = Interrupting()
+    again = evaluate_grid(counted, grid(), variables=VARIABLES, coords=COORDS, path=other, progress=False)
+    assert counted.calls == 0 and np.isnan(again["f"].values[1]).all()
+
+
 def test_grid_file_that_is_a_folder_is_refused_before_computing(tmp_path):
     path = tmp_path / "grid.nc"
     path.mkdir()

@@ -193,13 +193,18 @@ def test_startup_figure_has_three_panels():
 
 @pytest.mark.parametrize("bad, message", [
     ({"speed": "0:40"}, r"ramp.speed = '0:40': expected \"START:STOP:SECONDS\""),
-    ({"speed": "0:40:0"}, r"SECONDS must lie in \(0, inf\) s"),
+    ({"speed": "0:40:0"}, r"SECONDS = 0: allowed range is \(0, 10000\] s"),
+    # far beyond any start-up: before, refused by the time step only when the ramp's section was reached
+    ({"speed": "0:40:1e300"}, r"SECONDS = 1e\+300: allowed range is \(0, 10000\] s"),
+    ({"hold": 1e300}, r"ramp.hold = 1e\+300: allowed range is \[0, 10000\] s"),
+    ({"amplitude": 1e300}, r"ramp.amplitude = 1e\+300: allowed range is \(0, 1e\+12\] N"),
+    ({"intensity": 1e300}, r"ramp.intensity = 1e\+300: allowed range is \(0, 1e\+24\] N\^2 s"),
     ({"speed": "-5:40:10"}, r"speeds must lie in \[0, inf\) m/s"),
     ({"speed": "0:40:10 N"}, "ramp.speed SECONDS"),
     ({"controllers": ["LQG9"]}, "'LQG9' is not a \\[\\[controller\\]\\] name"),
     ({"disturbance": "step"}, "ramp.disturbance = 'step': allowed values"),
-    ({"intensity": 0.0}, r"ramp.intensity = 0.0: allowed range is \(0, inf\) N\^2 s"),
-    ({"hold": -1.0}, r"ramp.hold = -1.0: allowed range is \[0, inf\) s"),
+    ({"intensity": 0.0}, r"ramp.intensity = 0.0: allowed range is \(0, 1e\+24\] N\^2 s"),
+    ({"hold": -1.0}, r"ramp.hold = -1.0: allowed range is \[0, 10000\] s"),
     ({"modes": 0}, r"ramp.modes = 0"),
     ({"contollers": []}, "unknown key 'ramp.contollers'.*did you mean 'controllers'"),
 ])

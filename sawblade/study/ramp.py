@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from ..blade import MAX_LOAD
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
 from ..units import to_si
@@ -22,6 +23,10 @@ from .spec import KEYS, RAMP_DISTURBANCES, RampSpec, integer
 from .tables import bare_number, controller_names, number_of, section_table, string_of
 
 __all__ = ["parse_ramp_table"]
+
+#: The longest ramp, and hold after it [s]: far beyond any start-up, and beyond what the time step allows
+#: (refused here, before any section runs, rather than when the ramp's section is reached).
+MAX_RAMP_SECONDS = 1e4
 
 #: SI units of the three parts of ``speed``.
 _PARTS = (("START", "m/s"), ("STOP", "m/s"), ("SECONDS", "s"))
@@ -41,15 +46,15 @@ def _speed(value):
     start, stop, seconds = out
     if start < 0 or stop < 0:
         raise StudyError(f"ramp.speed = {value!r}: speeds must lie in [0, inf) m/s (the band travels in +x)")
-    if seconds <= 0:
-        raise StudyError(f"ramp.speed = {value!r}: SECONDS must lie in (0, inf) s")
+    if not 0 < seconds <= MAX_RAMP_SECONDS:
+        raise StudyError(f"ramp.speed = {value!r}: SECONDS = {seconds:g}: allowed range is (0, {MAX_RAMP_SECONDS:g}] s")
     return start, stop, seconds
 
 
-def _non_negative(table, key, unit, default, open_zero=False):
+def _non_negative(table, key, unit, default, high, open_zero=False):
     value = number_of(table, "ramp", key, unit, default)
-    if not math.isfinite(value) or value < 0 or (open_zero and value == 0):
-        bound = "(0, inf)" if open_zero else "[0, inf)"
+    if not math.isfinite(value) or value < 0 or (open_zero and value == 0) or value > high:
+        bound = f"{'(' if open_zero else '['}0, {high:g}]"
         raise StudyError(f"ramp.{key} = {brief(table.get(key))}: allowed range is {bound} "
                          f"{unit.replace('**', '^').replace('*', ' ')}")
     return value
@@ -90,7 +95,8 @@ def parse_ramp_table(table, core):
         modes = integer("ramp.modes", modes, 1, MAX_MODES)
     title = string_of(table, "ramp", "title", f"Start-up: {start:g} to {stop:g} m/s in {seconds:g} s")
     return RampSpec(title=title, start=start, stop=stop, duration=seconds,
-                    hold=_non_negative(table, "hold", "s", 0.0), controllers=names, disturbance=disturbance,
-                    intensity=_non_negative(table, "intensity", "N**2*s", 1.0, open_zero=True),
-                    amplitude=_non_negative(table, "amplitude", "N", 1.0, open_zero=True), modes=modes,
+                    hold=_non_negative(table, "hold", "s", 0.0, MAX_RAMP_SECONDS), controllers=names,
+                    disturbance=disturbance,
+                    intensity=_non_negative(table, "intensity", "N**2*s", 1.0, MAX_LOAD**2, open_zero=True),
+                    amplitude=_non_negative(table, "amplitude", "N", 1.0, MAX_LOAD, open_zero=True), modes=modes,
                     seed=integer("ramp.seed", table.get("seed", 0), 0, 2**32 - 1))

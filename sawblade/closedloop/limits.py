@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StudyError
+from ..lti.stability import AXIS_ATOL
 from ..lti.statespace import smallest_eigenpairs
 from ..modes import eigenmodes
 from .h2 import h2_curves, h2_loops
@@ -235,9 +236,12 @@ def _excess(lam, margin, scale=None):
     """
     if lam.size == 0:
         return -math.inf
-    size = np.abs(lam)
-    floor = 1e3 * np.finfo(float).eps * _rounding_scale(lam, scale)
-    return float(np.max(lam.real + margin - ROUNDING * size - floor))
+    return float(np.max(_past_band(lam, margin, scale)))
+
+
+def _past_band(lam, margin, scale=None):
+    """Per eigenvalue, ``Re lam_k + margin - tol_k`` [1/s] (:func:`_excess`'s terms)."""
+    return lam.real + margin - ROUNDING * np.abs(lam) - AXIS_ATOL * _rounding_scale(lam, scale)
 
 
 def closed_loop_abscissa(model, K, parameter, value):
@@ -472,7 +476,7 @@ def _negative_count(eigenvalues):
     """How many of a symmetric stiffness's ``eigenvalues`` are negative beyond their rounding (None for None)."""
     if eigenvalues is None:
         return None
-    return int(np.sum(eigenvalues < -1e3 * np.finfo(float).eps * float(np.max(np.abs(eigenvalues)))))
+    return int(np.sum(eigenvalues < -AXIS_ATOL * float(np.max(np.abs(eigenvalues)))))
 
 
 def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop, evaluations, known_stable=None,
@@ -603,16 +607,15 @@ def _crossing(lam, scale=None):
     """What the fastest-growing eigenvalue does: kind, eigenvalue and frequency [Hz].
 
     The fastest-growing is the one with the largest real part or, given the
-    solver's rounding ``scale`` (as :func:`_excess`), the one furthest past its
-    band: near a divergence the inverse route can give a far larger mode a
-    larger real part, still within its band.
+    solver's rounding ``scale``, the one furthest past its band in :func:`_excess`:
+    near a divergence the inverse route can give a far larger mode a larger real
+    part, still within its band.
 
     Real (divergence) when ``|Im| <= 1e-6`` times the spectral radius: near a
     double root at zero the computed pair may carry an imaginary part of
     order ``sqrt(eps)`` of the spectrum, far below any flutter frequency.
     """
-    past = lam.real if scale is None else lam.real - 1e3 * np.finfo(float).eps * _rounding_scale(lam, scale)
-    k = int(np.argmax(past))
+    k = int(np.argmax(lam.real if scale is None else _past_band(lam, 0.0, scale)))
     z = complex(lam[k])
     radius = float(np.max(np.abs(lam)))
     kind = "divergence" if abs(z.imag) <= 1e-6 * max(radius, 1.0) else "flutter"

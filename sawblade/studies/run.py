@@ -288,8 +288,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         sec = report.section(f"Campbell diagram over the {title}")
         add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
                    "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
-        unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values) if "rounding_band" in ds \
-            else None
+        unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values)
         if unresolved:
             sec.text(f"Rounding: {unresolved}.")
             warnings.warn(f"{title} sweep: {unresolved}", SawbladeWarning, stacklevel=2)

@@ -398,3 +398,29 @@ def test_two_real_runs_at_once(tmp_path):
     assert len(json.loads(out)["stable"]) == 82
     # one journal, written by one process: no duplicate points (it is gone once the file is written)
     assert not journal_path(F).exists() and not lock_path(F).exists()
+
+
+def test_a_run_that_stops_early_leaves_no_report_beside_its_figures(tmp_path, monkeypatch, capsys):
+    """The figures of a run that failed half way must not be shown under an earlier run's report."""
+    out = tmp_path / "out"
+    path = write(tmp_path)
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    finished = (out / "report.html").read_text()
+    assert "Run not finished" not in finished and "Control" in finished
+    figure = out / "mode_shapes.png"
+    assert figure.exists()
+    before = figure.stat().st_mtime_ns
+
+    def fails(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("sawblade.studies.run.control_section", fails)
+    assert main(["run", str(path), "--out", str(out)]) == 130     # Ctrl-C in the control section
+    assert figure.stat().st_mtime_ns > before    # this run rewrote the figures of the sections before it stopped
+    page = (out / "report.html").read_text()
+    assert "Run not finished" in page and path.name in page and "Control" not in page
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(["run", str(path), "--out", str(out)]) == 0
+    assert (out / "report.html").read_text().count("Control") == finished.count("Control")
+    assert not (out / ".sawblade.lock").exists()

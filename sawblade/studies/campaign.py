@@ -23,7 +23,7 @@ from ..optional import hide
 from ..progress import progress_bar
 from ..study.campaign import REPORT_NAME, campaign_plan, campaign_workers
 from ..study.controllers import check_mode_counts
-from .output import output_lock, run_footer
+from .output import mark_unfinished, output_lock, run_footer
 
 __all__ = ["run_campaign", "start_worker", "exit_with_parent", "worker_context"]
 
@@ -74,6 +74,7 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None,
         check_mode_counts(study)
     out = Path(out_dir)
     with output_lock(out):
+        mark_unfinished(out, campaign.source)
         return _run_campaign(campaign, out, progress, scheduler, workers, announce, context)
 
 

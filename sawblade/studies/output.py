@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["save_figure", "add_figure", "output_lock", "run_footer", "LOCK_NAME"]
+__all__ = ["save_figure", "add_figure", "output_lock", "mark_unfinished", "run_footer", "LOCK_NAME"]
 
 #: the lock file a run holds in its output folder
 LOCK_NAME = ".sawblade.lock"
@@ -21,6 +21,28 @@ def output_lock(out):
 
     out.mkdir(parents=True, exist_ok=True)
     return OutputLock(out / LOCK_NAME, f"another sawblade run is writing into {out}")
+
+
+def mark_unfinished(out, source):
+    """Replace ``out/report.html`` with a page saying that a run of ``source`` (a study or campaign file) started
+    writing into ``out`` and has not finished; the run's own report replaces it when the run ends.
+
+    A run rewrites the figures and data files one by one, so a report left from an earlier run would show
+    them beside its own numbers once this run stops early (an error, Ctrl-C, a killed process).
+    """
+    import html
+
+    from ..files import write_text
+
+    started = time.strftime("%Y-%m-%d %H:%M:%S")
+    name = html.escape(str(source))
+    write_text(out / "report.html",
+               "<!DOCTYPE html><html><head><meta charset='utf-8'><title>sawblade: run not finished</title></head>"
+               f"<body><h1>Run not finished</h1><p>A sawblade run of {name} started writing into this folder at "
+               f"{started} and has not finished: it is still running, or it stopped early (an error, an "
+               "interruption). The figures and data files here may be partly from that run and partly from an "
+               "earlier one, so no report is shown. Run the same command again: the saved grid points are reused "
+               "and the report is written when the run ends.</p></body></html>")
 
 
 def run_footer(started):

@@ -23,7 +23,7 @@ from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
 from ..sweep import REDUCE_ABOVE, eigenvalues_of, modes_dataset, sweep_points, sweep_reduced
 from .control import control_section, measured_overlay
-from .output import add_figure, output_lock, run_footer
+from .output import add_figure, mark_unfinished, output_lock, run_footer
 from .stages import Stages
 from .summary import Findings, fill_summary, parameter_title
 from .trust import band_text
@@ -185,6 +185,8 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     check_mode_counts(study)
     out = Path(out_dir)
     with output_lock(out):
+        if report is None:
+            mark_unfinished(out, study.source)
         return _run_study(study, out, progress, scheduler, report, sys.stderr if log is None else log)
 
 

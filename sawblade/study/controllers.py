@@ -81,6 +81,10 @@ def _number(table, key, low=None, *, low_open=False, required=False, kind=None, 
         raise StudyError(f"{name} = {value:g}: must be {bound}")
     if high is not None and value > high:
         raise StudyError(f"{name} = {value:g}: allowed range is {'(' if low_open else '['}{low:g}, {high:g}]")
+    # a weight, noise or gain of 1e300 ended the design in a Riccati failure (or overflow) far from its cause
+    if value != 0.0 and not 10.0 ** -EXTREME_DECADES <= abs(value) <= 10.0 ** EXTREME_DECADES:
+        raise StudyError(f"{name} = {value:g}: its magnitude must lie in [1e-{EXTREME_DECADES}, "
+                         f"1e+{EXTREME_DECADES}] (products of such numbers overflow or vanish in the design)")
     return value
 
 

@@ -892,7 +892,7 @@ def main(argv=None):
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
     except KeyboardInterrupt as exc:
-        print(f"sawblade: {exc or 'interrupted'}", file=sys.stderr)
+        print(f"sawblade: {str(exc) or 'interrupted'}", file=sys.stderr)   # an exception is never falsy
         return 130
 
 

@@ -390,13 +390,13 @@ def test_control_effort_of_the_loop_shaping_design(rig):
     f0 = a["sinusoid"]["frequency"]
     rows = {(case.split()[0], quantity): (peak, rms) for case, _, quantity, _, peak, rms in a["effort"]}
     assert set(rows) == {(c, q) for c in ("impulse", "sinusoid", "random")
-                         for q in ("command u", "actuator force", "coil current")}
+                         for q in ("command u", "control force k_i i", "coil current")}
     U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
     assert rows["sinusoid", "command u"][1] == pytest.approx(U / math.sqrt(2), rel=1e-10)
     assert rows["sinusoid", "command u"][0] == pytest.approx(U, rel=1e-10)  # the steady-state amplitude
     k_i = maps["current_gains"][0]
     for case in ("impulse", "sinusoid", "random"):
-        assert rows[case, "coil current"][1] == pytest.approx(rows[case, "actuator force"][1] / k_i)
+        assert rows[case, "coil current"][1] == pytest.approx(rows[case, "control force k_i i"][1] / k_i)
     random = a["random"]["closed"]
     c = int(maps["commands"][0])
     assert abs(random["rms"][c] / random["predicted_rms"][c] - 1) < 4 * random["relative_std"][c]
@@ -415,7 +415,7 @@ def test_sinusoid_effort_is_the_steady_state_off_resonance(rig):
     U = abs(transfer(maps["closed"], f0, [0], [int(maps["commands"][0])])[0, 0, 0])
     F = abs(transfer(maps["closed"], f0, [0], [int(maps["forces"][0])])[0, 0, 0])
     assert rows["sinusoid", "command u"] == pytest.approx((U, U / math.sqrt(2)), rel=1e-10)
-    assert rows["sinusoid", "actuator force"] == pytest.approx((F, F / math.sqrt(2)), rel=1e-10)
+    assert rows["sinusoid", "control force k_i i"] == pytest.approx((F, F / math.sqrt(2)), rel=1e-10)
     assert rows["sinusoid", "coil current"][0] == pytest.approx(F / maps["current_gains"][0], rel=1e-10)
 
 

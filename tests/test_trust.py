@@ -415,7 +415,9 @@ def test_a_run_that_stops_early_leaves_no_report_beside_its_figures(tmp_path, mo
         raise KeyboardInterrupt
 
     monkeypatch.setattr("sawblade.studies.run.control_section", fails)
+    capsys.readouterr()
     assert main(["run", str(path), "--out", str(out)]) == 130     # Ctrl-C in the control section
+    assert capsys.readouterr().err.splitlines()[-1] == "sawblade: interrupted"
     assert figure.stat().st_mtime_ns > before    # this run rewrote the figures of the sections before it stopped
     page = (out / "report.html").read_text()
     assert "Run not finished" in page and path.name in page and "Control" not in page

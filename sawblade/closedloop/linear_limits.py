@@ -117,7 +117,8 @@ def _outputs(analysis, model, labels):
         limits = actuator_limits(actuator)
         c, f, k_i = int(maps["commands"][k]), int(maps["forces"][k]), maps["current_gains"][k]
         out.append((f"command u[{k}]", c, maps["command_units"][k], 1.0, limits["command u"]))
-        out.append((f"force of {actuator.name}", f, "N", 1.0, limits["actuator force"]))
+        force = f"control force k_i i of {actuator.name}" if k_i else f"force of {actuator.name}"
+        out.append((force, f, "N", 1.0, limits["actuator force"]))
         if k_i:
             out.append((f"coil current of {actuator.name}", f, "A", 1.0 / k_i, limits["coil current"]))
     return [o for o in out if any(math.isfinite(x.value) for x in o[4])]

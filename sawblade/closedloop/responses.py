@@ -726,9 +726,10 @@ def _effort_rows(case, peak, rms, maps, actuators):
     for k, actuator in enumerate(actuators):
         c, f = int(maps["commands"][k]), int(maps["forces"][k])
         rows.append((case, k, "command u", maps["command_units"][k], float(peak[c]), float(rms[c])))
-        if actuator.model != "force":
-            rows.append((case, k, "actuator force", "N", float(peak[f]), float(rms[f])))
         k_i = maps["current_gains"][k]
+        if actuator.model != "force":   # an electromagnet's control force only: its negative stiffness is the blade's
+            rows.append((case, k, "control force k_i i" if k_i else "actuator force", "N", float(peak[f]),
+                         float(rms[f])))
         if k_i:
             rows.append((case, k, "coil current", "A", float(peak[f]) / k_i, float(rms[f]) / k_i))
     return rows

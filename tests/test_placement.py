@@ -214,3 +214,15 @@ def test_placement_through_the_command_line(tmp_path, capsys, monkeypatch, place
     assert set(again) == {0.45, 0.225, 0.1, 0.675, 0.3}
     assert again[0.1]["certified"] and again[0.1]["value"] > 0.0
     assert all(again[x]["value"] == rows[x]["value"] for x in (0.225, 0.675, 0.3))
+
+    # a saved design edited by hand (its fingerprint intact) is designed again, not shown
+    edited = json.loads((out / "placement.json").read_text())
+    entry = next(c for c in edited["candidates"] if c["at"] == 0.675)
+    entry["design"]["value"] *= 2.0
+    (out / "placement.json").write_text(json.dumps(edited))
+    designed.clear()
+    err = _run(capsys, path, out)
+    assert "placement.json: 1 of its saved designs differs from the digest saved with it (edited or damaged)" in err, err
+    assert designed == [0.675]
+    final = {c["at"]: c for c in json.loads((out / "placement.json").read_text())["candidates"]}
+    assert final[0.675]["value"] == rows[0.675]["value"]

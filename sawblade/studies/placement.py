@@ -16,8 +16,9 @@ it is near a node.
 
 With ``path``, the results are written to a JSON file as each candidate
 finishes, and a saved design is reused when its fingerprint (the study with the
-pair moved, every controller table, the version) is unchanged, so editing one
-candidate designs only that one again.
+pair moved, every controller table, the version) is unchanged and its content
+matches the digest saved with it, so editing one candidate designs only that one
+again, and a design edited by hand or damaged in the file is designed again.
 """
 
 from __future__ import annotations
@@ -233,16 +234,26 @@ def _controller_of(entry):
     return statespace(*(np.array(entry[k], dtype=float).reshape(shapes[k]) for k in "ABCD"))
 
 
+def _entry_digest(entry):
+    """The fingerprint of a design entry's content as the file holds it (its own ``digest`` left out)."""
+    from ..grid import fingerprint
+
+    return fingerprint(_plain({k: v for k, v in entry.items() if k != "digest"}))
+
+
 def _saved(path):
-    """``(header, {design fingerprint: entry})`` of a saved placement file (``(None, {})`` when there is none)."""
+    """``(header, {design fingerprint: entry}, altered)`` of a saved placement file (``(None, {}, 0)`` when there
+    is none); ``altered`` counts the designs whose content differs from the digest saved with it (edited by hand
+    or damaged): they are designed again, not shown."""
     if path is None or not path.exists():
-        return None, {}
+        return None, {}, 0
     try:
         data = json.loads(path.read_text())
-        entries = {e["design"]["fingerprint"]: e["design"] for e in data["candidates"] if e.get("design")}
-        return data.get("header"), entries
-    except (OSError, ValueError, KeyError, TypeError):   # damaged or foreign: recomputed and replaced
-        return None, {}
+        designs = [e["design"] for e in data["candidates"] if e.get("design")]
+        entries = {d["fingerprint"]: d for d in designs if d.get("digest") == _entry_digest(d)}
+        return data.get("header"), entries, len(designs) - len(entries)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):   # damaged or foreign: redone and replaced
+        return None, {}, 0
 
 
 def _row(at, baseline, near, ratio, mode, design):
@@ -282,7 +293,7 @@ def _write(path, header, result, designs):
     fingerprinted (a study's infinite bandwidth stays ``Infinity``)."""
     data = result.summary()
     for row, entry in zip(data["candidates"], designs):
-        row["design"] = entry
+        row["design"] = None if entry is None else dict(entry, digest=_entry_digest(entry))
     text = json.dumps({"header": header, **_plain(data)}, indent=1)
     write_text(path, text)
 
@@ -330,7 +341,7 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
     count, band = _screen_count(study.model(), settings["modes"])
     header = _header(study, settings) if path is not None else None
     existed = path is not None and path.exists()
-    old, saved = _saved(path)
+    old, saved, altered = _saved(path)
     rows, designs, reused = [], [], 0
     bar = progress_bar(progress, "placement", total=len(points), unit="candidate")
     for at in points:
@@ -356,7 +367,7 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
     bar.close()
     result = _placement(objective, rows, larger, count, band)
     if path is not None:
-        _say(log, path, existed, old, header, reused, sum(d is not None for d in designs), len(points))
+        _say(log, path, existed, old, header, reused, sum(d is not None for d in designs), len(points), altered)
     return result
 
 
@@ -366,13 +377,16 @@ def _placement(objective, rows, larger, count, band):
     return Placement(objective, list(rows), best, count, band)
 
 
-def _say(log, path, existed, old, header, reused, designed, total):
+def _say(log, path, existed, old, header, reused, designed, total, altered=0):
     """What was reused of a saved placement file, on ``log`` (standard error by default)."""
     import sys
 
     from ..grid import describe_changes
 
     log = sys.stderr if log is None else log
+    if altered:
+        what = "differs from the digest saved with it" if altered == 1 else "differ from the digests saved with them"
+        print(f"{path.name}: {altered} of its saved designs {what} (edited or damaged): designed again", file=log)
     if old is not None and old.get("fingerprint") == header["fingerprint"] and reused == designed:
         print(f"reusing {path.name}: nothing it depends on changed ({total} candidates)", file=log)
         return

@@ -63,6 +63,23 @@ def test_lqg_equals_h2syn_on_the_same_weights():
     assert np.max(closed_loop_poles(P, K_lqg).real) < 0
 
 
+@pytest.mark.parametrize("weights, equation", [((1e100, 1.0, 1.0, 1e-2), "regulator"),
+                                               ((1.0, 1.0, 1.0, 1e-100), "Kalman filter")])
+def test_a_riccati_failure_names_its_equation_and_how_far_apart_the_weights_are(weights, equation):
+    """Weights 1e100 apart (allowed by the study file) leave no stabilising solution in double precision: the
+    failure says which equation and how far apart, where it was 'a Riccati solver failed' alone."""
+    from sawblade.errors import NumericalError
+
+    model = beam_model()
+    P = plant(model)
+    G = generalized_plant(model, disturbances=[0.45]).system.B[:, :1]
+    Q = weights[0] * P.C.T @ P.C + 1e-2 * np.eye(P.nstates)
+    with pytest.raises(NumericalError, match=f"LQG: the {equation} Riccati equation failed") as failure:
+        lqg(P, Q, *weights[1:], noise_input=G)
+    ratio = float(str(failure.value).split(" apart")[0].split(" are ")[-1])
+    assert ratio > 1e80                         # a working design's are within about 1e9 (the rig: 2e4, 2e8)
+
+
 def study_text(kind_block, terms=12, extra=""):
     return f"""
 [blade]

@@ -100,6 +100,19 @@ def lqg_gains(P, state_weight, control_weight=1.0, process_noise=1.0, sensor_noi
     return np.linalg.solve(T.T, F.T).T, T @ L
 
 
+def _solved(equation, weights, Q, R, solve):
+    """The stabilising solution ``solve()`` of the ``equation``'s Riccati equation, or a NumericalError saying
+    which one failed and how far apart its ``weights`` ``Q`` and ``R`` are (the ratio of their norms)."""
+    try:
+        return solve()
+    except Exception as exc:  # slycot and scipy raise their own error types
+        ratio = np.linalg.norm(Q, 2) / max(np.linalg.norm(R, 2), np.finfo(float).tiny)
+        reason = " ".join(str(exc).split()).rstrip(";.")
+        raise NumericalError(f"LQG: the {equation} Riccati equation failed ({reason}); its {weights} are "
+                             f"{ratio:.3g} apart (the ratio of their norms, in the plant's balanced modal "
+                             "coordinates): bring them closer") from None
+
+
 def _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noise_input):
     """``(At, Bt, Ct, D, T, F, L)``: the gains of :func:`lqg` in the balanced modal coordinates ``x = T x_t``."""
     import control as ct
@@ -120,13 +133,12 @@ def _lqg_modal(P, state_weight, control_weight, process_noise, sensor_noise, noi
          failure="LQG: {mode} lies on the imaginary axis and is not seen by the state weight ({test})")
     pbh_test(At, Gt @ Wh, columns=True, region="imaginary axis",
          failure="LQG: {mode} lies on the imaginary axis and is not excited by the process noise ({test})")
-    try:
-        F, X, _ = ct.lqr(At, Bt, Qt, R)
-        # python-control tests symmetry to an absolute eps: pass G W G^T (symmetrised) with G = I
-        process = Gt @ W @ Gt.T
-        L, Pi, _ = ct.lqe(At, np.eye(n), Ct, 0.5 * (process + process.T), V)
-    except Exception as exc:  # slycot and scipy raise their own error types
-        raise NumericalError(f"LQG: a Riccati solver failed: {exc}") from None
+    # python-control tests symmetry to an absolute eps: pass G W G^T (symmetrised) with G = I
+    process = Gt @ W @ Gt.T
+    process = 0.5 * (process + process.T)
+    X = _solved("regulator", "state and control weights", Qt, R, lambda: ct.lqr(At, Bt, Qt, R)[1])
+    Pi = _solved("Kalman filter", "process and sensor noises", process, V,
+                 lambda: ct.lqe(At, np.eye(n), Ct, process, V)[1])
     X = refined_riccati(At, Bt @ np.linalg.solve(R, Bt.T), Qt, np.asarray(X, dtype=float), "LQR")
     Pi = refined_riccati(At.T, Ct.T @ np.linalg.solve(V, Ct), Gt @ W @ Gt.T, np.asarray(Pi, dtype=float), "Kalman filter")
     F = np.linalg.solve(R, Bt.T @ X)

@@ -134,3 +134,21 @@ def test_rig_rate_loop_reports_the_stabilising_range_not_margins(capsys, rate_ri
     assert main(["design", str(rate_rig)]) == 0
     text = capsys.readouterr().out
     assert "do not apply" in text and f"({lo:.4g}, {hi:.4g})" in text
+
+
+def test_gain_factors_whose_loop_overflows_are_not_stabilising(tmp_path, capsys):
+    """A rate controller of gain 1e-100 rolled off at 1e-100 rad/s (allowed values): the gain factors that would
+    stabilise it reach 1e200 and more, where the loop's matrices overflow; the design ended in 'numerical
+    failure: SVD did not converge'. Such factors are no gain anyone applies: not stabilising."""
+    study = tmp_path / "s.toml"
+    study.write_text('[blade]\nmodel = "beam"\nspan = 0.9\nwidth = "30 mm"\nthickness = "0.9 mm"\n'
+                     "[operation]\ntension = 300.0\nspeed = 20.0\neta = 0.5\n[discretisation]\nterms = 8\n"
+                     "[damping]\nmodal = 0.01\n[[actuator]]\nat = 0.3\n[[sensor]]\nat = 0.3\n"
+                     '[controller]\nkind = "rate"\ngain = 1e-100\nrolloff = 1e-100\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["design", str(study), "--out", str(tmp_path / "K.json"), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    # the controller's own poles at -1e-100 rad/s lie on the imaginary axis to rounding: not stable, at any factor
+    assert report["stable"] is False and report["stabilising_gain_range"] == []
+    assert "do not apply" in report["margins_note"]

@@ -162,12 +162,23 @@ def _gain_ranges(P, K, omega):
             k = 2.0 * lo
         else:
             k = math.sqrt(lo * hi)
-        if is_stable(closed_loop_poles(P, _scaled(K, k))):
+        if _stable_with(P, K, k):
             if ranges and ranges[-1][1] == lo:
                 ranges[-1] = (ranges[-1][0], float(hi))
             else:
                 ranges.append((float(lo), float(hi)))
     return ranges, gains
+
+
+def _stable_with(P, K, k):
+    """Whether ``u = -k K y`` stabilises ``P``; False where ``k K`` is so large that the loop's matrices overflow
+    (a factor of 1e200 on a controller of gain 1e-100: no gain anyone applies)."""
+    from ..errors import NumericalError
+
+    try:
+        return is_stable(closed_loop_poles(P, _scaled(K, k)))
+    except (np.linalg.LinAlgError, NumericalError):
+        return False
 
 
 def format_gain_ranges(ranges):

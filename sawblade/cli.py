@@ -389,7 +389,7 @@ def _parse_over(text, study=None):
 
 def _cmd_sweep(args, study):
     from .studies.run import sweep_study
-    from .sweep import eigenvalues_of
+    from .sweep import eigenvalues_of, sweep_table
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
@@ -415,10 +415,7 @@ def _cmd_sweep(args, study):
         "frequencies_hz": (lam.imag / (2 * np.pi)).tolist(),
         "instability": ds["instability"].values.tolist(),
     }
-    rows = [f"{name:>14} " + " ".join(f"{'mode ' + str(m) + ' [Hz]':>13}" for m in ds["mode"].values)]
-    for v, row in zip(values, lam):
-        rows.append(f"{v:14.6g} " + " ".join(f"{z.imag / (2 * np.pi):13.6g}" for z in row))
-    return payload, "\n".join(rows)
+    return payload, sweep_table(ds, name)
 
 
 def _cmd_converge(args, study):

@@ -23,7 +23,8 @@ import xarray as xr
 from .modes import STABILITY_NAMES, hermitian, eigenmodes
 from .progress import progress_bar
 
-__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "PARAMETER_INFO"]
+__all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table",
+           "PARAMETER_INFO"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -614,6 +615,19 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None, rou
 def eigenvalues_of(dataset):
     """Complex tracked eigenvalues from a sweep dataset, shape (values, modes)."""
     return dataset["growth_rate"].values + 1j * dataset["frequency"].values
+
+
+def sweep_table(dataset, name):
+    """A sweep as fixed-width text: each value of the parameter (``name``), the tracked modes' frequencies [Hz]
+    and the unstable ones (mode, divergence or flutter, growth rate [1/s]; ``none`` where all are stable)."""
+    lam = eigenvalues_of(dataset)
+    codes = dataset["instability"].values
+    modes = dataset["mode"].values
+    rows = [f"{name:>14} " + " ".join(f"{'mode ' + str(m) + ' [Hz]':>13}" for m in modes) + "  unstable modes"]
+    for v, row, code in zip(dataset[dataset.attrs["parameter"]].values, lam, codes):
+        unstable = "; ".join(f"{m}: {STABILITY_NAMES[int(c)]} {z.real:.3g} 1/s" for m, z, c in zip(modes, row, code) if c)
+        rows.append(f"{v:14.6g} " + " ".join(f"{z.imag / (2 * np.pi):13.6g}" for z in row) + f"  {unstable or 'none'}")
+    return "\n".join(rows)
 
 
 #: models with more coordinates than this are swept on an adaptive reduced basis by default

@@ -110,6 +110,27 @@ def test_sweep_json_netcdf_and_plot(capsys, study, tmp_path):
     assert png.stat().st_size > 1000
 
 
+def test_sweep_text_names_the_unstable_modes(capsys, study):
+    """Past the critical speed (pinned ends, eta = 0: c_cr = sqrt(T / (rho A)) = 36.9 m/s; then coupled-mode
+    flutter) the text table gave only frequencies; it now names each unstable mode, its kind and growth rate, as
+    the JSON's instability codes and eigenvalues say."""
+    from sawblade.modes import STABILITY_NAMES
+
+    argv = ("sweep", study(), "--over", "speed=30:45:4", "--modes", "3")
+    status, out, _ = run(capsys, *argv)
+    assert status == 0
+    lines = out.strip().splitlines()
+    assert lines[0].split()[-2:] == ["unstable", "modes"]
+    status, data, _ = run(capsys, *argv, "--json")
+    data = json.loads(data)
+    assert [any(row) for row in data["instability"]] == [False, False, True, True]
+    for line, codes, eigenvalues in zip(lines[1:], data["instability"], data["eigenvalues"]):
+        named = line.split("  ")[-1].strip()
+        expected = "; ".join(f"{m + 1}: {STABILITY_NAMES[c]} {eigenvalues[m][0]:.3g} 1/s"
+                             for m, c in enumerate(codes) if c)
+        assert named == (expected or "none")
+
+
 def test_sweep_over_a_non_affine_parameter(capsys, study):
     status, out, _ = run(capsys, "sweep", study(), "--over", "blade.thickness=0.8e-3:1.0e-3:3", "--json")
     assert status == 0

@@ -16,7 +16,7 @@ import sawblade as sb
 from sawblade.studies import analyse, design
 from sawblade.lti import h2_norm, lower_lft, statespace, matrices
 from sawblade.grid import Grid
-from sawblade.plant import generalized_plant
+from sawblade.plant import generalized_plant, plant
 from sawblade.closedloop.evaluator import ClosedLoopEvaluator
 from sawblade.studies.grids import robustness_grid, synthesis_analysis
 
@@ -115,7 +115,27 @@ def test_nugap_test_is_sufficient_for_stability(rig):
     inside = ds["nugap"] < b0
     assert int(inside.sum()) >= 6 and not bool(inside.sel(speed=39.0).any())
     assert bool(ds["stable"].where(inside, True).all())
-    assert bool((ds["robustly_stable"] == (ds["nugap"] < ds["stability_margin"])).all())
+    np.testing.assert_allclose(ds["design_margin"].values, b0.values, rtol=1e-12)
+    assert bool((ds["robustly_stable"] == inside).all())
+
+
+def test_nugap_guarantee_uses_the_design_plants_margin_off_the_grid(rig):
+    """``robustly_stable`` is ``delta_nu(P0, P) < b(P0, K)`` with ``P0`` the study's plant, also where the
+    design point is not a grid point and on another axis value (eta = 0 at the design speed is another plant)."""
+    study, controllers = rig
+    grid = Grid(("speed", "eta"), (np.array([39.999, 40.0005]), np.array([1.0, 0.0])))
+    ds = robustness_grid(study, controllers, grid, progress=False, peak=False)
+    P0 = plant(study.model())
+    for name, K in controllers.items():
+        b0 = sb.stability_margin(P0, K)                     # certified (Hamiltonian) route
+        assert float(ds["design_margin"].sel(controller=name)) == pytest.approx(b0, rel=1e-8)
+        guaranteed = ds["robustly_stable"].sel(controller=name)
+        assert bool((guaranteed == (ds["nugap"] < b0)).all())
+        # the theorem's claim, checked on the closed loop's poles
+        assert bool(ds["stable"].sel(controller=name).where(guaranteed, True).all())
+    # the old rule (b at each point) differs here: eta = 0 at 40 m/s is past divergence, b(P, K) = 0 there
+    assert float(ds["stability_margin"].sel(eta=0.0).max()) == 0.0
+    assert bool(ds["robustly_stable"].sel(eta=1.0).any()) and not bool(ds["robustly_stable"].sel(eta=0.0).any())
 
 
 def test_synthesis_analysis_diagonal_is_the_design_loop(rig):

@@ -60,9 +60,11 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     -------
     xarray.Dataset
         Dimensions: the grid's, then ``controller`` and ``disturbance``.
-        Variables as :meth:`ClosedLoopEvaluator.evaluate`, plus
-        ``robustly_stable`` (``nugap < stability_margin``: stability guaranteed
-        by the nu-gap test) when both are computed.
+        Variables as :meth:`ClosedLoopEvaluator.evaluate`, plus, when both
+        are computed, ``design_margin`` (``b(P0, K)`` of each controller at the
+        study's operating point, 0 where it does not stabilise ``P0``) and
+        ``robustly_stable`` (``nugap < design_margin``: stability guaranteed by
+        the nu-gap test).
 
     Notes
     -----
@@ -92,7 +94,11 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     ds["stable"] = ds["stable"].astype(bool)
     _label_units(ds, study, grid.names)
     if "nugap" in ds and "stability_margin" in ds:
-        ds["robustly_stable"] = ds["nugap"] < ds["stability_margin"]
+        # the nu-gap theorem's ball is b(P0, K) of the design plant, not b(P, K) at each point (which is
+        # positive only where K already stabilises P) nor at the grid point nearest the design point
+        design_margin = evaluator.evaluate({})["stability_margin"]
+        ds["design_margin"] = ("controller", np.asarray(design_margin, dtype=float))
+        ds["robustly_stable"] = ds["nugap"] < ds["design_margin"]
     return ds
 
 

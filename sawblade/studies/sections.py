@@ -75,8 +75,7 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
                 b = s["stability_margin"].values
                 row.append(float(np.min(b)))
                 if "robustly_stable" in s:
-                    guaranteed = _nugap_guaranteed(ds, combo, c, x_dim)
-                    row.append(_stable_ranges(x, guaranteed))
+                    row.append(_stable_ranges(x, s["robustly_stable"].values))
             h2 = s["h2_norm"].isel(disturbance=0).values
             finite = h2[np.isfinite(h2)]
             row.append(float(np.max(finite)) if finite.size else math.inf)
@@ -134,15 +133,6 @@ def _combinations(ds, dims):
 
     for values in itertools.product(*(ds[d].values for d in dims)):
         yield {d: float(v) for d, v in zip(dims, values)}
-
-
-def _nugap_guaranteed(ds, combo, controller, x_dim):
-    """Where ``delta_nu(P0, P) < b(P0, K)``, with ``b(P0, K)`` at the grid point nearest the design point."""
-    sub = ds.sel(combo).sel(controller=controller)
-    design = _design_point_of(ds)
-    distance = np.abs(ds[x_dim].values - design[x_dim]) if x_dim in design else np.zeros(ds.sizes[x_dim])
-    b0 = float(sub["stability_margin"].values[int(np.argmin(distance))])
-    return sub["nugap"].values < b0
 
 
 def _design_point_of(ds):

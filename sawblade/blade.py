@@ -786,7 +786,9 @@ class Damping:
     modal : float or tuple of float
         Damping ratios of the stationary modes [-], lowest first; one number
         damps every mode alike. ``D = M E diag(2 zeta_k omega_k) E^T M`` with
-        ``E^T M E = I`` at the operating point.
+        ``E^T M E = I`` at the operating point, built once: a parameter varied
+        from there (tension, a load's magnitude, ...) keeps this ``D``, so the
+        ratios hold at the operating point only.
     structural : float
         Loss factor gamma of complex stiffness ``K (1 + i gamma)`` [-]; used in
         frequency responses only (it has no time-domain meaning).

@@ -32,10 +32,18 @@ __all__ = [
     "Damping",
     "check_range",
     "check_position",
+    "LOAD_UNITS",
 ]
 
 BLADE_MODELS = ("string", "beam", "plate")
 LOAD_KINDS = ("spring", "damper", "follower", "mass", "feed")
+#: SI units of a load's ``value``: at a point, per length (beam regions and spans, plate edges), per area (plate
+#: regions and surfaces)
+LOAD_UNITS = {
+    "point": {"spring": "N/m", "damper": "N*s/m", "follower": "N", "mass": "kg"},
+    "length": {"spring": "N/m**2", "damper": "N*s/m**2", "follower": "N/m", "mass": "kg/m", "feed": "N/m"},
+    "area": {"spring": "N/m**3", "damper": "N*s/m**3", "follower": "N/m**2", "mass": "kg/m**2"},
+}
 EDGES = ("cutting", "back")
 GUIDE_MODELS = ("constraint", "springs")
 GUIDE_ROTATIONS = ("free", "clamped", "elastic")
@@ -342,6 +350,12 @@ class Load:
     def is_point(self):
         """True for a point load."""
         return self.at is not None
+
+    def unit(self, plate=False):
+        """SI unit of ``value`` (:data:`LOAD_UNITS`): per area over a plate's region, per length along an edge or
+        a beam (``plate``: the load acts on a plate)."""
+        geometry = "point" if self.is_point else ("length" if not plate or self.edge is not None else "area")
+        return LOAD_UNITS[geometry][self.kind]
 
     def extent(self, span):
         """The interval ``(x1, x2)`` the load covers [m]; a point load gives ``(x_d, x_d)``."""

@@ -31,6 +31,9 @@ PARAMETER_INFO = {
     "tension": ("N", "static strain force R0"),
     "eta": ("1", "tension rise with speed"),
     "xi": ("1", "strain response to in-line load"),
+    "stress.tilt": ("N/m", "in-plane stress from wheel tilt (cutting-edge value)"),
+    "stress.crown": ("N/m", "in-plane stress from wheel crown (mid-width value)"),
+    "stress.tensioning": ("N/m", "in-plane tensioning stress (edge value)"),
 }
 
 #: number of points from which a sweep shows a progress bar by default
@@ -541,19 +544,13 @@ def parameter_info(model, key):
     if key.startswith("load."):
         k = int(key.split(".")[1])
         load = model.loads[k]
-        return load_units(load), f"{load.kind} magnitude (load {k})"
+        unit = load.unit(model.blade.model == "plate").replace("**", "^").replace("*", " ")
+        return unit, f"{load.kind} magnitude (load {k})"
     if key.startswith("end."):
         k, name = key.split(".")[1:]
         units, what = {"k_T": ("N/m", "translational"), "k_R": ("N m/rad", "rotational")}[name]
         return units, f"{what} stiffness of end {k}"
     return "1", key
-
-
-def load_units(load):
-    """SI unit of a load's magnitude."""
-    point = {"spring": "N/m", "damper": "N s/m", "follower": "N", "mass": "kg"}
-    distributed = {"spring": "N/m^2", "damper": "N s/m^2", "follower": "N/m", "mass": "kg/m"}
-    return (point if load.is_point else distributed)[load.kind]
 
 
 def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None, rounding=None):

@@ -16,6 +16,8 @@ stress). For each parameter, changed a little:
 
 from __future__ import annotations
 
+import copy
+
 import control as ct
 import numpy as np
 import pytest
@@ -54,7 +56,9 @@ STUDIES = {
                "stress": {"tensioning": 2e4, "tilt": 1e3, "crown": 5e2},
                "discretisation": {"terms": [5, 3], "basis": "sine"}, "damping": {"modal": 0.01},
                "load": [{"kind": "follower", "value": 1e4, "edge": "cutting", "region": [0.24, 0.56]},
-                        {"kind": "spring", "value": 1e3, "at": [0.5, 0.1]}],
+                        {"kind": "spring", "value": 1e3, "at": [0.5, 0.1]},
+                        {"kind": "feed", "value": 5e3, "edge": "cutting", "region": [0.24, 0.56]},
+                        {"kind": "spring", "value": 1e5, "region": [0.1, 0.3]}],
                "guide": [{"at": 0.7, "model": "springs", "pad": [0.05, 0.2], "stiffness": 1e9, "length": 0.02}],
                "actuator": [dict(at=[0.3, 0.02], **ELECTROMAGNET)],
                "sensor": [{"at": [0.3, 0.02], "measures": "position"}],
@@ -179,3 +183,39 @@ def test_study_files_refuse_inert_parameters_with_one_line():
         assert words in str(error.value) and "\n" not in str(error.value)
     # a grid over a disturbance position is accepted (it acts on the closed loop)
     parse_study({**base, "robustness": {"grid": [{"over": {"disturbance.0.at": "0.1:0.8:3"}}]}})
+
+
+def _edited_by_hand(data, name, value):
+    """The study table with one value replaced (without :meth:`Study.replace`)."""
+    data = copy.deepcopy(data)
+    parts = parameter_key(name).split(".")
+    node = data
+    for part in parts[:-1]:
+        node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
+    node[int(parts[-1]) if isinstance(node, list) else parts[-1]] = value
+    return data
+
+
+@pytest.mark.parametrize("label", sorted(STUDIES))
+def test_a_sweep_is_the_study_file_edited_to_each_value(label):
+    """At two values of every parameter a sweep accepts, its eigenvalues are those of the file edited to the
+    value (the same basis and matrices: to rounding), and its unit is the file's. Without modal damping,
+    whose matrix is the operating point's (README)."""
+    data = copy.deepcopy(STUDIES[label][0])
+    data.pop("damping", None)
+    study = parse_study(data, label)
+    for name in study.numeric_parameters():
+        if inert_reason(study, name, "modes") is not None or name == "discretisation.terms":
+            continue
+        value = _perturbed(study, name)
+        values = [value, 0.5 * (value + study.value(name))]
+        ds = sweep_study(study, name, values, count=4)
+        def plain(unit):
+            return unit.replace("**", "^").replace("*", " ")
+        assert plain(ds[ds.attrs["parameter"]].attrs["units"]) == plain(study.parameter_units(name)), name
+        lam = ds["growth_rate"].values + 1j * ds["frequency"].values
+        for v, row in zip(values, lam):
+            edited = parse_study(_edited_by_hand(data, name, v), label).model()
+            reference = edited.modes(min(edited.size, 10)).eigenvalues
+            gap = max(np.min(np.abs(reference - z)) / abs(z) for z in row)
+            assert gap < 1e-9, f"{label}: sweep over {name} at {v} is not the edited file's ({gap:.1e})"

@@ -240,8 +240,7 @@ class Study:
         if section == "discretisation":
             return "1"
         if section == "load" and parts[2] == "value":
-            load = self.loads[int(parts[1])]
-            return load_unit(load.kind, _load_geometry(load, self.is_plate))
+            return self.loads[int(parts[1])].unit(self.is_plate)
         if section == "guide" and parts[2] == "stiffness":
             return "N/m**3"
         if section == "guide" and parts[2] == "k_R":
@@ -370,14 +369,6 @@ def _position_paths(prefix, at):
     if isinstance(at, tuple):
         return [f"{prefix}.{i}" for i in range(len(at))]
     return [prefix]
-
-
-def _load_geometry(load, plate):
-    if load.at is not None:
-        return "point"
-    if not plate or getattr(load, "edge", None) is not None:
-        return "length"
-    return "area"
 
 
 # -- reading ------------------------------------------------------------------

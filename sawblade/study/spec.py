@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..blade import BASES, check_range
+from ..blade import BASES, LOAD_UNITS, check_range
 from ..bounds import MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_TERMS, brief
 from ..errors import StudyError
 
@@ -49,12 +49,6 @@ KEYS = {
     "ramp": ("title", "speed", "hold", "controllers", "disturbance", "intensity", "amplitude", "modes", "seed"),
 }
 
-# Load magnitudes: at a point, per length (beam regions, plate edges), per area (plate regions).
-_LOAD_UNITS = {
-    "point": {"spring": "N/m", "damper": "N*s/m", "follower": "N", "mass": "kg"},
-    "length": {"spring": "N/m**2", "damper": "N*s/m**2", "follower": "N/m", "mass": "kg/m", "feed": "N/m"},
-    "area": {"spring": "N/m**3", "damper": "N*s/m**3", "follower": "N/m**2", "mass": "kg/m**2"},
-}
 PLATE_EDGES = ("cutting", "back")
 GUIDE_MODELS = ("constraint", "springs")
 STRESS_KEYS = ("tilt", "crown", "tensioning")
@@ -93,7 +87,7 @@ def load_unit(kind, geometry="point"):
         distributed along a beam.
     """
     try:
-        return _LOAD_UNITS[geometry][kind]
+        return LOAD_UNITS[geometry][kind]
     except KeyError:
         raise StudyError(f"no unit for a {geometry} load of kind {kind!r}") from None
 

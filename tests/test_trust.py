@@ -426,3 +426,17 @@ def test_a_run_that_stops_early_leaves_no_report_beside_its_figures(tmp_path, mo
     assert main(["run", str(path), "--out", str(out)]) == 0
     assert (out / "report.html").read_text().count("Control") == finished.count("Control")
     assert not (out / ".sawblade.lock").exists()
+
+
+@pytest.mark.parametrize("modal", [0.0, 0.02])
+def test_the_report_says_modal_damping_is_built_at_the_operating_point(tmp_path, modal):
+    """A sweep over the tension keeps the operating point's modal damping matrix (README: "Every parameter
+    acts"): the report says so wherever modal damping is set, and only there."""
+    path = tmp_path / "m.toml"
+    path.write_text('[blade]\nmodel = "beam"\nspan = 0.9\nwidth = "30 mm"\nthickness = "0.9 mm"\n'
+                    "[operation]\ntension = 300.0\nspeed = 20.0\n[discretisation]\nterms = 8\n"
+                    f"[damping]\nmodal = {modal}\n[analysis]\nmodes = 3\nmode_shapes = 0\nerror_estimate = false\n"
+                    '[[analysis.sweep]]\nover = "tension"\nstart = 200.0\nstop = 400.0\ncount = 3\n')
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    said = "Modal damping: its matrix is built once" in (tmp_path / "out" / "report.html").read_text()
+    assert said == (modal > 0)

@@ -235,6 +235,10 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     analytic = summary["analytic_critical_speed_m_s"]
     sec.text("Critical (divergence) speed: " + ("none (stiffness independent of speed)" if crit is None else f"{crit:.6g} m/s")
              + ("" if analytic is None else f"; closed form {analytic:.6g} m/s"))
+    if any(np.atleast_1d(study.damping.modal)):
+        sec.text("Modal damping: its matrix is built once, on the stationary modes (speed 0) at the operating "
+                 "point's tension, loads and stresses, and kept wherever a sweep, grid, limit or certificate below "
+                 "varies one of those: the damping ratios hold exactly at the operating point only.")
     for text in summary["warnings"]:
         sec.text("Warning: " + text, "warning")
         findings.flag(text)

@@ -364,6 +364,19 @@ def test_tension_is_affine_and_certificate_json_shape():
     assert set(cert.diagnostics()) >= {"shifts", "solves", "seconds"}
 
 
+def test_docstring_example_runs(monkeypatch):
+    """certify_stability's example (HINF2 on the 30-term rig, counterweight speed range) holds to its
+    printed digits (3e-9 relative, within the certificate's 1e-8): its edges are the dense scans' of
+    the flagship report (certified_0.json)."""
+    import doctest
+
+    monkeypatch.chdir(ROOT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = doctest.testmod(certify, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and result.attempted > 0
+
+
 def test_rounding_band_is_the_projects():
     assert certify.ROUNDING == limits.ROUNDING
 

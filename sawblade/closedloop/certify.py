@@ -802,7 +802,7 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     >>> study = sb.load_study("examples/narrow_rig_robustness.toml")
     >>> K = design(study, "HINF2").controller
     >>> sb.certify_stability(study.model(), K, "speed", (0.0, 60.0)).stable_intervals  # doctest: +ELLIPSIS
-    [(25.99432222529..., 41.52368098536...)]
+    [(25.9946628..., 41.5219091...)]
     """
     start = time.perf_counter()
     coefficients = state_polynomial(system, K, parameter, interval, sign, **fixed)

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import importlib
 import math
 import os
 import sys
@@ -93,7 +94,7 @@ import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
 
 import sawblade as sb  # noqa: E402
-import sawblade.sweep as sweep_module  # noqa: E402
+sweep_module = importlib.import_module("sawblade.sweep")  # (sawblade.sweep is the function)  # noqa: E402
 from sawblade.plate import PlateSystem  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))

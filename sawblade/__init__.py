@@ -10,6 +10,9 @@ are judged (:mod:`sawblade.closedloop`, :mod:`sawblade.robust`) in studies that 
 in a report (:mod:`sawblade.studies`).
 """
 
+import sys
+import types
+
 from .version import __version__
 
 __all__ = [
@@ -94,6 +97,22 @@ _ENTRY_POINTS = {
     "run_study": (".studies", "run_study"),
     "sweep": (".sweep", "sweep_model")
 }
+
+
+class _Package(types.ModuleType):
+    """The package, whose entry points ``plant`` and ``sweep`` share their names with submodules: the import
+    system binds a submodule as an attribute of its package when it is first imported (by sawblade itself, or
+    ``from sawblade.plant import ...``), which made ``sb.plant`` the module ("'module' object is not callable").
+    That binding is declined for those names; the submodules stay in ``sys.modules`` (``importlib.import_module``,
+    ``from sawblade.plant import plant_matrices``)."""
+
+    def __setattr__(self, name, value):
+        if name in _ENTRY_POINTS and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name):

@@ -262,3 +262,20 @@ def test_hidden_module_imports_as_usual_after_the_block(monkeypatch):
     monkeypatch.setattr(optional, "REMEMBERING", {name: ("sys",)})
     with optional.hidden(name):         # a library that remembers what it found is loaded: left alone
         assert name not in sys.modules
+
+
+def test_entry_points_named_like_submodules_stay_functions():
+    """``sb.plant`` and ``sb.sweep`` are functions, also once their submodules are imported (by sawblade's own
+    analyses, or ``from sawblade.plant import ...``): the import system bound the module over the name, and
+    ``sb.plant(model)`` said "'module' object is not callable". A fresh process, so that the order is real."""
+    import subprocess
+    import sys
+
+    code = ("import importlib, sawblade as sb\n"
+            "from sawblade.plant import plant_matrices\nimport sawblade.sweep\nfrom sawblade.studies import design\n"
+            "print(callable(sb.plant), callable(sb.sweep), sb.plant.__module__, sb.sweep.__name__,\n"
+            "      importlib.import_module('sawblade.sweep').__name__, callable(plant_matrices))\n"
+            "sb.plant(sb.load_study('examples/narrow_rig_control.toml').model())\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parent.parent)
+    assert run.stdout.split() == ["True", "True", "sawblade.plant", "sweep_model", "sawblade.sweep", "True"]

@@ -22,6 +22,7 @@ import xarray as xr
 
 from .modes import STABILITY_NAMES, hermitian, eigenmodes
 from .progress import progress_bar
+from .units import unit_label
 
 __all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table",
            "PARAMETER_INFO"]
@@ -545,7 +546,7 @@ def parameter_info(model, key):
     if key.startswith("load."):
         k = int(key.split(".")[1])
         load = model.loads[k]
-        unit = load.unit(model.blade.model == "plate").replace("**", "^").replace("*", " ")
+        unit = unit_label(load.unit(model.blade.model == "plate"))
         return unit, f"{load.kind} magnitude (load {k})"
     if key.startswith("end."):
         k, name = key.split(".")[1:]

@@ -16,7 +16,7 @@ import sys
 from .bounds import MAX_UNIT_TEXT, brief
 from .errors import StudyError
 
-__all__ = ["to_si", "to_si_any", "registry", "describe_unit"]
+__all__ = ["to_si", "to_si_any", "registry", "describe_unit", "unit_label"]
 
 _REGISTRY = None
 
@@ -86,6 +86,11 @@ def _import_pint():
     with hidden("dask"):
         import pint
     return pint
+
+
+def unit_label(unit):
+    """A unit as labels and files show it: ``"kg/m^3"``, ``"N s/m^2"`` for pint's ``"kg/m**3"``, ``"N*s/m**2"``."""
+    return unit.replace("**", "^").replace("*", " ")
 
 
 def describe_unit(unit):

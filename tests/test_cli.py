@@ -131,6 +131,19 @@ def test_sweep_text_names_the_unstable_modes(capsys, study):
         assert named == (expected or "none")
 
 
+def test_sweep_units_are_written_alike_on_both_routes(capsys, study):
+    """A sweep that rebuilds the model (density) wrote pint's 'kg/m**3', one that recombines matrices (a damper)
+    'N s/m^2': both are labels now, as in the report."""
+    damper = '\n[[load]]\nkind = "damper"\nvalue = 1.0\nregion = [0.1, 0.5]\n'
+    path = study(extra=damper)
+    units = {}
+    for over in ("material.density=7000:8000:2", "load.0.value=1:2:2"):
+        status, out, err = run(capsys, "sweep", path, "--over", over, "--json", "--modes", "2")
+        assert status == 0, err
+        units[over.split("=")[0]] = json.loads(out)["units"]
+    assert units == {"material.density": "kg/m^3", "load.0.value": "N s/m^2"}
+
+
 def test_sweep_over_a_non_affine_parameter(capsys, study):
     status, out, _ = run(capsys, "sweep", study(), "--over", "blade.thickness=0.8e-3:1.0e-3:3", "--json")
     assert status == 0

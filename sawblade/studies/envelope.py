@@ -6,6 +6,7 @@ import math
 
 from ..closedloop.envelope import envelope_grid, envelope_table
 from ..closedloop.responses import command_unit
+from ..units import unit_label
 from .output import add_figure
 from .stages import bar_title
 from .summary import parameter_title
@@ -21,7 +22,7 @@ COMPARISON_GRID = 5
 def _unit(study, key):
     """`` m/s``, `` N/m`` (a cutting load per metre of cut): the SI unit of a parameter, with its space; ``""``
     for a dimensionless one."""
-    unit = study.parameter_units(key).replace("**", "^")
+    unit = unit_label(study.parameter_units(key))
     return "" if unit in ("", "1") else f" {unit}"
 
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..closedloop.evaluator import ClosedLoopEvaluator
 from ..errors import StudyError
+from ..units import unit_label
 
 __all__ = ["robustness_grid", "design_all", "synthesis_analysis"]
 
@@ -118,7 +119,7 @@ def _label_units(ds, study, names):
     from .summary import parameter_title
 
     for name in names:
-        ds[name].attrs["units"] = study.parameter_units(name).replace("**", "^")
+        ds[name].attrs["units"] = unit_label(study.parameter_units(name))
         ds[name].attrs["long_name"] = parameter_title(study, name)
     for name, unit in (("h2_norm", "m/(N s^0.5)"), ("spectral_abscissa", "1/s"), ("open_loop_abscissa", "1/s"),
                        ("peak_gain", "m/N"), ("peak_frequency", "rad/s"), ("open_loop_peak_gain", "m/N"),
@@ -223,7 +224,7 @@ def synthesis_analysis(study, name, parameter, values, *, path=None, scheduler=N
                        description=f"synthesis x analysis ({name})", identity=identity, stale="recompute", log=log)
     ds = ds.rename({parameter: "designed_at"})
     ds["stable"] = ds["stable"].astype(bool)
-    unit = study.parameter_units(parameter).replace("**", "^")
+    unit = unit_label(study.parameter_units(parameter))
     ds["designed_at"].attrs["units"] = ds["analysed_at"].attrs["units"] = unit
     ds["h2_norm"].attrs["units"] = "m/(N s^0.5)"
     return ds

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import NumericalError, StudyError
 from ..files import write_text
+from ..units import unit_label
 
 __all__ = ["PlacementCandidate", "Placement", "choose_placement", "format_placement", "placement_section", "SHAPE_POINTS",
            "PLATE_SHAPE_POINTS"]
@@ -420,7 +421,7 @@ def _value_title(study, result, name):
 
     if result.objective == "cutting_load":
         (key, _), = controller_settings(controller_table(study, name), study.source)["envelope"].items()
-        unit = study.parameter_units(key).replace("**", "^")
+        unit = unit_label(study.parameter_units(key))
         return f"certified limit of the {parameter_title(study, key)} [{unit}]", unit
     unit = _UNITS[result.objective]
     return f"worst {result.objective.replace('_', ' ')} over the envelope [{unit}]", unit

@@ -22,6 +22,7 @@ from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
 from ..sweep import REDUCE_ABOVE, eigenvalues_of, modes_dataset, sweep_points, sweep_reduced
+from ..units import unit_label
 from .control import control_section, measured_overlay
 from .output import add_figure, mark_unfinished, output_lock, run_footer
 from .stages import Stages
@@ -134,7 +135,7 @@ def sweep_study(study, parameter, values, count=6, progress=None):
         return modes.eigenvalues, m.shape_functions(_shape_points(m.blade)) @ modes.vectors, modes.rounding_scale
 
     eigenvalues, rounding = sweep_points(solve, values, count, parameter, progress, with_rounding=True)
-    units = study.parameter_units(parameter)
+    units = unit_label(study.parameter_units(parameter))   # as the affine route labels it
     return modes_dataset(parameter, values, eigenvalues, units, parameter, rounding)
 
 
@@ -200,7 +201,7 @@ def _needs_band(study):
 def _titled(study, path):
     """``cutting load (load[0]) [N/m]``: a parameter in the study's words, with its SI unit."""
     unit = study.parameter_units(path)
-    return parameter_title(study, path) + (f" [{unit.replace('**', '^')}]" if unit and unit != "1" else "")
+    return parameter_title(study, path) + (f" [{unit_label(unit)}]" if unit and unit != "1" else "")
 
 
 def _run_study(study, out, progress, scheduler, report, log=None):

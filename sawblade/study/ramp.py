@@ -18,7 +18,7 @@ import math
 from ..blade import MAX_LOAD
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
-from ..units import to_si
+from ..units import to_si, unit_label
 from .spec import KEYS, RAMP_DISTURBANCES, RampSpec, integer
 from .tables import bare_number, controller_names, number_of, section_table, string_of
 
@@ -56,7 +56,7 @@ def _non_negative(table, key, unit, default, high, open_zero=False):
     if not math.isfinite(value) or value < 0 or (open_zero and value == 0) or value > high:
         bound = f"{'(' if open_zero else '['}0, {high:g}]"
         raise StudyError(f"ramp.{key} = {brief(table.get(key))}: allowed range is {bound} "
-                         f"{unit.replace('**', '^').replace('*', ' ')}")
+                         f"{unit_label(unit)}")
     return value
 
 

@@ -416,3 +416,30 @@ def test_a_campaign_from_a_script_on_standard_input_runs_its_studies_one_by_one(
     assert campaign_workers(3, requested=2) == 2
     main.__file__ = str(tmp_path / "<stdin>")
     assert campaign_workers(3, requested=2) == 1
+
+
+def test_a_campaign_that_stops_early_leaves_no_report_beside_its_figures(capsys, tmp_path, monkeypatch):
+    """As a single study's run (tests/test_trust.py): a campaign's report says the run has not finished until its
+    last study is in, so an earlier campaign's report never stands beside figures this one has rewritten."""
+    for name, speed in (("a", 10.0), ("b", 20.0)):
+        (tmp_path / f"{name}.toml").write_text(STUDY.format(speed=speed))
+    (tmp_path / "camp.toml").write_text('[campaign]\nstudies = ["a.toml", "b.toml"]\n')
+    argv = ("run", str(tmp_path / "camp.toml"), "--out", str(tmp_path / "out"), "--workers", "1")
+    status, _, err = run(capsys, *argv)
+    assert status == 0, err
+    assert "Run not finished" not in (tmp_path / "out" / "report.html").read_text()
+    import sawblade.studies.run as study_run
+
+    plain, seen = study_run.run_study, []
+
+    def second_fails(study, *args, **kwargs):
+        if seen:
+            raise KeyboardInterrupt
+        seen.append(study)
+        return plain(study, *args, **kwargs)
+
+    monkeypatch.setattr(study_run, "run_study", second_fails)
+    status, _, err = run(capsys, *argv)
+    assert status == 130 and err.splitlines()[-1] == "sawblade: interrupted"
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "Run not finished" in page and "camp.toml" in page

@@ -283,7 +283,7 @@ class PiecewisePolynomialBasis(Basis):
         elif terms < max(minimum_terms, 1):
             raise StudyError(
                 f"discretisation.terms = {terms}: the piecewise polynomial basis with "
-                f"{elements} elements needs at least {max(minimum_terms, 1)} terms"
+                f"{elements} element{'s' if elements != 1 else ''} needs at least {max(minimum_terms, 1)} terms"
             )
         else:
             counts = _share_degrees(self.breakpoints, terms + constraints, minimum_local, wavenumbers)

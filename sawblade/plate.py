@@ -228,9 +228,13 @@ class PlateSystem(ParametricSystem):
         points += list(breakpoints)
         self.observed = tuple(observed)
         optional = transducer_points(self.actuators, self.sensors, self.observed, 1)
-        self.basis_x = make_basis(discretisation.basis, span, terms[0], points, continuity=1,
-                                  wavenumbers=self._local_wavenumbers(), degrees=degrees, optional=optional,
-                                  ends=self.end_kinds)
+        try:
+            self.basis_x = make_basis(discretisation.basis, span, terms[0], points, continuity=1,
+                                      wavenumbers=self._local_wavenumbers(), degrees=degrees, optional=optional,
+                                      ends=self.end_kinds)
+        except StudyError as error:   # the basis along the band is terms_x's, the first of the pair
+            raise StudyError(str(error).replace("discretisation.terms = ", "discretisation.terms[0] = ", 1)
+                             + " along the band") from None
         self.basis_y = FreeEdgeBasis(width, terms[1])
         self.basis = self.basis_x
         self.parameters = {"speed": operation.speed, "tension": operation.tension,

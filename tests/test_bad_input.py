@@ -253,6 +253,10 @@ CASES = [
          replace=[("terms = 12", "terms = 100000000")]),
     case("plate-terms-huge", ["modes", "{study}"], ["discretisation.terms", "2500"], text=PLATE,
          replace=[("terms = [8, 4]", "terms = [400, 400]")]),
+    # the basis along the band needs 2 terms here: the message named 'terms = 1', not which of the pair
+    case("plate-terms-x-too-few", ["modes", "{study}"],
+         ["discretisation.terms[0] = 1", "1 element needs at least 2 terms along the band"], text=PLATE,
+         replace=[("terms = [8, 4]", "terms = [1, 4]")]),
     case("analysis-sweep-count-huge", ["modes", "{study}"], ["analysis.sweep[0].count", "[2, 20001]"],
          extra="\n[[analysis.sweep]]\nover = 'speed'\nstart = 0\nstop = 10\ncount = 1000000000\n"),
     case("analysis-modes-huge", ["modes", "{study}"], ["analysis.modes", "[1, 1000]"],

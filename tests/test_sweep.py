@@ -92,3 +92,27 @@ def test_a_progress_bar_redraws_itself_while_a_long_step_runs(capsys, monkeypatc
     capsys.readouterr()
     time.sleep(0.35)
     assert "study: a long step" not in capsys.readouterr().err   # closed: no more redraws
+
+
+def test_a_long_sweep_of_a_mid_sized_model_goes_on_the_reduced_basis():
+    """The 16 x 8 wide blade (128 coordinates) over 2001 speeds took 16.4 s point by point against 3.1 s on the
+    reduced basis (benchmarks/RESULTS.md), and ``sawblade sweep`` took the slow route below 150 coordinates: now
+    from 64 coordinates and 50 values, with the same eigenvalues below the critical speed."""
+    from pathlib import Path
+
+    from sawblade.studies.run import sweep_study
+    from sawblade.sweep import REDUCE_FROM, REDUCE_POINTS, reduces
+
+    assert reduces(151, 2) and reduces(REDUCE_FROM, REDUCE_POINTS)
+    assert not reduces(REDUCE_FROM - 1, 10 ** 5) and not reduces(150, REDUCE_POINTS - 1)
+    study = sb.load_study(Path(__file__).parent.parent / "examples" / "wide_blade.toml")
+    model = study.model()
+    assert model.size == 128
+    speeds = np.linspace(0.0, 60.0, REDUCE_POINTS)          # below the divergence speed, 116.8 m/s
+    long = sweep_study(study, "speed", speeds, 6)
+    short = sweep_study(study, "speed", speeds[:REDUCE_POINTS - 1], 6)
+    assert "reduced_size" in long.attrs and "reduced_size" not in short.attrs
+    dense = model.sweep("speed", speeds, count=6, progress=False)
+    for name in ("frequency", "growth_rate"):
+        scale = np.abs(dense["frequency"].values).max()
+        assert np.max(np.abs(long[name].values - dense[name].values)) <= 1e-10 * scale

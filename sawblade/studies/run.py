@@ -21,7 +21,7 @@ from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
-from ..sweep import REDUCE_ABOVE, eigenvalues_of, modes_dataset, sweep_points, sweep_reduced
+from ..sweep import eigenvalues_of, modes_dataset, reduces, sweep_points, sweep_reduced
 from ..units import unit_label
 from .control import control_section, measured_overlay
 from .output import add_figure, mark_unfinished, output_lock, run_footer
@@ -125,7 +125,7 @@ def sweep_study(study, parameter, values, count=6, progress=None):
     model = study.model()
     count = min(int(count), model.size)
     if model.is_affine(parameter):
-        if model.size > REDUCE_ABOVE:
+        if reduces(model.size, np.size(values)):
             return sweep_reduced(model, parameter, values, count, progress=progress)
         return model.sweep(parameter, values, count=count, progress=progress)
 

@@ -80,6 +80,10 @@ def test_two_dof_flutter_load_matches_the_closed_form(d):
     assert r.marginal_at_lower == (d == 0.0)                         # on the axis at p = 0 when undamped
     assert "lower end" not in r.note                                 # a coalescence: a physical threshold
     assert r.abscissa_at_lower == pytest.approx(-d / 2 if d else 0.0, abs=1e-12)
+    # the limit is the bracket's unstable end: the note gives its stable end too, at which the loop is stable
+    assert f", stable at {r.bracket[0]:.7g}" in r.note
+    lam = limits.spectrum(model, None, "p", r.bracket[0])
+    assert lam.real.max() <= 1e-9 * np.abs(lam).max()
 
 
 def test_velocity_feedback_raises_the_two_dof_flutter_load_as_damping_does():

@@ -538,7 +538,7 @@ def _scan_and_narrow(key, excess, lower, upper, tolerance, samples, margin, loop
                       f"{int(samples)} points)")
     f_lo = excess_of_scan[lo] if excess_of_scan[lo] is not None else excess(lo)[0]
     lo, hi, lam_hi = _narrow(excess, lo, f_lo, hi, value, lam_hi, tolerance)
-    note = f"{loop} loop: {{kind}} at {key} = {hi:.7g} ({{hz:.4g}} Hz; {threshold})"
+    note = f"{loop} loop: {{kind}} at {key} = {hi:.7g} ({{hz:.4g}} Hz; {threshold}), stable at {lo:.7g}"
     if marginal and hi - lower <= NEAR_LOWER * (upper - lower):
         note += (f"; marginally stable at {key} = {lower:g} (eigenvalues on the imaginary axis) and unstable from "
                  "(nearly) the lower end on: the limit is where the growth leaves the rounding band, not a physical "
@@ -558,7 +558,8 @@ def _stiffness_crossing(stiffness, index, count, a, b, tolerance, result, key, l
     f_b = negative(b)[0]
     lo, hi, _ = _narrow(negative, a, f_a, b, f_b, None, tolerance)
     return result(hi, (lo, hi), "crossing", (np.zeros(1, complex), None),
-                  f"{loop} loop: divergence at {key} = {hi:.7g} (0 Hz; alpha > 0): a stiffness eigenvalue passes "
+                  f"{loop} loop: divergence at {key} = {hi:.7g} (0 Hz; alpha > 0), stable at {lo:.7g}: a stiffness "
+                  "eigenvalue passes "
                   f"zero there, between the stable scan values {a:.7g} and {b:.7g} ({count} negative at {b:.7g}, "
                   "where the gyroscopic coupling or the rounding band hides the divergence)")
 

@@ -316,7 +316,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
              "at which the blade stays stable, open loop and with each controller held fixed (u = -K y): a scan "
              f"of {spec.samples} points brackets the first loss of stability, then the ITP method (regula falsi "
              "held within one step of bisection's count) on the closed-loop spectral abscissa narrows it to a "
-             f"relative {spec.tolerance:g}"
+             f"relative {spec.tolerance:g} (the table shows its unstable end, the note its stable end)"
              + (f", with a decay rate of at least {spec.margin:g} 1/s required" if spec.margin else "")
              + ". The root locus on an even grid is the independent check"
              + ("; the certificate (guardian map) decides stability for every value of the range." if certify

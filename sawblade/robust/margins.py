@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning
 from ..lti.cache import poles
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
@@ -173,8 +173,6 @@ def _gain_ranges(P, K, omega):
 def _stable_with(P, K, k):
     """Whether ``u = -k K y`` stabilises ``P``; False where ``k K`` is so large that the loop's matrices overflow
     (a factor of 1e200 on a controller of gain 1e-100: no gain anyone applies)."""
-    from ..errors import NumericalError
-
     try:
         return is_stable(closed_loop_poles(P, _scaled(K, k)))
     except (np.linalg.LinAlgError, NumericalError):

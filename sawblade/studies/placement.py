@@ -378,7 +378,7 @@ def _placement(objective, rows, larger, count, band):
     return Placement(objective, list(rows), best, count, band)
 
 
-def _say(log, path, existed, old, header, reused, designed, total, altered=0):
+def _say(log, path, existed, old, header, reused, designed, total, altered):
     """What was reused of a saved placement file, on ``log`` (standard error by default)."""
     import sys
 

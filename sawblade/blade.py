@@ -52,7 +52,7 @@ FOLLOWER_COMPONENTS = ("both", "lateral", "inline")
 BASES = ("polynomial", "sine")
 
 
-#: the stiffest elastic end [N/m, N m/rad]: far beyond any blade's own stiffness (a penalty this stiff holds
+#: the stiffest elastic end [N/m, N m/rad] (and rotational guide spring [N m/rad]): far beyond any blade's own stiffness (a penalty this stiff holds
 #: the end to rounding); beyond it the stiffness matrix loses the blade's modes in rounding
 MAX_END_STIFFNESS = 1e12
 
@@ -595,7 +595,7 @@ class Guide:
         if self.pad is not None:
             _set(self, "pad", check_interval(f"{self.name}.pad", self.pad, ("y1", "y2")))
         _check_choice(f"{self.name}.rotation", self.rotation, GUIDE_ROTATIONS)
-        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0))
+        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0, MAX_END_STIFFNESS))
         if self.rotation != "free" and self.model != "constraint":
             raise StudyError(f"{self.name}.rotation = {self.rotation!r}: only guides with model = 'constraint' "
                              "restrain the slope (a 'springs' pad does so through its length)")
@@ -819,6 +819,9 @@ class Damping:
                                                      MAX_RAYLEIGH_STIFFNESS))
         _set(self, "structural", check_range("damping.structural", self.structural, 0.0, MAX_DAMPING_RATIO))
         if isinstance(self.modal, (list, tuple)):
+            if not self.modal:
+                raise StudyError("damping.modal = []: expected a ratio, or a non-empty list of ratios (lowest mode "
+                                 "first)")
             _set(self, "modal", tuple(check_range(f"damping.modal[{k}]", z, 0.0, MAX_DAMPING_RATIO)
                                       for k, z in enumerate(self.modal)))
         else:

@@ -64,7 +64,7 @@ def check_size(key, value, low, high):
     if isinstance(value, bool) or not isinstance(value, int):
         raise StudyError(f"{key} = {brief(value)}: expected an integer in [{low}, {high}]")
     if not low <= value <= high:
-        raise StudyError(f"{key} = {value}: allowed range is [{low}, {high}]")
+        raise StudyError(f"{key} = {brief(value)}: allowed range is [{low}, {high}]")
     return value
 
 

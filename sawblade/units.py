@@ -148,7 +148,11 @@ def to_si(value, unit, key):
             # a frequency in cycles is 2 pi radians per cycle
             result *= 2.0 * math.pi
     else:
-        result = float(value)
+        try:
+            result = float(value)
+        except OverflowError:  # an integer beyond 1.8e308 (10**400 written out)
+            raise StudyError(f"{key} = {brief(value)}: must be a finite number (an integer beyond 1.8e308 is "
+                             "not)") from None
     if not math.isfinite(result):
         raise StudyError(f"{key} = {value!r}: must be a finite number")
     return result

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bounds import brief
 from ..convergence import convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
@@ -44,9 +45,10 @@ def parse_range(text, name="--over", integer=False):
     try:
         numbers = [int(p) if integer else float(p) for p in parts]
     except ValueError:
-        raise StudyError(f"{name} {text!r}: expected START:STOP{'' if integer else ':COUNT'} with numbers") from None
+        raise StudyError(f"{name} {brief(text)}: expected START:STOP{'' if integer else ':COUNT'} with numbers") \
+            from None
     if not all(math.isfinite(v) for v in numbers):
-        raise StudyError(f"{name} {text!r}: values must be finite")
+        raise StudyError(f"{name} {brief(text)}: values must be finite")
     return numbers
 
 

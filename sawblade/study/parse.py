@@ -41,7 +41,7 @@ from .placement import placement_settings
 from .spec import (BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
                    PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, Analysis, ConvergeSpec,
                    FrequencyResponseSpec, GridSpec, LimitSpec, RampSpec, Robustness, SweepSpec, SynthesisSpec, integer,
-                   load_unit, transducer_unit)
+                   check_actuator_keys, load_unit, transducer_unit)
 
 __all__ = ["Study", "load_study", "parse_study", "tension_si"]
 
@@ -515,6 +515,8 @@ def _parse_core(data, source):
     for group, cls, key, out in (("actuator", Actuator, "model", actuators), ("sensor", Sensor, "measures", sensors),
                                  ("disturbance", Disturbance, "kind", disturbances)):
         for label, table in _items(data, group):
+            if group == "actuator":
+                check_actuator_keys(label, table)
             at = _position(table, label, blade)
             _check_point(label, at, blade)
             kwargs = {"at": at, "name": label}
@@ -545,8 +547,9 @@ def _parse_core(data, source):
         kwargs = {k: _number(table, "stress", k, "N/m") for k in STRESS_KEYS if k in table}
         if "profile" in table:
             points = table["profile"]
-            if not isinstance(points, list) or not all(isinstance(p, list) and len(p) == 2 for p in points):
-                raise StudyError(f"stress.profile = {brief(points)}: expected a list of [y, N_x] pairs")
+            if not isinstance(points, list) or len(points) < 2 or not all(isinstance(p, list) and len(p) == 2
+                                                                          for p in points):
+                raise StudyError(f"stress.profile = {brief(points)}: expected a list of at least two [y, N_x] pairs")
             if len(points) > MAX_LIST:
                 raise StudyError(f"stress.profile: {len(points)} points; allowed: at most {MAX_LIST}")
             kwargs["profile"] = tuple((to_si(y, "m", f"stress.profile[{k}][0]"), to_si(n, "N/m", f"stress.profile[{k}][1]"))
@@ -619,7 +622,7 @@ def _parse_discretisation(table, plate):
         raise StudyError(f"discretisation.terms = {brief(terms)}: expected an integer >= 1"
                          f" ([terms_x, terms_y] is for plates)")
     if isinstance(terms, int) and not isinstance(terms, bool) and terms > MAX_TERMS:
-        raise StudyError(f"discretisation.terms = {terms}: allowed range is [1, {MAX_TERMS}]")
+        raise StudyError(f"discretisation.terms = {brief(terms)}: allowed range is [1, {MAX_TERMS}]")
     return Discretisation(basis=basis, terms=terms)
 
 
@@ -641,11 +644,13 @@ def _parse_load(name, table, blade, ends=("pinned", "pinned")):
             raise StudyError(f"{name}: give either 'at' (a point load) or 'edge', not both")
     geometry = "point" if at is not None else ("length" if edge is not None or not plate else "area")
     if "value" not in table:
-        raise StudyError(f"{name}.value: missing (required, in {load_unit(kind, geometry)})")
-    value = to_si(table["value"], load_unit(kind, geometry), f"{name}.value")
+        raise StudyError(f"{name}.value: missing (required, in {load_unit(kind, geometry, name)})")
+    value = to_si(table["value"], load_unit(kind, geometry, name), f"{name}.value")
     kwargs = {"kind": kind, "value": value, "at": at, "region": region, "name": name}
     if "components" in table:
         kwargs["components"] = _string(table, name, "components")
+        if kind != "follower":   # the default, "both", given to a spring would be ignored
+            raise StudyError(f"{name}.components = {kwargs['components']!r}: only follower loads have components")
     if edge is not None:
         kwargs["edge"] = edge
     load = _construct(Load, **kwargs)

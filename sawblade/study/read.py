@@ -9,6 +9,7 @@ recursion a deeply nested array would exhaust) or any check sees it.
 from __future__ import annotations
 
 import re
+import sys
 import tomllib
 from pathlib import Path
 
@@ -62,6 +63,8 @@ def read_toml(path):
         raise StudyError(f"{path}: invalid TOML: {_named(text, error)}") from None
     except RecursionError:
         raise StudyError(f"{path}: tables or arrays nested too deeply (allowed: at most {MAX_DEPTH} levels)") from None
+    except ValueError:  # an integer of more digits than Python converts (tomllib's int() beyond the limit)
+        raise StudyError(f"{path}: {_long_integer(text)}") from None
     check_depth(data, str(path))
     return data
 
@@ -95,6 +98,16 @@ def _named(text, error):
     if key is None:
         return message
     return f"{message}: key {key!r} given twice (or inside a key that already holds a value)"
+
+
+def _long_integer(text):
+    """What a TOML text with an integer too long for Python's conversion is refused with: its line and length."""
+    limit = sys.get_int_max_str_digits()
+    match = re.search(rf"[0-9_]{{{limit + 1},}}", text)
+    where = f"line {text.count(chr(10), 0, match.start()) + 1}: " if match else ""
+    digits = f"of {len(match.group(0).replace('_', ''))} digits" if match else "too long"
+    return (f"{where}an integer {digits} (allowed: at most {limit} digits; every range of a study file ends far "
+            "below 1e308)")
 
 
 def _check_brackets(path, text):

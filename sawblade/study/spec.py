@@ -13,7 +13,7 @@ from ..errors import StudyError
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
            "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "RampSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",
-           "transducer_unit", "RAMP_DISTURBANCES"]
+           "transducer_unit", "RAMP_DISTURBANCES", "ACTUATOR_MODEL_KEYS", "check_actuator_keys"]
 
 SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "end", "actuator",
             "sensor", "disturbance", "controller", "analysis", "robustness", "placement", "ramp")
@@ -60,6 +60,31 @@ TRANSDUCER_UNITS = {
 }
 
 
+#: the actuator keys that only some models use: (model, drive) pairs, drive None for any (the README's table)
+ACTUATOR_MODEL_KEYS = {
+    **dict.fromkeys(("natural_frequency", "damping_ratio"), (("second_order", None),)),
+    **dict.fromkeys(("force_constant", "bias_current", "gap", "arrangement", "drive"), (("electromagnet", None),)),
+    "bandwidth": (("electromagnet", "current"),),
+    **dict.fromkeys(("inductance", "resistance"), (("electromagnet", "voltage"),)),
+}
+
+
+def check_actuator_keys(label, table):
+    """Refuse a key of an ``[[actuator]]`` table that its ``model`` (and ``drive``) does not use: a
+    ``natural_frequency`` without ``model = "second_order"`` would be ignored, the actuator an ideal force."""
+    model, drive = table.get("model", "force"), table.get("drive", "current")
+    if model not in ("force", "second_order", "electromagnet") or drive not in ("current", "voltage"):
+        return  # refused by name as the actuator is made
+    for key in table:
+        uses = ACTUATOR_MODEL_KEYS.get(key)
+        if uses is None or any(model == m and d in (None, drive) for m, d in uses):
+            continue
+        wanted = " and ".join(f"model = {m!r}" + ("" if d is None else f" with drive = {d!r}") for m, d in uses)
+        this = f"model = {model!r}" + (f", drive = {drive!r}" if model == "electromagnet" else "")
+        raise StudyError(f"{label}.{key}: only an actuator with {wanted} has it (this one has {this}; the keys "
+                         "of each model: the README's actuator table)")
+
+
 def transducer_unit(unit, table):
     """The SI unit of a transducer key: ``"measured"`` is the sensor's quantity, m or m/s."""
     if unit != "measured":
@@ -69,16 +94,18 @@ def transducer_unit(unit, table):
 REQUIRED = object()
 
 
-def load_unit(kind, geometry="point"):
+def load_unit(kind, geometry="point", name="load"):
     """SI unit of a load's ``value``.
 
     Parameters
     ----------
-    kind : {"spring", "damper", "follower", "mass"}
+    kind : {"spring", "damper", "follower", "mass", "feed"}
         The load's kind.
     geometry : {"point", "length", "area"}
         A point load, a load per length (a beam's region or whole span, a
         plate's edge) or per area (a plate's region or whole surface).
+    name : str
+        The load in messages (``"load[0]"``).
 
     Returns
     -------
@@ -89,7 +116,11 @@ def load_unit(kind, geometry="point"):
     try:
         return LOAD_UNITS[geometry][kind]
     except KeyError:
-        raise StudyError(f"no unit for a {geometry} load of kind {kind!r}") from None
+        where = {"point": "at a point", "area": "over an area", "length": "along a length"}.get(geometry, geometry)
+        if kind == "feed":
+            raise StudyError(f"{name}.kind = 'feed': a feed traction acts on edge = 'cutting' only (this one acts "
+                             f"{where})") from None
+        raise StudyError(f"{name}.kind = {kind!r}: no such load acts {where}") from None
 
 
 # -- analysis -----------------------------------------------------------------
@@ -99,9 +130,9 @@ def integer(key, value, low=None, high=None):
     if isinstance(value, bool) or not isinstance(value, int):
         raise StudyError(f"{key} = {brief(value)}: expected an integer{span}")
     if low is not None and value < low:
-        raise StudyError(f"{key} = {value}: must be an integer >= {low}{span}")
+        raise StudyError(f"{key} = {brief(value)}: must be an integer >= {low}{span}")
     if high is not None and value > high:
-        raise StudyError(f"{key} = {value}: allowed range is [{'-inf' if low is None else low}, {high}]")
+        raise StudyError(f"{key} = {brief(value)}: allowed range is [{'-inf' if low is None else low}, {high}]")
     return value
 
 

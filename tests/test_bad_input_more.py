@@ -1,0 +1,61 @@
+"""More bad input, case by case (beside tests/test_bad_input.py, which is near its length): each case ends with
+exit status 2, one line naming the key or file with the value and the allowed range, and nothing written."""
+
+import pytest
+
+import test_bad_input as bad
+from test_bad_input import BASE, PLATE, case
+
+ACTUATOR = '[[actuator]]\nat = 0.3'
+
+CASES = [
+    # -- numbers a TOML file can hold but a float cannot ---------------------------------------------------------
+    # 10**400 written out: before, a numerical failure 'int too large to convert to float' (exit 1), no key
+    case("span-integer-beyond-float", ["modes", "{study}"], ["blade.span = 99999", "400 characters",
+                                                             "must be a finite number"],
+         replace=[("span = 0.8", "span = " + "9" * 400)]),
+    case("tension-negative-integer-beyond-float", ["modes", "{study}"], ["operation.tension = -9999", "finite"],
+         replace=[("tension = 300.0", "tension = -" + "9" * 400)]),
+    # more digits than Python converts: before, a traceback (ValueError: Exceeds the limit (4300 digits))
+    case("toml-integer-of-5000-digits", ["modes", "{study}"], ["study.toml", "line 14", "an integer of 5000 digits",
+                                                               "at most 4300 digits"],
+         replace=[("terms = 12", "terms = " + "9" * 5000)]),
+    # a size of 400 digits: before, the message spelled out all 400
+    case("terms-400-digits-shortened", ["modes", "{study}"], ["discretisation.terms = 9999", "(400 characters)",
+                                                              "[1, 400]"],
+         replace=[("terms = 12", "terms = " + "9" * 400)]),
+    # -- keys that the table's model does not use: before, ignored (a typo of the model went unnoticed) ----------
+    case("actuator-natural-frequency-on-a-force", ["modes", "{study}"],
+         ["actuator[0].natural_frequency", "model = 'second_order'", "this one has model = 'force'"],
+         replace=[(ACTUATOR, ACTUATOR + "\nnatural_frequency = 100.0")]),
+    case("actuator-gap-on-a-second-order", ["modes", "{study}"],
+         ["actuator[0].gap", "model = 'electromagnet'", "model = 'second_order'"],
+         replace=[(ACTUATOR, ACTUATOR + "\nmodel = 'second_order'\ngap = 0.001")]),
+    case("actuator-inductance-on-a-current-drive", ["modes", "{study}"],
+         ["actuator[0].inductance", "drive = 'voltage'", "drive = 'current'"],
+         replace=[(ACTUATOR, ACTUATOR + "\nmodel = 'electromagnet'\ninductance = 0.004")]),
+    case("actuator-bandwidth-on-a-voltage-drive", ["modes", "{study}"],
+         ["actuator[0].bandwidth", "drive = 'current'", "drive = 'voltage'"],
+         replace=[(ACTUATOR, ACTUATOR + "\nmodel = 'electromagnet'\ndrive = 'voltage'\nbandwidth = 1e4")]),
+    case("load-components-on-a-spring", ["modes", "{study}"],
+         ["load[1].components = 'both'", "only follower loads have components"],
+         extra="\n[[load]]\nkind = 'spring'\nvalue = 1.0\ncomponents = 'both'\n"),
+    # -- empty lists and unclear messages -------------------------------------------------------------------------
+    case("stress-profile-empty", ["modes", "{study}"], ["stress.profile = []", "at least two [y, N_x] pairs"],
+         text=PLATE, extra="\n[stress]\nprofile = []\n"),
+    case("damping-modal-empty", ["modes", "{study}"], ["damping.modal = []", "non-empty list"],
+         extra="\n[damping]\nmodal = []\n"),
+    # before: 'no unit for a area load of kind 'feed'', naming no load
+    case("plate-feed-over-an-area", ["modes", "{study}"],
+         ["load[0].kind = 'feed'", "edge = 'cutting' only", "over an area"],
+         text=PLATE, extra="\n[[load]]\nkind = 'feed'\nvalue = 1e3\n"),
+    # before: accepted, every growth rate 1e292 1/s and listed as stable
+    case("plate-guide-rotational-spring-beyond-range", ["modes", "{study}"], ["guide[0].k_R = 1e+300", "[0, 1e+12]"],
+         text=PLATE, extra="\n[[guide]]\nat = 0.4\nrotation = 'elastic'\nk_R = 1e300\n"),
+]
+
+
+@pytest.mark.parametrize("broken", CASES)
+def test_more_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
+    bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
+

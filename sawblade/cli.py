@@ -184,9 +184,9 @@ def _cmd_init(args):
     if args.out is None:
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
+    _output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
     if target.exists():
         raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
-    _output_file("--out", args.out)
     try:
         with open(target, "x", encoding="utf-8") as stream:
             stream.write(text)
@@ -215,12 +215,12 @@ def _clean(value):
 
 
 def _positive(name, value):
-    from .bounds import MAX_MODES
+    from .bounds import MAX_MODES, brief
 
     if value < 1:
-        raise StudyError(f"--{name} = {value}: must be >= 1 (allowed range is [1, {MAX_MODES}])")
+        raise StudyError(f"--{name} = {brief(value)}: must be >= 1 (allowed range is [1, {MAX_MODES}])")
     if value > MAX_MODES:
-        raise StudyError(f"--{name} = {value}: allowed range is [1, {MAX_MODES}]")
+        raise StudyError(f"--{name} = {brief(value)}: allowed range is [1, {MAX_MODES}]")
     return value
 
 

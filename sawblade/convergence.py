@@ -118,7 +118,7 @@ def convergence(model, terms, bases=("polynomial", "sine"), count=6, reference_t
     bases : sequence of str
         Basis families.
     count : int
-        Number of modes.
+        Number of modes (at most those of the reference model: the ``mode`` dimension has that many).
     reference_terms : int, optional
         Terms of the polynomial reference (default ``refined_terms(max(terms))``).
     **parameters : float
@@ -135,6 +135,7 @@ def convergence(model, terms, bases=("polynomial", "sine"), count=6, reference_t
     ref_terms = refined_terms(terms.max()) if reference_terms is None else int(reference_terms)
     reference_model = model.with_discretisation(basis="polynomial", terms=ref_terms)
     reference = reference_model.modes(count, **parameters).eigenvalues
+    count = reference.size  # at most the reference model's modes, as a model of n terms has n
     lam = np.full((len(bases), terms.size, count), np.nan + 1j * np.nan)
     for i, basis in enumerate(bases):
         for j, n in enumerate(terms):

@@ -226,7 +226,11 @@ class OutputLock:
             return self
         self.path.parent.mkdir(parents=True, exist_ok=True)
         while True:
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as error:  # a folder of that name, no permission
+                raise StudyError(f"{self.path}: cannot be made this output's lock file ({error.strerror or error}); "
+                                 "remove it or choose another output") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -355,6 +359,9 @@ class _Journal:
         self.skipped = 0
         self.discarded = None  # why an existing journal was not resumed
         fresh = True
+        if self.path.exists() and not self.path.is_file():
+            raise StudyError(f"{self.path}: is not a file, where this grid's journal is kept (a folder, device or "
+                             "pipe); remove it or choose another output")
         if self.path.exists():
             fresh = not self._read(size, shapes, stale)
         if fresh:

@@ -24,6 +24,8 @@ CASES = [
     case("terms-400-digits-shortened", ["modes", "{study}"], ["discretisation.terms = 9999", "(400 characters)",
                                                               "[1, 400]"],
          replace=[("terms = 12", "terms = " + "9" * 400)]),
+    case("modes-option-400-digits-shortened", ["modes", "{study}", "--modes", "9" * 400],
+         ["--modes = 9999", "(400 characters)", "[1, 1000]"]),
     # -- keys that the table's model does not use: before, ignored (a typo of the model went unnoticed) ----------
     case("actuator-natural-frequency-on-a-force", ["modes", "{study}"],
          ["actuator[0].natural_frequency", "model = 'second_order'", "this one has model = 'force'"],
@@ -52,6 +54,10 @@ CASES = [
     # before: accepted, every growth rate 1e292 1/s and listed as stable
     case("plate-guide-rotational-spring-beyond-range", ["modes", "{study}"], ["guide[0].k_R = 1e+300", "[0, 1e+12]"],
          text=PLATE, extra="\n[[guide]]\nat = 0.4\nrotation = 'elastic'\nk_R = 1e300\n"),
+    # before: '--out '': already exists' (the empty name is the current folder), a folder or /dev/null likewise
+    case("init-out-empty", ["init", "narrow", "--out", ""], ["--out ''", "expected a file name"]),
+    case("init-out-a-folder", ["init", "narrow", "--out", "{out}"], ["--out", "is a folder"]),
+    case("init-out-a-device", ["init", "narrow", "--out", "/dev/null"], ["--out '/dev/null'", "not a regular file"]),
 ]
 
 
@@ -59,3 +65,33 @@ CASES = [
 def test_more_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
     bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
 
+
+@pytest.mark.parametrize("blocked", ["journal", "lock"])
+def test_grid_journal_or_lock_that_is_a_folder(capsys, tmp_path, blocked):
+    """A folder where a grid keeps its journal or lock: before, a traceback (IsADirectoryError)."""
+    from sawblade.cli import main
+    from sawblade.grid import journal_path, lock_path
+
+    names = bad._write_inputs(tmp_path, {})
+    out = tmp_path / "out" / "a.nc"
+    (journal_path(out) if blocked == "journal" else lock_path(out)).mkdir()
+    status = main(["analyse", names["{study}"], "--controller", names["{K}"], "--over", "speed=0:10:2", "--out",
+                   str(out)])
+    _, err = capsys.readouterr()
+    assert status == 2 and len(err.strip().splitlines()) == 1, err
+    assert ("a.nc.partial.jsonl: is not a file" if blocked == "journal" else "a.nc.lock: cannot be made") in err
+    assert not out.exists()
+
+
+def test_converge_modes_beyond_the_reference_are_the_reference_modes(capsys, tmp_path):
+    """converge --modes 50 of 4 to 6 terms: before, a traceback (operands could not be broadcast); now the modes of
+    the reference model, as ``modes --modes`` gives those of the model."""
+    import json
+
+    from sawblade.cli import main
+
+    names = bad._write_inputs(tmp_path, {})
+    assert main(["converge", names["{study}"], "--terms", "4:6", "--modes", "50", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["reference_terms"] == 14 and len(data["reference_frequencies_rad_s"]) == 14
+    assert all(len(row) == 14 for rows in data["relative_error"].values() for row in rows)

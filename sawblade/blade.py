@@ -819,9 +819,6 @@ class Damping:
                                                      MAX_RAYLEIGH_STIFFNESS))
         _set(self, "structural", check_range("damping.structural", self.structural, 0.0, MAX_DAMPING_RATIO))
         if isinstance(self.modal, (list, tuple)):
-            if not self.modal:
-                raise StudyError("damping.modal = []: expected a ratio, or a non-empty list of ratios (lowest mode "
-                                 "first)")
             _set(self, "modal", tuple(check_range(f"damping.modal[{k}]", z, 0.0, MAX_DAMPING_RATIO)
                                       for k, z in enumerate(self.modal)))
         else:

@@ -95,7 +95,14 @@ def read_frequency_response(path):
         raise StudyError(f"{path}: needs columns 'magnitude' and 'phase_deg' (or 'phase_rad'), or 'real' and 'imag'")
     if np.any(omega <= 0):
         raise StudyError(f"{path}: a frequency is <= 0 (allowed: positive frequencies)")
-    order = np.argsort(omega)
+    if "magnitude" in names and not {"real", "imag"} <= names.keys() and np.any(column("magnitude") < 0):
+        raise StudyError(f"{path}: column 'magnitude' has a negative value (allowed: magnitudes >= 0; a sign "
+                         "belongs in the phase)")
+    order = np.argsort(omega, kind="stable")
+    repeated = omega[order][1:][np.diff(omega[order]) == 0]
+    if repeated.size:
+        raise StudyError(f"{path}: the frequency {repeated[0] / (2 * np.pi):g} Hz is given twice (allowed: each "
+                         "frequency once)")
     return MeasuredResponse(omega[order], response[order])
 
 

@@ -45,7 +45,7 @@ CASES = [
     # -- empty lists and unclear messages -------------------------------------------------------------------------
     case("stress-profile-empty", ["modes", "{study}"], ["stress.profile = []", "at least two [y, N_x] pairs"],
          text=PLATE, extra="\n[stress]\nprofile = []\n"),
-    case("damping-modal-empty", ["modes", "{study}"], ["damping.modal = []", "non-empty list"],
+    case("damping-modal-empty", ["modes", "{study}"], ["damping.modal: 0 ratios", "allowed: 1 to 10000"],
          extra="\n[damping]\nmodal = []\n"),
     # before: 'no unit for a area load of kind 'feed'', naming no load
     case("plate-feed-over-an-area", ["modes", "{study}"],
@@ -58,6 +58,25 @@ CASES = [
     case("init-out-empty", ["init", "narrow", "--out", ""], ["--out ''", "expected a file name"]),
     case("init-out-a-folder", ["init", "narrow", "--out", "{out}"], ["--out", "is a folder"]),
     case("init-out-a-device", ["init", "narrow", "--out", "/dev/null"], ["--out '/dev/null'", "not a regular file"]),
+    # -- keys the [ramp] force does not use: before, ignored -------------------------------------------------------
+    case("ramp-amplitude-of-a-random-force", ["modes", "{study}"],
+         ["ramp.amplitude", "only a sinusoid force has it", "ramp.disturbance = 'sinusoid'"],
+         extra="\n[ramp]\nspeed = '0:10:1'\ndisturbance = 'random'\namplitude = 2.0\n"),
+    case("ramp-intensity-of-the-impulse-disturbance", ["modes", "{study}"],
+         ["ramp.intensity", "only a random force has it", "'impulse'"], extra="\n[ramp]\nspeed = '0:10:1'\nintensity = 2.0\n"),
+    case("simulate-modes-beyond-the-model", ["simulate", "{study}", "--ramp", "speed=0:1:0.01", "--modes", "500"],
+         ["modes = 500 (--modes N", "[1, 12]"]),
+    # -- the same thing twice, signs: before, accepted ------------------------------------------------------------
+    case("placement-candidate-twice", ["modes", "{study}"],
+         ["placement.candidates[1] = 0.1", "placement.candidates[0] is already there"],
+         replace=[('[controller]\nkind = "rate"\ngain = 1.0',
+                   '[controller]\nname = "E"\nkind = "envelope"\norder = 2\nenvelope = { speed = "0:30" }')],
+         extra="\n[placement]\ncontroller = 'E'\ncandidates = [0.1, 0.1]\n"),
+    *[case(f"measured-{what}", ["modes", "{study}"], ["analysis.frequency_response.measured", "m.csv", expect],
+           extra="\n[analysis.frequency_response]\nlowest_hz = 1\nhighest_hz = 10\nmeasured = 'm.csv'\n",
+           files={"m.csv": "frequency_hz,magnitude,phase_deg\n" + rows})
+      for what, rows, expect in (("negative-magnitude", "1,-2,0\n2,3,4\n", "'magnitude' has a negative value"),
+                                 ("frequency-twice", "2,2,0\n1,1,0\n2,3,4\n", "2 Hz is given twice"))],
 ]
 
 

@@ -539,7 +539,8 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     if modes is not None:
         modes = _check_count("modes", modes)
         if modes > model.size:
-            raise StudyError(f"modes = {modes}: the model has {model.size} coordinates")
+            raise StudyError(f"modes = {modes} (--modes N, ramp.modes): the model has only {model.size} coordinates "
+                             f"(allowed range is [1, {model.size}])")
         model = model.modal(modes, **parameters)
     points, kinds = _disturbance_list(disturbances, model)
     loop = speed_varying_loop(model, controller, points, performance, **parameters)

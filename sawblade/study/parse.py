@@ -669,8 +669,8 @@ def _parse_damping(table):
         kwargs["rayleigh_stiffness"] = to_si(value[1], "s", "damping.rayleigh[1]")
     if "modal" in table:
         modal = table["modal"]
-        if isinstance(modal, list) and len(modal) > MAX_LIST:
-            raise StudyError(f"damping.modal: {len(modal)} ratios; allowed: at most {MAX_LIST}")
+        if isinstance(modal, list) and not 1 <= len(modal) <= MAX_LIST:
+            raise StudyError(f"damping.modal: {len(modal)} ratios; allowed: 1 to {MAX_LIST} (or one for every mode)")
         kwargs["modal"] = tuple(modal) if isinstance(modal, list) else modal
     if "structural" in table:
         kwargs["structural"] = table["structural"]

@@ -74,6 +74,10 @@ def placement_settings(study):
     blade = study.blade
     plate = blade.model == "plate"
     points = [_position(v, k, plate, blade.span, blade.width) for k, v in enumerate(candidates)]
+    for k, point in enumerate(points):
+        if point in points[:k]:   # the same design twice
+            raise StudyError(f"placement.candidates[{k}] = {brief(candidates[k])}: placement.candidates"
+                             f"[{points.index(point)}] is already there (allowed: each position once)")
     pair = table.get("pair", 0)
     count = len(study.actuators)
     if isinstance(pair, bool) or not isinstance(pair, int) or not 0 <= pair < max(count, 1) or not count:

@@ -94,9 +94,15 @@ def parse_ramp_table(table, core):
     if modes is not None:
         modes = integer("ramp.modes", modes, 1, MAX_MODES)
     title = string_of(table, "ramp", "title", f"Start-up: {start:g} to {stop:g} m/s in {seconds:g} s")
-    return RampSpec(title=title, start=start, stop=stop, duration=seconds,
+    spec = RampSpec(title=title, start=start, stop=stop, duration=seconds,
                     hold=_non_negative(table, "hold", "s", 0.0, MAX_RAMP_SECONDS), controllers=names,
                     disturbance=disturbance,
                     intensity=_non_negative(table, "intensity", "N**2*s", 1.0, MAX_LOAD**2, open_zero=True),
                     amplitude=_non_negative(table, "amplitude", "N", 1.0, MAX_LOAD, open_zero=True), modes=modes,
                     seed=integer("ramp.seed", table.get("seed", 0), 0, 2**32 - 1))
+    kinds = {disturbance} if disturbance is not None else {d.kind for d in core.disturbances}
+    for key, kind in (("amplitude", "sinusoid"), ("intensity", "random"), ("seed", "random")):
+        if key in table and kind not in kinds:   # it would be ignored
+            raise StudyError(f"ramp.{key}: only a {kind} force has it (this ramp applies "
+                             f"{' and '.join(map(repr, sorted(kinds)))}; set ramp.disturbance = {kind!r})")
+    return spec

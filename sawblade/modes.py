@@ -324,8 +324,8 @@ def hermitian_matrix(mass_factor, gyroscopic, stiffness):
     the sizes of a Ritz model.
     """
     trsm = scipy.linalg.blas.dtrsm
-    lk, info = scipy.linalg.lapack.dpotrf(stiffness, lower=1, clean=0)
-    if info != 0:
+    lk = stiffness_factor(stiffness)
+    if lk is None:
         return None
     n = lk.shape[0]
     # L_K^-1 G L_K^-T by a left then a right triangular solve (only the lower
@@ -338,6 +338,19 @@ def hermitian_matrix(mass_factor, gyroscopic, stiffness):
     np.negative(q, out=imag[n:, :n])
     np.negative(g_hat, out=imag[n:, n:])
     return H
+
+
+def stiffness_factor(stiffness):
+    """``L_K``, lower triangular with ``K = L_K L_K^T`` (its upper triangle not cleared), or None where the
+    symmetric ``K`` is not positive definite (LAPACK's Cholesky meets a pivot that is not positive).
+
+    The one test of a positive definite stiffness: the Hermitian form needs it, and a stiffness that fails
+    it is buckled (:func:`critical_speed`). Cholesky's rounding is relative to each entry's own terms, so
+    a stiffness that spans many orders (a stiff end spring, an element much shorter than the span) passes
+    where its lowest eigenvalues are resolved, where a test against the spectral radius would not.
+    """
+    lk, info = scipy.linalg.lapack.dpotrf(stiffness, lower=1, clean=0)
+    return None if info != 0 else lk
 
 
 def hermitian(system, count, mass_factor=None, matrix=None):
@@ -495,22 +508,43 @@ def critical_speed(model, **overrides):
     At zero frequency the gyroscopic terms vanish, so divergence is
     ``det(K_a + c^2 K_b) = 0``: the smallest positive real ``mu = c^2`` of the
     generalised problem ``K_a v = mu (-K_b) v``, found as the largest
-    ``nu = 1 / mu`` of ``-K_b v = nu K_a v``.
+    ``nu = 1 / mu`` of ``-K_b v = nu K_a v``, accurate relative to itself.
+    ``K_a`` and ``K_b`` are the stiffness's own terms
+    (:meth:`~sawblade.model.ParametricSystem.speed_parts`), not the difference
+    of two stiffnesses, in which a stiff end spring cancels. Without follower
+    loads both are symmetric: ``K_a`` is buckled when Cholesky fails
+    (:func:`stiffness_factor`), and ``nu`` comes from the symmetric-definite
+    solver, which keeps it to rounding where ``K_a`` spans many orders: with
+    end springs of 1e12 N m/rad, 1e-5 off the clamped ends' speed, where the
+    general solver was 4 to 12 % off and a test of the squared frequencies at
+    rest against their spectral radius found the blade buckled from 1e9 N m/rad.
     """
     p = model.resolve(**overrides)
     p0 = dict(p, speed=0.0)
-    p1 = dict(p, speed=1.0)
-    Ka = model._at(p0).stiffness
-    Kb = model._at(p1).stiffness - Ka
-    # squared frequencies at rest: relative to the mass, so that a stiff end spring (a large top of the
-    # spectrum) or a badly scaled basis does not hide the lowest in rounding
+    parts = model.speed_parts(**overrides)
+    if parts is not None:
+        Ka, Kb = parts[0], parts[1]
+    else:
+        Ka = model._at(p0).stiffness
+        Kb = model._at(dict(p, speed=1.0)).stiffness - Ka
+    # buckled at rest: with eta = 1, where K does not depend on speed, at every speed
+    if np.array_equal(Ka, Ka.T) and np.array_equal(Kb, Kb.T):
+        if stiffness_factor(Ka) is None:
+            return 0.0
+        if not np.any(Kb):
+            return math.inf
+        n = Ka.shape[0]
+        top = float(scipy.linalg.eigh(-Kb, Ka, eigvals_only=True, subset_by_index=[n - 1, n - 1],
+                                      check_finite=False)[0])
+        return float(1.0 / math.sqrt(top)) if top > 0.0 else math.inf
+    # circulatory (follower loads): buckled where a squared frequency at rest, relative to the mass, is real
+    # and not positive
     at_rest = scipy.linalg.eigvals(Ka, model._at(p0).mass)
     rest_scale = max(np.max(np.abs(at_rest)), 1e-300)
     if np.any((np.abs(at_rest.imag) <= 1e-9 * rest_scale) & (at_rest.real <= 1e-12 * rest_scale)):
-        return 0.0  # buckled at rest (with eta = 1, where K does not depend on speed, at every speed)
+        return 0.0
     if not np.any(Kb):
         return math.inf
-    # Largest nu = 1 / c^2 of -K_b v = nu K_a v: accurate relative to itself.
     nu = scipy.linalg.eigvals(-Kb, Ka)
     nu = nu[np.isfinite(nu)]
     scale = np.max(np.abs(nu)) if nu.size else 0.0

@@ -125,6 +125,34 @@ def test_moving_clamped_beam_diverges_at_the_closed_form_speed():
     assert abs(below) < 1e-2 * model.modes(1, speed=0.0).frequencies_rad_s[0]
 
 
+@pytest.mark.parametrize("k_R", [1e9, 1e12])
+def test_stiff_rotational_springs_diverge_at_the_clamped_speed(k_R):
+    """End springs up to the allowed 1e12 N m/rad hold the slope (their penalty moves the speed by about
+    EI / (k_R l) < 1e-9); the stiffness then spans about 1e16, and the critical speed stays within 1e-4 of
+    the clamped ends' (the lowest frequency within 1e-5: 2e-6 at 1e12). It was 0 m/s (called buckled at rest)
+    from 1e9 N m/rad, with stable modes beside it."""
+    tension = 300.0
+    exact = ee.clamped_divergence_speed(tension, RHO_A, EI, SPAN)
+    model = beam(30, (End("both", "elastic", k_T=None, k_R=k_R),), tension, eta=0.0)
+    assert model.modes(1).frequencies_rad_s[0] == pytest.approx(beam(30, (End("both", "clamped"),), tension)
+                                                                 .modes(1).frequencies_rad_s[0], rel=1e-5)
+    assert model.critical_speed() == pytest.approx(exact, rel=1e-4)
+
+
+def test_guides_a_tenth_of_a_millimetre_apart_keep_the_critical_speed():
+    """Two guides 0.1 mm apart on a 2 m plate: an element 5e-5 of the span, whose stiffness spans about
+    1e14 of the blade's; the critical speed is the one of guides 1 mm apart (it was 0 m/s)."""
+    blade = Blade("plate", 2.0, 0.25, 1.5e-3)
+
+    def speed(second):
+        guides = (Guide(name="guide[0]", at=0.6, model="constraint"), Guide(name="guide[1]", at=second,
+                                                                           model="constraint"))
+        return PlateSystem(blade, Operation(37.5e3, 0.0, eta=0.0), (), (), (), Discretisation(terms=(24, 5)),
+                           guides=guides).critical_speed()
+
+    assert speed(0.6001) == pytest.approx(speed(0.601), rel=1e-4)
+
+
 # -- elastically restrained moving beams: the 4 x 4 characteristic determinant
 ELASTIC_CASES = [
     (((2e3, 1.0), (math.inf, 0.5)), (End(0.0, "elastic", k_T=2e3, k_R=1.0), End(SPAN, "elastic", k_R=0.5))),

@@ -351,6 +351,65 @@ def test_stein_equations_in_the_schur_form_of_a_equal_their_own():
     assert _Stein(other, (T, U)).lyapunov.schur[1] is not U
 
 
+@pytest.mark.parametrize("loop", ["open", "closed"])
+def test_modal_route_of_the_sampled_noise_equals_the_dense_one(rig, loop):
+    """On the conditioned (modal) realisation of a loop, the modal route of :class:`SampledNoise` (its
+    eigendecomposition, closed forms) gives the dense route's ``Phi`` and ``Q_d`` to rounding, its projections
+    ``G``, sub-intervals, burn-in and record (the same draws) to 1e-6 (the dense route's exponential of
+    ``[[A d, B phi(0)^T d], [0, D^T]]`` loses ~1e-8 of ``G`` to the large entries of ``e^D``; the modal
+    kernels are exact to rounding, checked below); ``G G^T + S S^T = Q_d`` on both up to the floor. A defective
+    ``A`` asked for the modal route takes the dense one."""
+    from sawblade.lti.noise import SampledNoise, stationary_start
+
+    system = rig["maps"][loop]
+    stats = R.stationary_statistics(system, 1.0, rig["maps"]["disturbances"])
+    assert stats["modal"]
+    A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
+    h = 2 * math.pi / (20 * float(np.max(stats["rice_frequency"])))
+    dense = SampledNoise(A, B, h, C, X, schur=stats["schur"])
+    modal = SampledNoise(A, B, h, C, X, modal=True)
+    assert modal.modal and not dense.modal
+    change = 1e-6
+    for name, tolerance in (("Phi", 1e-11), ("Q", 1e-11), ("G", change)):
+        a, b = getattr(modal, name), getattr(dense, name)
+        assert np.linalg.norm(a - b) <= tolerance * np.linalg.norm(b), name
+    assert modal.subintervals == dense.subintervals
+    for noise in (modal, dense):
+        assert np.linalg.norm(noise.G @ noise.G.T + noise.S @ noise.S - noise.Q) <= 1e-10 * np.linalg.norm(noise.Q)
+    steps = 3000
+    starts = [stationary_start(dense.Phi, X, C, steps, 1e-16),
+              stationary_start(modal.Phi, X, C, steps, 1e-16, power=modal.power)]
+    assert starts[0][0] == starts[1][0]
+    x0 = np.random.default_rng(0).standard_normal(A.shape[0])
+    y = [noise.outputs(C, x0, steps, np.random.default_rng(1), np.random.default_rng(2)) for noise in (dense, modal)]
+    assert np.max(np.abs(y[1] - y[0])) <= change * np.max(np.abs(y[0]))
+    np.testing.assert_allclose(modal.power(C, 700), dense.power(C, 700), rtol=0,
+                               atol=change * np.max(np.abs(dense.power(C, 700))))
+    jordan = -6.0 * np.eye(8) + np.eye(8, k=1)
+    assert not SampledNoise(jordan, B[:8], h, C[:, :8], np.eye(8), modal=True).modal
+
+
+def test_legendre_kernels_equal_their_integrals():
+    """The closed-form kernels ``int_0^1 e^{z (1 - u)} phi_j(u) du`` equal a 400-point Gauss-Legendre quadrature
+    (exact for these to rounding) from ``|z|`` 1e-9 to 200, lightly damped and real, and ``(e^z - 1) / z`` for
+    ``j = 0``; a ``z`` off the left half-plane is refused."""
+    from numpy.polynomial.legendre import leggauss, legval
+
+    from sawblade.lti.noise import legendre_kernels
+
+    p = 11
+    x, w = leggauss(400)
+    u, w = 0.5 * (x + 1), 0.5 * w
+    phi = np.array([math.sqrt(2 * j + 1) * legval(x, np.eye(p + 1)[j]) for j in range(p + 1)])
+    z = np.array([-1e-9 + 1e-6j, -1e-3 + 1.0j, -0.01 + 0.5j, -1.0 + 40.0j, -30.0 + 0.1j, -30.0, -1e-3, -200.0 + 5.0j])
+    reference = (np.exp(z[:, None] * (1 - u[None, :])) * w[None, :]) @ phi.T
+    kernels = legendre_kernels(z, p)
+    assert np.all(np.abs(kernels - reference) <= 1e-11 * np.abs(reference).max(axis=1)[:, None])
+    np.testing.assert_allclose(kernels[:, 0], np.expm1(z) / z, rtol=1e-13)
+    with pytest.raises(ValueError):
+        legendre_kernels(np.array([0.5 + 1.0j]), p)
+
+
 @pytest.mark.parametrize("block, chunk", [(32, 2 ** 21), (7, 400), (1, 2 ** 21)])
 def test_sampled_outputs_equal_the_step_by_step_recursion(block, chunk):
     """The blocked outputs equal ``C x_k`` of ``x_{k+1} = Phi x_k + G xi_k + S zeta_k`` stepped one by one with

@@ -248,10 +248,7 @@ def frequency_response(system, omega, inputs=None, outputs=None):
     once per system: every channel and frequency asked for later, a single
     one included, comes from the same decomposition.
     """
-    from ..lti.frequency import frequency_model
-
-    A, B, C, D = matrices(system)
-    G = _RESPONSES.get(frequency_model, A, B, C, D).response(np.asarray(omega, dtype=float))
+    G = _evaluator(system).response(np.asarray(omega, dtype=float))
     if inputs is not None:
         G = G[:, :, list(inputs)]
     if outputs is not None:
@@ -259,12 +256,20 @@ def frequency_response(system, omega, inputs=None, outputs=None):
     return G
 
 
+def _evaluator(system):
+    """The system's :func:`~sawblade.lti.frequency.frequency_model`, made once per system (found again by the
+    contents of its matrices: hold it where one system is evaluated many times)."""
+    from ..lti.frequency import frequency_model
+
+    return _RESPONSES.get(frequency_model, *matrices(system))
+
+
 def _modal_response(system):
     """The system's :class:`~sawblade.lti.frequency.ModalResponse` (the one its frequency responses come from), or
     None where its eigenvectors are ill conditioned."""
-    from ..lti.frequency import ModalResponse, frequency_model
+    from ..lti.frequency import ModalResponse
 
-    model = _RESPONSES.get(frequency_model, *matrices(system))
+    model = _evaluator(system)
     return model if isinstance(model, ModalResponse) else None
 
 
@@ -572,7 +577,8 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
         ``rice_frequency`` ``sqrt(E[y'^2] / E[y^2])`` [rad/s] (0 for an output
         that does not move), and the conditioned realisation ``A``, ``B``,
         ``C`` with the stationary state covariance ``X`` it was computed on,
-        and ``schur``, the real Schur form ``(T, U)`` of that ``A``.
+        ``schur``, the real Schur form ``(T, U)`` of that ``A``, and ``modal``
+        (whether that realisation is a real modal form).
 
     Raises
     ------
@@ -589,7 +595,7 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
         raise StudyError("random response: a white input passes straight through to an output (infinite variance)")
     if not _decay(_eigenvalues(system)) > 0:
         raise StudyError("random response: the system is not stable (no stationary response)")
-    A, B, C = modal_balanced(A, B, C)[:3]
+    A, B, C, _, blocks = modal_balanced(A, B, C, blocks=True)
     # one Schur form for X and every correlation time; the symmetric equations by the blocked solver
     lyapunov = ContinuousLyapunov(A, method="blocked")
     X = lyapunov.solve(-(B * W) @ B.T)
@@ -607,7 +613,7 @@ def stationary_statistics(system, intensity, inputs=None, correlation=True):
         ca = c @ A  # y' = c A x (no white part: c B = 0 for these outputs)
         rice[j] = math.sqrt(max(float(ca @ X @ ca), 0.0) / variance[j])
     return {"predicted_rms": np.sqrt(variance), "correlation_time": tau, "rice_frequency": rice,
-            "A": A, "B": B, "C": C, "X": X, "schur": lyapunov.schur}
+            "A": A, "B": B, "C": C, "X": X, "schur": lyapunov.schur, "modal": blocks is not None}
 
 
 def random_response(system, intensity, inputs=None, duration=None, step=None, seed=0, correlation_times=200,
@@ -690,9 +696,11 @@ def random_response(system, intensity, inputs=None, duration=None, step=None, se
     h = duration / steps
     # the spectral radius from the system's poles (computed once per matrix), not from another eigensolve
     radius = float(np.max(np.abs(_eigenvalues(system)))) if n else 0.0
+    # a modal realisation in its eigen-coordinates (O(n^2), the same record to rounding), else dense
     noise = SampledNoise(A, B * np.sqrt(W), h, C, X, RESIDUAL_SHARE, MAX_SUBINTERVALS, radius=radius,
-                         schur=stats.get("schur"))
-    burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE)
+                         schur=stats.get("schur"), modal=bool(stats.get("modal")))
+    burn_in, start_share = stationary_start(noise.Phi, X, C, 2 * steps, START_SHARE,
+                                             power=noise.power if noise.modal else None)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     inputs_rng, residual_rng, start_rng = rng.spawn(3)
     x0 = psd_sqrt(X) @ start_rng.standard_normal(n)
@@ -807,8 +815,11 @@ def _analysis(model, K, disturbances, intensity, frequency, noise_intensity, see
     found = resonances(Op, modes)
     every = resonances(Op)   # the neighbours that bound each resonance's band, also beyond ``modes``
 
-    def gains(j, i):
-        return tuple(lambda x, s=s: frequency_response(s, x, [i], [j])[:, 0, 0] for s in (Op, Cl))
+    # the evaluators held: the polish asks for one channel at a few frequencies, a hundred times
+    evaluators = (_evaluator(Op), _evaluator(Cl))
+
+    def gains(j, i):   # frequency_response(s, x, [i], [j])[:, 0, 0], without finding the evaluator each time
+        return tuple(lambda x, e=e: e.response(np.asarray(x, dtype=float))[:, j, i] for e in evaluators)
 
     peaks = [(j, i, peak_reduction(omega, H_open[:, j, i], H_closed[:, j, i], every, found.size, gains(j, i)))
              for i in d for j in z]

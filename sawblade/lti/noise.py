@@ -43,6 +43,21 @@ bounds its share of each output's variance.
 ``Q_d`` itself is accumulated without cancellation: Van Loan's exponential on
 an interval with ``rho d_0 <= 1/2``, then doubled,
 ``Q_{2t} = Q_t + e^{A t} Q_t e^{A^T t}``.
+
+Where the eigenvectors of ``A`` are well conditioned (a real modal form, as
+:func:`sawblade.lti.scaling.modal_balanced` leaves a loop), the same
+quantities come from its eigendecomposition ``A = W diag(lam) W^-1`` in closed
+form, entry by entry in the eigen-coordinates: ``e^{A h} = W diag(e^{lam h}) W^-1``,
+``Q_d = W Qt W^H`` with ``Qt_ij = b_i conj(b_j) h phi_1((lam_i + conj(lam_j)) h)``
+(``b = W^-1 B``, ``phi_1(z) = (e^z - 1) / z``, no cancellation), the
+stationary covariance of a Stein equation ``X = Phi X Phi^T + M`` as
+``Mt_ij / (1 - e^{(lam_i + conj(lam_j)) h})``, and each projection's increment
+as ``b_i`` times a function of ``lam_i d`` alone (:func:`legendre_kernels`, in
+closed form); the residual is ``Q_d - G G^T`` on the whole
+step. The modal route (``modal=True``) is one eigendecomposition and a few
+products with ``W`` where the dense one is some twenty ``O(n^3)``
+exponentials, doublings and Schur forms of order ``n`` to ``2 n``: the same
+quantities to rounding, so the same record from the same draws.
 """
 
 from __future__ import annotations
@@ -52,7 +67,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["SampledNoise", "legendre_derivative", "stationary_start"]
+__all__ = ["SampledNoise", "legendre_derivative", "legendre_kernels", "stationary_start"]
 
 #: Degree of the Legendre polynomials on each sub-interval.
 DEGREE = 11
@@ -60,6 +75,9 @@ DEGREE = 11
 FLOOR = 1e-12
 #: Steps taken at once by :meth:`SampledNoise.outputs`.
 BLOCK = 32
+#: Largest condition number of the eigenvectors of ``A`` (LAPACK's 1-norm estimate) for the modal route: its
+#: products with them lose about ``eps`` times it.
+MODAL_CONDITION = 1e4
 
 
 def legendre_derivative(p):
@@ -141,6 +159,77 @@ def _shared_schur(F, T, U):
     return np.where(keep, S, 0.0), U
 
 
+def legendre_kernels(z, p):
+    """``int_0^1 e^{z (1 - u)} phi_j(u) du`` for the orthonormal Legendre polynomials ``phi_0 .. phi_p`` on
+    ``[0, 1]`` (:func:`legendre_derivative`), shape ``(len(z), p + 1)``, for ``Re z < 0``.
+
+    In closed form: with ``x = 2 u - 1`` the integral is the Legendre
+    coefficient of an exponential, ``(-1)^j sqrt(2 j + 1) e^{z/2} i_j(z/2)``
+    (``i_j`` the modified spherical Bessel function of the first kind),
+    evaluated as ``sqrt(2 j + 1) e^{-i Im b} sqrt(pi / (2 b)) ive(j + 1/2, b)``
+    with ``b = -z/2`` in the right half-plane (``ive`` exponentially scaled:
+    no overflow, and relative accuracy for small ``|z|``, where the
+    exponential of ``[[z, phi(0)^T], [0, D^T]]`` loses digits to the large
+    entries of ``e^{D}``).
+    """
+    import scipy.special
+
+    z = np.atleast_1d(np.asarray(z, dtype=complex))
+    if not np.all(z.real < 0):
+        raise ValueError("legendre_kernels: Re z < 0 only")
+    j = np.arange(p + 1)
+    b = -0.5 * z[:, None]
+    return (np.sqrt(2 * j + 1.0)[None, :] * np.exp(-1j * b.imag) * np.sqrt(np.pi / (2 * b))
+            * scipy.special.ive(j[None, :] + 0.5, b))
+
+
+def _phi1(z):
+    """``(e^z - 1) / z`` entry by entry, without cancellation (``z != 0``)."""
+    return np.expm1(z) / z
+
+
+class _Modes:
+    """``A = W diag(poles) W^-1``: the eigendecomposition of the modal route, ``W`` factored once.
+
+    Products with ``W`` or ``W^-1`` of a matrix with ``k`` columns cost
+    ``O(n^2 k)``: the route keeps its ``O(n^3)`` work to a few of them.
+    """
+
+    def __init__(self, A):
+        from .cache import eigendecomposition
+        from .frequency import conditioned_lu
+
+        self.poles, W = eigendecomposition(A)
+        finite = bool(np.all(np.isfinite(self.poles)) and np.all(np.isfinite(W)))
+        factored = conditioned_lu(W, MODAL_CONDITION) if finite else None
+        self.usable = factored is not None and bool(np.all(self.poles.real < 0))
+        self.W, self._lu = W, (factored[0] if factored is not None else None)
+
+    def into(self, M):
+        """``W^-1 M``: a state-space matrix (by rows) in the eigen-coordinates."""
+        return scipy.linalg.lu_solve(self._lu, np.asarray(M, dtype=complex), check_finite=False)
+
+    def out(self, M):
+        """``W M``: back from the eigen-coordinates."""
+        return self.W @ M
+
+    def rows(self, C):
+        """``C W``: an output matrix in the eigen-coordinates."""
+        return np.asarray(C) @ self.W
+
+    def rows_back(self, C):
+        """``C W^-1``."""
+        return scipy.linalg.lu_solve(self._lu, np.asarray(C, dtype=complex).T, trans=1, check_finite=False).T
+
+    def real(self, M):
+        """``Re(W M W^H)``: a covariance back in the real coordinates."""
+        return self.out(self.out(M).conj().T).conj().T.real
+
+    def matrix(self, values):
+        """``Re(W diag(values) W^-1)`` (a function of ``A``, such as ``e^{A h}``)."""
+        return self.rows_back(self.W * values[None, :]).real
+
+
 class SampledNoise:
     """The exact sampled response of ``x' = A x + B w`` to unit white ``w``, drawn from the input's projections.
 
@@ -170,6 +259,12 @@ class SampledNoise:
         ``(T, U)``, a real Schur form of ``A`` (``A = U T U^T``) where one is at
         hand (the stationary covariance's): the discrete Lyapunov equations of
         ``Phi`` are solved in it, without decomposing again.
+    modal : bool
+        Take the modal route where the eigenvectors of ``A`` are well
+        conditioned (below ``MODAL_CONDITION``; a real modal form, as
+        :func:`sawblade.lti.scaling.modal_balanced` leaves a loop, has about 1):
+        everything in its eigen-coordinates (:attr:`modal`), the same
+        quantities to rounding at a fraction of the cost.
 
     Attributes
     ----------
@@ -192,34 +287,91 @@ class SampledNoise:
     """
 
     def __init__(self, A, B, h, C, X, tolerance=1e-12, max_subintervals=256, degree=DEGREE, radius=None,
-                 schur=None):
+                 schur=None, modal=False):
         A, B, C = np.asarray(A, dtype=float), np.asarray(B, dtype=float), np.asarray(C, dtype=float)
         n = A.shape[0]
         self.degree, self.step = int(degree), float(h)
         variance = np.einsum("ji,ik,jk->j", C, X, C)
-        rho = (float(radius) if radius is not None else float(np.max(np.abs(np.linalg.eigvals(A))))) if n else 0.0
         levels = max(int(round(math.log2(max_subintervals))), 0)
+        modes = _Modes(A) if n and modal else None
+        self._modes = modes if modes is not None and modes.usable else None
+        if self._modes is not None:
+            pieces, shares = self._modal(B, C)
+        else:
+            pieces, shares = self._dense(A, B, C, levels, radius, schur)
+        self.floor = FLOOR * float(np.max(np.abs(np.linalg.eigvalsh(self.Q)))) if n else 0.0
+        scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
+        self.dropped_share = (shares(None) if n else np.zeros(C.shape[0])) * self.floor * scale
+        for level in range(levels + 1):
+            self.G, R = pieces(level)
+            self._factor = _principal_factor(R, self.floor) if n else (np.zeros((0, 0)), np.zeros(0))
+            self.residual_share = np.clip(shares(self._factor), 0.0, None) * scale if n else np.zeros(C.shape[0])
+            self.subintervals = 2 ** level
+            if not self.residual_share.size or np.max(self.residual_share) <= tolerance:
+                break
+
+    @property
+    def modal(self):
+        """Whether the modal route was taken."""
+        return self._modes is not None
+
+    def _dense(self, A, B, C, levels, radius, schur):
+        """``Phi``, ``Q`` and the level search's functions on the dense ``A``: Van Loan, doubling, Schur.
+
+        ``shares(factor)`` is ``c X c^T`` per output for the stationary covariance
+        ``X = Phi X Phi^T + V diag(s)^2 V^T`` of a factor ``(V, s)`` (None: ``M = I``).
+        """
+        n = A.shape[0]
+        rho = (float(radius) if radius is not None else float(np.max(np.abs(np.linalg.eigvals(A))))) if n else 0.0
         # (e^{A t}, Q_t) for t = h / 2^l, from an interval short enough for Van Loan, doubled up to h
-        base = max(levels, math.ceil(math.log2(max(2 * rho * h, 1.0))))
-        chain = [_van_loan(A, B @ B.T, h / 2 ** base)]
+        base = max(levels, math.ceil(math.log2(max(2 * rho * self.step, 1.0))))
+        chain = [_van_loan(A, B @ B.T, self.step / 2 ** base)]
         for _ in range(base):
             chain.append(_doubled(*chain[-1]))
         chain = chain[::-1]          # chain[l]: the interval h / 2^l
         self.Phi, self.Q = chain[0]
-        self.floor = FLOOR * float(np.max(np.abs(np.linalg.eigvalsh(self.Q)))) if n else 0.0
-        scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
         stein = _Stein(self.Phi, schur) if n else None
-        unit = stein.solve(np.eye(n)) if n else np.zeros((0, 0))
-        self.dropped_share = np.einsum("ji,ik,jk->j", C, unit, C) * self.floor * scale
-        for level in range(levels + 1):
-            self.G, R = self._pieces(A, B, chain, level)
-            self._factor = _principal_factor(R, self.floor) if n else (np.zeros((0, 0)), np.zeros(0))
-            V, s = self._factor
-            XR = stein.solve((V * s ** 2) @ V.T) if n else unit
-            self.residual_share = np.clip(np.einsum("ji,ik,jk->j", C, XR, C), 0.0, None) * scale
-            self.subintervals = 2 ** level
-            if not self.residual_share.size or np.max(self.residual_share) <= tolerance:
-                break
+
+        def shares(factor):
+            X = stein.solve(np.eye(n) if factor is None else (factor[0] * factor[1] ** 2) @ factor[0].T)
+            return np.einsum("ji,ik,jk->j", C, X, C)
+
+        return (lambda level: self._pieces(A, B, chain, level)), shares
+
+    def _modal(self, B, C):
+        """:meth:`_dense`'s ``Phi``, ``Q`` and functions in the eigen-coordinates of ``A``, entry by entry."""
+        modes, h = self._modes, self.step
+        lam, n, r = modes.poles, B.shape[0], B.shape[1]
+        Bt, Ct = modes.into(B), modes.rows(C)
+        plus = lam[:, None] + lam.conj()[None, :]
+        # Q_d = int_0^h e^{A s} B B^T e^{A^T s} ds, in the eigen-coordinates entry by entry
+        Q = modes.real((Bt @ Bt.conj().T) * (h * _phi1(plus * h)))
+        self.Phi, self.Q = modes.matrix(np.exp(lam * h)), 0.5 * (Q + Q.T)
+        gap = -np.expm1(plus * h)     # 1 - e^{(lam_i + conj(lam_j)) h}: X = Phi X Phi^T + M entry by entry
+
+        def shares(factor):
+            F = modes.into(np.eye(n)) if factor is None else modes.into(factor[0]) * factor[1][None, :]
+            Xt = (F @ F.conj().T) / gap
+            return np.einsum("ji,ik,jk->j", Ct, Xt, Ct.conj()).real
+
+        def pieces(level):      # G and the residual Q_d - G G^T for 2^level sub-intervals (as _pieces)
+            d = h / 2 ** level
+            kernels = math.sqrt(d) * legendre_kernels(lam * d, self.degree)
+            G = (kernels[:, :, None] * Bt[:, None, :]).reshape(n, (self.degree + 1) * r)
+            # sub-interval i (the earlier first) enters through e^{A (h - (i + 1) d)}
+            G = np.hstack([np.exp(lam * (h - (i + 1) * d))[:, None] * G for i in range(2 ** level)])
+            G = modes.out(G).real
+            R = self.Q - G @ G.T
+            return G, 0.5 * (R + R.T)
+
+        return pieces, shares
+
+    def power(self, C, K):
+        """``C Phi^K``: in closed form on the modal route (``C W e^{Lam h K} W^-1``), else by squaring ``Phi``."""
+        if self._modes is None:
+            return np.atleast_2d(C) @ np.linalg.matrix_power(self.Phi, int(K))
+        modes = self._modes
+        return modes.rows_back(modes.rows(np.atleast_2d(C)) * np.exp(modes.poles * (self.step * K))[None, :]).real
 
     def _pieces(self, A, B, chain, level):
         """``G`` and the residual covariance ``Q_d - G G^T`` for ``2^level`` sub-intervals."""
@@ -324,19 +476,24 @@ class SampledNoise:
         return y
 
 
-def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024):
+def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024, power=None):
     """Burn-in steps ``K`` (at most ``steps``) and the share of a start ``N(0, X)`` left after them, per output.
 
     A record started at ``x_{-K} ~ N(0, X)`` and run ``K`` steps is stationary
     at ``x_0``; the start's share of each output's variance there is
     ``c Phi^K X Phi^KT c^T / c X c^T``. ``K`` is the least multiple of ``unit``
     (or power of two below it) bringing it below ``tolerance``, else ``steps``.
+    ``power(C, K)``, where given, is ``C Phi^K`` (:meth:`SampledNoise.power`, in
+    closed form on the modal route); else it comes from repeated squares of ``Phi``.
     """
     variance = np.einsum("ji,ik,jk->j", C, X, C)
     scale = np.divide(1.0, variance, out=np.zeros_like(variance), where=variance > 0)
     squares = [np.asarray(Phi, dtype=float)]           # Phi^(2^j), squared as far as asked
 
     def share(K):
+        if power is not None:
+            CP = power(C, K)
+            return np.clip(np.einsum("ji,ik,jk->j", CP, X, CP), 0.0, None) * scale
         CP, j = np.asarray(C, dtype=float), 0
         while K:                                      # C Phi^K from the binary digits of K: p x n products only
             if j == len(squares):

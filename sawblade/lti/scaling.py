@@ -121,16 +121,18 @@ def _real_modal_transform(A, limit):
     return T, blocks
 
 
-def modal_balanced(A, B, C, limit=1e7):
+def modal_balanced(A, B, C, limit=1e7, blocks=False):
     """An equivalent, better scaled realisation and its transform ``x = T x_new``.
 
     Real modal form (:func:`real_modal_transform`) when the eigenvectors are
     conditioned better than ``limit``, then SLICOT TB01ID's diagonal balancing of
-    ``[A B; C 0]``. Returns ``(A, B, C, T)``.
+    ``[A B; C 0]``. Returns ``(A, B, C, T)``, and with ``blocks=True`` also the
+    modal form's ``(first column, size)`` blocks (the diagonal scaling keeps
+    them), None where it was not taken.
     """
     n = A.shape[0]
     if n == 0:
-        return A, B, C, np.eye(0)
+        return (A, B, C, np.eye(0)) + ((None,) if blocks else ())
     modal = real_modal_transform(A, limit)
     if modal is None:
         T = np.eye(n)
@@ -141,7 +143,8 @@ def modal_balanced(A, B, C, limit=1e7):
 
     _, A, B, C, scale = tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(order="F"), B.copy(order="F"),
                                C.copy(order="F"), job="A")
-    return A, B, C, T * np.asarray(scale)[None, :]
+    found = (A, B, C, T * np.asarray(scale)[None, :])
+    return found + ((None if modal is None else modal[1],) if blocks else ())
 
 
 def modal_scaled(A, B, C, limit=1e8, transform=False):

@@ -56,8 +56,10 @@ as ``b_i`` times a function of ``lam_i d`` alone (:func:`legendre_kernels`, in
 closed form); the residual is ``Q_d - G G^T`` on the whole
 step. The modal route (``modal=True``) is one eigendecomposition and a few
 products with ``W`` where the dense one is some twenty ``O(n^3)``
-exponentials, doublings and Schur forms of order ``n`` to ``2 n``: the same
-quantities to rounding, so the same record from the same draws.
+exponentials, doublings and Schur forms of order ``n`` to ``2 n``: ``Phi``
+and ``Q_d`` the same to rounding, ``G`` to about 1e-8 (the error of the dense
+route's exponential, whose ``e^D`` block has large entries; the kernels are
+exact to rounding), so the same record from the same draws to about that.
 """
 
 from __future__ import annotations

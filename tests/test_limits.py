@@ -16,6 +16,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
+import scipy.linalg
 
 from example_runner import EXAMPLES, load_example
 
@@ -380,9 +381,12 @@ def test_h2_by_column_modal_and_lyapunov_routes_agree(controlled, monkeypatch):
     blocks = [C[:1], C[1:]]
     modal = h2.h2_by_column(A, B[:, :2], blocks)
     monkeypatch.setattr(sawblade.lti.frequency, "conditioned_lu", lambda *args: None)  # as if ill conditioned
+    schur, forms = scipy.linalg.schur, []
+    monkeypatch.setattr(scipy.linalg, "schur", lambda *args, **kwargs: forms.append(1) or schur(*args, **kwargs))
     lyapunov = h2.h2_by_column(A, B[:, :2], blocks)
     assert modal.shape == (2, 2) and np.all(modal > 0)
     np.testing.assert_allclose(modal, lyapunov, rtol=1e-8)
+    assert len(forms) == 1      # one Schur form serves both columns
 
 
 @pytest.mark.parametrize("shape, most", [

@@ -310,6 +310,7 @@ def h2_by_column(A, B, blocks, modal=None):
     from ..lti.scaling import balance
     from ..closedloop.modal_loop import EPS, MAX_CONDITION, gramian_norms
     from ..lti.frequency import conditioned_lu
+    from ..lti.norms import ContinuousLyapunov
 
     C = np.vstack(blocks)
     edges = np.cumsum([0] + [block.shape[0] for block in blocks])
@@ -326,8 +327,9 @@ def h2_by_column(A, B, blocks, modal=None):
     # (on the balanced states as given: the modal transform would lose what the modal sum lost)
     A, B, C = balance(A, B, C, method="tb01id")
     out = np.empty((len(blocks), B.shape[1]))
+    lyapunov = ContinuousLyapunov(A)    # one Schur form for every column (solve_continuous_lyapunov's numbers)
     for k in range(B.shape[1]):
-        W = scipy.linalg.solve_continuous_lyapunov(A, -np.outer(B[:, k], B[:, k]))
+        W = lyapunov.solve(-np.outer(B[:, k], B[:, k]))
         W = 0.5 * (W + W.T)
         row = 0
         for j, block in enumerate(blocks):

@@ -20,6 +20,7 @@ from sawblade.lti.frequency import ModalResponse
 from sawblade.lti.scaling import balance
 from sawblade.lti import frequency_model
 from sawblade.closedloop.evaluator import ClosedLoopEvaluator, _h2_per_input
+from sawblade.closedloop.evaluator import _EVALUATIONS as evaluations
 
 from test_robustness import rig  # noqa: F401  the narrow rig and its two designs (a module fixture)
 
@@ -309,6 +310,7 @@ def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  
     evaluator = ClosedLoopEvaluator(study, controllers, nugap=False)
     structured = [evaluator.evaluate({"speed": v}) for v in (0.0, 30.0, 40.0, 60.0)]
     monkeypatch.setattr(sawblade.closedloop.modal_loop, "closed_loop_spectrum", lambda *args, **kwargs: None)
+    evaluations.clear()    # the points again, not the copies kept of the structured route's measures
     dense_route = [evaluator.evaluate({"speed": v}) for v in (0.0, 30.0, 40.0, 60.0)]
     stable = 0
     for a, b in zip(structured, dense_route):
@@ -318,6 +320,38 @@ def test_evaluator_structured_route_matches_the_dense_route(rig, monkeypatch):  
         np.testing.assert_allclose(a["stability_margin"], b["stability_margin"], rtol=1e-8)
         stable += sum(a["stable"])
     assert stable >= 4
+
+
+def test_evaluator_measures_a_point_met_again_once(rig, monkeypatch):  # noqa: F811
+    """A point whose plant was measured before, by this evaluator or another of the same controllers and
+    options (the grids of one study), is a copy of those measures: computed once, equal to measuring it
+    afresh, not changed by a caller's edits; other options or controllers are measured anew."""
+    study, controllers = rig
+    calls = []
+    measures = ClosedLoopEvaluator._measures
+
+    def spy(self, *args):
+        calls.append(args[-1])
+        return measures(self, *args)
+
+    monkeypatch.setattr(ClosedLoopEvaluator, "_measures", spy)
+    evaluations.clear()
+    first = ClosedLoopEvaluator(study, controllers, peak=True)
+    at_design = first.evaluate({"speed": study.operation.speed})
+    assert len(calls) == 1
+    again = ClosedLoopEvaluator(study, controllers, peak=True).evaluate({})    # the design point: the same plant
+    assert len(calls) == 1 and again == at_design
+    again["stability_margin"][0] = -1.0                                       # a copy: the kept one is intact
+    assert first.evaluate({})["stability_margin"] == at_design["stability_margin"]
+    assert len(calls) == 1
+    with_poles = first.evaluate({}, poles=True)                               # more asked for: measured
+    assert len(calls) == 2 and all(np.all(np.isfinite(p)) for p in with_poles["closed_loop_poles"])
+    ClosedLoopEvaluator(study, controllers, peak=False).evaluate({})          # other options: measured
+    ClosedLoopEvaluator(study, dict(list(controllers.items())[:1]), peak=True).evaluate({})   # other controllers
+    assert len(calls) == 4
+    evaluations.clear()
+    fresh = first.evaluate({})
+    assert len(calls) == 5 and fresh == at_design                             # the same numbers measured afresh
 
 
 def test_scaled_modal_form_maps_back_to_the_states():
@@ -354,6 +388,7 @@ def test_evaluator_peaks_from_the_modal_loops_eigenvectors_equal_dense_hinf_norm
         return route(*args, eigenvectors=eigenvectors, **kwargs)
 
     monkeypatch.setattr(sawblade.lti.norms, "hinf_norm_matrices", spy)
+    evaluations.clear()    # every point computed here, none a copy of an earlier test's
     evaluator = ClosedLoopEvaluator(study, controllers, margin=False, nugap=False, peak=True)
     model = study.model()
     compared = 0

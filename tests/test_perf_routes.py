@@ -231,6 +231,34 @@ def test_eigendecomposition_is_scipy_eig_computed_once():
     assert again[0] is lam and again[1] is V
 
 
+def test_complex_schur_is_scipy_schur_computed_once(monkeypatch):
+    """complex_schur: scipy's complex Schur form, once per content; the full H-infinity route's realisation
+    and its output-scaled copy (balanced to the same state matrix) share it, and the norm is that of the
+    route that decomposes both."""
+    from sawblade.lti import cache, norms
+
+    rng = np.random.default_rng(11)
+    A = rng.standard_normal((12, 12)) - 6.0 * np.eye(12)
+    B, C, D = rng.standard_normal((12, 2)), rng.standard_normal((3, 12)), np.zeros((3, 2))
+    T, Z = cache.complex_schur(A)
+    T0, Z0 = scipy.linalg.schur(A, output="complex")
+    assert np.array_equal(T, T0) and np.array_equal(Z, Z0) and not T.flags.writeable
+    assert cache.complex_schur(A.copy())[0] is T
+    complex_forms = []
+    schur = scipy.linalg.schur
+
+    def spy(M, *args, **kwargs):
+        complex_forms.append(kwargs.get("output") == "complex")
+        return schur(M, *args, **kwargs)
+
+    monkeypatch.setattr(scipy.linalg, "schur", spy)
+    shared = norms._hinf_schur(A + 0.5 * np.eye(12), B, C, D)
+    assert sum(complex_forms) == 1
+    monkeypatch.setattr(cache, "_SCHUR_FORMS", ArrayCache(0))                  # keeps nothing: both decomposed
+    apart = norms._hinf_schur(A + 0.5 * np.eye(12), B, C, D)
+    assert sum(complex_forms) == 3 and apart == shared
+
+
 def test_h2_norms_of_all_channels_equal_one_norm_per_channel():
     rng = np.random.default_rng(5)
     n = 30

@@ -8,6 +8,7 @@ nu-gap from the design plant.
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 
@@ -15,6 +16,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import StudyError
+from ..lti.cache import ArrayCache
 
 __all__ = ["ClosedLoopEvaluator", "check_controller"]
 
@@ -247,6 +249,8 @@ class ClosedLoopEvaluator:
         self.margin, self.with_nugap, self.peak = bool(margin), bool(nugap), bool(peak)
         self.disturbances = [d.at for d in study.disturbances] or None
         self.reference = plant(self.model)
+        # what the measures depend on besides the point's plant (the key of _EVALUATIONS)
+        self._identity = tuple(M for K in self.controllers for M in K) + tuple(matrices(self.reference))
 
     @property
     def disturbance_names(self):
@@ -325,22 +329,38 @@ class ClosedLoopEvaluator:
             ``peak_gain`` [m/N] and ``peak_frequency`` [rad/s] per controller and
             disturbance, and ``open_loop_peak_gain``, ``open_loop_peak_frequency``
             (``inf`` where the loop is unstable).
-        """
-        import control as ct
 
+        Notes
+        -----
+        The measures depend only on the generalised plant's matrices at the point, the
+        controllers, the design plant and the options: a point met again (a grid's
+        design-point margins, the design point on several grids, speed 0 at either
+        ``eta``) gets a copy of those computed before (:data:`_EVALUATIONS`), the same numbers.
+        """
         from ..lti.statespace import matrices
-        from ..lti.stability import is_stable
         from ..plant import generalized_plant
-        from ..lti.frequency import frequency_model, scaled_modal_form
-        from ..robust.nugap import nugap
-        from ..robust.margin import stability_margin
 
         model, kw, disturbances = self._model_at(point)
         GP = generalized_plant(model, disturbances=disturbances, **kw)
         A, B, C, D = matrices(GP.system)
-        nw, nz = GP.exogenous, GP.performance
-        forces, deflections = nw - GP.measurements, nz - GP.controls
-        ny = GP.measurements
+        sizes = (GP.exogenous, GP.controls, GP.performance, GP.measurements)
+        options = (self.margin, self.with_nugap, self.peak, self.certified, bool(poles), sizes)
+        out = _EVALUATIONS.get(lambda *_: self._measures(A, B, C, D, sizes, poles), A, B, C, D, *self._identity,
+                               extra=options)
+        return copy.deepcopy(out)
+
+    def _measures(self, A, B, C, D, sizes, poles):
+        """:meth:`evaluate`'s measures of the generalised plant ``(A, B, C, D)`` (``sizes``: its exogenous
+        inputs, controls, performance outputs and measurements)."""
+        import control as ct
+
+        from ..lti.stability import is_stable
+        from ..lti.frequency import frequency_model, scaled_modal_form
+        from ..robust.nugap import nugap
+        from ..robust.margin import stability_margin
+
+        nw, nu, nz, ny = sizes
+        forces, deflections = nw - ny, nz - nu
         P = ct.ss(A, B[:, nw:], C[nz:], D[nz:, nw:])
         # only the disturbance -> deflection channels are kept in the loop
         rows = np.r_[0:deflections, nz:nz + ny]
@@ -397,6 +417,11 @@ class ClosedLoopEvaluator:
 
     def __call__(self, point):
         return self.evaluate(point)
+
+
+#: a point's measures by the content of its generalised plant, the controllers, the design plant and the
+#: options (:meth:`ClosedLoopEvaluator.evaluate`): the grids of one study share their design point
+_EVALUATIONS = ArrayCache(256)
 
 
 def check_controller(K, study, where):

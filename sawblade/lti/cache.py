@@ -15,7 +15,7 @@ from collections import OrderedDict
 import numpy as np
 import scipy.linalg
 
-__all__ = ["ArrayCache", "array_key", "eigenvalues", "poles", "eigendecomposition"]
+__all__ = ["ArrayCache", "array_key", "eigenvalues", "poles", "eigendecomposition", "complex_schur"]
 
 
 def array_key(*arrays):
@@ -138,3 +138,22 @@ def eigendecomposition(A):
     read-only (take a copy to change them).
     """
     return _DECOMPOSITIONS.get(_eig, np.asarray(A))
+
+
+#: the complex Schur forms of the (state-scaled) realisations whose responses are swept: the full H-infinity
+#: route's realisation and its copy with the outputs scaled by the first lower bound (balanced to the same
+#: state matrix) share one, as do the routes of a loop met again
+_SCHUR_FORMS = ArrayCache(8)
+
+
+def _complex_schur(A):
+    return scipy.linalg.schur(A, output="complex")
+
+
+def complex_schur(A):
+    """``(T, Z)``: the complex Schur form ``A = Z T Z^H`` of a square matrix (``scipy.linalg.schur`` with
+    ``output="complex"``), computed once per content.
+
+    The same numbers as one call; the arrays are those stored, read-only.
+    """
+    return _SCHUR_FORMS.get(_complex_schur, np.asarray(A))

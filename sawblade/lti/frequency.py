@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from .cache import eigendecomposition
+from .cache import complex_schur, eigendecomposition
 from .scaling import balance
 from .statespace import norm1
 
@@ -62,7 +62,7 @@ class SchurResponse:
         self.p, self.m = self.D.shape
         self.scale = norm1(self.A)
         if self.n:
-            T, Z = scipy.linalg.schur(self.A, output="complex")
+            T, Z = complex_schur(self.A)
             self._T, self._Bt, self._Ct = T, Z.conj().T @ self.B, self.C @ Z
             self._diag = np.diag(T).copy()
             self.poles = self._diag.copy()

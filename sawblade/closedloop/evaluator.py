@@ -16,7 +16,7 @@ import numpy as np
 import scipy.linalg
 
 from ..errors import StudyError
-from ..lti.cache import ArrayCache
+from ..lti.cache import ArrayCache, array_key
 
 __all__ = ["ClosedLoopEvaluator", "check_controller"]
 
@@ -249,8 +249,8 @@ class ClosedLoopEvaluator:
         self.margin, self.with_nugap, self.peak = bool(margin), bool(nugap), bool(peak)
         self.disturbances = [d.at for d in study.disturbances] or None
         self.reference = plant(self.model)
-        # what the measures depend on besides the point's plant (the key of _EVALUATIONS)
-        self._identity = tuple(M for K in self.controllers for M in K) + tuple(matrices(self.reference))
+        # what the measures depend on besides the point's plant (with it, the key of _EVALUATIONS)
+        self._identity = array_key(*(M for K in self.controllers for M in K), *matrices(self.reference))
 
     @property
     def disturbance_names(self):
@@ -344,9 +344,8 @@ class ClosedLoopEvaluator:
         GP = generalized_plant(model, disturbances=disturbances, **kw)
         A, B, C, D = matrices(GP.system)
         sizes = (GP.exogenous, GP.controls, GP.performance, GP.measurements)
-        options = (self.margin, self.with_nugap, self.peak, self.certified, bool(poles), sizes)
-        out = _EVALUATIONS.get(lambda *_: self._measures(A, B, C, D, sizes, poles), A, B, C, D, *self._identity,
-                               extra=options)
+        options = (self.margin, self.with_nugap, self.peak, self.certified, bool(poles), sizes, self._identity)
+        out = _EVALUATIONS.get(lambda *_: self._measures(A, B, C, D, sizes, poles), A, B, C, D, extra=options)
         return copy.deepcopy(out)
 
     def _measures(self, A, B, C, D, sizes, poles):

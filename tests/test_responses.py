@@ -362,8 +362,8 @@ def test_modal_route_of_the_sampled_noise_equals_the_dense_one(rig, loop):
     from sawblade.lti.noise import SampledNoise, stationary_start
 
     system = rig["maps"][loop]
-    stats = R.stationary_statistics(system, 1.0, rig["maps"]["disturbances"])
-    assert stats["modal"]
+    stats = R.stationary_statistics(system, 1.0, rig["maps"]["disturbances"], modal=False)   # with its Schur form
+    assert stats["modal"] and stats["schur"] is not None
     A, B, C, X = stats["A"], stats["B"], stats["C"], stats["X"]
     h = 2 * math.pi / (20 * float(np.max(stats["rice_frequency"])))
     dense = SampledNoise(A, B, h, C, X, schur=stats["schur"])
@@ -387,6 +387,30 @@ def test_modal_route_of_the_sampled_noise_equals_the_dense_one(rig, loop):
                                atol=change * np.max(np.abs(dense.power(C, 700))))
     jordan = -6.0 * np.eye(8) + np.eye(8, k=1)
     assert not SampledNoise(jordan, B[:8], h, C[:, :8], np.eye(8), modal=True).modal
+
+
+@pytest.mark.parametrize("loop", ["open", "closed"])
+def test_modal_route_of_the_stationary_statistics_equals_the_dense_one(rig, loop):
+    """On a loop's real modal realisation, the closed forms in its eigen-coordinates (no Schur form) give the
+    dense route's covariance, RMS, correlation times and Rice frequencies to rounding (measured: at most 3e-13
+    relative on the three-span study's loops of 592 and 628 states, 1e-13 here; checked to 1e-10), and a record
+    from either's statistics is the same to 1e-9 of each output's RMS (measured 4e-12). A defective ``A`` takes
+    the dense route."""
+    maps = rig["maps"]
+    system, d = maps[loop], maps["disturbances"]
+    modal, dense = (R.stationary_statistics(system, 2.0, d, modal=route) for route in (True, False))
+    assert modal["schur"] is None and dense["schur"] is not None      # the routes taken
+    for key in ("predicted_rms", "correlation_time", "rice_frequency"):
+        assert modal[key][0] > 0 and np.all(np.isfinite(modal[key]))     # (the open loop has no command)
+        np.testing.assert_allclose(modal[key], dense[key], rtol=1e-10, atol=0, err_msg=key)
+    assert np.linalg.norm(modal["X"] - dense["X"]) <= 1e-10 * np.linalg.norm(dense["X"])
+    records = [R.random_response(system, 2.0, d, seed=3, statistics=stats) for stats in (modal, dense)]
+    moving = modal["predicted_rms"] > 0
+    assert np.all(_record_change(*records)[moving] <= 1e-9)      # both modal noise: X's rounding only (4e-12)
+    jordan = ct.ss(-6.0 * np.eye(6) + np.eye(6, k=1), np.ones((6, 1)), np.ones((1, 6)), 0.0)
+    found = R.stationary_statistics(jordan, 1.0)
+    assert found["schur"] is not None
+    assert found["predicted_rms"][0] == pytest.approx(h2_norm(jordan), rel=1e-10)
 
 
 def test_legendre_kernels_equal_their_integrals():

@@ -50,7 +50,9 @@ so that with the correlation time ``tau_c = 2 int_0^inf R^2 dtau / R(0)^2``
 the relative standard deviation of ``s^2`` is ``sqrt(2 tau_c / T)`` and that
 of the RMS half of it, ``sqrt(tau_c / (2 T))``. With ``R(tau) = c e^{A tau} X c^T``
 (``tau >= 0``), ``int_0^inf R^2 dtau = c Y c^T`` where
-``A Y + Y A^T + X c^T c X = 0``: both are exact, from two Lyapunov equations.
+``A Y + Y A^T + X c^T c X = 0``: both are exact, from two Lyapunov equations, or in
+closed form in the eigen-coordinates of a modal realisation
+(:func:`sawblade.lti.noise.stationary_statistics`).
 The record is sampled with a step well below the Rice period
 ``2 pi sqrt(E[y^2] / E[y'^2])``, so its sample mean square has the same scatter.
 """
@@ -62,8 +64,7 @@ import math
 import numpy as np
 
 from ..lti.cache import ArrayCache, eigenvalues
-from ..lti.norms import ContinuousLyapunov
-from ..lti.scaling import modal_balanced
+from ..lti.noise import stationary_statistics
 from ..lti.statespace import matrices
 
 __all__ = ["response_plant", "loop_maps", "frequency_grid", "frequency_response", "singular_values", "resonances",
@@ -552,68 +553,6 @@ def _first_frequency(system):
     mags = np.abs(_eigenvalues(system))
     mags = mags[mags > 0]
     return float(mags.min()) if mags.size else 1.0
-
-
-def stationary_statistics(system, intensity, inputs=None, correlation=True):
-    """Variance, correlation time and Rice frequency of each output under independent white inputs.
-
-    Parameters
-    ----------
-    system : control.StateSpace
-        Stable, with no feedthrough from the chosen inputs.
-    intensity : float or sequence
-        Two-sided spectral density ``W`` of each chosen input [unit^2 s].
-    inputs : sequence of int, optional
-        The white inputs (default all).
-    correlation : bool
-        Compute the correlation times (one Lyapunov equation per output).
-
-    Returns
-    -------
-    dict
-        ``predicted_rms`` (``sqrt(sum_i W_i ||T_ji||_2^2)`` per output),
-        ``correlation_time`` ``tau_c = 2 int_0^inf R^2 dtau / R(0)^2`` [s] (NaN
-        unless ``correlation``),
-        ``rice_frequency`` ``sqrt(E[y'^2] / E[y^2])`` [rad/s] (0 for an output
-        that does not move), and the conditioned realisation ``A``, ``B``,
-        ``C`` with the stationary state covariance ``X`` it was computed on,
-        ``schur``, the real Schur form ``(T, U)`` of that ``A``, and ``modal``
-        (whether that realisation is a real modal form).
-
-    Raises
-    ------
-    StudyError
-        For an unstable system or a feedthrough (infinite variance).
-    """
-    from ..errors import StudyError
-
-    A, B, C, D = matrices(system)
-    cols = list(range(B.shape[1])) if inputs is None else list(inputs)
-    B, D = B[:, cols], D[:, cols]
-    W = np.broadcast_to(np.asarray(intensity, dtype=float), (len(cols),))
-    if np.any(D[:, W > 0]):
-        raise StudyError("random response: a white input passes straight through to an output (infinite variance)")
-    if not _decay(_eigenvalues(system)) > 0:
-        raise StudyError("random response: the system is not stable (no stationary response)")
-    A, B, C, _, blocks = modal_balanced(A, B, C, blocks=True)
-    # one Schur form for X and every correlation time; the symmetric equations by the blocked solver
-    lyapunov = ContinuousLyapunov(A, method="blocked")
-    X = lyapunov.solve(-(B * W) @ B.T)
-    X = 0.5 * (X + X.T)
-    variance = np.clip(np.einsum("ji,ik,jk->j", C, X, C), 0.0, None)
-    p = C.shape[0]
-    tau, rice = np.zeros(p) if correlation else np.full(p, np.nan), np.zeros(p)
-    for j in np.flatnonzero(variance > 0):
-        c = C[j]
-        if correlation:
-            v = X @ c
-            # int_0^inf R^2 dtau = c Y c^T with A Y + Y A^T + (X c^T)(X c^T)^T = 0
-            Y = lyapunov.solve(-np.outer(v, v))
-            tau[j] = 2 * float(c @ Y @ c) / variance[j] ** 2
-        ca = c @ A  # y' = c A x (no white part: c B = 0 for these outputs)
-        rice[j] = math.sqrt(max(float(ca @ X @ ca), 0.0) / variance[j])
-    return {"predicted_rms": np.sqrt(variance), "correlation_time": tau, "rice_frequency": rice,
-            "A": A, "B": B, "C": C, "X": X, "schur": lyapunov.schur, "modal": blocks is not None}
 
 
 def random_response(system, intensity, inputs=None, duration=None, step=None, seed=0, correlation_times=200,

@@ -69,7 +69,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["SampledNoise", "legendre_derivative", "legendre_kernels", "stationary_start"]
+__all__ = ["SampledNoise", "Modes", "legendre_derivative", "legendre_kernels", "stationary_start",
+           "stationary_statistics"]
 
 #: Degree of the Legendre polynomials on each sub-interval.
 DEGREE = 11
@@ -190,11 +191,29 @@ def _phi1(z):
     return np.expm1(z) / z
 
 
-class _Modes:
-    """``A = W diag(poles) W^-1``: the eigendecomposition of the modal route, ``W`` factored once.
+class Modes:
+    """``A = W diag(poles) W^-1``: the eigendecomposition of the modal routes, ``W`` factored once.
 
     Products with ``W`` or ``W^-1`` of a matrix with ``k`` columns cost
-    ``O(n^2 k)``: the route keeps its ``O(n^3)`` work to a few of them.
+    ``O(n^2 k)``: the routes keep their ``O(n^3)`` work to a few of them. The
+    eigendecomposition is :func:`sawblade.lti.cache.eigendecomposition`'s (one
+    per matrix, shared by :class:`SampledNoise` and :func:`stationary_statistics`).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        Real state matrix [1/s].
+
+    Attributes
+    ----------
+    poles : ndarray
+        The eigenvalues ``lam`` [1/s].
+    W : ndarray
+        The right eigenvectors, by columns.
+    usable : bool
+        Whether the routes may be taken: ``W`` finite and conditioned below
+        ``MODAL_CONDITION`` (LAPACK's 1-norm estimate), every pole in the open
+        left half-plane.
     """
 
     def __init__(self, A):
@@ -295,7 +314,7 @@ class SampledNoise:
         self.degree, self.step = int(degree), float(h)
         variance = np.einsum("ji,ik,jk->j", C, X, C)
         levels = max(int(round(math.log2(max_subintervals))), 0)
-        modes = _Modes(A) if n and modal else None
+        modes = Modes(A) if n and modal else None
         self._modes = modes if modes is not None and modes.usable else None
         if self._modes is not None:
             pieces, shares = self._modal(B, C)
@@ -519,3 +538,100 @@ def stationary_start(Phi, X, C, steps, tolerance=1e-12, unit=1024, power=None):
             low, high = (low, mid) if small(share(mid * unit)) else (mid, high)
         K = min(high * unit, steps)
     return K, share(K)
+
+
+def stationary_statistics(system, intensity, inputs=None, correlation=True, modal=True):
+    """Variance, correlation time and Rice frequency of each output under independent white inputs.
+
+    On the realisation of :func:`sawblade.lti.scaling.modal_balanced`. Where
+    that is a real modal form whose eigenvectors pass :class:`Modes` (and
+    ``modal``), in its eigen-coordinates ``A = W diag(lam) W^-1``, entry by
+    entry: with ``b = W^-1 B W^1/2`` and ``c_j W`` the output rows there,
+    ``X = W Xt W^H`` with ``Xt_ik = -b_i conj(b_k) / (lam_i + conj(lam_k))``,
+    and the autocovariance ``R(tau) = sum_i a_i e^{lam_i tau}`` with
+    ``a = (c W) (Xt (c W)^H)`` entry by entry, so that
+    ``int_0^inf R^2 dtau = -sum_ik a_i conj(a_k) / (lam_i + conj(lam_k))``: one
+    (cached) eigendecomposition and two products with ``W`` where the dense
+    route is a real Schur form and ``1 + p`` Lyapunov solves in it (the same
+    numbers to rounding; ``tests/test_responses.py`` checks them against it).
+    Else the dense route: ``A X + X A^T + B W B^T = 0`` and, per output,
+    ``A Y + Y A^T + (X c^T)(X c^T)^T = 0`` with ``int_0^inf R^2 dtau = c Y c^T``,
+    on one Schur form (:class:`sawblade.lti.norms.ContinuousLyapunov`, blocked).
+
+    Parameters
+    ----------
+    system : control.StateSpace
+        Stable, with no feedthrough from the chosen inputs.
+    intensity : float or sequence
+        Two-sided spectral density ``W`` of each chosen input [unit^2 s].
+    inputs : sequence of int, optional
+        The white inputs (default all).
+    correlation : bool
+        Compute the correlation times.
+    modal : bool
+        Take the modal route where it applies (False: the dense one always).
+
+    Returns
+    -------
+    dict
+        ``predicted_rms`` (``sqrt(sum_i W_i ||T_ji||_2^2)`` per output),
+        ``correlation_time`` ``tau_c = 2 int_0^inf R^2 dtau / R(0)^2`` [s] (NaN
+        unless ``correlation``),
+        ``rice_frequency`` ``sqrt(E[y'^2] / E[y^2])`` [rad/s] (0 for an output
+        that does not move), and the conditioned realisation ``A``, ``B``,
+        ``C`` with the stationary state covariance ``X`` it was computed on,
+        ``schur``, the real Schur form ``(T, U)`` of that ``A`` (None on the
+        modal route, which forms none), and ``modal`` (whether that
+        realisation is a real modal form).
+
+    Raises
+    ------
+    StudyError
+        For an unstable system or a feedthrough (infinite variance).
+    """
+    from ..errors import StudyError
+    from .cache import eigenvalues
+    from .norms import ContinuousLyapunov
+    from .scaling import modal_balanced
+    from .statespace import matrices
+
+    A, B, C, D = matrices(system)
+    cols = list(range(B.shape[1])) if inputs is None else list(inputs)
+    B, D = B[:, cols], D[:, cols]
+    W = np.broadcast_to(np.asarray(intensity, dtype=float), (len(cols),))
+    if np.any(D[:, W > 0]):
+        raise StudyError("random response: a white input passes straight through to an output (infinite variance)")
+    if not np.all(eigenvalues(A).real < 0):
+        raise StudyError("random response: the system is not stable (no stationary response)")
+    A, B, C, _, blocks = modal_balanced(A, B, C, blocks=True)
+    modes = Modes(A) if modal and blocks is not None and A.shape[0] else None
+    p = C.shape[0]
+    tau, rice = np.zeros(p) if correlation else np.full(p, np.nan), np.zeros(p)
+    if modes is not None and modes.usable:
+        lam, schur = modes.poles, None
+        Bt, Ct = modes.into(B * np.sqrt(W)), modes.rows(C)
+        plus = lam[:, None] + lam.conj()[None, :]
+        inverse = 1.0 / plus
+        Xt = -(Bt @ Bt.conj().T) * inverse
+        X = modes.real(Xt)
+
+        def square_integral(j):      # int_0^inf R^2 dtau, R(tau) = sum_i a_i e^{lam_i tau}
+            a = Ct[j] * (Xt @ Ct[j].conj())
+            return -float(np.real(a @ (inverse @ a.conj())))
+    else:
+        # one Schur form for X and every correlation time; the symmetric equations by the blocked solver
+        lyapunov = ContinuousLyapunov(A, method="blocked")
+        X, schur = lyapunov.solve(-(B * W) @ B.T), lyapunov.schur
+
+        def square_integral(j):      # c Y c^T with A Y + Y A^T + (X c^T)(X c^T)^T = 0
+            v = X @ C[j]
+            return float(C[j] @ lyapunov.solve(-np.outer(v, v)) @ C[j])
+    X = 0.5 * (X + X.T)
+    variance = np.clip(np.einsum("ji,ik,jk->j", C, X, C), 0.0, None)
+    for j in np.flatnonzero(variance > 0):
+        if correlation:
+            tau[j] = 2 * square_integral(j) / variance[j] ** 2
+        ca = C[j] @ A  # y' = c A x (no white part: c B = 0 for these outputs)
+        rice[j] = math.sqrt(max(float(ca @ X @ ca), 0.0) / variance[j])
+    return {"predicted_rms": np.sqrt(variance), "correlation_time": tau, "rice_frequency": rice,
+            "A": A, "B": B, "C": C, "X": X, "schur": schur, "modal": blocks is not None}

@@ -799,8 +799,10 @@ def _analysis(model, K, disturbances, intensity, frequency, noise_intensity, see
     V = np.broadcast_to(np.asarray([s.noise for s in sensors] if noise_intensity is None else noise_intensity,
                                    dtype=float), (len(sensors),))
     noise = {"intensity": V}
-    for name, rows in (("command", u), ("deflection", z)):
-        norms = h2_norms(Cl, n_in, rows) if closed_stable else np.full((len(rows), len(n_in)), np.inf)
+    # commands and deflections from one call: one balancing and eigendecomposition of the loop for both
+    rows = np.concatenate([u, z])
+    both = h2_norms(Cl, n_in, rows) if closed_stable else np.full((len(rows), len(n_in)), np.inf)
+    for name, norms in (("command", both[:len(u)]), ("deflection", both[len(u):])):
         noise[f"h2_{name}"] = norms
         with np.errstate(invalid="ignore"):
             noise[f"rms_{name}"] = np.sqrt(np.sum(np.where(V > 0, norms ** 2 * V, 0.0), axis=1))

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_RATE, MIN_RATE
 from .errors import StudyError
 from .transducers import gap_inductance
 
@@ -78,7 +79,7 @@ MAX_LOAD, MAX_STRESS, MAX_PAD_STIFFNESS, MAX_MASS = 1e12, 1e12, 1e15, 1e6
 MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
 
 
-def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False):
+def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None):
     """Return ``float(value)`` if it is finite and within the range, else raise.
 
     Parameters
@@ -91,6 +92,8 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
         Bounds of the allowed range.
     low_open, high_open : bool
         Whether the bound itself is excluded.
+    why : str, optional
+        The reason for the range, added to the message in parentheses.
 
     Raises
     ------
@@ -107,8 +110,24 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
     if below or above:
         left = "(" if low_open else "["
         right = ")" if high_open else "]"
-        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}")
+        reason = f" ({why})" if why else ""
+        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}{reason}")
     return value
+
+
+#: why a gain, noise or actuator constant is held within EXTREME_DECADES of 1
+_EXTREME_WHY = "products of such numbers overflow or vanish in the model and its designs"
+#: why an actuator's or sensor's rates are bounded
+_RATE_WHY = "a pole beyond these makes the plant too stiff to resolve"
+
+
+def _check_rate(key, value, infinite=False):
+    """A rate [rad/s] in [MIN_RATE, MAX_RATE]; ``inf`` too where ``infinite`` (an ideal transducer)."""
+    if infinite and isinstance(value, (int, float)) and not isinstance(value, bool) and value == math.inf:
+        return math.inf
+    if infinite and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
+        raise StudyError(f"{key} = {value!r}: must be a positive number (or inf)")
+    return check_range(key, value, MIN_RATE, MAX_RATE, why=_RATE_WHY + ("; or inf: ideal" if infinite else ""))
 
 
 def check_interval(key, value, names=("x1", "x2")):
@@ -473,13 +492,23 @@ class Actuator:
         _check_choice(f"{self.name}.model", self.model, ("force", "second_order", "electromagnet"))
         _check_choice(f"{self.name}.arrangement", self.arrangement, ("differential", "single"))
         _check_choice(f"{self.name}.drive", self.drive, ("current", "voltage"))
-        for key in ("natural_frequency", "force_constant", "bias_current", "gap", "resistance"):
-            _set(self, key, check_range(f"{self.name}.{key}", getattr(self, key), 0.0, low_open=True))
+        # a natural frequency of 1e300 ended the design in a traceback (infs in the plant), a damping ratio
+        # of 1e50 in an "uncontrollable mode" far from its cause
+        _set(self, "natural_frequency", _check_rate(f"{self.name}.natural_frequency", self.natural_frequency))
+        _set(self, "bandwidth", _check_rate(f"{self.name}.bandwidth", self.bandwidth, infinite=True))
+        extreme = (10.0 ** -EXTREME_DECADES, 10.0 ** EXTREME_DECADES)
+        for key in ("force_constant", "bias_current", "gap", "resistance"):
+            _set(self, key, check_range(f"{self.name}.{key}", getattr(self, key), *extreme, why=_EXTREME_WHY))
         if self.inductance is None:  # the gap inductance of the driven circuit (sawblade.transducers)
-            _set(self, "inductance", gap_inductance(self.force_constant, self.gap, self.arrangement))
-        _set(self, "inductance", check_range(f"{self.name}.inductance", self.inductance, 0.0, low_open=True))
-        _set(self, "damping_ratio", check_range(f"{self.name}.damping_ratio", self.damping_ratio, 0.0))
-        for key in ("bandwidth", "force_limit", "current_limit"):
+            _set(self, "inductance", check_range(f"{self.name}.inductance", gap_inductance(
+                self.force_constant, self.gap, self.arrangement), 0.0, low_open=True))
+        else:
+            _set(self, "inductance", check_range(f"{self.name}.inductance", self.inductance, *extreme,
+                                                 why=_EXTREME_WHY))
+        _set(self, "damping_ratio", check_range(
+            f"{self.name}.damping_ratio", self.damping_ratio, 0.0, MAX_ACTUATOR_DAMPING,
+            why="beyond it the two real poles lie more than 4e6 apart"))
+        for key in ("force_limit", "current_limit"):
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
                     and not math.isnan(value)):
@@ -523,10 +552,13 @@ class Sensor:
         _set(self, "gain", check_range(f"{self.name}.gain", self.gain))
         if self.gain == 0.0:
             raise StudyError(f"{self.name}.gain = 0: a sensor needs a non-zero gain")
-        if not (isinstance(self.bandwidth, (int, float)) and self.bandwidth > 0):
-            raise StudyError(f"{self.name}.bandwidth = {self.bandwidth!r}: must be a positive number (or inf)")
-        _set(self, "bandwidth", float(self.bandwidth))
-        _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0))
+        # a gain of 1e300 ended the design in LAPACK's messages on standard output and infs in the plant
+        if not 10.0 ** -EXTREME_DECADES <= abs(self.gain) <= 10.0 ** EXTREME_DECADES:
+            raise StudyError(f"{self.name}.gain = {self.gain:g}: its magnitude must lie in [1e-{EXTREME_DECADES}, "
+                             f"1e+{EXTREME_DECADES}] ({_EXTREME_WHY})")
+        _set(self, "bandwidth", _check_rate(f"{self.name}.bandwidth", self.bandwidth, infinite=True))
+        _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0, 10.0 ** EXTREME_DECADES,
+                                        why=_EXTREME_WHY))
         if not (isinstance(self.range, (int, float)) and not isinstance(self.range, bool) and self.range > 0
                 and not math.isnan(self.range)):
             raise StudyError(f"{self.name}.range = {self.range!r}: must be a positive number (or inf)")

@@ -14,10 +14,22 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "MAX_ENTRY",
+           "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
            "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
            "in_threads"]
 
+#: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
+#: the farthest a gain, noise or actuator constant may lie: products of a few such numbers stay within doubles
+EXTREME_DECADES = 100
+#: the slowest and fastest rate [rad/s] of an actuator's or sensor's dynamics (natural frequency, bandwidth):
+#: 1e10 rad/s lies beyond the fastest sample rate (1e9 Hz) and any blade mode; a pole faster or slower than
+#: these sets a stiffness spread in the plant that its Riccati equations and responses cannot resolve
+MIN_RATE, MAX_RATE = 1e-3, 1e10
+#: the largest damping ratio of a second-order actuator: its poles then lie 4 zeta^2 = 4e6 apart
+MAX_ACTUATOR_DAMPING = 1e3
+#: the frequency range [Hz] of a frequency response: beyond 1e9 Hz (the fastest sample rate) s^2 of the
+#: response's terms overflows near 1e154 Hz and the curve ended there silently
+LOWEST_HZ, HIGHEST_HZ = 1e-6, 1e9
 #: terms of a string or beam (degrees of freedom of the span)
 MAX_TERMS = 400
 #: terms_x * terms_y of a plate

@@ -351,9 +351,10 @@ CASES = [
       for key, text, allowed in (("modal", "modal = 1e300", "[0, 100]"), ("structural", "structural = 1e3", "[0, 100]"),
                                  ("rayleigh[0]", "rayleigh = [1e300, 0.0]", "[0, 1e+12]"),
                                  ("rayleigh[1]", "rayleigh = [0.0, 1e300]", "[0, 1000]"))],
-    # an overflow while the model is assembled names the study's extreme input, not the blade's size
+    # an actuator constant that overflows the model is refused before it is built (before: named only by the
+    # overflow it caused, below)
     *[case(f"model-overflows-{key}", ["modes", "{study}"],
-           ["overflows double precision", f"actuator[0].{key} = {value}", "1e-100 to 1e+100"], absent=["blade.span"],
+           [f"actuator[0].{key} = {value}", "allowed range is [1e-100, 1e+100]"], absent=["blade.span"],
            replace=[("[[actuator]]\nat = 0.3", f'[[actuator]]\nat = 0.3\nmodel = "electromagnet"\n{key} = {value}')])
       for key, value in (("gap", "1e+300"), ("gap", "1e-300"), ("force_constant", "1e+300"),
                          ("bias_current", "1e+300"))],
@@ -575,7 +576,7 @@ CASES = [
          replace=[("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\nbandwidth = nan")]),
     case("sensor-bandwidth-boolean", ["modes", "{study}"], ["sensor[0].bandwidth = True"],
          replace=[("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\nbandwidth = true")]),
-    case("sensor-noise-negative", ["modes", "{study}"], ["sensor[0].noise = -1", "[0, inf]"],
+    case("sensor-noise-negative", ["modes", "{study}"], ["sensor[0].noise = -1", "[0, 1e+100]"],
          replace=[("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\nnoise = -1")]),
     case("sensor-gain-zero", ["modes", "{study}"], ["sensor[0].gain = 0", "non-zero"],
          replace=[("[[sensor]]\nat = 0.3", "[[sensor]]\nat = 0.3\ngain = 0")]),

@@ -7,6 +7,7 @@ import test_bad_input as bad
 from test_bad_input import BASE, PLATE, case
 
 ACTUATOR = '[[actuator]]\nat = 0.3'
+SENSOR = '[[sensor]]\nat = 0.3'
 
 CASES = [
     # -- numbers a TOML file can hold but a float cannot ---------------------------------------------------------
@@ -72,6 +73,31 @@ CASES = [
          replace=[('[controller]\nkind = "rate"\ngain = 1.0',
                    '[controller]\nname = "E"\nkind = "envelope"\norder = 2\nenvelope = { speed = "0:30" }')],
          extra="\n[placement]\ncontroller = 'E'\ncandidates = [0.1, 0.1]\n"),
+    # -- physical values far beyond use: before, accepted and a crash deep inside or a silently cut curve --------
+    # highest_hz = 1e300: the Bode plot ended near 1e154 Hz (s^2 overflowed), without a word
+    case("frequency-response-highest-beyond-range", ["modes", "{study}"],
+         ["analysis.frequency_response.highest_hz = 1e+300", "[1e-06, 1e+09]"],
+         extra="\n[analysis.frequency_response]\nlowest_hz = 1\nhighest_hz = 1e300\n"),
+    case("frequency-response-lowest-beyond-range", ["modes", "{study}"],
+         ["analysis.frequency_response.lowest_hz = 1e-300", "[1e-06, 1e+09]"],
+         extra="\n[analysis.frequency_response]\nlowest_hz = 1e-300\nhighest_hz = 10\n"),
+    # gain = 1e300: design printed LAPACK's complaints on standard output, then 'Array must not contain infs'
+    *[case(f"sensor-{key}-{value}", ["modes", "{study}"], [f"sensor[0].{key} = {shown}", allowed],
+           replace=[(SENSOR, f"{SENSOR}\n{key} = {value}")])
+      for key, value, shown, allowed in (("gain", "1e300", "1e+300", "[1e-100, 1e+100]"),
+                                         ("gain", "-1e-300", "-1e-300", "[1e-100, 1e+100]"),
+                                         ("noise", "1e300", "1e+300", "[0, 1e+100]"),
+                                         ("bandwidth", "1e300", "1e+300", "[0.001, 1e+10]"))],
+    # natural_frequency = 1e300: a traceback (infs in the plant); damping_ratio = 1e50: "uncontrollable mode"
+    *[case(f"actuator-{key}-{value}", ["modes", "{study}"], [f"actuator[0].{key} = {shown}", allowed],
+           replace=[(ACTUATOR, f"{ACTUATOR}\nmodel = '{model}'\n{key} = {value}")])
+      for model, key, value, shown, allowed in (
+          ("second_order", "natural_frequency", "1e300", "1e+300", "[0.001, 1e+10]"),
+          ("second_order", "natural_frequency", "1e-300", "1e-300", "[0.001, 1e+10]"),
+          ("second_order", "damping_ratio", "1e50", "1e+50", "[0, 1000]"),
+          ("electromagnet", "bandwidth", "1e-300", "1e-300", "[0.001, 1e+10]"),
+          ("electromagnet", "force_constant", "1e-300", "1e-300", "[1e-100, 1e+100]"),
+          ("electromagnet'\ndrive = 'voltage", "resistance", "1e300", "1e+300", "[1e-100, 1e+100]"))],
     *[case(f"measured-{what}", ["modes", "{study}"], ["analysis.frequency_response.measured", "m.csv", expect],
            extra="\n[analysis.frequency_response]\nlowest_hz = 1\nhighest_hz = 10\nmeasured = 'm.csv'\n",
            files={"m.csv": "frequency_hz,magnitude,phase_deg\n" + rows})

@@ -452,7 +452,7 @@ def test_edge_and_guides_need_a_plate():
     ({"frequency_response": {"lowest_hz": 10, "highest_hz": 1}},
      r"analysis\.frequency_response: lowest_hz = 10 must be less than highest_hz = 1"),
     ({"frequency_response": {"lowest_hz": 0, "highest_hz": 1}},
-     r"analysis\.frequency_response\.lowest_hz = 0: allowed range is \(0"),
+     r"analysis\.frequency_response\.lowest_hz = 0: allowed range is \[1e-06, 1e\+09\]"),
     ({"frequency_response": {"points": 1, "lowest_hz": 1, "highest_hz": 10}},
      r"analysis\.frequency_response\.points = 1: must be an integer >= 2"),
 ])

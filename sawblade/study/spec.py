@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..blade import BASES, LOAD_UNITS, check_range
-from ..bounds import MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_TERMS, brief
+from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_TERMS, brief
 from ..errors import StudyError
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
@@ -229,7 +229,7 @@ class FrequencyResponseSpec:
     Parameters
     ----------
     lowest_hz, highest_hz : float
-        Frequency range [Hz], ``0 < lowest < highest``.
+        Frequency range [Hz], ``1e-6 <= lowest < highest <= 1e9``.
     input : int
         Actuator index (``[[actuator]]`` counting from 0).
     output : int
@@ -261,7 +261,9 @@ class FrequencyResponseSpec:
         if self.fit_modes and self.measured is None:
             raise StudyError(f"{key}.fit_modes = {self.fit_modes}: needs a measured response (measured = \"file.csv\")")
         for name in ("lowest_hz", "highest_hz"):
-            object.__setattr__(self, name, check_range(f"{key}.{name}", getattr(self, name), 0.0, low_open=True))
+            object.__setattr__(self, name, check_range(
+                f"{key}.{name}", getattr(self, name), LOWEST_HZ, HIGHEST_HZ,
+                why="1e9 Hz is the fastest sample rate; a range of 1e300 Hz lost the curve past 1e154 Hz"))
         if not self.lowest_hz < self.highest_hz:
             raise StudyError(f"{key}: lowest_hz = {self.lowest_hz:g} must be less than"
                              f" highest_hz = {self.highest_hz:g}")

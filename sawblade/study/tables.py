@@ -6,7 +6,7 @@ import difflib
 import math
 import re
 
-from ..bounds import MAX_ITEMS, brief
+from ..bounds import EXTREME_DECADES, MAX_ITEMS, brief
 from ..errors import StudyError
 from ..units import to_si
 from .spec import KEYS, REQUIRED
@@ -17,8 +17,6 @@ __all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_o
 #: the sections of a study file its model is built from
 MODEL_SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "guide", "end", "load",
                   "actuator", "sensor", "disturbance")
-#: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on
-EXTREME_DECADES = 100
 
 
 def check_keys(table, name, allowed):

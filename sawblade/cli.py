@@ -699,7 +699,7 @@ def _analyse_grid(args, study, K, overs, settings=None):
     return payload, "\n".join(rows)
 
 
-def _parse_interval(text):
+def _parse_interval(text, study):
     from .studies.run import parse_range
 
     if "=" not in text:
@@ -708,6 +708,7 @@ def _parse_interval(text):
     numbers = parse_range(rng, "--certify")
     if len(numbers) != 2 or not numbers[0] < numbers[1]:
         raise StudyError(f"--certify {text!r}: expected NAME=START:STOP with START < STOP")
+    study.canonical(name.strip(), f"--certify {text}")  # an unknown name, named with its option
     return name.strip(), (float(numbers[0]), float(numbers[1]))
 
 
@@ -717,7 +718,7 @@ def _analyse_certify(args, study, K, overs):
 
     from .closedloop.certify import certify_stability
 
-    intervals = [_parse_interval(text) for text in args.certify]
+    intervals = [_parse_interval(text, study) for text in args.certify]
     scheduled = K is not None and hasattr(K, "breakpoints")
     if K is not None:
         from .closedloop.evaluator import check_controller

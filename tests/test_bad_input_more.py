@@ -98,6 +98,16 @@ CASES = [
           ("electromagnet", "bandwidth", "1e-300", "1e-300", "[0.001, 1e+10]"),
           ("electromagnet", "force_constant", "1e-300", "1e-300", "[1e-100, 1e+100]"),
           ("electromagnet'\ndrive = 'voltage", "resistance", "1e300", "1e+300", "[1e-100, 1e+100]"))],
+    # -- an unknown parameter name: before, the message did not say which option it came from ------------------
+    case("sweep-over-unknown-name-names-the-option", ["sweep", "{study}", "--over", "colour=0:1:3"],
+         ["--over colour=0:1:3: unknown parameter 'colour'", "numeric parameters: tension, speed"]),
+    case("analyse-over-unknown-name-names-the-option",
+         ["analyse", "{study}", "--controller", "{K}", "--over", "colour=0:1:3"],
+         ["--over colour=0:1:3: unknown parameter 'colour'", "numeric parameters: tension, speed"]),
+    case("analyse-certify-unknown-name-names-the-option",
+         ["analyse", "{study}", "--controller", "{K}", "--certify", "width=0.01:0.02"],
+         ["--certify width=0.01:0.02: unknown parameter 'width'", "numeric parameters: tension, speed",
+          "blade.width"]),
     *[case(f"measured-{what}", ["modes", "{study}"], ["analysis.frequency_response.measured", "m.csv", expect],
            extra="\n[analysis.frequency_response]\nlowest_hz = 1\nhighest_hz = 10\nmeasured = 'm.csv'\n",
            files={"m.csv": "frequency_hz,magnitude,phase_deg\n" + rows})

@@ -297,10 +297,10 @@ class Study:
         """
         return parse_study(self._edited(path, value), self.source)
 
-    def canonical(self, path):
+    def canonical(self, path, option=None):
         """The full dotted path a parameter name stands for: ``speed`` and ``load[0].value`` give
-        ``operation.speed`` and ``load.0.value`` (a :class:`StudyError` for an unknown name)."""
-        return self._resolve(path)
+        ``operation.speed`` and ``load.0.value`` (a :class:`StudyError` for an unknown name, after ``option``)."""
+        return self._resolve(path, option)
 
     def check_values(self, path, values, name=None):
         """Raise :class:`StudyError` unless the study file accepts every one of ``values`` for ``path``.
@@ -320,7 +320,7 @@ class Study:
         """
         import numpy as np
 
-        key = self._resolve(path)
+        key = self._resolve(path, name)
         label = name or key
         values = np.asarray(values, dtype=float).ravel()
         if values.size > MAX_COUNT:
@@ -355,7 +355,7 @@ class Study:
             node[parts[-1]] = value
         return data
 
-    def _resolve(self, path):
+    def _resolve(self, path, option=None):
         if not isinstance(path, str):
             raise StudyError(f"{path!r}: a parameter is named by a dotted path such as 'speed'")
         key = re.sub(r"\[(\d+)\]", r".\1", path.strip())
@@ -363,7 +363,8 @@ class Study:
             key = f"operation.{key}"
         if key not in self.numeric_parameters():
             allowed = ", ".join(self.numeric_parameters())
-            raise StudyError(f"unknown parameter {path!r} (numeric parameters: {allowed})")
+            start = f"{option}: " if option else ""
+            raise StudyError(f"{start}unknown parameter {path!r} (numeric parameters: {allowed})")
         return key
 def _position_paths(prefix, at):
     if isinstance(at, tuple):

@@ -108,6 +108,20 @@ CASES = [
          ["analyse", "{study}", "--controller", "{K}", "--certify", "width=0.01:0.02"],
          ["--certify width=0.01:0.02: unknown parameter 'width'", "numeric parameters: tension, speed",
           "blade.width"]),
+    # -- K.json: before, any kind and a prewarp above Nyquist were accepted; a 5000-digit integer quoted Python ---
+    *[case(f"K-kind-{what}", ["analyse", "{study}", "--controller", "{K}"],
+           ["K.json: kind = ", "a name of 1 to 64 letters, digits and underscores", "'hinf_loopshaping'"],
+           K=dict(bad.GOOD_K, kind=kind))
+      for what, kind in (("markup", "<b>lqg</b>"), ("two-lines", "lqg\nrate"), ("empty", ""), ("long", "k" * 65))],
+    case("K-discrete-prewarp-above-nyquist", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: discrete.prewarp = 10000 rad/s", "below the Nyquist frequency", "3141.59 rad/s"],
+         K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, prewarp=1e4))),
+    case("K-discrete-prewarp-of-zoh", ["simulate", "{study}", "--ramp", "speed=0:1:0.01", "--controller", "{K}"],
+         ["K.json: discrete.prewarp = 100 rad/s", "only for method 'tustin'", "'zoh'"],
+         K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, method="zoh", prewarp=100.0))),
+    case("K-integer-of-5000-digits", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: an integer of 5000 digits", "at most 4300 digits", "at most 1e+100"], absent=["set_int_max_str_digits"],
+         K='{"A": [], "B": [], "C": [], "D": [[' + "9" * 5000 + ']]}'),
     *[case(f"measured-{what}", ["modes", "{study}"], ["analysis.frequency_response.measured", "m.csv", expect],
            extra="\n[analysis.frequency_response]\nlowest_hz = 1\nhighest_hz = 10\nmeasured = 'm.csv'\n",
            files={"m.csv": "frequency_hz,magnitude,phase_deg\n" + rows})

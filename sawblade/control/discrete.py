@@ -35,6 +35,7 @@ import json
 import math
 import os
 import re
+import sys
 import warnings
 
 import numpy as np
@@ -53,6 +54,8 @@ SIGN = "u = -K y"
 JSON_KEYS = ("A", "B", "C", "D", "inputs", "outputs", "order", "kind", "settings", "sign", "discrete", "schedule")
 #: the keys of its ``"discrete"`` object
 DISCRETE_KEYS = ("A", "B", "C", "D", "dt", "method", "prewarp")
+#: the ``kind`` of a K.json: a name (the ``[controller]`` kind it was designed as, or a library caller's own)
+KIND_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,63}")
 
 
 def _discrete(Kd, name="Kd"):
@@ -112,12 +115,7 @@ def discretise(K, sample_rate, method="tustin", prewarp=None):
         raise StudyError(f"method = {method!r}: must be 'tustin' or 'zoh'")
     T = 1.0 / fs
     if prewarp is not None:
-        if method != "tustin":
-            raise StudyError("prewarp: only for method 'tustin'")
-        prewarp = _positive("prewarp", prewarp)
-        if prewarp >= math.pi * fs:
-            raise StudyError(f"prewarp = {prewarp:g} rad/s: must lie below the Nyquist frequency "
-                             f"pi * sample_rate = {math.pi * fs:g} rad/s")
+        prewarp = _check_prewarp("prewarp", _positive("prewarp", prewarp), T, method)
     poles = K.poles()
     if poles.size and np.max(np.abs(poles)) > math.pi * fs:
         warnings.warn(f"the controller has poles up to {np.max(np.abs(poles)):.4g} rad/s, above the Nyquist "
@@ -190,8 +188,7 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         (``dt`` [s], ``prewarp`` [rad/s] or null); ``"schedule"`` as above.
     """
     K = as_statespace(K, "K")
-    if not isinstance(kind, str) or not kind:
-        raise StudyError(f"kind = {kind!r}: must be a non-empty string")
+    _check_kind(kind, "kind")
     A, B, C, D = matrices(K)
     data = {"A": _listed(A), "B": _listed(B), "C": _listed(C), "D": _listed(D),
             "inputs": list(K.input_labels), "outputs": list(K.output_labels), "order": int(A.shape[0]),
@@ -288,8 +285,18 @@ def _reject_constant(name):
     raise ValueError(f"{name} is not a finite number")
 
 
-class _KeyTwice(ValueError):
-    pass
+class _Refused(ValueError):
+    """A JSON value refused with its own message (a key given twice, an integer too long)."""
+
+
+def _parse_int(text):
+    """A JSON integer as a number; one of more digits than Python converts is refused with its length (before:
+    Python's own text on its digit limit, which named neither what was wrong nor the allowed form)."""
+    digits, limit = len(text.lstrip("-")), sys.get_int_max_str_digits()
+    if digits > limit:
+        raise _Refused(f"an integer of {digits} digits (allowed: at most {limit} digits; each entry a finite number "
+                       f"of magnitude at most {MAX_ENTRY:g})")
+    return int(text)
 
 
 def _unique_keys(pairs):
@@ -297,9 +304,28 @@ def _unique_keys(pairs):
     data = {}
     for key, value in pairs:
         if key in data:
-            raise _KeyTwice(f"key {key!r} given twice (each key once)")
+            raise _Refused(f"key {key!r} given twice (each key once)")
         data[key] = value
     return data
+
+
+def _check_kind(kind, where):
+    """A controller's ``kind``: a name of at most 64 letters, digits and underscores (``"hinf_loopshaping"``);
+    it labels the saved grids and reports an analysis makes, so it holds no spaces, lines or markup."""
+    if not isinstance(kind, str) or not KIND_PATTERN.fullmatch(kind):
+        raise StudyError(f"{where} = {brief(kind)}: expected a name of 1 to 64 letters, digits and underscores "
+                         "starting with a letter (the [controller] kind: 'rate', 'lqg', 'hinf_loopshaping', ...)")
+
+
+def _check_prewarp(where, prewarp, dt, method):
+    """``prewarp`` [rad/s] of a Tustin map of sample period ``dt``: below the Nyquist frequency ``pi / dt``, where
+    ``tan(w0 dt / 2)`` is finite and positive (above it the map is not the one ``discretise`` makes)."""
+    if method != "tustin":
+        raise StudyError(f"{where} = {prewarp:g} rad/s: only for method 'tustin' (this one is {method!r})")
+    if prewarp >= math.pi / dt:
+        raise StudyError(f"{where} = {prewarp:g} rad/s: must lie below the Nyquist frequency "
+                         f"pi * sample_rate = {math.pi / dt:g} rad/s")
+    return prewarp
 
 
 def _json_positive(where, value, unit="seconds"):
@@ -320,7 +346,8 @@ def _discrete_settings(block, where, keys=DISCRETE_KEYS):
     if block.get("method", "tustin") not in ("tustin", "zoh"):
         raise StudyError(f"{where}.method = {brief(block.get('method'))}: allowed values are 'tustin', 'zoh'")
     if block.get("prewarp") is not None:
-        _json_positive(f"{where}.prewarp", block["prewarp"], "rad/s")
+        _check_prewarp(f"{where}.prewarp", _json_positive(f"{where}.prewarp", block["prewarp"], "rad/s"),
+                       _json_positive(f"{where}.dt", block.get("dt")), block.get("method", "tustin"))
 
 
 def load_json(path):
@@ -347,13 +374,14 @@ def load_json(path):
     path = os.fspath(path)
     raw = read_bounded(path, "controller file (K.json)")
     try:
-        data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+        data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
+                          parse_int=_parse_int)
     except UnicodeDecodeError:
         raise StudyError(f"{path}: not a text file (a controller file is UTF-8 JSON, as written by "
                          "'sawblade design --out')") from None
     except json.JSONDecodeError as exc:
         raise StudyError(f"{path}: not valid JSON ({exc})") from None
-    except _KeyTwice as exc:
+    except _Refused as exc:
         raise StudyError(f"{path}: {exc}") from None
     except ValueError as exc:
         raise StudyError(f"{path}: {exc} (allowed: finite numbers; NaN and Infinity are not)") from None
@@ -370,6 +398,8 @@ def load_json(path):
     for key, kind, expected in (("kind", str, "a string"), ("settings", dict, "a JSON object")):
         if key in data and not isinstance(data[key], kind):
             raise StudyError(f"{path}: {key} = {brief(data[key])}: expected {expected}")
+    if "kind" in data:
+        _check_kind(data["kind"], f"{path}: kind")
     A, B, C, D = _read_matrices(data, path)
     if "order" in data and data["order"] != A.shape[0]:
         raise StudyError(f"{path}: order = {brief(data['order'])}, but A is {A.shape[0]} x {A.shape[0]} "

@@ -33,6 +33,11 @@ __all__ = ["Basis", "SineBasis", "PiecewisePolynomialBasis", "legendre_derivativ
 #: ``"free"`` nothing (an elastic or free end: springs, not the functions, restrain it).
 END_KINDS = ("pinned", "clamped", "free")
 
+#: The shortest element, relative to the span: an element of length ``h`` is stiffer than the span by about
+#: ``(span / h)^4`` (bending), 1e16 here, the reciprocal of double precision; shorter ones leave the lowest
+#: modes to rounding (two plate guides 5e-6 of the span apart: the lowest frequency 0.5 % off, no warning)
+MIN_ELEMENT = 1e-4
+
 
 def held_at_end(kind, continuity):
     """The nodal data a basis holds at an end: ``(value held, slope held)``.
@@ -255,9 +260,10 @@ class PiecewisePolynomialBasis(Basis):
             raise StudyError(f"ends = {ends!r}: expected the kinds at x = 0 and x = l")
         self._held = [held_at_end(kind, self.continuity) for kind in self.ends]
         merged = self._merge([], breakpoints)
+        self._check_lengths(merged)
         # optional element ends (transducer and response points), in the order
         # given, as long as the terms leave every element its lowest degree
-        # (with explicit degrees: as long as there are degrees for them)
+        # (with explicit degrees: as long as there are degrees for them) and no element is too short
         for item in optional:
             x, per_element = (item, 0) if np.ndim(item) == 0 else item
             more = self._merge(merged, [x])
@@ -266,7 +272,7 @@ class PiecewisePolynomialBasis(Basis):
                 fits = max(2 * elements if self.continuity else elements - 1, per_element * elements) <= terms
             else:
                 fits = elements <= len(degrees)
-            if fits:
+            if fits and (len(more) == len(merged) or self._shortest(more)[0] >= MIN_ELEMENT * self.span * (1.0 - 1e-9)):
                 merged = more
         self.breakpoints = np.array([0.0, *merged, self.span])
         lengths = np.diff(self.breakpoints)
@@ -294,6 +300,24 @@ class PiecewisePolynomialBasis(Basis):
         self.offsets = np.concatenate(([0], np.cumsum(counts)))
         self.quadrature_points = int(self.degrees.max()) + 2
         self.transform = self._hierarchical()
+
+    def _shortest(self, interior):
+        """``(length, start)`` of the shortest element between ``0``, the sorted ``interior`` points and the span."""
+        ends = np.array([0.0, *interior, self.span])
+        k = int(np.argmin(np.diff(ends)))
+        return float(ends[k + 1] - ends[k]), float(ends[k])
+
+    def _check_lengths(self, interior):
+        """Refuse element ends (guides, load points, region ends) closer than :data:`MIN_ELEMENT` of the span."""
+        length, start = self._shortest(interior)
+        if length < MIN_ELEMENT * self.span * (1.0 - 1e-9):   # (within rounding of the bound: allowed)
+            raise StudyError(
+                f"element ends at x = {start:.9g} and {start + length:.9g} m (guides, load points or region ends, "
+                f"the span's ends) are {length:.3g} m apart: allowed at least {MIN_ELEMENT:g} of the span "
+                f"({MIN_ELEMENT * self.span:.3g} m; an element that short is about (span / h)^4 = "
+                f"{(self.span / length) ** 4:.1g} times stiffer than the blade, beyond double precision); move them "
+                "apart, or make them one point (two guides that close hold the slope: one guide with "
+                "rotation = 'clamped')")
 
     def _merge(self, merged, points):
         """Sorted interior points of ``merged`` and ``points``, closer ones than 1e-9 l merged."""

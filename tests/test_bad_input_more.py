@@ -55,6 +55,15 @@ CASES = [
     # before: accepted, every growth rate 1e292 1/s and listed as stable
     case("plate-guide-rotational-spring-beyond-range", ["modes", "{study}"], ["guide[0].k_R = 1e+300", "[0, 1e+12]"],
          text=PLATE, extra="\n[[guide]]\nat = 0.4\nrotation = 'elastic'\nk_R = 1e300\n"),
+    # two guides 1e-5 of the span apart: before, accepted, the lowest frequency 0.5 % off and the critical speed
+    # wrong, without a warning (their element is ~(span / h)^4 = 1e20 times stiffer than the blade)
+    case("plate-guides-closer-than-the-shortest-element", ["modes", "{study}"],
+         ["element ends at x = 0.4 and 0.400008 m", "allowed at least 0.0001 of the span", "rotation = 'clamped'"],
+         text=PLATE, extra="\n[[guide]]\nat = 0.4\n\n[[guide]]\nat = 0.400008\n"),
+    # a point load 1e-5 of the span from an end: the element at the end likewise
+    case("beam-point-load-next-to-an-end", ["modes", "{study}"],
+         ["element ends at x = 0 and 8e-06 m", "allowed at least 0.0001 of the span"],
+         extra="\n[[load]]\nkind = 'spring'\nvalue = 100.0\nat = 8e-6\n"),
     # before: '--out '': already exists' (the empty name is the current folder), a folder or /dev/null likewise
     case("init-out-empty", ["init", "narrow", "--out", ""], ["--out ''", "expected a file name"]),
     case("init-out-a-folder", ["init", "narrow", "--out", "{out}"], ["--out", "is a folder"]),

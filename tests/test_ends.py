@@ -139,9 +139,10 @@ def test_stiff_rotational_springs_diverge_at_the_clamped_speed(k_R):
     assert model.critical_speed() == pytest.approx(exact, rel=1e-4)
 
 
-def test_guides_a_tenth_of_a_millimetre_apart_keep_the_critical_speed():
-    """Two guides 0.1 mm apart on a 2 m plate: an element 5e-5 of the span, whose stiffness spans about
-    1e14 of the blade's; the critical speed is the one of guides 1 mm apart (it was 0 m/s)."""
+def test_guides_close_together_keep_the_critical_speed():
+    """Two guides 0.4 mm apart on a 2 m plate: an element 2e-4 of the span, whose stiffness spans about
+    1e12 of the blade's; the critical speed is the one of guides 1 mm apart (it was 0 m/s). Closer than
+    1e-4 of the span, the basis refuses the element (tests/test_bad_input_more.py)."""
     blade = Blade("plate", 2.0, 0.25, 1.5e-3)
 
     def speed(second):
@@ -150,7 +151,7 @@ def test_guides_a_tenth_of_a_millimetre_apart_keep_the_critical_speed():
         return PlateSystem(blade, Operation(37.5e3, 0.0, eta=0.0), (), (), (), Discretisation(terms=(24, 5)),
                            guides=guides).critical_speed()
 
-    assert speed(0.6001) == pytest.approx(speed(0.601), rel=1e-4)
+    assert speed(0.6004) == pytest.approx(speed(0.601), rel=1e-4)
 
 
 # -- elastically restrained moving beams: the 4 x 4 characteristic determinant

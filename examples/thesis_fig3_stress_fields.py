@@ -183,18 +183,18 @@ def main(out_dir=None, fourier_terms=FOURIER_TERMS, stations=33):
 
 
 def _plot(out, fields, fourier_terms):
-    from sawblade import plots
+    from sawblade import plots, plots_stress
 
     out.mkdir(parents=True, exist_ok=True)
-    plots.save(plots.plot_stress(fields["full_span"], SPAN, WIDTH,
+    plots.save(plots_stress.plot_stress(fields["full_span"], SPAN, WIDTH,
                               title=f"Cutting load q_t = {Q_T / 1e3:g} kN/m along the whole cutting edge"),
                out / "fig3_6_12_full_span.png")
-    plots.save(plots.plot_stress(fields["partial"], SPAN, WIDTH,
+    plots.save(plots_stress.plot_stress(fields["partial"], SPAN, WIDTH,
                               title=f"Cut over x = {PARTIAL[0]:.2f}..{PARTIAL[1]:.2f} m: q_t = {Q_T / 1e3:g} kN/m, "
                                     f"feed q_n = {Q_N / 1e3:g} kN/m"),
                out / "fig3_11_partial_span.png")
     shown = tuple(n for n in (25, 100, 400) if n <= max(fourier_terms))
-    plots.save(plots.plot_fourier_convergence(SPAN, WIDTH, *PARTIAL, terms=fourier_terms, shown=shown,
+    plots.save(plots_stress.plot_fourier_convergence(SPAN, WIDTH, *PARTIAL, terms=fourier_terms, shown=shown,
                                            title="Fourier representation of the partial cutting load"),
                out / "fig3_14_fourier_convergence.png")
 

@@ -8,7 +8,7 @@ from scipy.integrate import quad
 
 import sawblade.stress as st
 from sawblade.errors import StudyError
-from sawblade.plots import plot_fourier_convergence, plot_stress
+from sawblade.plots_stress import plot_fourier_convergence, plot_stress
 from sawblade.stress_convergence import fourier_convergence
 
 SPAN, WIDTH = 1.0, 0.25          # a wide blade: l/b = 4

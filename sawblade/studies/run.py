@@ -275,7 +275,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
 
     # -- in-plane stress (plates) -------------------------------------------
     if study.is_plate:
-        from ..plots import plot_stress
+        from ..plots_stress import plot_stress
 
         stages.next()
         sec = report.section("In-plane stress")

@@ -379,7 +379,7 @@ def _level_style(label, k):
 
 
 def time_histories(panels, title=None):
-    """Stacked time histories sharing the time axis.
+    """Stacked time histories sharing the time axis, each legend beside its axes (never over the data).
 
     Parameters
     ----------
@@ -388,11 +388,13 @@ def time_histories(panels, title=None):
         triples; an ``open loop...`` curve grey, wide and faint) and optionally
         ``levels`` (``(value, label)`` pairs drawn as dashed lines at
         ``+-value``, e.g. RMS values, the k-th in the colour of the k-th curve;
-        labels starting with ``limit`` red and dotted) and ``xlim``
-        ((start, stop) [s]).
+        labels starting with ``limit`` red and dotted), ``flags`` (sentences,
+        e.g. a response beyond a limit of the linear model, each a red legend
+        entry marked ``!`` whose handle's ``gid`` is :data:`BEYOND_LIMIT`) and
+        ``xlim`` ((start, stop) [s]).
     """
     plt = pyplot()
-    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(7, 1.2 + 2.1 * len(panels)), squeeze=False)
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(8.5, 1.2 + 2.1 * len(panels)), squeeze=False)
     for ax, panel in zip(axes[:, 0], panels):
         for k, (t, y, label) in enumerate(panel["curves"]):
             ax.plot(t, y, **_loop_style(label, k))
@@ -400,9 +402,14 @@ def time_histories(panels, title=None):
             style = _level_style(label, k)
             ax.axhline(value, **style, label=label)
             ax.axhline(-value, **style)
+        flags = list(panel.get("flags", ()))
+        for flag in flags:
+            ax.plot([], [], ls="none", marker="$!$", color="tab:red", gid=BEYOND_LIMIT, label=flag)
         ax.set_ylabel(panel["ylabel"])
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="x-small", loc="upper right")
+        legend = ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        for text in legend.get_texts()[len(legend.get_texts()) - len(flags):] if flags else ():
+            text.set_color("tab:red")
         if "xlim" in panel:
             ax.set_xlim(*panel["xlim"])
     axes[-1, 0].set_xlabel("time [s]")
@@ -562,6 +569,9 @@ def _legend(ax, **kwargs):
 
 #: The ``gid`` of the span :func:`shade_beyond_band` draws.
 BEYOND_BAND = "beyond converged band"
+
+#: The ``gid`` of the legend handle :func:`time_histories` draws for each flag (a response beyond a limit).
+BEYOND_LIMIT = "beyond linear range"
 
 
 def shade_beyond_band(axes, band_hz):

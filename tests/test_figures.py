@@ -51,3 +51,46 @@ def test_a_saved_figure_is_drawn_once_without_mathtext(tmp_path, monkeypatch):
     assert fig.axes[1].get_xscale() == "log"
     plots.save(fig, tmp_path / "bode.png")
     assert calls == {"parse": 0, "draw": 1} and (tmp_path / "bode.png").stat().st_size > 0
+
+
+def test_time_histories_flag_a_response_beyond_a_limit_beside_the_data():
+    t = np.linspace(0.0, 1.0, 200)
+    fig = plots.time_histories([
+        {"ylabel": "deflection [m]", "curves": [(t, 0.01 * np.sin(40 * t), "closed loop")],
+         "levels": [(0.003, "limit: gap g0 of actuator[0]")],
+         "flags": ["beyond: closed loop, 3.33 x the limit"]},
+        {"ylabel": "command u [A]", "curves": [(t, 0.5 * np.sin(40 * t), "closed loop")],
+         "levels": [(1.0, "limit: bias current i0")]},
+    ])
+    top, bottom = fig.axes
+    flagged = [a for a in top.get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
+    assert [a.get_label() for a in flagged] == ["beyond: closed loop, 3.33 x the limit"]
+    assert not [a for a in bottom.get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
+    texts = top.get_legend().get_texts()
+    assert texts[-1].get_text().startswith("beyond") and texts[-1].get_color() == "tab:red"
+    assert texts[0].get_color() != "tab:red"
+    fig.canvas.draw()
+    for ax in (top, bottom):    # each legend beside its axes, not over the curves
+        assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+    plots.pyplot().close(fig)
+
+
+def test_beyond_flags_sort_the_responses_beyond_a_limit_by_panel():
+    from sawblade.closedloop.linear_limits import Limit
+    from sawblade.studies.trust import beyond_flags
+
+    gap = Limit("gap g0 of actuator[0]", 0.003, "m")
+    current = Limit("bias current i0 of actuator[0]", 1.0, "A")
+    rows = [{"loop": "closed loop", "kind": "sinusoid", "output": "deflection at x = 0.3 m", "unit": "m",
+             "limit": gap, "peak_ratio": 3.5, "beyond": True},
+            {"loop": "closed loop", "kind": "sinusoid", "output": "coil current of actuator[0]", "unit": "A",
+             "limit": current, "peak_ratio": 0.62, "beyond": False},
+            {"loop": "closed loop", "kind": "random", "output": "coil current of actuator[0]", "unit": "A",
+             "limit": current, "peak_ratio": 4.87, "beyond": True}]
+    assert beyond_flags(rows, "sinusoid") == {
+        "deflection": [("beyond: closed loop, 3.5 x the limit",
+                        "closed loop: deflection at x = 0.3 m peaks at 3.5 x the gap g0 of actuator[0]")],
+        "command": []}
+    assert beyond_flags(rows, "random")["command"][0][1] == \
+        "closed loop: coil current of actuator[0] peaks at 4.87 x the bias current i0 of actuator[0]"
+    assert beyond_flags(rows, "impulse") == {"deflection": [], "command": []}

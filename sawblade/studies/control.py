@@ -13,7 +13,7 @@ from ..transducers import actuator_parameters
 from .output import save_figure
 from .stages import bar_title
 from .summary import controller_name
-from .trust import band_flags, band_text, limits_table, plant_statement
+from .trust import band_flags, band_text, beyond_flags, limits_table, plant_statement
 
 __all__ = ["control_section", "measured_overlay"]
 
@@ -162,6 +162,15 @@ def _shaded(band_hz):
     return f"; shaded: above the converged band ({band_hz:.4g} Hz), where the model's modes are not the blade's"
 
 
+def _beyond_caption(flags, over=None):
+    """The caption's note on the responses beyond the limits of the linear model (``flags``: :func:`beyond_flags`)."""
+    found = [sentence for _, sentence in flags["deflection"] + flags["command"]]
+    if not found:
+        return ""
+    return ("; red !: beyond the linear model" + (f" ({over})" if over else "") + ", where its response is not the "
+            "blade's: " + "; ".join(found))
+
+
 def _performance_points(study):
     """The sensor points, then the actuator points not among them (the gaps are checked there)."""
     points = [s.at for s in study.sensors]
@@ -198,6 +207,7 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     ``summary`` is ``(findings, controller name)``, for the limits' flags.
     """
     from .. import plots
+    from ..closedloop.linear_limits import limit_rows
     from ..closedloop.responses import closed_loop_analysis, frequency_response, singular_values
 
     model = study.model()
@@ -212,6 +222,7 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     at_d = [_where(p) for p in points]
     units = maps["command_units"]
     pairs = [(j, i) for i in d for j in z][:4]
+    limit_table = limit_rows(a, model, at_z)     # the figures flag what the table marks BEYOND
 
     # -- sinusoidal disturbances: frequency response and peak reduction
     labels = [f"w at {at_z[j]} / force at {at_d[i]}" for j, i in pairs]
@@ -248,14 +259,15 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     f_hz = s["frequency"] / (2 * np.pi)
     so, sc = s["open"], s["closed"]
     j0 = int(z[0])
+    flags = beyond_flags(limit_table, "sinusoid")
     fig = plots.time_histories([
         {"ylabel": "deflection [m]", "curves": [(so["time"], so["outputs"][:, j0], "open loop"),
                                                 (sc["time"], sc["outputs"][:, j0], "closed loop")],
          "levels": ([(so["amplitude"][j0], "open-loop steady amplitude"),
                      (sc["amplitude"][j0], "closed-loop steady amplitude")] if a["open_stable"] else [])
-         + _limit_levels(model, performance[0])},
+         + _limit_levels(model, performance[0]), "flags": [f for f, _ in flags["deflection"]]},
         {"ylabel": f"command u [{units[0]}]", "curves": [(sc["time"], sc["outputs"][:, int(u[0])], "closed loop")],
-         "levels": _limit_levels(model, None, units[0])},
+         "levels": _limit_levels(model, None, units[0]), "flags": [f for f, _ in flags["command"]]},
     ], title=f"1 N sinusoidal force at {at_d[0]}, {f_hz:.4g} Hz")
     name = save_figure(files, out / "control_sinusoid.png", fig)
     settle = [x["settling_time"][j0] for x in (sc, so)]
@@ -265,7 +277,8 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
              + (f" and {so['amplitude'][j0]:.4g} m open loop" if a["open_stable"] else "; the open loop is unstable")
              + (f" (within 2 % after {settle[1]:.3g} s)." if np.isfinite(settle[1]) else "."))
     sec.figure(name, "Deflection and command under a sinusoidal disturbance force, from rest; dashed: the "
-                     "steady-state amplitude |T(j omega)|; red dotted: the limits of the linear model.")
+                     "steady-state amplitude |T(j omega)|; red dotted: the limits of the linear model"
+               + _beyond_caption(flags) + ".")
 
     # -- random disturbances
     r = a["random"]
@@ -276,11 +289,14 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
         curves = ([(ro["time"][keep], ro["outputs"][keep, j0], "open loop")] if ro is not None else []) \
             + [(rc["time"][keep], rc["outputs"][keep, j0], "closed loop")]
         levels = ([(ro["rms"][j0], "open-loop RMS")] if ro is not None else []) + [(rc["rms"][j0], "closed-loop RMS")]
+        flags = beyond_flags(limit_table, "random")
         fig = plots.time_histories([
-            {"ylabel": "deflection [m]", "curves": curves, "levels": levels + _limit_levels(model, performance[0])},
+            {"ylabel": "deflection [m]", "curves": curves, "levels": levels + _limit_levels(model, performance[0]),
+             "flags": [f for f, _ in flags["deflection"]]},
             {"ylabel": f"command u [{units[0]}]", "curves": [(rc["time"][keep], rc["outputs"][keep, int(u[0])],
                                                               "closed loop")],
-             "levels": [(rc["rms"][int(u[0])], "closed-loop RMS")] + _limit_levels(model, None, units[0])},
+             "levels": [(rc["rms"][int(u[0])], "closed-loop RMS")] + _limit_levels(model, None, units[0]),
+             "flags": [f for f, _ in flags["command"]]},
         ], title=f"white disturbance forces of intensity {intensity:g} N^2 s")
         name = save_figure(files, out / "control_random.png", fig)
         sec.text(f"Random disturbances: independent white forces of intensity W = {intensity:g} N^2 s at each "
@@ -290,7 +306,8 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
                  "RMS^2 = W ||T||_2^2 (the relative standard deviation of a simulated RMS is sqrt(tau_c / 2T), "
                  "tau_c the output's correlation time).")
         sec.figure(name, f"The first {window:.3g} s of the random records; dashed: RMS over the whole record; "
-                         "red dotted: the limits of the linear model.")
+                         "red dotted: the limits of the linear model" + _beyond_caption(flags, "over the whole record")
+                   + ".")
         names = [(int(j), f"deflection at {at_z[k]}", "m") for k, j in enumerate(z)] + \
             [(int(c), f"command u[{k}]", units[k]) for k, c in enumerate(u)]
         rows = []
@@ -307,7 +324,7 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
     # -- the responses against the limits of the linear model
     sec.text("Limits of the linear model: each response's peak and RMS against the actuators' gaps, bias currents "
              "and saturation and the sensors' ranges, with the disturbance level at which the limit is reached.")
-    limits_table(sec, summary[0], a, model, at_z, summary[1])
+    limits_table(sec, summary[0], a, model, at_z, summary[1], rows=limit_table)
 
     # -- control effort
     imp = a["impulse"]["closed"]

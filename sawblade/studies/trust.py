@@ -7,7 +7,7 @@ import math
 from ..closedloop.band import band_check
 from ..closedloop.linear_limits import LEVEL_UNITS, limit_rows
 
-__all__ = ["band_text", "plant_statement", "band_flags", "limits_table"]
+__all__ = ["band_text", "plant_statement", "band_flags", "limits_table", "beyond_flags"]
 
 
 def band_text(band):
@@ -50,9 +50,13 @@ def _level(row):
     return f"{row['level']:.3g} {LEVEL_UNITS[row['kind']]}"
 
 
-def limits_table(section, findings, analysis, model, labels, name):
-    """Every response against the limits of the linear model: a table, the first limits reached, the flags."""
-    rows = limit_rows(analysis, model, labels)
+def limits_table(section, findings, analysis, model, labels, name, rows=None):
+    """Every response against the limits of the linear model: a table, the first limits reached, the flags.
+
+    ``rows`` are :func:`sawblade.closedloop.linear_limits.limit_rows` of
+    ``analysis`` where the caller has them already (else they are computed).
+    """
+    rows = limit_rows(analysis, model, labels) if rows is None else rows
     if not rows:
         section.text("No limits given (actuator gap, bias current, force_limit, current_limit, sensor range): the "
                      "responses are not checked against the range of the linear model.")
@@ -80,3 +84,31 @@ def limits_table(section, findings, analysis, model, labels, name):
                                                     for r in beyond)
             findings.flag(short, loop="open loop" if loop == "open loop" else name)
     return rows
+
+
+def beyond_flags(rows, kind):
+    """The responses to one disturbance case beyond a limit of the linear model, as the figures flag them.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`sawblade.closedloop.linear_limits.limit_rows`.
+    kind : {'impulse', 'sinusoid', 'random'}
+        The disturbance case.
+
+    Returns
+    -------
+    dict
+        ``'deflection'`` and ``'command'``: ``(short, sentence)`` pairs, one per
+        response beyond its limit, the deflections' (unit m) and the others'
+        (commands, forces, currents): a legend entry (``beyond: closed loop,
+        3.5 x the limit``) and the caption's words (``closed loop: deflection
+        at x = 0.3 m peaks at 3.5 x the gap g0 of actuator[0]``).
+    """
+    flags = {"deflection": [], "command": []}
+    for r in rows:
+        if r["kind"] == kind and r["beyond"]:
+            flags["deflection" if r["unit"] == "m" else "command"].append(
+                (f"beyond: {r['loop']}, {r['peak_ratio']:.3g} x the limit",
+                 f"{r['loop']}: {r['output']} peaks at {r['peak_ratio']:.3g} x the {r['limit'].what}"))
+    return flags

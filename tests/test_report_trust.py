@@ -237,3 +237,16 @@ def test_stage_headers_and_each_warning_once(small_run):
     assert "control: classical" in titles
     said = [line for line in err.splitlines() if line.startswith("warning:")]
     assert said and len(said) == len(set(said))
+
+
+def test_time_response_captions_name_the_responses_beyond_the_limits(small_run):
+    """The sinusoid and random figures' captions name what the limits table marks BEYOND; the impulse
+    caption gives the impulse's size and unit and says where the limits are judged."""
+    out, page, _ = small_run
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page)
+    beyond = [c for c in captions if "red !: beyond the linear model" in c]
+    assert beyond and all("peaks at" in c and " x the " in c for c in beyond)
+    assert "BEYOND" in page
+    impulse = [c for c in captions if c.startswith("Impulse response from actuator 0")]
+    assert impulse and all("1 A s of its command" in c and "judged on the disturbance responses" in c
+                           for c in impulse)

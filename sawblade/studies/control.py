@@ -134,18 +134,19 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     # well conditioned)
     y_open = impulse_response(P, 0, t=t)["outputs"][:, 0]
     y_closed = impulse_response(closed, 0, t=t)["outputs"][:, 0]
-    import matplotlib.pyplot as plt
+    from ..closedloop.responses import command_unit
 
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    ax.plot(t, y_open, lw=1.6, color="0.45", alpha=0.55, label="open loop")
-    ax.plot(t, y_closed, lw=0.8, color="C0", label="closed loop")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("sensor output")
-    ax.set_title("impulse at actuator 0")
-    ax.legend(fontsize="small")
-    ax.grid(True, alpha=0.3)
-    figure = save_figure(files, out / "control_impulse.png", plots.finish(fig))
-    sec.figure(figure, "Impulse response from actuator 0 to sensor 0, open loop (grey, wide) and closed loop.")
+    unit = command_unit(study.actuators[0])[0]
+    sensor = study.sensors[0]
+    measured = "m" if sensor.measures == "position" else "m/s"
+    fig = plots.time_histories([{"ylabel": f"sensor 0 output\n[{sensor.gain:g} per {measured}]",
+                                 "curves": [(t, y_open, "open loop"), (t, y_closed, "closed loop")]}],
+                               title=f"{name}: impulse of 1 {unit} s at actuator 0")
+    figure = save_figure(files, out / "control_impulse.png", fig)
+    sec.figure(figure, f"Impulse response from actuator 0 (1 {unit} s of its command) to sensor 0 (its output, "
+                       f"gain {sensor.gain:g} per {measured}), open loop (grey, wide) and closed loop (the loop u = -K "
+                       "y with the impulse added to u); linear, so its size scales with the impulse's: the limits of "
+                       "the linear model are judged on the disturbance responses below.")
     bar.update(1)
     bar.close()
     if result.stable:

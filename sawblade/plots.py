@@ -402,14 +402,9 @@ def time_histories(panels, title=None):
             style = _level_style(label, k)
             ax.axhline(value, **style, label=label)
             ax.axhline(-value, **style)
-        flags = list(panel.get("flags", ()))
-        for flag in flags:
-            ax.plot([], [], ls="none", marker="$!$", color="tab:red", gid=BEYOND_LIMIT, label=flag)
         ax.set_ylabel(panel["ylabel"])
         ax.grid(True, alpha=0.3)
-        legend = ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        for text in legend.get_texts()[len(legend.get_texts()) - len(flags):] if flags else ():
-            text.set_color("tab:red")
+        _flagged_legend(ax, panel.get("flags", ()))
         if "xlim" in panel:
             ax.set_xlim(*panel["xlim"])
     axes[-1, 0].set_xlabel("time [s]")
@@ -418,7 +413,7 @@ def time_histories(panels, title=None):
     return finish(fig)
 
 
-def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True):
+def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True, flags=()):
     """A speed ramp against time: deflection, command, speed and the frozen loop's frequencies.
 
     Parameters
@@ -434,20 +429,24 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
         How many of the frozen loop's lightly damped poles to draw (default all recorded).
     command : bool
         Draw the actuator command (when a dataset has a controller).
+    flags : sequence of str
+        Sentences naming the responses beyond a limit of the linear model, each a
+        red legend entry marked ``!`` beside the deflection (handle ``gid``
+        :data:`BEYOND_LIMIT`), as in :func:`time_histories`.
 
     Returns
     -------
     matplotlib.figure.Figure
         Deflection [m]; actuator command (with ``command``, when a dataset has a controller);
         speed [m/s]; frequencies of the frozen loop's lightly damped poles [Hz]
-        at the instantaneous speed.
+        at the instantaneous speed. Legends beside the axes, never over the curves.
     """
     plt = pyplot()
     sets = [datasets] if hasattr(datasets, "data_vars") else list(datasets)
     names = list(labels) if labels is not None else [str(ds.attrs.get("loop", k)) for k, ds in enumerate(sets)]
     closed = [k for k, ds in enumerate(sets) if ds.attrs.get("loop") != "open"] if command else []
     rows = 4 if closed else 3
-    fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(7, 1.4 + 2.0 * rows))
+    fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(8.5, 1.4 + 2.0 * rows))
     for k, ds in enumerate(sets):
         axes[0].plot(ds["time"], ds["deflection"].isel(point=point), **_loop_style(names[k], k))
     x = float(sets[0]["point_x"].values[point])
@@ -470,7 +469,7 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
     for ax in axes:
         ax.grid(True, alpha=0.3)
     for ax in (axes[0], ax_freq) + ((axes[1],) if closed else ()):
-        _legend(ax, fontsize="x-small", loc="upper right")
+        _flagged_legend(ax, flags if ax is axes[0] else ())
     axes[-1].set_xlabel("time [s]")
     if title:
         axes[0].set_title(title)
@@ -565,6 +564,17 @@ def _legend(ax, **kwargs):
     """A legend only where something is labelled."""
     if ax.get_legend_handles_labels()[0]:
         ax.legend(**kwargs)
+
+
+def _flagged_legend(ax, flags):
+    """A legend beside ``ax`` (never over the data) where something is labelled, ending with ``flags``: each a
+    red entry marked ``!`` whose handle's ``gid`` is :data:`BEYOND_LIMIT`."""
+    flags = list(flags)
+    for flag in flags:
+        ax.plot([], [], ls="none", marker="$!$", color="tab:red", gid=BEYOND_LIMIT, label=flag)
+    _legend(ax, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    for text in ax.get_legend().get_texts()[-len(flags):] if flags else ():
+        text.set_color("tab:red")
 
 
 #: The ``gid`` of the span :func:`shade_beyond_band` draws.

@@ -94,3 +94,33 @@ def test_beyond_flags_sort_the_responses_beyond_a_limit_by_panel():
     assert beyond_flags(rows, "random")["command"][0][1] == \
         "closed loop: coil current of actuator[0] peaks at 4.87 x the bias current i0 of actuator[0]"
     assert beyond_flags(rows, "impulse") == {"deflection": [], "command": []}
+
+
+def _ramp_dataset(loop, amplitude):
+    import xarray as xr
+
+    t = np.linspace(0.0, 1.0, 200)
+    tf = np.linspace(0.0, 1.0, 11)
+    return xr.Dataset({"deflection": (("time", "point"), amplitude * np.sin(60 * t)[:, None]),
+                       "speed": (("time",), 40.0 * t, {"long_name": "band speed", "units": "m/s"}),
+                       "frozen_frequency": (("frozen_time", "mode"), 2 * np.pi * np.outer(90 - 10 * tf, [1.0, 2.0]))},
+                      coords={"time": t, "frozen_time": tf, "point_x": (("point",), [0.3])}, attrs={"loop": loop})
+
+
+def test_ramp_response_flags_a_response_beyond_a_limit_beside_the_data():
+    fig = plots.ramp_response([_ramp_dataset("open", 0.005), _ramp_dataset("classical", 0.001)],
+                              labels=["open loop", "classical"], command=False,
+                              flags=["beyond: open loop, deflection at x = 0.3 m 1.67 x the limit"])
+    top, speed, freq = fig.axes
+    flagged = [a for a in top.get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
+    assert [a.get_label() for a in flagged] == ["beyond: open loop, deflection at x = 0.3 m 1.67 x the limit"]
+    assert not [a for ax in (speed, freq) for a in ax.get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
+    texts = top.get_legend().get_texts()
+    assert texts[-1].get_color() == "tab:red" and texts[0].get_color() != "tab:red"
+    fig.canvas.draw()
+    for ax in (top, freq):      # beside the axes: the frozen modes' legend sat over the top mode
+        assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+    plots.pyplot().close(fig)
+    plain = plots.ramp_response(_ramp_dataset("open", 0.001), command=False)
+    assert not [a for a in plain.axes[0].get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
+    plots.pyplot().close(plain)

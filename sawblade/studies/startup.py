@@ -127,15 +127,20 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
         write_netcdf(result.dataset(), out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         stems.append(f"{stem}.nc")
-    add_figure(sec, files, out / "startup.png",
-               plots.ramp_response([r.dataset() for r in results.values()], labels=list(results), modes=4,
-                                   command=False, title=f"{spec.title}"),
-               "From the top: the deflection at the sensor against time, open loop (grey, wide) and with each "
-               "controller; the band speed; the frequencies of the lightly damped poles of the loop frozen at the "
-               "instantaneous speed (solid: open loop, dashed: controlled).")
     rows = []
     for name, result in results.items():
         rows += startup_rows(model, name, result)
+    beyond = [row for row in rows if isinstance(row[7], float) and row[7] > 1.0]
+    add_figure(sec, files, out / "startup.png",
+               plots.ramp_response([r.dataset() for r in results.values()], labels=list(results), modes=4,
+                                   command=False, title=f"{spec.title}",
+                                   flags=[f"beyond: {row[0]}, {row[7]:.3g} x the limit" for row in beyond]),
+               "From the top: the deflection at the sensor against time, open loop (grey, wide) and with each "
+               "controller; the band speed; the frequencies of the lightly damped poles of the loop frozen at the "
+               "instantaneous speed (solid: open loop, dashed: controlled)."
+               + (" Red '!': beyond the linear model over the ramp: "
+                  + "; ".join(f"{row[0]}: {row[1]} peaks at {row[7]:.3g} x the {row[5]}" for row in beyond) + "."
+                  if beyond else " Every peak within the limits of the linear model (table below)."))
     sec.table(["loop", "output", "unit", "peak", "RMS", "tightest limit (linear model)", "limit", "peak / limit"],
               rows, caption="peak and RMS over the ramp against the limits of the linear model")
     sec.table(["loop", "energy amplification", "stable through the ramp", "stable at the final speed"],
@@ -149,8 +154,7 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
             if not result.stable:
                 findings.flag(f"the start-up ({ramp.describe()}) {name}: the blade energy grows "
                               f"{result.amplification:.3g}-fold (unstable through the ramp)", loop=name)
-        for row in rows:
-            if isinstance(row[7], float) and row[7] > 1.0:
-                findings.flag(f"the start-up ({ramp.describe()}) {row[0]}: {row[1]} peaks at {row[3]:.3g} {row[2]}, "
-                              f"{row[7]:.3g} x its limit ({row[5]})", loop=row[0])
+        for row in beyond:
+            findings.flag(f"the start-up ({ramp.describe()}) {row[0]}: {row[1]} peaks at {row[3]:.3g} {row[2]}, "
+                          f"{row[7]:.3g} x its limit ({row[5]})", loop=row[0])
     return sec

@@ -84,7 +84,7 @@ def _label(da):
     return f"{name} [{units}]" if units and units != "1" else str(name)
 
 
-def campbell(dataset, hz=True, title=None):
+def campbell(dataset, hz=True, title=None, band_hz=None):
     """Frequency and growth rate against the swept parameter.
 
     Parameters
@@ -95,12 +95,15 @@ def campbell(dataset, hz=True, title=None):
         Frequencies in Hz (else rad/s).
     title : str, optional
         Figure title.
+    band_hz : float, optional
+        The model's converged band [Hz]: above it the upper axes are shaded
+        grey (:func:`shade_beyond_band`; with ``hz`` only).
 
     Returns
     -------
     matplotlib.figure.Figure
         Upper axes: frequency of each tracked mode; lower: growth rate. Values
-        of the parameter where a mode diverges or flutters are shaded.
+        of the parameter where a mode diverges or flutters are shaded red.
     """
     plt = pyplot()
     name = dataset.attrs["parameter"]
@@ -119,6 +122,7 @@ def campbell(dataset, hz=True, title=None):
     bottom.set_ylabel(_label(grow))
     bottom.set_xlabel(_label(x))
     bottom.axhline(0.0, color="k", lw=0.6)
+    shade_beyond_band((top,), band_hz if hz else None, axis="y")
     top.legend(fontsize="small", ncol=2)
     if title:
         top.set_title(title)
@@ -584,21 +588,23 @@ BEYOND_BAND = "beyond converged band"
 BEYOND_LIMIT = "beyond linear range"
 
 
-def shade_beyond_band(axes, band_hz):
+def shade_beyond_band(axes, band_hz, axis="x"):
     """Shade, on frequency axes [Hz], what lies above a model's converged band (labelled on the first axes).
 
     Nothing when ``band_hz`` is None or above the axes' range; the span's
-    ``gid`` is :data:`BEYOND_BAND`.
+    ``gid`` is :data:`BEYOND_BAND`. ``axis``: which of each axes' axes is the
+    frequency (``"y"`` for a Campbell diagram or a root locus).
     """
     if band_hz is None:
         return
+    get, put, span = (("get_xlim", "set_xlim", "axvspan") if axis == "x" else ("get_ylim", "set_ylim", "axhspan"))
     for k, ax in enumerate(axes):
-        low, high = ax.get_xlim()
+        low, high = getattr(ax, get)()
         if band_hz >= high:
             continue
-        ax.axvspan(max(band_hz, low), high, color="0.55", alpha=0.18, lw=0, gid=BEYOND_BAND,
-                   label="beyond the converged band" if k == 0 else None)
-        ax.set_xlim(low, high)
+        getattr(ax, span)(max(band_hz, low), high, color="0.55", alpha=0.18, lw=0, gid=BEYOND_BAND,
+                          label="beyond the converged band" if k == 0 else None)
+        getattr(ax, put)(low, high)
 
 
 #: How the open loop is drawn beside closed loops: grey, wide, faint.
@@ -689,7 +695,7 @@ def robustness(dataset, title=None, disturbance=0):
     return finish(fig)
 
 
-def stability_limits(loci, curves=None, limits=None, title=None):
+def stability_limits(loci, curves=None, limits=None, title=None, band_hz=None):
     """Root loci, spectral abscissa, H2 norm and energy against a load, open and closed loop.
 
     Parameters
@@ -702,6 +708,9 @@ def stability_limits(loci, curves=None, limits=None, title=None):
     limits : dict, optional
         ``{loop name: value}``: the largest stable value, drawn as a marker line.
     title : str, optional
+    band_hz : float, optional
+        The model's converged band [Hz]: above it the root loci are shaded grey
+        (:func:`shade_beyond_band`).
     """
     plt = pyplot()
     rows = 2 if curves else 1
@@ -729,6 +738,7 @@ def stability_limits(loci, curves=None, limits=None, title=None):
     locus_ax.set_xlabel("growth rate Re(lambda) [1/s]")
     locus_ax.set_ylabel("frequency [Hz]")
     locus_ax.set_xscale("symlog", linthresh=1.0)
+    shade_beyond_band((locus_ax,), band_hz, axis="y")
     locus_ax.legend(fontsize="x-small", markerscale=4)
     abscissa_ax.axhline(0.0, color="k", lw=0.5)
     abscissa_ax.set_yscale("symlog", linthresh=1.0)

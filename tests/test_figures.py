@@ -124,3 +124,60 @@ def test_ramp_response_flags_a_response_beyond_a_limit_beside_the_data():
     plain = plots.ramp_response(_ramp_dataset("open", 0.001), command=False)
     assert not [a for a in plain.axes[0].get_lines() if a.get_gid() == plots.BEYOND_LIMIT]
     plots.pyplot().close(plain)
+
+
+def _modes_over(name, values, freqs):
+    import xarray as xr
+
+    f = np.array([[f0 + 0.1 * v / max(values) for f0 in freqs] for v in values])
+    return xr.Dataset({"frequency_hz": (("value", "mode"), f, {"long_name": "frequency", "units": "Hz"}),
+                       "frequency": (("value", "mode"), 2 * np.pi * f),
+                       "growth_rate": (("value", "mode"), -np.ones_like(f), {"long_name": "growth rate", "units": "1/s"}),
+                       "spectral_abscissa": (("value",), -np.ones(len(values))),
+                       "instability": (("value", "mode"), np.zeros(f.shape, dtype=int))},
+                      coords={"value": ("value", np.asarray(values, float), {"long_name": name, "units": "N/m"}),
+                              "mode": np.arange(1, len(freqs) + 1)}, attrs={"parameter": "value"})
+
+
+def _band_spans(ax):
+    return [p for p in ax.patches if p.get_gid() == plots.BEYOND_BAND]
+
+
+def test_campbell_shades_the_frequencies_above_the_converged_band():
+    ds = _modes_over("cutting load", [0.0, 1e4, 2e4], [60.0, 140.0, 260.0])
+    fig = plots.campbell(ds, band_hz=200.0)
+    top, bottom = fig.axes
+    (span,) = _band_spans(top)
+    low, high = top.get_ylim()
+    assert span.get_y() == pytest.approx(200.0) and span.get_y() + span.get_height() == pytest.approx(high)
+    assert not _band_spans(bottom)
+    assert "beyond the converged band" in [t.get_text() for t in top.get_legend().get_texts()]
+    plots.pyplot().close(fig)
+    within = plots.campbell(ds, band_hz=300.0)     # every mode drawn within the band: nothing shaded
+    assert not _band_spans(within.axes[0])
+    plots.pyplot().close(within)
+
+
+def test_root_locus_shades_the_frequencies_above_the_converged_band():
+    loci = {"open loop": _modes_over("cutting load", [0.0, 1e4], [60.0, 260.0]),
+            "HINF": _modes_over("cutting load", [0.0, 1e4], [70.0, 250.0])}
+    fig = plots.stability_limits(loci, limits={"open loop": 5e3, "HINF": np.inf}, band_hz=200.0)
+    locus, abscissa = fig.axes
+    (span,) = _band_spans(locus)
+    assert span.get_y() == pytest.approx(200.0)
+    assert not _band_spans(abscissa)
+    # one dotted limit per loop with a finite limit, in its colour
+    assert [line.get_xdata()[0] for line in abscissa.get_lines() if line.get_linestyle() == ":"] == [5e3]
+    plots.pyplot().close(fig)
+
+
+def test_band_shading_names_the_band_only_where_modes_above_it_are_drawn():
+    from types import SimpleNamespace
+
+    from sawblade.studies.trust import band_shading
+
+    band = SimpleNamespace(frequency_hz=254.3)
+    assert band_shading(None, 500.0) == (None, "")
+    assert band_shading(band, 246.0) == (None, "")
+    band_hz, text = band_shading(band, 300.0)
+    assert band_hz == 254.3 and "above the converged band at the operating point (254.3 Hz)" in text

@@ -28,7 +28,7 @@ from .control import control_section, measured_overlay
 from .output import add_figure, mark_unfinished, output_lock, run_footer
 from .stages import Stages
 from .summary import Findings, fill_summary, parameter_title
-from .trust import band_text
+from .trust import band_shading, band_text
 
 __all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "check_mode_counts", "SHAPE_GRID"]
 
@@ -295,8 +295,10 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         write_netcdf(ds, out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         sec = report.section(f"Campbell diagram over the {title}")
-        add_figure(sec, files, out / f"{stem}.png", plots.campbell(ds, title=f"{title} sweep ({spec.over})"),
-                   "Frequencies and growth rates of the tracked modes; unstable ranges shaded.")
+        band_hz, shaded = band_shading(band, float(ds["frequency_hz"].max()))
+        add_figure(sec, files, out / f"{stem}.png",
+                   plots.campbell(ds, title=f"{title} sweep ({spec.over})", band_hz=band_hz),
+                   f"Frequencies and growth rates of the tracked modes; unstable ranges shaded red{shaded}.")
         unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values)
         if unresolved:
             sec.text(f"Rounding: {unresolved}.")

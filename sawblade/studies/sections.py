@@ -15,7 +15,7 @@ from .grids import design_all, robustness_grid, synthesis_analysis
 from .output import save_figure
 from .stages import bar_title
 from .summary import parameter_title
-from .trust import band_flags, plant_statement
+from .trust import band_flags, band_shading, plant_statement
 
 __all__ = ["robustness_section", "synthesis_section", "robustness_sections", "limit_section"]
 
@@ -243,7 +243,7 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     for k, item in enumerate(spec.limits):
         step()
         limit_section(report, study, controllers, item, out, f"limit_{k}", files, findings, certify=spec.certify,
-                      progress=progress, certificates=certificates)
+                      progress=progress, certificates=certificates, band=band)
     for k, item in enumerate(spec.synthesis):
         step()
         stem = f"synthesis_{k}"
@@ -282,7 +282,7 @@ def _locus_crossing(x, abscissa, margin):
 
 
 def limit_section(report, study, controllers, spec, out, stem, files, findings=None, certify=False, progress=None,
-                  certificates=None):
+                  certificates=None, band=None):
     """The largest stable value of a load, open loop and with each controller (thesis 5.8).
 
     Each limit is found by :func:`sawblade.limits.stability_limit` (a scan
@@ -369,12 +369,15 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         header.append(f"certified stable for {title} in [{spec.lower:g}, {spec.upper:g}]")
     sec.table(header + ["note"], rows)
     if loci:
-        name = save_figure(files, out / f"{stem}.png", plots.stability_limits(loci, curves, limits, title=spec.title))
-        sec.figure(name, "Root loci (frequency against growth rate) and the spectral abscissa against the load, "
-                         "open loop (grey) and with each controller; below: the H2 norm from the (first) "
-                         "disturbance force to the deflection at the sensors and the mean blade energy under a "
-                         "white disturbance force of unit intensity. Dotted: the limits found by the scan and "
-                         "its narrowed bracket.")
+        band_hz, shaded = band_shading(band, max(float(np.nanmax(locus["frequency_hz"].values))
+                                                 for locus in loci.values()))
+        name = save_figure(files, out / f"{stem}.png",
+                           plots.stability_limits(loci, curves, limits, title=spec.title, band_hz=band_hz))
+        sec.figure(name, f"Root loci (frequency against growth rate{shaded}) and the spectral abscissa against the "
+                         f"{title}, open loop (dark grey) and with each controller; below: the H2 norm from the "
+                         "(first) disturbance force to the deflection at the sensors and the mean blade energy under "
+                         "a white disturbance force of unit intensity. Dotted, in each loop's colour: its largest "
+                         "stable value (the unstable end of the narrowed bracket, as in the table).")
         import xarray as xr
 
         ds = xr.concat([curves[n].expand_dims(loop=[n]) for n in curves], dim="loop")

@@ -7,7 +7,7 @@ import math
 from ..closedloop.band import band_check
 from ..closedloop.linear_limits import LEVEL_UNITS, limit_rows
 
-__all__ = ["band_text", "plant_statement", "band_flags", "limits_table", "beyond_flags"]
+__all__ = ["band_text", "plant_statement", "band_flags", "limits_table", "beyond_flags", "band_shading"]
 
 
 def band_text(band):
@@ -18,6 +18,19 @@ def band_text(band):
             f"modes have a relative error estimate below {band.tolerance:g} against the model refined everywhere); "
             "above, its modes are the discretisation's, not the blade's (the true modes of that order lie lower "
             "and closer together), and figures shade that region.")
+
+
+def band_shading(band, highest_hz):
+    """The band the drawing shades on a figure whose modes reach ``highest_hz`` [Hz], and the caption's words.
+
+    Returns ``(band_hz, text)``: ``(None, "")`` when the study has no band or
+    every mode drawn lies within it; else the band [Hz] and
+    ``"; grey: above the converged band ..."``.
+    """
+    if band is None or not band.frequency_hz < highest_hz:
+        return None, ""
+    return band.frequency_hz, (f"; grey: above the converged band at the operating point ({band.frequency_hz:.4g} Hz), "
+                               "where the model's modes are not the blade's")
 
 
 def plant_statement(band):

@@ -646,7 +646,7 @@ def robustness(dataset, title=None, disturbance=0):
     margin = "stability_margin" in dataset
     peak = "peak_gain" in dataset
     panels = 2 + margin + peak
-    fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(7, 2.4 * panels + 0.6))
+    fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(9, 2.4 * panels + 0.6))
     ax_b = axes[1] if margin else None
     ax_peak = axes[1 + margin] if peak else None
     styles = ["-", "--", ":", "-."]
@@ -669,27 +669,26 @@ def robustness(dataset, title=None, disturbance=0):
                 ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, color=colour)
             axes[-1].plot(x, s["spectral_abscissa"].values, style, color=colour)
         if "nugap" in sub and margin:
-            ax_b.plot(x, sub["nugap"].values, style, color="k", lw=1, label=f"nu-gap from design plant{suffix}")
+            gap = sub["nugap"].values
+            off = " (0 at every point: below the log axis)" if not np.any(gap > 0) else ""
+            ax_b.plot(x, gap, style, color="k", lw=1, label=f"nu-gap from design plant{suffix}{off}")
         if peak:
             g = sub["open_loop_peak_gain"].isel(disturbance=disturbance).values
             ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, **_OPEN_LOOP, label=f"open loop{suffix}")
         axes[-1].plot(x, sub["open_loop_abscissa"].values, style, **_OPEN_LOOP, label=f"open loop{suffix}")
     axes[0].set_ylabel("H2 norm [m/(N s^0.5)]")
     if margin:
-        ax_b.set_ylabel("b(P, K), nu-gap (log)")
+        ax_b.set_ylabel("b(P, K)" + (", nu-gap" if "nugap" in dataset else "") + " (log)")
         _log_margin_axis(ax_b, dataset["stability_margin"].values)
-        _legend(ax_b, fontsize="x-small", loc="upper right")
     if peak:
         ax_peak.set_ylabel("peak gain [m/N]")
-        _legend(ax_peak, fontsize="x-small")
     axes[-1].axhline(0.0, color="k", lw=0.5)
     axes[-1].set_yscale("symlog", linthresh=1.0)
     axes[-1].set_ylabel("max Re(pole) [1/s]")
     axes[-1].set_xlabel(_label(dataset[x_dim]))
-    _legend(axes[0], fontsize="x-small", ncol=2)
-    _legend(axes[-1], fontsize="x-small", loc="upper left")
     for ax in axes:
         ax.grid(True, alpha=0.3)
+        _legend(ax, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     if title:
         axes[0].set_title(title)
     return finish(fig)

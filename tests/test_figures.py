@@ -181,3 +181,38 @@ def test_band_shading_names_the_band_only_where_modes_above_it_are_drawn():
     assert band_shading(band, 246.0) == (None, "")
     band_hz, text = band_shading(band, 300.0)
     assert band_hz == 254.3 and "above the converged band at the operating point (254.3 Hz)" in text
+
+
+def _grid(nugap):
+    import xarray as xr
+
+    x = np.linspace(0.05, 0.85, 5)
+    names = ["classical", "HINF"]
+    ones = np.ones((2, 5))
+    return xr.Dataset({"stable": (("controller", "position"), ones.astype(bool)),
+                       "h2_norm": (("controller", "position", "disturbance"), 0.01 * ones[..., None]),
+                       "stability_margin": (("controller", "position"), 0.05 * ones),
+                       "spectral_abscissa": (("controller", "position"), -ones),
+                       "open_loop_abscissa": (("position",), -0.5 * ones[0]),
+                       **({"nugap": (("position",), nugap)} if nugap is not None else {})},
+                      coords={"controller": names, "position": ("position", x, {"long_name": "position",
+                                                                                  "units": "m"})})
+
+
+def test_robustness_legends_beside_the_axes_and_the_margin_axis_names_only_what_it_draws():
+    fig = plots.robustness(_grid(None))
+    h2, b, abscissa = fig.axes
+    assert b.get_ylabel() == "b(P, K) (log)"
+    fig.canvas.draw()
+    for ax in (h2, abscissa):   # the twelve-entry legend sat over the H2 curves
+        assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+    plots.pyplot().close(fig)
+    fig = plots.robustness(_grid(np.zeros(5)))     # the plant does not change: a nu-gap of 0 is off the log axis
+    b = fig.axes[1]
+    assert b.get_ylabel() == "b(P, K), nu-gap (log)"
+    assert [t.get_text() for t in b.get_legend().get_texts()] == [
+        "nu-gap from design plant (0 at every point: below the log axis)"]
+    plots.pyplot().close(fig)
+    fig = plots.robustness(_grid(np.array([1.0, 0.4, 0.0, 0.4, 1.0])))
+    assert [t.get_text() for t in fig.axes[1].get_legend().get_texts()] == ["nu-gap from design plant"]
+    plots.pyplot().close(fig)

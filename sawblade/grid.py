@@ -502,7 +502,8 @@ def _client(scheduler):
 
 
 def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, scheduler=None, progress=None,
-                  chunk=None, attrs=None, description="grid", identity=None, info=None, stale="refuse", log=None):
+                  chunk=None, attrs=None, description="grid", identity=None, info=None, stale="refuse", log=None,
+                  labels=None):
     """Evaluate ``evaluate`` at every point of ``grid``.
 
     Parameters
@@ -551,6 +552,10 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
     log : file, optional
         Where the messages about reused, resumed and recomputed points go
         (default: standard error).
+    labels : dict, optional
+        ``{name: attributes}`` of coordinates and variables (``units``,
+        ``long_name``), saved with them in the file; like ``info``, not part
+        of the fingerprint.
 
     Returns
     -------
@@ -559,13 +564,13 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
     """
     if path is None:
         return _evaluate(evaluate, grid, variables, coords, None, scheduler, progress, chunk, attrs, description,
-                         identity, info, stale, log)
+                         identity, info, stale, log, labels)
     if Path(path).is_dir():  # refused now: the results would be computed, then fail to replace it
         raise StudyError(f"{path}: is a folder, where this grid's results are to be saved (remove it or choose "
                          "another output)")
     with OutputLock(lock_path(path), f"another process is computing {Path(path).name}"):
         return _evaluate(evaluate, grid, variables, coords, Path(path), scheduler, progress, chunk, attrs,
-                         description, identity, info, stale, log)
+                         description, identity, info, stale, log, labels)
 
 
 def _header(grid, variables, coords, attrs, identity):
@@ -617,7 +622,7 @@ def _data_digest(ds, variables):
 
 
 def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chunk, attrs, description, identity,
-              info, stale, log):
+              info, stale, log, labels=None):
     import xarray as xr
 
     if stale not in ("refuse", "recompute"):
@@ -690,6 +695,9 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     all_coords = dict(zip(grid.names, grid.values))
     all_coords.update(coords or {})
     ds = xr.Dataset(data, coords=all_coords, attrs={k: _attr(v) for k, v in {**attrs, **(info or {})}.items()})
+    for name, attributes in (labels or {}).items():
+        if name in ds.variables:
+            ds[name].attrs.update(attributes)
     if path is not None:
         ds.attrs["grid_header"] = json.dumps(header)
         ds.attrs["fingerprint"] = header["fingerprint"]

@@ -138,6 +138,23 @@ def test_nugap_guarantee_uses_the_design_plants_margin_off_the_grid(rig):
     assert bool(ds["robustly_stable"].sel(eta=1.0).any()) and not bool(ds["robustly_stable"].sel(eta=0.0).any())
 
 
+def test_saved_grids_carry_their_units(rig, tmp_path):
+    """The NetCDF files on disk name the SI units of their coordinates and measures (before: only the datasets
+    returned in memory did; a grid read back from its file was unitless)."""
+    import xarray as xr
+
+    study, controllers = rig
+    robustness_grid(study, {"classical": controllers["classical"]}, Grid(("speed",), (np.array([10.0, 40.0]),)),
+                    path=tmp_path / "grid.nc", progress=False)
+    synthesis_analysis(study, "classical", "speed", [20.0, 40.0], path=tmp_path / "synthesis.nc", progress=False)
+    with xr.open_dataset(tmp_path / "grid.nc") as saved:
+        assert saved["speed"].attrs["units"] == "m/s" and saved["speed"].attrs["long_name"]
+        assert saved["h2_norm"].attrs["units"] == "m/(N s^0.5)" and saved["spectral_abscissa"].attrs["units"] == "1/s"
+    with xr.open_dataset(tmp_path / "synthesis.nc") as saved:
+        assert saved["speed"].attrs["units"] == saved["analysed_at"].attrs["units"] == "m/s"
+        assert saved["h2_norm"].attrs["units"] == "m/(N s^0.5)"
+
+
 def test_synthesis_analysis_diagonal_is_the_design_loop(rig):
     study, controllers = rig
     ds = synthesis_analysis(study, "HINF1", "speed", [20.0, 40.0], progress=False)

@@ -89,11 +89,14 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     identity = {"study": study_identity(study), "controllers": _controller_identity(controllers, settings),
                 "options": {"margin": evaluator.margin, "nugap": evaluator.with_nugap, "peak": evaluator.peak,
                             "certified": evaluator.certified}}
+    labels = _unit_labels(study, grid.names)   # saved in the file too
     ds = evaluate_grid(evaluator, grid, variables=evaluator.variables(), coords=evaluator.coords(grid.names),
                        path=path, scheduler=scheduler, progress=progress, description=description,
-                       identity=identity, info=info, stale="recompute", log=log)
+                       identity=identity, info=info, stale="recompute", log=log, labels=labels)
     ds["stable"] = ds["stable"].astype(bool)
-    _label_units(ds, study, grid.names)
+    for name, attributes in labels.items():    # (a file saved before the labels were: labelled here)
+        if name in ds.variables:
+            ds[name].attrs.update(attributes)
     if "nugap" in ds and "stability_margin" in ds:
         # the nu-gap theorem's ball is b(P0, K) of the design plant, not b(P, K) at each point (which is
         # positive only where K already stabilises P) nor at the grid point nearest the design point
@@ -113,19 +116,18 @@ def _controller_identity(controllers, settings=None):
             for name, K in controllers.items()}
 
 
-def _label_units(ds, study, names):
-    """SI units of the grid coordinates and the measures, as ``units`` attributes; the coordinates' ``long_name``
-    in the study's words (``position of disturbance[0]``)."""
+def _unit_labels(study, names):
+    """``{name: attributes}``: SI units of the grid coordinates ``names`` and the measures; the coordinates'
+    ``long_name`` in the study's words (``position of disturbance[0]``)."""
     from .summary import parameter_title
 
-    for name in names:
-        ds[name].attrs["units"] = unit_label(study.parameter_units(name))
-        ds[name].attrs["long_name"] = parameter_title(study, name)
+    labels = {name: {"units": unit_label(study.parameter_units(name)), "long_name": parameter_title(study, name)}
+              for name in names}
     for name, unit in (("h2_norm", "m/(N s^0.5)"), ("spectral_abscissa", "1/s"), ("open_loop_abscissa", "1/s"),
                        ("peak_gain", "m/N"), ("peak_frequency", "rad/s"), ("open_loop_peak_gain", "m/N"),
                        ("open_loop_peak_frequency", "rad/s")):
-        if name in ds:
-            ds[name].attrs["units"] = unit
+        labels[name] = {"units": unit}
+    return labels
 
 
 def _design_point(study):
@@ -215,16 +217,19 @@ def synthesis_analysis(study, name, parameter, values, *, path=None, scheduler=N
     identity = {"study": study_identity(study),
                 "controller": controller_settings(controller_table(study, name), study.source)}
     forces = len(study.disturbances) or len(study.actuators)
+    unit = unit_label(study.parameter_units(parameter))
+    labels = {parameter: {"units": unit}, "analysed_at": {"units": unit}, "h2_norm": {"units": "m/(N s^0.5)"},
+              "spectral_abscissa": {"units": "1/s"}}
     ds = evaluate_grid(evaluator, Grid((parameter,), (np.asarray(values),)),
                        variables={"stable": ("analysed_at",), "h2_norm": ("analysed_at", "disturbance"),
                                   "spectral_abscissa": ("analysed_at",)},
                        coords={"analysed_at": values, "disturbance": list(range(forces))}, path=path,
                        scheduler=scheduler, progress=progress,
                        attrs={"controller": name, "parameter": parameter}, info={"study": str(study.source)},
-                       description=f"synthesis x analysis ({name})", identity=identity, stale="recompute", log=log)
+                       description=f"synthesis x analysis ({name})", identity=identity, stale="recompute", log=log,
+                       labels=labels)
     ds = ds.rename({parameter: "designed_at"})
     ds["stable"] = ds["stable"].astype(bool)
-    unit = unit_label(study.parameter_units(parameter))
     ds["designed_at"].attrs["units"] = ds["analysed_at"].attrs["units"] = unit
     ds["h2_norm"].attrs["units"] = "m/(N s^0.5)"
     return ds

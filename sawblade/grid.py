@@ -499,6 +499,10 @@ def _client(scheduler):
         return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT), True
     except (OSError, TimeoutError) as exc:
         raise StudyError(f"--scheduler {scheduler!r}: cannot connect to a dask scheduler there ({exc})") from None
+    except Exception as exc:  # a server that is not a dask scheduler: its reply decoded as dask's protocol fails
+        raise StudyError(f"--scheduler {scheduler!r}: the server there did not answer as a dask scheduler "
+                         f"({type(exc).__name__} reading its reply); expected the address of a running "
+                         "dask scheduler") from None
 
 
 def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, scheduler=None, progress=None,

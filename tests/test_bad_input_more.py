@@ -173,3 +173,40 @@ def test_converge_modes_beyond_the_reference_are_the_reference_modes(capsys, tmp
     data = json.loads(capsys.readouterr().out)
     assert data["reference_terms"] == 14 and len(data["reference_frequencies_rad_s"]) == 14
     assert all(len(row) == 14 for rows in data["relative_error"].values() for row in rows)
+
+
+def test_scheduler_address_of_a_server_that_is_not_dask(capsys, tmp_path):
+    """--scheduler at a port where a server answers with bytes that are not dask's protocol: before, a traceback
+    (numpy's MemoryError: dask read a message length of 3 EiB from the reply); now one line, exit 2."""
+    import socket
+    import threading
+
+    from sawblade.cli import main
+
+    pytest.importorskip("distributed")
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+
+    def answer():
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            with connection:
+                connection.sendall(b"HTTP/1.1 400 Bad Request\r\n" * 8)
+
+    threading.Thread(target=answer, daemon=True).start()
+    names = bad._write_inputs(tmp_path, {})
+    address = "tcp://127.0.0.1:%d" % server.getsockname()[1]
+    try:
+        status = main(["analyse", names["{study}"], "--controller", names["{K}"], "--over", "speed=0:10:2",
+                        "--scheduler", address, "--json"])
+    finally:
+        server.close()
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert status == 2 and out == "", err
+    assert f"--scheduler '{address}': the server there did not answer as a dask scheduler" in lines[-1], err
+    assert not any(line.startswith("Traceback") for line in lines), err

@@ -291,7 +291,7 @@ def test_mimo_diagonal_pair_rotated():
 
 
 def test_input_checks():
-    with pytest.raises(ValueError, match="shapes must agree"):
+    with pytest.raises(ValueError, match="as many outputs and as many inputs"):
         gap(tf([1.0], [1.0, 1.0]), mimo_plant(1))
     with pytest.raises(ValueError, match="tol"):
         directed_gap(1.0, 2.0, tol=0.0)

@@ -308,8 +308,6 @@ def closed_loop(P, K, sign=-1):
         ``(I - sign P K)^-1``; its poles are the closed-loop poles. Built by
         :func:`sawblade.lti.loop_matrices` (``z2 = sign u``).
     """
-    if sign not in (-1, 1):
-        raise StudyError(f"sign = {sign!r}: must be -1 (u = -K y) or +1 (u = +K y)")
     P = as_statespace(P, "plant")
     K = as_statespace(K, "controller")
     A, B, C, D = loop_matrices(P, K, sign)

@@ -12,7 +12,21 @@ from ..errors import NumericalError, StudyError
 from .cache import eigenvalues
 from .statespace import block_diagonal, matrices, statespace
 
-__all__ = ["lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
+__all__ = ["feedback_sign", "lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
+
+
+def feedback_sign(sign):
+    """``sign`` as a float, if it is -1 (``u = -K y``) or +1 (``u = +K y``).
+
+    Raises
+    ------
+    StudyError
+        For any other value (``True``, ``0``, ``2``, ``'-'``, NaN), naming it.
+    """
+    if isinstance(sign, (bool, np.bool_)) or not isinstance(sign, (int, float, np.integer, np.floating)) \
+            or sign not in (-1, 1):
+        raise StudyError(f"sign = {sign!r}: must be -1 (u = -K y) or +1 (u = +K y)")
+    return float(sign)
 
 
 def lft_matrices(A, B, C, D, nw, nz, K, sign):
@@ -25,10 +39,12 @@ def lft_matrices(A, B, C, D, nw, nz, K, sign):
     Raises
     ------
     StudyError
-        If ``K``'s size does not match the measurements and controls.
+        If ``sign`` is not -1 or +1 (:func:`feedback_sign`), or ``K``'s size does not match the measurements and
+        controls.
     NumericalError
         If the loop is ill posed (``I - sign D_K D_22`` singular).
     """
+    feedback_sign(sign)
     Ak, Bk, Ck, Dk = matrices(K, "K")
     nu, ny = B.shape[1] - nw, C.shape[0] - nz
     if Dk.shape != (nu, ny):

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import StudyError
 
-__all__ = ["matrices", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
+__all__ = ["matrices", "proper", "same_shape", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
            "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices", "block_diagonal"]
 
 
@@ -24,8 +24,9 @@ def matrices(sys, name="system", continuous=True):
     Raises
     ------
     StudyError
-        For a discrete-time system (unless ``continuous=False``), or anything that is neither a python-control
-        system nor a numeric matrix (the message names ``name``).
+        For a discrete-time system (unless ``continuous=False``), an improper transfer function, matrices with
+        NaN or infinite entries, or anything that is neither a python-control system nor a numeric matrix (the
+        message names ``name``).
     """
     import control as ct
 
@@ -33,20 +34,64 @@ def matrices(sys, name="system", continuous=True):
         dt = sys.dt
         if continuous and dt not in (0, None):
             raise StudyError(f"{name} is a discrete-time system (dt = {dt}); only continuous time is supported")
+        if not isinstance(sys, ct.StateSpace):
+            proper(sys, name)
         ss = sys if isinstance(sys, ct.StateSpace) else ct.ss(sys)
         A, B, C, D = (np.array(M, dtype=float) for M in (ss.A, ss.B, ss.C, ss.D))
         n = A.shape[0]
-        return (A.reshape(n, n), B.reshape(n, ss.ninputs), C.reshape(ss.noutputs, n),
-                D.reshape(ss.noutputs, ss.ninputs))
-    try:
-        D = np.atleast_2d(np.asarray(sys, dtype=float))
-    except (TypeError, ValueError):
-        D = None
-    if D is None or D.ndim != 2:
-        raise StudyError(f"{name} must be a python-control StateSpace or TransferFunction, or a gain matrix; "
-                         f"got {type(sys).__name__}")
-    p, m = D.shape
-    return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
+        A, B, C, D = (A.reshape(n, n), B.reshape(n, ss.ninputs), C.reshape(ss.noutputs, n),
+                      D.reshape(ss.noutputs, ss.ninputs))
+    else:
+        try:
+            D = None if sys is None or isinstance(sys, (str, bytes)) else np.atleast_2d(np.asarray(sys, dtype=float))
+        except (TypeError, ValueError):
+            D = None
+        if D is None or D.ndim != 2:
+            raise StudyError(f"{name} must be a python-control StateSpace or TransferFunction, or a gain matrix; "
+                             f"got {type(sys).__name__}")
+        p, m = D.shape
+        A, B, C = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0))
+    for label, M in zip("ABCD", (A, B, C, D)):
+        if not np.all(np.isfinite(M)):
+            raise StudyError(f"{name} has a NaN or infinite entry in its {label} matrix; its state-space matrices "
+                             "must be finite")
+    return A, B, C, D
+
+
+def same_shape(P1, P2):
+    """``(A, B, C, D)`` of two plants (:func:`matrices`, named ``P1`` and ``P2``) with as many inputs and outputs.
+
+    Raises
+    ------
+    StudyError
+        Naming both shapes (outputs x inputs) when they differ.
+    """
+    M1, M2 = matrices(P1, "P1"), matrices(P2, "P2")
+    if M1[3].shape != M2[3].shape:
+        (p1, m1), (p2, m2) = M1[3].shape, M2[3].shape
+        raise StudyError(f"P1 has {p1} output(s) and {m1} input(s), P2 has {p2} and {m2}: plants compared must have "
+                         "as many outputs and as many inputs")
+    return M1, M2
+
+
+def proper(tf, name):
+    """Refuse a transfer function (or any python-control system other than a ``StateSpace``) that is improper.
+
+    Raises
+    ------
+    StudyError
+        Naming ``name``, the entry and the degrees of its numerator and denominator, or a zero denominator.
+    """
+    for i in range(tf.noutputs):
+        for j in range(tf.ninputs):
+            num = np.trim_zeros(np.atleast_1d(np.asarray(tf.num[i][j], dtype=float)), "f")
+            den = np.trim_zeros(np.atleast_1d(np.asarray(tf.den[i][j], dtype=float)), "f")
+            if den.size == 0:
+                raise StudyError(f"{name} has a zero denominator in entry ({i}, {j})")
+            if num.size > den.size:
+                raise StudyError(
+                    f"{name} is improper: entry ({i}, {j}) has a numerator of degree {num.size - 1} over a "
+                    f"denominator of degree {den.size - 1}; plants and weights must be proper")
 
 
 def block_diagonal(*blocks):
@@ -115,16 +160,7 @@ def as_statespace(value, name: str):
     if isinstance(value, ct.TransferFunction):
         if not ct.isctime(value):
             raise StudyError(f"{name} must be a continuous-time system; it has sample time {value.dt}")
-        for i in range(value.noutputs):
-            for j in range(value.ninputs):
-                num = np.trim_zeros(np.atleast_1d(np.asarray(value.num[i][j], dtype=float)), "f")
-                den = np.trim_zeros(np.atleast_1d(np.asarray(value.den[i][j], dtype=float)), "f")
-                if den.size == 0:
-                    raise StudyError(f"{name} has a zero denominator in entry ({i}, {j})")
-                if num.size > den.size:
-                    raise StudyError(
-                        f"{name} is improper: entry ({i}, {j}) has a numerator of degree {num.size - 1} over a "
-                        f"denominator of degree {den.size - 1}; plants and weights must be proper")
+        proper(value, name)
         try:
             value = ct.ss(value)
         except Exception as exc:  # pragma: no cover - python-control's own message
@@ -141,8 +177,6 @@ def as_statespace(value, name: str):
         raise StudyError(f"{name} must be a python-control StateSpace or TransferFunction (or a static gain "
                          f"matrix); got {type(value).__name__}")
     A, B, C, D = matrices(value, name)
-    if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
-        raise StudyError(f"{name} has non-finite entries in its state-space matrices")
     return ct.ss(A, B, C, D, 0, inputs=list(value.input_labels), outputs=list(value.output_labels))
 
 

@@ -15,12 +15,12 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, StudyError
 from ..lti.norms import hinf_norm, hinf_norm_matrices
 from ..lti.riccati import inverse_sqrt, ncf_riccati, psd_sqrt, refine_riccati
 from ..lti.scaling import modal_scaled
 from ..lti.minimal import minimal_realization
-from ..lti.statespace import block_diagonal, matrices, series_matrices, statespace
+from ..lti.statespace import block_diagonal, matrices, same_shape, series_matrices, statespace
 
 __all__ = ["DirectedGap", "directed_gap", "gap"]
 
@@ -355,11 +355,8 @@ def directed_gap(P1, P2, tol=1e-8, full_output=False, progress=None):
 
 def _check(P1, P2, tol):
     if not (0 < tol < 0.1):
-        raise ValueError(f"tol must lie in (0, 0.1); got {tol!r}")
-    M1, M2 = matrices(P1, "P1"), matrices(P2, "P2")
-    if M1[3].shape != M2[3].shape:
-        raise ValueError(f"P1 is {M1[3].shape[0]}x{M1[3].shape[1]} and P2 is {M2[3].shape[0]}x{M2[3].shape[1]}: "
-                         "the shapes must agree")
+        raise StudyError(f"tol = {tol!r}: must lie in (0, 0.1)")
+    M1, M2 = same_shape(P1, P2)
     return M1[0].shape[0] + M2[0].shape[0]
 
 

@@ -95,8 +95,6 @@ def stability_margin(P, K, sign=-1):
     >>> round(sb.stability_margin(P, ct.tf(1.0, 1.0)), 4), round(sb.stability_margin(P, ct.tf(10.0, 1.0)), 4)
     (0.7069, 0.0995)
     """
-    if sign not in (-1, 1):
-        raise ValueError(f"sign must be -1 (u = -K y) or +1 (u = +K y), not {sign!r}")
     try:
         loop = loop_matrices(P, K, sign)
     except NumericalError:  # ill posed: I - sign D_P D_K singular

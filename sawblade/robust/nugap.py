@@ -16,7 +16,7 @@ from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
 from ..lti.stability import axis_band
 from ..lti.minimal import minimal_realization
-from ..lti.statespace import block_diagonal, matrices, norm1
+from ..lti.statespace import block_diagonal, norm1, same_shape
 
 __all__ = ["chordal_distance", "nugap"]
 
@@ -56,9 +56,7 @@ def chordal_distance(P1, P2, omega):
         the sine of the largest principal angle between the graphs of ``P1(j omega)``
         and ``P2(j omega)`` (for SISO, ``|P2 - P1| / sqrt((1 + |P1|^2)(1 + |P2|^2))``).
     """
-    R1, R2 = SchurResponse(*matrices(P1, "P1")), SchurResponse(*matrices(P2, "P2"))
-    if R1.D.shape != R2.D.shape:
-        raise ValueError(f"P1 is {R1.p}x{R1.m} and P2 is {R2.p}x{R2.m}: the shapes must agree")
+    R1, R2 = (SchurResponse(*M) for M in same_shape(P1, P2))
     w = np.atleast_1d(np.asarray(omega, dtype=float))
     return _kappa(R1.response(w), R2.response(w)).reshape(np.shape(omega))
 
@@ -226,10 +224,7 @@ def nugap(P1, P2, return_frequency=False):
     >>> sb.nugap(ct.tf(0.1, [1, 1]), ct.tf(0.1, [1, -1]))
     1.0
     """
-    M1, M2 = matrices(P1, "P1"), matrices(P2, "P2")
-    if M1[3].shape != M2[3].shape:
-        raise ValueError(f"P1 is {M1[3].shape[0]}x{M1[3].shape[1]} and P2 is {M2[3].shape[0]}x{M2[3].shape[1]}: "
-                         "the shapes must agree")
+    M1, M2 = same_shape(P1, P2)
     S1, S2 = (_SIDES.get(_side, *M) for M in (M1, M2))
     R1, R2 = S1.response, S2.response
     winding = _winding_condition(M1, M2, S1, S2)

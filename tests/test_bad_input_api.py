@@ -1,0 +1,75 @@
+"""Bad arguments to the public Python API: each ends with a StudyError (a ValueError) of one line naming the
+argument, the value and what is allowed, never a raw numpy, scipy or python-control exception, a hang or a
+number computed from input that makes no sense."""
+
+import control as ct
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.errors import StudyError
+
+P1 = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+P2 = ct.ss(np.diag([-2.0, -3.0]), np.eye(2), np.eye(2), np.zeros((2, 2)))
+K1 = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.5]])
+NAN = ct.ss([[np.nan]], [[1.0]], [[1.0]], [[0.0]])
+INF = ct.ss([[-1.0]], [[np.inf]], [[1.0]], [[0.0]])
+IMPROPER = ct.tf([1.0, 0.0, 0.0], [1.0, 1.0])
+
+
+def call(id, f, expect):
+    return pytest.param(f, expect, id=id)
+
+
+CASES = [
+    # before: ValueError 'P1 is 1x1 and P2 is 2x2: the shapes must agree' (not a StudyError)
+    *[call(f"{name}-of-plants-of-other-sizes", lambda f=f: f(P1, P2),
+           ["P1 has 1 output(s) and 1 input(s), P2 has 2 and 2", "as many outputs and as many inputs"])
+      for name, f in (("nugap", sb.nugap), ("gap", sb.gap), ("directed_gap", sb.directed_gap))],
+    call("robustly_stable-of-plants-of-other-sizes", lambda: sb.robustly_stable(P1, P2, K1), ["P2 has 2 and 2"]),
+    # before: ValueError 'array must not contain infs or NaNs' or LinAlgError, naming no argument
+    *[call(f"{name}-with-a-nan-entry", lambda f=f: f(P1, NAN), ["P2 has a NaN or infinite entry in its A matrix"])
+      for name, f in (("nugap", sb.nugap), ("gap", sb.gap), ("directed_gap", sb.directed_gap))],
+    # before: nugap hung (an infinite entry in B)
+    call("nugap-with-an-infinite-entry", lambda: sb.nugap(P1, INF), ["P2 has a NaN or infinite entry in its B"]),
+    # before: LinAlgError 'SVD did not converge' (None read as a gain of NaN)
+    call("nugap-of-none", lambda: sb.nugap(P1, None), ["P2 must be a python-control StateSpace", "got NoneType"]),
+    call("stability_margin-of-a-nan-controller", lambda: sb.stability_margin(P1, [[np.nan]]),
+         ["K has a NaN or infinite entry in its D matrix"]),
+    call("certify_stability-of-a-nan-controller", lambda: sb.certify_stability(_model(), [[np.nan]], "speed", (0, 10)),
+         ["K has a NaN or infinite entry"]),
+    call("closed_loop_poles-of-a-nan-controller", lambda: sb.closed_loop_poles(P1, [[np.nan]]),
+         ["K has a NaN or infinite entry"]),
+    call("hinf_norm-with-a-nan-entry", lambda: sb.hinf_norm(NAN), ["system has a NaN or infinite entry in its A"]),
+    call("h2_norm-with-a-nan-entry", lambda: sb.h2_norm(NAN), ["system has a NaN or infinite entry in its A"]),
+    # before: python-control's "transfer function is non-proper; can't convert to StateSpace system"
+    *[call(f"{name}-of-an-improper-transfer-function", f, ["is improper: entry (0, 0)", "numerator of degree 2"])
+      for name, f in (("nugap", lambda: sb.nugap(P1, IMPROPER)), ("gap", lambda: sb.gap(P1, IMPROPER)),
+                      ("hinf_norm", lambda: sb.hinf_norm(IMPROPER)),
+                      ("stability_margin", lambda: sb.stability_margin(IMPROPER, K1)))],
+    # before: ValueError 'sign must be ...' (not a StudyError); True was taken for +1
+    *[call(f"stability_margin-sign-{sign!r}", lambda sign=sign: sb.stability_margin(P1, K1, sign=sign),
+           [f"sign = {sign!r}", "must be -1 (u = -K y) or +1 (u = +K y)"]) for sign in (0, 2, "-", True)],
+    # before: the poles of the loop with u = 5 K y, and a certificate for the loop with u = 0
+    call("closed_loop_poles-sign-5", lambda: sb.closed_loop_poles(P1, K1, sign=5), ["sign = 5"]),
+    call("certify_stability-sign-0", lambda: sb.certify_stability(_model(), K1, "speed", (0, 10), sign=0),
+         ["sign = 0"]),
+    # before: ValueError 'tol must lie in (0, 0.1)'
+    call("directed_gap-tol-0", lambda: sb.directed_gap(P1, P1, tol=0.0), ["tol = 0.0", "(0, 0.1)"]),
+]
+
+
+def _model():
+    blade = sb.Blade(span=0.8)
+    return sb.build_model(blade, sb.Operation(tension=300.0, speed=10.0), actuators=[sb.Actuator(at=0.3)],
+                          sensors=[sb.Sensor(at=0.3)], discretisation=sb.Discretisation(terms=4))
+
+
+@pytest.mark.parametrize("f, expect", CASES)
+def test_bad_argument_is_a_one_line_study_error(f, expect):
+    with pytest.raises(StudyError) as info:
+        f()
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 1000, message
+    for text in expect:
+        assert text in message, (text, message)

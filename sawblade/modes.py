@@ -26,10 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .errors import NumericalError, SawbladeWarning
+from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
-__all__ = ["hermitian", "Modes", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
+__all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
            "DIVERGENCE", "FLUTTER"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
@@ -183,6 +183,24 @@ def classify(eigenvalues, scale=0.0):
     return codes
 
 
+def mode_count(count, size, name="count"):
+    """``count`` modes of a system of ``size`` modes: a whole number >= 1, at most ``size`` (None: all of them).
+
+    Raises
+    ------
+    StudyError
+        For 0, a negative or fractional number, or anything that is not a number, naming ``name``.
+    """
+    if count is None:
+        return size
+    whole = isinstance(count, (int, np.integer)) or (isinstance(count, (float, np.floating))
+                                                     and math.isfinite(count) and float(count).is_integer())
+    if isinstance(count, (bool, np.bool_)) or not whole or count < 1:
+        raise StudyError(f"{name} = {count!r}: must be a whole number of modes >= 1 (at most the {size} of the "
+                         "model are computed)")
+    return min(int(count), size)
+
+
 def eigenmodes(system, count=None, method="auto", with_vectors=True):
     """Eigenmodes of a second-order system, ascending in frequency.
 
@@ -191,7 +209,7 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
     system : SecondOrderSystem
         The system at one parameter point.
     count : int, optional
-        Number of modes (all ``n`` by default).
+        Number of modes, at least 1 (all ``n`` by default; more than ``n`` gives the ``n``).
     method : {"auto", "hermitian", "general", "arnoldi"}
         ``"auto"`` uses the Hermitian form when the system is gyroscopic
         conservative with ``K`` positive definite, the general one otherwise;
@@ -208,10 +226,13 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
     -------
     Modes
     """
+    if not hasattr(system, "is_gyroscopic_conservative"):
+        raise StudyError(f"system must be a SecondOrderSystem (a model at one parameter point: model.at(...), or "
+                         f"use model.modes()); got {type(system).__name__}")
     n = system.size
-    count = n if count is None else max(1, min(int(count), n))
+    count = mode_count(count, n)
     if method not in ("auto", "hermitian", "general", "arnoldi"):
-        raise ValueError(f"method = {method!r}: use 'auto', 'hermitian', 'general' or 'arnoldi'")
+        raise StudyError(f"method = {method!r}: use 'auto', 'hermitian', 'general' or 'arnoldi'")
     if method != "general" and system.is_gyroscopic_conservative:
         result = hermitian(system, count)
         if result is not None:

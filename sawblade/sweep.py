@@ -20,7 +20,8 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
-from .modes import STABILITY_NAMES, hermitian, eigenmodes
+from .errors import StudyError
+from .modes import STABILITY_NAMES, hermitian, eigenmodes, mode_count
 from .progress import progress_bar
 from .units import unit_label
 
@@ -352,6 +353,19 @@ def _solve_chunk(solve, values, bar):
     return out
 
 
+def _sweep_values(values, key):
+    """The values of a sweep of ``key`` as a 1-D float array of at least one value."""
+    try:
+        array = None if values is None or isinstance(values, (str, bytes)) else np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.ndim != 1 or array.size == 0:
+        shown = repr(values)
+        raise StudyError(f"values = {shown if len(shown) <= 60 else shown[:57] + '...'} for {key}: expected a "
+                         "non-empty sequence of numbers")
+    return array
+
+
 def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     """Sweep one affine parameter of a :class:`~sawblade.model.ParametricSystem`.
 
@@ -375,8 +389,11 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     xarray.Dataset
         See :func:`modes_dataset`.
     """
-    count = min(6 if count is None else int(count), model.size)
+    count = mode_count(6 if count is None else count, model.size)
     key = model.parameter_key(parameter)
+    values = _sweep_values(values, key)
+    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise StudyError(f"workers = {workers!r}: must be a whole number >= 1 (threads solving the points)")
     candidates = candidate_count(count, model.size)
 
     def make_solver():

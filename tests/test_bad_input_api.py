@@ -55,6 +55,22 @@ CASES = [
     call("certify_stability-sign-0", lambda: sb.certify_stability(_model(), K1, "speed", (0, 10), sign=0),
          ["sign = 0"]),
     # before: ValueError 'tol must lie in (0, 0.1)'
+    # before: count = 0 and -1 gave one mode, 2.5 two and '3' three, without a word
+    *[call(f"modes-count-{count!r}", lambda count=count: _model().modes(count=count),
+           [f"count = {count!r}", "a whole number of modes >= 1"]) for count in (0, -1, 2.5, "3")],
+    # before: AttributeError 'ParametricSystem' object has no attribute 'is_gyroscopic_conservative'
+    call("eigenmodes-of-a-parametric-model", lambda: sb.eigenmodes(_model()),
+         ["system must be a SecondOrderSystem", "got ParametricSystem"]),
+    # before: ValueError 'negative dimensions are not allowed'; count 0 an empty result
+    *[call(f"sweep-count-{count}", lambda count=count: _model().sweep("speed", [1.0, 2.0], count=count),
+           [f"count = {count}"]) for count in (0, -1)],
+    # before: a TypeError (iteration over a 0-d array), ValueError of numpy, or an empty data set
+    *[call(f"sweep-values-{name}", lambda values=values: sb.sweep(_model(), "speed", values),
+           [f"values = {shown} for speed", "a non-empty sequence of numbers"])
+      for name, values, shown in (("scalar", 5.0, "5.0"), ("none", None, "None"), ("empty", [], "[]"),
+                                  ("nested", [[1, 2], [3, 4]], "[[1, 2], [3, 4]]"), ("words", ["a"], "['a']"))],
+    # before: workers 0 and -1 ran as 1
+    call("sweep-workers-0", lambda: _model().sweep("speed", [1.0, 2.0], workers=0), ["workers = 0", ">= 1"]),
     call("directed_gap-tol-0", lambda: sb.directed_gap(P1, P1, tol=0.0), ["tol = 0.0", "(0, 0.1)"]),
 ]
 

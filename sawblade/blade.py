@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_RATE, MIN_RATE
+from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, MIN_RATE, brief
 from .errors import StudyError
 from .transducers import gap_inductance
 
@@ -304,6 +304,9 @@ class Discretisation:
         if len(terms) not in (1, 2) or any(isinstance(t, bool) or not isinstance(t, int) or t < 1 for t in terms):
             raise StudyError(f"discretisation.terms = {self.terms!r}: must be an integer >= 1 "
                              "(plates: [terms_x, terms_y])")
+        if max(terms) > MAX_TERMS or math.prod(terms) > MAX_PLATE_TERMS:
+            raise StudyError(f"discretisation.terms = {brief(self.terms)}: allowed range is [1, {MAX_TERMS}] "
+                             f"(plates: each in [1, {MAX_TERMS}], terms_x * terms_y <= {MAX_PLATE_TERMS})")
         _set(self, "terms", terms[0] if len(terms) == 1 else terms)
 
 

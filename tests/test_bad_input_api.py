@@ -71,6 +71,11 @@ CASES = [
                                   ("nested", [[1, 2], [3, 4]], "[[1, 2], [3, 4]]"), ("words", ["a"], "['a']"))],
     # before: workers 0 and -1 ran as 1
     call("sweep-workers-0", lambda: _model().sweep("speed", [1.0, 2.0], workers=0), ["workers = 0", ">= 1"]),
+    # before: accepted; build_model(Blade(), discretisation=Discretisation(terms=10**6)) then ran for hours
+    call("discretisation-terms-beyond-range", lambda: sb.Discretisation(terms=10**6),
+         ["discretisation.terms = 1000000", "allowed range is [1, 400]"]),
+    call("discretisation-plate-terms-beyond-range", lambda: sb.Discretisation(terms=(100, 100)),
+         ["discretisation.terms = (100, 100)", "terms_x * terms_y <= 2500"]),
     call("directed_gap-tol-0", lambda: sb.directed_gap(P1, P1, tol=0.0), ["tol = 0.0", "(0, 0.1)"]),
 ]
 

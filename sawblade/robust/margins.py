@@ -173,8 +173,11 @@ def _gain_ranges(P, K, omega):
 def _stable_with(P, K, k):
     """Whether ``u = -k K y`` stabilises ``P``; False where ``k K`` is so large that the loop's matrices overflow
     (a factor of 1e200 on a controller of gain 1e-100: no gain anyone applies)."""
+    scaled = _scaled(K, k)
+    if not (np.all(np.isfinite(scaled.C)) and np.all(np.isfinite(scaled.D))):
+        return False  # k K overflowed
     try:
-        return is_stable(closed_loop_poles(P, _scaled(K, k)))
+        return is_stable(closed_loop_poles(P, scaled))
     except (np.linalg.LinAlgError, NumericalError):
         return False
 

@@ -607,7 +607,17 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
     """
     wanted = {"any": (DIVERGENCE, FLUTTER), "flutter": (FLUTTER,), "divergence": (DIVERGENCE,)}
     if kind not in wanted:
-        raise ValueError(f"kind = {kind!r}: use 'any', 'flutter' or 'divergence'")
+        raise StudyError(f"kind = {kind!r}: use 'any', 'flutter' or 'divergence'")
+    try:
+        low, high = float(low), float(high)
+    except (TypeError, ValueError):
+        raise StudyError(f"instability_onset: the interval [{low!r}, {high!r}] of {parameter}: expected two numbers")\
+            from None
+    if not (math.isfinite(low) and math.isfinite(high) and high > low):
+        raise StudyError(f"instability_onset: the interval [{low!r}, {high!r}] of {parameter}: expected finite "
+                         "ends, low < high")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise StudyError(f"instability_onset: samples = {samples!r}: expected an integer >= 2")
 
     def unstable(value):   # the eigenvalues alone (no mode shapes): about three times faster
         modes = eigenmodes(model.at(**{parameter: value}), count, with_vectors=False)

@@ -149,6 +149,17 @@ class GeneralizedPlant:
     measurements: int
 
 
+def _weights(name, value, count, per):
+    """``value`` as ``count`` finite, non-negative weights (one, or one per ``per``), else a StudyError."""
+    try:
+        weights = np.broadcast_to(np.asarray(value, dtype=float), (count,))
+    except (TypeError, ValueError):
+        raise StudyError(f"{name} = {value!r}: expected one number or {count} (one per {per})") from None
+    if not np.all(np.isfinite(weights)) or np.any(weights < 0.0):
+        raise StudyError(f"{name} = {value!r}: weights must be finite and >= 0")
+    return weights
+
+
 def generalized_plant(model, disturbances=None, performance=None, control_weight=1.0, noise_weight=None,
                       energy=False, **parameters):
     """The generalised plant for H2 / H-infinity design.
@@ -196,8 +207,8 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
     if noise_weight is None:
         noise = [np.sqrt(s.noise) if s.noise > 0 else 1e-3 * abs(s.gain) for s in model.sensors]
     else:
-        noise = np.broadcast_to(np.asarray(noise_weight, dtype=float), (ny,))
-    rho = np.broadcast_to(np.asarray(control_weight, dtype=float), (nu,))
+        noise = _weights("noise_weight", noise_weight, ny, "sensor")
+    rho = _weights("control_weight", control_weight, nu, "actuator")
     C_z = np.zeros((len(points_z), N))
     C_z[:, :n] = phi_z
     rows = [C_z]

@@ -22,6 +22,17 @@ def call(id, f, expect):
 
 
 CASES = [
+    # before: a negative or NaN weight entered the generalised plant as given (z = rho u with rho = NaN)
+    *[call(f"generalized_plant-{name}-{label}", lambda name=name, value=value: sb.generalized_plant(
+        _model(), **{name: value}), [f"{name} = {value!r}", "finite and >= 0"])
+      for name in ("control_weight", "noise_weight") for label, value in (("negative", -1.0), ("nan", float("nan")))],
+    call("generalized_plant-weights-of-the-wrong-count", lambda: sb.generalized_plant(_model(), control_weight=[1, 2, 3]),
+         ["control_weight = [1, 2, 3]", "one number or 1 (one per actuator)"]),
+    # before: (None, None), 'stable over the interval', for a reversed interval or a scan of 0 or 1 samples
+    call("instability_onset-reversed", lambda: sb.instability_onset(_model(), "speed", 60.0, 0.0),
+         ["[60.0, 0.0] of speed", "low < high"]),
+    call("instability_onset-one-sample", lambda: sb.instability_onset(_model(), "speed", 0.0, 60.0, samples=1),
+         ["samples = 1", "integer >= 2"]),
     # before: ValueError 'P1 is 1x1 and P2 is 2x2: the shapes must agree' (not a StudyError)
     *[call(f"{name}-of-plants-of-other-sizes", lambda f=f: f(P1, P2),
            ["P1 has 1 output(s) and 1 input(s), P2 has 2 and 2", "as many outputs and as many inputs"])

@@ -642,7 +642,7 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
             complete = same and _complete(ds, grid, variables, coords)
             if complete and ds.attrs.get("data_digest") == _data_digest(ds, variables):
                 print(f"reusing {path.name}: nothing it depends on changed ({grid.size} points)", file=log)
-                return ds
+                return _labelled(ds, labels)   # (a file saved before its labels were)
             changed = (f"{path.name} cannot be read or has no fingerprint" if saved is None else
                        f"{path.name}'s values differ from the digest saved with them (edited or damaged)" if complete
                        else f"{path.name} lacks variables or points" if same
@@ -699,15 +699,21 @@ def _evaluate(evaluate, grid, variables, coords, path, scheduler, progress, chun
     all_coords = dict(zip(grid.names, grid.values))
     all_coords.update(coords or {})
     ds = xr.Dataset(data, coords=all_coords, attrs={k: _attr(v) for k, v in {**attrs, **(info or {})}.items()})
-    for name, attributes in (labels or {}).items():
-        if name in ds.variables:
-            ds[name].attrs.update(attributes)
+    _labelled(ds, labels)
     if path is not None:
         ds.attrs["grid_header"] = json.dumps(header)
         ds.attrs["fingerprint"] = header["fingerprint"]
         ds.attrs["data_digest"] = _data_digest(ds, variables)
         write_netcdf(ds, path)
         journal_path(path).unlink()
+    return ds
+
+
+def _labelled(ds, labels):
+    """``ds`` with the attributes ``labels`` (``{name: attributes}``) on those of its variables it has."""
+    for name, attributes in (labels or {}).items():
+        if name in ds.variables:
+            ds[name].attrs.update(attributes)
     return ds
 
 

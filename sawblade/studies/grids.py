@@ -89,14 +89,11 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     identity = {"study": study_identity(study), "controllers": _controller_identity(controllers, settings),
                 "options": {"margin": evaluator.margin, "nugap": evaluator.with_nugap, "peak": evaluator.peak,
                             "certified": evaluator.certified}}
-    labels = _unit_labels(study, grid.names)   # saved in the file too
+    labels = _unit_labels(study, grid.names)
     ds = evaluate_grid(evaluator, grid, variables=evaluator.variables(), coords=evaluator.coords(grid.names),
                        path=path, scheduler=scheduler, progress=progress, description=description,
                        identity=identity, info=info, stale="recompute", log=log, labels=labels)
     ds["stable"] = ds["stable"].astype(bool)
-    for name, attributes in labels.items():    # (a file saved before the labels were: labelled here)
-        if name in ds.variables:
-            ds[name].attrs.update(attributes)
     if "nugap" in ds and "stability_margin" in ds:
         # the nu-gap theorem's ball is b(P0, K) of the design plant, not b(P, K) at each point (which is
         # positive only where K already stabilises P) nor at the grid point nearest the design point
@@ -228,8 +225,6 @@ def synthesis_analysis(study, name, parameter, values, *, path=None, scheduler=N
                        attrs={"controller": name, "parameter": parameter}, info={"study": str(study.source)},
                        description=f"synthesis x analysis ({name})", identity=identity, stale="recompute", log=log,
                        labels=labels)
-    ds = ds.rename({parameter: "designed_at"})
+    ds = ds.rename({parameter: "designed_at"})   # (its units kept)
     ds["stable"] = ds["stable"].astype(bool)
-    ds["designed_at"].attrs["units"] = ds["analysed_at"].attrs["units"] = unit
-    ds["h2_norm"].attrs["units"] = "m/(N s^0.5)"
     return ds

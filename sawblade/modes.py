@@ -90,7 +90,8 @@ class Modes:
         """``zeta = -sigma / |lambda|`` [-] (0 for a zero eigenvalue)."""
         mag = np.abs(self.eigenvalues)
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
+            # + 0.0 turns the -0.0 of an undamped mode into 0.0
+            return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0) + 0.0
 
     @property
     def stability(self):

@@ -57,6 +57,8 @@ def test_conservative_eigenvalues_are_purely_imaginary(blade):
     hermitian = m.modes(8, method="hermitian")
     assert np.array_equal(hermitian.growth_rates, np.zeros(8))
     assert np.allclose(hermitian.frequencies_rad_s, general.frequencies_rad_s, rtol=1e-11)
+    # zero damping is +0, never the -0 of -sigma / |lambda| (shown as "-0" in tables and JSON)
+    assert all(math.copysign(1.0, z) > 0 for z in hermitian.damping_ratios)
 
 
 def test_string_frequencies_exact_with_polynomials_at_40_terms():

@@ -3,6 +3,7 @@ ends with exit status 2, one line on standard error naming the key or file with 
 value and the allowed range, nothing on standard output and nothing written."""
 
 import json
+import re
 import os
 import subprocess
 import sys
@@ -880,8 +881,12 @@ def test_init_narrow_is_a_study_run_accepts(capsys, tmp_path):
     path = tmp_path / "narrow.toml"
     assert main(["init", "narrow", "--out", str(path)]) == 0
     assert main(["run", str(path), "--out", str(tmp_path / "report"), "--json"]) == 0
-    out = capsys.readouterr().out.strip().splitlines()[-1]
-    assert Path(json.loads(out)["report"]).exists()
+    captured = capsys.readouterr()
+    page = Path(json.loads(captured.out.strip().splitlines()[-1])["report"]).read_text()
+    # the starting controller acts (its weights match the sensor's scale) and no transducer sits on a node
+    assert "warning:" not in captured.err and "barely acts" not in page
+    reduction = float(re.search(r"changes the first resonant peak .*? by ([-+0-9.e]+) dB", page).group(1))
+    assert reduction < -3.0
 
 
 def test_init_refuses_to_overwrite(capsys, tmp_path):

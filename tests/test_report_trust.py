@@ -250,3 +250,28 @@ def test_time_response_captions_name_the_responses_beyond_the_limits(small_run):
     impulse = [c for c in captions if c.startswith("Impulse response from actuator 0")]
     assert impulse and all("1 A s of its command" in c and "judged on the disturbance responses" in c
                            for c in impulse)
+
+
+def test_a_controller_that_barely_acts_is_flagged(tmp_path):
+    """The starting narrow study with a sensor gain of 1 per metre: its loop-shaping weights, sized for a
+    2000 V/m probe, give a stable controller with b(P, K) near 1 that moves no peak (by about 1e-10 dB);
+    the report says so in its section and in the summary's flags."""
+    import contextlib
+    import io
+
+    from sawblade.cli import main
+    from sawblade.studies.templates import template
+
+    data = tomllib.loads(template("narrow"))
+    data["sensor"][0].pop("gain")
+    data["discretisation"]["terms"] = 12
+    data["analysis"] = {"modes": 4, "mode_shapes": 0, "error_estimate": False}
+    (tmp_path / "idle.toml").write_text(_toml(data))
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), warnings.catch_warnings():
+        assert main(["run", str(tmp_path / "idle.toml"), "--out", str(tmp_path / "out")]) == 0, err.getvalue()
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "barely acts on the blade" in _summary(page)
+    assert re.search(r"Warning: The loop changes no resonant peak of the deflection by as much as 0.1 dB "
+                     r"\(at most [0-9.e-]+ dB\)", page)
+    assert "warning: the loop changes no resonant peak" in err.getvalue()

@@ -194,6 +194,28 @@ def _limit_levels(model, point, command_unit=None):
     return [(x.value, f"limit: {x.what}") for x in found if math.isfinite(x.value)]
 
 
+#: a loop that moves no resonant peak by this much [dB] barely acts on the blade
+IDLE_LOOP_DB = 0.1
+
+
+def _idle_loop(sec, summary, reductions):
+    """Warn (and flag ``summary``'s loop) when the loop moves no resonant peak by :data:`IDLE_LOOP_DB`.
+
+    ``reductions`` are the peak reductions [dB] of every disturbance-deflection pair. A controller whose
+    weights do not match the plant's scale (a sensor gain of 1 per metre against millimetre deflections, a
+    command in newtons) can come out of a synthesis stable and with b(P, K) near 1 while doing nothing.
+    """
+    changes = np.abs(np.concatenate([np.ravel(r) for r in reductions])) if reductions else np.zeros(0)
+    if not changes.size or changes.max() >= IDLE_LOOP_DB:
+        return
+    text = (f"the loop changes no resonant peak of the deflection by as much as {IDLE_LOOP_DB:g} dB (at most "
+            f"{changes.max():.2g} dB): the controller barely acts on the blade; check its weights against the "
+            "plant's scale (the sensor gain, the actuator's units)")
+    sec.text("Warning: " + text[0].upper() + text[1:] + ".", "warning")
+    if summary[0] is not None:
+        summary[0].flag(text, loop=summary[1])
+
+
 def _where(at):
     """A position [m] in words."""
     return f"({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
@@ -256,6 +278,7 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
         sec.text(f"The loop changes the first resonant peak ({first['frequency'][k] / (2 * np.pi):.4g} Hz, "
                  f"resonance {k + 1}) of the deflection at {at_z[0]} per force at {at_d[0]} by "
                  f"{-first['reduction_db'][k]:+.3g} dB.")
+    _idle_loop(sec, summary, [peaks["reduction_db"][np.isfinite(peaks["open_peak"])] for _, _, peaks in a["peaks"]])
     s = a["sinusoid"]
     f_hz = s["frequency"] / (2 * np.pi)
     so, sc = s["open"], s["closed"]

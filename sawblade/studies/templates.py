@@ -47,13 +47,14 @@ value = 0.5               # per metre when distributed (N s/m^2); at a point: N/
 # at = 0.45               # a point load at x (m, inside the span); or
 # region = [0.2, 0.7]     # a load over x1 < x2; neither: the whole span
 
-[[actuator]]              # a point force input at x = 0.3 m
-at = 0.3
+[[actuator]]              # a point force input at x = 0.25 m (on no node of the low modes: 0.3 m = l/3 is mode 3's)
+at = 0.25
 model = "force"           # "force" | "second_order" | "electromagnet"
 
 [[sensor]]                # a position sensor, collocated
-at = 0.3
+at = 0.25
 measures = "position"     # "position" | "velocity"
+gain = 2000.0             # V/m: an eddy-current probe (2 V/mm); the weights below are sized for this scale
 
 [[disturbance]]           # a point force at mid-span (cutting and wheel excitation)
 at = 0.45

@@ -275,3 +275,23 @@ def test_a_controller_that_barely_acts_is_flagged(tmp_path):
     assert re.search(r"Warning: The loop changes no resonant peak of the deflection by as much as 0.1 dB "
                      r"\(at most [0-9.e-]+ dB\)", page)
     assert "warning: the loop changes no resonant peak" in err.getvalue()
+
+
+def test_a_report_without_the_error_estimate_says_convergence_is_unchecked(tmp_path):
+    """With analysis.error_estimate = false and nothing else needing the band, the report says no band is
+    known (in its summary and its model section) instead of saying nothing about convergence."""
+    import contextlib
+    import io
+
+    from sawblade.cli import main
+    from sawblade.studies.templates import template
+
+    data = tomllib.loads(template("wide"))
+    data["discretisation"]["terms"] = [6, 3]
+    data["analysis"] = {"modes": 3, "mode_shapes": 0, "error_estimate": False}
+    (tmp_path / "wide.toml").write_text(_toml(data))
+    with contextlib.redirect_stderr(io.StringIO()), warnings.catch_warnings():
+        assert main(["run", str(tmp_path / "wide.toml"), "--out", str(tmp_path / "out")]) == 0
+    page = (tmp_path / "out" / "report.html").read_text()
+    said = "not checked for convergence in the number of terms (analysis.error_estimate = false)"
+    assert said in _summary(page) and page.count(said) == 2 and "converged up to" not in page

@@ -249,6 +249,11 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         sec.text(band_text(band))
         findings.remark(f"The model's modes are converged up to {band.frequency_hz:.4g} Hz ({band.converged} of "
                         f"{band.modes}, relative error estimate below {band.tolerance:g}); figures shade above.")
+    else:
+        text = ("The modes are not checked for convergence in the number of terms (analysis.error_estimate = "
+                "false): no converged band is known, and the figures shade none.")
+        sec.text(text)
+        findings.remark(text)
     header = ["mode", "frequency [Hz]", "frequency [rad/s]", "growth rate [1/s]", "damping ratio", "stability"]
     if "error_estimate" in summary:
         header.append("relative error estimate")

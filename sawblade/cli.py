@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .optional import hidden, write_netcdf
+from .units import position_label
 
 __all__ = ["main"]
 
@@ -811,7 +812,7 @@ def _cmd_simulate(args, study):
     lines = [f"{ramp.describe()} ({result.loop} loop): {result.steps} steps of up to {result.step:.3g} s "
              f"(highest frequency kept {result.highest_frequency:.4g} rad/s, {result.modes} blade coordinates)"]
     for k, at in enumerate(result.performance_points):
-        lines.append(f"  deflection at {at}: peak {result.peak_deflection[k]:.4g} m, RMS {result.rms_deflection[k]:.4g} m")
+        lines.append(f"  deflection at {position_label(at)}: peak {result.peak_deflection[k]:.4g} m, RMS {result.rms_deflection[k]:.4g} m")
     for k, value in enumerate(result.peak_command):
         lines.append(f"  command u[{k}]: peak {value:.4g} {units[k]}")
     for item in result.limits:

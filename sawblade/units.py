@@ -16,7 +16,7 @@ import sys
 from .bounds import MAX_UNIT_TEXT, brief
 from .errors import StudyError
 
-__all__ = ["to_si", "to_si_any", "registry", "describe_unit", "unit_label"]
+__all__ = ["to_si", "to_si_any", "registry", "describe_unit", "unit_label", "position_label"]
 
 _REGISTRY = None
 
@@ -91,6 +91,13 @@ def _import_pint():
 def unit_label(unit):
     """A unit as labels and files show it: ``"kg/m^3"``, ``"N s/m^2"`` for pint's ``"kg/m**3"``, ``"N*s/m**2"``."""
     return unit.replace("**", "^").replace("*", " ")
+
+
+def position_label(at):
+    """A point on the blade as text shows it: ``"x = 0.3 m"``, or ``"(x, y) = (0.3, 0.02) m"`` on a plate."""
+    if isinstance(at, (int, float)) or getattr(at, "ndim", 1) == 0:
+        return f"x = {float(at):g} m"
+    return f"(x, y) = ({float(at[0]):g}, {float(at[1]):g}) m"
 
 
 def describe_unit(unit):

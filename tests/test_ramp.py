@@ -364,6 +364,8 @@ def test_simulate_json_and_files(capsys, tmp_path):
     ds = xr.open_dataset(tmp_path / "ramp" / "ramp.nc", engine="h5netcdf")
     assert float(ds["deflection"].max()) <= payload["peak_deflection_m"]
     ds.close()
+    status, out, err = cli(capsys, "simulate", str(RIG), "--ramp", "speed=0:40:0.2", "--modes", "6")
+    assert status == 0 and "  deflection at x = 0.3 m: peak " in out  # the point with its unit, as the report has it
 
 
 def test_parse_ramp():

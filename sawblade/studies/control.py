@@ -10,6 +10,7 @@ import numpy as np
 from ..lti.cache import poles as poles_of
 from ..robust.margins import format_gain_ranges, loop_margins
 from ..transducers import actuator_parameters
+from ..units import position_label
 from .output import save_figure
 from .stages import bar_title
 from .summary import controller_name
@@ -90,7 +91,7 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     if note:
         sec.text(f"Margins: {note}.", "warning")
     for k, actuator in enumerate(study.actuators):
-        sec.table(["quantity", "value"], [("position", _where(actuator.at))] + actuator_parameters(actuator),
+        sec.table(["quantity", "value"], [("position", position_label(actuator.at))] + actuator_parameters(actuator),
                   caption=f"actuator[{k}]: the model the controller was designed for")
         if actuator.model == "electromagnet" and actuator.drive == "voltage":
             sec.text("Voltage drive: L di/dt + R i + k_e w_t = v with k_e = k_i (energy conservation); L and R "
@@ -216,11 +217,6 @@ def _idle_loop(sec, summary, reductions):
         summary[0].flag(text, loop=summary[1])
 
 
-def _where(at):
-    """A position [m] in words."""
-    return f"({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
-
-
 def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, summary=(None, "controller"),
                            progress=False):
     """Disturbance, noise and effort responses, open loop against closed loop (:mod:`sawblade.responses`).
@@ -241,8 +237,8 @@ def _closed_loop_responses(sec, study, result, out, files, bode, band_hz=None, s
                              progress=progress)
     maps, omega = a["maps"], a["omega"]
     z, d, u, noises = maps["deflections"], maps["disturbances"], maps["commands"], maps["noises"]
-    at_z = [_where(p) for p in performance]
-    at_d = [_where(p) for p in points]
+    at_z = [position_label(p) for p in performance]
+    at_d = [position_label(p) for p in points]
     units = maps["command_units"]
     pairs = [(j, i) for i in d for j in z][:4]
     limit_table = limit_rows(a, model, at_z)     # the figures flag what the table marks BEYOND

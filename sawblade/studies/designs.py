@@ -30,6 +30,7 @@ from ..lti.statespace import format_eigenvalue, matrices, statespace
 from ..plant import GeneralizedPlant, generalized_plant, plant
 from ..robust.margin import stability_margin
 from ..study.controllers import controller_settings, controller_table
+from ..units import position_label
 
 __all__ = ["NODE_TOLERANCE", "BAND_MODES", "WORST_SPEED_SAMPLES", "nodal_ratios", "nodal_warnings", "Design", "design",
            "analyse"]
@@ -108,7 +109,7 @@ def nodal_warnings(model, count=BAND_MODES, tolerance=NODE_TOLERANCE):
             for mode in np.flatnonzero(ratio < tolerance):
                 w = omega[mode]
                 frequency = f"{w / (2 * math.pi):.4g} Hz" if np.isfinite(w) else "not oscillatory"
-                where = f"x = {at:g} m" if np.ndim(at) == 0 else f"(x, y) = ({at[0]:g}, {at[1]:g}) m"
+                where = position_label(at)
                 role = "uncontrollable from it" if group == "actuator" else "unobservable by it"
                 text = (f"{group}[{k}] at {where} sits on a node of stationary mode {mode + 1} ({frequency}): "
                         f"|phi(x)| / max |phi| = {ratio[mode]:.2g}, so the mode is (nearly) {role}")

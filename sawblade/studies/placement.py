@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import NumericalError, StudyError
 from ..files import write_text
-from ..units import unit_label
+from ..units import position_label, unit_label
 
 __all__ = ["PlacementCandidate", "Placement", "choose_placement", "format_placement", "placement_section", "SHAPE_POINTS",
            "PLATE_SHAPE_POINTS"]
@@ -148,13 +148,8 @@ def _moved(study, settings, at):
     for section, index in (("actuator", settings["pair"]), ("sensor", settings["sensor"])):
         tables = data[section] if isinstance(data[section], list) else [data[section]]
         tables[index]["at"] = value
-    moved = parse_study(data, source=f"{study.source} (pair at {_where(at)})")
+    moved = parse_study(data, source=f"{study.source} (pair at {position_label(at)})")
     return dataclasses.replace(moved, controllers=study.controllers)
-
-
-def _where(at):
-    """``x = 0.3 m`` or ``(x, y) = (0.3, 0.02) m``."""
-    return f"(x, y) = ({at[0]:g}, {at[1]:g}) m" if isinstance(at, tuple) else f"x = {at:g} m"
 
 
 def _screen_count(model, modes):
@@ -528,7 +523,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
                  "also measures less."))
     rows = []
     for c in result.candidates:
-        where = _where(c.at) + (" (the study's)" if c.baseline else "")
+        where = position_label(c.at) + (" (the study's)" if c.baseline else "")
         screened = "yes" if c.screened else "near a node; designed as the baseline" if c.near_node else "no"
         note = "best" if c is result.best else c.note or ("" if c.certified or c.screened else "not certified")
         rows.append([where, screened, f"{c.smallest_ratio:.3g} (mode {c.smallest_mode})",
@@ -540,15 +535,15 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
         verdict = f"No candidate's {name} design was certified."
     else:
         best = result.best
-        verdict = f"Best: {_where(best.at)}, {best.value:.6g} {unit}."
+        verdict = f"Best: {position_label(best.at)}, {best.value:.6g} {unit}."
         if best is base:
             verdict += " It is the study's own position: no candidate certifies more."
         elif math.isfinite(result.ratio):
             what = "limit" if result.objective == "cutting_load" else "performance (its worst case over the best's)"
-            verdict += (f" The study's own position {_where(base.at)} certifies {base.value:.6g} {unit}: the best "
+            verdict += (f" The study's own position {position_label(base.at)} certifies {base.value:.6g} {unit}: the best "
                         f"gives {result.ratio:.4g} times its {what}.")
         else:
-            verdict += (f" The study's own position {_where(base.at)} has no certified design"
+            verdict += (f" The study's own position {position_label(base.at)} has no certified design"
                         + (f" ({base.note})." if base.note else "."))
         if findings is not None:
             findings.remark(f"Placement for {name}: " + verdict)

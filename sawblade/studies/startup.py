@@ -6,12 +6,11 @@ import dataclasses
 import math
 import re
 
-import numpy as np
-
 from ..closedloop.linear_limits import actuator_limits, judge, point_limits
 from ..closedloop.ramp import simulate_ramp
 from ..errors import StudyError
 from ..optional import write_netcdf
+from ..units import position_label
 from .grids import design_all
 from .output import add_figure
 from .stages import bar_title
@@ -59,8 +58,7 @@ def startup_rows(model, name, result):
     """
     rows = []
     for k, at in enumerate(result.performance_points):
-        where = f"x = {at:g} m" if np.ndim(at) == 0 else f"(x, y) = ({at[0]:g}, {at[1]:g}) m"
-        rows.append(_row(name, f"deflection at {where}", "m", float(result.peak_deflection[k]),
+        rows.append(_row(name, f"deflection at {position_label(at)}", "m", float(result.peak_deflection[k]),
                          float(result.rms_deflection[k]), point_limits(model, at)))
     if result.loop == "open":
         return rows

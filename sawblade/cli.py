@@ -470,12 +470,13 @@ def _cmd_converge(args, study):
         "frequencies_rad_s": {b: ds["frequency"].sel(basis=b).values.tolist() for b in bases},
         "relative_error": {b: ds["relative_error"].sel(basis=b).values.tolist() for b in bases},
     }
-    rows = []
+    rows = [f"relative error of each mode's eigenvalue against the polynomial model with "
+            f"{payload['reference_terms']} terms; -: the model has fewer modes"]
     for b in bases:
-        rows.append(f"{b}: relative error of modes 1..{ds.sizes['mode']}")
+        rows.append(f"{b}: terms, then modes 1..{ds.sizes['mode']}")
         for n in ds["terms"].values:
             err = ds["relative_error"].sel(basis=b, terms=n).values
-            rows.append(f"  {n:5d} " + " ".join(f"{e:9.2e}" for e in err))
+            rows.append(f"  {n:5d} " + " ".join(f"{e:9.2e}" if np.isfinite(e) else f"{'-':>9}" for e in err))
     return payload, "\n".join(rows)
 
 

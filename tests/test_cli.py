@@ -165,6 +165,14 @@ def test_converge_json(capsys, study):
     assert poly[-1].max() < 1e-10 < poly[0].max()
 
 
+def test_converge_text_names_its_reference_and_marks_missing_modes(capsys, study):
+    status, out, _ = run(capsys, "converge", study(), "--terms", "2:4", "--modes", "3", "--bases", "polynomial")
+    lines = out.splitlines()
+    assert status == 0 and lines[0].startswith("relative error of each mode's eigenvalue against the polynomial "
+                                               "model with ") and "nan" not in out
+    assert lines[2].split()[0] == "2" and lines[2].split()[-1] == "-"  # 2 terms: 2 modes, the third is missing
+
+
 def test_plant_json(capsys, study):
     status, out, _ = run(capsys, "plant", study(), "--json")
     data = json.loads(out)

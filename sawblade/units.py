@@ -101,10 +101,10 @@ def position_label(at):
 
 
 def describe_unit(unit):
-    """A phrase for messages: ``"a length (m)"`` for ``"m"``."""
+    """A phrase for messages: ``"a length (m)"`` for ``"m"``, ``"a density (kg/m^3)"`` for ``"kg/m**3"``."""
     if unit == "1":
         return _DESCRIPTIONS["1"]
-    return f"{_DESCRIPTIONS.get(unit, 'a quantity')} ({unit})"
+    return f"{_DESCRIPTIONS.get(unit, 'a quantity')} ({unit_label(unit)})"
 
 
 def to_si(value, unit, key):

@@ -28,7 +28,7 @@ from ..blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Damping, 
                      Load, Material, Operation, Sensor, Stress, check_range, end_kinds)
 from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_TERMS, brief
 from ..errors import StudyError
-from ..units import to_si, to_si_any
+from ..units import to_si, to_si_any, unit_label
 from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
@@ -645,7 +645,7 @@ def _parse_load(name, table, blade, ends=("pinned", "pinned")):
             raise StudyError(f"{name}: give either 'at' (a point load) or 'edge', not both")
     geometry = "point" if at is not None else ("length" if edge is not None or not plate else "area")
     if "value" not in table:
-        raise StudyError(f"{name}.value: missing (required, in {load_unit(kind, geometry, name)})")
+        raise StudyError(f"{name}.value: missing (required, in {unit_label(load_unit(kind, geometry, name))})")
     value = to_si(table["value"], load_unit(kind, geometry, name), f"{name}.value")
     kwargs = {"kind": kind, "value": value, "at": at, "region": region, "name": name}
     if "components" in table:

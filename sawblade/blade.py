@@ -16,6 +16,7 @@ import numpy as np
 from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, MIN_RATE, brief
 from .errors import StudyError
 from .transducers import gap_inductance
+from .units import unit_label
 
 __all__ = [
     "Material",
@@ -79,7 +80,7 @@ MAX_LOAD, MAX_STRESS, MAX_PAD_STIFFNESS, MAX_MASS = 1e12, 1e12, 1e15, 1e6
 MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
 
 
-def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None):
+def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None, unit=None):
     """Return ``float(value)`` if it is finite and within the range, else raise.
 
     Parameters
@@ -94,6 +95,9 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
         Whether the bound itself is excluded.
     why : str, optional
         The reason for the range, added to the message in parentheses.
+    unit : str, optional
+        The SI unit of ``value`` (pint's form: ``"kg/m**3"``), shown after the value and the range: a value
+        given in other units (``"7.85 g/cm^3"``) is checked, and named, in SI.
 
     Raises
     ------
@@ -111,7 +115,8 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
         left = "(" if low_open else "["
         right = ")" if high_open else "]"
         reason = f" ({why})" if why else ""
-        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}{reason}")
+        shown = f" {unit_label(unit)}" if unit and unit != "1" else ""
+        raise StudyError(f"{key} = {value:g}{shown}: allowed range is {left}{low:g}, {high:g}{right}{shown}{reason}")
     return value
 
 
@@ -183,8 +188,8 @@ class Material:
 
     def __post_init__(self):
         _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, MAX_MODULUS,
-                                                 low_open=True))
-        _set(self, "density", check_range("material.density", self.density, MIN_DENSITY, MAX_DENSITY))
+                                                 low_open=True, unit="Pa"))
+        _set(self, "density", check_range("material.density", self.density, MIN_DENSITY, MAX_DENSITY, unit="kg/m**3"))
         _set(self, "poisson_ratio", check_range("material.poisson_ratio", self.poisson_ratio, -1.0, 0.5, low_open=True, high_open=True))
 
 
@@ -214,9 +219,9 @@ class Blade:
 
     def __post_init__(self):
         _check_choice("blade.model", self.model, BLADE_MODELS)
-        _set(self, "span", check_range("blade.span", self.span, 0.0, MAX_SPAN, low_open=True))
-        _set(self, "width", check_range("blade.width", self.width, MIN_WIDTH, MAX_WIDTH))
-        _set(self, "thickness", check_range("blade.thickness", self.thickness, MIN_THICKNESS, MAX_THICKNESS))
+        _set(self, "span", check_range("blade.span", self.span, 0.0, MAX_SPAN, low_open=True, unit="m"))
+        _set(self, "width", check_range("blade.width", self.width, MIN_WIDTH, MAX_WIDTH, unit="m"))
+        _set(self, "thickness", check_range("blade.thickness", self.thickness, MIN_THICKNESS, MAX_THICKNESS, unit="m"))
 
     @property
     def area(self):
@@ -271,8 +276,8 @@ class Operation:
     xi: float = 0.0
 
     def __post_init__(self):
-        _set(self, "tension", check_range("operation.tension", self.tension, -MAX_TENSION, MAX_TENSION))
-        _set(self, "speed", check_range("operation.speed", self.speed, 0.0, MAX_SPEED))
+        _set(self, "tension", check_range("operation.tension", self.tension, -MAX_TENSION, MAX_TENSION, unit="N"))
+        _set(self, "speed", check_range("operation.speed", self.speed, 0.0, MAX_SPEED, unit="m/s"))
         _set(self, "eta", check_range("operation.eta", self.eta, 0.0, 1.0))
         _set(self, "xi", check_range("operation.xi", self.xi, 0.0, 1.0))
 
@@ -630,7 +635,7 @@ class Guide:
         if self.pad is not None:
             _set(self, "pad", check_interval(f"{self.name}.pad", self.pad, ("y1", "y2")))
         _check_choice(f"{self.name}.rotation", self.rotation, GUIDE_ROTATIONS)
-        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0, MAX_END_STIFFNESS))
+        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0, MAX_END_STIFFNESS, unit="N*m/rad"))
         if self.rotation != "free" and self.model != "constraint":
             raise StudyError(f"{self.name}.rotation = {self.rotation!r}: only guides with model = 'constraint' "
                              "restrain the slope (a 'springs' pad does so through its length)")
@@ -700,7 +705,7 @@ class End:
                 raise StudyError(f"{self.name}: model = 'elastic' needs k_T [N/m] and/or k_R [N m/rad]")
             k_t = math.inf if self.k_T is None else self.k_T
             if not (isinstance(k_t, (int, float)) and not isinstance(k_t, bool) and k_t == math.inf):
-                k_t = check_range(f"{self.name}.k_T", k_t, 0.0, MAX_END_STIFFNESS)
+                k_t = check_range(f"{self.name}.k_T", k_t, 0.0, MAX_END_STIFFNESS, unit="N/m")
             _set(self, "k_T", float(k_t))
             _set(self, "k_R", 0.0 if self.k_R is None else check_range(f"{self.name}.k_R", self.k_R, 0.0,
                                                                         MAX_END_STIFFNESS))

@@ -333,8 +333,12 @@ def test_nan_and_inf(tmp_path):
 
 
 def test_negative_thickness():
-    with pytest.raises(StudyError, match=r"^study\.toml: blade\.thickness = -0\.001: allowed range is \[1e-06, 10\]$"):
+    with pytest.raises(StudyError, match=r"^study\.toml: blade\.thickness = -0\.001 m: allowed range is \[1e-06, 10\] m$"):
         study(blade={"span": 0.9, "width": 0.03, "thickness": "-1 mm"})
+    # a value given in other units is checked, and shown, in SI with its unit
+    with pytest.raises(StudyError, match=r"material\.density = -1000 kg/m\^3: allowed range is \[0\.01, 100000\] "
+                                         r"kg/m\^3$"):
+        study(material={"density": "-1 g/cm^3"})
 
 
 def test_poisson_ratio_half():
@@ -434,7 +438,7 @@ def test_edge_and_guides_need_a_plate():
     ({"sweep": [{"over": "sped", "start": 0, "stop": 1, "count": 3}]},
      r"analysis\.sweep\[0\]\.over = 'sped': not a numeric parameter \(allowed: tension, speed,"),
     ({"sweep": [{"over": "speed", "start": -1, "stop": 1, "count": 3}]},
-     r"analysis\.sweep\[0\]\.start: operation\.speed = -1: allowed range is \[0, 100000\]"),
+     r"analysis\.sweep\[0\]\.start: operation\.speed = -1 m/s: allowed range is \[0, 100000\] m/s"),
     ({"sweep": [{"over": "speed", "start": 0, "stop": "1 N", "count": 3}]},
      r"analysis\.sweep\[0\]\.stop = '1 N': expected a speed \(m/s\)"),
     ({"sweep": [{"over": "speed", "start": 0, "stop": 1, "count": 1}]},
@@ -481,7 +485,7 @@ def test_replace_speed(full):
     assert new.operation.speed == 30.0 and full.operation.speed == 15.24
     assert full.replace("operation.speed", "40 m/s").operation.speed == 40.0
     assert new.loads == full.loads and new.analysis == full.analysis
-    with pytest.raises(StudyError, match=r"study\.toml: operation\.speed = -1: allowed range is \[0, 100000\]"):
+    with pytest.raises(StudyError, match=r"study\.toml: operation\.speed = -1 m/s: allowed range is \[0, 100000\] m/s"):
         full.replace("speed", -1.0)
 
 
@@ -498,7 +502,7 @@ def test_replace_blade_thickness(full):
     assert new.blade.thickness == pytest.approx(1.1e-3, rel=1e-15)
     assert new.blade.mass_per_length == pytest.approx(full.blade.mass_per_length * 1.1 / 0.9)
     assert new.model().modes(count=1).frequencies_rad_s[0] != full.model().modes(count=1).frequencies_rad_s[0]
-    with pytest.raises(StudyError, match=r"blade\.thickness = 0: allowed range is \[1e-06, 10\]"):
+    with pytest.raises(StudyError, match=r"blade\.thickness = 0 m: allowed range is \[1e-06, 10\] m"):
         full.replace("blade.thickness", 0.0)
 
 

@@ -231,6 +231,11 @@ class PiecewisePolynomialBasis(Basis):
         What the functions hold at ``x = 0`` and ``x = l``: ``"pinned"``
         (``w = 0``, the default), ``"clamped"`` (``w = w_x = 0``, beams) or
         ``"free"`` (neither: an elastic or free end).
+    sprung : (bool, bool)
+        Per end, True where springs act on what the end leaves free (an
+        elastic end: ``k_T`` on its value, ``k_R`` on its slope). The functions
+        that carry them are then orthonormalised after all the others (see
+        Notes).
 
     Notes
     -----
@@ -245,19 +250,30 @@ class PiecewisePolynomialBasis(Basis):
     end has its value and slope free. Householder QR orthonormalises
     them in order of degree, so the bare band's mass matrix is the identity and
     the lowest modes are resolved by low-degree functions at any number of
-    terms. Degrees are shared out half equally among the elements and half
+    terms. The nodal functions of a sprung end (``sprung``) come last
+    instead: orthonormalised in order, every function after them would take
+    part of their end value and slope, and a spring would enter every entry of
+    the stiffness, ``k_R phi_m'(x_e) phi_n'(x_e)``, rounding the blade's own
+    stiffness away (by ``eps k_R |phi'(x_e)|^2``: past 1e8 N m/rad for 30
+    terms of a 0.9 m beam) where a stiff spring nearly holds the end. Last,
+    they alone have a value and slope there (the others hold both to
+    rounding), so the springs sit in their rows and columns, and the model
+    tends to the pinned or clamped one as ``1 / k``. The functions span the
+    same space either way; free ends keep the order of degree, in which the
+    rigid-body modes are exact. Degrees are shared out half equally among the elements and half
     in proportion to their (effective) lengths, so that a short element
     between close load points or guides is not left at the lowest degree,
     where it would limit the whole model's accuracy.
     """
 
     def __init__(self, span, terms, breakpoints=(), continuity=0, degrees=None, wavenumbers=(), optional=(),
-                 ends=("pinned", "pinned")):
+                 ends=("pinned", "pinned"), sprung=(False, False)):
         self.span = float(span)
         self.continuity = int(continuity)
         self.ends = tuple(ends)
         if len(self.ends) != 2:
             raise StudyError(f"ends = {ends!r}: expected the kinds at x = 0 and x = l")
+        self.sprung = tuple(bool(side) for side in sprung)
         self._held = [held_at_end(kind, self.continuity) for kind in self.ends]
         merged = self._merge([], breakpoints)
         self._check_lengths(merged)
@@ -397,13 +413,14 @@ class PiecewisePolynomialBasis(Basis):
             column[self.offsets[element]:self.offsets[element] + local.size] += local
 
         # Nodal data: at interior nodes value (and slope); at the two ends what
-        # the end does not hold (pinned: the slope only).
+        # the end does not hold (pinned: the slope only), ordered last at a sprung end.
         for node in range(elements + 1):
             if 0 < node < elements:
                 kinds = [0] + ([1] if d == 1 else [])
             else:
                 value_held, slope_held = self._held[0 if node == 0 else 1]
                 kinds = ([] if value_held else [0]) + ([1] if d == 1 and not slope_held else [])
+            last = node in (0, elements) and self.sprung[0 if node == 0 else 1]
             for kind in kinds:
                 column = np.zeros(total)
                 for element, side in ((node - 1, 1), (node, 0)):
@@ -411,7 +428,7 @@ class PiecewisePolynomialBasis(Basis):
                         data = np.zeros(2 * d + 2)
                         data[side * (d + 1) + kind] = 1.0
                         put(column, element, self._end_fit(element, data))
-                columns.append((0, node, column))
+                columns.append((np.inf if last else 0, node, column))
         for element in range(elements):
             for degree in range(2 * d + 2, self.degrees[element] + 1):
                 column = np.zeros(total)
@@ -505,7 +522,7 @@ def _share_degrees(breakpoints, total, minimum, wavenumbers=()):
 
 
 def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), degrees=None, optional=(),
-               ends=("pinned", "pinned")):
+               ends=("pinned", "pinned"), sprung=(False, False)):
     """Build a basis by name.
 
     Parameters
@@ -534,6 +551,11 @@ def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), 
     ends : (str, str)
         What the functions hold at ``x = 0`` and ``x = l`` (:data:`END_KINDS`);
         sines only pinned ends.
+    sprung : (bool, bool)
+        Per end, whether springs act on what it leaves free: the polynomial
+        basis then orders the functions carrying them last
+        (:class:`PiecewisePolynomialBasis`); sines hold pinned ends only, and
+        every sine has a slope at both.
     """
     ends = tuple(ends)
     if kind == "sine":
@@ -543,5 +565,6 @@ def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), 
                              "use basis = 'polynomial'")
         return SineBasis(span, terms)
     if kind == "polynomial":
-        return PiecewisePolynomialBasis(span, terms, breakpoints, continuity, degrees, wavenumbers, optional, ends)
+        return PiecewisePolynomialBasis(span, terms, breakpoints, continuity, degrees, wavenumbers, optional, ends,
+                                        sprung)
     raise StudyError(f"discretisation.basis = {kind!r}: allowed values are 'polynomial', 'sine'")

@@ -50,7 +50,8 @@ from .basis import make_basis
 from .blade import Blade, Damping, Discretisation, Operation, end_kinds
 from .errors import StudyError
 
-__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms"]
+__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms",
+           "sprung_ends"]
 
 
 @dataclass(frozen=True)
@@ -285,7 +286,7 @@ class ParametricSystem:
         optional = transducer_points(self.actuators, self.sensors, self.observed, continuity)
         self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity,
                                 wavenumbers=self._local_wavenumbers(), degrees=degrees, optional=optional,
-                                ends=self.end_kinds)
+                                ends=self.end_kinds, sprung=sprung_ends(self.end_owners))
         self.parameters = {"speed": operation.speed, "tension": operation.tension,
                            "eta": operation.eta, "xi": operation.xi}
         for k, load in enumerate(self.loads):
@@ -738,6 +739,14 @@ def end_parameters(ends, continuity):
             if continuity:
                 out[f"end.{k}.k_R"] = end.k_R
     return out
+
+
+def sprung_ends(owners):
+    """Per side (``x = 0``, ``x = span``), whether springs act on what the end leaves free: an elastic end
+    (``owners`` the :class:`~sawblade.blade.End` or None at each side, as :func:`~sawblade.blade.end_kinds`
+    gives them), whose value and slope the basis then carries on its last functions alone
+    (:class:`~sawblade.basis.PiecewisePolynomialBasis`)."""
+    return tuple(end is not None and end.model == "elastic" for end in owners)
 
 
 def end_terms(basis, ends, parameters, across=None):

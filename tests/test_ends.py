@@ -139,6 +139,68 @@ def test_stiff_rotational_springs_diverge_at_the_clamped_speed(k_R):
     assert model.critical_speed() == pytest.approx(exact, rel=1e-4)
 
 
+# -- stiff end springs tend to the held ends, past the critical speed too ----------------------------
+RIG = Blade("beam", 0.9, 0.03, 0.9e-3)     # the narrow rig of examples/narrow_rig.toml, undamped
+
+
+def rig(ends, eta=0.0):
+    return build_model(RIG, Operation(300.0, 0.0, eta=eta), discretisation=Discretisation(terms=30), ends=ends)
+
+
+def held_limit_tolerance(compliance):
+    """Relative eigenvalue distance allowed from the held end's model: a spring of relative compliance
+    ``EI / (k_R l)`` (``R0 / (k_T l)`` for the value) moves each eigenvalue by that times a factor of the mode
+    (3 to 33 seen over the rig's lowest six modes from rest to 55 m/s), so 100 times it, beside the package's
+    own relative resolution of an eigenvalue, AXIS_RTOL = 1e-9."""
+    return 100.0 * compliance + 1e-9
+
+
+def in_order(lam):
+    """One member of each pair, ordered by frequency then growth rate (a flutter pair's two modes may be
+    listed either way round)."""
+    lam = np.where(lam.imag < 0, lam.conj(), lam)
+    return lam[np.lexsort((lam.real, np.round(lam.imag, 6)))]
+
+
+def assert_held_limit(modes, held, compliance):
+    assert np.array_equal(np.sort(modes.stability), np.sort(held.stability))
+    error = np.abs(in_order(modes.eigenvalues) / in_order(held.eigenvalues) - 1.0)
+    assert error.max() <= held_limit_tolerance(compliance)
+    assert modes.unresolved_damping() is None
+
+
+@pytest.mark.parametrize("k_R", [1e9, 1e12])
+def test_stiff_rotational_springs_below_the_critical_speed_have_the_clamped_frequencies(k_R):
+    """A counterweight (eta = 1): the stiffness does not depend on speed and the modes at 40 m/s are
+    gyroscopic conservative. 30 terms put the springs' slope on every function, and rounding of
+    ``k_R phi_m' phi_n'`` took the blade's own stiffness with it: 1e-7 off the clamped frequencies at 1e9
+    N m/rad, 6e-5 at 1e12 (the spring's compliance, EI / (k_R l), is 4e-13 there)."""
+    held = rig((End("both", "clamped"),), eta=1.0).modes(6, speed=40.0)
+    modes = rig((End("both", "elastic", k_T=None, k_R=k_R),), eta=1.0).modes(6, speed=40.0)
+    assert modes.stable and held.stable
+    assert_held_limit(modes, held, RIG.bending_stiffness / (k_R * RIG.span))
+
+
+@pytest.mark.parametrize("speed", [30.0, 45.0, 55.0])
+@pytest.mark.parametrize("k_R", [1e9, 1e10])
+def test_stiff_rotational_springs_past_the_critical_speed_keep_the_clamped_stability(k_R, speed):
+    """Fixed wheels (eta = 0): the clamped rig diverges at 38.72 m/s; at 45 m/s its lowest pair flutters
+    (a conservative gyroscopic system's coupled-mode flutter, +-17.7 1/s) and at 55 m/s one mode diverges
+    beside a fluttering pair, every other mode on the imaginary axis. With the end springs the other modes
+    had growth rates of 3e-7 to 3e-4 1/s, far outside their rounding bands (1e-8), listed as flutter."""
+    held = rig((End("both", "clamped"),)).modes(6, speed=speed)
+    modes = rig((End("both", "elastic", k_T=None, k_R=k_R),)).modes(6, speed=speed)
+    assert_held_limit(modes, held, RIG.bending_stiffness / (k_R * RIG.span))
+
+
+def test_stiff_translational_springs_past_the_critical_speed_keep_the_pinned_stability():
+    """The same for the value: k_T = 1e12 N/m against pinned ends at 45 m/s (past their 37.9 m/s), whose
+    modes 3 and 6 were listed as flutter."""
+    held = rig(()).modes(6, speed=45.0)
+    modes = rig((End("both", "elastic", k_T=1e12),)).modes(6, speed=45.0)
+    assert_held_limit(modes, held, 300.0 / (1e12 * RIG.span))
+
+
 def test_guides_close_together_keep_the_critical_speed():
     """Two guides 0.4 mm apart on a 2 m plate: an element 2e-4 of the span, whose stiffness spans about
     1e12 of the blade's; the critical speed is the one of guides 1 mm apart (it was 0 m/s). Closer than

@@ -13,7 +13,8 @@ from a symmetric solver: with ``x = [q', q]``,
 and with ``M = L_M L_M^T``, ``K = L_K L_K^T`` the eigenvalues are ``i omega``
 with ``1/omega`` the eigenvalues of a Hermitian matrix built from the Cholesky
 factors (:func:`hermitian_matrix`; Meirovitch 1974). Otherwise the inverse of
-the state matrix is solved by balanced QR (QZ when ``K`` is singular). Both solve for ``1/lambda``, so that the lowest modes
+the state matrix is solved by balanced QR (QZ when ``K``, scaled to a unit diagonal, is singular:
+:func:`stiffness_solver`). Both solve for ``1/lambda``, so that the lowest modes
 are accurate to rounding.
 """
 
@@ -30,7 +31,7 @@ from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
 __all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
-           "DIVERGENCE", "FLUTTER"]
+           "DIVERGENCE", "FLUTTER", "stiffness_solver"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
 STABILITY_NAMES = {STABLE: "stable", DIVERGENCE: "divergence", FLUTTER: "flutter"}
@@ -279,17 +280,14 @@ def lowest_general(system, count):
     V, K, M = system.velocity_matrix, system.stiffness, system.mass
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(V)) and np.all(np.isfinite(M))):
         return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-        lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
-    pivots = np.abs(np.diag(lu))
-    if not pivots.min() > 1e-13 * pivots.max():
+    solve = stiffness_solver(K)
+    if solve is None:
         return None
     VM = np.hstack([V, M])
 
     def matvec(x):
         x = np.asarray(x).ravel()
-        return np.concatenate([-scipy.linalg.lu_solve((lu, piv), VM @ x, check_finite=False), x[:n]])
+        return np.concatenate([-solve(VM @ x), x[:n]])
 
     operator = scipy.sparse.linalg.LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
     try:
@@ -405,6 +403,47 @@ def _second(H, n, wanted, top):
     return scipy.linalg.eigh(H, subset_by_index=[2 * n - 2, 2 * n - 2], eigvals_only=True, check_finite=False)[0]
 
 
+def stiffness_solver(stiffness):
+    """``b -> K^-1 b`` by one LU factorisation (partial pivoting), or None where ``K`` is (nearly) singular.
+
+    ``K`` is scaled to a unit diagonal, ``S K S`` with ``S = diag(|K_ii|)^-1/2``, factored, and judged
+    singular where a pivot is below ``1e-13`` of the largest (then ``K`` as it is, by the same test, as
+    before the scaling). The scaling keeps apart what the raw pivots mix up: a stiffness whose entries span
+    many orders because a few coordinates are held stiffly (end springs of 1e12 N m/rad, which the basis
+    puts on its last functions alone, :class:`sawblade.basis.PiecewisePolynomialBasis`) is well
+    conditioned once scaled and is solved to rounding relative to each coordinate's own stiffness (k_T =
+    1e12 N/m: eigenvalues 1e-9 from the pinned ones' rather than 3e-8), where the raw pivots spanned more
+    than 1e13 at k_R = 1e12 N m/rad and sent it to QZ, whose rounding of that scale (a band of 1e8 1/s)
+    left no mode resolved; a stiffness singular because the blade diverges stays singular when scaled. The
+    one test of both solvers that invert ``K`` (:func:`eigenmodes`' general route and
+    :func:`lowest_general`).
+    """
+    K = np.asarray(stiffness, dtype=float)
+    diagonal = np.abs(np.diag(K))
+    equilibrated = np.where(diagonal > 0, 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0)), 1.0)
+    for scale in (equilibrated, None):
+        with warnings.catch_warnings():
+            # an exactly singular K is expected at the critical speed: the pivot test refuses it
+            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+            lu, piv = scipy.linalg.lu_factor(K if scale is None else scale[:, None] * K * scale[None, :],
+                                             check_finite=False)
+        pivots = np.abs(np.diag(lu))
+        if np.all(np.isfinite(pivots)) and pivots.min() > 1e-13 * pivots.max():
+            return _scaled_solve(lu, piv, scale)
+    return None
+
+
+def _scaled_solve(lu, piv, scale):
+    """``b -> S (S K S)^-1 S b`` from the LU factors of ``S K S`` (``scale`` the diagonal of ``S``; None: 1)."""
+    def solve(b):
+        if scale is None:
+            return scipy.linalg.lu_solve((lu, piv), b, check_finite=False)
+        column = scale.reshape((-1,) + (1,) * (np.ndim(b) - 1))
+        return column * scipy.linalg.lu_solve((lu, piv), column * b, check_finite=False)
+
+    return solve
+
+
 def _general(system, count, with_vectors=True):
     n = system.size
     V, K, M = system.velocity_matrix, system.stiffness, system.mass
@@ -412,14 +451,10 @@ def _general(system, count, with_vectors=True):
         raise NumericalError("the system matrices have non-finite entries")
     # Solve for 1/lambda so that the lowest eigenvalues are the accurate ones:
     # A^-1 = [[-K^-1 (D + G), -K^-1 M], [I, 0]] for x = [q, q'] (balanced QR).
-    with warnings.catch_warnings():
-        # an exactly singular K is expected at the critical speed: handled below
-        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-        lu, piv = scipy.linalg.lu_factor(K, check_finite=False)
-    pivots = np.abs(np.diag(lu))
+    solve = stiffness_solver(K)
     inverse = None
-    if pivots.min() > 1e-13 * pivots.max():
-        solved = scipy.linalg.lu_solve((lu, piv), np.hstack([V, M]), check_finite=False)
+    if solve is not None:
+        solved = solve(np.hstack([V, M]))
         inverse_state = np.block([[-solved[:, :n], -solved[:, n:]], [np.eye(n), np.zeros((n, n))]])
         if with_vectors:
             inverse, X = scipy.linalg.eig(inverse_state, check_finite=False)

@@ -21,7 +21,7 @@ from sawblade.blade import Blade, Discretisation, End, Guide, Load, Material, Op
 from sawblade.convergence import convergence, error_estimate
 from sawblade.errors import StudyError
 from sawblade.model import build_model
-from sawblade.modes import instability_onset
+from sawblade.modes import DIVERGENCE, FLUTTER, instability_onset, unresolved_damping
 from sawblade.plate import PlateSystem
 
 SPAN = 0.8
@@ -128,15 +128,17 @@ def test_moving_clamped_beam_diverges_at_the_closed_form_speed():
 @pytest.mark.parametrize("k_R", [1e9, 1e12])
 def test_stiff_rotational_springs_diverge_at_the_clamped_speed(k_R):
     """End springs up to the allowed 1e12 N m/rad hold the slope (their penalty moves the speed by about
-    EI / (k_R l) < 1e-9); the stiffness then spans about 1e16, and the critical speed stays within 1e-4 of
-    the clamped ends' (the lowest frequency within 1e-5: 2e-6 at 1e12). It was 0 m/s (called buckled at rest)
-    from 1e9 N m/rad, with stable modes beside it."""
+    EI / (k_R l) < 1e-9); the stiffness then spans about 1e16, and the critical speed and the lowest
+    frequency stay within that of the clamped ends' (0.2 and 2 times it; they were 1e-5 and 2e-6 off at 1e12,
+    and 0 m/s, called buckled at rest, from 1e9 N m/rad, before the basis carried the springs' slope on its
+    last functions alone)."""
     tension = 300.0
     exact = ee.clamped_divergence_speed(tension, RHO_A, EI, SPAN)
     model = beam(30, (End("both", "elastic", k_T=None, k_R=k_R),), tension, eta=0.0)
+    tolerance = held_limit_tolerance(EI / (k_R * SPAN))
     assert model.modes(1).frequencies_rad_s[0] == pytest.approx(beam(30, (End("both", "clamped"),), tension)
-                                                                 .modes(1).frequencies_rad_s[0], rel=1e-5)
-    assert model.critical_speed() == pytest.approx(exact, rel=1e-4)
+                                                                 .modes(1).frequencies_rad_s[0], rel=tolerance)
+    assert model.critical_speed() == pytest.approx(exact, rel=tolerance)
 
 
 # -- stiff end springs tend to the held ends, past the critical speed too ----------------------------
@@ -182,12 +184,14 @@ def test_stiff_rotational_springs_below_the_critical_speed_have_the_clamped_freq
 
 
 @pytest.mark.parametrize("speed", [30.0, 45.0, 55.0])
-@pytest.mark.parametrize("k_R", [1e9, 1e10])
+@pytest.mark.parametrize("k_R", [1e9, 1e10, 1e12])
 def test_stiff_rotational_springs_past_the_critical_speed_keep_the_clamped_stability(k_R, speed):
     """Fixed wheels (eta = 0): the clamped rig diverges at 38.72 m/s; at 45 m/s its lowest pair flutters
     (a conservative gyroscopic system's coupled-mode flutter, +-17.7 1/s) and at 55 m/s one mode diverges
     beside a fluttering pair, every other mode on the imaginary axis. With the end springs the other modes
-    had growth rates of 3e-7 to 3e-4 1/s, far outside their rounding bands (1e-8), listed as flutter."""
+    had growth rates of 3e-7 to 3e-4 1/s, far outside their rounding bands (1e-8), listed as flutter; at
+    1e12 N m/rad the stiffness's raw pivots spanned more than 1e13 and QZ answered, with frequencies 0 to
+    25 % off and a rounding band of 2e8 1/s that called every mode stable."""
     held = rig((End("both", "clamped"),)).modes(6, speed=speed)
     modes = rig((End("both", "elastic", k_T=None, k_R=k_R),)).modes(6, speed=speed)
     assert_held_limit(modes, held, RIG.bending_stiffness / (k_R * RIG.span))
@@ -199,6 +203,38 @@ def test_stiff_translational_springs_past_the_critical_speed_keep_the_pinned_sta
     held = rig(()).modes(6, speed=45.0)
     modes = rig((End("both", "elastic", k_T=1e12),)).modes(6, speed=45.0)
     assert_held_limit(modes, held, 300.0 / (1e12 * RIG.span))
+
+
+def test_a_speed_sweep_with_stiff_end_springs_has_the_clamped_stability():
+    """0 to 60 m/s on fixed wheels: the same stable, divergence and flutter modes at every speed as the
+    clamped rig (divergence from 38.72 m/s, flutter of the lowest pair beyond), every growth rate resolved."""
+    speeds = np.linspace(0.0, 60.0, 61)
+    held = rig((End("both", "clamped"),)).sweep("speed", speeds, 6)
+    swept = rig((End("both", "elastic", k_T=None, k_R=1e12),)).sweep("speed", speeds, 6)
+    codes, held_codes = swept["instability"].values, held["instability"].values
+    assert (held_codes == DIVERGENCE).any() and (held_codes == FLUTTER).any()
+    assert np.array_equal(np.sort(codes, axis=1), np.sort(held_codes, axis=1))
+    lam = swept["growth_rate"].values + 1j * swept["frequency"].values
+    assert unresolved_damping(lam, swept["rounding_band"].values) is None
+
+
+def test_the_stiffness_solver_scales_before_it_judges_singularity():
+    """The general route inverts K by LU when its pivots, scaled to a unit diagonal, are not below 1e-13 of
+    the largest: stiffly held coordinates are no reason to leave for QZ, a singular K is."""
+    from sawblade.modes import stiffness_solver
+
+    rng = np.random.default_rng(0)
+    soft = rng.standard_normal((6, 6))
+    K = soft @ soft.T + 6.0 * np.eye(6)
+    K[-1, -1] += 1e18                                    # one coordinate held by a stiff spring
+    b = rng.standard_normal((6, 2))
+    x = stiffness_solver(K)(b)
+    assert np.abs(K @ x - b).max() <= 1e-12 * np.abs(b).max()
+    assert stiffness_solver(np.diag([1.0, 1.0, 0.0])) is None
+    singular = K.copy()
+    singular[:, 0] = singular[:, 1]
+    singular[0, :] = singular[1, :]
+    assert stiffness_solver(singular) is None
 
 
 def test_guides_close_together_keep_the_critical_speed():

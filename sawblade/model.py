@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,10 +49,10 @@ import scipy.linalg
 from . import operators
 from .basis import make_basis
 from .blade import Blade, Damping, Discretisation, Operation, end_kinds
-from .errors import StudyError
+from .errors import SawbladeWarning, StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms",
-           "sprung_ends"]
+           "sprung_ends", "unheld_spring"]
 
 
 @dataclass(frozen=True)
@@ -407,10 +408,20 @@ class ParametricSystem:
         ------
         StudyError
             For a name that is not an affine parameter of this model.
+
+        Warns
+        -----
+        SawbladeWarning
+            For a spring of a free end set too stiff for its basis (:func:`unheld_spring`).
         """
         p = dict(self.parameters)
-        for name, value in overrides.items():
-            p[self.parameter_key(name)] = float(value)
+        keys = [self.parameter_key(name) for name in overrides]
+        for key, value in zip(keys, overrides.values()):
+            p[key] = float(value)
+        for key in keys:
+            warning = unheld_spring(self.ends, key, p, self.blade.bending_stiffness, self.blade.span)
+            if warning:
+                warnings.warn(warning, SawbladeWarning, stacklevel=2)
         return p
 
     def parameter_key(self, name):
@@ -739,6 +750,37 @@ def end_parameters(ends, continuity):
             if continuity:
                 out[f"end.{k}.k_R"] = end.k_R
     return out
+
+
+#: a free end's spring whose compliance relative to the blade's (:func:`unheld_spring`) is below this
+#: rounds the blade's own stiffness away (30 terms of a 0.9 m beam: growth rates of 5e-7 1/s past the
+#: critical speed at 1e-8, where the clamped blade's lie on the imaginary axis)
+UNHELD_COMPLIANCE = 1e-7
+
+
+def unheld_spring(ends, key, parameters, bending_stiffness, span):
+    """A sentence where an end spring ``key`` (``end.K.k_T`` or ``end.K.k_R``) of a free end is set so stiff
+    that the model's rounding hides the blade behind it, else None.
+
+    A free end's basis keeps the order of degree (:func:`sprung_ends`), in which every function has a value
+    and slope at the end; a spring there enters every stiffness entry, and rounding of ``k phi_m phi_n`` is
+    the blade's own stiffness once the spring's compliance relative to the blade's, ``EI / (k_R l)`` or
+    ``(R0 / l + EI / l^3) / k_T``, falls below :data:`UNHELD_COMPLIANCE`.
+    """
+    parts = key.split(".")
+    if len(parts) != 3 or parts[0] != "end" or parts[2] not in ("k_T", "k_R"):
+        return None
+    end, stiffness = ends[int(parts[1])], parameters[key]
+    if end.model == "elastic" or not stiffness > 0:
+        return None
+    own = (bending_stiffness / span if parts[2] == "k_R"
+           else abs(parameters.get("tension", 0.0)) / span + bending_stiffness / span**3)
+    if not own < UNHELD_COMPLIANCE * stiffness:
+        return None
+    return (f"{key} = {stiffness:g} on {end.name}, a free end: a spring this stiff (compliance "
+            f"{own / stiffness:.1g} of the blade's) rounds the blade's own stiffness away in the basis of a free "
+            "end, and growth rates past the critical speed may be spurious; give the end model = 'elastic' "
+            "(its springs then sit on the basis's last functions alone)")
 
 
 def sprung_ends(owners):

@@ -395,6 +395,8 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise StudyError(f"workers = {workers!r}: must be a whole number >= 1 (threads solving the points)")
     candidates = candidate_count(count, model.size)
+    if key.startswith("end."):   # a free end's spring too stiff for its basis, at the stiffest value swept
+        model.resolve(**{key: float(np.max(values))})
 
     def make_solver():
         p = model.resolve()

@@ -7,6 +7,7 @@ spectrally for every end condition, as between pinned ends.
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -203,6 +204,25 @@ def test_stiff_translational_springs_past_the_critical_speed_keep_the_pinned_sta
     held = rig(()).modes(6, speed=45.0)
     modes = rig((End("both", "elastic", k_T=1e12),)).modes(6, speed=45.0)
     assert_held_limit(modes, held, 300.0 / (1e12 * RIG.span))
+
+
+def test_stiff_springs_on_a_free_end_are_flagged():
+    """A free end's basis keeps every function's value and slope there (its rigid-body modes exact), so
+    springs set on it later enter every stiffness entry: at 45 m/s, k_R = 1e9 N m/rad on a free end left
+    growth rates of 2e-5 1/s where the clamped rig has none. Such a spring is named with its compliance;
+    an elastic end, or a spring of compliance above 1e-7, is not."""
+    ends = (End(0.0, "free"), End(RIG.span, "clamped"))
+    model = rig(ends)
+    with pytest.warns(sb.SawbladeWarning, match=r"end\.0\.k_R = 1e\+09 on end, a free end.*model = 'elastic'"):
+        model.modes(6, speed=45.0, **{"end.0.k_T": 1e3, "end.0.k_R": 1e9})
+    with pytest.warns(sb.SawbladeWarning, match=r"end\.0\.k_T = 1e\+12"):
+        model.sweep("end.0.k_T", [0.0, 1e12], 2)
+    soft = RIG.bending_stiffness / (RIG.span * 1e-6)            # compliance 1e-6
+    elastic = rig((End(0.0, "elastic", k_T=1e3, k_R=1.0), End(RIG.span, "clamped")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", sb.SawbladeWarning)
+        model.at(**{"end.0.k_R": soft})
+        elastic.at(**{"end.0.k_R": 1e12, "end.0.k_T": 1e12})
 
 
 def test_a_speed_sweep_with_stiff_end_springs_has_the_clamped_stability():

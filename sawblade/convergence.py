@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-__all__ = ["BAND_TOLERANCE", "ConvergedBand", "estimated_band", "convergence", "error_estimate", "match_eigenvalues", "refined_degrees", "refined_model", "refined_terms"]
+__all__ = ["BAND_TOLERANCE", "ROUNDING_ERROR", "ConvergedBand", "estimated_band", "convergence", "error_estimate", "match_eigenvalues", "refined_degrees", "refined_model", "refined_terms"]
 
 
 def refined_terms(terms):
@@ -158,6 +158,11 @@ def convergence(model, terms, bases=("polynomial", "sine"), count=6, reference_t
         "reference_growth_rate": ("mode", reference.real, {"units": "1/s", "long_name": "reference growth rate"}),
     }, coords=coords, attrs={"reference_terms": ref_terms, "reference_basis": "polynomial"})
 
+
+#: Relative eigenvalue error below which a difference between two models is the eigen-solver's rounding (50 times
+#: the machine epsilon: the lowest modes of the 0.9 m rig scatter between 1e-16 and 2e-15 once converged), not
+#: the discretisation's.
+ROUNDING_ERROR = 50 * float(np.finfo(float).eps)
 
 #: Relative error estimate below which a mode counts as converged (``[analysis] band_tolerance``).
 BAND_TOLERANCE = 1e-3

@@ -1,4 +1,5 @@
-"""Figures: Campbell diagrams, mode shapes, convergence and Bode plots (stress fields: :mod:`sawblade.plots_stress`).
+"""Figures: Campbell diagrams, mode shapes, convergence and Bode plots (stress fields: :mod:`sawblade.plots_stress`;
+robustness grids, limits and envelope designs: :mod:`sawblade.plots_robust`).
 
 Computing lives elsewhere; these functions only draw what they are given and
 return the matplotlib ``Figure``. matplotlib is imported when a function is
@@ -17,8 +18,8 @@ import numpy as np
 from .files import replacing
 
 __all__ = ["pyplot", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
-           "robustness", "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
-           "shade_beyond_band", "envelope_history", "stability_limits", "finish"]
+           "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
+           "shade_beyond_band", "finish", "axis_label", "legend_beside", "line_style", "MARKERS", "DASHES"]
 
 
 def pyplot():
@@ -78,7 +79,8 @@ def _plain_log_formatter():
     return PlainLogFormatter
 
 
-def _label(da):
+def axis_label(da):
+    """``band speed [m/s]``: a data array's long name and unit, as axes are labelled."""
     units = da.attrs.get("units", "")
     name = da.attrs.get("long_name", da.name)
     return f"{name} [{units}]" if units and units != "1" else str(name)
@@ -111,22 +113,33 @@ def campbell(dataset, hz=True, title=None, band_hz=None):
     freq = dataset["frequency_hz" if hz else "frequency"]
     grow = dataset["growth_rate"]
     unstable = (dataset["instability"] > 0).any("mode").values
-    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(7, 6), gridspec_kw={"height_ratios": [2, 1]})
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), gridspec_kw={"height_ratios": [2, 1]})
     for k, mode in enumerate(dataset["mode"].values):
-        line, = top.plot(x, freq.sel(mode=mode), lw=1.4, label=f"mode {mode}")
-        bottom.plot(x, grow.sel(mode=mode), lw=1.2, color=line.get_color())
+        style = line_style(k, x.size)
+        top.plot(x, freq.sel(mode=mode), lw=1.4, label=f"mode {mode}", **style)
+        bottom.plot(x, grow.sel(mode=mode), lw=1.2, **style)
     for ax in (top, bottom):
         _shade(ax, x.values, unstable)
         ax.grid(True, alpha=0.3)
-    top.set_ylabel(_label(freq))
-    bottom.set_ylabel(_label(grow))
-    bottom.set_xlabel(_label(x))
+    top.set_ylabel(axis_label(freq))
+    bottom.set_ylabel(axis_label(grow))
+    bottom.set_xlabel(axis_label(x))
     bottom.axhline(0.0, color="k", lw=0.6)
     shade_beyond_band((top,), band_hz if hz else None, axis="y")
-    top.legend(fontsize="small", ncol=2)
+    legend_beside(top)
     if title:
-        top.set_title(title)
+        top.set_title(title, fontsize="medium")
     return finish(fig)
+
+
+MARKERS = "os^vDx*+"
+DASHES = ("-", "--", "-.", ":")
+
+
+def line_style(k, points):
+    """Mode ``k``'s colour, dashes and markers (every tenth point): the modes told apart in grey-scale print too."""
+    return {"color": f"C{k % 10}", "ls": DASHES[k % len(DASHES)], "marker": MARKERS[k % len(MARKERS)],
+            "ms": 3.5, "markevery": max(1, points // 10)}
 
 
 def _shade(ax, x, mask):
@@ -139,7 +152,16 @@ def _shade(ax, x, mask):
         ax.axvspan(lo, hi, color="tab:red", alpha=0.12, lw=0)
 
 
-def mode_shapes(modes, span, count=4, points=201, title=None):
+def _beyond_band_title(ax, text, above):
+    """A mode's panel title; above the converged band: grey shading, the title saying so (``gid`` BEYOND_BAND)."""
+    if above:
+        ax.set_title(text + ": above the converged band", fontsize="small", color="0.35")
+        ax.title.set_gid(BEYOND_BAND)
+    else:
+        ax.set_title(text, fontsize="small")
+
+
+def mode_shapes(modes, span, count=4, points=201, title=None, band_hz=None):
     """Real and imaginary parts of complex mode shapes along the span.
 
     Parameters
@@ -152,6 +174,11 @@ def mode_shapes(modes, span, count=4, points=201, title=None):
         Number of modes drawn.
     points : int
         Points along the span.
+    title : str, optional
+        Figure title.
+    band_hz : float, optional
+        The model's converged band [Hz]: a mode above it is shaded grey and
+        its title says so.
 
     Returns
     -------
@@ -161,30 +188,36 @@ def mode_shapes(modes, span, count=4, points=201, title=None):
     count = min(count, len(modes))
     x = np.linspace(0.0, span, points)
     w = modes.shapes(x)
-    fig, axes = plt.subplots(count, 1, sharex=True, figsize=(7, 1.7 * count + 0.6), squeeze=False)
+    fig, axes = plt.subplots(count, 1, sharex=True, figsize=(8.5, 1.7 * count + 0.8), squeeze=False)
     for k, ax in enumerate(axes[:, 0]):
         ax.plot(x, w[:, k].real, label="real part")
         ax.plot(x, w[:, k].imag, "--", label="imaginary part")
         f = modes.frequencies_hz[k]
         s = modes.growth_rates[k]
-        ax.set_ylabel(f"mode {k + 1}")
-        ax.set_title(f"{f:.2f} Hz, growth rate {s:.3g} 1/s", fontsize="small", loc="right")
+        ax.set_ylabel(f"mode {k + 1}\nw / max|w|")
+        above = band_hz is not None and f > band_hz
+        if above:
+            ax.axvspan(0.0, span, color="0.55", alpha=0.18, lw=0, gid=BEYOND_BAND)
+        _beyond_band_title(ax, f"mode {k + 1}: {f:.2f} Hz, growth rate {s:.3g} 1/s", above)
         ax.axhline(0, color="k", lw=0.5)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize="small")
-    axes[-1, 0].set_xlabel("x [m]")
+    legend_beside(axes[0, 0])
+    axes[-1, 0].set_xlabel("position along the span x [m]")
     if title:
-        fig.suptitle(title)
+        fig.suptitle(title, fontsize="medium")
     return finish(fig)
 
 
-def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None):
+def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None, title=None):
     """Snapshots of one complex mode over a period: the wave travels against the band.
 
     Parameters
     ----------
     edge_y : float, optional
         For a plate: the line ``y = edge_y`` [m] along which the motion is drawn.
+    title : str, optional
+        What is drawn where (the study, its operating point); the mode and its
+        frequency follow.
 
     Returns
     -------
@@ -198,14 +231,15 @@ def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None):
     colours = plt.cm.viridis(np.linspace(0, 1, steps))
     for k in range(steps):
         ax.plot(x, w[k], color=colours[k], lw=1)
-    ax.set_xlabel("x [m]")
+    ax.set_xlabel("position along the span x [m]" + ("" if edge_y is None else f" (at y = {edge_y:g} m)"))
     ax.set_ylabel("w / max|w|")
-    ax.set_title(f"mode {mode + 1} over one period ({modes.frequencies_hz[mode]:.2f} Hz), dark to light")
+    what = f"mode {mode + 1} over one period ({modes.frequencies_hz[mode]:.2f} Hz), dark to light"
+    ax.set_title(what if title is None else f"{title}\n{what}", fontsize="small")
     ax.grid(True, alpha=0.3)
     return finish(fig)
 
 
-def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
+def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None, band_hz=None):
     """Contour plots of complex plate modes: real part, imaginary part, nodal lines.
 
     Parameters
@@ -216,12 +250,15 @@ def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
         Plate size l, b [m].
     count : int
         Number of modes (rows).
+    band_hz : float, optional
+        The model's converged band [Hz]: a mode above it is titled so (grey).
 
     Returns
     -------
     matplotlib.figure.Figure
         For each mode, the real and the imaginary parts (90 degrees apart in
-        time) with their zero contours (nodal lines) in black.
+        time) with their zero contours (nodal lines) in black; one colour bar,
+        ``w / max|w|``.
     """
     plt = pyplot()
     count = min(count, len(modes))
@@ -229,50 +266,86 @@ def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None):
     gx, gy = np.meshgrid(x, y, indexing="ij")
     w = modes.shapes(np.column_stack([gx.ravel(), gy.ravel()]))
     aspect = max(width / span, 0.12)
-    fig, axes = plt.subplots(count, 2, figsize=(9, (1.1 + 3.6 * aspect) * count + 0.5), squeeze=False,
+    fig, axes = plt.subplots(count, 2, figsize=(9.5, (0.7 + 3.8 * aspect) * count + 0.9), squeeze=False,
                              sharex=True, sharey=True)
+    levels = np.linspace(-1.0, 1.0, 21)
     for k in range(count):
         shape = w[:, k].reshape(gx.shape)
+        f = modes.frequencies_hz[k]
         for j, (part, label) in enumerate(((shape.real, "real"), (shape.imag, "imaginary"))):
             ax = axes[k, j]
-            levels = np.linspace(-1.0, 1.0, 21)
-            ax.contourf(gx, gy, np.clip(part, -1, 1), levels=levels, cmap="RdBu_r")
+            filled = ax.contourf(gx, gy, np.clip(part, -1, 1), levels=levels, cmap="RdBu_r")
             if np.ptp(part) > 1e-6:
                 ax.contour(gx, gy, part, levels=[0.0], colors="k", linewidths=0.8)
             ax.set_aspect("equal")
-            ax.set_title(f"mode {k + 1}, {label} part ({modes.frequencies_hz[k]:.2f} Hz)", fontsize="small")
+            _beyond_band_title(ax, f"mode {k + 1}, {label} part ({f:.2f} Hz)", band_hz is not None and f > band_hz)
     for ax in axes[-1]:
-        ax.set_xlabel("x [m]")
+        ax.set_xlabel("x along the span [m]")
     for ax in axes[:, 0]:
-        ax.set_ylabel("y [m]")
+        ax.set_ylabel("y across [m]")
     if title:
-        fig.suptitle(title)
-    return finish(fig)
+        fig.suptitle(title, fontsize="medium")
+    finish(fig)
+    fig.subplots_adjust(right=0.87)     # room for the colour bar, its ticks and label inside the figure
+    bar = fig.colorbar(filled, cax=fig.add_axes([0.895, 0.25, 0.018, 0.5]), ticks=[-1, -0.5, 0, 0.5, 1])
+    bar.set_label("w / max|w|")
+    return fig
 
 
-def convergence_plot(dataset, title=None):
-    """Relative eigenvalue error against the number of terms, per basis and mode.
+def convergence_plot(dataset, title=None, tolerance=None, rounding=None):
+    """Relative eigenvalue error against the number of terms, per basis (dashes) and mode (colour and marker).
 
     Parameters
     ----------
     dataset : xarray.Dataset
         From :func:`sawblade.convergence.convergence`.
+    title : str, optional
+        Figure title (default: the reference model).
+    tolerance : float, optional
+        The band tolerance: a mode whose error lies below it counts as
+        converged; drawn as a dotted line.
+    rounding : float, optional
+        Errors below it are the eigen-solver's rounding, not the
+        discretisation's: shaded (``gid`` :data:`ROUNDING`). Errors of 0 (or
+        below 1e-16) are drawn at 1e-16 with open markers.
     """
+    from matplotlib.lines import Line2D
+
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    styles = {"polynomial": "-o", "sine": "--s"}
+    fig, ax = plt.subplots(figsize=(8.5, 4.5))
     err = dataset["relative_error"]
     floor = 1e-16
-    for basis in dataset["basis"].values:
+    bases = [str(b) for b in dataset["basis"].values]
+    dashes = {basis: DASHES[j % len(DASHES)] for j, basis in enumerate(bases)}
+    clipped = False
+    for basis in bases:
         for k, mode in enumerate(dataset["mode"].values):
-            y = np.maximum(err.sel(basis=basis, mode=mode).values, floor)
-            ax.loglog(dataset["terms"], y, styles.get(str(basis), "-"), ms=3, color=f"C{k}",
-                      label=f"{basis}, mode {mode}" if k < 3 or basis == dataset["basis"].values[0] else None)
-    ax.set_xlabel("number of terms")
-    ax.set_ylabel("relative eigenvalue error")
+            raw = err.sel(basis=basis, mode=mode).values
+            style = {"color": f"C{k % 10}", "marker": MARKERS[k % len(MARKERS)], "ms": 3.5}
+            ax.loglog(dataset["terms"], np.maximum(raw, floor), ls=dashes[basis], lw=1.1, **style)
+            low = raw < floor
+            if low.any():
+                clipped = True
+                ax.loglog(dataset["terms"].values[low], np.full(low.sum(), floor), ls="none", mfc="white", **style)
+    handles = [Line2D([], [], color=f"C{k % 10}", marker=MARKERS[k % len(MARKERS)], ms=3.5, ls="none",
+                      label=f"mode {mode}") for k, mode in enumerate(dataset["mode"].values)]
+    handles += [Line2D([], [], color="0.3", ls=dashes[basis], label=f"{basis} basis") for basis in bases]
+    if clipped:
+        handles.append(Line2D([], [], color="0.3", marker="o", mfc="white", ls="none", ms=3.5,
+                              label=f"0 or below {floor:g}: drawn at {floor:g}"))
+    if tolerance is not None:
+        handles.append(ax.axhline(tolerance, color="k", ls=":", lw=1.0, gid=BAND_TOLERANCE,
+                                  label=f"band tolerance {tolerance:g} (converged below)"))
+    if rounding is not None:
+        low, high = ax.get_ylim()
+        handles.append(ax.axhspan(min(low, floor), rounding, color="0.55", alpha=0.18, lw=0, gid=ROUNDING,
+                                  label=f"below {rounding:.2g}: rounding"))
+        ax.set_ylim(min(low, floor), high)
+    ax.set_xlabel(axis_label(dataset["terms"]))
+    ax.set_ylabel(axis_label(err))
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="x-small", ncol=2)
-    ax.set_title(title or f"against {dataset.attrs.get('reference_basis')} "
+    ax.legend(handles=handles, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(title or f"against the {dataset.attrs.get('reference_basis')} "
                           f"basis with {dataset.attrs.get('reference_terms')} terms", fontsize="small")
     return finish(fig)
 
@@ -462,7 +535,7 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
         axes[1].set_ylabel(f"command [{sets[closed[0]]['command'].attrs.get('units', '')}]")
     ax_speed, ax_freq = axes[-2], axes[-1]
     ax_speed.plot(sets[0]["time"], sets[0]["speed"], color="k", lw=1.0)
-    ax_speed.set_ylabel(_label(sets[0]["speed"]))
+    ax_speed.set_ylabel(axis_label(sets[0]["speed"]))
     for k, ds in enumerate(sets):
         f = ds["frozen_frequency"] / (2 * np.pi)
         count = f.sizes["mode"] if modes is None else min(int(modes), f.sizes["mode"])
@@ -570,19 +643,30 @@ def _legend(ax, **kwargs):
         ax.legend(**kwargs)
 
 
+def legend_beside(ax, **kwargs):
+    """A legend right of ``ax``, never over the data, where something is labelled."""
+    _legend(ax, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), **kwargs)
+
+
 def _flagged_legend(ax, flags):
     """A legend beside ``ax`` (never over the data) where something is labelled, ending with ``flags``: each a
     red entry marked ``!`` whose handle's ``gid`` is :data:`BEYOND_LIMIT`."""
     flags = list(flags)
     for flag in flags:
         ax.plot([], [], ls="none", marker="$!$", color="tab:red", gid=BEYOND_LIMIT, label=flag)
-    _legend(ax, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    legend_beside(ax)
     for text in ax.get_legend().get_texts()[-len(flags):] if flags else ():
         text.set_color("tab:red")
 
 
 #: The ``gid`` of the span :func:`shade_beyond_band` draws.
 BEYOND_BAND = "beyond converged band"
+
+#: The ``gid`` of the band tolerance's line on :func:`convergence_plot`.
+BAND_TOLERANCE = "band tolerance"
+
+#: The ``gid`` of the span of rounding errors :func:`convergence_plot` shades.
+ROUNDING = "rounding"
 
 #: The ``gid`` of the legend handle :func:`time_histories` draws for each flag (a response beyond a limit).
 BEYOND_LIMIT = "beyond linear range"
@@ -605,190 +689,3 @@ def shade_beyond_band(axes, band_hz, axis="x"):
         getattr(ax, span)(max(band_hz, low), high, color="0.55", alpha=0.18, lw=0, gid=BEYOND_BAND,
                           label="beyond the converged band" if k == 0 else None)
         getattr(ax, put)(low, high)
-
-
-#: How the open loop is drawn beside closed loops: grey, wide, faint.
-_OPEN_LOOP = {"color": "0.45", "lw": 2.4, "alpha": 0.45}
-
-
-def _log_margin_axis(ax, margins):
-    """``b(P, K)`` on a log axis down to below its smallest positive value, so that 0.02 can be read."""
-    positive = np.asarray(margins, dtype=float)
-    positive = positive[np.isfinite(positive) & (positive > 0)]
-    low = min(0.5 * positive.min(), 0.01) if positive.size else 0.01
-    ax.set_yscale("log")
-    ax.set_ylim(max(low, 1e-6), 1.05)
-
-
-def robustness(dataset, title=None, disturbance=0):
-    """Closed-loop H2 norm, ``b(P, K)`` with the nu-gap, and spectral abscissa over a grid.
-
-    With peak gains in the dataset, a panel of the worst sinusoidal
-    amplification (closed loop against open loop) is added.
-
-    Parameters
-    ----------
-    dataset : xarray.Dataset
-        From :func:`sawblade.robustness.robustness_grid`. The longest grid
-        dimension is the abscissa; every combination of the others (for
-        instance ``eta = 1`` and ``eta = 0``) is a line style.
-    title : str, optional
-    disturbance : int
-        Which disturbance's H2 norm is drawn.
-    """
-    import itertools
-
-    plt = pyplot()
-    dims = [d for d in dataset["stable"].dims if d != "controller"]
-    x_dim = max(dims, key=lambda d: dataset.sizes[d])
-    others = [d for d in dims if d != x_dim]
-    x = dataset[x_dim].values
-    margin = "stability_margin" in dataset
-    peak = "peak_gain" in dataset
-    panels = 2 + margin + peak
-    fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(9, 2.4 * panels + 0.6))
-    ax_b = axes[1] if margin else None
-    ax_peak = axes[1 + margin] if peak else None
-    styles = ["-", "--", ":", "-."]
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    combos = list(itertools.product(*(dataset[d].values for d in others)))
-    for j, combo in enumerate(combos):
-        where = dict(zip(others, combo))
-        sub = dataset.sel(where)
-        suffix = "".join(f", {k} = {v:g}" for k, v in where.items())
-        style = styles[j % len(styles)]
-        for i, name in enumerate(dataset["controller"].values):
-            s = sub.sel(controller=name)
-            colour = colours[i % len(colours)]
-            h2 = s["h2_norm"].isel(disturbance=disturbance).values
-            axes[0].semilogy(x, np.where(np.isfinite(h2), h2, np.nan), style, color=colour, label=f"{name}{suffix}")
-            if margin:
-                ax_b.plot(x, s["stability_margin"].values, style, color=colour)
-            if peak:
-                g = s["peak_gain"].isel(disturbance=disturbance).values
-                ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, color=colour)
-            axes[-1].plot(x, s["spectral_abscissa"].values, style, color=colour)
-        if "nugap" in sub and margin:
-            gap = sub["nugap"].values
-            off = " (0 at every point: below the log axis)" if not np.any(gap > 0) else ""
-            ax_b.plot(x, gap, style, color="k", lw=1, label=f"nu-gap from design plant{suffix}{off}")
-        if peak:
-            g = sub["open_loop_peak_gain"].isel(disturbance=disturbance).values
-            ax_peak.semilogy(x, np.where(np.isfinite(g), g, np.nan), style, **_OPEN_LOOP, label=f"open loop{suffix}")
-        axes[-1].plot(x, sub["open_loop_abscissa"].values, style, **_OPEN_LOOP, label=f"open loop{suffix}")
-    axes[0].set_ylabel("H2 norm [m/(N s^0.5)]")
-    if margin:
-        ax_b.set_ylabel("b(P, K)" + (", nu-gap" if "nugap" in dataset else "") + " (log)")
-        _log_margin_axis(ax_b, dataset["stability_margin"].values)
-    if peak:
-        ax_peak.set_ylabel("peak gain [m/N]")
-    axes[-1].axhline(0.0, color="k", lw=0.5)
-    axes[-1].set_yscale("symlog", linthresh=1.0)
-    axes[-1].set_ylabel("max Re(pole) [1/s]")
-    axes[-1].set_xlabel(_label(dataset[x_dim]))
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        _legend(ax, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    if title:
-        axes[0].set_title(title)
-    return finish(fig)
-
-
-def stability_limits(loci, curves=None, limits=None, title=None, band_hz=None):
-    """Root loci, spectral abscissa, H2 norm and energy against a load, open and closed loop.
-
-    Parameters
-    ----------
-    loci : dict
-        ``{loop name: dataset}`` from :func:`sawblade.limits.root_locus` (the
-        same parameter values in each).
-    curves : dict, optional
-        ``{loop name: dataset}`` from :func:`sawblade.closedloop.h2.h2_curves`.
-    limits : dict, optional
-        ``{loop name: value}``: the largest stable value, drawn as a marker line.
-    title : str, optional
-    band_hz : float, optional
-        The model's converged band [Hz]: above it the root loci are shaded grey
-        (:func:`shade_beyond_band`).
-    """
-    plt = pyplot()
-    rows = 2 if curves else 1
-    fig, axes = plt.subplots(rows, 2, figsize=(10, 3.6 * rows + 0.4), squeeze=False)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    locus_ax, abscissa_ax = axes[0]
-    for i, (name, ds) in enumerate(loci.items()):
-        colour = "0.4" if i == 0 else colours[(i - 1) % len(colours)]
-        locus_ax.plot(ds["growth_rate"].values.ravel(), ds["frequency_hz"].values.ravel(), ".", ms=2, color=colour,
-                      label=name)
-        x = ds[ds["spectral_abscissa"].dims[0]]
-        abscissa_ax.plot(x.values, ds["spectral_abscissa"].values, color=colour, label=name)
-        if limits and np.isfinite(limits.get(name, np.inf)):
-            for ax in ([abscissa_ax] + ([axes[1][0], axes[1][1]] if curves else [])):
-                ax.axvline(limits[name], color=colour, lw=0.8, ls=":")
-        if curves and name in curves:
-            c = curves[name]
-            cx = c[c["h2_deflection"].dims[0]].values
-            h2 = c["h2_deflection"].isel(disturbance=0).values
-            axes[1][0].semilogy(cx, np.where(np.isfinite(h2), h2, np.nan), color=colour, label=name)
-            if "mean_energy" in c:
-                e = c["mean_energy"].isel(disturbance=0).values
-                axes[1][1].semilogy(cx, np.where(np.isfinite(e), e, np.nan), color=colour, label=name)
-    locus_ax.axvline(0.0, color="k", lw=0.5)
-    locus_ax.set_xlabel("growth rate Re(lambda) [1/s]")
-    locus_ax.set_ylabel("frequency [Hz]")
-    locus_ax.set_xscale("symlog", linthresh=1.0)
-    shade_beyond_band((locus_ax,), band_hz, axis="y")
-    locus_ax.legend(fontsize="x-small", markerscale=4)
-    abscissa_ax.axhline(0.0, color="k", lw=0.5)
-    abscissa_ax.set_yscale("symlog", linthresh=1.0)
-    abscissa_ax.set_ylabel("max Re(lambda) [1/s]")
-    abscissa_ax.set_xlabel(_label(next(iter(loci.values()))[next(iter(loci.values()))["spectral_abscissa"].dims[0]]))
-    abscissa_ax.legend(fontsize="x-small")
-    if curves:
-        some = next(iter(curves.values()))
-        for ax in axes[1]:
-            ax.set_xlabel(_label(some[some["h2_deflection"].dims[0]]))
-        axes[1][0].set_ylabel("H2 norm, deflection [m/(N s^0.5)]")
-        axes[1][1].set_ylabel("mean energy per unit intensity [J/(N^2 s)]")
-        axes[1][0].legend(fontsize="x-small")
-    for ax in axes.ravel():
-        ax.grid(True, alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    return finish(fig)
-
-
-def envelope_history(history, ylabel="worst case over the design points", title=None):
-    """The worst case of an envelope design against its iterations (BFGS on the max-function).
-
-    Parameters
-    ----------
-    history : sequence of tuple
-        ``(round, start, iteration, worst value)`` (None: not finite)
-        (:attr:`sawblade.closedloop.envelope.EnvelopeDesign.history`): round 0 holds
-        every start, the later rounds the warm restarts after a certificate added points.
-    ylabel : str
-        What the worst value is, with its unit.
-    """
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3.4))
-    runs, offset = {}, 0
-    for rnd, start, it, value in history:
-        runs.setdefault((rnd, start), []).append((it, value))
-    names = sorted({start for rnd, start in runs if rnd == 0}, key=lambda n: (n != "start", n))
-    for (rnd, start), points in runs.items():
-        it, value = (np.array([np.nan if x is None else x for x in v], dtype=float) for v in zip(*points))
-        x = it if rnd == 0 else offset + it
-        style = {"color": f"C{names.index(start)}" if rnd == 0 else "k", "lw": 1.0}
-        label = start if rnd == 0 else (f"after certificate round {rnd}")
-        ax.semilogy(x, np.where(np.isfinite(value), value, np.nan), label=label, **style)
-        if rnd > 0:
-            ax.axvline(offset, color="0.6", lw=0.6, ls=":")
-        offset = max(offset, float(x.max()) + 1.0)
-    ax.set_xlabel("iteration (rounds after the first: continued from the best start)")
-    ax.set_ylabel(ylabel)
-    ax.grid(True, alpha=0.3, which="both")
-    _legend(ax, fontsize="x-small")
-    if title:
-        ax.set_title(title)
-    return finish(fig)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sawblade import plots
+from sawblade import plots, plots_robust
 
 
 def _labels(scale, limits, minor=False):
@@ -161,7 +161,7 @@ def test_campbell_shades_the_frequencies_above_the_converged_band():
 def test_root_locus_shades_the_frequencies_above_the_converged_band():
     loci = {"open loop": _modes_over("cutting load", [0.0, 1e4], [60.0, 260.0]),
             "HINF": _modes_over("cutting load", [0.0, 1e4], [70.0, 250.0])}
-    fig = plots.stability_limits(loci, limits={"open loop": 5e3, "HINF": np.inf}, band_hz=200.0)
+    fig = plots_robust.stability_limits(loci, limits={"open loop": 5e3, "HINF": np.inf}, band_hz=200.0)
     locus, abscissa = fig.axes
     (span,) = _band_spans(locus)
     assert span.get_y() == pytest.approx(200.0)
@@ -200,19 +200,19 @@ def _grid(nugap):
 
 
 def test_robustness_legends_beside_the_axes_and_the_margin_axis_names_only_what_it_draws():
-    fig = plots.robustness(_grid(None))
+    fig = plots_robust.robustness(_grid(None))
     h2, b, abscissa = fig.axes
     assert b.get_ylabel() == "b(P, K) (log)"
     fig.canvas.draw()
     for ax in (h2, abscissa):   # the twelve-entry legend sat over the H2 curves
         assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
     plots.pyplot().close(fig)
-    fig = plots.robustness(_grid(np.zeros(5)))     # the plant does not change: a nu-gap of 0 is off the log axis
+    fig = plots_robust.robustness(_grid(np.zeros(5)))     # the plant does not change: a nu-gap of 0 is off the log axis
     b = fig.axes[1]
     assert b.get_ylabel() == "b(P, K), nu-gap (log)"
     assert [t.get_text() for t in b.get_legend().get_texts()] == [
         "nu-gap from design plant (0 at every point: below the log axis)"]
     plots.pyplot().close(fig)
-    fig = plots.robustness(_grid(np.array([1.0, 0.4, 0.0, 0.4, 1.0])))
+    fig = plots_robust.robustness(_grid(np.array([1.0, 0.4, 0.0, 0.4, 1.0])))
     assert [t.get_text() for t in fig.axes[1].get_legend().get_texts()] == ["nu-gap from design plant"]
     plots.pyplot().close(fig)

@@ -28,7 +28,7 @@ LAYERS = [
     ("control", {"control"}),
     ("closed loops", {"closedloop"}),
     ("study files", {"study"}),
-    ("drawing", {"plots", "plots_stress", "placement_plot", "report"}),
+    ("drawing", {"plots", "plots_stress", "plots_robust", "placement_plot", "report"}),
     ("studies", {"studies"}),
     ("command line", {"cli", "__init__"}),
 ]

@@ -6,10 +6,9 @@ import math
 
 from ..closedloop.envelope import envelope_grid, envelope_table
 from ..closedloop.responses import command_unit
-from ..units import unit_label
 from .output import add_figure
 from .stages import bar_title
-from .summary import parameter_title
+from .summary import parameter_range, parameter_title, study_name, unit_suffix
 
 __all__ = ["envelope_section", "SCHEDULED_KIND", "COMPARISON_GRID"]
 
@@ -19,18 +18,6 @@ SCHEDULED_KIND = "scheduled"
 #: Values per axis of the grid on which every controller's worst case over the envelope is compared.
 COMPARISON_GRID = 5
 
-def _unit(study, key):
-    """`` m/s``, `` N/m`` (a cutting load per metre of cut): the SI unit of a parameter, with its space; ``""``
-    for a dimensionless one."""
-    unit = unit_label(study.parameter_units(key))
-    return "" if unit in ("", "1") else f" {unit}"
-
-
-def _range(study, key, low, high):
-    """``speed 0 to 60 m/s``: an envelope axis in the study's words."""
-    return f"{parameter_title(study, key)} {low:g} to {high:g}{_unit(study, key)}"
-
-
 def _lines_text(study, envelope, lines):
     """What the certificate covers: each axis on the lines through the other axes' grid values."""
     grid = envelope_grid(envelope, lines)
@@ -38,7 +25,7 @@ def _lines_text(study, envelope, lines):
     for axis in envelope:
         others = [k for k in envelope if k != axis]
         where = " and ".join(f"{parameter_title(study, k)} = " + ", ".join(f"{v:g}" for v in grid[k])
-                             + _unit(study, k) for k in others)
+                             + unit_suffix(study, k) for k in others)
         parts.append(f"{parameter_title(study, axis)} over its whole range" + (f" on the lines {where}" if where
                                                                                else ""))
     return "; ".join(parts)
@@ -73,7 +60,7 @@ def _count(number, noun):
 def _others(study, point, envelope):
     """``eta = 1, cutting load (load[0]) = 10000 N/m``: the operating parameters and loads the envelope does not
     range over, in the study's words."""
-    return ", ".join(f"{parameter_title(study, k)} = {v:g}{_unit(study, k)}" for k, v in point.items()
+    return ", ".join(f"{parameter_title(study, k)} = {v:g}{unit_suffix(study, k)}" for k, v in point.items()
                      if k not in envelope and (k in ("speed", "tension", "eta", "xi") or k.startswith("load.")))
 
 
@@ -130,7 +117,7 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
     (:func:`sawblade.closedloop.envelope.envelope_table`). A design of kind
     :data:`SCHEDULED_KIND` gets its own row, left to its frozen-speed evaluation.
     """
-    from .. import plots
+    from .. import plots_robust
 
     model = study.model()
     points = [d.at for d in study.disturbances] or None
@@ -142,7 +129,7 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
         lines = int(settings["grid"])
         summary = design.details["envelope_design"]
         objective = "peak gain [m/N]" if settings["objective"] == "peak_gain" else "H2 norm [m/(N s^0.5)]"
-        words = " x ".join(_range(study, k, a, b) for k, (a, b) in envelope.items())
+        words = " x ".join(parameter_range(study, k, a, b) for k, (a, b) in envelope.items())
         fixed = {n: d.controller for n, d in designs.items() if d.kind != SCHEDULED_KIND}
         rows = envelope_table(model, fixed, envelope, count=COMPARISON_GRID, disturbances=points, certify=True,
                               lines=lines, progress=bar_title(study, "envelope designs", name, progress=progress))
@@ -196,8 +183,16 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
                   caption=f"every controller over the envelope {words}; a design's worst case is over the samples "
                           "where its loop is stable (an unstable sample has no finite gain)")
         add_figure(sec, files, out / f"envelope_{name}_history.png",
-                   plots.envelope_history(design.details["envelope_history"], ylabel=f"worst {objective}",
-                                          title=f"{name}: worst case over the design points"),
+                   plots_robust.envelope_history(design.details["envelope_history"], ylabel=f"worst {objective}",
+                                          title=f"{study_name(study)}: {name}, order {design.order}, for {words}\n"
+                                                "worst case over the design points",
+                                          final=(design.details["worst_value"],
+                                                 f"{name}: {design.details['worst_value']:.3g} over its "
+                                                 f"{timings['design_points']} design points")),
                    "Convergence of the design: the worst case over the design points against the BFGS iteration, "
-                   "for each start (the best continues), then after each round in which a certificate found a "
-                   "crossing and added points.")
+                   "for each start (colour, dashes and markers; the best continues), then after each round in which "
+                   "a certificate found a crossing and added points; dotted: the design's worst case over its "
+                   f"{timings['design_points']} design points, as the table states it"
+                   + ("; red x on the top edge: an iteration at which a design point's loop was unstable (no "
+                      "finite value)" if any(v is None for *_, v in design.details["envelope_history"]) else "")
+                   + ".")

@@ -15,7 +15,7 @@ hide("dask")
 
 import control  # noqa: E402,F401  (python-control and slycot: the designs)
 
-from .. import plots  # noqa: E402
+from .. import plots, plots_robust  # noqa: E402,F401
 from . import certified, designs, envelope, grids, placement, run, scheduled, sections, startup  # noqa: E402,F401
 
 plots.pyplot()   # matplotlib with the backend the figures are drawn with

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bounds import brief
-from ..convergence import convergence, error_estimate
+from ..convergence import ROUNDING_ERROR, convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
@@ -27,7 +27,7 @@ from ..units import unit_label
 from .control import control_section, measured_overlay
 from .output import add_figure, mark_unfinished, output_lock, run_footer
 from .stages import Stages
-from .summary import Findings, fill_summary, parameter_title
+from .summary import Findings, fill_summary, operating_words, parameter_range, parameter_title, study_name
 from .trust import band_shading, band_text
 
 __all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "check_mode_counts", "SHAPE_GRID"]
@@ -261,17 +261,24 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         rows.append(row)
     sec.table(header, rows)
     if analysis.mode_shapes:
+        drawn = min(analysis.mode_shapes, len(modes))
+        band_hz, shaded = band_shading(band, float(np.max(modes.frequencies_hz[:drawn])))
+        where = f"{study_name(study)} at {operating_words(study)}"
         if study.is_plate:
-            fig = plots.plate_mode_shapes(modes, b.span, b.width, analysis.mode_shapes)
-            caption = "Complex plate modes: real and imaginary parts with nodal lines (black)."
+            fig = plots.plate_mode_shapes(modes, b.span, b.width, drawn, title=f"{where}: the lowest {drawn} modes",
+                                          band_hz=band_hz)
+            caption = ("Complex plate modes, each divided by its peak value (colour: w / max|w|, -1 blue to 1 red): "
+                       f"real and imaginary parts with nodal lines (black){shaded.replace('grey', 'titled grey')}.")
         else:
-            fig = plots.mode_shapes(modes, b.span, analysis.mode_shapes)
-            caption = "Complex mode shapes: real and imaginary parts, 90 degrees apart in time."
-        add_figure(sec, files, out / "mode_shapes.png", fig,
-                   caption)
+            fig = plots.mode_shapes(modes, b.span, drawn, title=f"{where}: the lowest {drawn} modes", band_hz=band_hz)
+            caption = ("Complex mode shapes, each divided by its peak value: real and imaginary parts, 90 degrees "
+                       f"apart in time{shaded}.")
+        add_figure(sec, files, out / "mode_shapes.png", fig, caption)
         edge = 0.0 if study.is_plate else None
-        add_figure(sec, files, out / "travelling_wave.png", plots.travelling_wave(modes, b.span, 0, edge_y=edge),
-                   "The first mode over one period: on a moving band the wave travels against the band.")
+        add_figure(sec, files, out / "travelling_wave.png",
+                   plots.travelling_wave(modes, b.span, 0, edge_y=edge, title=where),
+                   "The first mode over one period" + ("" if edge is None else " along the cutting edge (y = 0)")
+                   + ": on a moving band the wave travels against the band.")
 
     # -- in-plane stress (plates) -------------------------------------------
     if study.is_plate:
@@ -289,7 +296,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         stages.next()
         values = np.linspace(spec.start, spec.stop, spec.count)
         title = parameter_title(study, spec.over)
-        bars = f"{Path(str(study.source)).stem}: Campbell diagram over the {title}" if progress is None else progress
+        bars = f"{study_name(study)}: Campbell diagram over the {title}" if progress is None else progress
         ds = sweep_study(study, spec.over, values, spec.modes or analysis.modes, bars)
         stem = f"sweep_{k}_{spec.over.replace('.', '_')}"
         write_netcdf(ds, out / f"{stem}.nc")
@@ -297,7 +304,10 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         sec = report.section(f"Campbell diagram over the {title}")
         band_hz, shaded = band_shading(band, float(ds["frequency_hz"].max()))
         add_figure(sec, files, out / f"{stem}.png",
-                   plots.campbell(ds, title=f"{title} sweep ({spec.over})", band_hz=band_hz),
+                   plots.campbell(ds, title=f"{study_name(study)}: "
+                                            f"{parameter_range(study, spec.over, spec.start, spec.stop)}\nat "
+                                            + operating_words(study, skip={spec.over.removeprefix('operation.')}),
+                                  band_hz=band_hz),
                    f"Frequencies and growth rates of the tracked modes; unstable ranges shaded red{shaded}.")
         unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values)
         if unresolved:
@@ -320,8 +330,17 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         write_netcdf(ds, out / "convergence.nc")
         files.append(out / "convergence.nc")
         sec = report.section("Convergence in the number of terms")
-        add_figure(sec, files, out / "convergence.png", plots.convergence_plot(ds),
-                   "Relative eigenvalue error against the number of terms for each basis.")
+        against = f"the {ds.attrs['reference_basis']} basis with {ds.attrs['reference_terms']} terms"
+        add_figure(sec, files, out / "convergence.png",
+                   plots.convergence_plot(ds, title=f"{study_name(study)}: against {against}, at "
+                                                    f"{operating_words(study)}", tolerance=analysis.band_tolerance,
+                                          rounding=ROUNDING_ERROR),
+                   f"Relative eigenvalue error of each mode (colour and marker) against the number of terms for each "
+                   f"basis (line style), against {against}; dotted: the band tolerance "
+                   f"({analysis.band_tolerance:g}), below which a mode counts as converged; grey: below "
+                   f"{ROUNDING_ERROR:.2g}, the eigen-solver's rounding"
+                   + ("; open markers: an error of 0 or below 1e-16, drawn at 1e-16" if
+                      bool((ds["relative_error"] < 1e-16).any()) else "") + ".")
         rows = [[str(basis), int(n)] + [float(v) for v in ds["relative_error"].sel(basis=basis, terms=n).values]
                 for basis in ds["basis"].values for n in ds["terms"].values]
         sec.table(["basis", "terms"] + [f"mode {m}" for m in ds["mode"].values], rows,

@@ -33,14 +33,16 @@ def _stable_ranges(x, stable):
     return ", ".join(parts) if parts else "nowhere"
 
 
-def robustness_section(report, ds, title, out, stem, files, findings=None, certified=False):
+def robustness_section(report, ds, title, out, stem, files, findings=None, certified=False, entries=None):
     """Add a robustness-grid section (figure, tables) to a report.
 
     ``findings`` collects each controller's stable ranges (unless ``certified``:
     the certified ranges stand in for them), smallest ``b(P, K)`` and worst
-    peak gain against the open loop for the summary.
+    peak gain against the open loop for the summary. ``entries``
+    (:func:`sawblade.studies.certified.certify_grid`): the certified ranges,
+    drawn along the figure's abscissa.
     """
-    from .. import plots
+    from .. import plots_robust
 
     sec = report.section(title)
     dims = [d for d in ds["stable"].dims if d != "controller"]
@@ -50,7 +52,15 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
              + (" b(P, K) is the generalised stability margin at each point." if "stability_margin" in ds else "")
              + (" The nu-gap is measured from the design plant; where it is below the design margin b(P0, K), "
                 "stability is guaranteed by the nu-gap test." if "robustly_stable" in ds else ""))
-    name = save_figure(files, out / f"{stem}.png", plots.robustness(ds, title=title))
+    x_dim = max(dims, key=lambda d: ds.sizes[d])
+    rows = _certified_rows(entries or (), x_dim)
+    point = _design_point_of(ds)
+    ranges = " x ".join(f"{ds[d].attrs.get('long_name', d)} " + (
+        f"{float(ds[d].min()):g} to {float(ds[d].max()):g}" if ds.sizes[d] > 2 else
+        "= " + ", ".join(f"{float(v):g}" for v in ds[d].values)) + _unit_of(ds[d]) for d in dims)
+    name = save_figure(files, out / f"{stem}.png",
+                       plots_robust.robustness(ds, title=f"{title}\n{ranges}; designed at {_describe_point(point)}",
+                                               certified=rows))
     panels = ["closed-loop H2 norm from the (first) disturbance force to the deflection"]
     if "stability_margin" in ds:
         panels.append("b(P, K) of each controller on a log axis" + (" with the nu-gap from the design plant (black)"
@@ -59,8 +69,13 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
         panels.append("peak gain from the disturbance to the deflection, the worst sinusoidal amplification "
                       "(grey: open loop)")
     panels.append("largest real part of the closed-loop poles (grey: open loop)")
-    sec.figure(name, "From the top: " + "; ".join(panels) + "; open loop grey and wide.")
-    x_dim = max(dims, key=lambda d: ds.sizes[d])
+    if rows:
+        panels.append(f"where each loop's stability is certified for every {ds[x_dim].attrs.get('long_name', x_dim)}"
+                      " between the samples (bars; hatched: undecided), its boundaries the exact imaginary-axis "
+                      "crossings")
+    sec.figure(name, "From the top: " + "; ".join(panels) + "; open loop grey and wide; each controller in its "
+               "colour and marker" + ("; line styles: " + ", ".join(d for d in dims if d != x_dim)
+                                      if len(dims) > 1 else "") + ".")
     others = [d for d in dims if d != x_dim]
     x = ds[x_dim].values
     rows = []
@@ -104,6 +119,24 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
     sec.table(header, rows)
     sec.files([f"{stem}.nc"])
     return sec
+
+
+def _unit_of(da):
+    """`` m/s``: a grid coordinate's unit with its space; ``""`` for a dimensionless one."""
+    unit = da.attrs.get("units", "")
+    return "" if unit in ("", "1") else f" {unit}"
+
+
+def _certified_rows(entries, x_dim):
+    """The certified ranges along ``x_dim`` as the robustness figure draws them: a row per loop and fixed value."""
+    rows = []
+    for e in entries:
+        if e["parameter"] != x_dim:
+            continue
+        fixed = "".join(f", {k} = {v:g}" for k, v in e["at"].items())
+        rows.append({"loop": e["controller"], "label": f"{e['controller']}{fixed}",
+                     "stable": None if "undecided" in e else e["stable_intervals"]})
+    return rows
 
 
 def _in_words(findings, ds, x_dim, ranges):
@@ -155,7 +188,7 @@ def synthesis_section(report, ds, title, out, stem, files):
     parameter = ds.attrs.get("parameter", "parameter")
     sec.text(f"The controller {ds.attrs.get('controller')!r} designed at each {parameter} (rows) and analysed at "
              f"each {parameter} (columns): closed-loop H2 norm from the first disturbance force to the deflection, "
-             "x 1e3; 'unstable' where the loop is unstable.")
+             "in 1e-3 m/(N s^0.5); 'unstable' where the loop is unstable.")
     analysed = ds["analysed_at"].values
     rows = []
     for d in ds["designed_at"].values:
@@ -233,12 +266,15 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
                              settings={name: d.settings for name, d in designs.items()},
                              description=grid_spec.title)
         files.append(out / f"{stem}.nc")
-        robustness_section(report, ds, grid_spec.title, out, stem, files, findings, certified=spec.certify)
-        if spec.certify:
+        entries = None
+        if spec.certify:    # certified first: the grid's figure draws the certified ranges
             step()
             entries = certify_grid(study, controllers, grid_spec, certificates,
                                    progress=bar_title(study, f"{grid_spec.title}: certified stability",
                                                       progress=progress))
+        robustness_section(report, ds, grid_spec.title, out, stem, files, findings, certified=spec.certify,
+                           entries=entries)
+        if spec.certify:
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
         step()
@@ -298,7 +334,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
     (:class:`sawblade.studies.certified.DesignPointCertificates`) keeps them
     for, or takes them from, the grids' certified sections.
     """
-    from .. import plots
+    from .. import plots_robust
     from ..closedloop.certify import certify_stability
     from ..closedloop.limits import loop_limits
     from .certified import stable_ranges_text
@@ -372,7 +408,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
         band_hz, shaded = band_shading(band, max(float(np.nanmax(locus["frequency_hz"].values))
                                                  for locus in loci.values()))
         name = save_figure(files, out / f"{stem}.png",
-                           plots.stability_limits(loci, curves, limits, title=spec.title, band_hz=band_hz))
+                           plots_robust.stability_limits(loci, curves, limits, title=spec.title, band_hz=band_hz))
         sec.figure(name, f"Root loci (frequency against growth rate{shaded}) and the spectral abscissa against the "
                          f"{title}, open loop (dark grey) and with each controller; below: the H2 norm from the "
                          "(first) disturbance force to the deflection at the sensors and the mean blade energy under "

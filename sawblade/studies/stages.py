@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from .summary import controller_name, parameter_title
+from .summary import controller_name, parameter_title, study_name
 
 __all__ = ["Stages", "stage_titles", "bar_title"]
 
@@ -13,7 +11,7 @@ def bar_title(study, *parts, progress=None):
     """A progress bar's title, ``"study: stage: step"``, or False when ``progress`` is False (no bar)."""
     if progress is not None and not progress:
         return False
-    return ": ".join([Path(str(study.source)).stem, *map(str, parts)])
+    return ": ".join([study_name(study), *map(str, parts)])
 
 
 def stage_titles(study):
@@ -47,7 +45,7 @@ class Stages:
     """Numbered stage headers written to ``log`` (nothing when ``log`` is None)."""
 
     def __init__(self, study, log):
-        self.name = Path(str(study.source)).stem
+        self.name = study_name(study)
         self.titles = stage_titles(study)
         self.log = log
         self.done = 0

@@ -10,7 +10,7 @@ import warnings
 
 from ..errors import SawbladeWarning
 
-__all__ = ["Findings", "fill_summary", "parameter_title", "controller_name"]
+__all__ = ["Findings", "fill_summary", "parameter_title", "operating_words", "study_name", "unit_suffix", "parameter_range", "controller_name"]
 
 #: The columns of the summary table, after the controller: key and heading.
 COLUMNS = (("stable", "stable for (certified where stated)"), ("margin", "min b(P, K)"),
@@ -91,7 +91,50 @@ def parameter_title(study, path):
         return f"{what}{label}" + (f" end {parts[3]}" if len(parts) > 3 else "")
     if parts[0] == "blade" and len(parts) == 2:
         return f"blade {parts[1]}"
+    if parts[0] == "stress":    # stress.tensioning: the in-plane tensioning stress (edge value)
+        from ..sweep import PARAMETER_INFO
+
+        if name in PARAMETER_INFO:
+            return PARAMETER_INFO[name][1]
     return path
+
+
+def study_name(study):
+    """``narrow_rig``: the study file's name, as figure titles and progress bars give it."""
+    from pathlib import Path
+
+    return Path(str(study.source)).stem
+
+
+def unit_suffix(study, key):
+    """`` m/s``, `` N/m`` (a cutting load per metre of cut): the SI unit of a parameter, with its space; ``""``
+    for a dimensionless one."""
+    from ..units import unit_label
+
+    unit = unit_label(study.parameter_units(key))
+    return "" if unit in ("", "1") else f" {unit}"
+
+
+def parameter_range(study, key, low, high):
+    """``speed 0 to 60 m/s``: a parameter's range in the study's words."""
+    return f"{parameter_title(study, key)} {low:g} to {high:g}{unit_suffix(study, key)}"
+
+
+def operating_words(study, skip=()):
+    """``tension 300 N, speed 40 m/s, eta = 1``: the study's operating point in its words (with its follower and
+    feed loads), less the parameters ``skip`` names."""
+    op = study.operation
+    parts = []
+    for key, value in (("tension", op.tension), ("speed", op.speed), ("eta", op.eta), ("xi", op.xi)):
+        if key in skip or key == "xi" and value == 0.0:     # xi = 0: in-line loads leave the tension alone
+            continue
+        unit = unit_suffix(study, key)
+        parts.append(f"{key} {value:g}{unit}" if unit else f"{key} = {value:g}")
+    for k, load in enumerate(study.loads):   # the cutting and feed forces set the operating point too
+        key = f"load.{k}.value"
+        if load.kind in ("follower", "feed") and key not in skip:
+            parts.append(f"{parameter_title(study, key)} {load.value:g}{unit_suffix(study, key)}")
+    return ", ".join(parts)
 
 
 def controller_name(table):

@@ -111,7 +111,7 @@ def robustness(dataset, title=None, disturbance=0, certified=None):
         ax.grid(True, alpha=0.3)
         legend_beside(ax)
     if title:
-        axes[0].set_title(title, fontsize="medium")
+        axes[0].set_title(title, fontsize="medium", wrap=True)    # wrapped within the figure, never clipped
     return finish(fig)
 
 

@@ -182,6 +182,17 @@ def test_robustness_draws_the_certified_ranges_and_an_isolated_stable_sample():
     _close(plain)
 
 
+def test_a_robustness_title_stays_within_the_figure_beside_a_wide_legend():
+    grid = _grid().assign(nugap=(("tension",), np.zeros(7)))    # the wide 'nu-gap ... below the log axis' entry
+    fig = plots_robust.robustness(grid, title="Disturbance position (impulsive, random and sinusoidal disturbances)\n"
+                                              "position of disturbance[0] 0.05 to 0.85 m; designed at speed = 40 m/s, "
+                                              "tension = 300 N, eta = 1, xi = 0")
+    fig.canvas.draw()
+    box = fig.axes[0].title.get_window_extent()
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.x1     # before: cut at the figure's left edge
+    _close(fig)
+
+
 def test_certified_rows_take_the_abscissa_only_with_their_fixed_values():
     from sawblade.studies.sections import _certified_rows
 

@@ -128,7 +128,8 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
         envelope = {k: (float(a), float(b)) for k, (a, b) in settings["envelope"].items()}
         lines = int(settings["grid"])
         summary = design.details["envelope_design"]
-        objective = "peak gain [m/N]" if settings["objective"] == "peak_gain" else "H2 norm [m/(N s^0.5)]"
+        unit = "m/N" if settings["objective"] == "peak_gain" else "m/(N s^0.5)"
+        objective = ("peak gain" if settings["objective"] == "peak_gain" else "H2 norm") + f" [{unit}]"
         words = " x ".join(parameter_range(study, k, a, b) for k, (a, b) in envelope.items())
         fixed = {n: d.controller for n, d in designs.items() if d.kind != SCHEDULED_KIND}
         rows = envelope_table(model, fixed, envelope, count=COMPARISON_GRID, disturbances=points, certify=True,
@@ -187,7 +188,7 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
                                           title=f"{study_name(study)}: {name}, order {design.order}, for {words}\n"
                                                 "worst case over the design points",
                                           final=(design.details["worst_value"],
-                                                 f"{name}: {design.details['worst_value']:.3g} over its "
+                                                 f"{name}: {design.details['worst_value']:.3g} {unit} over its "
                                                  f"{timings['design_points']} design points")),
                    "Convergence of the design: the worst case over the design points against the BFGS iteration, "
                    "for each start (colour, dashes and markers; the best continues), then after each round in which "

@@ -59,7 +59,7 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
         f"{float(ds[d].min()):g} to {float(ds[d].max()):g}" if ds.sizes[d] > 2 else
         "= " + ", ".join(f"{float(v):g}" for v in ds[d].values)) + _unit_of(ds[d]) for d in dims)
     name = save_figure(files, out / f"{stem}.png",
-                       plots_robust.robustness(ds, title=f"{title}\n{ranges}; designed at {_describe_point(point)}",
+                       plots_robust.robustness(ds, title=f"{title}\n{ranges}\ndesigned at {_describe_point(point)}",
                                                certified=rows))
     panels = ["closed-loop H2 norm from the (first) disturbance force to the deflection"]
     if "stability_margin" in ds:

@@ -104,8 +104,10 @@ def campbell(dataset, hz=True, title=None, band_hz=None):
     Returns
     -------
     matplotlib.figure.Figure
-        Upper axes: frequency of each tracked mode; lower: growth rate. Values
-        of the parameter where a mode diverges or flutters are shaded red.
+        Upper axes: frequency of each tracked mode; lower: growth rate (on a
+        symmetric log axis, linear within :data:`GROWTH_LINTHRESH` of zero,
+        where some mode is unstable). Values of the parameter where a mode
+        diverges or flutters are shaded red.
     """
     plt = pyplot()
     name = dataset.attrs["parameter"]
@@ -125,12 +127,18 @@ def campbell(dataset, hz=True, title=None, band_hz=None):
     bottom.set_ylabel(axis_label(grow))
     bottom.set_xlabel(axis_label(x))
     bottom.axhline(0.0, color="k", lw=0.6)
+    if unstable.any():      # a slow flutter (0.01 1/s) beside fast decay (-15 1/s) stays visible
+        bottom.set_yscale("symlog", linthresh=GROWTH_LINTHRESH)
     shade_beyond_band((top,), band_hz if hz else None, axis="y")
     legend_beside(top)
     if title:
-        top.set_title(title, fontsize="medium")
+        top.set_title(title, fontsize="medium", wrap=True)
     return finish(fig)
 
+
+#: Where a Campbell diagram has an unstable range, its growth rates are on a symmetric log axis, linear
+#: within this [1/s] of zero.
+GROWTH_LINTHRESH = 0.01
 
 MARKERS = "os^vDx*+"
 DASHES = ("-", "--", "-.", ":")
@@ -204,7 +212,7 @@ def mode_shapes(modes, span, count=4, points=201, title=None, band_hz=None):
     legend_beside(axes[0, 0])
     axes[-1, 0].set_xlabel("position along the span x [m]")
     if title:
-        fig.suptitle(title, fontsize="medium")
+        fig.suptitle(title, fontsize="medium", wrap=True)
     return finish(fig)
 
 
@@ -234,7 +242,7 @@ def travelling_wave(modes, span, mode=0, steps=12, points=201, edge_y=None, titl
     ax.set_xlabel("position along the span x [m]" + ("" if edge_y is None else f" (at y = {edge_y:g} m)"))
     ax.set_ylabel("w / max|w|")
     what = f"mode {mode + 1} over one period ({modes.frequencies_hz[mode]:.2f} Hz), dark to light"
-    ax.set_title(what if title is None else f"{title}\n{what}", fontsize="small")
+    ax.set_title(what if title is None else f"{title}\n{what}", fontsize="small", wrap=True)
     ax.grid(True, alpha=0.3)
     return finish(fig)
 
@@ -284,7 +292,7 @@ def plate_mode_shapes(modes, span, width, count=4, nx=81, ny=25, title=None, ban
     for ax in axes[:, 0]:
         ax.set_ylabel("y across [m]")
     if title:
-        fig.suptitle(title, fontsize="medium")
+        fig.suptitle(title, fontsize="medium", wrap=True)
     finish(fig)
     fig.subplots_adjust(right=0.87)     # room for the colour bar, its ticks and label inside the figure
     bar = fig.colorbar(filled, cax=fig.add_axes([0.895, 0.25, 0.018, 0.5]), ticks=[-1, -0.5, 0, 0.5, 1])
@@ -346,7 +354,7 @@ def convergence_plot(dataset, title=None, tolerance=None, rounding=None):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(handles=handles, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title or f"against the {dataset.attrs.get('reference_basis')} "
-                          f"basis with {dataset.attrs.get('reference_terms')} terms", fontsize="small")
+                          f"basis with {dataset.attrs.get('reference_terms')} terms", fontsize="small", wrap=True)
     return finish(fig)
 
 

@@ -44,6 +44,22 @@ def test_campbell_legend_beside_the_axes_and_modes_told_apart_in_grey_scale():
     _close(fig)
 
 
+def test_campbell_growth_rates_of_an_unstable_range_on_a_symmetric_log_axis():
+    ds = _sweep(3)
+    grow = -np.ones((13, 3))
+    grow[:, 0] = -15.0
+    grow[5:8, 1] = 0.02      # a slow flutter beside a fast decay: on a linear axis a line on zero
+    ds["growth_rate"] = (("tension", "mode"), grow, {"long_name": "growth rate", "units": "1/s"})
+    ds["instability"] = (("tension", "mode"), (grow > 0).astype(int))
+    fig = plots.campbell(ds)
+    assert fig.axes[1].get_yscale() == "symlog"
+    assert fig.axes[1].yaxis.get_transform().linthresh == plots.GROWTH_LINTHRESH
+    _close(fig)
+    stable = plots.campbell(_sweep(3))       # nothing unstable: the growth rates stay linear
+    assert stable.axes[1].get_yscale() == "linear"
+    _close(stable)
+
+
 def _convergence(zero=True):
     terms = np.array([4, 10, 20, 40])
     err = np.array([[[1e-2 * 10.0 ** (-4 * j) * (k + 1) for k in range(6)] for j in range(4)],

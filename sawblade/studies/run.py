@@ -263,20 +263,20 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     if analysis.mode_shapes:
         drawn = min(analysis.mode_shapes, len(modes))
         band_hz, shaded = band_shading(band, float(np.max(modes.frequencies_hz[:drawn])))
-        where = f"{study_name(study)} at {operating_words(study)}"
+        operating = operating_words(study)
         if study.is_plate:
-            fig = plots.plate_mode_shapes(modes, b.span, b.width, drawn, title=f"{where}: the lowest {drawn} modes",
-                                          band_hz=band_hz)
+            fig = plots.plate_mode_shapes(modes, b.span, b.width, drawn, title=f"{study_name(study)}: the lowest {drawn} modes\nat {operating}", band_hz=band_hz)
             caption = ("Complex plate modes, each divided by its peak value (colour: w / max|w|, -1 blue to 1 red): "
                        f"real and imaginary parts with nodal lines (black){shaded.replace('grey', 'titled grey')}.")
         else:
-            fig = plots.mode_shapes(modes, b.span, drawn, title=f"{where}: the lowest {drawn} modes", band_hz=band_hz)
+            fig = plots.mode_shapes(modes, b.span, drawn, title=f"{study_name(study)}: the lowest {drawn} modes\nat "
+                                    f"{operating}", band_hz=band_hz)
             caption = ("Complex mode shapes, each divided by its peak value: real and imaginary parts, 90 degrees "
                        f"apart in time{shaded}.")
         add_figure(sec, files, out / "mode_shapes.png", fig, caption)
         edge = 0.0 if study.is_plate else None
         add_figure(sec, files, out / "travelling_wave.png",
-                   plots.travelling_wave(modes, b.span, 0, edge_y=edge, title=where),
+                   plots.travelling_wave(modes, b.span, 0, edge_y=edge, title=f"{study_name(study)} at {operating}"),
                    "The first mode over one period" + ("" if edge is None else " along the cutting edge (y = 0)")
                    + ": on a moving band the wave travels against the band.")
 
@@ -303,12 +303,18 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         files.append(out / f"{stem}.nc")
         sec = report.section(f"Campbell diagram over the {title}")
         band_hz, shaded = band_shading(band, float(ds["frequency_hz"].max()))
+        axis = ds.attrs["parameter"]     # the abscissa in the study's words, as its title (load 0: the cutting load)
+        drawn = ds.assign_coords({axis: ds[axis].assign_attrs(long_name=title)})
         add_figure(sec, files, out / f"{stem}.png",
-                   plots.campbell(ds, title=f"{study_name(study)}: "
+                   plots.campbell(drawn, title=f"{study_name(study)}: "
                                             f"{parameter_range(study, spec.over, spec.start, spec.stop)}\nat "
                                             + operating_words(study, skip={spec.over.removeprefix('operation.')}),
                                   band_hz=band_hz),
-                   f"Frequencies and growth rates of the tracked modes; unstable ranges shaded red{shaded}.")
+                   "Frequencies and growth rates of the tracked modes (each its colour, dashes and marker); unstable "
+                   "ranges shaded red" + (f"; growth rates on a symmetric log axis (linear within "
+                                          f"{plots.GROWTH_LINTHRESH:g} 1/s of zero), a slow flutter visible beside "
+                                          "fast decay" if
+                                          bool((ds["instability"] > 0).any()) else "") + f"{shaded}.")
         unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values)
         if unresolved:
             sec.text(f"Rounding: {unresolved}.")

@@ -236,6 +236,11 @@ class PiecewisePolynomialBasis(Basis):
         elastic end: ``k_T`` on its value, ``k_R`` on its slope). The functions
         that carry them are then orthonormalised after all the others (see
         Notes).
+    sprung_points : sequence of (float, int)
+        Interior element ends ``(x, kind)`` [m] where a point spring acts on
+        the value (``kind`` 0: a point spring) or the slope (1: a guide's
+        rotational spring): that nodal function is orthonormalised last too.
+        An ``x`` that is no element end is ignored.
 
     Notes
     -----
@@ -260,20 +265,23 @@ class PiecewisePolynomialBasis(Basis):
     rounding), so the springs sit in their rows and columns, and the model
     tends to the pinned or clamped one as ``1 / k``. The functions span the
     same space either way; free ends keep the order of degree, in which the
-    rigid-body modes are exact. Degrees are shared out half equally among the elements and half
+    rigid-body modes are exact. The same holds for a stiff point spring
+    inside the span (``sprung_points``): its node's value (or slope) function
+    comes last, and the spring sits on it alone. Degrees are shared out half equally among the elements and half
     in proportion to their (effective) lengths, so that a short element
     between close load points or guides is not left at the lowest degree,
     where it would limit the whole model's accuracy.
     """
 
     def __init__(self, span, terms, breakpoints=(), continuity=0, degrees=None, wavenumbers=(), optional=(),
-                 ends=("pinned", "pinned"), sprung=(False, False)):
+                 ends=("pinned", "pinned"), sprung=(False, False), sprung_points=()):
         self.span = float(span)
         self.continuity = int(continuity)
         self.ends = tuple(ends)
         if len(self.ends) != 2:
             raise StudyError(f"ends = {ends!r}: expected the kinds at x = 0 and x = l")
         self.sprung = tuple(bool(side) for side in sprung)
+        self.sprung_points = tuple((float(x), int(kind)) for x, kind in sprung_points)
         self._held = [held_at_end(kind, self.continuity) for kind in self.ends]
         merged = self._merge([], breakpoints)
         self._check_lengths(merged)
@@ -420,8 +428,11 @@ class PiecewisePolynomialBasis(Basis):
             else:
                 value_held, slope_held = self._held[0 if node == 0 else 1]
                 kinds = ([] if value_held else [0]) + ([1] if d == 1 and not slope_held else [])
-            last = node in (0, elements) and self.sprung[0 if node == 0 else 1]
+            at_end = node in (0, elements) and self.sprung[0 if node == 0 else 1]
+            x = self.breakpoints[node]
+            inside = {kind for at, kind in self.sprung_points if 0 < node < elements and abs(at - x) <= 1e-9 * self.span}
             for kind in kinds:
+                last = at_end or kind in inside
                 column = np.zeros(total)
                 for element, side in ((node - 1, 1), (node, 0)):
                     if 0 <= element < elements:
@@ -522,7 +533,7 @@ def _share_degrees(breakpoints, total, minimum, wavenumbers=()):
 
 
 def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), degrees=None, optional=(),
-               ends=("pinned", "pinned"), sprung=(False, False)):
+               ends=("pinned", "pinned"), sprung=(False, False), sprung_points=()):
     """Build a basis by name.
 
     Parameters
@@ -556,6 +567,9 @@ def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), 
         basis then orders the functions carrying them last
         (:class:`PiecewisePolynomialBasis`); sines hold pinned ends only, and
         every sine has a slope at both.
+    sprung_points : sequence of (float, int)
+        Interior points ``(x, kind)`` [m] where a point spring acts on the value
+        (0) or the slope (1): ordered last likewise (polynomial basis only).
     """
     ends = tuple(ends)
     if kind == "sine":
@@ -566,5 +580,5 @@ def make_basis(kind, span, terms, breakpoints=(), continuity=0, wavenumbers=(), 
         return SineBasis(span, terms)
     if kind == "polynomial":
         return PiecewisePolynomialBasis(span, terms, breakpoints, continuity, degrees, wavenumbers, optional, ends,
-                                        sprung)
+                                        sprung, sprung_points)
     raise StudyError(f"discretisation.basis = {kind!r}: allowed values are 'polynomial', 'sine'")

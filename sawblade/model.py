@@ -52,7 +52,7 @@ from .blade import Blade, Damping, Discretisation, Operation, end_kinds
 from .errors import SawbladeWarning, StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms",
-           "sprung_ends", "unheld_spring"]
+           "sprung_ends", "sprung_points", "unheld_spring"]
 
 
 @dataclass(frozen=True)
@@ -287,7 +287,8 @@ class ParametricSystem:
         optional = transducer_points(self.actuators, self.sensors, self.observed, continuity)
         self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity,
                                 wavenumbers=self._local_wavenumbers(), degrees=degrees, optional=optional,
-                                ends=self.end_kinds, sprung=sprung_ends(self.end_owners))
+                                ends=self.end_kinds, sprung=sprung_ends(self.end_owners),
+                                sprung_points=sprung_points(self.loads))
         self.parameters = {"speed": operation.speed, "tension": operation.tension,
                            "eta": operation.eta, "xi": operation.xi}
         for k, load in enumerate(self.loads):
@@ -789,6 +790,17 @@ def sprung_ends(owners):
     gives them), whose value and slope the basis then carries on its last functions alone
     (:class:`~sawblade.basis.PiecewisePolynomialBasis`)."""
     return tuple(end is not None and end.model == "elastic" for end in owners)
+
+
+def sprung_points(loads, guides=()):
+    """``(x, kind)`` [m] of the point springs inside the span, for the basis to carry on its last functions
+    (:class:`~sawblade.basis.PiecewisePolynomialBasis`): each point spring's value (kind 0) and, on a plate,
+    each elastic guide's slope (kind 1). A stiff point spring ordered among the rest would enter every
+    stiffness entry, and its rounding would hide the blade (the narrow rig past its critical speed with
+    1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep)."""
+    points = [(load.extent(float("inf"))[0], 0) for load in loads if load.kind == "spring" and load.is_point]
+    points += [(guide.at, 1) for guide in guides if guide.rotation == "elastic"]
+    return tuple(points)
 
 
 def end_terms(basis, ends, parameters, across=None):

@@ -32,7 +32,8 @@ from . import operators
 from .basis import legendre_derivatives, make_basis
 from .blade import Blade, Damping, Discretisation, Operation, Stress, check_range, end_kinds
 from .errors import StudyError
-from .model import (ParametricSystem, Term, end_parameters, end_terms, magnitude, sprung_ends, strain_response,
+from .model import (ParametricSystem, Term, end_parameters, end_terms, magnitude, sprung_ends, sprung_points,
+                    strain_response,
                     transducer_points)
 
 __all__ = ["FreeEdgeBasis", "PlateSystem", "stress_matrix", "kron_terms"]
@@ -231,7 +232,8 @@ class PlateSystem(ParametricSystem):
         try:
             self.basis_x = make_basis(discretisation.basis, span, terms[0], points, continuity=1,
                                       wavenumbers=self._local_wavenumbers(), degrees=degrees, optional=optional,
-                                      ends=self.end_kinds, sprung=sprung_ends(self.end_owners))
+                                      ends=self.end_kinds, sprung=sprung_ends(self.end_owners),
+                                      sprung_points=sprung_points(self.loads, self.guides))
         except StudyError as error:   # the basis along the band is terms_x's, the first of the pair
             raise StudyError(str(error).replace("discretisation.terms = ", "discretisation.terms[0] = ", 1)
                              + " along the band") from None

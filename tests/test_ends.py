@@ -15,6 +15,7 @@ import pytest
 import scipy.linalg
 
 import exact_ends as ee
+import exact_point as ep
 import sawblade as sb
 from sawblade import operators
 from sawblade.basis import PiecewisePolynomialBasis, make_basis
@@ -24,6 +25,7 @@ from sawblade.errors import StudyError
 from sawblade.model import build_model
 from sawblade.modes import DIVERGENCE, FLUTTER, instability_onset, unresolved_damping
 from sawblade.plate import PlateSystem
+from sawblade.studies import templates
 
 SPAN = 0.8
 BEAM = Blade("beam", SPAN, 0.03, 1e-3)
@@ -204,6 +206,49 @@ def test_stiff_translational_springs_past_the_critical_speed_keep_the_pinned_sta
     held = rig(()).modes(6, speed=45.0)
     modes = rig((End("both", "elastic", k_T=1e12),)).modes(6, speed=45.0)
     assert_held_limit(modes, held, 300.0 / (1e12 * RIG.span))
+
+
+def test_a_stiff_point_spring_has_the_exact_frequencies():
+    """1e12 N/m at x = 0.3 m of the rig at rest against the exact 4 x 4 determinant (tests/exact_point.py):
+    2.7e-12 at every stiffness since the basis carries the point's value on its last function alone; before,
+    every function had a value there, and the error grew with the spring (1e-10 at 1e10 N/m, 3.3e-9 at
+    1e12)."""
+    model = build_model(RIG, Operation(300.0, 0.0), [Load("spring", 1e12, at=0.3)],
+                        discretisation=Discretisation(terms=30))
+    exact = ep.beam_point_spring_frequencies(300.0, RIG.mass_per_length, RIG.bending_stiffness, RIG.span, 0.3,
+                                             1e12, 6)
+    assert np.abs(model.modes(6).frequencies_rad_s / exact - 1.0).max() < 1e-10
+
+
+def test_a_stiff_point_spring_past_the_critical_speed_has_no_spurious_flutter():
+    """Fixed wheels, 0 to 60 m/s: a point spring of 1e12 N/m keeps the stability of one of 1e10 N/m (where
+    rounding was no issue) at every speed, every growth rate resolved; before, 27 values were listed as
+    flutter with growth rates of up to 2e-6 1/s, beyond their rounding bands, on modes that stay on the
+    imaginary axis."""
+    speeds = np.linspace(0.0, 60.0, 61)
+    swept = {k: build_model(RIG, Operation(300.0, 0.0, eta=0.0), [Load("spring", k, at=0.3)],
+                            discretisation=Discretisation(terms=30)).sweep("speed", speeds, 6)
+             for k in (1e10, 1e12)}
+    codes = {k: np.sort(ds["instability"].values, axis=1) for k, ds in swept.items()}
+    assert (codes[1e10] == FLUTTER).any() and np.array_equal(codes[1e12], codes[1e10])
+    ds = swept[1e12]
+    assert unresolved_damping(ds["growth_rate"].values + 1j * ds["frequency"].values,
+                              ds["rounding_band"].values) is None
+
+
+def test_a_stiff_rotational_spring_at_a_guide_tends_to_the_clamped_guide():
+    """The three-span plate wheel to wheel (16 x 3 terms), both guides elastic in rotation with k_R = 1e12
+    N m/rad against both clamped: 1.5e-8 apart (the spring's slope on the last function along the band;
+    the guides' null space still mixes it in), 1.4e-7 before."""
+    base = tomllib.loads(templates.template("multispan"))
+    base["discretisation"]["terms"] = [16, 3]
+    base.pop("load")
+    modes = {}
+    for rotation in ("clamped", "elastic"):
+        data = {**base, "guide": [dict(g, rotation=rotation, **({"k_R": 1e12} if rotation == "elastic" else {}))
+                                  for g in base["guide"]]}
+        modes[rotation] = sb.parse_study(data, source="three-span").model().modes(6).eigenvalues
+    assert np.abs(modes["elastic"] / modes["clamped"] - 1.0).max() < 5e-8
 
 
 def test_stiff_springs_on_a_free_end_are_flagged():
@@ -425,7 +470,8 @@ def test_a_guide_that_holds_the_slope_splits_the_plate_into_clamped_spans():
                         guides=(Guide(at=x_g, rotation="elastic", k_R=1e7),))
     soft = PlateSystem(PLATE, discretisation=Discretisation(terms=(40, 3)),
                        guides=(Guide(at=x_g, rotation="elastic", k_R=0.0),))
-    assert soft.modes(4).frequencies_rad_s == pytest.approx(free.modes(4).frequencies_rad_s, rel=1e-12)
+    # the same space of functions, the elastic guide's slope function orthonormalised last: rounding apart
+    assert soft.modes(4).frequencies_rad_s == pytest.approx(free.modes(4).frequencies_rad_s, rel=1e-11)
     assert stiff.modes(4).frequencies_rad_s == pytest.approx(plate.modes(4).frequencies_rad_s, rel=3e-6)
     with pytest.raises(StudyError, match="rotation"):
         Guide(at=x_g, model="springs", rotation="clamped")

@@ -31,7 +31,7 @@ from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
 __all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
-           "DIVERGENCE", "FLUTTER", "stiffness_solver"]
+           "DIVERGENCE", "FLUTTER", "stiffness_solver", "damping_ratios"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
 STABILITY_NAMES = {STABLE: "stable", DIVERGENCE: "divergence", FLUTTER: "flutter"}
@@ -88,11 +88,8 @@ class Modes:
 
     @property
     def damping_ratios(self):
-        """``zeta = -sigma / |lambda|`` [-] (0 for a zero eigenvalue)."""
-        mag = np.abs(self.eigenvalues)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            # + 0.0 turns the -0.0 of an undamped mode into 0.0
-            return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0) + 0.0
+        """``zeta = -sigma / |lambda|`` [-] (:func:`damping_ratios`)."""
+        return damping_ratios(self.eigenvalues)
 
     @property
     def stability(self):
@@ -402,6 +399,16 @@ def _second(H, n, wanted, top):
     if top.size >= 2:
         return top[1]
     return scipy.linalg.eigh(H, subset_by_index=[2 * n - 2, 2 * n - 2], eigvals_only=True, check_finite=False)[0]
+
+
+def damping_ratios(eigenvalues):
+    """``zeta = -Re(lambda) / |lambda|`` [-] of each eigenvalue: 0 (never -0) for an undamped mode or a zero
+    eigenvalue."""
+    lam = np.asarray(eigenvalues)
+    mag = np.abs(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # + 0.0 turns the -0.0 of an undamped mode into 0.0
+        return np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0) + 0.0
 
 
 def stiffness_solver(stiffness):

@@ -21,7 +21,7 @@ import scipy.optimize
 import xarray as xr
 
 from .errors import StudyError
-from .modes import STABILITY_NAMES, hermitian, eigenmodes, mode_count
+from .modes import STABILITY_NAMES, damping_ratios, eigenmodes, hermitian, mode_count
 from .progress import progress_bar
 from .units import unit_label
 
@@ -609,9 +609,7 @@ def modes_dataset(parameter, values, eigenvalues, units="1", long_name=None, rou
         parameter: (parameter, np.asarray(values, dtype=float), {"units": units, "long_name": long_name or parameter}),
         "mode": ("mode", np.arange(1, lam.shape[1] + 1), {"units": "1", "long_name": "tracked mode"}),
     }
-    mag = np.abs(lam)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
+    zeta = damping_ratios(lam)
     scale = np.zeros(lam.shape) if rounding is None else np.broadcast_to(np.asarray(rounding, dtype=float), lam.shape)
     codes = np.stack([classify(row, s) for row, s in zip(lam, scale)]) if lam.size else np.zeros(lam.shape, int)
     data = {

@@ -73,6 +73,8 @@ def test_sweep_equals_pointwise_and_flags_instability():
         assert np.allclose(row, model.modes(3, speed=c).frequencies_rad_s, rtol=1e-12)
     unstable = ds["instability"].values.any(axis=1)
     assert not unstable[below].any() and unstable[~below][0]
+    # undamped below the critical speed: zeta = 0, not the -0 of -sigma / |lambda| (one formula with Modes)
+    assert not np.signbit(ds["damping_ratio"].values[below]).any()
 
 
 def test_a_progress_bar_redraws_itself_while_a_long_step_runs(capsys, monkeypatch):

@@ -77,6 +77,10 @@ MAX_TENSION, MAX_SPEED = 1e12, 1e5
 #: [1/s] and beta [s]
 MAX_LOAD, MAX_STRESS, MAX_PAD_STIFFNESS, MAX_MASS = 1e12, 1e12, 1e15, 1e6
 MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
+#: Bounds of a saturation limit and a sensor's range, on the same footing: force_limit [N] up to MAX_LOAD,
+#: current_limit [A] up to a megaampere, a sensor's range up to MAX_SPAN [m] (position) or MAX_SPEED [m/s]
+#: (velocity); none below 1e-12 (a piconewton, picoampere, picometre). ``inf`` means none
+MIN_LIMIT, MAX_CURRENT = 1e-12, 1e6
 
 
 def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None):
@@ -121,13 +125,27 @@ _EXTREME_WHY = "products of such numbers overflow or vanish in the model and its
 _RATE_WHY = "a pole beyond these makes the plant too stiff to resolve"
 
 
+def _finite_or_inf(key, value, low, high, why, meaning):
+    """``float(value)`` in ``[low, high]`` (:func:`check_range`), or ``inf``, which means ``meaning``."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise StudyError(f"{key} = {brief(value)}: must be a positive number (or inf)")
+    if value == math.inf:
+        return math.inf
+    why = f"{why}; or inf: {meaning}"
+    if math.isnan(value) or value == -math.inf:
+        raise StudyError(f"{key} = {value}: allowed range is [{low:g}, {high:g}] ({why})")
+    return check_range(key, value, low, high, why=why)
+
+
 def _check_rate(key, value, infinite=False):
     """A rate [rad/s] in [MIN_RATE, MAX_RATE]; ``inf`` too where ``infinite`` (an ideal transducer)."""
-    if infinite and isinstance(value, (int, float)) and not isinstance(value, bool) and value == math.inf:
-        return math.inf
-    if infinite and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
-        raise StudyError(f"{key} = {value!r}: must be a positive number (or inf)")
-    return check_range(key, value, MIN_RATE, MAX_RATE, why=_RATE_WHY + ("; or inf: ideal" if infinite else ""))
+    if infinite:
+        return _finite_or_inf(key, value, MIN_RATE, MAX_RATE, _RATE_WHY, "ideal")
+    return check_range(key, value, MIN_RATE, MAX_RATE, why=_RATE_WHY)
+
+
+#: why a saturation limit or a sensor's range is bounded
+_LIMIT_WHY = "beyond these a limit is a mistyped exponent, not a transducer"
 
 
 def check_interval(key, value, names=("x1", "x2")):
@@ -471,7 +489,8 @@ class Actuator:
         ``2 k_m / g0`` single, ``4 k_m / g0`` differential); default resistance
         2 Ohm.
     force_limit, current_limit : float
-        Saturation used in time simulations [N], [A] (``inf``: none).
+        Saturation used in time simulations [N], [A] (``inf``: none), in
+        [1e-12, 1e12] N and [1e-12, 1e6] A.
     """
 
     at: float | tuple[float, float]
@@ -511,12 +530,9 @@ class Actuator:
         _set(self, "damping_ratio", check_range(
             f"{self.name}.damping_ratio", self.damping_ratio, 0.0, MAX_ACTUATOR_DAMPING,
             why="beyond it the two real poles lie more than 4e6 apart"))
-        for key in ("force_limit", "current_limit"):
-            value = getattr(self, key)
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
-                    and not math.isnan(value)):
-                raise StudyError(f"{self.name}.{key} = {value!r}: must be a positive number (or inf)")
-            _set(self, key, float(value))
+        for key, high in (("force_limit", MAX_LOAD), ("current_limit", MAX_CURRENT)):
+            _set(self, key, _finite_or_inf(f"{self.name}.{key}", getattr(self, key), MIN_LIMIT, high, _LIMIT_WHY,
+                                           "none"))
 
 
 @dataclass(frozen=True)
@@ -537,8 +553,8 @@ class Sensor:
         Intensity of white measurement noise, two-sided spectral density of the
         output [unit^2 s] (used by LQG and by time simulations).
     range : float
-        The largest measured magnitude [m] or [m/s] (``inf``: none); the report
-        flags responses beyond it.
+        The largest measured magnitude [m] or [m/s] (``inf``: none), in
+        [1e-12, 1e5]; the report flags responses beyond it.
     """
 
     at: float | tuple[float, float]
@@ -562,10 +578,8 @@ class Sensor:
         _set(self, "bandwidth", _check_rate(f"{self.name}.bandwidth", self.bandwidth, infinite=True))
         _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0, 10.0 ** EXTREME_DECADES,
                                         why=_EXTREME_WHY))
-        if not (isinstance(self.range, (int, float)) and not isinstance(self.range, bool) and self.range > 0
-                and not math.isnan(self.range)):
-            raise StudyError(f"{self.name}.range = {self.range!r}: must be a positive number (or inf)")
-        _set(self, "range", float(self.range))
+        _set(self, "range", _finite_or_inf(f"{self.name}.range", self.range, MIN_LIMIT,
+                                           MAX_SPEED if self.measures == "velocity" else MAX_SPAN, _LIMIT_WHY, "none"))
 
 
 @dataclass(frozen=True)

@@ -527,8 +527,8 @@ def _parse_core(data, source):
                 if extra in table:
                     if unit == "text":
                         kwargs[extra] = _string(table, label, extra)
-                    elif table[extra] == "inf":
-                        kwargs[extra] = float("inf")
+                    elif table[extra] == "inf" or isinstance(table[extra], float) and not math.isfinite(table[extra]):
+                        kwargs[extra] = float(table[extra])  # inf: none (a limit), ideal (a bandwidth); checked there
                     else:
                         kwargs[extra] = to_si(table[extra], transducer_unit(unit, table), f"{label}.{extra}")
             out.append(_construct(cls, **kwargs))

@@ -15,8 +15,8 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
-           "in_threads"]
+           "check_size", "check_within_grid", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads",
+           "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
 #: the farthest a gain, noise or actuator constant may lie: products of a few such numbers stay within doubles
@@ -78,6 +78,29 @@ def check_size(key, value, low, high):
     if not low <= value <= high:
         raise StudyError(f"{key} = {brief(value)}: allowed range is [{low}, {high}]")
     return value
+
+
+def check_within_grid(grid, low, high, what, name):
+    """Refuse speeds from ``low`` to ``high`` [m/s] that leave a schedule's grid speeds ``grid``.
+
+    Outside its grid a schedule holds its end designs (:data:`sawblade.control.schedule.RULE`, what an exported controller does when the
+    measured speed strays), but none was designed or certified there: a ramp that runs beyond the grid would
+    judge the loop at speeds the schedule does not cover, without a word. ``what`` names the ramp in the
+    message (``"ramp.speed = '0:60:10'"``), ``name`` the schedule (``"[[controller]] 'S'"``, ``"K.json"``).
+
+    Raises
+    ------
+    StudyError
+        One line naming the ramp's speeds, the grid's range and the two ways out.
+    """
+    first, last = float(grid[0]), float(grid[-1])
+    slack = 1e-9 * max(1.0, abs(first), abs(last))
+    low, high = min(low, high), max(low, high)
+    if low < first - slack or high > last + slack:
+        raise StudyError(f"{what}: its speeds {low:g} to {high:g} m/s leave the grid of the speed-scheduled {name} "
+                         f"({first:g} to {last:g} m/s), beyond which its gains are held at the end designs, never "
+                         f"designed or certified there (allowed: ramp speeds within [{first:g}, {last:g}] m/s; or "
+                         "extend the schedule's grid, at = [...])")
 
 
 def brief(value, limit=60):

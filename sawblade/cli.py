@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import errno
 import json
 import sys
 import warnings
@@ -19,6 +18,7 @@ import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .optional import hidden, write_netcdf
+from .output_paths import figure_file, output_file, output_folder, outputs_are_not_inputs, writing
 
 __all__ = ["main"]
 
@@ -184,7 +184,7 @@ def _cmd_init(args):
     if args.out is None:
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
-    _output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
+    output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
     if target.exists():
         raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
     try:
@@ -222,110 +222,6 @@ def _positive(name, value):
     if value > MAX_MODES:
         raise StudyError(f"--{name} = {brief(value)}: allowed range is [1, {MAX_MODES}]")
     return value
-
-
-def _outputs_are_not_inputs(args):
-    """Refuse an output path that names an input file of the command or another of its outputs (it would destroy it)."""
-    from pathlib import Path
-
-    taken = {Path(path).resolve(): option for option, path in
-             (("the study file", getattr(args, "file", None)), ("--controller", getattr(args, "controller", None)))
-             if path}
-    for option in ("out", "plot", "header") if args.command != "run" else ():  # run writes a folder: refused as a file
-        path = getattr(args, option, None)
-        if path and Path(path).resolve() in taken:
-            raise StudyError(f"--{option} {path!r}: is {taken[Path(path).resolve()]} of this command; writing there "
-                             "would destroy it (choose another name)")
-        taken.update({Path(path).resolve(): f"--{option}"} if path else {})
-
-
-def _output_file(option, path, netcdf=False):
-    """Refuse an output file that cannot be written, before anything is computed; nothing is left behind.
-    An existing file that NetCDF results (``netcdf``, or a name ending .nc) would replace must be NetCDF."""
-    import os
-    import tempfile
-    from pathlib import Path
-
-    if path is None:
-        return None
-    if not path.strip():
-        raise StudyError(f"{option} {path!r}: expected a file name")
-    target = Path(path)
-    if target.is_dir():
-        raise StudyError(f"{option} {path!r}: is a folder; expected a file name in an existing folder")
-    if target.exists() and not target.is_file():
-        raise StudyError(f"{option} {path!r}: is not a regular file (a device, pipe or socket, which writing the "
-                         "results would replace or fill); expected a file name")
-    folder = target.parent
-    if not folder.exists():
-        raise StudyError(f"{option} {path!r}: no such folder {str(folder)!r} (the folder must exist)")
-    if not folder.is_dir():
-        raise StudyError(f"{option} {path!r}: {str(folder)!r} is a file, not a folder")
-    try:
-        if target.exists():
-            with open(target, "ab"):
-                pass
-            if netcdf or target.suffix == ".nc":
-                with open(target, "rb") as stream:
-                    magic = stream.read(4)
-                if not (magic.startswith(b"CDF") or magic == b"\x89HDF"):
-                    raise StudyError(f"{option} {path!r}: exists and is not a NetCDF file (results replace only "
-                                     "results; remove it or choose another name)")
-        else:
-            fd, probe = tempfile.mkstemp(dir=folder, prefix=".sawblade-")
-            os.close(fd)
-            os.unlink(probe)
-    except OSError as error:
-        raise StudyError(f"{option} {path!r}: cannot write there ({error.strerror or error})") from None
-    return path
-
-
-#: the figure formats matplotlib writes, by the file name's suffix (none: PNG)
-FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "gif", "avif", "pgf",
-                  "raw", "rgba")
-
-
-def _figure_file(option, path):
-    """:func:`_output_file` for a figure: its suffix, if any, must be a format matplotlib writes."""
-    from pathlib import Path
-
-    suffix = Path(path).suffix.lower().lstrip(".") if path else ""
-    if suffix and suffix not in FIGURE_FORMATS:
-        raise StudyError(f"{option} {path!r}: .{suffix} is not a figure format (allowed: {', '.join(FIGURE_FORMATS)})")
-    return _output_file(option, path)
-
-
-#: the errors of a file system that refuses a write (a full disk or quota, read-only, no permission, I/O)
-_WRITE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO, errno.EFBIG}
-
-
-@contextlib.contextmanager
-def _writing(option, path):
-    """Writing ``path`` (given as ``option``): a file system's refusal (a full disk) is one line naming it; any
-    other error passes on as it is."""
-    try:
-        yield
-    except OSError as error:
-        if error.errno not in _WRITE_ERRORS:
-            raise
-        reason = " ".join(str(error.strerror or error).split())
-        raise StudyError(f"{option} {path!r}: cannot write there ({reason[:200]})") from None
-
-
-def _output_folder(option, path):
-    """Refuse an output folder that cannot be made or written (its parent must exist)."""
-    from pathlib import Path
-
-    if not path.strip():
-        raise StudyError(f"{option} {path!r}: expected a folder name")
-    target = Path(path)
-    if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
-        raise StudyError(f"{option} {path!r}: is a file; expected a folder (made if missing, in an existing folder)")
-    if target.is_dir():
-        _output_file(option, str(target / "report.html"))
-    else:
-        _output_file(option, str(target))
-    return path
 
 
 def _scheduler(address):
@@ -393,16 +289,16 @@ def _cmd_sweep(args, study):
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
-    _output_file("--out", args.out, netcdf=True)
-    _figure_file("--plot", args.plot)
+    output_file("--out", args.out, netcdf=True)
+    figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
         from .plots import campbell, save
 
-        with _writing("--plot", args.plot):
+        with writing("--plot", args.plot):
             save(campbell(ds, title=f"{name} sweep"), args.plot)
     lam = eigenvalues_of(ds)
     key = ds.attrs["parameter"]
@@ -450,16 +346,16 @@ def _cmd_converge(args, study):
         raise StudyError(f"--bases {args.bases!r}: sines hold pinned ends only, and this study's [[end]] tables "
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
-    _output_file("--out", args.out, netcdf=True)
-    _figure_file("--plot", args.plot)
+    output_file("--out", args.out, netcdf=True)
+    figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
         from .plots import convergence_plot, save
 
-        with _writing("--plot", args.plot):
+        with writing("--plot", args.plot):
             save(convergence_plot(ds), args.plot)
     payload = {
         "terms": ds["terms"].values.tolist(),
@@ -505,7 +401,7 @@ def _announce_campaign(args):
     if args.workers is not None and args.workers < 1:
         raise StudyError(f"--workers {args.workers}: must be at least 1")
     scheduler = _scheduler(args.scheduler)
-    _output_folder("--out", args.out)
+    output_folder("--out", args.out)
     count = len(campaign_table(args.file)[1])
     plan = campaign_plan(args.file, count, campaign_workers(count, scheduler, args.workers))
     if plan:
@@ -520,16 +416,16 @@ def _cmd_run(args, study):
     scheduler = _scheduler(args.scheduler)
     for each in study.studies if isinstance(study, Campaign) else (study,):
         check_mode_counts(each)   # before the folder is made or probed
-    _output_folder("--out", args.out)
+    output_folder("--out", args.out)
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign
 
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             result = run_campaign(study, args.out, scheduler=scheduler, workers=args.workers, announce=False)
     else:
         from .studies.run import run_study
 
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             result = run_study(study, args.out, scheduler=scheduler)
     text = f"report: {result['report']}\n" + "\n".join(f"  {f}" for f in result["files"])
     return result, text
@@ -546,9 +442,9 @@ def _cmd_design(args, study):
         if controller_settings(controller_table(study, args.name), study.source).get("sample_rate") is None:
             raise StudyError(f"--header {args.header!r}: needs controller.sample_rate (the header holds the "
                              "discrete controller)")
-    _output_file("--out", args.out)
+    output_file("--out", args.out)
     if args.header is not None:
-        _output_file("--header", args.header)
+        output_file("--header", args.header)
     result = design(study, name=args.name)
     payload = result.summary()
     margins = loop_margins(result.plant, result.controller)
@@ -557,13 +453,13 @@ def _cmd_design(args, study):
     if args.out:
         from .control.discrete import export_json
 
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             export_json(result.controller, args.out, result.kind, result.settings,
                         sample_rate=result.settings.get("sample_rate"), prewarp=result.settings.get("prewarp"),
                         schedule=result.schedule)
         payload["out"] = args.out
     if args.header is not None:
-        with _writing("--header", args.header):
+        with writing("--header", args.header):
             payload["header"] = _write_header(result, args.header)
     poles = result.closed_loop_poles
     slowest = poles[np.argmax(poles.real)] if poles.size else None
@@ -646,7 +542,7 @@ def _cmd_analyse(args, study):
         if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
             K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
-    _output_file("--out", args.out, netcdf=True)
+    output_file("--out", args.out, netcdf=True)
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)
@@ -788,8 +684,12 @@ def _cmd_simulate(args, study):
         saved = load_json(args.controller)
         check_controller(saved["K"], study, args.controller)
         K = saved.get("scheduled", saved["K"])   # a schedule is interpolated on the instantaneous speed
+        if "scheduled" in saved:   # on its grid only
+            from .bounds import check_within_grid
+
+            check_within_grid(K.speeds, ramp.start, ramp.stop, f"--ramp {args.ramp}", f"controller {args.controller}")
     if args.out is not None:
-        (_output_file if Path(args.out).suffix == ".nc" else _output_folder)("--out", args.out)
+        (output_file if Path(args.out).suffix == ".nc" else output_folder)("--out", args.out)
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
     if args.out:
@@ -803,7 +703,7 @@ def _cmd_simulate(args, study):
         from .plots import ramp_response, save
 
         loop = "open loop" if K is None else f"with {args.controller}"
-        with _writing("--out", args.out):
+        with writing("--out", args.out):
             write_netcdf(ds, data)
             save(ramp_response(ds, title=f"speed {ramp.describe()}, {loop}"), figure)
         payload["out"] = [str(data), str(figure)]
@@ -841,7 +741,7 @@ def main(argv=None):
 
     try:
         args = _parser().parse_args(argv)
-        _outputs_are_not_inputs(args)
+        outputs_are_not_inputs(args)
         if args.command == "init":
             payload, text = _cmd_init(args)
             _emit(args, payload, text)

@@ -1,6 +1,7 @@
 """Bad input, third round (beside tests/test_bad_input.py and tests/test_bad_input_more.py): each case ends with
 exit status 2, one line naming the key or file with the value and the allowed range, and nothing written."""
 
+import json
 import math
 
 import pytest
@@ -10,6 +11,10 @@ from test_bad_input import BASE, case
 
 ACTUATOR = '[[actuator]]\nat = 0.3'
 SENSOR = '[[sensor]]\nat = 0.3'
+#: BASE's [controller] as a schedule on [0, 10] m/s, and a [ramp] through it
+SCHEDULED = [('[controller]\nkind = "rate"\ngain = 1.0',
+              '[[controller]]\nname = "S"\nkind = "scheduled"\nat = [0.0, 10.0]\ndesign = "lqg"\nmodes = 2')]
+
 CASES = [
     # -- saturation limits and sensor ranges: before, 1e300 N or 1e-300 A accepted (0 and negatives refused without
     # the range); now each within its physical range, or inf (none)
@@ -30,6 +35,18 @@ CASES = [
                                               ("position", "'1e-20 m'", "1e-20", "[1e-12, 100000]"),
                                               ("velocity", "1e6", "1e+06", "[1e-12, 100000]"),
                                               ("velocity", "0.0", "0", "[1e-12, 100000]"))],
+    # -- a speed-scheduled controller through a ramp beyond its grid: before, its end designs held there without a
+    # word (the study's [ramp] did not even use the schedule: it held the design at the operating speed fixed)
+    case("ramp-beyond-the-schedule-grid", ["modes", "{study}"],
+         ["ramp.speed = '0:30:1'", "speeds 0 to 30 m/s", "[[controller]] 'S' (0 to 10 m/s)", "within [0, 10] m/s"],
+         replace=SCHEDULED, extra="\n[ramp]\nspeed = '0:30:1'\ncontrollers = ['S']\n"),
+    case("ramp-down-below-the-schedule-grid", ["modes", "{study}"],
+         ["ramp.speed = '12 m/s:8 m/s:1 s'", "speeds 8 to 12 m/s", "(0 to 10 m/s)"],
+         replace=SCHEDULED, extra="\n[ramp]\nspeed = '12 m/s:8 m/s:1 s'\ncontrollers = ['S']\n"),
+    case("simulate-ramp-beyond-the-K-schedule", ["simulate", "{study}", "--controller", "{K}", "--ramp",
+                                                 "speed=0:30:0.1"],
+         ["--ramp speed=0:30:0.1", "speeds 0 to 30 m/s", "K.json (0 to 10 m/s)", "within [0, 10] m/s"],
+         K=bad._scheduled()),
 ]
 
 
@@ -48,3 +65,36 @@ def test_limits_of_inf_are_none(tmp_path):
     (tmp_path / "s.toml").write_text(text)
     study = load_study(tmp_path / "s.toml")
     assert study.actuators[0].force_limit == math.inf == study.actuators[0].current_limit == study.sensors[0].range
+
+
+def test_simulate_ramp_refuses_a_schedule_beyond_its_grid(tmp_path):
+    """The library's own route (:func:`sawblade.simulate_ramp` with a ScheduledController) refuses it too."""
+    from sawblade.closedloop.ramp import simulate_ramp
+    from sawblade.control.discrete import load_json
+    from sawblade.errors import StudyError
+    from sawblade.study import load_study
+
+    names = bad._write_inputs(tmp_path, {"K": bad._scheduled()})
+    schedule = load_json(names["{K}"])["scheduled"]
+    with pytest.raises(StudyError, match=r"ramp 0 -> 30 m/s in 0.1 s: its speeds 0 to 30 m/s leave the grid .* "
+                                         r"\(0 to 10 m/s\)"):
+        simulate_ramp(load_study(names["{study}"]), "speed=0:30:0.1", schedule)
+
+
+def test_study_ramp_interpolates_a_scheduled_controller(capsys, tmp_path):
+    """A [[controller]] of kind = "scheduled" named in [ramp]: before, the design at the operating speed held fixed
+    through the ramp (the saved history's loop 'closed'); now the schedule on the instantaneous speed."""
+    import xarray as xr
+
+    from sawblade.cli import main
+
+    text = bad._replace(BASE, SCHEDULED + [("terms = 12", "terms = 6"), ("speed = 20.0", "speed = 5.0")])
+    text += ("\n[analysis]\nerror_estimate = false\nmode_shapes = 0\n"
+             "\n[ramp]\nspeed = '0:10:0.1'\ncontrollers = ['S']\nmodes = 4\n")
+    (tmp_path / "s.toml").write_text(text)
+    assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"), "--json"]) == 0, \
+        capsys.readouterr().err
+    json.loads(capsys.readouterr().out)
+    with xr.open_dataset(tmp_path / "out" / "startup_S.nc") as ds:
+        assert ds.attrs["loop"] == "scheduled"
+    assert "S interpolated on the instantaneous speed" in (tmp_path / "out" / "report.html").read_text()

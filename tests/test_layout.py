@@ -30,7 +30,7 @@ LAYERS = [
     ("study files", {"study"}),
     ("drawing", {"plots", "plots_stress", "placement_plot", "report"}),
     ("studies", {"studies"}),
-    ("command line", {"cli", "__init__"}),
+    ("command line", {"cli", "output_paths", "__init__"}),
 ]
 MAX_LINES = 900
 

@@ -528,6 +528,10 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         ramp = parse_ramp(ramp, option="ramp")
     if not isinstance(ramp, SpeedRamp):
         raise StudyError(f"ramp = {ramp!r}: expected a SpeedRamp or 'speed=START:STOP:SECONDS'")
+    if hasattr(controller, "breakpoints"):  # a ScheduledController: on its grid only
+        from ..bounds import check_within_grid
+
+        check_within_grid(controller.speeds, ramp.start, ramp.stop, f"ramp {ramp.describe()}", "controller")
     points_per_period = _check_positive("points_per_period", points_per_period)
     growth_limit = _check_positive("growth_limit", growth_limit)
     amplitude = float(amplitude)

@@ -372,8 +372,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         from .startup import startup_section
 
         stages.next()
-        startup_section(report, study, {name: d.controller for name, d in designs.items()}, out, files, findings,
-                        progress=progress)
+        startup_section(report, study, designs, out, files, findings, progress=progress)
 
     # -- settings ------------------------------------------------------------
     stages.next()

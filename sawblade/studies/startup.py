@@ -1,4 +1,5 @@
-"""The ``[ramp]`` section: a start-up through a speed ramp, open loop and with each named controller held fixed."""
+"""The ``[ramp]`` section: a start-up through a speed ramp, open loop and with each named controller (held fixed,
+a speed-scheduled one interpolated on the instantaneous speed)."""
 
 from __future__ import annotations
 
@@ -85,7 +86,9 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     study : Study
         With a ``[ramp]`` table (:class:`~sawblade.study.spec.RampSpec`).
     controllers : dict
-        ``{name: K}`` (``u = -K y``) already designed; the ramp's other controllers are designed here.
+        ``{name: Design}`` already designed (:func:`sawblade.studies.grids.design_all`); the ramp's other
+        controllers are designed here. A speed-scheduled one is interpolated on the instantaneous speed, the
+        others held fixed (``u = -K y``).
     out : pathlib.Path
         ``startup_<loop>.nc`` (the histories) and ``startup.png`` go here.
     files : list
@@ -101,8 +104,10 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     forces = _disturbances(study, spec)
     missing = [name for name in spec.controllers if name not in controllers]
     if missing:
-        controllers = {**controllers, **{n: d.controller for n, d in design_all(study, missing).items()}}
-    loops = {"open loop": None, **{name: controllers[name] for name in spec.controllers}}
+        controllers = {**controllers, **design_all(study, missing)}
+    scheduled = [name for name in spec.controllers if controllers[name].schedule is not None]
+    loops = {"open loop": None, **{name: controllers[name].schedule if name in scheduled else controllers[name].controller
+                                   for name in spec.controllers}}
     results = {}
     for name, K in loops.items():
         try:
@@ -116,7 +121,9 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     described = "; ".join(", ".join(f"{k} {v}" for k, v in d.items()) for d in first.disturbances)
     sec.text(f"The band run through the speed ramp {ramp.describe()} (MODEL.md section 7: the tension follows the "
              f"speed with eta = {study.operation.eta:g}, and the acceleration adds rho A c' G q), open loop and with "
-             + (", ".join(spec.controllers) + " held fixed (u = -K y)" if spec.controllers else "no controller")
+             + (", ".join(spec.controllers) + (f" (u = -K y; {', '.join(scheduled)} interpolated on the "
+                                               "instantaneous speed, any other held fixed)" if scheduled else
+                                               " held fixed (u = -K y)") if spec.controllers else "no controller")
              + f"; forces: {described}. The blade keeps {first.modes} generalised coordinates (the transducers and "
              "the controller whole); exponential midpoint rule, exact at constant speed, with steps of at most "
              f"{min(r.step for r in results.values()):.3g} s (8 per period of the loop's highest frequency). "

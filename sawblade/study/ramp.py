@@ -16,9 +16,10 @@ from __future__ import annotations
 import math
 
 from ..blade import MAX_LOAD
-from ..bounds import MAX_MODES, brief
+from ..bounds import MAX_MODES, brief, check_within_grid
 from ..errors import StudyError
 from ..units import to_si, unit_label
+from .controllers import controller_settings
 from .spec import KEYS, RAMP_DISTURBANCES, RampSpec, integer
 from .tables import bare_number, controller_names, number_of, section_table, string_of
 
@@ -84,6 +85,11 @@ def parse_ramp_table(table, core):
     start, stop, seconds = _speed(table["speed"])
     core.check_values("operation.speed", (start, stop), f"ramp.speed = {brief(table['speed'])}")
     names = controller_names(table.get("controllers", []), [c["name"] for c in core.controllers], "ramp.controllers")
+    for controller in core.controllers:   # a schedule is interpolated on the ramp's speed: on its grid only
+        if controller["name"] in names and controller.get("kind") == "scheduled":
+            grid = controller_settings(controller, f"[[controller]] {controller['name']!r}")["at"]
+            check_within_grid(grid, start, stop, f"ramp.speed = {brief(table['speed'])}",
+                              f"[[controller]] {controller['name']!r}")
     disturbance = string_of(table, "ramp", "disturbance", None)
     if disturbance is not None and disturbance not in RAMP_DISTURBANCES:
         raise StudyError(f"ramp.disturbance = {disturbance!r}: allowed values are "

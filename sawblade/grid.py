@@ -89,6 +89,10 @@ def parse_axis(name, spec):
             raise StudyError(f"{name} = {brief(spec)}: expected 'START:STOP:COUNT' with COUNT >= 1")
         if count > MAX_COUNT:
             raise StudyError(f"{name} = {brief(spec)}: COUNT = {count}; allowed range is [1, {MAX_COUNT}]")
+        if count == 1 and start != stop:   # linspace would keep START alone, STOP dropped without a word
+            raise StudyError(f"{name} = {brief(spec)}: COUNT = 1 keeps START = {start:g} alone and drops "
+                             f"STOP = {stop:g} (allowed: COUNT in [2, {MAX_COUNT}], or one value: START:START:1 or "
+                             "a number)")
         values = np.linspace(start, stop, count)
     else:
         if isinstance(spec, (list, tuple)) and len(spec) > MAX_COUNT:

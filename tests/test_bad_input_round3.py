@@ -98,3 +98,48 @@ def test_study_ramp_interpolates_a_scheduled_controller(capsys, tmp_path):
     with xr.open_dataset(tmp_path / "out" / "startup_S.nc") as ds:
         assert ds.attrs["loop"] == "scheduled"
     assert "S interpolated on the instantaneous speed" in (tmp_path / "out" / "report.html").read_text()
+
+
+CASES_PARSE = [
+    # -- values between a sweep's ends and grids that drop a value: before, accepted as read --------------------
+    # a sweep over the terms whose steps are fractional: before, accepted, and the run failed at its sweep
+    # (discretisation.terms = 7.5) after its first sections, the folder's report replaced by the not-finished page
+    case("analysis-sweep-fractional-terms", ["modes", "{study}"],
+         ["analysis.sweep[0] = 6:9:3", "discretisation.terms takes whole numbers", "[1, 400]"],
+         extra="\n[[analysis.sweep]]\nover = 'discretisation.terms'\nstart = 6\nstop = 9\ncount = 3\n"),
+    # '0:10:1' kept 0 alone: the stop, 10, dropped without a word
+    case("grid-axis-count-one-drops-stop", ["modes", "{study}"],
+         ["robustness.grid[0].over.speed = '0:10:1'", "drops STOP = 10", "COUNT in [2, 20001]"],
+         extra="\n[robustness]\n[[robustness.grid]]\nover = { speed = '0:10:1' }\n"),
+    case("synthesis-values-count-one-drops-stop", ["modes", "{study}"],
+         ["robustness.synthesis[0].values = '1:5:1'", "drops STOP = 5"],
+         extra="\n[robustness]\n[[robustness.synthesis]]\ncontroller = 'rate'\nover = 'speed'\nvalues = '1:5:1'\n"),
+    # a decay rate of 1e300 1/s no loop has: before, accepted and every loop reported unstable at every value
+    case("limit-margin-beyond-range", ["modes", "{study}"], ["robustness.limit[0].margin = 1e+300", "[0, 1e+10] 1/s"],
+         extra="\n[robustness]\n[[robustness.limit]]\nover = 'speed'\nupper = 10\nmargin = 1e300\n"),
+]
+
+
+@pytest.mark.parametrize("broken", CASES_PARSE)
+def test_round3_values_refused_as_read(capsys, tmp_path, broken):
+    bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
+
+
+@pytest.mark.parametrize("change, expect", [
+    ("terms = 2", "discretisation.terms = 2: the piecewise polynomial basis with 2 elements needs at least 4 terms"),
+    ("terms = 12\n[[analysis.sweep]]\nover = 'discretisation.terms'\nstart = 2\nstop = 6\ncount = 5",
+     "analysis.sweep[0] (start = 2, stop = 6): discretisation.terms = 2: the piecewise polynomial basis")])
+def test_run_refuses_a_model_its_file_cannot_make_before_the_folder_is_touched(capsys, tmp_path, change, expect):
+    """Too few terms for the element ends of the file's point loads: before, ``run`` put its not-finished page in
+    place of the folder's report, then failed (the earlier report lost); now refused with the folder untouched."""
+    from sawblade.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_text("an earlier report")
+    (tmp_path / "s.toml").write_text(bad._replace(BASE, [("terms = 12", change)]))
+    status = main(["run", str(tmp_path / "s.toml"), "--out", str(out)])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and expect in lines[0], lines
+    assert (out / "report.html").read_text() == "an earlier report" and sorted(p.name for p in out.iterdir()) == [
+        "report.html"]

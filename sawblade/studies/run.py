@@ -186,6 +186,16 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
         ``out_dir/.sawblade.lock``, released when that run ends, however it ends).
     """
     check_mode_counts(study)
+    # models the file cannot make (too few terms for its element ends) are refused before the folder is touched
+    study.model()
+    for sweep in study.analysis.sweeps:   # the fewest terms a sweep over them asks for, likewise
+        if sweep.over == "discretisation.terms":
+            try:
+                study.model(terms=int(min(sweep.start, sweep.stop)))
+            except StudyError as error:
+                reason = str(error).removeprefix(f"{study.source}: ")
+                raise StudyError(f"{study.source}: {sweep.name} (start = {sweep.start:g}, stop = {sweep.stop:g}): "
+                                 f"{reason}") from None
     out = Path(out_dir)
     with output_lock(out):
         if report is None:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Damping, Discretisation, Disturbance, Guide,
                      Load, Material, Operation, Sensor, Stress, check_range, end_kinds)
-from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_TERMS, brief
+from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, brief
 from ..errors import StudyError
 from ..units import to_si, to_si_any
 from .read import check_depth, read_toml
@@ -773,8 +773,10 @@ def _parse_sweep(name, table, core):
         raise StudyError(f"{name}.count: missing (required, an integer >= 2)")
     if ends["start"] == ends["stop"]:
         raise StudyError(f"{name}: start and stop are both {ends['start']:g}")
-    return SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"],
-                     modes=table.get("modes"), name=name)
+    spec = SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"], modes=table.get("modes"),
+                     name=name)
+    core.check_values(over, spec.values, f"{name} = {spec.start:g}:{spec.stop:g}:{spec.count}")  # as --over's
+    return spec
 
 
 def _parameter(core, name, key, use="loop", others=()):
@@ -888,8 +890,8 @@ def _parse_robustness(table, core):
         if locus == 1:
             raise StudyError(f"{name}.locus = 1: a root locus needs at least 2 points (0 for none)")
         margin = _number(item, name, "margin", "1/s", 0.0)
-        if margin < 0.0:
-            raise StudyError(f"{name}.margin = {margin!r}: allowed range is [0, inf) 1/s")
+        if not 0.0 <= margin <= MAX_RATE:  # a decay faster than the fastest pole a transducer may have: none has it
+            raise StudyError(f"{name}.margin = {margin:g}: allowed range is [0, {MAX_RATE:g}] 1/s")
         title = _string(item, name, "title", f"Largest stable {over}")
         limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin,
                                 _flag(item, name, "convergence", True)))

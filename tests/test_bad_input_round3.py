@@ -143,3 +143,22 @@ def test_run_refuses_a_model_its_file_cannot_make_before_the_folder_is_touched(c
     assert status == 2 and len(lines) == 1 and expect in lines[0], lines
     assert (out / "report.html").read_text() == "an earlier report" and sorted(p.name for p in out.iterdir()) == [
         "report.html"]
+
+
+CASES_K = [
+    # -- K.json: before, a schedule's own checks named no file, a negative grid speed was accepted, and a sample
+    # time of 1e-300 s (a rate of 1e300 Hz, which no study file may ask for) too
+    *[case(f"K-schedule-at-{what}", ["analyse", "{study}", "--controller", "{K}"],
+           ["K.json: schedule.at = ", shown, "strictly increasing speeds in [0, 100000] m/s"], K=bad._scheduled(at=at))
+      for what, at, shown in (("one-speed", [0.0], "[0.0]"), ("negative", [-10.0, 0.0], "[-10.0, 0.0]"),
+                              ("beyond-range", [0.0, 1e50], "1e+50"), ("decreasing", [10.0, 0.0], "[10.0, 0.0]"))],
+    case("K-schedule-gains-of-another-size", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: schedule: gains of (1, 1, 1)", "do not fit 2 speeds"], K=bad._scheduled(F=[[[0.5]]])),
+    case("K-discrete-dt-below-a-nanosecond", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: discrete.dt = 1e-300 s", "[1e-09, inf) s"], K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, dt=1e-300))),
+]
+
+
+@pytest.mark.parametrize("broken", CASES_K)
+def test_round3_controller_files(capsys, tmp_path, broken):
+    bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)

@@ -41,7 +41,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_ENTRY, MAX_ORDER, brief, read_bounded
+from ..bounds import HIGHEST_HZ, MAX_ENTRY, MAX_ORDER, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
 from ..files import write_text
 from ..lti.statespace import as_statespace, matrices
@@ -335,6 +335,16 @@ def _json_positive(where, value, unit="seconds"):
     return _positive(where, value)
 
 
+def _json_dt(where, value):
+    """A K.json's sample time ``dt`` [s]: positive, and no shorter than the period of the fastest sample rate a
+    study may ask for (``controller.sample_rate``, :data:`~sawblade.bounds.HIGHEST_HZ`)."""
+    dt = _json_positive(where, value)
+    if dt < 1.0 / HIGHEST_HZ:
+        raise StudyError(f"{where} = {dt:g} s: allowed range is [{1.0 / HIGHEST_HZ:g}, inf) s (sample rates up to "
+                         f"{HIGHEST_HZ:g} Hz)")
+    return dt
+
+
 def _discrete_settings(block, where, keys=DISCRETE_KEYS):
     """The keys of a K.json's ``"discrete"`` object (``keys``: those it may have; a schedule's also ``at`` and
     ``rule``) besides its matrices: none unknown, ``method`` and ``prewarp`` as :func:`export_json` writes them."""
@@ -347,7 +357,7 @@ def _discrete_settings(block, where, keys=DISCRETE_KEYS):
         raise StudyError(f"{where}.method = {brief(block.get('method'))}: allowed values are 'tustin', 'zoh'")
     if block.get("prewarp") is not None:
         _check_prewarp(f"{where}.prewarp", _json_positive(f"{where}.prewarp", block["prewarp"], "rad/s"),
-                       _json_positive(f"{where}.dt", block.get("dt")), block.get("method", "tustin"))
+                       _json_dt(f"{where}.dt", block.get("dt")), block.get("method", "tustin"))
 
 
 def load_json(path):
@@ -421,7 +431,7 @@ def load_json(path):
         if Dd.shape != D.shape:
             raise StudyError(f"{where}: D is {Dd.shape[0]} x {Dd.shape[1]}, but the continuous D is "
                              f"{D.shape[0]} x {D.shape[1]}")
-        dt = _json_positive(f"{where}.dt", data["discrete"].get("dt"))
+        dt = _json_dt(f"{where}.dt", data["discrete"].get("dt"))
         data["Kd"] = ct.ss(Ad, Bd, Cd, Dd, dt, **names)
     if "schedule" in data:
         where = f"{path}: schedule"
@@ -436,7 +446,7 @@ def load_json(path):
             if table.get("at", data["schedule"]["at"]) != data["schedule"]["at"] or table.get("rule", RULE) != RULE:
                 raise StudyError(f"{where}.discrete: its at and rule must be the schedule's own (at = "
                                  f"{brief(data['schedule']['at'])}, the rule sawblade writes)")
-            dt = _json_positive(f"{where}.discrete.dt", table.get("dt"))
+            dt = _json_dt(f"{where}.discrete.dt", table.get("dt"))
             data["Kd_schedule"] = [ct.ss(*_read_matrices({k: table[k][i] for k in "ABCD"}, f"{where}.discrete[{i}]"),
                                          dt, **names) for i in range(data["scheduled"].speeds.size)]
     return data

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..blade import MAX_SPEED
 from ..bounds import MAX_ENTRY, brief
 from ..errors import StudyError
 from ..lti.statespace import series_matrices, statespace
@@ -122,8 +123,10 @@ class ScheduledController:
 
     def __post_init__(self):
         c = np.asarray(self.speeds, dtype=float)
-        if c.ndim != 1 or c.size < 2 or not np.all(np.isfinite(c)) or np.any(np.diff(c) <= 0):
-            raise StudyError(f"schedule.at = {c.tolist()!r}: need at least two strictly increasing finite speeds")
+        if (c.ndim != 1 or c.size < 2 or not np.all(np.isfinite(c)) or np.any(np.diff(c) <= 0) or np.any(c < 0)
+                or np.any(c > MAX_SPEED)):
+            raise StudyError(f"schedule.at = {brief(c.tolist())}: need at least two strictly increasing speeds in "
+                             f"[0, {MAX_SPEED:g}] m/s (operation.speed's range)")
         n = self.B.shape[0]
         if (self.F.shape != (c.size, self.B.shape[1], n) or self.L.shape != (c.size, n, self.C.shape[0])
                 or any(P.shape != (n, n) for P in self.parts) or not 1 <= len(self.parts) <= 3):
@@ -208,10 +211,13 @@ class ScheduledController:
             raise StudyError(f"{where}.plant: expected {{\"A\": [A_0, A_1, ...], \"B\", \"C\"}}")
         parts = _array(plant["A"], f"{where}.plant.A", 3)
         W1, W2 = (_system(data.get(k), f"{where}.{k}") for k in ("W1", "W2"))
-        out = cls(speeds=_array(data["at"], f"{where}.at", 1), parts=tuple(parts),
-                  B=_array(plant["B"], f"{where}.plant.B", 2), C=_array(plant["C"], f"{where}.plant.C", 2),
-                  F=_array(data["F"], f"{where}.F", 3), L=_array(data["L"], f"{where}.L", 3), W1=W1, W2=W2,
-                  design=str(data.get("design", "")), inputs=tuple(inputs), outputs=tuple(outputs))
+        try:
+            out = cls(speeds=_array(data["at"], f"{where}.at", 1), parts=tuple(parts),
+                      B=_array(plant["B"], f"{where}.plant.B", 2), C=_array(plant["C"], f"{where}.plant.C", 2),
+                      F=_array(data["F"], f"{where}.F", 3), L=_array(data["L"], f"{where}.L", 3), W1=W1, W2=W2,
+                      design=str(data.get("design", "")), inputs=tuple(inputs), outputs=tuple(outputs))
+        except StudyError as error:  # the checks of the form itself, named in the file ("K.json: schedule.at")
+            raise StudyError(f"{where}: {error}".replace(f"{where}: schedule", where, 1)) from None
         D = out.matrices(out.speeds[0])[3]
         if inputs and D.shape[1] != len(inputs) or outputs and D.shape[0] != len(outputs):
             raise StudyError(f"{where}: the schedule maps {D.shape[1]} input(s) to {D.shape[0]} output(s), the "

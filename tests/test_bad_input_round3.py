@@ -162,3 +162,25 @@ CASES_K = [
 @pytest.mark.parametrize("broken", CASES_K)
 def test_round3_controller_files(capsys, tmp_path, broken):
     bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
+
+
+@pytest.mark.parametrize("listed, other, expect", [
+    # before: "c.toml: a [campaign] file lists studies ...; use 'sawblade run' on it", said to 'sawblade run' itself
+    ("'c.toml'", None, "campaign.studies[0] = 'c.toml': is a campaign file (this one), not a study"),
+    ("'inner.toml'", "[campaign]\nstudies = ['a.toml']\n", "campaign.studies[0] = 'inner.toml': is a campaign file,"),
+    # before: "two studies share a file name", naming neither
+    ("'a.toml', 'sub/a.toml'", None, "campaign.studies[1] = 'sub/a.toml': campaign.studies[0] = 'a.toml' has the same "
+                                     "file name")])
+def test_campaign_listing_itself_a_campaign_or_one_name_twice(capsys, tmp_path, listed, other, expect):
+    from sawblade.cli import main
+
+    (tmp_path / "a.toml").write_text(BASE)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "a.toml").write_text(BASE)
+    if other:
+        (tmp_path / "inner.toml").write_text(other)
+    (tmp_path / "c.toml").write_text(f"[campaign]\nstudies = [{listed}]\n")
+    status = main(["run", str(tmp_path / "c.toml"), "--out", str(tmp_path / "out")])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and f"c.toml: {expect}" in lines[0], lines
+    assert not (tmp_path / "out").exists()

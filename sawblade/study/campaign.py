@@ -110,10 +110,18 @@ def campaign_table(path):
             raise StudyError(f"{path}: campaign.studies[{k}] = {studies[k]!r}: its output folder would be "
                              f"{stem!r} in the campaign's folder (allowed: a file name that does not start with '.' "
                              f"and is not {REPORT_NAME}.toml)")
-    if len(set(stems)) != len(stems):
-        raise StudyError(f"{path}: campaign.studies: two studies share a file name (their output folders would "
-                         "collide)")
-    return title, [path.parent / s for s in studies]
+    for k, stem in enumerate(stems):
+        if stem in stems[:k]:
+            j = stems.index(stem)
+            raise StudyError(f"{path}: campaign.studies[{k}] = {studies[k]!r}: campaign.studies[{j}] = "
+                             f"{studies[j]!r} has the same file name (their output folders, {stem!r}, would collide)")
+    files = [path.parent / s for s in studies]
+    for k, study in enumerate(files):
+        if is_campaign(study):
+            this = " (this one)" if study.resolve() == path.resolve() else ""
+            raise StudyError(f"{path}: campaign.studies[{k}] = {studies[k]!r}: is a campaign file{this}, not a study "
+                             "(a campaign lists study files; campaigns do not nest)")
+    return title, files
 
 
 def load_campaign(path):

@@ -83,10 +83,11 @@ def check_size(key, value, low, high):
 def check_within_grid(grid, low, high, what, name):
     """Refuse speeds from ``low`` to ``high`` [m/s] that leave a schedule's grid speeds ``grid``.
 
-    Outside its grid a schedule holds its end designs (:data:`sawblade.control.schedule.RULE`, what an exported controller does when the
-    measured speed strays), but none was designed or certified there: a ramp that runs beyond the grid would
-    judge the loop at speeds the schedule does not cover, without a word. ``what`` names the ramp in the
-    message (``"ramp.speed = '0:60:10'"``), ``name`` the schedule (``"[[controller]] 'S'"``, ``"K.json"``).
+    Outside its grid a schedule holds its end designs (:data:`sawblade.control.schedule.RULE`, what an
+    exported controller does when the measured speed strays), but none was designed or certified there: a
+    ramp that runs beyond the grid would judge the loop at speeds the schedule does not cover, without a
+    word. ``what`` names the ramp in the message (``"ramp.speed = '0:60:10'"``), ``name`` the schedule
+    (``"[[controller]] 'S'"``, ``"controller K.json"``).
 
     Raises
     ------

@@ -7,7 +7,7 @@ import math
 import pytest
 
 import test_bad_input as bad
-from test_bad_input import BASE, case
+from test_bad_input import BASE, PLATE, case
 
 ACTUATOR = '[[actuator]]\nat = 0.3'
 SENSOR = '[[sensor]]\nat = 0.3'
@@ -184,3 +184,19 @@ def test_campaign_listing_itself_a_campaign_or_one_name_twice(capsys, tmp_path, 
     lines = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and f"c.toml: {expect}" in lines[0], lines
     assert not (tmp_path / "out").exists()
+
+
+CASES_TABLES = [
+    # a profile point beyond the width: before, refused as 'not self-equilibrated' (the part beyond the width
+    # dropped), naming neither the point nor the width
+    case("stress-profile-beyond-the-width", ["modes", "{study}"], ["stress.profile[1][0] = 5", "[0, 0.25]"],
+         text=PLATE, extra="\n[stress]\nprofile = [[0.0, 1.0], [5.0, -1.0]]\n"),
+    # an end 1e-7 of the span short of it: before, 'end[0].at = 0.8: an end is at ... the span (0.8 m)'
+    case("end-just-short-of-the-span", ["modes", "{study}"], ["end[0].at = 0.7999999", "(0.8 m, to 1e-9 of it)"],
+         extra="\n[[end]]\nat = '79.99999 cm'\nmodel = 'clamped'\n"),
+]
+
+
+@pytest.mark.parametrize("broken", CASES_TABLES)
+def test_round3_tables(capsys, tmp_path, broken):
+    bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)

@@ -106,8 +106,8 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     if missing:
         controllers = {**controllers, **design_all(study, missing)}
     scheduled = [name for name in spec.controllers if controllers[name].schedule is not None]
-    loops = {"open loop": None, **{name: controllers[name].schedule if name in scheduled else controllers[name].controller
-                                   for name in spec.controllers}}
+    loops = {"open loop": None, **{name: controllers[name].schedule if name in scheduled else
+                                   controllers[name].controller for name in spec.controllers}}
     results = {}
     for name, K in loops.items():
         try:

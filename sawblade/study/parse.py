@@ -553,8 +553,9 @@ def _parse_core(data, source):
                 raise StudyError(f"stress.profile = {brief(points)}: expected a list of at least two [y, N_x] pairs")
             if len(points) > MAX_LIST:
                 raise StudyError(f"stress.profile: {len(points)} points; allowed: at most {MAX_LIST}")
-            kwargs["profile"] = tuple((to_si(y, "m", f"stress.profile[{k}][0]"), to_si(n, "N/m", f"stress.profile[{k}][1]"))
-                                      for k, (y, n) in enumerate(points))
+            kwargs["profile"] = tuple((check_range(f"stress.profile[{k}][0]", to_si(y, "m", f"stress.profile[{k}][0]"),
+                                                   0.0, blade.width), to_si(n, "N/m", f"stress.profile[{k}][1]"))
+                                      for k, (y, n) in enumerate(points))  # y across the width
         stress = Stress(**kwargs)
 
     controllers = _parse_controllers(data.get("controller"), len(sensors))

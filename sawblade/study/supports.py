@@ -78,8 +78,8 @@ def parse_end(name, table, blade):
         at = number_of(table, name, "at", "m")
         check_range(f"{name}.at", at, 0.0, blade.span)
         if 1e-9 * blade.span < at < blade.span * (1 - 1e-9):
-            raise StudyError(f"{name}.at = {at:g}: an end is at 0.0 or at the span ({blade.span:g} m), or "
-                             "\"both\" (a support inside the span is a [[guide]] or a point spring)")
+            raise StudyError(f"{name}.at = {at!r}: an end is at 0.0 or at the span ({blade.span!r} m, to 1e-9 of "
+                             "it), or \"both\" (a support inside the span is a [[guide]] or a point spring)")
         at = 0.0 if at <= 1e-9 * blade.span else blade.span
     model = string_of(table, name, "model", "pinned")
     if model not in END_MODELS:

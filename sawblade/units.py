@@ -138,6 +138,11 @@ def to_si(value, unit, key):
 
     >>> round(to_si("1 kHz", "rad/s", "actuator[0].bandwidth"), 3)
     6283.185
+
+    and a frequency given as an angle per time loses it:
+
+    >>> round(to_si("6283.185 rad/s", "Hz", "controller.sample_rate"), 3)
+    1000.0
     """
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise StudyError(f"{key} = {brief(value)}: expected a number")
@@ -147,6 +152,10 @@ def to_si(value, unit, key):
             # pint takes the radian as dimensionless, so "2 kHz" would become 2000 rad/s:
             # a frequency in cycles is 2 pi radians per cycle
             result *= 2.0 * math.pi
+        elif unit == "Hz" and re.search(r"rad|rpm|rev|turn|cycle|deg", value, re.IGNORECASE):
+            # likewise "1000 rad/s" would become 1000 Hz and "60 rpm" 6.28 Hz: an angle per time is in cycles
+            # once divided by 2 pi radians per cycle
+            result /= 2.0 * math.pi
     else:
         try:
             result = float(value)

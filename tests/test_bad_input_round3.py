@@ -200,3 +200,19 @@ CASES_TABLES = [
 @pytest.mark.parametrize("broken", CASES_TABLES)
 def test_round3_tables(capsys, tmp_path, broken):
     bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
+
+
+@pytest.mark.parametrize("written, hz", [("'6283.185307 rad/s'", 1000.0), ("'60 rpm'", 1.0), ("'360 deg/s'", 1.0)])
+def test_a_frequency_in_hz_given_as_an_angle_per_time(tmp_path, written, hz):
+    """A key in Hz given in rad/s (or rpm, deg/s): before, taken as that many Hz (pint's radian is dimensionless),
+    a sample rate 2 pi times too high without a word; now divided by 2 pi radians per cycle (the converse of
+    '1 kHz' for a key in rad/s)."""
+    from sawblade.study import load_study
+    from sawblade.study.controllers import controller_settings
+
+    text = bad._replace(BASE, [("gain = 1.0", f"gain = 1.0\nsample_rate = {written}")])
+    text += f"\n[analysis.frequency_response]\nlowest_hz = {written}\nhighest_hz = 1e4\n"
+    (tmp_path / "s.toml").write_text(text)
+    study = load_study(tmp_path / "s.toml")
+    assert controller_settings(study.controllers[0], study.source)["sample_rate"] == pytest.approx(hz, rel=1e-9)
+    assert study.analysis.frequency_response.lowest_hz == pytest.approx(hz, rel=1e-9)

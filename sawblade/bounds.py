@@ -15,7 +15,7 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "check_within_grid", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads",
+           "check_size", "check_within_grid", "brief", "read_prefix", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads",
            "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
@@ -112,6 +112,24 @@ def brief(value, limit=60):
     return text
 
 
+def read_prefix(path, limit):
+    """The first ``limit + 1`` bytes of a file (so that a longer one shows), never waiting for a writer.
+
+    A named pipe with no writer would block :func:`open` for ever (``sawblade modes FIFO`` hung): it is opened
+    without blocking, then read as usual, so that a pipe with a writer (``/dev/stdin`` of ``... < study.toml``)
+    gives its text and one without reads as empty. Raises what :func:`open` and reading raise (``OSError``).
+    """
+    import os
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        os.set_blocking(fd, True)
+    except OSError:  # pragma: no cover - a file that cannot be set blocking is read as it is
+        pass
+    with os.fdopen(fd, "rb") as stream:
+        return stream.read(limit + 1)
+
+
 def read_bounded(path, what, limit=None):
     """The bytes of a data file, at most ``limit`` (default :data:`MAX_DATA_BYTES`) read.
 
@@ -131,8 +149,7 @@ def read_bounded(path, what, limit=None):
     limit = MAX_DATA_BYTES if limit is None else limit
     path = os.fspath(path)
     try:
-        with open(path, "rb") as stream:
-            raw = stream.read(limit + 1)
+        raw = read_prefix(path, limit)
     except IsADirectoryError:
         raise StudyError(f"{path}: is a folder, not a {what}") from None
     except FileNotFoundError:

@@ -216,3 +216,22 @@ def test_a_frequency_in_hz_given_as_an_angle_per_time(tmp_path, written, hz):
     study = load_study(tmp_path / "s.toml")
     assert controller_settings(study.controllers[0], study.source)["sample_rate"] == pytest.approx(hz, rel=1e-9)
     assert study.analysis.frequency_response.lowest_hz == pytest.approx(hz, rel=1e-9)
+
+
+@pytest.mark.parametrize("what", ["study", "K.json"])
+def test_a_named_pipe_without_a_writer_is_read_as_empty(tmp_path, what):
+    """A study file, or a controller file read by the library, that is a named pipe no one writes to: before, the
+    reader waited for a writer for ever; now it reads as empty and is refused in one line."""
+    import os
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    code = ("import sys\nfrom sawblade.cli import main\nsys.exit(main(sys.argv[1:]))\n" if what == "study" else
+            "import sys\nfrom sawblade.control.discrete import load_json\nfrom sawblade.errors import StudyError\n"
+            "try:\n    load_json(sys.argv[2])\nexcept StudyError as error:\n    sys.exit(f'sawblade: error: {error}')\n")
+    done = subprocess.run([sys.executable, "-c", code, "modes", str(fifo)], capture_output=True, text=True,
+                          timeout=120, cwd=bad.ROOT)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode in (1, 2) and len(lines) == 1 and str(fifo) in lines[0], done.stderr

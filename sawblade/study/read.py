@@ -13,7 +13,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from ..bounds import MAX_DEPTH, MAX_FILE_BYTES
+from ..bounds import MAX_DEPTH, MAX_FILE_BYTES, read_prefix
 from ..errors import StudyError
 
 __all__ = ["read_toml", "check_depth"]
@@ -41,8 +41,7 @@ def read_toml(path):
     try:
         if path.is_dir():
             raise StudyError(f"{path}: is a folder, not a study file")
-        with open(path, "rb") as stream:
-            raw = stream.read(MAX_FILE_BYTES + 1)
+        raw = read_prefix(path, MAX_FILE_BYTES)
     except FileNotFoundError:
         raise StudyError(f"{path}: no such study file") from None
     except OSError as error:

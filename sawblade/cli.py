@@ -289,7 +289,7 @@ def _cmd_sweep(args, study):
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
-    output_file("--out", args.out, netcdf=True)
+    output_file("--out", args.out, "netcdf")
     figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
@@ -346,7 +346,7 @@ def _cmd_converge(args, study):
         raise StudyError(f"--bases {args.bases!r}: sines hold pinned ends only, and this study's [[end]] tables "
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
-    output_file("--out", args.out, netcdf=True)
+    output_file("--out", args.out, "netcdf")
     figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
@@ -442,9 +442,9 @@ def _cmd_design(args, study):
         if controller_settings(controller_table(study, args.name), study.source).get("sample_rate") is None:
             raise StudyError(f"--header {args.header!r}: needs controller.sample_rate (the header holds the "
                              "discrete controller)")
-    output_file("--out", args.out)
+    output_file("--out", args.out, "controller")
     if args.header is not None:
-        output_file("--header", args.header)
+        output_file("--header", args.header, "header")
     result = design(study, name=args.name)
     payload = result.summary()
     margins = loop_margins(result.plant, result.controller)
@@ -542,7 +542,7 @@ def _cmd_analyse(args, study):
         if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
             K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
-    output_file("--out", args.out, netcdf=True)
+    output_file("--out", args.out, "netcdf")
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)

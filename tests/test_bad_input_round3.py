@@ -159,6 +159,17 @@ CASES_K = [
 ]
 
 
+CASES_K += [
+    # design --out over a file that is not a controller file (a user's notes): before, replaced without a word
+    *[case(f"design-out-replaces-{what}", ["design", "{study}", "--out", "{tmp}/" + name],
+           ["--out", name, "exists and is not a controller file (K.json"], files={name: text})
+      for what, name, text in (("json-notes", "notes.json", '{"my": "notes"}'), ("text", "notes.txt", "my notes"))],
+    case("design-header-replaces-a-c-file", ["design", "{study}", "--header", "{tmp}/main.h"],
+         ["--header", "main.h", "exists and is not a C header written by sawblade"], files={"main.h": "int main();\n"},
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
+]
+
+
 @pytest.mark.parametrize("broken", CASES_K)
 def test_round3_controller_files(capsys, tmp_path, broken):
     bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)

@@ -233,7 +233,9 @@ def limit_blas_threads():
     try:
         count = int(value)
     except ValueError:
-        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer") from None
+        count = -1
+    if count < 0:   # before, a negative count lifted the limit as 0 does, without a word
+        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer, at least 0 (0 lifts the limit)")
     return threadpool_limits(limits=count, user_api="blas") if count > 0 else threadpool_limits(limits=None)
 
 

@@ -262,3 +262,13 @@ def test_run_into_a_folder_whose_report_is_not_sawblades(capsys, tmp_path):
     assert status == 2 and len(lines) == 1 and "report.html" in lines[0], lines
     assert "exists and is not a report sawblade wrote" in lines[0]
     assert (out / "report.html").read_text() == "<html>my own report</html>"
+
+
+def test_negative_blas_threads_refused(monkeypatch):
+    """SAWBLADE_BLAS_THREADS = -1: before, the limit lifted as 0 lifts it, without a word; now refused."""
+    from sawblade.bounds import limit_blas_threads
+    from sawblade.errors import StudyError
+
+    monkeypatch.setenv("SAWBLADE_BLAS_THREADS", "-1")
+    with pytest.raises(StudyError, match=r"SAWBLADE_BLAS_THREADS = '-1': expected an integer, at least 0"):
+        limit_blas_threads()

@@ -510,10 +510,24 @@ def _write_header(result, path):
     return path
 
 
-def _cmd_analyse(args, study):
+def _read_controller(path):
+    """The controller file of ``--controller PATH`` (:func:`~sawblade.control.discrete.load_json`); a folder, a
+    missing file or a device, pipe or socket (which reading could wait on for ever) named as such."""
     import os
 
     from .control.discrete import load_json
+
+    if os.path.isdir(path):
+        raise StudyError(f"--controller {path!r}: is a folder; expected a controller file (K.json)")
+    if not os.path.exists(path):
+        raise StudyError(f"--controller {path!r}: no such file")
+    if not os.path.isfile(path):
+        raise StudyError(f"--controller {path!r}: is not a regular file (a device, pipe or socket); expected a "
+                         "controller file (K.json)")
+    return load_json(path)
+
+
+def _cmd_analyse(args, study):
     from .studies.designs import analyse
 
     overs = [_parse_over(text, study) for text in (args.over or [])]
@@ -527,11 +541,7 @@ def _cmd_analyse(args, study):
             raise StudyError("analyse: --controller K.json is required (or --certify NAME=START:STOP for the open "
                              "loop)")
         return _analyse_certify(args, study, None, overs)
-    if os.path.isdir(args.controller):
-        raise StudyError(f"--controller {args.controller!r}: is a folder; expected a controller file (K.json)")
-    if not os.path.isfile(args.controller):
-        raise StudyError(f"--controller {args.controller!r}: no such file")
-    saved = load_json(args.controller)
+    saved = _read_controller(args.controller)
     K = saved.get("scheduled", saved["K"])
     if args.certify:
         return _analyse_certify(args, study, K, overs)
@@ -659,7 +669,6 @@ def _analyse_certify(args, study, K, overs):
 
 
 def _cmd_simulate(args, study):
-    import os
     from pathlib import Path
 
     from .closedloop.ramp import parse_ramp, simulate_ramp
@@ -675,13 +684,8 @@ def _cmd_simulate(args, study):
     K = None
     if args.controller is not None:
         from .closedloop.evaluator import check_controller
-        from .control.discrete import load_json
 
-        if os.path.isdir(args.controller):
-            raise StudyError(f"--controller {args.controller!r}: is a folder; expected a controller file (K.json)")
-        if not os.path.isfile(args.controller):
-            raise StudyError(f"--controller {args.controller!r}: no such file")
-        saved = load_json(args.controller)
+        saved = _read_controller(args.controller)
         check_controller(saved["K"], study, args.controller)
         K = saved.get("scheduled", saved["K"])   # a schedule is interpolated on the instantaneous speed
         if "scheduled" in saved:   # on its grid only

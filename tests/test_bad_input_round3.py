@@ -272,3 +272,17 @@ def test_negative_blas_threads_refused(monkeypatch):
     monkeypatch.setenv("SAWBLADE_BLAS_THREADS", "-1")
     with pytest.raises(StudyError, match=r"SAWBLADE_BLAS_THREADS = '-1': expected an integer, at least 0"):
         limit_blas_threads()
+
+
+@pytest.mark.parametrize("command", [["analyse", "{study}"], ["simulate", "{study}", "--ramp", "speed=0:1:0.01"]])
+def test_controller_that_is_a_named_pipe(capsys, tmp_path, command):
+    """--controller PIPE: before, 'no such file' (it is there); now named for what it is."""
+    import os
+
+    from sawblade.cli import main
+
+    names = bad._write_inputs(tmp_path, {})
+    os.mkfifo(tmp_path / "K.pipe")
+    status = main([names.get(a, a) for a in command] + ["--controller", str(tmp_path / "K.pipe")])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and "K.pipe': is not a regular file (a device, pipe or socket)" in lines[0]

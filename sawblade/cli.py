@@ -784,8 +784,8 @@ def main(argv=None):
     except BrokenPipeError:
         _quiet_stdout()
         return 0
-    except StudyError as err:
-        print(f"sawblade: error: {err}", file=sys.stderr)
+    except StudyError as err:   # one line, also where a value it quotes as written holds a line break
+        print(f"sawblade: error: {err}".replace("\r", "\\r").replace("\n", "\\n"), file=sys.stderr)
         return 2
     except (NumericalError, np.linalg.LinAlgError, FloatingPointError, OverflowError) as err:
         reason = " ".join(str(err).split())  # one line, also where a solver's own message has several

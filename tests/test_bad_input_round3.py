@@ -208,6 +208,20 @@ CASES_TABLES = [
 ]
 
 
+CASES_TABLES += [
+    # a controller's name with a line break: before, accepted, and every message listing the names (ramp.controllers,
+    # robustness.controllers) ran over two lines; a name of 5000 characters likewise spelled out in full
+    *[case(f"controller-name-{what}", ["modes", "{study}"], ["controller[0].name = ", shown,
+                                                             "expected a name of 1 to 64 printable characters"],
+           replace=[('[controller]\nkind = "rate"', f'[[controller]]\nname = "{name}"\nkind = "rate"')],
+           extra="\n[ramp]\nspeed = '0:10:1'\ncontrollers = ['x']\n")
+      for what, name, shown in (("line-break", "a\\nb", "'a\\nb'"), ("long", "n" * 5000, "(5002 characters)"))],
+    # a value quoted as written with a line break in it (an option): before, the message ran over two lines
+    case("over-with-a-line-break", ["sweep", "{study}", "--over", "spe\ned=0:1:3"],
+         ["--over spe\\ned=0:1:3: unknown parameter 'spe\\ned'"]),
+]
+
+
 @pytest.mark.parametrize("broken", CASES_TABLES)
 def test_round3_tables(capsys, tmp_path, broken):
     bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)

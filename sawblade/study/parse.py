@@ -581,8 +581,8 @@ def _parse_controllers(value, sensors):
         check_read(table, label, sensors)   # the kind before a name defaults to it (kind = "": no name either)
         table = copy.deepcopy(table)
         name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
-        if not isinstance(name, str) or not name:
-            raise StudyError(f"{label}.name = {name!r}: expected a non-empty string")
+        if not isinstance(name, str) or not name or len(name) > 64 or not name.isprintable():  # names go in messages
+            raise StudyError(f"{label}.name = {brief(name)}: expected a name of 1 to 64 printable characters")
         if name in names:
             raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
                              " give each a name)")

@@ -15,8 +15,8 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
-           "in_threads"]
+           "check_size", "check_within_grid", "brief", "read_prefix", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads",
+           "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
 #: the farthest a gain, noise or actuator constant may lie: products of a few such numbers stay within doubles
@@ -80,12 +80,54 @@ def check_size(key, value, low, high):
     return value
 
 
+def check_within_grid(grid, low, high, what, name):
+    """Refuse speeds from ``low`` to ``high`` [m/s] that leave a schedule's grid speeds ``grid``.
+
+    Outside its grid a schedule holds its end designs (:data:`sawblade.control.schedule.RULE`, what an
+    exported controller does when the measured speed strays), but none was designed or certified there: a
+    ramp that runs beyond the grid would judge the loop at speeds the schedule does not cover, without a
+    word. ``what`` names the ramp in the message (``"ramp.speed = '0:60:10'"``), ``name`` the schedule
+    (``"[[controller]] 'S'"``, ``"controller K.json"``).
+
+    Raises
+    ------
+    StudyError
+        One line naming the ramp's speeds, the grid's range and the two ways out.
+    """
+    first, last = float(grid[0]), float(grid[-1])
+    slack = 1e-9 * max(1.0, abs(first), abs(last))
+    low, high = min(low, high), max(low, high)
+    if low < first - slack or high > last + slack:
+        raise StudyError(f"{what}: its speeds {low:g} to {high:g} m/s leave the grid of the speed-scheduled {name} "
+                         f"({first:g} to {last:g} m/s), beyond which its gains are held at the end designs, never "
+                         f"designed or certified there (allowed: ramp speeds within [{first:g}, {last:g}] m/s; or "
+                         "extend the schedule's grid, at = [...])")
+
+
 def brief(value, limit=60):
     """``repr(value)``, shortened to about ``limit`` characters for a one-line message."""
     text = repr(value)
     if len(text) > limit:
         text = text[:limit - 15] + f"... ({len(text)} characters)"
     return text
+
+
+def read_prefix(path, limit):
+    """The first ``limit + 1`` bytes of a file (so that a longer one shows), never waiting for a writer.
+
+    A named pipe with no writer would block :func:`open` for ever (``sawblade modes FIFO`` hung): it is opened
+    without blocking, then read as usual, so that a pipe with a writer (``/dev/stdin`` of ``... < study.toml``)
+    gives its text and one without reads as empty. Raises what :func:`open` and reading raise (``OSError``).
+    """
+    import os
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        os.set_blocking(fd, True)
+    except OSError:  # pragma: no cover - a file that cannot be set blocking is read as it is
+        pass
+    with os.fdopen(fd, "rb") as stream:
+        return stream.read(limit + 1)
 
 
 def read_bounded(path, what, limit=None):
@@ -107,8 +149,7 @@ def read_bounded(path, what, limit=None):
     limit = MAX_DATA_BYTES if limit is None else limit
     path = os.fspath(path)
     try:
-        with open(path, "rb") as stream:
-            raw = stream.read(limit + 1)
+        raw = read_prefix(path, limit)
     except IsADirectoryError:
         raise StudyError(f"{path}: is a folder, not a {what}") from None
     except FileNotFoundError:
@@ -192,7 +233,9 @@ def limit_blas_threads():
     try:
         count = int(value)
     except ValueError:
-        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer") from None
+        count = -1
+    if count < 0:   # before, a negative count lifted the limit as 0 does, without a word
+        raise StudyError(f"SAWBLADE_BLAS_THREADS = {value!r}: expected an integer, at least 0 (0 lifts the limit)")
     return threadpool_limits(limits=count, user_api="blas") if count > 0 else threadpool_limits(limits=None)
 
 

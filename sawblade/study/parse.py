@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Damping, Discretisation, Disturbance, Guide,
                      Load, Material, Operation, Sensor, Stress, check_range, end_kinds)
-from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_TERMS, brief
+from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, brief
 from ..errors import StudyError
 from ..units import to_si, to_si_any, unit_label
 from .read import check_depth, read_toml
@@ -527,8 +527,8 @@ def _parse_core(data, source):
                 if extra in table:
                     if unit == "text":
                         kwargs[extra] = _string(table, label, extra)
-                    elif table[extra] == "inf":
-                        kwargs[extra] = float("inf")
+                    elif table[extra] == "inf" or isinstance(table[extra], float) and not math.isfinite(table[extra]):
+                        kwargs[extra] = float(table[extra])  # inf: none (a limit), ideal (a bandwidth); checked there
                     else:
                         kwargs[extra] = to_si(table[extra], transducer_unit(unit, table), f"{label}.{extra}")
             out.append(_construct(cls, **kwargs))
@@ -553,8 +553,9 @@ def _parse_core(data, source):
                 raise StudyError(f"stress.profile = {brief(points)}: expected a list of at least two [y, N_x] pairs")
             if len(points) > MAX_LIST:
                 raise StudyError(f"stress.profile: {len(points)} points; allowed: at most {MAX_LIST}")
-            kwargs["profile"] = tuple((to_si(y, "m", f"stress.profile[{k}][0]"), to_si(n, "N/m", f"stress.profile[{k}][1]"))
-                                      for k, (y, n) in enumerate(points))
+            kwargs["profile"] = tuple((check_range(f"stress.profile[{k}][0]", to_si(y, "m", f"stress.profile[{k}][0]"),
+                                                   0.0, blade.width), to_si(n, "N/m", f"stress.profile[{k}][1]"))
+                                      for k, (y, n) in enumerate(points))  # y across the width
         stress = Stress(**kwargs)
 
     controllers = _parse_controllers(data.get("controller"), len(sensors))
@@ -580,8 +581,8 @@ def _parse_controllers(value, sensors):
         check_read(table, label, sensors)   # the kind before a name defaults to it (kind = "": no name either)
         table = copy.deepcopy(table)
         name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
-        if not isinstance(name, str) or not name:
-            raise StudyError(f"{label}.name = {name!r}: expected a non-empty string")
+        if not isinstance(name, str) or not name or len(name) > 64 or not name.isprintable():  # names go in messages
+            raise StudyError(f"{label}.name = {brief(name)}: expected a name of 1 to 64 printable characters")
         if name in names:
             raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
                              " give each a name)")
@@ -773,8 +774,10 @@ def _parse_sweep(name, table, core):
         raise StudyError(f"{name}.count: missing (required, an integer >= 2)")
     if ends["start"] == ends["stop"]:
         raise StudyError(f"{name}: start and stop are both {ends['start']:g}")
-    return SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"],
-                     modes=table.get("modes"), name=name)
+    spec = SweepSpec(over=over, start=ends["start"], stop=ends["stop"], count=table["count"], modes=table.get("modes"),
+                     name=name)
+    core.check_values(over, spec.values, f"{name} = {spec.start:g}:{spec.stop:g}:{spec.count}")  # as --over's
+    return spec
 
 
 def _parameter(core, name, key, use="loop", others=()):
@@ -888,8 +891,8 @@ def _parse_robustness(table, core):
         if locus == 1:
             raise StudyError(f"{name}.locus = 1: a root locus needs at least 2 points (0 for none)")
         margin = _number(item, name, "margin", "1/s", 0.0)
-        if margin < 0.0:
-            raise StudyError(f"{name}.margin = {margin!r}: allowed range is [0, inf) 1/s")
+        if not 0.0 <= margin <= MAX_RATE:  # a decay faster than the fastest pole a transducer may have: none has it
+            raise StudyError(f"{name}.margin = {margin:g}: allowed range is [0, {MAX_RATE:g}] 1/s")
         title = _string(item, name, "title", f"Largest stable {over}")
         limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin,
                                 _flag(item, name, "convergence", True)))

@@ -564,3 +564,20 @@ def test_angular_frequencies_given_in_hertz_get_two_pi():
     assert to_si("2 kHz", "rad/s", "actuator[0].bandwidth") == pytest.approx(2 * math.pi * 2000.0)
     assert to_si("60 rpm", "rad/s", "x") == pytest.approx(2 * math.pi)
     assert to_si("100 rad/s", "rad/s", "x") == 100.0
+
+
+def test_controller_names_that_name_the_same_file_are_refused():
+    """'HINF 1' and 'HINF_1' both write K_HINF_1.json (a run's report links each design's file): before, the
+    second design's file replaced the first's without a word."""
+    import tomllib
+
+    from sawblade.studies.templates import template
+
+    data = tomllib.loads(template("narrow"))
+    table = data.pop("controller")
+    data["controller"] = [dict(table, name="HINF 1"), dict(table, name="HINF_1")]
+    with pytest.raises(StudyError, match=r"^s\.toml: controller\[1\]\.name = 'HINF_1': names the same file as "
+                                         r"'HINF 1' \(K_HINF_1\.json"):
+        sb.parse_study(data, source="s.toml")
+    data["controller"] = [dict(table, name="HINF 1"), dict(table, name="HINF-1")]
+    assert [c["name"] for c in sb.parse_study(data, source="s.toml").controllers] == ["HINF 1", "HINF-1"]

@@ -489,10 +489,9 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     -------
     Placement
     """
-    import re
-
     from ..control.discrete import export_json
     from ..placement_plot import placement_map
+    from ..study.controllers import file_stem
     from ..study.placement import placement_settings
     from .output import add_figure
     from .stages import bar_title
@@ -564,7 +563,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     listed = [path.name]
     if result.best is not None:
         best = result.best
-        K_path = out / f"K_placement_{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}.json"
+        K_path = out / f"K_placement_{file_stem(name)}.json"
         export_json(best.controller, K_path, "envelope",
                     dict(best.settings, placement={"at": list(best.at) if isinstance(best.at, tuple) else best.at,
                                                    "pair": settings["pair"], "sensor": settings["sensor"]}))

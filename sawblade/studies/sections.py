@@ -292,13 +292,12 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
 
 def _export_controllers(designs, out, files):
     """``K_<name>.json`` for every design (continuous time, with its Tustin form if asked); the file names."""
-    import re
-
     from ..control.discrete import export_json
+    from ..study.controllers import file_stem
 
     names = []
     for name, d in designs.items():
-        path = out / f"K_{re.sub(r'[^A-Za-z0-9_.-]+', '_', name)}.json"
+        path = out / f"K_{file_stem(name)}.json"
         export_json(d.controller, path, d.kind, d.settings)
         files.append(path)
         names.append(path.name)

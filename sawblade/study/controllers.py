@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
+import re
 
 import numpy as np
 
 from ..bounds import MAX_MODES, MAX_ORDER, brief
 from ..errors import StudyError
 from ..units import to_si
-from .tables import EXTREME_DECADES, bare_number
+from .tables import EXTREME_DECADES, bare_number, controller_names
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
            "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
-           "check_read", "check_operating_points"]
+           "check_read", "check_operating_points", "parse_controllers", "file_stem"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -446,6 +448,43 @@ def check_mode_counts(study):
         if count > size:
             raise StudyError(f"{study.source}: {key} = {count}: the model has only {size} degrees of freedom "
                              f"(allowed range is [1, {size}])")
+
+
+def file_stem(name):
+    """A controller's name as it goes into file names (``K_<stem>.json``): every run of characters other than
+    letters, digits, ``_``, ``.`` and ``-`` one ``_``."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def parse_controllers(value, sensors):
+    """The ``[controller]`` tables, each with a unique ``name`` and file name (:func:`file_stem`); ``sensors``:
+    the study's number of sensors."""
+    if value is None:
+        return ()
+    tables = [value] if isinstance(value, dict) else value
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise StudyError(f"controller = {value!r}: expected a table [controller] or tables [[controller]]")
+    out, names = [], set()
+    for k, table in enumerate(tables):
+        label = "controller" if isinstance(value, dict) else f"controller[{k}]"
+        check_read(table, label, sensors)   # the kind before a name defaults to it (kind = "": no name either)
+        table = copy.deepcopy(table)
+        name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
+        if not isinstance(name, str) or not name or len(name) > 64 or not name.isprintable():  # names go in messages
+            raise StudyError(f"{label}.name = {brief(name)}: expected a name of 1 to 64 printable characters")
+        if name in names:
+            raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
+                             " give each a name)")
+        same = next((other for other in names if file_stem(other) == file_stem(name)), None)
+        if same is not None:   # their K_<name>.json files would overwrite each other
+            raise StudyError(f"{label}.name = {name!r}: names the same file as {same!r} (K_{file_stem(name)}.json: "
+                             "names may differ in letters, digits, '_', '.' and '-', not only in other characters)")
+        names.add(name)
+        out.append(table)
+    for k, start in enumerate(t.get("start") for t in out):  # an envelope's start: another [[controller]] here
+        if isinstance(start, str) and start:
+            controller_names([start], [t["name"] for t in out], f"controller{'' if len(out) == 1 else [k]}.start")
+    return tuple(out)
 
 
 def check_read(table, label, sensors):

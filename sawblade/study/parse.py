@@ -33,7 +33,7 @@ from .read import check_depth, read_toml
 from .tables import array_tables as _items, check_keys as _check_keys, number_of as _number, pair_of as _pair
 from .tables import controller_names, flag_of as _flag, section_table as _table, string_of as _string
 from .tables import overflow_message
-from .controllers import check_operating_points, check_read
+from .controllers import check_operating_points, parse_controllers
 from .parameters import check_acting
 from .ramp import parse_ramp_table
 from .supports import END_UNITS, parse_ends, parse_guide
@@ -558,7 +558,7 @@ def _parse_core(data, source):
                                       for k, (y, n) in enumerate(points))  # y across the width
         stress = Stress(**kwargs)
 
-    controllers = _parse_controllers(data.get("controller"), len(sensors))
+    controllers = parse_controllers(data.get("controller"), len(sensors))
     written = data.get("controller")
     controller = copy.deepcopy(written if isinstance(written, dict) else written[0]) if controllers else None
 
@@ -566,32 +566,6 @@ def _parse_core(data, source):
                  actuators=tuple(actuators), sensors=tuple(sensors), disturbances=tuple(disturbances),
                  guides=guides, ends=ends, stress=stress, damping=_parse_damping(data.get("damping", {})),
                  controller=controller, controllers=controllers, analysis=Analysis(), data=data)
-
-
-def _parse_controllers(value, sensors):
-    """The ``[controller]`` tables, each with a unique ``name``; ``sensors``: the study's number of sensors."""
-    if value is None:
-        return ()
-    tables = [value] if isinstance(value, dict) else value
-    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
-        raise StudyError(f"controller = {value!r}: expected a table [controller] or tables [[controller]]")
-    out, names = [], set()
-    for k, table in enumerate(tables):
-        label = "controller" if isinstance(value, dict) else f"controller[{k}]"
-        check_read(table, label, sensors)   # the kind before a name defaults to it (kind = "": no name either)
-        table = copy.deepcopy(table)
-        name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
-        if not isinstance(name, str) or not name or len(name) > 64 or not name.isprintable():  # names go in messages
-            raise StudyError(f"{label}.name = {brief(name)}: expected a name of 1 to 64 printable characters")
-        if name in names:
-            raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
-                             " give each a name)")
-        names.add(name)
-        out.append(table)
-    for k, start in enumerate(t.get("start") for t in out):  # an envelope's start: another [[controller]] here
-        if isinstance(start, str) and start:
-            controller_names([start], [t["name"] for t in out], f"controller{'' if len(out) == 1 else [k]}.start")
-    return tuple(out)
 
 
 def _check_keys_sections(data):

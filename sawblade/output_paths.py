@@ -53,8 +53,20 @@ def _report(stream):
     return b"by sawblade" in text or b"<title>sawblade: run not finished</title>" in text
 
 
+#: how the figure formats of :data:`FIGURE_FORMATS` begin (PNG, PDF, SVG and SVG's XML, PostScript and EPS,
+#: PGF's comments, JPEG, TIFF both ways, WebP's container, GIF, gzip for SVGZ); raw pixels have no header
+FIGURE_MAGIC = (b"\x89PNG", b"%PDF", b"<svg", b"<?xml", b"%!PS", b"%%", b"\xc5\xd0\xd3\xc6", b"\xff\xd8", b"II*\x00",
+                b"MM\x00*", b"RIFF", b"GIF8", b"\x1f\x8b")
+
+
+def _figure(stream):
+    head = stream.read(16)
+    return head.startswith(FIGURE_MAGIC) or head[4:8] == b"ftyp"   # \x1f\x8b: svgz; ftyp: AVIF
+
+
 #: the kinds of file an output replaces: how an existing file is known as one of them, and its name in messages
 REPLACES = {"netcdf": (_netcdf, "a NetCDF file"),
+            "figure": (_figure, "a figure (an image file)"),
             "controller": (_controller, "a controller file (K.json: a JSON object with A, B, C and D)"),
             "header": (_header, "a C header written by sawblade"),
             "report": (_report, "a report sawblade wrote (its report.html)")}
@@ -109,13 +121,14 @@ FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif"
 
 
 def figure_file(option, path):
-    """:func:`output_file` for a figure: its suffix, if any, must be a format matplotlib writes."""
+    """:func:`output_file` for a figure: its suffix, if any, must be a format matplotlib writes, and an existing
+    file it would replace an image (``--plot notes``, without a suffix, would write a PNG over the notes)."""
     from pathlib import Path
 
     suffix = Path(path).suffix.lower().lstrip(".") if path else ""
     if suffix and suffix not in FIGURE_FORMATS:
         raise StudyError(f"{option} {path!r}: .{suffix} is not a figure format (allowed: {', '.join(FIGURE_FORMATS)})")
-    return output_file(option, path)
+    return output_file(option, path, replaces=None if suffix in ("raw", "rgba") else "figure")
 
 
 #: the errors of a file system that refuses a write (a full disk or quota, read-only, no permission, I/O)

@@ -485,6 +485,9 @@ CASES = [
          ["--out", "K.json", "exists and is not a NetCDF file"]),
     case("converge-out-replaces-notes", ["converge", "{study}", "--terms", "4:6", "--out", "{tmp}/notes.txt"],
          ["--out", "notes.txt", "exists and is not a NetCDF file"], files={"notes.txt": "my notes"}),
+    # a figure name without a suffix is written as PNG: before, over the user's notes
+    case("sweep-plot-replaces-notes", ["sweep", "{study}", "--over", "speed=0:10:3", "--plot", "{tmp}/notes"],
+         ["--plot", "notes", "exists and is not a figure (an image file)"], files={"notes": "my notes"}),
     case("controller-unknown-key", ["analyse", "{study}", "--controller", "{K}"], ["K.json", "unknown key 'gain'"],
          K=dict(GOOD_K, gain=3.0)),
     case("controller-order-mismatch", ["analyse", "{study}", "--controller", "{K}"], ["order = 4", "A is 0 x 0"],

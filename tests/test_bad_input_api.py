@@ -88,7 +88,16 @@ CASES = [
     call("discretisation-plate-terms-beyond-range", lambda: sb.Discretisation(terms=(100, 100)),
          ["discretisation.terms = (100, 100)", "terms_x * terms_y <= 2500"]),
     call("directed_gap-tol-0", lambda: sb.directed_gap(P1, P1, tol=0.0), ["tol = 0.0", "(0, 0.1)"]),
+    # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
+    *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
+           [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],
 ]
+
+
+def _lqg():
+    """The plant of :func:`_model` and an 8-state LQG controller that stabilises it."""
+    P = sb.plant(_model())
+    return P, sb.lqg(P, 1.0)
 
 
 def _model():

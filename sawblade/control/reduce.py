@@ -60,6 +60,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from ..bounds import brief
 from ..errors import NumericalError, StudyError
 from ..lti.loops import loop_matrices
 from ..lti.norms import hankel_singular_values_matrices, hinf_norm_matrices, lyapunov_factor
@@ -399,12 +400,17 @@ class PlantReduction:
         return _damping_ratio(self.eigenvalues)
 
 
-def _check_order(order, full, name="order"):
+def _check_order(order, full, name="order", below_full=False):
+    """``order`` as an int in ``[0, full]``, or ``[1, full - 1]`` where ``below_full`` (a reduction proper)."""
+    low, high = (1, full - 1) if below_full else (0, full)
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
-        raise StudyError(f"{name} = {order!r}: must be an integer in [0, {full}]")
+        raise StudyError(f"{name} = {brief(order)}: must be an integer in [{low}, {high}]")
     order = int(order)
-    if not 0 <= order <= full:
-        raise StudyError(f"{name} = {order}: must lie in [0, {full}] (the full order)")
+    if below_full and full < 2:
+        raise StudyError(f"{name} = {order}: the controller has {full} state(s); a reduction needs at least 2")
+    if not low <= order <= high:
+        raise StudyError(f"{name} = {order}: must lie in [{low}, {high}] "
+                         + (f"(below the full order {full})" if below_full else "(the full order)"))
     return order
 
 
@@ -743,7 +749,8 @@ def reduce_controller(P, K, order, method="balanced", sign=-1, damping_threshold
     K : control.StateSpace or control.TransferFunction
         The controller, stabilising ``P`` for ``u = sign K y``.
     order : int
-        States of the reduced controller (those kept exactly included).
+        States of the reduced controller (those kept exactly included), in
+        ``[1, full order - 1]``.
     method : {"balanced", "modal", "frequency_weighted"}
         ``"balanced"``: balanced truncation of the stable part (SLICOT through
         :func:`control.balred`). ``"modal"``: the stable modes of largest peak
@@ -778,8 +785,9 @@ def reduce_controller(P, K, order, method="balanced", sign=-1, damping_threshold
     Raises
     ------
     StudyError
-        If ``K`` does not stabilise ``P``, or ``order`` is below the number of
-        states that must be kept exactly.
+        If ``K`` does not stabilise ``P``, or ``order`` is not an integer in
+        ``[1, full order - 1]`` or is below the number of states that must be
+        kept exactly.
     """
     P = as_statespace(P, "plant")
     K = as_statespace(K, "controller")
@@ -792,7 +800,7 @@ def reduce_controller(P, K, order, method="balanced", sign=-1, damping_threshold
     threshold = _check_threshold(damping_threshold)
     Ak, Bk, Ck, Dk = matrices(K)
     full = Ak.shape[0]
-    order = _check_order(order, full)
+    order = _check_order(order, full, below_full=True)
     poles_full, stable_full, norm_full, peak_full = _loop_numbers(P, K, sign)
     if not stable_full:
         worst = poles_full[np.argmax(poles_full.real)]

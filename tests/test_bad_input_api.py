@@ -88,10 +88,23 @@ CASES = [
     call("discretisation-plate-terms-beyond-range", lambda: sb.Discretisation(terms=(100, 100)),
          ["discretisation.terms = (100, 100)", "terms_x * terms_y <= 2500"]),
     call("directed_gap-tol-0", lambda: sb.directed_gap(P1, P1, tol=0.0), ["tol = 0.0", "(0, 0.1)"]),
+    # before: AttributeError 'StateSpace' object has no attribute 'system'
+    *[call(f"{name}-of-a-bare-statespace", lambda f=f: f(sb.plant(_model())),
+           ["GP must be a GeneralizedPlant", "sawblade.generalized_plant(model)", "got StateSpace"])
+      for name, f in (("lower_lft", lambda G: sb.lower_lft(G, K1)), ("h2", sb.h2), ("hinf", sb.hinf))],
+    call("lower_lft-negative-size", lambda: sb.lower_lft(_negative_size(), K1), ["GP.controls = -1", "integer >= 0"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],
 ]
+
+
+def _negative_size():
+    """A generalised plant whose sizes add up to its system's inputs and outputs, one of them negative."""
+    from sawblade.plant import GeneralizedPlant
+
+    GP = sb.generalized_plant(_model())
+    return GeneralizedPlant(GP.system, GP.exogenous + 1, -1, GP.performance, GP.measurements)
 
 
 def _lqg():

@@ -1,12 +1,15 @@
-"""The standard problem: partitions of a generalised plant, its checks, and weight matrices."""
+"""The standard problem: its checks and weight matrices.
+
+The partition of a generalised plant is :func:`sawblade.lti.loops.partition`, here too.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..errors import StudyError
+from ..lti.loops import partition
 from ..lti.stability import pbh_test
-from ..lti.statespace import matrices
 
 __all__ = ["weight_matrix", "partition", "check_standard"]
 
@@ -34,15 +37,6 @@ def weight_matrix(value, size, name, positive):
     if not positive and ev.size and ev[0] < -1e-12 * top:
         raise StudyError(f"{name}: must be positive semidefinite (smallest eigenvalue {ev[0]:.3g})")
     return M
-
-
-def partition(GP):
-    A, B, C, D = matrices(GP.system, "the generalised plant")
-    nw, nu, nz, ny = GP.exogenous, GP.controls, GP.performance, GP.measurements
-    if B.shape[1] != nw + nu or C.shape[0] != nz + ny:
-        raise StudyError(f"the generalised plant has {B.shape[1]} inputs and {C.shape[0]} outputs, not "
-                         f"{nw} + {nu} and {nz} + {ny}")
-    return A, B, C, D, nw, nu, nz, ny
 
 
 def check_standard(A, B, C, D, nw, nu, nz, ny, what):

@@ -12,7 +12,10 @@ from ..errors import NumericalError, StudyError
 from .cache import eigenvalues
 from .statespace import block_diagonal, matrices, statespace
 
-__all__ = ["feedback_sign", "lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
+__all__ = ["feedback_sign", "partition", "lft_matrices", "lower_lft", "closed_loop_poles", "loop_matrices"]
+
+#: what a generalised plant carries beside its system: the sizes of ``w``, ``u``, ``z`` and ``y``
+_SIZES = ("exogenous", "controls", "performance", "measurements")
 
 
 def feedback_sign(sign):
@@ -70,6 +73,39 @@ def lft_matrices(A, B, C, D, nw, nz, K, sign):
     return Acl, Bcl, Ccl, Dcl
 
 
+def partition(GP, name="GP"):
+    """``(A, B, C, D, nw, nu, nz, ny)`` of a generalised plant: its matrices and the sizes of ``w, u, z, y``.
+
+    Parameters
+    ----------
+    GP : sawblade.plant.GeneralizedPlant
+        Its ``system`` has inputs ``[w; u]`` and outputs ``[z; y]``.
+    name : str
+        The argument's name in messages.
+
+    Raises
+    ------
+    StudyError
+        For anything without the sizes of a generalised plant (a bare ``StateSpace``: which inputs are
+        controls is not known), sizes that are not non-negative integers, or sizes that do not add up to the
+        system's inputs and outputs.
+    """
+    if not all(hasattr(GP, key) for key in ("system", *_SIZES)):
+        raise StudyError(f"{name} must be a GeneralizedPlant (sawblade.generalized_plant(model), or "
+                         f"sawblade.plant.GeneralizedPlant(system, exogenous, controls, performance, measurements) "
+                         f"for a system with inputs [w; u] and outputs [z; y]); got {type(GP).__name__}")
+    sizes = [getattr(GP, key) for key in _SIZES]
+    for key, size in zip(_SIZES, sizes):
+        if isinstance(size, (bool, np.bool_)) or not isinstance(size, (int, np.integer)) or size < 0:
+            raise StudyError(f"{name}.{key} = {size!r}: must be an integer >= 0")
+    A, B, C, D = matrices(GP.system, "the generalised plant")
+    nw, nu, nz, ny = (int(size) for size in sizes)
+    if B.shape[1] != nw + nu or C.shape[0] != nz + ny:
+        raise StudyError(f"the generalised plant has {B.shape[1]} inputs and {C.shape[0]} outputs, not "
+                         f"{nw} + {nu} and {nz} + {ny}")
+    return A, B, C, D, nw, nu, nz, ny
+
+
 def lower_lft(GP, K, sign=-1):
     """The closed loop ``w -> z`` of a generalised plant with a controller.
 
@@ -87,8 +123,8 @@ def lower_lft(GP, K, sign=-1):
     control.StateSpace
         ``F_l(P, sign K)``, with the states of the plant followed by those of ``K``.
     """
-    A, B, C, D = matrices(GP.system, "the generalised plant")
-    return statespace(*lft_matrices(A, B, C, D, GP.exogenous, GP.performance, K, sign))
+    A, B, C, D, nw, _, nz, _ = partition(GP)
+    return statespace(*lft_matrices(A, B, C, D, nw, nz, K, sign))
 
 
 def closed_loop_poles(P, K, sign=-1):

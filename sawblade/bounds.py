@@ -15,7 +15,7 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
+           "check_size", "check_kind", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
            "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
@@ -77,6 +77,29 @@ def check_size(key, value, low, high):
         raise StudyError(f"{key} = {brief(value)}: expected an integer in [{low}, {high}]")
     if not low <= value <= high:
         raise StudyError(f"{key} = {brief(value)}: allowed range is [{low}, {high}]")
+    return value
+
+
+def check_kind(name, value, what, *markers):
+    """``value`` if it has every attribute in ``markers``, else a :class:`StudyError` naming what was expected.
+
+    The objects of higher layers are recognised by what they carry (a lower module cannot import their
+    class), so that a wrong object fails where it enters with one line, not with an ``AttributeError``
+    from deep inside.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in messages (``"model"``).
+    value : object
+        The argument.
+    what : str
+        What it must be, with where to get one (``"a ParametricSystem (sawblade.build_model(...))"``).
+    *markers : str
+        Attributes every such object has.
+    """
+    if not all(hasattr(value, marker) for marker in markers):
+        raise StudyError(f"{name} must be {what}; got {type(value).__name__}")
     return value
 
 

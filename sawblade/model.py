@@ -47,10 +47,10 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import Blade, Damping, Discretisation, Operation, end_kinds
+from .blade import Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor, end_kinds
 from .errors import StudyError
 
-__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms"]
+__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part"]
 
 
 @dataclass(frozen=True)
@@ -216,6 +216,22 @@ class SecondOrderSystem:
         return out
 
 
+def check_part(name, value, kind, many=False):
+    """``value`` if it is a ``kind`` (a :class:`~sawblade.blade.Blade`, ...), or where ``many`` the tuple of its
+    items, each a ``kind``; else a one-line StudyError naming the argument (``actuators[0]``) and what it got."""
+    noun = f"{'an' if kind.__name__[0] in 'AEIOU' else 'a'} {kind.__name__} (sawblade.{kind.__name__}(...))"
+    if not many:
+        if not isinstance(value, kind):
+            raise StudyError(f"{name} must be {noun}; got {type(value).__name__}")
+        return value
+    if isinstance(value, (str, bytes, dict, kind)) or not hasattr(value, "__iter__"):
+        raise StudyError(f"{name} must be a sequence of {kind.__name__}; got {type(value).__name__}")
+    items = tuple(value)
+    for k, item in enumerate(items):
+        check_part(f"{name}[{k}]", item, kind)
+    return items
+
+
 class ParametricSystem:
     """Affine parametric Ritz model of one translating span.
 
@@ -259,18 +275,18 @@ class ParametricSystem:
     def __init__(self, blade: Blade, operation: Operation = Operation(), loads=(), actuators=(), sensors=(),
                  discretisation: Discretisation = Discretisation(), breakpoints=(), damping: Damping = Damping(),
                  degrees=None, observed=(), ends=()):
-        if blade.model == "plate":
+        if check_part("blade", blade, Blade).model == "plate":
             raise StudyError("blade.model = 'plate': plates are not supported by the string/beam model")
         self.blade = blade
-        self.operation = operation
-        self.loads = tuple(loads)
-        self.actuators = tuple(actuators)
-        self.sensors = tuple(sensors)
-        self.discretisation = discretisation
+        self.operation = check_part("operation", operation, Operation)
+        self.loads = check_part("loads", loads, Load, many=True)
+        self.actuators = check_part("actuators", actuators, Actuator, many=True)
+        self.sensors = check_part("sensors", sensors, Sensor, many=True)
+        self.discretisation = check_part("discretisation", discretisation, Discretisation)
         self.extra_breakpoints = tuple(breakpoints)
-        self.damping = damping
+        self.damping = check_part("damping", damping, Damping)
         span = blade.span
-        self.ends = tuple(ends)
+        self.ends = check_part("ends", ends, End, many=True)
         self.end_kinds, self.end_owners = end_kinds(self.ends, blade.model, span)
         for item in (*self.loads,):
             item.validate_on(span, ends=self.end_kinds)

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .bounds import check_kind
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
-__all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "STABLE",
+__all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "check_model", "STABLE",
            "DIVERGENCE", "FLUTTER"]
 
 STABLE, DIVERGENCE, FLUTTER = 0, 1, 2
@@ -226,9 +227,8 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
     -------
     Modes
     """
-    if not hasattr(system, "is_gyroscopic_conservative"):
-        raise StudyError(f"system must be a SecondOrderSystem (a model at one parameter point: model.at(...), or "
-                         f"use model.modes()); got {type(system).__name__}")
+    check_kind("system", system, "a SecondOrderSystem (a model at one parameter point: model.at(...), or use "
+               "model.modes())", "is_gyroscopic_conservative")
     n = system.size
     count = mode_count(count, n)
     if method not in ("auto", "hermitian", "general", "arnoldi"):
@@ -507,6 +507,12 @@ def select_modes(eigenvalues, n):
     return chosen[order][:n]
 
 
+def check_model(model, name="model"):
+    """``model`` if it is a parametric model (a ParametricSystem or PlateSystem), else a one-line StudyError."""
+    return check_kind(name, model, "a ParametricSystem (sawblade.build_model(...), or study.model() of a Study)",
+                      "parameter_key", "resolve", "at")
+
+
 def critical_speed(model, **overrides):
     """The lowest speed at which the stiffness becomes singular (divergence) [m/s].
 
@@ -540,7 +546,7 @@ def critical_speed(model, **overrides):
     general solver was 4 to 12 % off and a test of the squared frequencies at
     rest against their spectral radius found the blade buckled from 1e9 N m/rad.
     """
-    p = model.resolve(**overrides)
+    p = check_model(model).resolve(**overrides)
     p0 = dict(p, speed=0.0)
     parts = model.speed_parts(**overrides)
     if parts is not None:
@@ -605,6 +611,7 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
     found : str or None
         ``"flutter"`` or ``"divergence"``: what happens at the onset.
     """
+    check_model(model)
     wanted = {"any": (DIVERGENCE, FLUTTER), "flutter": (FLUTTER,), "divergence": (DIVERGENCE,)}
     if kind not in wanted:
         raise StudyError(f"kind = {kind!r}: use 'any', 'flutter' or 'divergence'")

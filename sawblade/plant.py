@@ -23,6 +23,7 @@ import scipy.linalg
 
 from .errors import StudyError
 from .lti.statespace import block_diagonal
+from .modes import check_model
 from .transducers import actuator_dynamics, sensor_dynamics
 
 __all__ = ["plant", "plant_matrices", "GeneralizedPlant", "generalized_plant"]
@@ -123,7 +124,7 @@ def plant(model, **parameters):
     """
     import control
 
-    if not model.actuators or not model.sensors:
+    if not check_model(model).actuators or not model.sensors:
         raise StudyError("the plant needs at least one actuator and one sensor")
     A, B, C, D, states = plant_matrices(model.at(**parameters), model.actuators, model.sensors)
     return control.ss(A, B, C, D, inputs=[f"actuator[{k}]" for k in range(B.shape[1])],
@@ -191,7 +192,7 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
     """
     import control
 
-    system = model.at(**parameters)
+    system = check_model(model).at(**parameters)
     A0, B0, C0, _, states = plant_matrices(system, model.actuators, model.sensors)
     n = system.size
     N = A0.shape[0]

@@ -30,9 +30,10 @@ import scipy.linalg
 
 from . import operators
 from .basis import legendre_derivatives, make_basis
-from .blade import Blade, Damping, Discretisation, Operation, Stress, check_range, end_kinds
+from .blade import (Actuator, Blade, Damping, Discretisation, End, Guide, Load, Operation, Sensor, Stress, check_range,
+                    end_kinds)
 from .errors import StudyError
-from .model import (ParametricSystem, Term, end_parameters, end_terms, magnitude, strain_response,
+from .model import (ParametricSystem, Term, check_part, end_parameters, end_terms, magnitude, strain_response,
                     transducer_points)
 
 __all__ = ["FreeEdgeBasis", "PlateSystem", "stress_matrix", "kron_terms"]
@@ -191,19 +192,23 @@ class PlateSystem(ParametricSystem):
                  discretisation: Discretisation = Discretisation(terms=(12, 6)), breakpoints=(), guides=(),
                  stress: Stress = Stress(), cutting_terms=None, damping: Damping = Damping(), degrees=None,
                  observed=(), ends=()):
-        if blade.model != "plate":
+        if check_part("blade", blade, Blade).model != "plate":
             raise StudyError(f"blade.model = {blade.model!r}: PlateSystem needs a plate")
-        terms = discretisation.terms
+        terms = check_part("discretisation", discretisation, Discretisation).terms
         if not isinstance(terms, tuple):
             raise StudyError(f"discretisation.terms = {terms!r}: a plate needs [terms_x, terms_y]")
-        self.blade, self.operation, self.discretisation = blade, operation, discretisation
-        self.loads, self.actuators, self.sensors = tuple(loads), tuple(actuators), tuple(sensors)
-        self.guides, self.stress = tuple(guides), stress
+        self.blade, self.operation = blade, check_part("operation", operation, Operation)
+        self.discretisation = discretisation
+        self.loads = check_part("loads", loads, Load, many=True)
+        self.actuators = check_part("actuators", actuators, Actuator, many=True)
+        self.sensors = check_part("sensors", sensors, Sensor, many=True)
+        self.guides = check_part("guides", guides, Guide, many=True)
+        self.stress = check_part("stress", stress, Stress)
         self.extra_breakpoints = tuple(breakpoints)
         self.cutting_terms = cutting_terms
-        self.damping = damping
+        self.damping = check_part("damping", damping, Damping)
         span, width = blade.span, blade.width
-        self.ends = tuple(ends)
+        self.ends = check_part("ends", ends, End, many=True)
         self.end_kinds, self.end_owners = end_kinds(self.ends, blade.model, span)
         for load in self.loads:
             load.validate_on(span, width, ends=self.end_kinds)

@@ -21,7 +21,7 @@ import scipy.optimize
 import xarray as xr
 
 from .errors import StudyError
-from .modes import STABILITY_NAMES, hermitian, eigenmodes, mode_count
+from .modes import STABILITY_NAMES, check_model, hermitian, eigenmodes, mode_count
 from .progress import progress_bar
 from .units import unit_label
 
@@ -389,7 +389,7 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     xarray.Dataset
         See :func:`modes_dataset`.
     """
-    count = mode_count(6 if count is None else count, model.size)
+    count = mode_count(6 if count is None else count, check_model(model).size)
     key = model.parameter_key(parameter)
     values = _sweep_values(values, key)
     if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:

@@ -93,6 +93,36 @@ CASES = [
            ["GP must be a GeneralizedPlant", "sawblade.generalized_plant(model)", "got StateSpace"])
       for name, f in (("lower_lft", lambda G: sb.lower_lft(G, K1)), ("h2", sb.h2), ("hinf", sb.hinf))],
     call("lower_lft-negative-size", lambda: sb.lower_lft(_negative_size(), K1), ["GP.controls = -1", "integer >= 0"]),
+    # before: AttributeError ('StateSpace' object has no attribute 'parameter_key', 'actuators', 'at', ...)
+    *[call(f"{name}-of-a-statespace", lambda f=f: f(P1), [f"{arg} must be a ParametricSystem", "sawblade.build_model",
+                                                          "got StateSpace"])
+      for name, arg, f in (("certify_stability", "system", lambda S: sb.certify_stability(S, K1, "speed", (0, 10))),
+                           ("certify_schedule", "system", lambda S: sb.certify_schedule(S, None)),
+                           ("plant", "model", sb.plant), ("generalized_plant", "model", sb.generalized_plant),
+                           ("critical_speed", "model", sb.critical_speed),
+                           ("instability_onset", "model", lambda S: sb.instability_onset(S, "speed", 0.0, 1.0)),
+                           ("sweep", "model", lambda S: sb.sweep(S, "speed", [1.0])),
+                           ("simulate_ramp", "model", lambda S: sb.simulate_ramp(S, sb.SpeedRamp(0.0, 10.0, 1.0))))],
+    call("certify_schedule-of-a-statespace-controller", lambda: sb.certify_schedule(_model(), K1),
+         ["K must be a ScheduledController", "got StateSpace"]),
+    # before: AttributeError ('dict' object has no attribute 'controller', 'ramp', 'actuators')
+    *[call(f"{name}-of-a-dict", lambda f=f: f({"blade": {}}), ["study must be a Study", "sawblade.load_study(path)",
+                                                              "got dict"])
+      for name, f in (("design", sb.design), ("analyse", lambda s: sb.analyse(s, K1)),
+                      ("run_study", lambda s: sb.run_study(s, "out")),
+                      ("robustness_grid", lambda s: sb.robustness_grid(s, {"K": K1}, None)))],
+    # before: AttributeError 'dict' object has no attribute 'model' ('speed', 'name', 'validate_on')
+    *[call(f"build_model-{name}-a-dict", lambda kwargs=kwargs: sb.build_model(**{"blade": sb.Blade(), **kwargs}),
+           [expect, "got dict"])
+      for name, kwargs, expect in (
+          ("blade", {"blade": {"span": 0.8}}, "blade must be a Blade (sawblade.Blade(...))"),
+          ("operation", {"operation": {"tension": 300.0}}, "operation must be an Operation"),
+          ("actuator", {"actuators": [{"at": 0.3}]}, "actuators[0] must be an Actuator"),
+          ("load", {"loads": [{"kind": "spring", "value": 1.0}]}, "loads[0] must be a Load"))],
+    call("build_model-one-actuator-not-in-a-sequence", lambda: sb.build_model(sb.Blade(), actuators=sb.Actuator(at=0.3)),
+         ["actuators must be a sequence of Actuator", "got Actuator"]),
+    call("PlateSystem-guide-a-dict", lambda: sb.PlateSystem(sb.Blade("plate", 0.8, 0.25, 1.5e-3), guides=[{"at": 0.1}]),
+         ["guides[0] must be a Guide", "got dict"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

@@ -33,6 +33,7 @@ import scipy.linalg
 import scipy.sparse.linalg
 
 from ..errors import NumericalError, StudyError
+from ..modes import check_model
 from ..lti.cache import ArrayCache
 from ..lti.norms import ModalLyapunov, schur_lyapunov
 
@@ -728,7 +729,7 @@ def state_polynomial(system, K=None, parameter="speed", interval=(0.0, 60.0), si
     NumericalError
         When the interpolation misses the direct evaluation.
     """
-    key = system.parameter_key(parameter)
+    key = check_model(system, "system").parameter_key(parameter)
     a, b = (float(x) for x in interval)
     if not (math.isfinite(a) and math.isfinite(b) and a < b):
         raise StudyError(f"interval = ({a:g}, {b:g}) for {key}: need start < stop, both finite")

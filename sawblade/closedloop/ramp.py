@@ -61,6 +61,7 @@ import scipy.linalg
 
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
+from ..modes import check_model
 from ..progress import progress_bar
 from .responses import RESONANCE_DAMPING
 from .speed_varying import speed_varying_loop
@@ -524,6 +525,7 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         model = study.model()
         if disturbances is None and study.disturbances:
             disturbances = study.disturbances
+    check_model(model)
     if isinstance(ramp, str):
         ramp = parse_ramp(ramp, option="ramp")
     if not isinstance(ramp, SpeedRamp):

@@ -19,7 +19,9 @@ import time
 
 import numpy as np
 
+from ..bounds import check_kind
 from ..errors import StudyError
+from ..modes import check_model
 from .certify import StabilityCertificate, certify_polynomial, state_polynomial
 
 __all__ = ["certify_schedule", "frozen_controller", "frozen_peak_gains", "compare_controllers",
@@ -72,6 +74,9 @@ def certify_schedule(system, K, interval=None, sign=-1, **fixed):
     ramp simulations of :func:`compare_controllers`).
     """
     start = time.perf_counter()
+    check_model(system, "system")
+    check_kind("K", K, "a ScheduledController (the controller of a [[controller]] of kind = 'scheduled')", "speeds",
+               "breakpoints", "degree")
     if interval is None:
         interval = (float(K.speeds[0]), float(K.speeds[-1]))
     a, b = (float(x) for x in interval)

@@ -30,6 +30,7 @@ from ..lti.statespace import format_eigenvalue, matrices, statespace
 from ..plant import GeneralizedPlant, generalized_plant, plant
 from ..robust.margin import stability_margin
 from ..study.controllers import controller_settings, controller_table
+from ..study.tables import check_study
 
 __all__ = ["NODE_TOLERANCE", "BAND_MODES", "WORST_SPEED_SAMPLES", "nodal_ratios", "nodal_warnings", "Design", "design",
            "analyse"]
@@ -493,7 +494,7 @@ def design(study, name=None, _seen=()):
     from ..grid import fingerprint
     from ..study.parameters import study_identity
 
-    table = controller_table(study, name)
+    table = controller_table(check_study(study), name)
     key = fingerprint([str(study.source), study_identity(study), table, list(_seen)])
     if key not in _DESIGNS:  # a report asks for one design from several sections: made once
         try:
@@ -655,7 +656,7 @@ def analyse(study, K, parameter=None, values=None, where="controller"):
 
     from ..study.parameters import check_acting
 
-    check_controller(K, study, where)
+    check_controller(K, check_study(study), where)
     evaluator = ClosedLoopEvaluator(study, {where: K}, certified=True)
     if parameter is None:
         parameter, values = "speed", [study.operation.speed]

@@ -20,7 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..closedloop.evaluator import ClosedLoopEvaluator
+from ..bounds import check_kind
 from ..errors import StudyError
+from ..study.tables import check_study
 from ..units import unit_label
 
 __all__ = ["robustness_grid", "design_all", "synthesis_analysis"]
@@ -80,6 +82,8 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     from ..grid import evaluate_grid
     from ..study.parameters import check_acting, study_identity
 
+    check_study(study)
+    check_kind("grid", grid, "a Grid (sawblade.grid.Grid(names, values) or Grid.from_axes(axes))", "names", "values")
     for name in grid.names:
         check_acting(study, name, "loop", grid.names, where=f"grid over {name}")
     evaluator = ClosedLoopEvaluator(study, controllers, margin=margin, nugap=nugap, peak=peak)

@@ -22,6 +22,7 @@ from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
+from ..study.tables import check_study
 from ..sweep import eigenvalues_of, modes_dataset, reduces, sweep_points, sweep_reduced
 from ..units import unit_label
 from .control import control_section, measured_overlay
@@ -185,7 +186,7 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
         When another run is writing into ``out_dir`` (it holds
         ``out_dir/.sawblade.lock``, released when that run ends, however it ends).
     """
-    check_mode_counts(study)
+    check_mode_counts(check_study(study))
     out = Path(out_dir)
     with output_lock(out):
         if report is None:

@@ -6,17 +6,24 @@ import difflib
 import math
 import re
 
-from ..bounds import EXTREME_DECADES, MAX_ITEMS, brief
+from ..bounds import EXTREME_DECADES, MAX_ITEMS, brief, check_kind
 from ..errors import StudyError
 from ..units import to_si
 from .spec import KEYS, REQUIRED
 
 __all__ = ["check_keys", "section_table", "array_tables", "number_of", "string_of", "flag_of", "pair_of",
-           "bare_number", "controller_names", "MODEL_SECTIONS", "EXTREME_DECADES", "overflow_message"]
+           "bare_number", "controller_names", "MODEL_SECTIONS", "EXTREME_DECADES", "overflow_message",
+           "check_study"]
 
 #: the sections of a study file its model is built from
 MODEL_SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "guide", "end", "load",
                   "actuator", "sensor", "disturbance")
+
+
+def check_study(study, name="study"):
+    """``study`` if it is a :class:`~sawblade.study.Study`, else a one-line StudyError saying how to get one."""
+    return check_kind(name, study, "a Study (sawblade.load_study(path) or sawblade.parse_study(data))", "model",
+                      "controllers", "analysis", "source")
 
 
 def check_keys(table, name, allowed):

@@ -104,8 +104,10 @@ def check_kind(name, value, what, *markers):
 
 
 def brief(value, limit=60):
-    """``repr(value)``, shortened to about ``limit`` characters for a one-line message."""
+    """``repr(value)`` on one line (a system's repr spans several), shortened to about ``limit`` characters."""
     text = repr(value)
+    if "\n" in text:
+        text = " ".join(text.split())
     if len(text) > limit:
         text = text[:limit - 15] + f"... ({len(text)} characters)"
     return text

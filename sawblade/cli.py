@@ -18,6 +18,7 @@ import warnings
 import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
+from .files import check_output_file, check_output_folder
 from .optional import hidden, write_netcdf
 
 __all__ = ["main"]
@@ -184,7 +185,7 @@ def _cmd_init(args):
     if args.out is None:
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
-    _output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
+    check_output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
     if target.exists():
         raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
     try:
@@ -239,60 +240,20 @@ def _outputs_are_not_inputs(args):
         taken.update({Path(path).resolve(): f"--{option}"} if path else {})
 
 
-def _output_file(option, path, netcdf=False):
-    """Refuse an output file that cannot be written, before anything is computed; nothing is left behind.
-    An existing file that NetCDF results (``netcdf``, or a name ending .nc) would replace must be NetCDF."""
-    import os
-    import tempfile
-    from pathlib import Path
-
-    if path is None:
-        return None
-    if not path.strip():
-        raise StudyError(f"{option} {path!r}: expected a file name")
-    target = Path(path)
-    if target.is_dir():
-        raise StudyError(f"{option} {path!r}: is a folder; expected a file name in an existing folder")
-    if target.exists() and not target.is_file():
-        raise StudyError(f"{option} {path!r}: is not a regular file (a device, pipe or socket, which writing the "
-                         "results would replace or fill); expected a file name")
-    folder = target.parent
-    if not folder.exists():
-        raise StudyError(f"{option} {path!r}: no such folder {str(folder)!r} (the folder must exist)")
-    if not folder.is_dir():
-        raise StudyError(f"{option} {path!r}: {str(folder)!r} is a file, not a folder")
-    try:
-        if target.exists():
-            with open(target, "ab"):
-                pass
-            if netcdf or target.suffix == ".nc":
-                with open(target, "rb") as stream:
-                    magic = stream.read(4)
-                if not (magic.startswith(b"CDF") or magic == b"\x89HDF"):
-                    raise StudyError(f"{option} {path!r}: exists and is not a NetCDF file (results replace only "
-                                     "results; remove it or choose another name)")
-        else:
-            fd, probe = tempfile.mkstemp(dir=folder, prefix=".sawblade-")
-            os.close(fd)
-            os.unlink(probe)
-    except OSError as error:
-        raise StudyError(f"{option} {path!r}: cannot write there ({error.strerror or error})") from None
-    return path
-
-
 #: the figure formats matplotlib writes, by the file name's suffix (none: PNG)
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "gif", "avif", "pgf",
                   "raw", "rgba")
 
 
 def _figure_file(option, path):
-    """:func:`_output_file` for a figure: its suffix, if any, must be a format matplotlib writes."""
+    """:func:`~sawblade.files.check_output_file` for a figure: its suffix, if any, must be a format matplotlib
+    writes."""
     from pathlib import Path
 
     suffix = Path(path).suffix.lower().lstrip(".") if path else ""
     if suffix and suffix not in FIGURE_FORMATS:
         raise StudyError(f"{option} {path!r}: .{suffix} is not a figure format (allowed: {', '.join(FIGURE_FORMATS)})")
-    return _output_file(option, path)
+    return check_output_file(option, path)
 
 
 #: the errors of a file system that refuses a write (a full disk or quota, read-only, no permission, I/O)
@@ -310,22 +271,6 @@ def _writing(option, path):
             raise
         reason = " ".join(str(error.strerror or error).split())
         raise StudyError(f"{option} {path!r}: cannot write there ({reason[:200]})") from None
-
-
-def _output_folder(option, path):
-    """Refuse an output folder that cannot be made or written (its parent must exist)."""
-    from pathlib import Path
-
-    if not path.strip():
-        raise StudyError(f"{option} {path!r}: expected a folder name")
-    target = Path(path)
-    if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
-        raise StudyError(f"{option} {path!r}: is a file; expected a folder (made if missing, in an existing folder)")
-    if target.is_dir():
-        _output_file(option, str(target / "report.html"))
-    else:
-        _output_file(option, str(target))
-    return path
 
 
 def _scheduler(address):
@@ -393,7 +338,7 @@ def _cmd_sweep(args, study):
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
-    _output_file("--out", args.out, netcdf=True)
+    check_output_file("--out", args.out, netcdf=True)
     _figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
@@ -450,7 +395,7 @@ def _cmd_converge(args, study):
         raise StudyError(f"--bases {args.bases!r}: sines hold pinned ends only, and this study's [[end]] tables "
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
-    _output_file("--out", args.out, netcdf=True)
+    check_output_file("--out", args.out, netcdf=True)
     _figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
@@ -505,7 +450,7 @@ def _announce_campaign(args):
     if args.workers is not None and args.workers < 1:
         raise StudyError(f"--workers {args.workers}: must be at least 1")
     scheduler = _scheduler(args.scheduler)
-    _output_folder("--out", args.out)
+    check_output_folder("--out", args.out)
     count = len(campaign_table(args.file)[1])
     plan = campaign_plan(args.file, count, campaign_workers(count, scheduler, args.workers))
     if plan:
@@ -520,7 +465,7 @@ def _cmd_run(args, study):
     scheduler = _scheduler(args.scheduler)
     for each in study.studies if isinstance(study, Campaign) else (study,):
         check_mode_counts(each)   # before the folder is made or probed
-    _output_folder("--out", args.out)
+    check_output_folder("--out", args.out)
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign
 
@@ -546,9 +491,9 @@ def _cmd_design(args, study):
         if controller_settings(controller_table(study, args.name), study.source).get("sample_rate") is None:
             raise StudyError(f"--header {args.header!r}: needs controller.sample_rate (the header holds the "
                              "discrete controller)")
-    _output_file("--out", args.out)
+    check_output_file("--out", args.out)
     if args.header is not None:
-        _output_file("--header", args.header)
+        check_output_file("--header", args.header)
     result = design(study, name=args.name)
     payload = result.summary()
     margins = loop_margins(result.plant, result.controller)
@@ -646,7 +591,7 @@ def _cmd_analyse(args, study):
         if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
             K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
-    _output_file("--out", args.out, netcdf=True)
+    check_output_file("--out", args.out, netcdf=True)
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)
@@ -789,7 +734,7 @@ def _cmd_simulate(args, study):
         check_controller(saved["K"], study, args.controller)
         K = saved.get("scheduled", saved["K"])   # a schedule is interpolated on the instantaneous speed
     if args.out is not None:
-        (_output_file if Path(args.out).suffix == ".nc" else _output_folder)("--out", args.out)
+        (check_output_file if Path(args.out).suffix == ".nc" else check_output_folder)("--out", args.out)
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
     if args.out:

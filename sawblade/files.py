@@ -16,7 +16,9 @@ import secrets
 import stat
 from pathlib import Path
 
-__all__ = ["replacing", "write_text", "PARTIAL_MARK"]
+from .errors import StudyError
+
+__all__ = ["replacing", "write_text", "check_output_file", "check_output_folder", "PARTIAL_MARK"]
 
 #: in the name of every temporary file :func:`replacing` makes (``.NAME.PID.TOKEN.partial.SUFFIX``)
 PARTIAL_MARK = ".partial"
@@ -71,3 +73,106 @@ def _sync(path):
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def _path_text(option, path, what):
+    """``path`` as a non-empty string, else a StudyError saying a ``what`` (``"file"``, ``"folder"``) name is needed."""
+    try:
+        text = os.fspath(path)
+    except TypeError:
+        raise StudyError(f"{option} {path!r}: expected a {what} name (a str or os.PathLike)") from None
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if not text.strip():
+        raise StudyError(f"{option} {text!r}: expected a {what} name")
+    return text
+
+
+def check_output_file(option, path, netcdf=False):
+    """Refuse an output file that cannot be written, before anything is computed; nothing is left behind.
+
+    Parameters
+    ----------
+    option : str
+        How the path was given, to start the message (``"--out"``, ``"path ="``).
+    path : str or os.PathLike or None
+        The file to be written (None: none, returned as it is).
+    netcdf : bool
+        Whether NetCDF results go there: an existing file there (or at a name ending ``.nc``) must be NetCDF.
+
+    Returns
+    -------
+    str or os.PathLike or None
+        ``path``.
+
+    Raises
+    ------
+    StudyError
+        For an empty name, a folder, a device, a missing parent folder or one that is a file, an existing
+        non-NetCDF file where results go, or a place that cannot be written.
+    """
+    import tempfile
+
+    if path is None:
+        return None
+    text = _path_text(option, path, "file")
+    target = Path(text)
+    if target.is_dir():
+        raise StudyError(f"{option} {text!r}: is a folder; expected a file name in an existing folder")
+    if target.exists() and not target.is_file():
+        raise StudyError(f"{option} {text!r}: is not a regular file (a device, pipe or socket, which writing the "
+                         "results would replace or fill); expected a file name")
+    folder = target.parent
+    if not folder.exists():
+        raise StudyError(f"{option} {text!r}: no such folder {str(folder)!r} (the folder must exist)")
+    if not folder.is_dir():
+        raise StudyError(f"{option} {text!r}: {str(folder)!r} is a file, not a folder")
+    try:
+        if target.exists():
+            with open(target, "ab"):
+                pass
+            if netcdf or target.suffix == ".nc":
+                with open(target, "rb") as stream:
+                    magic = stream.read(4)
+                if not (magic.startswith(b"CDF") or magic == b"\x89HDF"):
+                    raise StudyError(f"{option} {text!r}: exists and is not a NetCDF file (results replace only "
+                                     "results; remove it or choose another name)")
+        else:
+            fd, probe = tempfile.mkstemp(dir=folder, prefix=".sawblade-")
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as error:
+        raise StudyError(f"{option} {text!r}: cannot write there ({error.strerror or error})") from None
+    return path
+
+
+def check_output_folder(option, path):
+    """Refuse an output folder that cannot be made or written (its parent must exist), before anything is computed.
+
+    Parameters
+    ----------
+    option : str
+        How the path was given, to start the message (``"--out"``, ``"out_dir ="``).
+    path : str or os.PathLike
+        The folder (made later if missing).
+
+    Returns
+    -------
+    str or os.PathLike
+        ``path``.
+
+    Raises
+    ------
+    StudyError
+        For an empty name, a file (or a link to nothing) there, or what :func:`check_output_file` refuses of
+        the folder itself or of its ``report.html``.
+    """
+    text = _path_text(option, path, "folder")
+    target = Path(text)
+    if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
+        raise StudyError(f"{option} {text!r}: is a file; expected a folder (made if missing, in an existing folder)")
+    if target.is_dir():
+        check_output_file(option, str(target / "report.html"))
+    else:
+        check_output_file(option, text)
+    return path

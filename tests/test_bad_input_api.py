@@ -119,7 +119,8 @@ CASES = [
           ("operation", {"operation": {"tension": 300.0}}, "operation must be an Operation"),
           ("actuator", {"actuators": [{"at": 0.3}]}, "actuators[0] must be an Actuator"),
           ("load", {"loads": [{"kind": "spring", "value": 1.0}]}, "loads[0] must be a Load"))],
-    call("build_model-one-actuator-not-in-a-sequence", lambda: sb.build_model(sb.Blade(), actuators=sb.Actuator(at=0.3)),
+    call("build_model-one-actuator-not-in-a-sequence",
+         lambda: sb.build_model(sb.Blade(), actuators=sb.Actuator(at=0.3)),
          ["actuators must be a sequence of Actuator", "got Actuator"]),
     call("PlateSystem-guide-a-dict", lambda: sb.PlateSystem(sb.Blade("plate", 0.8, 0.25, 1.5e-3), guides=[{"at": 0.1}]),
          ["guides[0] must be a Guide", "got dict"]),
@@ -157,3 +158,35 @@ def test_bad_argument_is_a_one_line_study_error(f, expect):
     assert "\n" not in message and len(message) < 1000, message
     for text in expect:
         assert text in message, (text, message)
+
+
+def _a_file(tmp_path):
+    (tmp_path / "file").write_text("x")
+    return tmp_path / "file"
+
+
+PATH_CASES = [
+    # before: IsADirectoryError from os.replace, after the controller was serialised
+    (lambda d: sb.export_json(K1, d, "lqg", {}), ["path = ", "is a folder; expected a file name"]),
+    (lambda d: sb.export_json(K1, d / "missing" / "K.json", "lqg", {}), ["no such folder", "missing"]),
+    (lambda d: sb.export_json(K1, _a_file(d) / "K.json", "lqg", {}), ["is a file, not a folder"]),
+    # before: ValueError 'dictionary update sequence element #0 ...', AttributeError 'StateSpace' ... 'to_dict'
+    (lambda d: sb.export_json(K1, d / "K.json", "lqg", "x"), ["settings = 'x'", "expected a dict"]),
+    (lambda d: sb.export_json(K1, d / "K.json", "lqg", {}, schedule=K1), ["schedule = ", "ScheduledController"]),
+    # before: FileExistsError (a file where the folder goes) and NotADirectoryError (a folder below a file)
+    (lambda d: sb.run_study(sb.load_study("examples/narrow_rig.toml"), _a_file(d)),
+     ["out_dir = ", "file'", "is a file, or lies in one; expected a folder"]),
+    (lambda d: sb.run_study(sb.load_study("examples/narrow_rig.toml"), _a_file(d) / "out"),
+     ["out_dir = ", "is a file, or lies in one"]),
+]
+
+
+@pytest.mark.parametrize("f, expect", PATH_CASES)
+def test_bad_output_path_is_a_one_line_study_error(f, expect, tmp_path):
+    with pytest.raises(StudyError) as info:
+        f(tmp_path)
+    message = str(info.value)
+    assert "\n" not in message, message
+    for text in expect:
+        assert text in message, (text, message)
+    assert not any(p.name.endswith((".json", ".partial")) for p in tmp_path.rglob("*")), list(tmp_path.rglob("*"))

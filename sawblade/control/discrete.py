@@ -43,7 +43,7 @@ import scipy.linalg
 
 from ..bounds import MAX_ENTRY, MAX_ORDER, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
-from ..files import write_text
+from ..files import check_output_file, write_text
 from ..lti.statespace import as_statespace, matrices
 from .schedule import RULE, ScheduledController, interpolation_weights
 
@@ -187,8 +187,13 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         ``"discrete": {"A", "B", "C", "D", "dt", "method", "prewarp"}``
         (``dt`` [s], ``prewarp`` [rad/s] or null); ``"schedule"`` as above.
     """
+    check_output_file("path =", path)
     K = as_statespace(K, "K")
     _check_kind(kind, "kind")
+    if settings is not None and not isinstance(settings, dict):
+        raise StudyError(f"settings = {brief(settings)}: expected a dict of the design's settings (or None)")
+    if schedule is not None and not isinstance(schedule, ScheduledController):
+        raise StudyError(f"schedule = {brief(schedule)}: expected a ScheduledController (or None)")
     A, B, C, D = matrices(K)
     data = {"A": _listed(A), "B": _listed(B), "C": _listed(C), "D": _listed(D),
             "inputs": list(K.input_labels), "outputs": list(K.output_labels), "order": int(A.shape[0]),
@@ -506,6 +511,7 @@ def export_c_header(Kd, path, name="sawblade_controller", speeds=None):
         if any(b[0].shape != A.shape or b[3].shape != D.shape for b in blocks) or any(
                 not math.isclose(float(K.dt), dt) for K in table):
             raise StudyError("Kd: the scheduled controllers need one order, one size and one sample period")
+    check_output_file("path =", path)
     ns = len(table)
     up = name.upper()
     stacked = [np.concatenate([np.ravel(b[k]) for b in blocks]) for k in range(4)]

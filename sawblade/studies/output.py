@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import time
 
+from ..errors import StudyError
+
 __all__ = ["save_figure", "add_figure", "output_lock", "mark_unfinished", "run_footer", "LOCK_NAME"]
 
 #: the lock file a run holds in its output folder
@@ -15,11 +17,18 @@ def output_lock(out):
     """The lock a run holds on its output folder ``out`` (a ``pathlib.Path``, made if missing) while it writes.
 
     A second run into the same folder gets a :class:`sawblade.errors.StudyError`
-    naming it; the lock is released when the holder ends, however it ends.
+    naming it; the lock is released when the holder ends, however it ends. So
+    does a folder that cannot be made (a file there or above it).
     """
     from ..grid import OutputLock
 
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise StudyError(f"out_dir = {str(out)!r}: is a file, or lies in one; expected a folder (made if "
+                         "missing)") from None
+    except OSError as error:
+        raise StudyError(f"out_dir = {str(out)!r}: cannot make the folder ({error.strerror or error})") from None
     return OutputLock(out / LOCK_NAME, f"another sawblade run is writing into {out}")
 
 

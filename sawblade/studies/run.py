@@ -184,7 +184,8 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     ------
     StudyError
         When another run is writing into ``out_dir`` (it holds
-        ``out_dir/.sawblade.lock``, released when that run ends, however it ends).
+        ``out_dir/.sawblade.lock``, released when that run ends, however it ends),
+        or ``out_dir`` cannot be made a folder (a file is there or above it).
     """
     check_mode_counts(check_study(study))
     out = Path(out_dir)

@@ -124,6 +124,16 @@ CASES = [
          ["actuators must be a sequence of Actuator", "got Actuator"]),
     call("PlateSystem-guide-a-dict", lambda: sb.PlateSystem(sb.Blade("plate", 0.8, 0.25, 1.5e-3), guides=[{"at": 0.1}]),
          ["guides[0] must be a Guide", "got dict"]),
+    # before: ValueError 'cannot reshape array of size 9 into shape (8,newaxis)'; a 2 x 8 G was silently reshaped
+    # to 8 x 2 (a wrong noise model); a string weight: ValueError 'could not convert string to float'
+    *[call(f"lqg-noise_input-{label}", lambda G=G: sb.lqg(_lqg()[0], 1.0, noise_input=G), expect)
+      for label, G, expect in (
+          ("3x3", np.ones((3, 3)), ["noise_input: shape (3, 3)", "expected (8, q)"]),
+          ("2x8", np.ones((2, 8)), ["noise_input: shape (2, 8)", "one row per state of P"]),
+          ("word", "x", ["noise_input = 'x'", "matrix of numbers"]),
+          ("nan", np.full((8, 1), np.nan), ["noise_input: entries must be finite"]))],
+    call("lqg-control_weight-word", lambda: sb.lqg(_lqg()[0], 1.0, control_weight="x"),
+         ["control_weight = 'x'", "expected a number"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

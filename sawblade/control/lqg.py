@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..bounds import brief
 from ..errors import NumericalError, StudyError
 from ..lti.loops import lft_matrices
 from ..lti.riccati import psd_sqrt, refined_riccati
@@ -30,11 +31,26 @@ from .standard import check_standard, partition, weight_matrix
 __all__ = ["lqg", "lqg_gains", "lqg_generalized_plant", "h2"]
 
 
+def _noise_input(value, n):
+    """``G`` as an ``n x q`` finite matrix (a vector of ``n`` entries is one column), else a StudyError."""
+    try:
+        G = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise StudyError(f"noise_input = {brief(value)}: expected a matrix of numbers, {n} x q") from None
+    G = G[:, None] if G.shape == (n,) else G
+    if G.ndim != 2 or G.shape[0] != n or G.shape[1] == 0:
+        raise StudyError(f"noise_input: shape {G.shape}; expected ({n}, q), one row per state of P and one column "
+                         "per noise input (q >= 1)")
+    if not np.all(np.isfinite(G)):
+        raise StudyError("noise_input: entries must be finite")
+    return G
+
+
 def _problem(P, state_weight, control_weight, process_noise, sensor_noise, noise_input):
     """The plant's ``(A, B, C, D, G)`` and the checked weights ``(Q, R, W, V)`` of an LQG problem."""
     A, B, C, D = matrices(P, "P")
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    G = B.copy() if noise_input is None else np.asarray(noise_input, dtype=float).reshape(n, -1)
+    G = B.copy() if noise_input is None else _noise_input(noise_input, n)
     if np.ndim(state_weight) == 0:
         weight_matrix(state_weight, 1, "state_weight", positive=False)
         Q = float(state_weight) * (C.T @ C)

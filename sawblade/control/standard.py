@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..bounds import brief
 from ..errors import StudyError
 from ..lti.loops import partition
 from ..lti.stability import pbh_test
@@ -16,7 +17,11 @@ __all__ = ["weight_matrix", "partition", "check_standard"]
 
 def weight_matrix(value, size, name, positive):
     """A scalar, vector (diagonal) or matrix weight as a symmetric ``size x size`` matrix."""
-    M = np.asarray(value, dtype=float)
+    try:
+        M = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise StudyError(f"{name} = {brief(value)}: expected a number, {size} diagonal entries or a {size} x {size} "
+                         "matrix") from None
     if M.ndim == 0:
         M = float(M) * np.eye(size)
     elif M.ndim == 1:

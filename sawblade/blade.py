@@ -9,6 +9,7 @@ allowed range in the message.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +35,7 @@ __all__ = [
     "check_range",
     "check_position",
     "LOAD_UNITS",
+    "OPERATION_RANGES",
 ]
 
 BLADE_MODELS = ("string", "beam", "plate")
@@ -69,6 +71,9 @@ MAX_MODULUS, MAX_DENSITY = 1e13, 1e5
 #: width of 1e-300 m listed every mode at 0 Hz and one growing at 1.8e20 1/s as stable
 MIN_WIDTH, MIN_THICKNESS, MIN_DENSITY = 1e-6, 1e-6, 1e-2
 MAX_TENSION, MAX_SPEED = 1e12, 1e5
+#: the range of each parameter of the operating point, for :class:`Operation` and for a model's parameters
+OPERATION_RANGES = {"tension": (-MAX_TENSION, MAX_TENSION), "speed": (0.0, MAX_SPEED), "eta": (0.0, 1.0),
+                    "xi": (0.0, 1.0)}
 
 #: Upper bounds of the exogenous influences, on the same footing: |value| of a spring, damper, follower or
 #: feed load (N/m, N s/m, N or per metre or square metre of what they act on) and of an in-plane stress
@@ -100,11 +105,13 @@ def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, hig
     StudyError
         If the value is not a real number, is NaN or infinite, or is out of range.
     """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise StudyError(f"{key} = {value!r}: expected a number")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise StudyError(f"{key} = {brief(value)}: expected a number")
     value = float(value)
     if not math.isfinite(value):
-        raise StudyError(f"{key} = {value}: must be a finite number")
+        bounded = f" in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}" \
+            if math.isfinite(low) or math.isfinite(high) else ""
+        raise StudyError(f"{key} = {value}: must be a finite number{bounded}")
     below = value <= low if low_open else value < low
     above = value >= high if high_open else value > high
     if below or above:
@@ -271,10 +278,8 @@ class Operation:
     xi: float = 0.0
 
     def __post_init__(self):
-        _set(self, "tension", check_range("operation.tension", self.tension, -MAX_TENSION, MAX_TENSION))
-        _set(self, "speed", check_range("operation.speed", self.speed, 0.0, MAX_SPEED))
-        _set(self, "eta", check_range("operation.eta", self.eta, 0.0, 1.0))
-        _set(self, "xi", check_range("operation.xi", self.xi, 0.0, 1.0))
+        for name, (low, high) in OPERATION_RANGES.items():
+            _set(self, name, check_range(f"operation.{name}", getattr(self, name), low, high))
 
 
 @dataclass(frozen=True)

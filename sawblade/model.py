@@ -47,7 +47,8 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor, end_kinds
+from .blade import (OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor,
+                    check_range, end_kinds)
 from .errors import StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part"]
@@ -421,11 +422,14 @@ class ParametricSystem:
         Raises
         ------
         StudyError
-            For a name that is not an affine parameter of this model.
+            For a name that is not an affine parameter of this model, or a value that is not a finite number
+            (an operating point's parameter also out of :data:`~sawblade.blade.OPERATION_RANGES`).
         """
         p = dict(self.parameters)
         for name, value in overrides.items():
-            p[self.parameter_key(name)] = float(value)
+            key = self.parameter_key(name)
+            value = value.item() if isinstance(value, np.ndarray) and value.shape == () else value
+            p[key] = check_range(key, value, *OPERATION_RANGES.get(key, ()))
         return p
 
     def parameter_key(self, name):

@@ -134,6 +134,17 @@ CASES = [
           ("nan", np.full((8, 1), np.nan), ["noise_input: entries must be finite"]))],
     call("lqg-control_weight-word", lambda: sb.lqg(_lqg()[0], 1.0, control_weight="x"),
          ["control_weight = 'x'", "expected a number"]),
+    # before: ValueError "could not convert string to float: 'fast'"; NaN: 'the model overflows double precision in
+    # its coriolis term'; a negative speed or eta = 2 (outside Operation's ranges) were computed
+    *[call(f"plant-{name}-{label}", lambda name=name, value=value: sb.plant(_model(), **{name: value}), expect)
+      for name, label, value, expect in (
+          ("speed", "word", "fast", ["speed = 'fast': expected a number"]),
+          ("speed", "nan", float("nan"), ["speed = nan: must be a finite number in [0, 100000]"]),
+          ("speed", "negative", -1.0, ["speed = -1: allowed range is [0, 100000]"]),
+          ("eta", "2", 2.0, ["eta = 2: allowed range is [0, 1]"]),
+          ("tension", "none", None, ["tension = None: expected a number"]))],
+    call("modes-at-an-infinite-tension", lambda: _model().modes(4, tension=float("inf")),
+         ["tension = inf: must be a finite number in [-1e+12, 1e+12]"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

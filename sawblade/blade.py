@@ -9,12 +9,12 @@ allowed range in the message.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, MIN_RATE, brief
+from .bounds import check_number as check_range
 from .errors import StudyError
 from .transducers import gap_inductance
 
@@ -82,44 +82,6 @@ OPERATION_RANGES = {"tension": (-MAX_TENSION, MAX_TENSION), "speed": (0.0, MAX_S
 #: [1/s] and beta [s]
 MAX_LOAD, MAX_STRESS, MAX_PAD_STIFFNESS, MAX_MASS = 1e12, 1e12, 1e15, 1e6
 MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
-
-
-def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None):
-    """Return ``float(value)`` if it is finite and within the range, else raise.
-
-    Parameters
-    ----------
-    key : str
-        Dotted name of the quantity, used in the message (``"blade.thickness"``).
-    value : float
-        The value to check.
-    low, high : float
-        Bounds of the allowed range.
-    low_open, high_open : bool
-        Whether the bound itself is excluded.
-    why : str, optional
-        The reason for the range, added to the message in parentheses.
-
-    Raises
-    ------
-    StudyError
-        If the value is not a real number, is NaN or infinite, or is out of range.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise StudyError(f"{key} = {brief(value)}: expected a number")
-    value = float(value)
-    if not math.isfinite(value):
-        bounded = f" in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}" \
-            if math.isfinite(low) or math.isfinite(high) else ""
-        raise StudyError(f"{key} = {value}: must be a finite number{bounded}")
-    below = value <= low if low_open else value < low
-    above = value >= high if high_open else value > high
-    if below or above:
-        left = "(" if low_open else "["
-        right = ")" if high_open else "]"
-        reason = f" ({why})" if why else ""
-        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}{reason}")
-    return value
 
 
 #: why a gain, noise or actuator constant is held within EXTREME_DECADES of 1

@@ -10,13 +10,16 @@ instead of exhausting memory.
 
 from __future__ import annotations
 
+import math
+import numbers
+
 from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "check_kind", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads",
-           "in_threads"]
+           "check_size", "check_number", "check_kind", "brief", "read_bounded", "CORES_VARIABLE", "usable_cores",
+           "blas_threads", "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
 #: the farthest a gain, noise or actuator constant may lie: products of a few such numbers stay within doubles
@@ -80,6 +83,48 @@ def check_size(key, value, low, high):
     return value
 
 
+def check_number(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None):
+    """Return ``float(value)`` if it is finite and within the range, else raise.
+
+    Parameters
+    ----------
+    key : str
+        Dotted name of the quantity, used in the message (``"blade.thickness"``).
+    value : float
+        The value to check.
+    low, high : float
+        Bounds of the allowed range.
+    low_open, high_open : bool
+        Whether the bound itself is excluded.
+    why : str, optional
+        The reason for the range, added to the message in parentheses.
+
+    Raises
+    ------
+    StudyError
+        If the value is not a real number, is NaN or infinite, or is out of range.
+
+    Notes
+    -----
+    :func:`sawblade.blade.check_range` is this function.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):   # numpy's bool is not a numbers.Real
+        raise StudyError(f"{key} = {brief(value)}: expected a number")
+    value = float(value)
+    if not math.isfinite(value):
+        bounded = f" in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}" \
+            if math.isfinite(low) or math.isfinite(high) else ""
+        raise StudyError(f"{key} = {value}: must be a finite number{bounded}")
+    below = value <= low if low_open else value < low
+    above = value >= high if high_open else value > high
+    if below or above:
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        reason = f" ({why})" if why else ""
+        raise StudyError(f"{key} = {value:g}: allowed range is {left}{low:g}, {high:g}{right}{reason}")
+    return value
+
+
 def check_kind(name, value, what, *markers):
     """``value`` if it has every attribute in ``markers``, else a :class:`StudyError` naming what was expected.
 
@@ -125,12 +170,15 @@ def read_bounded(path, what, limit=None):
     Raises
     ------
     StudyError
-        For a folder, a missing or unreadable file, or one over the limit (naming it).
+        For a path that is not one, a folder, a missing or unreadable file, or one over the limit (naming it).
     """
     import os
 
     limit = MAX_DATA_BYTES if limit is None else limit
-    path = os.fspath(path)
+    try:
+        path = os.fspath(path)
+    except TypeError:
+        raise StudyError(f"{brief(path)}: expected the path of a {what} (a str or os.PathLike)") from None
     try:
         with open(path, "rb") as stream:
             raw = stream.read(limit + 1)

@@ -145,6 +145,25 @@ CASES = [
           ("tension", "none", None, ["tension = None: expected a number"]))],
     call("modes-at-an-infinite-tension", lambda: _model().modes(4, tension=float("inf")),
          ["tension = inf: must be a finite number in [-1e+12, 1e+12]"]),
+    # before: ValueError 'array must not contain infs or NaNs'; tol = -1 was used as given
+    *[call(f"hinf_norm-tol-{tol}", lambda tol=tol: sb.hinf_norm(P1, tol=tol), [f"tol = {shown}", "(0, 0.1)"])
+      for tol, shown in ((float("nan"), "nan"), (-1.0, "-1"))],
+    # before: ValueError "could not convert string to float: 'x'"; tolerance 0 or NaN was used as given
+    *[call(f"hinf-{name}-{value!r}", lambda name=name, value=value: sb.hinf(sb.generalized_plant(_model()),
+                                                                           **{name: value}), expect)
+      for name, value, expect in (("factor", "x", ["factor = 'x': expected a number"]),
+                                  ("gamma", "x", ["gamma = 'x': expected a number"]),
+                                  ("tolerance", 0.0, ["tolerance = 0: allowed range is (0, 1)"]),
+                                  ("tolerance", float("nan"), ["tolerance = nan", "(0, 1)"]))],
+    call("rate_feedback-gain-word", lambda: sb.rate_feedback(_lqg()[0], "x"), ["gain = 'x'", "one number or 1"]),
+    # before: TypeError "'<' not supported between instances of 'int' and 'str'"
+    call("gap-tol-word", lambda: sb.gap(P1, P1, tol="x"), ["tol = 'x'", "(0, 0.1)"]),
+    # before: TypeError 'expected str, bytes or os.PathLike object, not NoneType'
+    call("load_json-none", lambda: sb.load_json(None), ["None: expected the path of a controller file"]),
+    # before: AttributeError 'numpy.ndarray' object has no attribute 'poles'; TypeError from python-control
+    call("loop_margins-of-a-2x2-gain", lambda: sb.loop_margins(P1, np.ones((2, 2))),
+         ["the controller has 2 inputs and 2 outputs; the plant has 1 measurements"]),
+    call("loop_margins-of-none", lambda: sb.loop_margins(P1, None), ["K must be a python-control StateSpace"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

@@ -376,8 +376,8 @@ def load_json(path):
     """
     import control as ct
 
+    raw = read_bounded(path, "controller file (K.json)")   # first: it refuses a path that is not one
     path = os.fspath(path)
-    raw = read_bounded(path, "controller file (K.json)")
     try:
         data = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys,
                           parse_int=_parse_int)

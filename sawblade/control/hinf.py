@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import NumericalError, SawbladeWarning, StudyError
+from ..bounds import check_number
+from ..errors import NumericalError, SawbladeWarning
 from ..lti.loops import lft_matrices
 from ..lti.norms import hinf_norm
 from ..lti.scaling import modal_balanced
@@ -82,7 +83,7 @@ def hinf(GP, factor=1.1, gamma=None, tolerance=0.02):
         A bound to design for instead of ``factor * gamma_min``; backed off
         (with a :class:`~sawblade.errors.SawbladeWarning`) if it cannot be verified.
     tolerance : float
-        Relative accuracy of the bisection for ``gamma_min``.
+        Relative accuracy of the bisection for ``gamma_min``, in ``(0, 1)``.
 
     Returns
     -------
@@ -105,9 +106,10 @@ def hinf(GP, factor=1.1, gamma=None, tolerance=0.02):
     from slycot import sb10ad
 
 
-    factor = float(factor)
-    if not (math.isfinite(factor) and factor >= 1.0):
-        raise StudyError(f"factor = {factor!r}: must be a number >= 1")
+    factor = check_number("factor", factor, 1.0)
+    tolerance = check_number("tolerance", tolerance, 0.0, 1.0, low_open=True, high_open=True)
+    if gamma is not None:
+        check_number("gamma", gamma, 0.0, low_open=True)
     A, B, C, D, nw, nu, nz, ny = partition(GP)
     n = A.shape[0]
     At, Bt, Ct, _ = modal_balanced(A, B, C)
@@ -166,8 +168,6 @@ def hinf(GP, factor=1.1, gamma=None, tolerance=0.02):
             high, best = middle, found
     gamma_min = high
     target = factor * gamma_min if gamma is None else float(gamma)
-    if gamma is not None and not (math.isfinite(target) and target > 0):
-        raise StudyError(f"gamma = {gamma!r}: must be a positive number")
     if math.isclose(target, gamma_min):
         chosen, result = gamma_min, best
     else:

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from ..bounds import brief
 from ..errors import StudyError
 from ..lti.statespace import matrices, statespace
 
@@ -53,7 +54,10 @@ def rate_feedback(P, gain, rolloff=None, damping_ratio=0.7, measures="position")
     if m != p or m == 0:
         raise StudyError(f"rate feedback pairs actuator k with sensor k: it needs as many sensors as actuators "
                          f"(the plant has {m} inputs and {p} outputs)")
-    gains = np.broadcast_to(np.asarray(gain, dtype=float), (m,))
+    try:
+        gains = np.broadcast_to(np.asarray(gain, dtype=float), (m,))
+    except (TypeError, ValueError):
+        raise StudyError(f"gain = {brief(gain)}: expected one number or {m} (one per actuator-sensor pair)") from None
     if not np.all(np.isfinite(gains)):
         raise StudyError(f"gain = {gain!r}: must be finite")
     kinds = [measures] * m if isinstance(measures, str) else list(measures)

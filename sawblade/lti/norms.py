@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from ..bounds import check_number
 from ..errors import NumericalError, SawbladeWarning
 from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
 from .scaling import balance, modal_balanced, real_modal_transform
@@ -273,9 +274,9 @@ def hinf_norm(sys, tol=1e-8):
     sys : control.StateSpace or control.TransferFunction
         Continuous-time system, SISO or MIMO.
     tol : float
-        Relative accuracy of the Hamiltonian iteration: the true norm is at most
-        ``(1 + 2 tol)`` times the value returned (barring a peak the iteration and
-        both cross-checks miss).
+        Relative accuracy of the Hamiltonian iteration, in ``(0, 0.1)``: the true
+        norm is at most ``(1 + 2 tol)`` times the value returned (barring a peak
+        the iteration and both cross-checks miss).
 
     Returns
     -------
@@ -335,6 +336,7 @@ def hinf_norm(sys, tol=1e-8):
     >>> round(norm, 3), round(omega, 3)
     (500.0, 999.999)
     """
+    tol = check_number("tol", tol, 0.0, 0.1, low_open=True, high_open=True)
     return hinf_norm_matrices(*matrices(sys), tol=tol)
 
 

@@ -9,6 +9,7 @@ Plants are python-control systems (continuous time); frequencies in rad/s.
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from typing import NamedTuple
 
@@ -354,7 +355,7 @@ def directed_gap(P1, P2, tol=1e-8, full_output=False, progress=None):
 
 
 def _check(P1, P2, tol):
-    if not (0 < tol < 0.1):
+    if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (0 < tol < 0.1):
         raise StudyError(f"tol = {tol!r}: must lie in (0, 0.1)")
     M1, M2 = same_shape(P1, P2)
     return M1[0].shape[0] + M2[0].shape[0]

@@ -211,11 +211,12 @@ def loop_margins(P, K):
     """
     import control as ct
 
+    loop_poles = closed_loop_poles(P, K)  # first: it refuses a P or K that is not a system, or sizes that differ
     loop = ct.series(P, K)  # K P: plant input to plant input
     omega = _frequency_grid(P, K)
     out = dict.fromkeys(("gain_margin", "phase_margin_deg", "disk_margin", "disk_gain_margin",
                          "disk_phase_margin_deg", "stabilising_gain_range"))
-    stable = bool(is_stable(closed_loop_poles(P, K)))
+    stable = bool(is_stable(loop_poles))
     out["stable"] = stable
     siso = loop.ninputs == 1 and loop.noutputs == 1
     if siso:

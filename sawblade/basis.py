@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from .bounds import MAX_TERMS, brief
 from .errors import StudyError
 
 __all__ = ["Basis", "SineBasis", "PiecewisePolynomialBasis", "legendre_derivatives", "make_basis", "END_KINDS",
@@ -282,10 +283,17 @@ class PiecewisePolynomialBasis(Basis):
         minimum_local = 2 * self.continuity + 2
         minimum_terms = elements * minimum_local - constraints
         if degrees is not None:
-            counts = np.asarray(degrees, dtype=int).ravel() + 1
-            if counts.size != elements or counts.min() < minimum_local:
-                raise StudyError(f"degrees = {list(degrees)}: need {elements} degrees >= {minimum_local - 1}")
+            try:
+                counts = np.asarray(degrees, dtype=float).ravel()
+            except (TypeError, ValueError):
+                counts = np.array([0.5])   # not numbers: refused below
+            if counts.size != elements or not np.all(np.isfinite(counts) & (counts == np.round(counts))) \
+                    or counts.min() < minimum_local - 1:
+                raise StudyError(f"degrees = {brief(degrees)}: need {elements} whole degrees >= {minimum_local - 1}")
+            counts = counts.astype(int) + 1
             terms = int(counts.sum() - constraints)
+            if terms > MAX_TERMS:   # before the basis is built: its integrals grow with the square of the degrees
+                raise StudyError(f"degrees = {brief(degrees)}: {terms} terms; allowed: at most {MAX_TERMS}")
         elif terms < max(minimum_terms, 1):
             raise StudyError(
                 f"discretisation.terms = {terms}: the piecewise polynomial basis with "

@@ -49,7 +49,9 @@ from . import operators
 from .basis import make_basis
 from .blade import (OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor,
                     check_range, end_kinds)
+from .bounds import brief
 from .errors import StudyError
+from .lti.frequency import check_frequencies
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part"]
 
@@ -205,9 +207,10 @@ class SecondOrderSystem:
             ``H(i omega) = (C_q + i omega C_v) (K (1 + i gamma) - omega^2 M + i omega (D + G))^-1 B``
             [m/N or m/(N s)], with gamma the structural loss factor.
         """
-        omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        B = self.input_matrix if inputs is None else self.input_matrix[:, list(inputs)]
-        rows = slice(None) if outputs is None else list(outputs)
+        omega = check_frequencies(omega)
+        B = self.input_matrix if inputs is None else self.input_matrix[:, _indices("inputs", inputs,
+                                                                                    self.input_matrix.shape[1])]
+        rows = slice(None) if outputs is None else _indices("outputs", outputs, self.position_output.shape[0])
         Cq, Cv = self.position_output[rows], self.velocity_output[rows]
         V = self.velocity_matrix
         out = np.empty((omega.size, Cq.shape[0], B.shape[1]), dtype=complex)
@@ -215,6 +218,15 @@ class SecondOrderSystem:
             dynamic = (1.0 + 1j * self.structural_damping) * self.stiffness - w**2 * self.mass + 1j * w * V
             out[k] = (Cq + 1j * w * Cv) @ np.linalg.solve(dynamic, B)
         return out
+
+
+def _indices(name, values, count):
+    """``values`` as a list of indices in ``[0, count - 1]``, else a one-line StudyError naming ``name``."""
+    items = list(values) if hasattr(values, "__iter__") and not isinstance(values, (str, bytes)) else None
+    if items is None or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < count
+                                for k in items):
+        raise StudyError(f"{name} = {brief(values)}: expected a sequence of indices in [0, {count - 1}]")
+    return [int(k) for k in items]
 
 
 def check_part(name, value, kind, many=False):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .bounds import check_kind
+from .bounds import MAX_COUNT, check_kind
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
@@ -623,8 +623,8 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
     if not (math.isfinite(low) and math.isfinite(high) and high > low):
         raise StudyError(f"instability_onset: the interval [{low!r}, {high!r}] of {parameter}: expected finite "
                          "ends, low < high")
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise StudyError(f"instability_onset: samples = {samples!r}: expected an integer >= 2")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 2 <= samples <= MAX_COUNT:
+        raise StudyError(f"instability_onset: samples = {samples!r}: expected an integer >= 2 (at most {MAX_COUNT})")
 
     def unstable(value):   # the eigenvalues alone (no mode shapes): about three times faster
         modes = eigenmodes(model.at(**{parameter: value}), count, with_vectors=False)

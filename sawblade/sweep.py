@@ -20,6 +20,7 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
+from .bounds import MAX_COUNT
 from .errors import StudyError
 from .modes import STABILITY_NAMES, check_model, hermitian, eigenmodes, mode_count
 from .progress import progress_bar
@@ -363,6 +364,8 @@ def _sweep_values(values, key):
         shown = repr(values)
         raise StudyError(f"values = {shown if len(shown) <= 60 else shown[:57] + '...'} for {key}: expected a "
                          "non-empty sequence of numbers")
+    if array.size > MAX_COUNT:   # before any is solved
+        raise StudyError(f"values for {key}: {array.size} values; allowed: at most {MAX_COUNT}")
     return array
 
 

@@ -59,6 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..bounds import MAX_COUNT, MAX_MODES
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
 from ..modes import check_model
@@ -431,9 +432,11 @@ def _energy_factor(W):
         return None
 
 
-def _check_count(name, value, low=1):
+def _check_count(name, value, low=1, high=None):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise StudyError(f"{name} = {value!r}: must be an integer >= {low}")
+    if high is not None and value > high:   # a count that allocates in proportion: bounded before it does
+        raise StudyError(f"{name} = {value}: allowed range is [{low}, {high}]")
     return int(value)
 
 
@@ -536,8 +539,8 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     intensity = _check_positive("intensity", intensity, allow_zero=True)
     max_steps = _check_count("max_steps", max_steps)
     max_samples = _check_count("max_samples", max_samples, 2)
-    frozen_points = _check_count("frozen_points", frozen_points, 2)
-    frozen_modes = _check_count("frozen_modes", frozen_modes)
+    frozen_points = _check_count("frozen_points", frozen_points, 2, MAX_COUNT)
+    frozen_modes = _check_count("frozen_modes", frozen_modes, 1, MAX_MODES)
     if modes is not None:
         modes = _check_count("modes", modes)
         if modes > model.size:

@@ -22,16 +22,41 @@ import warnings
 import numpy as np
 import scipy.linalg
 
+from ..bounds import MAX_FREQUENCIES, brief
+from ..errors import StudyError
 from .cache import complex_schur, eigendecomposition
 from .scaling import balance
 from .statespace import norm1
 
-__all__ = ["SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "axis_poles", "laplace_points",
+__all__ = ["check_frequencies", "SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "axis_poles", "laplace_points",
            "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION",
            "scaled_modal_form"]
 
 _CHUNK = 512  # frequencies per block in the vectorised frequency response
 _BLOCK = 64  # rows of the triangular solve per matrix product
+
+
+def check_frequencies(omega, name="omega"):
+    """``omega`` [rad/s] as a 1-D float array of finite values, at most :data:`~sawblade.bounds.MAX_FREQUENCIES`.
+
+    Raises
+    ------
+    StudyError
+        Naming ``name``: not numbers, more than one dimension, NaN or infinite values, or too many (refused
+        before a response is computed at any of them).
+    """
+    try:
+        values = np.atleast_1d(np.asarray(omega, dtype=float))
+    except (TypeError, ValueError):
+        raise StudyError(f"{name} = {brief(omega)}: expected frequencies [rad/s], a sequence of numbers") from None
+    if values.ndim != 1:
+        raise StudyError(f"{name}: shape {values.shape}; expected a sequence of frequencies [rad/s]")
+    if values.size > MAX_FREQUENCIES:
+        raise StudyError(f"{name}: {values.size} frequencies; allowed: at most {MAX_FREQUENCIES}")
+    if not np.all(np.isfinite(values)):
+        raise StudyError(f"{name}: frequencies must be finite (a NaN or infinite value at index "
+                         f"{int(np.argmin(np.isfinite(values)))})")
+    return values
 
 
 def axis_poles(poles, scale):

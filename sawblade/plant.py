@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .blade import check_range
+from .bounds import brief
 from .errors import StudyError
 from .lti.statespace import block_diagonal
 from .modes import check_model
@@ -45,11 +47,22 @@ def _blocks(items):
     return A, B, C, D
 
 
-def _points(points):
-    """Positions as ``shape_functions`` takes them: x values, or (x, y) rows."""
-    if isinstance(points[0], (tuple, list)):
-        return np.array(points, dtype=float).reshape(len(points), 2)
-    return np.array(points, dtype=float)
+def _points(name, points, blade):
+    """Positions as ``shape_functions`` takes them: x values [m], or (x, y) rows [m] on a plate.
+
+    StudyError, naming ``name``, for no positions, or one that is not a number (a pair on a plate) on the blade.
+    """
+    if isinstance(points, (str, bytes, dict)) or not hasattr(points, "__len__") or len(points) == 0:
+        raise StudyError(f"{name} = {brief(points)}: expected a non-empty sequence of positions on the blade [m]")
+    plate = blade.model == "plate"
+    rows = []
+    for k, at in enumerate(points):
+        key = f"{name}[{k}]"
+        if plate != (isinstance(at, (tuple, list, np.ndarray)) and np.shape(at) == (2,)):
+            raise StudyError(f"{key} = {brief(at)}: expected " + ("[x, y] on a plate" if plate else "x [m]"))
+        x = check_range(f"{key}" + ("[0]" if plate else ""), at[0] if plate else at, 0.0, blade.span)
+        rows.append((x, check_range(f"{key}[1]", at[1], 0.0, blade.width)) if plate else x)
+    return np.array(rows, dtype=float)
 
 
 def plant_matrices(system, actuators, sensors):
@@ -106,6 +119,13 @@ def plant_matrices(system, actuators, sensors):
     return A, B, C, D, states
 
 
+def _transduced(model):
+    """``model`` if it is a parametric model with at least one actuator and one sensor, else a StudyError."""
+    if not check_model(model).actuators or not model.sensors:
+        raise StudyError("the plant needs at least one actuator and one sensor")
+    return model
+
+
 def plant(model, **parameters):
     """The open-loop plant from actuator commands to sensor outputs.
 
@@ -124,9 +144,7 @@ def plant(model, **parameters):
     """
     import control
 
-    if not check_model(model).actuators or not model.sensors:
-        raise StudyError("the plant needs at least one actuator and one sensor")
-    A, B, C, D, states = plant_matrices(model.at(**parameters), model.actuators, model.sensors)
+    A, B, C, D, states = plant_matrices(_transduced(model).at(**parameters), model.actuators, model.sensors)
     return control.ss(A, B, C, D, inputs=[f"actuator[{k}]" for k in range(B.shape[1])],
                       outputs=[f"sensor[{k}]" for k in range(C.shape[0])], states=states)
 
@@ -198,9 +216,12 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
     N = A0.shape[0]
     points_d = disturbances if disturbances is not None else (
         [d.at for d in getattr(model, "disturbances", ())] or [a.at for a in model.actuators])
+    if not len(points_d) and disturbances is None:
+        raise StudyError("the generalised plant needs disturbance points: give disturbances (the model has no "
+                         "disturbances and no actuators)")
     points_z = performance if performance is not None else [s.at for s in model.sensors]
-    phi_d = model.shape_functions(_points(points_d))
-    phi_z = model.shape_functions(_points(points_z))
+    phi_d = model.shape_functions(_points("disturbances", points_d, model.blade))
+    phi_z = model.shape_functions(_points("performance", points_z, model.blade))
     factor = scipy.linalg.cho_factor(system.mass)
     B_d = np.zeros((N, len(points_d)))
     B_d[n:2 * n] = scipy.linalg.cho_solve(factor, phi_d.T)

@@ -183,6 +183,19 @@ CASES = [
     call("frequency_response-input-5", lambda: _model().frequency_response([1.0], inputs=[5]),
          ["inputs = [5]", "indices in [0, 0]"]),
     call("build_model-degrees-word", lambda: sb.build_model(sb.Blade(), degrees="x"), ["degrees = 'x'", "whole degrees"]),
+    # before: ValueError "could not convert string to float: 'x'", IndexError 'list index out of range'; a point
+    # beyond the span (5 m on a 0.8 m blade) or NaN entered the plant's matrices as given
+    *[call(f"generalized_plant-{name}-{label}", lambda name=name, value=value: sb.generalized_plant(
+        _model(), **{name: value}), expect)
+      for name, label, value, expect in (
+          ("disturbances", "word", "x", ["disturbances = 'x': expected a non-empty sequence of positions"]),
+          ("disturbances", "empty", [], ["disturbances = []"]),
+          ("disturbances", "beyond-the-span", [5.0], ["disturbances[0] = 5: allowed range is [0, 0.8]"]),
+          ("performance", "nan", [np.nan], ["performance[0] = nan: must be a finite number in [0, 0.8]"]))],
+    call("generalized_plant-no-disturbance-points", lambda: sb.generalized_plant(sb.build_model(sb.Blade())),
+         ["needs disturbance points", "no disturbances and no actuators"]),
+    call("simulate_ramp-performance-beyond-the-span", lambda: sb.simulate_ramp(
+        _model(), sb.SpeedRamp(0.0, 10.0, 0.01), performance=[5.0]), ["performance[0] = 5", "[0, 0.8]"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

@@ -196,6 +196,17 @@ CASES = [
          ["needs disturbance points", "no disturbances and no actuators"]),
     call("simulate_ramp-performance-beyond-the-span", lambda: sb.simulate_ramp(
         _model(), sb.SpeedRamp(0.0, 10.0, 0.01), performance=[5.0]), ["performance[0] = 5", "[0, 0.8]"]),
+    # before: ValueError "could not convert string to float: 'x'", 'too many values to unpack (expected 2)'
+    *[call(f"certify_stability-interval-{label}", lambda interval=interval: sb.certify_stability(
+        _model(), K1, "speed", interval), [f"interval = {shown} for speed", "expected (start, stop), two numbers"])
+      for label, interval, shown in (("word", "x", "'x'"), ("three", (0, 1, 2), "(0, 1, 2)"))],
+    # before: ValueError "could not convert string to float"; a NaN amplitude was simulated (NaN responses);
+    # TypeError 'SeedSequence expects int or sequence of ints'
+    *[call(f"simulate_ramp-{name}-{value!r}", lambda name=name, value=value: sb.simulate_ramp(
+        _model(), sb.SpeedRamp(0.0, 10.0, 0.01), **{name: value}), expect)
+      for name, value, expect in (("amplitude", float("nan"), ["amplitude = nan: must be a finite number"]),
+                                  ("amplitude", "x", ["amplitude = 'x': expected a number"]),
+                                  ("seed", "x", ["seed = 'x': must be an integer >= 0"]))],
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

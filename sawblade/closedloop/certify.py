@@ -32,13 +32,14 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse.linalg
 
+from ..bounds import brief
 from ..errors import NumericalError, StudyError
 from ..modes import check_model
 from ..lti.cache import ArrayCache
 from ..lti.norms import ModalLyapunov, schur_lyapunov
 
 __all__ = ["Crossing", "StabilityCertificate", "certify_polynomial", "certify_stability", "state_polynomial",
-           "ROUNDING"]
+           "parameter_interval", "ROUNDING"]
 
 #: Relative rounding band of an eigenvalue's real part (times ``|lambda|``), as :data:`sawblade.limits.ROUNDING`.
 ROUNDING = 1e-9
@@ -705,6 +706,24 @@ def _degree(system, key, point):
     return degree
 
 
+def parameter_interval(interval, key=None):
+    """``(a, b)``: ``interval`` as two finite floats with ``a < b`` [SI units of the parameter ``key``].
+
+    Raises
+    ------
+    StudyError
+        For anything else (naming ``key`` where given).
+    """
+    where = f" for {key}" if key else ""
+    try:
+        a, b = (float(x) for x in interval)
+    except (TypeError, ValueError):
+        raise StudyError(f"interval = {brief(interval)}{where}: expected (start, stop), two numbers") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a < b):
+        raise StudyError(f"interval = ({a:g}, {b:g}){where}: need start < stop, both finite")
+    return a, b
+
+
 def state_polynomial(system, K=None, parameter="speed", interval=(0.0, 60.0), sign=-1, **fixed):
     """Coefficients ``A_0, ..., A_d`` of the open or closed loop's state matrix in one parameter.
 
@@ -730,9 +749,7 @@ def state_polynomial(system, K=None, parameter="speed", interval=(0.0, 60.0), si
         When the interpolation misses the direct evaluation.
     """
     key = check_model(system, "system").parameter_key(parameter)
-    a, b = (float(x) for x in interval)
-    if not (math.isfinite(a) and math.isfinite(b) and a < b):
-        raise StudyError(f"interval = ({a:g}, {b:g}) for {key}: need start < stop, both finite")
+    a, b = parameter_interval(interval, key)
     degree = _degree(system, key, system.resolve(**fixed))
     scheduled = K is not None and hasattr(K, "breakpoints")
     if scheduled:

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_COUNT, MAX_MODES
+from ..bounds import MAX_COUNT, MAX_MODES, brief, check_number
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
 from ..modes import check_model
@@ -535,7 +535,9 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         raise StudyError(f"ramp = {ramp!r}: expected a SpeedRamp or 'speed=START:STOP:SECONDS'")
     points_per_period = _check_positive("points_per_period", points_per_period)
     growth_limit = _check_positive("growth_limit", growth_limit)
-    amplitude = float(amplitude)
+    amplitude = check_number("amplitude", amplitude)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise StudyError(f"seed = {brief(seed)}: must be an integer >= 0")
     intensity = _check_positive("intensity", intensity, allow_zero=True)
     max_steps = _check_count("max_steps", max_steps)
     max_samples = _check_count("max_samples", max_samples, 2)

@@ -20,9 +20,8 @@ import time
 import numpy as np
 
 from ..bounds import check_kind
-from ..errors import StudyError
 from ..modes import check_model
-from .certify import StabilityCertificate, certify_polynomial, state_polynomial
+from .certify import StabilityCertificate, certify_polynomial, parameter_interval, state_polynomial
 
 __all__ = ["certify_schedule", "frozen_controller", "frozen_peak_gains", "compare_controllers",
            "sampled_loop_check", "SAMPLED_TOLERANCE"]
@@ -79,9 +78,7 @@ def certify_schedule(system, K, interval=None, sign=-1, **fixed):
                "breakpoints", "degree")
     if interval is None:
         interval = (float(K.speeds[0]), float(K.speeds[-1]))
-    a, b = (float(x) for x in interval)
-    if not (math.isfinite(a) and math.isfinite(b) and a < b):
-        raise StudyError(f"interval = ({a:g}, {b:g}): need start < stop, both finite")
+    a, b = parameter_interval(interval)
     key = system.parameter_key("speed")
     edges = K.breakpoints((a, b))
     pieces = []

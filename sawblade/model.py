@@ -53,7 +53,8 @@ from .bounds import brief
 from .errors import StudyError
 from .lti.frequency import check_frequencies
 
-__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part"]
+__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part",
+           "check_positions"]
 
 
 @dataclass(frozen=True)
@@ -229,6 +230,27 @@ def _indices(name, values, count):
     return [int(k) for k in items]
 
 
+def check_positions(name, points, blade, empty=False, along=False):
+    """``points`` as a tuple of positions on ``blade`` [m]: x in ``[0, span]``, ``(x, y)`` on a plate.
+
+    ``along``: x alone on a plate too (breakpoints); None: either form on a plate. StudyError, naming ``name``,
+    for no positions (unless ``empty``), or one that is not a number (a pair on a plate) on the blade.
+    """
+    if isinstance(points, (str, bytes, dict)) or not hasattr(points, "__len__") or (len(points) == 0 and not empty):
+        raise StudyError(f"{name} = {brief(points)}: expected a {'' if empty else 'non-empty '}sequence of positions "
+                         "on the blade [m]")
+    out = []
+    for k, at in enumerate(points):
+        key = f"{name}[{k}]"
+        pair = isinstance(at, (tuple, list, np.ndarray)) and np.shape(at) == (2,)
+        pairs = blade.model == "plate" and (pair if along is None else not along)
+        if pairs != pair:
+            raise StudyError(f"{key} = {brief(at)}: expected " + ("[x, y] on a plate" if pairs else "x [m]"))
+        x = check_range(key + ("[0]" if pairs else ""), at[0] if pairs else at, 0.0, blade.span)
+        out.append((x, check_range(f"{key}[1]", at[1], 0.0, blade.width)) if pairs else x)
+    return tuple(out)
+
+
 def check_part(name, value, kind, many=False):
     """``value`` if it is a ``kind`` (a :class:`~sawblade.blade.Blade`, ...), or where ``many`` the tuple of its
     items, each a ``kind``; else a one-line StudyError naming the argument (``actuators[0]``) and what it got."""
@@ -296,7 +318,7 @@ class ParametricSystem:
         self.actuators = check_part("actuators", actuators, Actuator, many=True)
         self.sensors = check_part("sensors", sensors, Sensor, many=True)
         self.discretisation = check_part("discretisation", discretisation, Discretisation)
-        self.extra_breakpoints = tuple(breakpoints)
+        self.extra_breakpoints = check_positions("breakpoints", breakpoints, blade, empty=True, along=True)
         self.damping = check_part("damping", damping, Damping)
         span = blade.span
         self.ends = check_part("ends", ends, End, many=True)
@@ -308,8 +330,8 @@ class ParametricSystem:
 
             check_range(f"{item.name}.at", item.at, 0.0, span)
         points = [p for load in self.loads for p in (load.extent(span) if load.region or load.is_point else ())]
-        points += list(breakpoints)
-        self.observed = tuple(observed)
+        points += list(self.extra_breakpoints)
+        self.observed = check_positions("observed", observed, blade, empty=True, along=None)
         continuity = 0 if blade.model == "string" else 1
         optional = transducer_points(self.actuators, self.sensors, self.observed, continuity)
         self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity,

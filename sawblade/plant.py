@@ -21,10 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .blade import check_range
-from .bounds import brief
 from .errors import StudyError
 from .lti.statespace import block_diagonal
+from .model import check_positions
 from .modes import check_model
 from .transducers import actuator_dynamics, sensor_dynamics
 
@@ -45,24 +44,6 @@ def _blocks(items):
         row += size
     D = np.diag([float(b[3][0, 0]) for b in items]).reshape(len(items), len(items))
     return A, B, C, D
-
-
-def _points(name, points, blade):
-    """Positions as ``shape_functions`` takes them: x values [m], or (x, y) rows [m] on a plate.
-
-    StudyError, naming ``name``, for no positions, or one that is not a number (a pair on a plate) on the blade.
-    """
-    if isinstance(points, (str, bytes, dict)) or not hasattr(points, "__len__") or len(points) == 0:
-        raise StudyError(f"{name} = {brief(points)}: expected a non-empty sequence of positions on the blade [m]")
-    plate = blade.model == "plate"
-    rows = []
-    for k, at in enumerate(points):
-        key = f"{name}[{k}]"
-        if plate != (isinstance(at, (tuple, list, np.ndarray)) and np.shape(at) == (2,)):
-            raise StudyError(f"{key} = {brief(at)}: expected " + ("[x, y] on a plate" if plate else "x [m]"))
-        x = check_range(f"{key}" + ("[0]" if plate else ""), at[0] if plate else at, 0.0, blade.span)
-        rows.append((x, check_range(f"{key}[1]", at[1], 0.0, blade.width)) if plate else x)
-    return np.array(rows, dtype=float)
 
 
 def plant_matrices(system, actuators, sensors):
@@ -220,8 +201,8 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
         raise StudyError("the generalised plant needs disturbance points: give disturbances (the model has no "
                          "disturbances and no actuators)")
     points_z = performance if performance is not None else [s.at for s in model.sensors]
-    phi_d = model.shape_functions(_points("disturbances", points_d, model.blade))
-    phi_z = model.shape_functions(_points("performance", points_z, model.blade))
+    phi_d = model.shape_functions(np.array(check_positions("disturbances", points_d, model.blade), dtype=float))
+    phi_z = model.shape_functions(np.array(check_positions("performance", points_z, model.blade), dtype=float))
     factor = scipy.linalg.cho_factor(system.mass)
     B_d = np.zeros((N, len(points_d)))
     B_d[n:2 * n] = scipy.linalg.cho_solve(factor, phi_d.T)

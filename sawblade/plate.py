@@ -33,8 +33,8 @@ from .basis import legendre_derivatives, make_basis
 from .blade import (Actuator, Blade, Damping, Discretisation, End, Guide, Load, Operation, Sensor, Stress, check_range,
                     end_kinds)
 from .errors import StudyError
-from .model import (ParametricSystem, Term, check_part, end_parameters, end_terms, magnitude, strain_response,
-                    transducer_points)
+from .model import (ParametricSystem, Term, check_part, check_positions, end_parameters, end_terms, magnitude,
+                    strain_response, transducer_points)
 
 __all__ = ["FreeEdgeBasis", "PlateSystem", "stress_matrix", "kron_terms"]
 
@@ -204,7 +204,7 @@ class PlateSystem(ParametricSystem):
         self.sensors = check_part("sensors", sensors, Sensor, many=True)
         self.guides = check_part("guides", guides, Guide, many=True)
         self.stress = check_part("stress", stress, Stress)
-        self.extra_breakpoints = tuple(breakpoints)
+        self.extra_breakpoints = check_positions("breakpoints", breakpoints, blade, empty=True, along=True)
         self.cutting_terms = cutting_terms
         self.damping = check_part("damping", damping, Damping)
         span, width = blade.span, blade.width
@@ -230,8 +230,8 @@ class PlateSystem(ParametricSystem):
         points = [p for load in self.loads for p in (load.extent(span) if load.region or load.is_point else ())]
         points += [g.at for g in self.guides]
         points += [g.at + s * 0.5 * g.length for g in self.guides if g.model == "springs" for s in (-1, 1)]
-        points += list(breakpoints)
-        self.observed = tuple(observed)
+        points += list(self.extra_breakpoints)
+        self.observed = check_positions("observed", observed, blade, empty=True, along=None)
         optional = transducer_points(self.actuators, self.sensors, self.observed, 1)
         try:
             self.basis_x = make_basis(discretisation.basis, span, terms[0], points, continuity=1,

@@ -207,6 +207,15 @@ CASES = [
       for name, value, expect in (("amplitude", float("nan"), ["amplitude = nan: must be a finite number"]),
                                   ("amplitude", "x", ["amplitude = 'x': expected a number"]),
                                   ("seed", "x", ["seed = 'x': must be an integer >= 0"]))],
+    # before: ValueError "could not convert string to float: 'x'"; a breakpoint or observed point beyond the span
+    # or NaN was taken as given; load_study(None): TypeError 'expected str, bytes or os.PathLike object'
+    *[call(f"build_model-{name}-{label}", lambda name=name, value=value: sb.build_model(sb.Blade(), **{name: value}),
+           expect)
+      for name, label, value, expect in (
+          ("breakpoints", "word", "x", ["breakpoints = 'x': expected a sequence of positions"]),
+          ("breakpoints", "beyond-the-span", [5.0], ["breakpoints[0] = 5: allowed range is [0, 0.9]"]),
+          ("observed", "nan", [np.nan], ["observed[0] = nan: must be a finite number in [0, 0.9]"]))],
+    call("load_study-none", lambda: sb.load_study(None), ["None: expected the path of a study file"]),
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

@@ -391,8 +391,8 @@ def load_study(path):
         If the file cannot be read, is not valid TOML, or fails any check; the
         message names the file and the key (or line).
     """
+    data = read_toml(path)   # first: it refuses a path that is not one
     path = Path(path)
-    data = read_toml(path)
     if "campaign" in data:
         raise StudyError(f"{path}: a [campaign] file lists studies to run into one report; use "
                          "'sawblade run' on it (or load each study file it lists)")

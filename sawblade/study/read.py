@@ -13,7 +13,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from ..bounds import MAX_DEPTH, MAX_FILE_BYTES
+from ..bounds import MAX_DEPTH, MAX_FILE_BYTES, brief
 from ..errors import StudyError
 
 __all__ = ["read_toml", "check_depth"]
@@ -35,9 +35,13 @@ def read_toml(path):
     ------
     StudyError
         For a missing or unreadable file, a folder, a file over the size bound,
-        text that is not UTF-8 or not TOML, or tables nested too deeply.
+        text that is not UTF-8 or not TOML, or tables nested too deeply; for a
+        path that is not one (None, a number).
     """
-    path = Path(path)
+    try:
+        path = Path(path)
+    except TypeError:
+        raise StudyError(f"{brief(path)}: expected the path of a study file (a str or os.PathLike)") from None
     try:
         if path.is_dir():
             raise StudyError(f"{path}: is a folder, not a study file")

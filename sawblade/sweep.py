@@ -20,6 +20,7 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
+from .blade import OPERATION_RANGES, check_range
 from .bounds import MAX_COUNT
 from .errors import StudyError
 from .modes import STABILITY_NAMES, check_model, hermitian, eigenmodes, mode_count
@@ -366,6 +367,8 @@ def _sweep_values(values, key):
                          "non-empty sequence of numbers")
     if array.size > MAX_COUNT:   # before any is solved
         raise StudyError(f"values for {key}: {array.size} values; allowed: at most {MAX_COUNT}")
+    for value in (array.min(), array.max()):   # the values ParametricSystem.resolve takes for the same key
+        check_range(f"values for {key}: {key}", float(value), *OPERATION_RANGES.get(key, ()))
     return array
 
 

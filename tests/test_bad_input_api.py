@@ -216,6 +216,10 @@ CASES = [
           ("breakpoints", "beyond-the-span", [5.0], ["breakpoints[0] = 5: allowed range is [0, 0.9]"]),
           ("observed", "nan", [np.nan], ["observed[0] = nan: must be a finite number in [0, 0.9]"]))],
     call("load_study-none", lambda: sb.load_study(None), ["None: expected the path of a study file"]),
+    # before: a sweep at a negative speed or eta = 2 was computed (model.at refuses them)
+    *[call(f"sweep-{key}-out-of-range", lambda key=key, values=values: sb.sweep(_model(), key, values),
+           [f"values for {key}: {key} = {shown}: allowed range is {allowed}"])
+      for key, values, shown, allowed in (("speed", [-1.0, 1.0], "-1", "[0, 100000]"), ("eta", [0.0, 2.0], "2", "[0, 1]"))],
     # before: order 0 and the full order 8 were accepted, a "reduction" to a static gain or to the controller itself
     *[call(f"reduce_controller-order-{order}", lambda order=order: sb.reduce_controller(*_lqg(), order),
            [f"order = {order}", "must lie in [1, 7] (below the full order 8)"]) for order in (0, 8)],

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, MIN_RATE, brief
+from .bounds import check_number as check_range
 from .errors import StudyError
 from .transducers import gap_inductance
-from .units import unit_label
 
 __all__ = [
     "Material",
@@ -35,6 +35,7 @@ __all__ = [
     "check_range",
     "check_position",
     "LOAD_UNITS",
+    "OPERATION_RANGES", "OPERATION_RANGE_UNITS",
 ]
 
 BLADE_MODELS = ("string", "beam", "plate")
@@ -70,6 +71,11 @@ MAX_MODULUS, MAX_DENSITY = 1e13, 1e5
 #: width of 1e-300 m listed every mode at 0 Hz and one growing at 1.8e20 1/s as stable
 MIN_WIDTH, MIN_THICKNESS, MIN_DENSITY = 1e-6, 1e-6, 1e-2
 MAX_TENSION, MAX_SPEED = 1e12, 1e5
+#: the range of each parameter of the operating point, for :class:`Operation` and for a model's parameters
+OPERATION_RANGES = {"tension": (-MAX_TENSION, MAX_TENSION), "speed": (0.0, MAX_SPEED), "eta": (0.0, 1.0),
+                    "xi": (0.0, 1.0)}
+#: the SI units of those ranges, as messages show them (eta and xi are ratios)
+OPERATION_RANGE_UNITS = {"tension": "N", "speed": "m/s"}
 
 #: Upper bounds of the exogenous influences, on the same footing: |value| of a spring, damper, follower or
 #: feed load (N/m, N s/m, N or per metre or square metre of what they act on) and of an in-plane stress
@@ -82,46 +88,6 @@ MAX_DAMPING_RATIO, MAX_RAYLEIGH_MASS, MAX_RAYLEIGH_STIFFNESS = 100.0, 1e12, 1e3
 #: current_limit [A] up to a megaampere, a sensor's range up to MAX_SPAN [m] (position) or MAX_SPEED [m/s]
 #: (velocity); none below 1e-12 (a piconewton, picoampere, picometre). ``inf`` means none
 MIN_LIMIT, MAX_CURRENT = 1e-12, 1e6
-
-
-def check_range(key, value, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, why=None, unit=None):
-    """Return ``float(value)`` if it is finite and within the range, else raise.
-
-    Parameters
-    ----------
-    key : str
-        Dotted name of the quantity, used in the message (``"blade.thickness"``).
-    value : float
-        The value to check.
-    low, high : float
-        Bounds of the allowed range.
-    low_open, high_open : bool
-        Whether the bound itself is excluded.
-    why : str, optional
-        The reason for the range, added to the message in parentheses.
-    unit : str, optional
-        The SI unit of ``value`` (pint's form: ``"kg/m**3"``), shown after the value and the range: a value
-        given in other units (``"7.85 g/cm^3"``) is checked, and named, in SI.
-
-    Raises
-    ------
-    StudyError
-        If the value is not a real number, is NaN or infinite, or is out of range.
-    """
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise StudyError(f"{key} = {value!r}: expected a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise StudyError(f"{key} = {value}: must be a finite number")
-    below = value <= low if low_open else value < low
-    above = value >= high if high_open else value > high
-    if below or above:
-        left = "(" if low_open else "["
-        right = ")" if high_open else "]"
-        reason = f" ({why})" if why else ""
-        shown = f" {unit_label(unit)}" if unit and unit != "1" else ""
-        raise StudyError(f"{key} = {value:g}{shown}: allowed range is {left}{low:g}, {high:g}{right}{shown}{reason}")
-    return value
 
 
 #: why a gain, noise or actuator constant is held within EXTREME_DECADES of 1
@@ -207,7 +173,7 @@ class Material:
     def __post_init__(self):
         _set(self, "youngs_modulus", check_range("material.youngs_modulus", self.youngs_modulus, 0.0, MAX_MODULUS,
                                                  low_open=True, unit="Pa"))
-        _set(self, "density", check_range("material.density", self.density, MIN_DENSITY, MAX_DENSITY, unit="kg/m**3"))
+        _set(self, "density", check_range("material.density", self.density, MIN_DENSITY, MAX_DENSITY, unit="kg/m^3"))
         _set(self, "poisson_ratio", check_range("material.poisson_ratio", self.poisson_ratio, -1.0, 0.5, low_open=True, high_open=True))
 
 
@@ -294,10 +260,9 @@ class Operation:
     xi: float = 0.0
 
     def __post_init__(self):
-        _set(self, "tension", check_range("operation.tension", self.tension, -MAX_TENSION, MAX_TENSION, unit="N"))
-        _set(self, "speed", check_range("operation.speed", self.speed, 0.0, MAX_SPEED, unit="m/s"))
-        _set(self, "eta", check_range("operation.eta", self.eta, 0.0, 1.0))
-        _set(self, "xi", check_range("operation.xi", self.xi, 0.0, 1.0))
+        for name, (low, high) in OPERATION_RANGES.items():
+            _set(self, name, check_range(f"operation.{name}", getattr(self, name), low, high,
+                                         unit=OPERATION_RANGE_UNITS.get(name)))
 
 
 @dataclass(frozen=True)
@@ -649,7 +614,7 @@ class Guide:
         if self.pad is not None:
             _set(self, "pad", check_interval(f"{self.name}.pad", self.pad, ("y1", "y2")))
         _check_choice(f"{self.name}.rotation", self.rotation, GUIDE_ROTATIONS)
-        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0, MAX_END_STIFFNESS, unit="N*m/rad"))
+        _set(self, "k_R", check_range(f"{self.name}.k_R", self.k_R, 0.0, MAX_END_STIFFNESS, unit="N m/rad"))
         if self.rotation != "free" and self.model != "constraint":
             raise StudyError(f"{self.name}.rotation = {self.rotation!r}: only guides with model = 'constraint' "
                              "restrain the slope (a 'springs' pad does so through its length)")

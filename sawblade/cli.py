@@ -17,8 +17,9 @@ import warnings
 import numpy as np
 
 from .errors import NumericalError, SawbladeWarning, StudyError
+from .files import check_output_file, check_output_folder
 from .optional import hidden, write_netcdf
-from .output_paths import figure_file, output_file, output_folder, outputs_are_not_inputs, writing
+from .output_paths import figure_file, outputs_are_not_inputs, writing
 from .units import position_label
 
 __all__ = ["main"]
@@ -185,7 +186,7 @@ def _cmd_init(args):
     if args.out is None:
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
-    output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
+    check_output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
     if target.exists():
         raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
     try:
@@ -290,7 +291,7 @@ def _cmd_sweep(args, study):
 
     modes = _positive("modes", args.modes)
     name, values = _parse_over(args.over, study)
-    output_file("--out", args.out, "netcdf")
+    check_output_file("--out", args.out, "netcdf")
     figure_file("--plot", args.plot)
     ds = sweep_study(study, name, values, modes, progress=None)
     if args.out:
@@ -347,7 +348,7 @@ def _cmd_converge(args, study):
         raise StudyError(f"--bases {args.bases!r}: sines hold pinned ends only, and this study's [[end]] tables "
                          "clamp or free an end; use --bases polynomial")
     modes = _positive("modes", args.modes)
-    output_file("--out", args.out, "netcdf")
+    check_output_file("--out", args.out, "netcdf")
     figure_file("--plot", args.plot)
     ds = convergence(model, terms, bases, modes)
     if args.out:
@@ -403,7 +404,7 @@ def _announce_campaign(args):
     if args.workers is not None and args.workers < 1:
         raise StudyError(f"--workers {args.workers}: must be at least 1")
     scheduler = _scheduler(args.scheduler)
-    output_folder("--out", args.out)
+    check_output_folder("--out", args.out)
     count = len(campaign_table(args.file)[1])
     plan = campaign_plan(args.file, count, campaign_workers(count, scheduler, args.workers))
     if plan:
@@ -418,7 +419,7 @@ def _cmd_run(args, study):
     scheduler = _scheduler(args.scheduler)
     for each in study.studies if isinstance(study, Campaign) else (study,):
         check_mode_counts(each)   # before the folder is made or probed
-    output_folder("--out", args.out)
+    check_output_folder("--out", args.out)
     if isinstance(study, Campaign):
         from .studies.campaign import run_campaign
 
@@ -444,9 +445,9 @@ def _cmd_design(args, study):
         if controller_settings(controller_table(study, args.name), study.source).get("sample_rate") is None:
             raise StudyError(f"--header {args.header!r}: needs controller.sample_rate (the header holds the "
                              "discrete controller)")
-    output_file("--out", args.out, "controller")
+    check_output_file("--out", args.out, "controller")
     if args.header is not None:
-        output_file("--header", args.header, "header")
+        check_output_file("--header", args.header, "header")
     result = design(study, name=args.name)
     payload = result.summary()
     margins = loop_margins(result.plant, result.controller)
@@ -554,7 +555,7 @@ def _cmd_analyse(args, study):
         if not overs or study.canonical(overs[0][0]) != study.canonical("speed"):
             K = K(study.operation.speed)      # frozen at the study's speed
     _scheduler(args.scheduler)
-    output_file("--out", args.out, "netcdf")
+    check_output_file("--out", args.out, "netcdf")
     if len(overs) > 1 or args.out or args.scheduler:
         return _analyse_grid(args, study, K, overs, {"kind": saved.get("kind"), "settings": saved.get("settings")})
     name, values = overs[0] if overs else (None, None)
@@ -695,7 +696,7 @@ def _cmd_simulate(args, study):
 
             check_within_grid(K.speeds, ramp.start, ramp.stop, f"--ramp {args.ramp}", f"controller {args.controller}")
     if args.out is not None:
-        (output_file if Path(args.out).suffix == ".nc" else output_folder)("--out", args.out)
+        (check_output_file if Path(args.out).suffix == ".nc" else check_output_folder)("--out", args.out)
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
     if args.out:

@@ -48,11 +48,14 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import Blade, Damping, Discretisation, Operation, end_kinds
+from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor,
+                    check_range, end_kinds)
+from .bounds import brief
 from .errors import SawbladeWarning, StudyError
+from .lti.frequency import check_frequencies
 
-__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms",
-           "sprung_ends", "sprung_points", "unheld_spring"]
+__all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms", "check_part",
+           "check_positions", "sprung_ends", "sprung_points", "unheld_spring"]
 
 
 @dataclass(frozen=True)
@@ -206,9 +209,10 @@ class SecondOrderSystem:
             ``H(i omega) = (C_q + i omega C_v) (K (1 + i gamma) - omega^2 M + i omega (D + G))^-1 B``
             [m/N or m/(N s)], with gamma the structural loss factor.
         """
-        omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        B = self.input_matrix if inputs is None else self.input_matrix[:, list(inputs)]
-        rows = slice(None) if outputs is None else list(outputs)
+        omega = check_frequencies(omega)
+        B = self.input_matrix if inputs is None else self.input_matrix[:, _indices("inputs", inputs,
+                                                                                    self.input_matrix.shape[1])]
+        rows = slice(None) if outputs is None else _indices("outputs", outputs, self.position_output.shape[0])
         Cq, Cv = self.position_output[rows], self.velocity_output[rows]
         V = self.velocity_matrix
         out = np.empty((omega.size, Cq.shape[0], B.shape[1]), dtype=complex)
@@ -216,6 +220,52 @@ class SecondOrderSystem:
             dynamic = (1.0 + 1j * self.structural_damping) * self.stiffness - w**2 * self.mass + 1j * w * V
             out[k] = (Cq + 1j * w * Cv) @ np.linalg.solve(dynamic, B)
         return out
+
+
+def _indices(name, values, count):
+    """``values`` as a list of indices in ``[0, count - 1]``, else a one-line StudyError naming ``name``."""
+    items = list(values) if hasattr(values, "__iter__") and not isinstance(values, (str, bytes)) else None
+    if items is None or not all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < count
+                                for k in items):
+        raise StudyError(f"{name} = {brief(values)}: expected a sequence of indices in [0, {count - 1}]")
+    return [int(k) for k in items]
+
+
+def check_positions(name, points, blade, empty=False, along=False):
+    """``points`` as a tuple of positions on ``blade`` [m]: x in ``[0, span]``, ``(x, y)`` on a plate.
+
+    ``along``: x alone on a plate too (breakpoints); None: either form on a plate. StudyError, naming ``name``,
+    for no positions (unless ``empty``), or one that is not a number (a pair on a plate) on the blade.
+    """
+    if isinstance(points, (str, bytes, dict)) or not hasattr(points, "__len__") or (len(points) == 0 and not empty):
+        raise StudyError(f"{name} = {brief(points)}: expected a {'' if empty else 'non-empty '}sequence of positions "
+                         "on the blade [m]")
+    out = []
+    for k, at in enumerate(points):
+        key = f"{name}[{k}]"
+        pair = isinstance(at, (tuple, list, np.ndarray)) and np.shape(at) == (2,)
+        pairs = blade.model == "plate" and (pair if along is None else not along)
+        if pairs != pair:
+            raise StudyError(f"{key} = {brief(at)}: expected " + ("[x, y] on a plate" if pairs else "x [m]"))
+        x = check_range(key + ("[0]" if pairs else ""), at[0] if pairs else at, 0.0, blade.span)
+        out.append((x, check_range(f"{key}[1]", at[1], 0.0, blade.width)) if pairs else x)
+    return tuple(out)
+
+
+def check_part(name, value, kind, many=False):
+    """``value`` if it is a ``kind`` (a :class:`~sawblade.blade.Blade`, ...), or where ``many`` the tuple of its
+    items, each a ``kind``; else a one-line StudyError naming the argument (``actuators[0]``) and what it got."""
+    noun = f"{'an' if kind.__name__[0] in 'AEIOU' else 'a'} {kind.__name__} (sawblade.{kind.__name__}(...))"
+    if not many:
+        if not isinstance(value, kind):
+            raise StudyError(f"{name} must be {noun}; got {type(value).__name__}")
+        return value
+    if isinstance(value, (str, bytes, dict, kind)) or not hasattr(value, "__iter__"):
+        raise StudyError(f"{name} must be a sequence of {kind.__name__}; got {type(value).__name__}")
+    items = tuple(value)
+    for k, item in enumerate(items):
+        check_part(f"{name}[{k}]", item, kind)
+    return items
 
 
 class ParametricSystem:
@@ -261,18 +311,18 @@ class ParametricSystem:
     def __init__(self, blade: Blade, operation: Operation = Operation(), loads=(), actuators=(), sensors=(),
                  discretisation: Discretisation = Discretisation(), breakpoints=(), damping: Damping = Damping(),
                  degrees=None, observed=(), ends=()):
-        if blade.model == "plate":
+        if check_part("blade", blade, Blade).model == "plate":
             raise StudyError("blade.model = 'plate': plates are not supported by the string/beam model")
         self.blade = blade
-        self.operation = operation
-        self.loads = tuple(loads)
-        self.actuators = tuple(actuators)
-        self.sensors = tuple(sensors)
-        self.discretisation = discretisation
-        self.extra_breakpoints = tuple(breakpoints)
-        self.damping = damping
+        self.operation = check_part("operation", operation, Operation)
+        self.loads = check_part("loads", loads, Load, many=True)
+        self.actuators = check_part("actuators", actuators, Actuator, many=True)
+        self.sensors = check_part("sensors", sensors, Sensor, many=True)
+        self.discretisation = check_part("discretisation", discretisation, Discretisation)
+        self.extra_breakpoints = check_positions("breakpoints", breakpoints, blade, empty=True, along=True)
+        self.damping = check_part("damping", damping, Damping)
         span = blade.span
-        self.ends = tuple(ends)
+        self.ends = check_part("ends", ends, End, many=True)
         self.end_kinds, self.end_owners = end_kinds(self.ends, blade.model, span)
         for item in (*self.loads,):
             item.validate_on(span, ends=self.end_kinds)
@@ -281,8 +331,8 @@ class ParametricSystem:
 
             check_range(f"{item.name}.at", item.at, 0.0, span)
         points = [p for load in self.loads for p in (load.extent(span) if load.region or load.is_point else ())]
-        points += list(breakpoints)
-        self.observed = tuple(observed)
+        points += list(self.extra_breakpoints)
+        self.observed = check_positions("observed", observed, blade, empty=True, along=None)
         continuity = 0 if blade.model == "string" else 1
         optional = transducer_points(self.actuators, self.sensors, self.observed, continuity)
         self.basis = make_basis(discretisation.basis, span, discretisation.terms, points, continuity,
@@ -408,7 +458,8 @@ class ParametricSystem:
         Raises
         ------
         StudyError
-            For a name that is not an affine parameter of this model.
+            For a name that is not an affine parameter of this model, or a value that is not a finite number
+            (an operating point's parameter also out of :data:`~sawblade.blade.OPERATION_RANGES`).
 
         Warns
         -----
@@ -416,9 +467,12 @@ class ParametricSystem:
             For a spring of a free end set too stiff for its basis (:func:`unheld_spring`).
         """
         p = dict(self.parameters)
-        keys = [self.parameter_key(name) for name in overrides]
-        for key, value in zip(keys, overrides.values()):
-            p[key] = float(value)
+        keys = []
+        for name, value in overrides.items():
+            key = self.parameter_key(name)
+            value = value.item() if isinstance(value, np.ndarray) and value.shape == () else value
+            p[key] = check_range(key, value, *OPERATION_RANGES.get(key, ()), unit=OPERATION_RANGE_UNITS.get(key))
+            keys.append(key)
         for key in keys:
             warning = unheld_spring(self.ends, key, p, self.blade.bending_stiffness, self.blade.span)
             if warning:

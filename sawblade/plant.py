@@ -23,6 +23,8 @@ import scipy.linalg
 
 from .errors import StudyError
 from .lti.statespace import block_diagonal
+from .model import check_positions
+from .modes import check_model
 from .transducers import actuator_dynamics, sensor_dynamics
 
 __all__ = ["plant", "plant_matrices", "GeneralizedPlant", "generalized_plant"]
@@ -42,13 +44,6 @@ def _blocks(items):
         row += size
     D = np.diag([float(b[3][0, 0]) for b in items]).reshape(len(items), len(items))
     return A, B, C, D
-
-
-def _points(points):
-    """Positions as ``shape_functions`` takes them: x values, or (x, y) rows."""
-    if isinstance(points[0], (tuple, list)):
-        return np.array(points, dtype=float).reshape(len(points), 2)
-    return np.array(points, dtype=float)
 
 
 def plant_matrices(system, actuators, sensors):
@@ -105,6 +100,13 @@ def plant_matrices(system, actuators, sensors):
     return A, B, C, D, states
 
 
+def _transduced(model):
+    """``model`` if it is a parametric model with at least one actuator and one sensor, else a StudyError."""
+    if not check_model(model).actuators or not model.sensors:
+        raise StudyError("the plant needs at least one actuator and one sensor")
+    return model
+
+
 def plant(model, **parameters):
     """The open-loop plant from actuator commands to sensor outputs.
 
@@ -123,9 +125,7 @@ def plant(model, **parameters):
     """
     import control
 
-    if not model.actuators or not model.sensors:
-        raise StudyError("the plant needs at least one actuator and one sensor")
-    A, B, C, D, states = plant_matrices(model.at(**parameters), model.actuators, model.sensors)
+    A, B, C, D, states = plant_matrices(_transduced(model).at(**parameters), model.actuators, model.sensors)
     return control.ss(A, B, C, D, inputs=[f"actuator[{k}]" for k in range(B.shape[1])],
                       outputs=[f"sensor[{k}]" for k in range(C.shape[0])], states=states)
 
@@ -191,15 +191,18 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
     """
     import control
 
-    system = model.at(**parameters)
+    system = check_model(model).at(**parameters)
     A0, B0, C0, _, states = plant_matrices(system, model.actuators, model.sensors)
     n = system.size
     N = A0.shape[0]
     points_d = disturbances if disturbances is not None else (
         [d.at for d in getattr(model, "disturbances", ())] or [a.at for a in model.actuators])
+    if not len(points_d) and disturbances is None:
+        raise StudyError("the generalised plant needs disturbance points: give disturbances (the model has no "
+                         "disturbances and no actuators)")
     points_z = performance if performance is not None else [s.at for s in model.sensors]
-    phi_d = model.shape_functions(_points(points_d))
-    phi_z = model.shape_functions(_points(points_z))
+    phi_d = model.shape_functions(np.array(check_positions("disturbances", points_d, model.blade), dtype=float))
+    phi_z = model.shape_functions(np.array(check_positions("performance", points_z, model.blade), dtype=float))
     factor = scipy.linalg.cho_factor(system.mass)
     B_d = np.zeros((N, len(points_d)))
     B_d[n:2 * n] = scipy.linalg.cho_solve(factor, phi_d.T)

@@ -20,8 +20,10 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
+from .blade import OPERATION_RANGES, check_range
+from .bounds import MAX_COUNT
 from .errors import StudyError
-from .modes import STABILITY_NAMES, damping_ratios, eigenmodes, hermitian, mode_count
+from .modes import STABILITY_NAMES, check_model, damping_ratios, eigenmodes, hermitian, mode_count
 from .progress import progress_bar
 from .units import unit_label
 
@@ -363,6 +365,10 @@ def _sweep_values(values, key):
         shown = repr(values)
         raise StudyError(f"values = {shown if len(shown) <= 60 else shown[:57] + '...'} for {key}: expected a "
                          "non-empty sequence of numbers")
+    if array.size > MAX_COUNT:   # before any is solved
+        raise StudyError(f"values for {key}: {array.size} values; allowed: at most {MAX_COUNT}")
+    for value in (array.min(), array.max()):   # the values ParametricSystem.resolve takes for the same key
+        check_range(f"values for {key}: {key}", float(value), *OPERATION_RANGES.get(key, ()))
     return array
 
 
@@ -389,7 +395,7 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     xarray.Dataset
         See :func:`modes_dataset`.
     """
-    count = mode_count(6 if count is None else count, model.size)
+    count = mode_count(6 if count is None else count, check_model(model).size)
     key = model.parameter_key(parameter)
     values = _sweep_values(values, key)
     if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:

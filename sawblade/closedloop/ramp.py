@@ -59,8 +59,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..bounds import MAX_COUNT, MAX_MODES, brief, check_number
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
+from ..modes import check_model
 from ..progress import progress_bar
 from .responses import RESONANCE_DAMPING
 from .speed_varying import speed_varying_loop
@@ -430,9 +432,11 @@ def _energy_factor(W):
         return None
 
 
-def _check_count(name, value, low=1):
+def _check_count(name, value, low=1, high=None):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
         raise StudyError(f"{name} = {value!r}: must be an integer >= {low}")
+    if high is not None and value > high:   # a count that allocates in proportion: bounded before it does
+        raise StudyError(f"{name} = {value}: allowed range is [{low}, {high}]")
     return int(value)
 
 
@@ -524,6 +528,7 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         model = study.model()
         if disturbances is None and study.disturbances:
             disturbances = study.disturbances
+    check_model(model)
     if isinstance(ramp, str):
         ramp = parse_ramp(ramp, option="ramp")
     if not isinstance(ramp, SpeedRamp):
@@ -534,12 +539,14 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         check_within_grid(controller.speeds, ramp.start, ramp.stop, f"ramp {ramp.describe()}", "controller")
     points_per_period = _check_positive("points_per_period", points_per_period)
     growth_limit = _check_positive("growth_limit", growth_limit)
-    amplitude = float(amplitude)
+    amplitude = check_number("amplitude", amplitude)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise StudyError(f"seed = {brief(seed)}: must be an integer >= 0")
     intensity = _check_positive("intensity", intensity, allow_zero=True)
     max_steps = _check_count("max_steps", max_steps)
     max_samples = _check_count("max_samples", max_samples, 2)
-    frozen_points = _check_count("frozen_points", frozen_points, 2)
-    frozen_modes = _check_count("frozen_modes", frozen_modes)
+    frozen_points = _check_count("frozen_points", frozen_points, 2, MAX_COUNT)
+    frozen_modes = _check_count("frozen_modes", frozen_modes, 1, MAX_MODES)
     if modes is not None:
         modes = _check_count("modes", modes)
         if modes > model.size:

@@ -19,8 +19,9 @@ import time
 
 import numpy as np
 
-from ..errors import StudyError
-from .certify import StabilityCertificate, certify_polynomial, state_polynomial
+from ..bounds import check_kind
+from ..modes import check_model
+from .certify import StabilityCertificate, certify_polynomial, parameter_interval, state_polynomial
 
 __all__ = ["certify_schedule", "frozen_controller", "frozen_peak_gains", "compare_controllers",
            "sampled_loop_check", "SAMPLED_TOLERANCE"]
@@ -72,11 +73,12 @@ def certify_schedule(system, K, interval=None, sign=-1, **fixed):
     ramp simulations of :func:`compare_controllers`).
     """
     start = time.perf_counter()
+    check_model(system, "system")
+    check_kind("K", K, "a ScheduledController (the controller of a [[controller]] of kind = 'scheduled')", "speeds",
+               "breakpoints", "degree")
     if interval is None:
         interval = (float(K.speeds[0]), float(K.speeds[-1]))
-    a, b = (float(x) for x in interval)
-    if not (math.isfinite(a) and math.isfinite(b) and a < b):
-        raise StudyError(f"interval = ({a:g}, {b:g}): need start < stop, both finite")
+    a, b = parameter_interval(interval)
     key = system.parameter_key("speed")
     edges = K.breakpoints((a, b))
     pieces = []

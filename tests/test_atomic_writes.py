@@ -45,6 +45,9 @@ class _Half:
         self.stream.flush()
         raise _full_disk()
 
+    def read(self, *args):   # reading works: an output's check reads what it would replace
+        return self.stream.read(*args)
+
     def __enter__(self):
         return self
 

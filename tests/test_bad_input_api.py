@@ -140,7 +140,7 @@ CASES = [
       for name, label, value, expect in (
           ("speed", "word", "fast", ["speed = 'fast': expected a number"]),
           ("speed", "nan", float("nan"), ["speed = nan: must be a finite number in [0, 100000]"]),
-          ("speed", "negative", -1.0, ["speed = -1: allowed range is [0, 100000]"]),
+          ("speed", "negative", -1.0, ["speed = -1 m/s: allowed range is [0, 100000] m/s"]),
           ("eta", "2", 2.0, ["eta = 2: allowed range is [0, 1]"]),
           ("tension", "none", None, ["tension = None: expected a number"]))],
     call("modes-at-an-infinite-tension", lambda: _model().modes(4, tension=float("inf")),

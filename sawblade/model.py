@@ -48,8 +48,8 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load, Operation, Sensor,
-                    check_range, end_kinds)
+from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load,
+                    Operation, Sensor, check_range, end_kinds)
 from .bounds import brief
 from .errors import SawbladeWarning, StudyError
 from .lti.frequency import check_frequencies
@@ -657,7 +657,18 @@ class ParametricSystem:
             speeds it reproduces the full model's low modes over the whole range
             far better than as many stationary modes (MODEL.md section 1).
         """
-        count = 12 if count is None else int(count)
+        from .modes import mode_count
+
+        count = 12 if count is None else mode_count(count, self.size)
+        samples = np.atleast_1d(np.asarray(samples, dtype=object))
+        if samples.ndim != 1 or not samples.size:
+            raise StudyError(f"samples = {brief(samples.tolist())}: expected a sequence of 1 or more values of "
+                             f"{parameter!r}")
+        samples = [check_range(f"samples[{k}]", value, *OPERATION_RANGES.get(self.parameter_key(parameter), ()),
+                               unit=OPERATION_RANGE_UNITS.get(self.parameter_key(parameter)))
+                   for k, value in enumerate(samples)]
+        if not (isinstance(tolerance, (int, float)) and 0.0 <= tolerance < 1.0):
+            raise StudyError(f"tolerance = {brief(tolerance)}: expected a number in [0, 1)")
         columns, shapes = [], {} if shapes is None else shapes
         for value in samples:
             if float(value) not in shapes:

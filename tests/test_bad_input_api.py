@@ -143,6 +143,15 @@ CASES = [
           ("speed", "negative", -1.0, ["speed = -1 m/s: allowed range is [0, 100000] m/s"]),
           ("eta", "2", 2.0, ["eta = 2: allowed range is [0, 1]"]),
           ("tension", "none", None, ["tension = None: expected a number"]))],
+    # before: numpy's 'need at least one array to concatenate'; a negative speed was solved, tolerance = 2 kept
+    # no vector and then failed in the projection
+    *[call(f"reduced-{label}", lambda args=args: _model().reduced(*args[:1], **args[1]), expect)
+      for label, args, expect in (
+          ("no-samples", ([], {}), ["samples = []", "1 or more values of 'speed'"]),
+          ("word", (["x"], {}), ["samples[0] = 'x': expected a number"]),
+          ("negative-speed", ([-5.0], {}), ["samples[0] = -5 m/s: allowed range is [0, 100000] m/s"]),
+          ("tolerance-2", ([0.0, 30.0], {"tolerance": 2}), ["tolerance = 2", "[0, 1)"]),
+          ("count-0", ([0.0], {"count": 0}), ["count = 0", "whole number of modes"]))],
     call("modes-at-an-infinite-tension", lambda: _model().modes(4, tension=float("inf")),
          ["tension = inf: must be a finite number in [-1e+12, 1e+12]"]),
     # before: ValueError 'array must not contain infs or NaNs'; tol = -1 was used as given

@@ -107,7 +107,8 @@ def test_sensor_range_has_units_and_is_validated():
     data["sensor"][0]["range"] = "2 mm"
     assert sb.parse_study(data, source="x").sensors[0].range == pytest.approx(2e-3)
     assert math.isinf(sb.Sensor(at=0.3).range)
-    for bad, message in (("2 m/s", "length"), (-1.0, "positive"), (0.0, "positive")):
+    for bad, message in (("2 m/s", "length"), (-1.0, r"range = -1 m: allowed range is \[1e-12, 100000\] m"),
+                         (0.0, r"range = 0 m: allowed range is \[1e-12, 100000\] m")):
         data["sensor"][0]["range"] = bad
         with pytest.raises(StudyError, match=message):
             sb.parse_study(data, source="x")

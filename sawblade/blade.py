@@ -34,6 +34,7 @@ __all__ = [
     "Damping",
     "check_range",
     "check_position",
+    "position_x",
     "LOAD_UNITS",
 ]
 

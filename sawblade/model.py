@@ -48,7 +48,7 @@ import scipy.linalg
 
 from . import operators
 from .basis import make_basis
-from .blade import Blade, Damping, Discretisation, Operation, end_kinds
+from .blade import Blade, Damping, Discretisation, Operation, end_kinds, position_x
 from .errors import SawbladeWarning, StudyError
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_parameters", "end_terms",
@@ -798,7 +798,7 @@ def sprung_points(loads, guides=()):
     each elastic guide's slope (kind 1). A stiff point spring ordered among the rest would enter every
     stiffness entry, and its rounding would hide the blade (the narrow rig past its critical speed with
     1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep)."""
-    points = [(load.extent(float("inf"))[0], 0) for load in loads if load.kind == "spring" and load.is_point]
+    points = [(position_x(load.at), 0) for load in loads if load.kind == "spring" and load.is_point]
     points += [(guide.at, 1) for guide in guides if guide.rotation == "elastic"]
     return tuple(points)
 

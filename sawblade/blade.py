@@ -723,7 +723,7 @@ class End:
                 k_t = check_range(f"{self.name}.k_T", k_t, 0.0, MAX_END_STIFFNESS, unit="N/m")
             _set(self, "k_T", float(k_t))
             _set(self, "k_R", 0.0 if self.k_R is None else check_range(f"{self.name}.k_R", self.k_R, 0.0,
-                                                                        MAX_END_STIFFNESS))
+                                                                        MAX_END_STIFFNESS, unit="N*m/rad"))
         else:
             stiff = {"pinned": (math.inf, 0.0), "clamped": (math.inf, math.inf), "free": (0.0, 0.0)}[self.model]
             _set(self, "k_T", stiff[0])

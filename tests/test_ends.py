@@ -625,3 +625,11 @@ def test_free_free_beam_has_two_rigid_modes_and_the_clamped_frequencies():
     assert np.all(np.abs(omega[:2]) < 1e-6 * omega[2])
     exact = ee.stationary_frequencies(ee.clamped_clamped_roots(4), RHO_A, EI, SPAN)
     assert np.abs(omega[2:] / exact - 1).max() < 1e-10
+
+
+def test_end_spring_range_errors_name_their_units():
+    # k_T gave its unit and k_R did not ('end.k_R = -1: allowed range is [0, 1e+12]')
+    with pytest.raises(StudyError, match=r"^end\.k_R = -1 N m/rad: allowed range is \[0, 1e\+12\] N m/rad$"):
+        End(0.0, "elastic", k_R=-1.0)
+    with pytest.raises(StudyError, match=r"^end\.k_T = -1 N/m: allowed range is \[0, 1e\+12\] N/m$"):
+        End(0.0, "elastic", k_T=-1.0)

@@ -131,23 +131,23 @@ _EXTREME_WHY = "products of such numbers overflow or vanish in the model and its
 _RATE_WHY = "a pole beyond these makes the plant too stiff to resolve"
 
 
-def _finite_or_inf(key, value, low, high, why, meaning):
-    """``float(value)`` in ``[low, high]`` (:func:`check_range`), or ``inf``, which means ``meaning``."""
+def _finite_or_inf(key, value, low, high, why, meaning, unit):
+    """``float(value)`` in ``[low, high]`` (:func:`check_range`, in ``unit``), or ``inf``, which means ``meaning``."""
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise StudyError(f"{key} = {brief(value)}: must be a positive number (or inf)")
     if value == math.inf:
         return math.inf
     why = f"{why}; or inf: {meaning}"
     if math.isnan(value) or value == -math.inf:
-        raise StudyError(f"{key} = {value}: allowed range is [{low:g}, {high:g}] ({why})")
-    return check_range(key, value, low, high, why=why)
+        raise StudyError(f"{key} = {value}: allowed range is [{low:g}, {high:g}] {unit_label(unit)} ({why})")
+    return check_range(key, value, low, high, why=why, unit=unit)
 
 
 def _check_rate(key, value, infinite=False):
     """A rate [rad/s] in [MIN_RATE, MAX_RATE]; ``inf`` too where ``infinite`` (an ideal transducer)."""
     if infinite:
-        return _finite_or_inf(key, value, MIN_RATE, MAX_RATE, _RATE_WHY, "ideal")
-    return check_range(key, value, MIN_RATE, MAX_RATE, why=_RATE_WHY)
+        return _finite_or_inf(key, value, MIN_RATE, MAX_RATE, _RATE_WHY, "ideal", "rad/s")
+    return check_range(key, value, MIN_RATE, MAX_RATE, why=_RATE_WHY, unit="rad/s")
 
 
 #: why a saturation limit or a sensor's range is bounded
@@ -536,9 +536,9 @@ class Actuator:
         _set(self, "damping_ratio", check_range(
             f"{self.name}.damping_ratio", self.damping_ratio, 0.0, MAX_ACTUATOR_DAMPING,
             why="beyond it the two real poles lie more than 4e6 apart"))
-        for key, high in (("force_limit", MAX_LOAD), ("current_limit", MAX_CURRENT)):
+        for key, high, unit in (("force_limit", MAX_LOAD, "N"), ("current_limit", MAX_CURRENT, "A")):
             _set(self, key, _finite_or_inf(f"{self.name}.{key}", getattr(self, key), MIN_LIMIT, high, _LIMIT_WHY,
-                                           "none"))
+                                           "none", unit))
 
 
 @dataclass(frozen=True)
@@ -584,8 +584,10 @@ class Sensor:
         _set(self, "bandwidth", _check_rate(f"{self.name}.bandwidth", self.bandwidth, infinite=True))
         _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0, 10.0 ** EXTREME_DECADES,
                                         why=_EXTREME_WHY))
+        velocity = self.measures == "velocity"
         _set(self, "range", _finite_or_inf(f"{self.name}.range", self.range, MIN_LIMIT,
-                                           MAX_SPEED if self.measures == "velocity" else MAX_SPAN, _LIMIT_WHY, "none"))
+                                           MAX_SPEED if velocity else MAX_SPAN, _LIMIT_WHY, "none",
+                                           "m/s" if velocity else "m"))
 
 
 @dataclass(frozen=True)

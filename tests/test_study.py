@@ -341,6 +341,22 @@ def test_negative_thickness():
         study(material={"density": "-1 g/cm^3"})
 
 
+def test_transducer_range_errors_name_their_units():
+    """Rates, saturation limits and sensor ranges out of range: before, their values and ranges without a unit
+    ('actuator.force_limit = 1e+300: allowed range is [1e-12, 1e+12]')."""
+    from sawblade.blade import Actuator, Sensor
+
+    for make, message in (
+            (lambda: Actuator(0.3, force_limit=1e300), r"force_limit = 1e\+300 N: allowed range is \[1e-12, 1e\+12\] N "),
+            (lambda: Actuator(0.3, current_limit=math.nan), r"current_limit = nan: allowed range is \[1e-12, 1e\+06\] A "),
+            (lambda: Sensor(0.3, range=0.0), r"range = 0 m: allowed range is \[1e-12, 100000\] m "),
+            (lambda: Sensor(0.3, range=1e9, measures="velocity"), r"range = 1e\+09 m/s: allowed range is .* m/s "),
+            (lambda: Sensor(0.3, bandwidth=-1.0), r"bandwidth = -1 rad/s: allowed range is \[0\.001, 1e\+10\] rad/s "),
+            (lambda: Actuator(0.3, model="second_order", natural_frequency=1e300), r"natural_frequency = 1e\+300 rad/s")):
+        with pytest.raises(StudyError, match=message):
+            make()
+
+
 def test_poisson_ratio_half():
     with pytest.raises(StudyError, match=r"material\.poisson_ratio = 0\.5: allowed range is \(-1, 0\.5\)"):
         study(material={"poisson_ratio": 0.5})

@@ -46,21 +46,21 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
 
     sec = report.section(title)
     dims = [d for d in ds["stable"].dims if d != "controller"]
-    sec.text(f"Controllers designed at {_describe_point(_design_point_of(ds))} and held fixed, in closed loop "
+    designed = _describe_point(_design_point_of(ds))
+    sec.text(f"Controllers designed at {designed} and held fixed, in closed loop "
              f"(u = -K y) with the full plant (the converged modes plus the rest of the model, as stated above) over "
              + " x ".join(f"{ds[d].attrs.get('long_name', d)} ({ds.sizes[d]} values)" for d in dims) + "."
              + (" b(P, K) is the generalised stability margin at each point." if "stability_margin" in ds else "")
              + (" The nu-gap is measured from the design plant; where it is below the design margin b(P0, K), "
                 "stability is guaranteed by the nu-gap test." if "robustly_stable" in ds else ""))
     x_dim = max(dims, key=lambda d: ds.sizes[d])
-    rows = _certified_rows(entries or (), x_dim)
-    point = _design_point_of(ds)
+    bars = _certified_rows(entries or (), x_dim)
     ranges = " x ".join(f"{ds[d].attrs.get('long_name', d)} " + (
         f"{float(ds[d].min()):g} to {float(ds[d].max()):g}" if ds.sizes[d] > 2 else
         "= " + ", ".join(f"{float(v):g}" for v in ds[d].values)) + _unit_of(ds[d]) for d in dims)
     name = save_figure(files, out / f"{stem}.png",
-                       plots_robust.robustness(ds, title=f"{title}\n{ranges}\ndesigned at {_describe_point(point)}",
-                                               certified=rows))
+                       plots_robust.robustness(ds, title=f"{title}\n{ranges}\ndesigned at {designed}",
+                                               certified=bars))
     panels = ["closed-loop H2 norm from the (first) disturbance force to the deflection"]
     if "stability_margin" in ds:
         panels.append("b(P, K) of each controller on a log axis" + (" with the nu-gap from the design plant (black)"
@@ -69,7 +69,7 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
         panels.append("peak gain from the disturbance to the deflection, the worst sinusoidal amplification "
                       "(grey: open loop)")
     panels.append("largest real part of the closed-loop poles (grey: open loop)")
-    if rows:
+    if bars:
         panels.append(f"where each loop's stability is certified for every {ds[x_dim].attrs.get('long_name', x_dim)}"
                       " between the samples (bars; hatched: undecided), its boundaries the exact imaginary-axis "
                       "crossings")

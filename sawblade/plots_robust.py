@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .plots import MARKERS, axis_label, finish, legend_beside, line_style, pyplot, shade_beyond_band
+from .plots import DASHES, MARKERS, axis_label, finish, legend_beside, line_style, pyplot, shade_beyond_band
 
 __all__ = ["robustness", "stability_limits", "envelope_history", "CERTIFIED"]
 
@@ -66,7 +66,6 @@ def robustness(dataset, title=None, disturbance=0, certified=None):
     bars, axes = (axes[-1], axes[:-1]) if rows else (None, axes)
     ax_b = axes[1] if margin else None
     ax_peak = axes[1 + margin] if peak else None
-    styles = ["-", "--", ":", "-."]
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     names = [str(n) for n in dataset["controller"].values]
     combos = list(itertools.product(*(dataset[d].values for d in others)))
@@ -74,7 +73,7 @@ def robustness(dataset, title=None, disturbance=0, certified=None):
         where = dict(zip(others, combo))
         sub = dataset.sel(where)
         suffix = "".join(f", {k} = {v:g}" for k, v in where.items())
-        style = styles[j % len(styles)]
+        style = DASHES[j % len(DASHES)]
         for i, name in enumerate(names):
             s = sub.sel(controller=name)
             look = {"color": colours[i % len(colours)], "marker": MARKERS[i % len(MARKERS)], "ms": 3.5,

@@ -670,6 +670,10 @@ def _analyse_certify(args, study, K, overs):
     return {"certified": entries, "loop": "closed" if K is not None else "open"}, "\n".join([what] + rows)
 
 
+#: what ``simulate --out DIR`` writes in DIR: the histories and their figure
+RAMP_FILES = ("ramp.nc", "ramp.png")
+
+
 def _cmd_simulate(args, study):
     from pathlib import Path
 
@@ -695,7 +699,10 @@ def _cmd_simulate(args, study):
 
             check_within_grid(K.speeds, ramp.start, ramp.stop, f"--ramp {args.ramp}", f"controller {args.controller}")
     if args.out is not None:
-        (output_file if Path(args.out).suffix == ".nc" else output_folder)("--out", args.out)
+        if Path(args.out).suffix == ".nc":
+            output_file("--out", args.out)
+        else:
+            output_folder("--out", args.out, RAMP_FILES[0], "netcdf")
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
     if args.out:
@@ -704,7 +711,7 @@ def _cmd_simulate(args, study):
             data, figure = out, out.with_suffix(".png")
         else:
             out.mkdir(exist_ok=True)
-            data, figure = out / "ramp.nc", out / "ramp.png"
+            data, figure = (out / name for name in RAMP_FILES)
         ds = result.dataset()
         from .plots import ramp_response, save
 

@@ -135,8 +135,13 @@ def writing(option, path):
         raise StudyError(f"{option} {path!r}: cannot write there ({reason[:200]})") from None
 
 
-def output_folder(option, path):
-    """Refuse an output folder that cannot be made or written (its parent must exist)."""
+def output_folder(option, path, inside="report.html", replaces="report"):
+    """Refuse an output folder that cannot be made or written (its parent must exist).
+
+    In an existing folder, ``inside`` is the file the command writes there, held as :func:`output_file` holds an
+    output (``replaces``, a key of :data:`REPLACES`): run's ``report.html`` replaces only a report sawblade wrote,
+    simulate's ``ramp.nc`` only NetCDF.
+    """
     from pathlib import Path
 
     if not path.strip():
@@ -144,8 +149,8 @@ def output_folder(option, path):
     target = Path(path)
     if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
         raise StudyError(f"{option} {path!r}: is a file; expected a folder (made if missing, in an existing folder)")
-    if target.is_dir():   # a folder of the user's: its report.html is replaced only if it is sawblade's
-        output_file(option, str(target / "report.html"), "report")
+    if target.is_dir():   # a folder of the user's: the file written there replaces only one of its kind
+        output_file(option, str(target / inside), replaces)
     else:
         output_file(option, str(target))
     return path

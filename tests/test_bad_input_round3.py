@@ -300,3 +300,25 @@ def test_controller_that_is_a_named_pipe(capsys, tmp_path, command):
     status = main([names.get(a, a) for a in command] + ["--controller", str(tmp_path / "K.pipe")])
     lines = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and "K.pipe': is not a regular file (a device, pipe or socket)" in lines[0]
+
+
+def test_simulate_into_a_folder_holds_its_own_file_not_runs_report(capsys, tmp_path):
+    """simulate --out DIR writes DIR/ramp.nc and DIR/ramp.png: before, a report.html of the user's there was
+    refused (the check of run's folder) while a ramp.nc of the user's was replaced without a word; now ramp.nc
+    replaces only NetCDF, and the report is left alone."""
+    from sawblade.cli import main
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_text("<html>my own report</html>")
+    (out / "ramp.nc").write_text("my notes")
+    (tmp_path / "s.toml").write_text(BASE)
+    argv = ["simulate", str(tmp_path / "s.toml"), "--ramp", "speed=0:5:0.05", "--out", str(out)]
+    status = main(argv)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and "ramp.nc" in lines[0] and "is not a NetCDF file" in lines[0], lines
+    assert (out / "ramp.nc").read_text() == "my notes"
+    (out / "ramp.nc").unlink()
+    assert main(argv) == 0
+    assert (out / "report.html").read_text() == "<html>my own report</html>"
+    assert {p.name for p in out.iterdir()} == {"report.html", "ramp.nc", "ramp.png"}

@@ -267,10 +267,12 @@ class PiecewisePolynomialBasis(Basis):
     same space either way; free ends keep the order of degree, in which the
     rigid-body modes are exact. The same holds for a stiff point spring
     inside the span (``sprung_points``): its node's value (or slope) function
-    comes last, and the spring sits on it alone. Degrees are shared out half equally among the elements and half
-    in proportion to their (effective) lengths, so that a short element
-    between close load points or guides is not left at the lowest degree,
-    where it would limit the whole model's accuracy.
+    comes last, and the spring sits on it alone.
+
+    Degrees are shared out half equally among the elements and half in
+    proportion to their (effective) lengths, so that a short element between
+    close load points or guides is not left at the lowest degree, where it
+    would limit the whole model's accuracy.
     """
 
     def __init__(self, span, terms, breakpoints=(), continuity=0, degrees=None, wavenumbers=(), optional=(),

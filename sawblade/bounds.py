@@ -89,6 +89,15 @@ def check_within_grid(grid, low, high, what, name):
     word. ``what`` names the ramp in the message (``"ramp.speed = '0:60:10'"``), ``name`` the schedule
     (``"[[controller]] 'S'"``, ``"controller K.json"``).
 
+    Parameters
+    ----------
+    grid : sequence of float
+        The schedule's grid speeds [m/s], increasing.
+    low, high : float
+        The ramp's first and last speed [m/s], either way round.
+    what, name : str
+        The ramp and the schedule, as the message names them.
+
     Raises
     ------
     StudyError

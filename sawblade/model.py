@@ -767,6 +767,24 @@ def unheld_spring(ends, key, parameters, bending_stiffness, span):
     and slope at the end; a spring there enters every stiffness entry, and rounding of ``k phi_m phi_n`` is
     the blade's own stiffness once the spring's compliance relative to the blade's, ``EI / (k_R l)`` or
     ``(R0 / l + EI / l^3) / k_T``, falls below :data:`UNHELD_COMPLIANCE`.
+
+    Parameters
+    ----------
+    ends : sequence of End
+        The model's ends, indexed as in ``key``.
+    key : str
+        A parameter key; only ``end.K.k_T`` [N/m] and ``end.K.k_R`` [N m/rad] are judged.
+    parameters : dict
+        The resolved parameters (``tension`` [N] and the spring's value).
+    bending_stiffness : float
+        ``EI`` [N m^2].
+    span : float
+        ``l`` [m].
+
+    Returns
+    -------
+    str or None
+        The warning's text.
     """
     parts = key.split(".")
     if len(parts) != 3 or parts[0] != "end" or parts[2] not in ("k_T", "k_R"):
@@ -785,10 +803,19 @@ def unheld_spring(ends, key, parameters, bending_stiffness, span):
 
 
 def sprung_ends(owners):
-    """Per side (``x = 0``, ``x = span``), whether springs act on what the end leaves free: an elastic end
-    (``owners`` the :class:`~sawblade.blade.End` or None at each side, as :func:`~sawblade.blade.end_kinds`
-    gives them), whose value and slope the basis then carries on its last functions alone
-    (:class:`~sawblade.basis.PiecewisePolynomialBasis`)."""
+    """Per side (``x = 0``, ``x = span``), whether springs act on what the end leaves free: an elastic end,
+    whose value and slope the basis then carries on its last functions alone
+    (:class:`~sawblade.basis.PiecewisePolynomialBasis`).
+
+    Parameters
+    ----------
+    owners : (End or None, End or None)
+        The :class:`~sawblade.blade.End` at each side, or None, as :func:`~sawblade.blade.end_kinds` gives them.
+
+    Returns
+    -------
+    (bool, bool)
+    """
     return tuple(end is not None and end.model == "elastic" for end in owners)
 
 
@@ -797,7 +824,20 @@ def sprung_points(loads, guides=()):
     (:class:`~sawblade.basis.PiecewisePolynomialBasis`): each point spring's value (kind 0) and, on a plate,
     each elastic guide's slope (kind 1). A stiff point spring ordered among the rest would enter every
     stiffness entry, and its rounding would hide the blade (the narrow rig past its critical speed with
-    1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep)."""
+    1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep).
+
+    Parameters
+    ----------
+    loads : sequence of Load
+        The model's loads; its point springs are taken.
+    guides : sequence of Guide
+        A plate's guides; those with ``rotation = "elastic"`` are taken.
+
+    Returns
+    -------
+    tuple of (float, int)
+        ``(x [m], kind)``: kind 0 the value, 1 the slope.
+    """
     points = [(position_x(load.at), 0) for load in loads if load.kind == "spring" and load.is_point]
     points += [(guide.at, 1) for guide in guides if guide.rotation == "elastic"]
     return tuple(points)

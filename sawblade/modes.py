@@ -403,7 +403,18 @@ def _second(H, n, wanted, top):
 
 def damping_ratios(eigenvalues):
     """``zeta = -Re(lambda) / |lambda|`` [-] of each eigenvalue: 0 (never -0) for an undamped mode or a zero
-    eigenvalue."""
+    eigenvalue.
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        Eigenvalues ``lambda`` [1/s], any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        The damping ratios [-], of the same shape.
+    """
     lam = np.asarray(eigenvalues)
     mag = np.abs(lam)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -425,6 +436,16 @@ def stiffness_solver(stiffness):
     left no mode resolved; a stiffness singular because the blade diverges stays singular when scaled. The
     one test of both solvers that invert ``K`` (:func:`eigenmodes`' general route and
     :func:`lowest_general`).
+
+    Parameters
+    ----------
+    stiffness : array_like
+        The square stiffness matrix ``K`` of a second-order system, in its generalised coordinates.
+
+    Returns
+    -------
+    callable or None
+        ``solve(b)``: ``K^-1 b`` for a vector or a matrix of columns ``b``; None where ``K`` is judged singular.
     """
     K = np.asarray(stiffness, dtype=float)
     diagonal = np.abs(np.diag(K))

@@ -94,7 +94,20 @@ def unit_label(unit):
 
 
 def position_label(at):
-    """A point on the blade as text shows it: ``"x = 0.3 m"``, or ``"(x, y) = (0.3, 0.02) m"`` on a plate."""
+    """A point on the blade as text shows it: ``"x = 0.3 m"``, or ``"(x, y) = (0.3, 0.02) m"`` on a plate.
+
+    Parameters
+    ----------
+    at : float or (float, float)
+        The position along the span ``x`` [m], or ``(x, y)`` [m] on a plate.
+
+    Returns
+    -------
+    str
+
+    >>> position_label(0.25), position_label((0.3, 0.02))
+    ('x = 0.25 m', '(x, y) = (0.3, 0.02) m')
+    """
     if isinstance(at, (int, float)) or getattr(at, "ndim", 1) == 0:
         return f"x = {float(at):g} m"
     return f"(x, y) = ({float(at[0]):g}, {float(at[1]):g}) m"

@@ -19,7 +19,7 @@ from .files import replacing
 
 __all__ = ["pyplot", "campbell", "mode_shapes", "plate_mode_shapes", "travelling_wave", "convergence_plot", "bode", "save",
            "disturbance_response", "time_histories", "noise_sensitivity", "singular_value_plot", "ramp_response",
-           "shade_beyond_band", "finish", "axis_label", "legend_beside", "line_style", "MARKERS", "DASHES"]
+           "shade_beyond_band", "finish", "ERROR_FLOOR", "axis_label", "legend_beside", "line_style", "MARKERS", "DASHES"]
 
 
 def pyplot():
@@ -315,14 +315,14 @@ def convergence_plot(dataset, title=None, tolerance=None, rounding=None):
     rounding : float, optional
         Errors below it are the eigen-solver's rounding, not the
         discretisation's: shaded (``gid`` :data:`ROUNDING`). Errors of 0 (or
-        below 1e-16) are drawn at 1e-16 with open markers.
+        below :data:`ERROR_FLOOR`) are drawn at it with open markers.
     """
     from matplotlib.lines import Line2D
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.5, 4.5))
     err = dataset["relative_error"]
-    floor = 1e-16
+    floor = ERROR_FLOOR
     bases = [str(b) for b in dataset["basis"].values]
     dashes = {basis: DASHES[j % len(DASHES)] for j, basis in enumerate(bases)}
     clipped = False
@@ -669,6 +669,10 @@ def _flagged_legend(ax, flags):
 
 #: The ``gid`` of the span :func:`shade_beyond_band` draws.
 BEYOND_BAND = "beyond converged band"
+
+#: The smallest relative error :func:`convergence_plot` draws on its log axis: 0 and errors below it are drawn
+#: at it, with open markers.
+ERROR_FLOOR = 1e-16
 
 #: The ``gid`` of the band tolerance's line on :func:`convergence_plot`.
 BAND_TOLERANCE = "band tolerance"

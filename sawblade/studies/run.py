@@ -360,8 +360,8 @@ def _run_study(study, out, progress, scheduler, report, log=None):
                    f"basis (line style), against {against}; dotted: the band tolerance "
                    f"({analysis.band_tolerance:g}), below which a mode counts as converged; grey: below "
                    f"{ROUNDING_ERROR:.2g}, the eigen-solver's rounding"
-                   + ("; open markers: an error of 0 or below 1e-16, drawn at 1e-16" if
-                      bool((ds["relative_error"] < 1e-16).any()) else "") + ".")
+                   + (f"; open markers: an error of 0 or below {plots.ERROR_FLOOR:g}, drawn at {plots.ERROR_FLOOR:g}"
+                      if bool((ds["relative_error"] < plots.ERROR_FLOOR).any()) else "") + ".")
         rows = [[str(basis), int(n)] + [float(v) for v in ds["relative_error"].sel(basis=basis, terms=n).values]
                 for basis in ds["basis"].values for n in ds["terms"].values]
         sec.table(["basis", "terms"] + [f"mode {m}" for m in ds["mode"].values], rows,

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 
 from ..closedloop.linear_limits import actuator_limits, judge, point_limits
 from ..closedloop.ramp import simulate_ramp
 from ..errors import StudyError
 from ..optional import write_netcdf
+from ..study.controllers import file_stem
 from ..units import position_label
 from .grids import design_all
 from .output import add_figure
@@ -128,7 +128,7 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
              "Peaks and RMS values are taken over every step.")
     stems = []
     for name, result in results.items():
-        stem = "startup_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+        stem = f"startup_{file_stem(name)}"
         write_netcdf(result.dataset(), out / f"{stem}.nc")
         files.append(out / f"{stem}.nc")
         stems.append(f"{stem}.nc")

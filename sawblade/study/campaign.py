@@ -69,7 +69,8 @@ def is_campaign(path):
 
 
 def campaign_table(path):
-    """The checked ``[campaign]`` table of a campaign file, its studies not yet read::
+    """The checked ``[campaign]`` table of a campaign file, its studies not yet parsed (each file is read only to
+    refuse a campaign file among them)::
 
         [campaign]
         title = "..."
@@ -83,7 +84,8 @@ def campaign_table(path):
     Raises
     ------
     StudyError
-        For unknown keys, a missing or too long list, or two studies of one name.
+        For unknown keys, a missing or too long list, two studies of one name, or a campaign file (this one or
+        another) listed as a study.
     """
     path = Path(path)
     data = read_toml(path)

@@ -366,7 +366,7 @@ def _cmd_converge(args, study):
         "frequencies_rad_s": {b: ds["frequency"].sel(basis=b).values.tolist() for b in bases},
         "relative_error": {b: ds["relative_error"].sel(basis=b).values.tolist() for b in bases},
     }
-    rows = [f"relative error of each mode's eigenvalue against the polynomial model with "
+    rows = [f"relative error of each mode's eigenvalue against the {ds.attrs['reference_basis']} model with "
             f"{payload['reference_terms']} terms; -: the model has fewer modes"]
     for b in bases:
         rows.append(f"{b}: terms, then modes 1..{ds.sizes['mode']}")

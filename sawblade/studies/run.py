@@ -8,7 +8,6 @@ writes files, and none re-implements a computation found elsewhere.
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 import warnings

@@ -322,3 +322,16 @@ def test_simulate_into_a_folder_holds_its_own_file_not_runs_report(capsys, tmp_p
     assert main(argv) == 0
     assert (out / "report.html").read_text() == "<html>my own report</html>"
     assert {p.name for p in out.iterdir()} == {"report.html", "ramp.nc", "ramp.png"}
+
+
+def test_a_stress_profile_point_beyond_the_width_names_its_unit():
+    """Before: 'stress.profile[1][0] = 5: allowed range is [0, 0.25]', the point's unit unsaid (given as '5 m'
+    or '500 cm', it is checked in metres)."""
+    import tomllib
+
+    import sawblade as sb
+    from sawblade.errors import StudyError
+
+    data = tomllib.loads(PLATE + "\n[stress]\nprofile = [[0.0, 1.0], ['500 cm', -1.0]]\n")
+    with pytest.raises(StudyError, match=r"stress\.profile\[1\]\[0\] = 5 m: allowed range is \[0, 0\.25\] m$"):
+        sb.parse_study(data)

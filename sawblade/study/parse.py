@@ -554,7 +554,7 @@ def _parse_core(data, source):
             if len(points) > MAX_LIST:
                 raise StudyError(f"stress.profile: {len(points)} points; allowed: at most {MAX_LIST}")
             kwargs["profile"] = tuple((check_range(f"stress.profile[{k}][0]", to_si(y, "m", f"stress.profile[{k}][0]"),
-                                                   0.0, blade.width), to_si(n, "N/m", f"stress.profile[{k}][1]"))
+                                                   0.0, blade.width, unit="m"), to_si(n, "N/m", f"stress.profile[{k}][1]"))
                                       for k, (y, n) in enumerate(points))  # y across the width
         stress = Stress(**kwargs)
 

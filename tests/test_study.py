@@ -597,3 +597,21 @@ def test_controller_names_that_name_the_same_file_are_refused():
         sb.parse_study(data, source="s.toml")
     data["controller"] = [dict(table, name="HINF 1"), dict(table, name="HINF-1")]
     assert [c["name"] for c in sb.parse_study(data, source="s.toml").controllers] == ["HINF 1", "HINF-1"]
+
+
+def test_a_controller_named_the_open_loop_is_refused():
+    """'open loop' (or 'open_loop', its file name): before accepted, and a [ramp] listing it replaced the open
+    loop's simulation with the controller's under the open loop's name (startup_open_loop.nc), its summary row
+    merged with the open loop's."""
+    import tomllib
+
+    from sawblade.studies.templates import template
+
+    data = tomllib.loads(template("narrow"))
+    table = data.pop("controller")
+    for name in ("open loop", "open_loop"):
+        data["controller"] = [dict(table, name=name)]
+        with pytest.raises(StudyError, match=rf"^s\.toml: controller\[0\]\.name = '{name}': names the open loop"):
+            sb.parse_study(data, source="s.toml")
+    data["controller"] = [dict(table, name="open-loop shaping")]
+    assert sb.parse_study(data, source="s.toml").controllers[0]["name"] == "open-loop shaping"

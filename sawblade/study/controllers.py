@@ -16,7 +16,7 @@ from .tables import EXTREME_DECADES, bare_number, controller_names
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
            "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
-           "check_read", "check_operating_points", "parse_controllers", "file_stem"]
+           "check_read", "check_operating_points", "parse_controllers", "file_stem", "OPEN_LOOP"]
 
 
 #: Keys of ``[controller]`` for each ``kind`` (besides the common ``kind``, ``name``, ``modes``,
@@ -456,6 +456,11 @@ def file_stem(name):
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
+#: the loop the report's rows, figures and start-up histories (``startup_open_loop.nc``) give beside the
+#: controllers: no controller may take its name, nor one of its file name
+OPEN_LOOP = "open loop"
+
+
 def parse_controllers(value, sensors):
     """The ``[controller]`` tables, each with a unique ``name`` and file name (:func:`file_stem`); ``sensors``:
     the study's number of sensors."""
@@ -472,6 +477,9 @@ def parse_controllers(value, sensors):
         name = table.setdefault("name", str(table.get("kind", f"controller{k}")))
         if not isinstance(name, str) or not name or len(name) > 64 or not name.isprintable():  # names go in messages
             raise StudyError(f"{label}.name = {brief(name)}: expected a name of 1 to 64 printable characters")
+        if file_stem(name) == file_stem(OPEN_LOOP):   # its rows and files would be taken for the open loop's
+            raise StudyError(f"{label}.name = {name!r}: names the {OPEN_LOOP} (the loop without a controller, "
+                             "which the report shows beside every controller); choose another name")
         if name in names:
             raise StudyError(f"{label}.name = {name!r}: another [[controller]] has this name (names must differ;"
                              " give each a name)")

@@ -560,7 +560,7 @@ class Sensor:
         output [unit^2 s] (used by LQG and by time simulations).
     range : float
         The largest measured magnitude [m] or [m/s] (``inf``: none), in
-        [1e-12, 1e5]; the report flags responses beyond it.
+        [1e-12, 1e5] m or m/s; the report flags responses beyond it.
     """
 
     at: float | tuple[float, float]

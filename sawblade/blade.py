@@ -34,6 +34,7 @@ __all__ = [
     "Damping",
     "check_range",
     "check_position",
+    "position_x",
     "LOAD_UNITS",
     "OPERATION_RANGES", "OPERATION_RANGE_UNITS",
 ]
@@ -524,7 +525,7 @@ class Sensor:
         output [unit^2 s] (used by LQG and by time simulations).
     range : float
         The largest measured magnitude [m] or [m/s] (``inf``: none), in
-        [1e-12, 1e5]; the report flags responses beyond it.
+        [1e-12, 1e5] m or m/s; the report flags responses beyond it.
     """
 
     at: float | tuple[float, float]
@@ -549,8 +550,9 @@ class Sensor:
         _set(self, "noise", check_range(f"{self.name}.noise", self.noise, 0.0, 10.0 ** EXTREME_DECADES,
                                         why=_EXTREME_WHY))
         velocity = self.measures == "velocity"
-        _set(self, "range", _finite_or_inf(f"{self.name}.range", self.range, MIN_LIMIT, MAX_SPEED if velocity else
-                                           MAX_SPAN, _LIMIT_WHY, "none", "m/s" if velocity else "m"))
+        _set(self, "range", _finite_or_inf(f"{self.name}.range", self.range, MIN_LIMIT,
+                                           MAX_SPEED if velocity else MAX_SPAN, _LIMIT_WHY, "none",
+                                           "m/s" if velocity else "m"))
 
 
 @dataclass(frozen=True)
@@ -688,7 +690,7 @@ class End:
                 k_t = check_range(f"{self.name}.k_T", k_t, 0.0, MAX_END_STIFFNESS, unit="N/m")
             _set(self, "k_T", float(k_t))
             _set(self, "k_R", 0.0 if self.k_R is None else check_range(f"{self.name}.k_R", self.k_R, 0.0,
-                                                                        MAX_END_STIFFNESS))
+                                                                        MAX_END_STIFFNESS, unit="N m/rad"))
         else:
             stiff = {"pinned": (math.inf, 0.0), "clamped": (math.inf, math.inf), "free": (0.0, 0.0)}[self.model]
             _set(self, "k_T", stiff[0])

@@ -367,7 +367,7 @@ def _cmd_converge(args, study):
         "frequencies_rad_s": {b: ds["frequency"].sel(basis=b).values.tolist() for b in bases},
         "relative_error": {b: ds["relative_error"].sel(basis=b).values.tolist() for b in bases},
     }
-    rows = [f"relative error of each mode's eigenvalue against the polynomial model with "
+    rows = [f"relative error of each mode's eigenvalue against the {ds.attrs['reference_basis']} model with "
             f"{payload['reference_terms']} terms; -: the model has fewer modes"]
     for b in bases:
         rows.append(f"{b}: terms, then modes 1..{ds.sizes['mode']}")
@@ -671,6 +671,10 @@ def _analyse_certify(args, study, K, overs):
     return {"certified": entries, "loop": "closed" if K is not None else "open"}, "\n".join([what] + rows)
 
 
+#: what ``simulate --out DIR`` writes in DIR: the histories and their figure
+RAMP_FILES = ("ramp.nc", "ramp.png")
+
+
 def _cmd_simulate(args, study):
     from pathlib import Path
 
@@ -696,7 +700,10 @@ def _cmd_simulate(args, study):
 
             check_within_grid(K.speeds, ramp.start, ramp.stop, f"--ramp {args.ramp}", f"controller {args.controller}")
     if args.out is not None:
-        (check_output_file if Path(args.out).suffix == ".nc" else check_output_folder)("--out", args.out)
+        if Path(args.out).suffix == ".nc":
+            check_output_file("--out", args.out)
+        else:
+            check_output_folder("--out", args.out, RAMP_FILES[0], "netcdf")
     result = simulate_ramp(study, ramp, K, modes=args.modes, step=args.step)
     payload = result.summary()
     if args.out:
@@ -705,7 +712,7 @@ def _cmd_simulate(args, study):
             data, figure = out, out.with_suffix(".png")
         else:
             out.mkdir(exist_ok=True)
-            data, figure = out / "ramp.nc", out / "ramp.png"
+            data, figure = (out / name for name in RAMP_FILES)
         ds = result.dataset()
         from .plots import ramp_response, save
 

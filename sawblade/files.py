@@ -194,7 +194,7 @@ def check_output_file(option, path, replaces=None):
     return path
 
 
-def check_output_folder(option, path):
+def check_output_folder(option, path, inside="report.html", replaces="report"):
     """Refuse an output folder that cannot be made or written (its parent must exist), before anything is computed.
 
     Parameters
@@ -203,6 +203,10 @@ def check_output_folder(option, path):
         How the path was given, to start the message (``"--out"``, ``"out_dir ="``).
     path : str or os.PathLike
         The folder (made later if missing).
+    inside, replaces : str
+        In an existing folder, the file the command writes there and what it is (a key of :data:`REPLACES`),
+        held as :func:`check_output_file` holds an output: run's ``report.html`` replaces only a report
+        sawblade wrote, simulate's ``ramp.nc`` only NetCDF.
 
     Returns
     -------
@@ -213,14 +217,14 @@ def check_output_folder(option, path):
     ------
     StudyError
         For an empty name, a file (or a link to nothing) there, or what :func:`check_output_file` refuses of
-        the folder itself or of its ``report.html``.
+        the folder itself or of the file ``inside`` it.
     """
     text = _path_text(option, path, "folder")
     target = Path(text)
     if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
         raise StudyError(f"{option} {text!r}: is a file; expected a folder (made if missing, in an existing folder)")
-    if target.is_dir():   # a folder of the user's: its report.html is replaced only if it is sawblade's
-        check_output_file(option, str(target / "report.html"), "report")
+    if target.is_dir():   # a folder of the user's: the file written there replaces only one of its kind
+        check_output_file(option, str(target / inside), replaces)
     else:
         check_output_file(option, text)
     return path

@@ -341,6 +341,22 @@ def test_negative_thickness():
         study(material={"density": "-1 g/cm^3"})
 
 
+def test_transducer_range_errors_name_their_units():
+    """Rates, saturation limits and sensor ranges out of range: before, their values and ranges without a unit
+    ('actuator.force_limit = 1e+300: allowed range is [1e-12, 1e+12]')."""
+    from sawblade.blade import Actuator, Sensor
+
+    for make, message in (
+            (lambda: Actuator(0.3, force_limit=1e300), r"force_limit = 1e\+300 N: allowed range is \[1e-12, 1e\+12\] N "),
+            (lambda: Actuator(0.3, current_limit=math.nan), r"current_limit = nan: allowed range is \[1e-12, 1e\+06\] A "),
+            (lambda: Sensor(0.3, range=0.0), r"range = 0 m: allowed range is \[1e-12, 100000\] m "),
+            (lambda: Sensor(0.3, range=1e9, measures="velocity"), r"range = 1e\+09 m/s: allowed range is .* m/s "),
+            (lambda: Sensor(0.3, bandwidth=-1.0), r"bandwidth = -1 rad/s: allowed range is \[0\.001, 1e\+10\] rad/s "),
+            (lambda: Actuator(0.3, model="second_order", natural_frequency=1e300), r"natural_frequency = 1e\+300 rad/s")):
+        with pytest.raises(StudyError, match=message):
+            make()
+
+
 def test_poisson_ratio_half():
     with pytest.raises(StudyError, match=r"material\.poisson_ratio = 0\.5: allowed range is \(-1, 0\.5\)"):
         study(material={"poisson_ratio": 0.5})
@@ -581,3 +597,21 @@ def test_controller_names_that_name_the_same_file_are_refused():
         sb.parse_study(data, source="s.toml")
     data["controller"] = [dict(table, name="HINF 1"), dict(table, name="HINF-1")]
     assert [c["name"] for c in sb.parse_study(data, source="s.toml").controllers] == ["HINF 1", "HINF-1"]
+
+
+def test_a_controller_named_the_open_loop_is_refused():
+    """'open loop' (or 'open_loop', its file name): before accepted, and a [ramp] listing it replaced the open
+    loop's simulation with the controller's under the open loop's name (startup_open_loop.nc), its summary row
+    merged with the open loop's."""
+    import tomllib
+
+    from sawblade.studies.templates import template
+
+    data = tomllib.loads(template("narrow"))
+    table = data.pop("controller")
+    for name in ("open loop", "open_loop"):
+        data["controller"] = [dict(table, name=name)]
+        with pytest.raises(StudyError, match=rf"^s\.toml: controller\[0\]\.name = '{name}': names the open loop"):
+            sb.parse_study(data, source="s.toml")
+    data["controller"] = [dict(table, name="open-loop shaping")]
+    assert sb.parse_study(data, source="s.toml").controllers[0]["name"] == "open-loop shaping"

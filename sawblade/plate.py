@@ -33,8 +33,9 @@ from .basis import legendre_derivatives, make_basis
 from .blade import (Actuator, Blade, Damping, Discretisation, End, Guide, Load, Operation, Sensor, Stress, check_range,
                     end_kinds)
 from .errors import StudyError
-from .model import (ParametricSystem, Term, check_part, check_positions, end_parameters, end_terms, magnitude,
-                    sprung_ends, sprung_points, strain_response, transducer_points)
+from .end_springs import end_parameters, sprung_ends, sprung_points
+from .model import (ParametricSystem, Term, check_part, check_positions, end_terms, magnitude, strain_response,
+                    transducer_points)
 
 __all__ = ["FreeEdgeBasis", "PlateSystem", "stress_matrix", "kron_terms"]
 

@@ -19,7 +19,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "sawblade"
 LAYERS = [
     ("base", {"errors", "bounds", "units", "version", "optional", "files", "progress"}),
     ("lti", {"lti"}),
-    ("physics", {"blade", "basis", "operators", "stress", "stress_convergence", "transducers"}),
+    ("physics", {"blade", "basis", "operators", "stress", "stress_convergence", "transducers", "end_springs"}),
     ("eigen-analysis", {"modes", "sweep"}),
     ("models", {"model", "plate"}),
     ("analysis", {"convergence", "validation", "grid"}),

@@ -101,7 +101,7 @@ def _report(stream):
     return b"by sawblade" in text or b"<title>sawblade: run not finished</title>" in text
 
 
-#: how the figure formats of :data:`FIGURE_FORMATS` begin (PNG, PDF, SVG and SVG's XML, PostScript and EPS,
+#: how the figure formats of :data:`sawblade.output_paths.FIGURE_FORMATS` begin (PNG, PDF, SVG and SVG's XML, PostScript and EPS,
 #: PGF's comments, JPEG, TIFF both ways, WebP's container, GIF, gzip for SVGZ); raw pixels have no header
 FIGURE_MAGIC = (b"\x89PNG", b"%PDF", b"<svg", b"<?xml", b"%!PS", b"%%", b"\xc5\xd0\xd3\xc6", b"\xff\xd8", b"II*\x00",
                 b"MM\x00*", b"RIFF", b"GIF8", b"\x1f\x8b")
@@ -155,7 +155,7 @@ def check_output_file(option, path, replaces=None):
     Raises
     ------
     StudyError
-        For an empty name, a folder, a device, a missing parent folder or one that is a file, an existing
+        For an empty name, a folder, a device, a missing parent folder or one that is a file, an
         existing file that is not what ``replaces`` says, or a place that cannot be written.
     """
     import tempfile

@@ -270,6 +270,11 @@ def _a_file(tmp_path):
     return tmp_path / "file"
 
 
+def _notes(tmp_path, name):
+    (tmp_path / name).write_text("my notes")
+    return tmp_path / name
+
+
 PATH_CASES = [
     # before: IsADirectoryError from os.replace, after the controller was serialised
     (lambda d: sb.export_json(K1, d, "lqg", {}), ["path = ", "is a folder; expected a file name"]),
@@ -278,6 +283,9 @@ PATH_CASES = [
     # before: ValueError 'dictionary update sequence element #0 ...', AttributeError 'StateSpace' ... 'to_dict'
     (lambda d: sb.export_json(K1, d / "K.json", "lqg", "x"), ["settings = 'x'", "expected a dict"]),
     (lambda d: sb.export_json(K1, d / "K.json", "lqg", {}, schedule=K1), ["schedule = ", "ScheduledController"]),
+    # before: a user's notes under the name were replaced by the controller (the command refused, the library not)
+    (lambda d: sb.export_json(K1, _notes(d, "notes"), "lqg", {}),
+     ["path = ", "notes'", "exists and is not a controller file"]),
     # before: FileExistsError (a file where the folder goes) and NotADirectoryError (a folder below a file)
     (lambda d: sb.run_study(sb.load_study("examples/narrow_rig.toml"), _a_file(d)),
      ["out_dir = ", "file'", "is a file, or lies in one; expected a folder"]),

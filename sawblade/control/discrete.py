@@ -187,7 +187,7 @@ def export_json(K, path, kind, settings, sample_rate=None, method="tustin", prew
         ``"discrete": {"A", "B", "C", "D", "dt", "method", "prewarp"}``
         (``dt`` [s], ``prewarp`` [rad/s] or null); ``"schedule"`` as above.
     """
-    check_output_file("path =", path)
+    check_output_file("path =", path, "controller")
     K = as_statespace(K, "K")
     _check_kind(kind, "kind")
     if settings is not None and not isinstance(settings, dict):
@@ -521,7 +521,7 @@ def export_c_header(Kd, path, name="sawblade_controller", speeds=None):
         if any(b[0].shape != A.shape or b[3].shape != D.shape for b in blocks) or any(
                 not math.isclose(float(K.dt), dt) for K in table):
             raise StudyError("Kd: the scheduled controllers need one order, one size and one sample period")
-    check_output_file("path =", path)
+    check_output_file("path =", path, "header")
     ns = len(table)
     up = name.upper()
     stacked = [np.concatenate([np.ravel(b[k]) for b in blocks]) for k in range(4)]

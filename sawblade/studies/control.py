@@ -207,6 +207,7 @@ def _idle_loop(sec, summary, reductions):
     command in newtons) can come out of a synthesis stable and with b(P, K) near 1 while doing nothing.
     """
     changes = np.abs(np.concatenate([np.ravel(r) for r in reductions])) if reductions else np.zeros(0)
+    changes = changes[~np.isnan(changes)]   # an undecided peak says nothing either way (inf: it moved)
     if not changes.size or changes.max() >= IDLE_LOOP_DB:
         return
     text = (f"the loop changes no resonant peak of the deflection by as much as {IDLE_LOOP_DB:g} dB (at most "

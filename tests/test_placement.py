@@ -133,6 +133,19 @@ def test_placement_keys_validated(change, message):
         sb.parse_study(data, source="bad")
 
 
+@pytest.mark.parametrize("name", ["placement_CUT", "placement CUT", "placement!CUT"])
+def test_a_controller_named_as_the_placement_file_is_refused(name):
+    """Before, a [[controller]] named placement_CUT was saved as K_placement_CUT.json, the file the placement of
+    CUT writes its best design to: one overwrote the other without a word."""
+    data = _data()
+    data["controller"].append({"name": name, "kind": "rate", "gain": 1.0, "rolloff": 4000.0})
+    with pytest.raises(StudyError) as info:
+        sb.parse_study(data, source="clash.toml")
+    assert str(info.value) == (f"clash.toml: placement.controller = 'CUT': its best candidate's design is saved as "
+                               f"K_placement_CUT.json, the file of [[controller]] {name!r} too; rename that "
+                               "controller")
+
+
 def test_placement_settings_in_si():
     data = _data()
     data["placement"]["candidates"] = ["225 mm", 0.05]

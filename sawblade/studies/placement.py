@@ -491,7 +491,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     """
     from ..control.discrete import export_json
     from ..placement_plot import placement_map
-    from ..study.controllers import file_stem
+    from ..study.controllers import controller_file
     from ..study.placement import placement_settings
     from .output import add_figure
     from .stages import bar_title
@@ -563,7 +563,7 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     listed = [path.name]
     if result.best is not None:
         best = result.best
-        K_path = out / f"K_placement_{file_stem(name)}.json"
+        K_path = out / controller_file(name, placement=True)
         export_json(best.controller, K_path, "envelope",
                     dict(best.settings, placement={"at": list(best.at) if isinstance(best.at, tuple) else best.at,
                                                    "pair": settings["pair"], "sensor": settings["sensor"]}))

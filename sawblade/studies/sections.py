@@ -293,11 +293,11 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
 def _export_controllers(designs, out, files):
     """``K_<name>.json`` for every design (continuous time, with its Tustin form if asked); the file names."""
     from ..control.discrete import export_json
-    from ..study.controllers import file_stem
+    from ..study.controllers import controller_file
 
     names = []
     for name, d in designs.items():
-        path = out / f"K_{file_stem(name)}.json"
+        path = out / controller_file(name)
         export_json(d.controller, path, d.kind, d.settings)
         files.append(path)
         names.append(path.name)

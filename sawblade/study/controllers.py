@@ -15,7 +15,7 @@ from ..units import to_si
 from .tables import EXTREME_DECADES, bare_number, controller_names
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
-           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts",
+           "MAX_SCHEDULE_SPEEDS", "controller_settings", "controller_table", "envelope_ranges", "check_mode_counts", "controller_file",
            "check_read", "check_operating_points", "parse_controllers", "file_stem", "OPEN_LOOP"]
 
 
@@ -456,6 +456,12 @@ def file_stem(name):
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
+def controller_file(name, placement=False):
+    """The file a controller named ``name`` is saved in: ``K_<stem>.json`` (:func:`file_stem`), or, for the best
+    candidate of a ``[placement]`` of that controller, ``K_placement_<stem>.json``."""
+    return f"K_{'placement_' if placement else ''}{file_stem(name)}.json"
+
+
 #: the loop the report's rows, figures and start-up histories (``startup_open_loop.nc``) give beside the
 #: controllers: no controller may take its name, nor one of its file name
 OPEN_LOOP = "open loop"
@@ -485,7 +491,7 @@ def parse_controllers(value, sensors):
                              " give each a name)")
         same = next((other for other in names if file_stem(other) == file_stem(name)), None)
         if same is not None:   # their K_<name>.json files would overwrite each other
-            raise StudyError(f"{label}.name = {name!r}: names the same file as {same!r} (K_{file_stem(name)}.json: "
+            raise StudyError(f"{label}.name = {name!r}: names the same file as {same!r} ({controller_file(name)}: "
                              "names may differ in letters, digits, '_', '.' and '-', not only in other characters)")
         names.add(name)
         out.append(table)

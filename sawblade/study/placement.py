@@ -17,6 +17,7 @@ import math
 from ..bounds import MAX_MODES, brief
 from ..errors import StudyError
 from ..units import to_si
+from .controllers import controller_file
 
 __all__ = ["PLACEMENT_KEYS", "MAX_CANDIDATES", "placement_settings"]
 
@@ -97,6 +98,11 @@ def placement_settings(study):
     if kinds[controller] != "envelope":
         raise StudyError(f"placement.controller = {controller!r}: its kind is {kinds[controller]!r}; placement "
                          "compares certified envelope designs (kind = 'envelope')")
+    clash = next((name for name in names if controller_file(name) == controller_file(controller, placement=True)), None)
+    if clash is not None:   # the placement's best design would overwrite that controller's file, or it the design
+        raise StudyError(f"placement.controller = {controller!r}: its best candidate's design is saved as "
+                         f"{controller_file(controller, placement=True)}, the file of [[controller]] {clash!r} too; "
+                         "rename that controller")
     tolerance = table.get("node_tolerance", 0.05)
     if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not 0.0 < tolerance < 1.0 \
             or not math.isfinite(tolerance):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bounds import EXTREME_DECADES, MAX_ACTUATOR_DAMPING, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, MIN_RATE, brief
+from .bounds import check_flag
 from .bounds import check_number as check_range
 from .errors import StudyError
 from .transducers import gap_inductance
@@ -365,6 +366,7 @@ class Load:
     def unit(self, plate=False):
         """SI unit of ``value`` (:data:`LOAD_UNITS`): per area over a plate's region, per length along an edge or
         a beam (``plate``: the load acts on a plate)."""
+        plate = check_flag("plate", plate)
         geometry = "point" if self.is_point else ("length" if not plate or self.edge is not None else "area")
         return LOAD_UNITS[geometry][self.kind]
 

@@ -18,7 +18,7 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "check_number", "check_kind", "check_within_grid", "brief", "read_prefix", "read_bounded",
+           "check_size", "check_number", "check_kind", "check_flag", "check_within_grid", "brief", "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
@@ -184,6 +184,36 @@ def check_kind(name, value, what, *markers):
     if not all(hasattr(value, marker) for marker in markers):
         raise StudyError(f"{name} must be {what}; got {type(value).__name__}")
     return value
+
+
+def check_flag(name, value, *, none=False, title=False):
+    """``value`` if it is a flag: ``True`` or ``False`` (numpy's bools too), else a one-line :class:`StudyError`.
+
+    Before, any object stood for a flag by its truth (``h2_norm(P, modal="no")`` took the modal route): a
+    mistyped option acted as True without a word.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name in messages (``"modal"``).
+    value : bool
+        The argument.
+    none : bool
+        ``None`` is allowed too (a default decided later: ``progress=None``, a bar for long runs).
+    title : bool
+        A string is allowed too (a progress bar's title).
+
+    Returns
+    -------
+    bool, None or str
+        ``value``, a numpy bool as a Python one.
+    """
+    if value is True or value is False or (none and value is None) or (title and isinstance(value, str)):
+        return value
+    if type(value).__module__ == "numpy" and type(value).__name__ in ("bool_", "bool"):
+        return bool(value)
+    allowed = "True or False" + (", None" if none else "") + (" or a title (a str)" if title else "")
+    raise StudyError(f"{name} = {brief(value)}: expected {allowed}")
 
 
 def brief(value, limit=60):

@@ -41,6 +41,7 @@ import numpy as np
 from .bounds import MAX_COUNT, brief
 from .optional import write_netcdf
 from .errors import StudyError
+from .progress import check_progress
 
 __all__ = ["Grid", "parse_axis", "evaluate_grid", "journal_path", "lock_path", "fingerprint", "array_digest",
            "OutputLock", "describe_changes", "canonical"]
@@ -570,6 +571,7 @@ def evaluate_grid(evaluate, grid, *, variables, coords=None, path=None, schedule
     xarray.Dataset
         One variable per result, dimensions ``grid.names + variables[name]``.
     """
+    check_progress(progress)
     if path is None:
         return _evaluate(evaluate, grid, variables, coords, None, scheduler, progress, chunk, attrs, description,
                          identity, info, stale, log, labels)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .bounds import MAX_COUNT, check_kind
+from .bounds import MAX_COUNT, check_flag, check_kind
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
@@ -230,6 +230,7 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
                "model.modes())", "is_gyroscopic_conservative")
     n = system.size
     count = mode_count(count, n)
+    with_vectors = check_flag("with_vectors", with_vectors)
     if method not in ("auto", "hermitian", "general", "arnoldi"):
         raise StudyError(f"method = {method!r}: use 'auto', 'hermitian', 'general' or 'arnoldi'")
     if method != "general" and system.is_gyroscopic_conservative:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .bounds import check_flag
 from .errors import StudyError
 from .lti.statespace import block_diagonal
 from .model import check_positions
@@ -191,6 +192,7 @@ def generalized_plant(model, disturbances=None, performance=None, control_weight
     """
     import control
 
+    energy = check_flag("energy", energy)
     system = check_model(model).at(**parameters)
     A0, B0, C0, _, states = plant_matrices(system, model.actuators, model.sensors)
     n = system.size

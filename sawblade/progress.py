@@ -10,7 +10,9 @@ import functools
 import sys
 import threading
 
-__all__ = ["HEARTBEAT", "progress_bar"]
+from .bounds import check_flag
+
+__all__ = ["HEARTBEAT", "check_progress", "progress_bar"]
 
 
 class _NoBar:
@@ -21,6 +23,12 @@ class _NoBar:
 
     def close(self):
         pass
+
+
+def check_progress(progress):
+    """``progress`` if it is a progress option: True, False, None or a bar's title (a str), else a one-line
+    :class:`~sawblade.errors.StudyError` naming it (before, any object stood for True or False by its truth)."""
+    return check_flag("progress", progress, none=True, title=True)
 
 
 def progress_bar(progress, default, total=None, unit="pt"):
@@ -38,7 +46,7 @@ def progress_bar(progress, default, total=None, unit="pt"):
     unit : str
         What one step is.
     """
-    if not progress:
+    if not check_progress(progress):
         return _NoBar()
     desc = progress if isinstance(progress, str) else default
     return _beating_bar()(total=total, desc=desc, unit=unit, file=sys.stderr, leave=False)

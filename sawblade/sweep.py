@@ -21,10 +21,10 @@ import scipy.optimize
 import xarray as xr
 
 from .blade import OPERATION_RANGES, check_range
-from .bounds import MAX_COUNT
+from .bounds import MAX_COUNT, check_flag
 from .errors import StudyError
 from .modes import STABILITY_NAMES, check_model, damping_ratios, eigenmodes, hermitian, mode_count
-from .progress import progress_bar
+from .progress import check_progress, progress_bar
 from .units import unit_label
 
 __all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table", "reduces",
@@ -205,6 +205,8 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     ndarray of complex, shape (len(values), count)
         With ``with_rounding``, a pair: that and the rounding scales, of the same shape.
     """
+    check_progress(progress)
+    with_rounding = check_flag("with_rounding", with_rounding)
     values = np.asarray(values, dtype=float)
     if progress is None:
         progress = values.size >= PROGRESS_THRESHOLD
@@ -395,6 +397,7 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     xarray.Dataset
         See :func:`modes_dataset`.
     """
+    check_progress(progress)
     count = mode_count(6 if count is None else count, check_model(model).size)
     key = model.parameter_key(parameter)
     values = _sweep_values(values, key)

@@ -59,11 +59,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_COUNT, MAX_MODES, brief, check_number
+from ..bounds import MAX_COUNT, MAX_MODES, brief, check_flag, check_number
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
 from ..modes import check_model
-from ..progress import progress_bar
+from ..progress import check_progress, progress_bar
 from .responses import RESONANCE_DAMPING
 from .speed_varying import speed_varying_loop
 
@@ -521,6 +521,8 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     The exponential midpoint rule (second-order Magnus), exact at constant
     speed and of order 2 in the step otherwise; see the module documentation.
     """
+    keep_states = check_flag("keep_states", keep_states)
+    check_progress(progress)
     import warnings
 
     if hasattr(model, "model") and hasattr(model, "disturbances") and callable(model.model):

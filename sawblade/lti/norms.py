@@ -31,7 +31,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from ..bounds import check_number
+from ..bounds import check_flag, check_number
 from ..errors import NumericalError, SawbladeWarning
 from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
 from .scaling import balance, modal_balanced, real_modal_transform
@@ -369,6 +369,7 @@ def h2_norm(sys, modal=True):
     states as given keep 1e-16); if they still differ, a
     :class:`SawbladeWarning` says so and the larger is returned.
     """
+    modal = check_flag("modal", modal)
     A, B, C, D = matrices(sys)
     if A.shape[0] == 0:
         return 0.0 if not np.any(D) else math.inf

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import scipy.linalg
 
+from ..bounds import check_flag
 from .cache import ArrayCache, eigendecomposition
 
 __all__ = ["balance", "real_modal_transform", "modal_balanced", "modal_scaled"]
@@ -40,6 +41,7 @@ def balance(A, B, C, method="gebal", scaling=False):
     t : ndarray
         The diagonal of ``T`` (with ``scaling=True``).
     """
+    scaling = check_flag("scaling", scaling)
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if n == 0:
         return (A, B, C, np.ones(0)) if scaling else (A, B, C)
@@ -130,6 +132,7 @@ def modal_balanced(A, B, C, limit=1e7, blocks=False):
     modal form's ``(first column, size)`` blocks (the diagonal scaling keeps
     them), None where it was not taken.
     """
+    blocks = check_flag("blocks", blocks)
     n = A.shape[0]
     if n == 0:
         return (A, B, C, np.eye(0)) + ((None,) if blocks else ())
@@ -156,6 +159,7 @@ def modal_scaled(A, B, C, limit=1e8, transform=False):
     unchanged); else :func:`balance` with TB01ID. Returns ``(A, B, C)``, and
     with ``transform=True`` also ``T`` with ``x = T x_new`` (``A_new = T^-1 A T``).
     """
+    transform = check_flag("transform", transform)
     n = A.shape[0]
     if n == 0:
         return (A, B, C, np.eye(0)) if transform else (A, B, C)

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..bounds import check_flag
 from ..errors import StudyError
 
 __all__ = ["matrices", "proper", "same_shape", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
@@ -30,6 +31,7 @@ def matrices(sys, name="system", continuous=True):
     """
     import control as ct
 
+    continuous = check_flag("continuous", continuous)
     if isinstance(sys, ct.LTI):
         dt = sys.dt
         if continuous and dt not in (0, None):

@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from ..bounds import check_flag
+from ..progress import check_progress
 from ..errors import NumericalError, SawbladeWarning, StudyError
 from ..lti.norms import hinf_norm, hinf_norm_matrices
 from ..lti.riccati import inverse_sqrt, ncf_riccati, psd_sqrt, refine_riccati
@@ -349,12 +351,14 @@ def directed_gap(P1, P2, tol=1e-8, full_output=False, progress=None):
     >>> round(directed_gap(P1, P2), 6), round(directed_gap(P2, P1), 6)
     (1.0, 0.19802)
     """
-    _check(P1, P2, tol)
+    _check(P1, P2, tol, progress)
+    full_output = check_flag("full_output", full_output)
     with _Progress(P1, P2, progress, 1) as bar:
         return _directed(_graph_symbols(P1, "P1"), _graph_symbols(P2, "P2"), tol, full_output, bar)
 
 
-def _check(P1, P2, tol):
+def _check(P1, P2, tol, progress):
+    check_progress(progress)
     if isinstance(tol, bool) or not isinstance(tol, numbers.Real) or not (0 < tol < 0.1):
         raise StudyError(f"tol = {tol!r}: must lie in (0, 0.1)")
     M1, M2 = same_shape(P1, P2)
@@ -480,7 +484,7 @@ def gap(P1, P2, tol=1e-8, progress=None):
     >>> round(sb.gap(ct.tf(1, [1, 1]), ct.tf(2, [1, 1])), 6), round(sb.gap(2.0, 3.0), 6)
     (0.333333, 0.141421)
     """
-    _check(P1, P2, tol)
+    _check(P1, P2, tol, progress)
     with _Progress(P1, P2, progress, 2) as bar:
         symbols1, symbols2 = _graph_symbols(P1, "P1"), _graph_symbols(P2, "P2")  # each plant's once
         return max(_directed(symbols1, symbols2, tol, False, bar, "P1 -> P2"),

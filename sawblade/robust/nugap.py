@@ -11,6 +11,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from ..bounds import check_flag
 from ..lti.cache import ArrayCache
 from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
@@ -224,6 +225,7 @@ def nugap(P1, P2, return_frequency=False):
     >>> sb.nugap(ct.tf(0.1, [1, 1]), ct.tf(0.1, [1, -1]))
     1.0
     """
+    return_frequency = check_flag("return_frequency", return_frequency)
     M1, M2 = same_shape(P1, P2)
     S1, S2 = (_SIDES.get(_side, *M) for M in (M1, M2))
     R1, R2 = S1.response, S2.response

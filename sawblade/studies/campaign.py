@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
+from ..bounds import CORES_VARIABLE, blas_threads, check_flag, usable_cores
 from ..errors import SawbladeWarning, StudyError
 from ..optional import hide
-from ..progress import progress_bar
+from ..progress import check_progress, progress_bar
 from ..study.campaign import REPORT_NAME, campaign_plan, campaign_workers
 from ..study.controllers import check_mode_counts
 from .output import mark_unfinished, output_lock, run_footer
@@ -65,6 +65,8 @@ def run_campaign(campaign, out_dir, progress=None, scheduler=None, workers=None,
         more modes than its model has (:func:`sawblade.study.controllers.check_mode_counts`), or ``workers`` is
         less than 1.
     """
+    check_progress(progress)
+    announce = check_flag("announce", announce)
     if workers is not None and (not isinstance(workers, (int, np.integer)) or isinstance(workers, bool)
                                 or workers < 1):
         raise StudyError(f"workers = {workers!r}: expected an integer, at least 1")

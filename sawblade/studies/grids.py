@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..closedloop.evaluator import ClosedLoopEvaluator
-from ..bounds import check_kind
+from ..bounds import check_flag, check_kind
+from ..progress import check_progress
 from ..errors import StudyError
 from ..study.tables import check_study
 from ..units import unit_label
@@ -83,6 +84,9 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     from ..study.parameters import check_acting, study_identity
 
     check_study(study)
+    margin, nugap, peak = (check_flag(name, flag) for name, flag in (("margin", margin), ("nugap", nugap),
+                                                                    ("peak", peak)))
+    check_progress(progress)
     check_kind("grid", grid, "a Grid (sawblade.grid.Grid(names, values) or Grid.from_axes(axes))", "names", "values")
     for name in grid.names:
         check_acting(study, name, "loop", grid.names, where=f"grid over {name}")

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bounds import brief
+from ..bounds import brief, check_flag
+from ..progress import check_progress
 from ..convergence import ROUNDING_ERROR, convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
@@ -41,6 +42,7 @@ def parse_range(text, name="--over", integer=False):
     StudyError
         With a one-line message naming the option.
     """
+    integer = check_flag("integer", integer)
     parts = text.split(":")
     try:
         numbers = [int(p) if integer else float(p) for p in parts]
@@ -76,6 +78,7 @@ def modes_summary(model, count=6, with_error_estimate=False):
     infinite), plus ``growth_rates``, ``stability``, ``analytic_critical_speed_m_s``,
     ``warnings`` and, if asked, ``error_estimate``.
     """
+    with_error_estimate = check_flag("with_error_estimate", with_error_estimate)
     modes = model.modes(count)
     critical = model.critical_speed()
     analytic = model.analytic_critical_speed()
@@ -186,6 +189,7 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
         ``out_dir/.sawblade.lock``, released when that run ends, however it ends),
         or ``out_dir`` cannot be made a folder (a file is there or above it).
     """
+    check_progress(progress)
     check_mode_counts(check_study(study))
     # models the file cannot make (too few terms for its element ends) are refused before the folder is touched
     study.model()

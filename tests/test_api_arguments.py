@@ -1,0 +1,86 @@
+"""Flags and counts given to the public Python API: a flag is True or False (numpy's bools too), never any object
+read by its truth; a count of modes or points beyond what the model has is refused naming the argument, the value
+and the allowed range, never cut to what there is without a word."""
+
+import control as ct
+import numpy as np
+import pytest
+
+import sawblade as sb
+from sawblade.errors import StudyError
+from sawblade.grid import Grid
+from sawblade.lti import balance, matrices, modal_balanced, modal_scaled
+from sawblade.studies import parse_range
+
+P1 = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+P2 = ct.ss([[-2.0]], [[1.0]], [[1.0]], [[0.0]])
+A, B, C = np.array([[-1.0, 1.0], [0.0, -2.0]]), np.eye(2), np.eye(2)
+
+
+def _model():
+    return sb.build_model(sb.Blade(span=0.8), sb.Operation(tension=300.0, speed=10.0),
+                          actuators=[sb.Actuator(at=0.3)], sensors=[sb.Sensor(at=0.3)],
+                          discretisation=sb.Discretisation(terms=4))
+
+
+def _study():
+    return sb.load_study("examples/narrow_rig_control.toml")
+
+
+#: (id, call with the flag set to ``value``, the flag's name); before, each took "no" (any truthy object) as True
+FLAGS = [
+    ("h2_norm-modal", lambda value: sb.h2_norm(P1, modal=value), "modal"),
+    ("nugap-return_frequency", lambda value: sb.nugap(P1, P2, return_frequency=value), "return_frequency"),
+    ("directed_gap-full_output", lambda value: sb.directed_gap(P1, P2, full_output=value), "full_output"),
+    ("eigenmodes-with_vectors", lambda value: sb.eigenmodes(_model().at(), with_vectors=value), "with_vectors"),
+    ("model.modes-with_vectors", lambda value: _model().modes(with_vectors=value), "with_vectors"),
+    ("generalized_plant-energy", lambda value: sb.generalized_plant(_model(), energy=value), "energy"),
+    ("simulate_ramp-keep_states", lambda value: sb.simulate_ramp(_model(), "speed=10:20:0.1", keep_states=value),
+     "keep_states"),
+    ("balance-scaling", lambda value: balance(A, B, C, scaling=value), "scaling"),
+    ("modal_balanced-blocks", lambda value: modal_balanced(A, B, C, blocks=value), "blocks"),
+    ("modal_scaled-transform", lambda value: modal_scaled(A, B, C, transform=value), "transform"),
+    ("matrices-continuous", lambda value: matrices(P1, continuous=value), "continuous"),
+    ("parse_range-integer", lambda value: parse_range("1:3", integer=value), "integer"),
+    ("Load.unit-plate", lambda value: sb.Load(kind="spring", value=1.0, at=0.2).unit(plate=value), "plate"),
+    *[(f"robustness_grid-{name}", lambda value, name=name: sb.robustness_grid(
+        _study(), {"K": ct.ss([], [], [], [[0.0]])}, Grid(("speed",), ([10.0],)), **{name: value}), name)
+      for name in ("margin", "nugap", "peak")],
+]
+
+#: (id, call with ``progress`` set to ``value``): a bool, None or a title; before, 0 or [] read as False, 1 as True
+PROGRESS = [
+    ("sweep", lambda value: sb.sweep(_model(), "speed", [0.0, 10.0], progress=value)),
+    ("model.sweep", lambda value: _model().sweep("speed", [0.0, 10.0], progress=value)),
+    ("gap", lambda value: sb.gap(P1, P2, progress=value)),
+    ("directed_gap", lambda value: sb.directed_gap(P1, P2, progress=value)),
+    ("simulate_ramp", lambda value: sb.simulate_ramp(_model(), "speed=10:20:0.1", progress=value)),
+    ("run_study", lambda value: sb.run_study(_study(), "/nonexistent-sawblade-out", progress=value)),
+]
+
+
+@pytest.mark.parametrize("call, name", [pytest.param(f, n, id=i) for i, f, n in FLAGS])
+@pytest.mark.parametrize("value", ["no", 1, 0, None, [True]], ids=["str", "one", "zero", "none", "list"])
+def test_a_flag_that_is_not_a_bool_is_refused_naming_it(call, name, value):
+    with pytest.raises(StudyError) as info:
+        call(value)
+    message = str(info.value)
+    assert message == f"{name} = {value!r}: expected True or False", message
+
+
+@pytest.mark.parametrize("call", [pytest.param(f, id=i) for i, f, _ in FLAGS if i in
+                                  ("h2_norm-modal", "nugap-return_frequency", "matrices-continuous")])
+def test_numpy_bools_are_flags(call):
+    assert np.all(np.asarray(call(np.bool_(True)), dtype=object) == np.asarray(call(True), dtype=object))
+
+
+@pytest.mark.parametrize("call", [pytest.param(f, id=i) for i, f in PROGRESS])
+@pytest.mark.parametrize("value", [1, 0, [], 2.5], ids=["one", "zero", "empty-list", "float"])
+def test_a_progress_that_is_not_a_bool_none_or_title_is_refused(call, value):
+    with pytest.raises(StudyError) as info:
+        call(value)
+    assert str(info.value) == f"progress = {value!r}: expected True or False, None or a title (a str)"
+
+
+def test_a_progress_title_is_still_taken():
+    assert sb.gap(P1, P2, progress="a title") == sb.gap(P1, P2, progress=False)

@@ -465,7 +465,9 @@ class ParametricSystem:
         Warns
         -----
         SawbladeWarning
-            For a spring of a free end set too stiff for its basis (:func:`~sawblade.end_springs.unheld_spring`).
+            For a spring of a free end set too stiff for its basis (:func:`~sawblade.end_springs.unheld_spring`):
+            once per spring of this model (the study's), at the first value that is, not at every point of a scan
+            or grid that sets it.
         """
         p = dict(self.parameters)
         keys = []
@@ -474,9 +476,12 @@ class ParametricSystem:
             value = value.item() if isinstance(value, np.ndarray) and value.shape == () else value
             p[key] = check_range(key, value, *OPERATION_RANGES.get(key, ()), unit=OPERATION_RANGE_UNITS.get(key))
             keys.append(key)
+        warned = self.__dict__.setdefault("_unheld_warned", set())   # the springs this model has warned of
         for key in keys:
-            warning = unheld_spring(self.ends, key, p, self.blade.bending_stiffness, self.blade.span)
-            if warning:
+            warning = None if key in warned else unheld_spring(self.ends, key, p, self.blade.bending_stiffness,
+                                                               self.blade.span)
+            if warning:   # once per spring: before, once per point of a scan or grid that set it
+                warned.add(key)
                 warnings.warn(warning, SawbladeWarning, stacklevel=2)
         return p
 

@@ -270,6 +270,23 @@ def test_stiff_springs_on_a_free_end_are_flagged():
         elastic.at(**{"end.0.k_R": 1e12, "end.0.k_T": 1e12})
 
 
+def test_a_stiff_free_end_spring_is_flagged_once_per_model():
+    """A scan over a free end's spring (instability_onset's 11 samples, 1e8 to 1e12 N m/rad) warned at every
+    sample, each with its own value (11 warnings, and one more for the modes after it); now once, at the first,
+    for that spring of that model. Another spring of the same end, or another model (study), is warned of
+    again."""
+    model = rig((End(0.0, "free"), End(RIG.span, "clamped")))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", sb.SawbladeWarning)
+        instability_onset(model, "end.0.k_R", 1e8, 1e12, samples=11)
+        model.modes(2, speed=45.0, **{"end.0.k_R": 1e12})
+        model.at(**{"end.0.k_T": 1e12})
+        rig((End(0.0, "free"), End(RIG.span, "clamped"))).at(**{"end.0.k_R": 1e12})
+    said = [str(w.message) for w in caught if issubclass(w.category, sb.SawbladeWarning)]
+    assert [text.split(" on end")[0] for text in said] == ["end.0.k_R = 1e+08", "end.0.k_T = 1e+12",
+                                                           "end.0.k_R = 1e+12"], said
+
+
 def test_a_speed_sweep_with_stiff_end_springs_has_the_clamped_stability():
     """0 to 60 m/s on fixed wheels: the same stable, divergence and flutter modes at every speed as the
     clamped rig (divergence from 38.72 m/s, flutter of the lowest pair beyond), every growth rate resolved."""

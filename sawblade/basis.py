@@ -238,9 +238,10 @@ class PiecewisePolynomialBasis(Basis):
         that carry them are then orthonormalised after all the others (see
         Notes).
     sprung_points : sequence of (float, int)
-        Interior element ends ``(x, kind)`` [m] where a point spring acts on
-        the value (``kind`` 0: a point spring) or the slope (1: a guide's
-        rotational spring): that nodal function is orthonormalised last too.
+        Element ends ``(x, kind)`` [m] where a point spring acts on the value
+        (``kind`` 0: a point spring) or the slope (1: a guide's rotational
+        spring): that nodal function is orthonormalised last too, at an end
+        of the span as well where the end leaves it free (a free end's value).
         An ``x`` that is no element end is ignored.
 
     Notes
@@ -267,8 +268,8 @@ class PiecewisePolynomialBasis(Basis):
     tends to the pinned or clamped one as ``1 / k``. The functions span the
     same space either way; free ends keep the order of degree, in which the
     rigid-body modes are exact. The same holds for a stiff point spring
-    inside the span (``sprung_points``): its node's value (or slope) function
-    comes last, and the spring sits on it alone.
+    (``sprung_points``), inside the span or at a free end: its node's value
+    (or slope) function comes last, and the spring sits on it alone.
 
     Degrees are shared out half equally among the elements and half in
     proportion to their (effective) lengths, so that a short element between
@@ -440,9 +441,11 @@ class PiecewisePolynomialBasis(Basis):
                 kinds = ([] if value_held else [0]) + ([1] if d == 1 and not slope_held else [])
             at_end = node in (0, elements) and self.sprung[0 if node == 0 else 1]
             x = self.breakpoints[node]
-            inside = {kind for at, kind in self.sprung_points if 0 < node < elements and abs(at - x) <= 1e-9 * self.span}
+            # a point spring at an end too (one the end leaves free: a free end's value), as an elastic end's
+            # springs are: before, ordered by degree there, its rounding hid the blade as a stiff spring inside does
+            sprung_here = {kind for at, kind in self.sprung_points if abs(at - x) <= 1e-9 * self.span}
             for kind in kinds:
-                last = at_end or kind in inside
+                last = at_end or kind in sprung_here
                 column = np.zeros(total)
                 for element, side in ((node - 1, 1), (node, 0)):
                     if 0 <= element < elements:

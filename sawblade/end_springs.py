@@ -99,11 +99,12 @@ def sprung_ends(owners):
 
 
 def sprung_points(loads, guides=()):
-    """``(x, kind)`` [m] of the point springs inside the span, for the basis to carry on its last functions
-    (:class:`~sawblade.basis.PiecewisePolynomialBasis`): each point spring's value (kind 0) and, on a plate,
-    each elastic guide's slope (kind 1). A stiff point spring ordered among the rest would enter every
-    stiffness entry, and its rounding would hide the blade (the narrow rig past its critical speed with
-    1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep).
+    """``(x, kind)`` [m] of the point springs, for the basis to carry on its last functions
+    (:class:`~sawblade.basis.PiecewisePolynomialBasis`): each point spring's value (kind 0), inside the span or
+    at a free end, and, on a plate, each elastic guide's slope (kind 1). A stiff point spring ordered among the
+    rest would enter every stiffness entry, and its rounding would hide the blade (the narrow rig past its
+    critical speed with 1e12 N/m at 0.3 m: 27 spurious flutter values of up to 2e-6 1/s in a 0-60 m/s sweep;
+    at x = 0 of a free end, 53 flutter values where the pinned end has 20).
 
     Parameters
     ----------

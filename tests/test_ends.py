@@ -220,6 +220,24 @@ def test_a_stiff_point_spring_has_the_exact_frequencies():
     assert np.abs(model.modes(6).frequencies_rad_s / exact - 1.0).max() < 1e-10
 
 
+def test_a_stiff_point_spring_at_a_free_end_tends_to_the_pinned_end():
+    """1e12 N/m at x = 0 of a beam free there (clamped at x = l) holds the end's value: the pinned end's
+    modes, within the spring's compliance R0 / (k l) = 3.3e-10 (5.4e-10 off at 20 m/s, as an elastic end's
+    k_T = 1e12 is), and the pinned end's stability past the critical speed. Before, the basis ordered that
+    end's value function by degree (only springs inside the span came last), every function had a value there,
+    and rounding of ``k phi_m phi_n`` swamped the blade: 3.4e-8 off at 20 m/s, a fluttering mode at 45 m/s
+    that the pinned end does not have, and 53 flutter values in a 0-60 m/s sweep where it has 20."""
+    held = rig((End(0.0, "pinned"), End(RIG.span, "clamped")))
+    sprung = build_model(RIG, Operation(300.0, 0.0, eta=0.0), [Load("spring", 1e12, at=0.0)],
+                         discretisation=Discretisation(terms=30), ends=(End(0.0, "free"), End(RIG.span, "clamped")))
+    slow, held_slow = sprung.modes(6, speed=20.0), held.modes(6, speed=20.0)
+    assert np.abs(slow.eigenvalues / held_slow.eigenvalues - 1.0).max() < 2e-9
+    assert_held_limit(sprung.modes(6, speed=45.0), held.modes(6, speed=45.0), 300.0 / (1e12 * RIG.span))
+    speeds = np.linspace(0.0, 60.0, 61)
+    codes = [np.sort(m.sweep("speed", speeds, 6)["instability"].values, axis=1) for m in (sprung, held)]
+    assert (codes[1] == FLUTTER).sum() == 20 and np.array_equal(*codes)
+
+
 def test_a_stiff_point_spring_past_the_critical_speed_has_no_spurious_flutter():
     """Fixed wheels, 0 to 60 m/s: a point spring of 1e12 N/m keeps the stability of one of 1e10 N/m (where
     rounding was no issue) at every speed, every growth rate resolved; before, 27 values were listed as

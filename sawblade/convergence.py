@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from .modes import mode_count
+
 __all__ = ["BAND_TOLERANCE", "ROUNDING_ERROR", "ConvergedBand", "estimated_band", "convergence", "error_estimate", "match_eigenvalues", "refined_degrees", "refined_model", "refined_terms"]
 
 
@@ -134,8 +136,8 @@ def convergence(model, terms, bases=("polynomial", "sine"), count=6, reference_t
     terms = np.asarray(sorted(set(int(t) for t in terms)))
     ref_terms = refined_terms(terms.max()) if reference_terms is None else int(reference_terms)
     reference_model = model.with_discretisation(basis="polynomial", terms=ref_terms)
+    count = mode_count(count, reference_model.size, clip=True)   # at most the reference model's modes, as documented
     reference = reference_model.modes(count, **parameters).eigenvalues
-    count = reference.size  # at most the reference model's modes, as a model of n terms has n
     lam = np.full((len(bases), terms.size, count), np.nan + 1j * np.nan)
     for i, basis in enumerate(bases):
         for j, n in enumerate(terms):

@@ -689,6 +689,13 @@ class ParametricSystem:
     def stationary_modes(self, count=None, **overrides):
         """Mass-normalised modes of the stationary, undamped, symmetric part.
 
+        Parameters
+        ----------
+        count : int, optional
+            Modes, in ``[1, size]`` (all by default; more are refused, :func:`~sawblade.modes.mode_count`).
+        **overrides : float
+            Parameter values (the speed is set to 0).
+
         Returns
         -------
         omega : ndarray
@@ -696,11 +703,13 @@ class ParametricSystem:
         E : ndarray, shape (size, count)
             Eigenvectors with ``E^T M E = I``.
         """
+        from .modes import mode_count
+
+        count = mode_count(count, self.size)
         p = self.resolve(**overrides)
         p["speed"] = 0.0
         system = self._at(p)
         K = 0.5 * (system.stiffness + system.stiffness.T)
-        count = self.size if count is None else min(int(count), self.size)
         try:
             # 1/omega^2 from M v = mu K v: the low modes accurate to rounding.
             mu, V = scipy.linalg.eigh(system.mass, K)
@@ -712,7 +721,7 @@ class ParametricSystem:
                 return np.sqrt(lam[:count]), E[:, :count]
 
     def modal(self, count=None, **overrides):
-        """Modal truncation on the first ``count`` stationary modes.
+        """Modal truncation on the first ``count`` stationary modes (in ``[1, size]``; all by default).
 
         The transformed model has ``M = I`` at the operating point's loads
         (Damaren & Le-Ngoc 2000); the affine structure is kept.

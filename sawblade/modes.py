@@ -183,21 +183,38 @@ def classify(eigenvalues, scale=0.0):
     return codes
 
 
-def mode_count(count, size, name="count"):
-    """``count`` modes of a system of ``size`` modes: a whole number >= 1, at most ``size`` (None: all of them).
+def mode_count(count, size, name="count", clip=False, what="the model's modes"):
+    """``count`` modes of a system of ``size`` modes: a whole number in ``[1, size]`` (None: all of them).
+
+    Parameters
+    ----------
+    count : int or None
+    size : int
+        The modes the system has.
+    name : str
+        The argument in messages.
+    clip : bool
+        More than ``size`` gives ``size``, where a documented contract says so (the command line's ``--modes``,
+        up to :data:`~sawblade.bounds.MAX_MODES` whatever the model). Otherwise such a count is refused: before,
+        ``model.modes(10**9)`` gave all the model's modes without a word.
+    what : str
+        What ``size`` counts, in messages.
 
     Raises
     ------
     StudyError
-        For 0, a negative or fractional number, or anything that is not a number, naming ``name``.
+        For 0, a negative or fractional number, anything that is not a number, or (unless ``clip``) more than
+        ``size``, naming ``name``, the value and the allowed range.
     """
     if count is None:
         return size
     whole = isinstance(count, (int, np.integer)) or (isinstance(count, (float, np.floating))
                                                      and math.isfinite(count) and float(count).is_integer())
     if isinstance(count, (bool, np.bool_)) or not whole or count < 1:
-        raise StudyError(f"{name} = {count!r}: must be a whole number of modes >= 1 (at most the {size} of the "
-                         "model are computed)")
+        raise StudyError(f"{name} = {count!r}: must be a whole number of modes >= 1 (allowed range is [1, {size}], "
+                         f"{what})")
+    if count > size and not clip:
+        raise StudyError(f"{name} = {count!r}: allowed range is [1, {size}] ({what})")
     return min(int(count), size)
 
 
@@ -209,7 +226,7 @@ def eigenmodes(system, count=None, method="auto", with_vectors=True):
     system : SecondOrderSystem
         The system at one parameter point.
     count : int, optional
-        Number of modes, at least 1 (all ``n`` by default; more than ``n`` gives the ``n``).
+        Number of modes, in ``[1, n]`` (all ``n`` by default; more than ``n`` is refused).
     method : {"auto", "hermitian", "general", "arnoldi"}
         ``"auto"`` uses the Hermitian form when the system is gyroscopic
         conservative with ``K`` positive definite, the general one otherwise;

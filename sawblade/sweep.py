@@ -21,14 +21,14 @@ import scipy.optimize
 import xarray as xr
 
 from .blade import OPERATION_RANGES, check_range
-from .bounds import MAX_COUNT, check_flag
+from .bounds import MAX_COUNT, MAX_PLATE_TERMS, check_flag
 from .errors import StudyError
 from .modes import STABILITY_NAMES, check_model, damping_ratios, eigenmodes, hermitian, mode_count
 from .progress import check_progress, progress_bar
 from .units import unit_label
 
 __all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table", "reduces",
-           "PARAMETER_INFO"]
+           "PARAMETER_INFO", "TRACKED_MODES", "tracked_count"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -207,11 +207,13 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
     """
     check_progress(progress)
     with_rounding = check_flag("with_rounding", with_rounding)
+    # bounded before the tracked arrays are made (count = 10**9 asked numpy for 30 GB)
+    count = mode_count(count, MAX_PLATE_TERMS, what="the most coordinates of a model, sawblade.bounds.MAX_PLATE_TERMS")
     values = np.asarray(values, dtype=float)
     if progress is None:
         progress = values.size >= PROGRESS_THRESHOLD
     bar = progress_bar(progress, f"sweep {parameter}", values.size) if progress else None
-    workers = max(1, min(int(workers), values.size))
+    workers = max(1, min(_check_workers(workers), values.size))
     if workers == 1:
         solved = _solve_chunk(solve, values, bar)
     else:
@@ -230,6 +232,9 @@ def sweep_points(solve, values, count, parameter="parameter", progress=None, wor
         solved = [item for part in parts for item in part]
     if bar is not None:
         bar.close()
+    given = min(np.size(item[0]) for item in solved)
+    if count > given:   # before, an IndexError from the tracking
+        raise StudyError(f"count = {count}: allowed range is [1, {given}] (the eigenvalues solve gives at each value)")
     single = solve() if workers > 1 else solve
     eigenvalues, rounding = _track_sweep(refine or single, values, solved, count)
     return (eigenvalues, rounding) if with_rounding else eigenvalues
@@ -348,6 +353,25 @@ def _lowest(order, count, lam):
 _worker = threading.local()
 
 
+#: modes a sweep tracks by default (all the model has where fewer)
+TRACKED_MODES = 6
+
+
+def tracked_count(count, size):
+    """The modes a sweep of a model of ``size`` modes tracks: ``count`` in ``[1, size]``
+    (:func:`~sawblade.modes.mode_count`), or by default (None) :data:`TRACKED_MODES`, all there are where
+    fewer."""
+    return min(TRACKED_MODES, size) if count is None else mode_count(count, size)
+
+
+def _check_workers(workers):
+    """``workers`` if it is a whole number >= 1, else a one-line StudyError (before, ``int(workers)`` took 2.5 as
+    2 and failed on ``"x"`` with a ValueError)."""
+    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise StudyError(f"workers = {workers!r}: must be a whole number >= 1 (threads solving the points)")
+    return int(workers)
+
+
 def _solve_chunk(solve, values, bar):
     out = []
     for v in values:
@@ -386,7 +410,8 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     values : array_like
         The values [SI units of the parameter].
     count : int, optional
-        Modes to track (default 6).
+        Modes to track (:func:`tracked_count`: default 6, or all the model has where fewer; more than it has
+        are refused).
     progress : bool, optional
         Progress bar on standard error.
     workers : int
@@ -398,11 +423,10 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
         See :func:`modes_dataset`.
     """
     check_progress(progress)
-    count = mode_count(6 if count is None else count, check_model(model).size)
+    count = tracked_count(count, check_model(model).size)
     key = model.parameter_key(parameter)
     values = _sweep_values(values, key)
-    if isinstance(workers, (bool, np.bool_)) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise StudyError(f"workers = {workers!r}: must be a whole number >= 1 (threads solving the points)")
+    _check_workers(workers)
     candidates = candidate_count(count, model.size)
     if key.startswith("end."):   # a free end's spring too stiff for its basis, at the stiffest value swept
         model.resolve(**{key: float(np.max(values))})
@@ -675,7 +699,7 @@ def reduces(size, points):
     return size > REDUCE_ABOVE or (size >= REDUCE_FROM and points >= REDUCE_POINTS)
 
 
-def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=None, workers=1, max_rounds=4):
+def sweep_reduced(model, parameter, values, count=None, tolerance=1e-8, progress=None, workers=1, max_rounds=4):
     """Sweep an affine parameter on a reduced basis grown until it is accurate.
 
     The model is projected on the real and imaginary parts of its mode shapes
@@ -694,8 +718,8 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
         Affine parameter.
     values : array_like
         Its values.
-    count : int
-        Tracked modes.
+    count : int, optional
+        Tracked modes, as for :func:`sweep_model`.
     tolerance : float
         Largest relative eigenvalue error accepted at the check points.
     progress, workers
@@ -710,6 +734,7 @@ def sweep_reduced(model, parameter, values, count=6, tolerance=1e-8, progress=No
         As :func:`sweep_model`, with attributes ``reduced_size`` and
         ``reduction_error`` (the largest relative error found at the checks).
     """
+    count = tracked_count(count, check_model(model).size)
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
     keep = min(model.size, max(12, 2 * count))

@@ -20,6 +20,7 @@ import scipy.optimize
 from .bounds import read_bounded
 from .errors import NumericalError, StudyError
 from .files import replacing
+from .modes import check_model, mode_count
 
 __all__ = ["MeasuredResponse", "read_frequency_response", "write_frequency_response", "DampingFit",
            "fit_modal_damping"]
@@ -148,7 +149,7 @@ def fit_modal_damping(model, measured, modes=4, input=0, output=0, initial=0.01,
     measured : MeasuredResponse
         The measurement, e.g. from :func:`read_frequency_response`.
     modes : int
-        Number of stationary modes whose ratios are fitted.
+        Number of stationary modes whose ratios are fitted, in ``[1, size]``.
     input, output : int
         Actuator and sensor indices.
     initial : float
@@ -166,6 +167,7 @@ def fit_modal_damping(model, measured, modes=4, input=0, output=0, initial=0.01,
     frequency, real and imaginary parts stacked, so each frequency weighs alike
     whatever the response's magnitude; bounds keep ``0 <= zeta <= 1``.
     """
+    modes = mode_count(modes, check_model(model).size, "modes")
     system = model.at(**parameters)
     omega_k, E = model.stationary_modes(modes, **parameters)
     if np.any(~np.isfinite(omega_k)):

@@ -84,3 +84,74 @@ def test_a_progress_that_is_not_a_bool_none_or_title_is_refused(call, value):
 
 def test_a_progress_title_is_still_taken():
     assert sb.gap(P1, P2, progress="a title") == sb.gap(P1, P2, progress=False)
+
+
+def _rig():
+    return sb.load_study("examples/narrow_rig.toml").model()
+
+
+#: (id, call with the count ``value``, the argument's name): before, each cut 10**9 to what the model has
+COUNTS = [
+    ("model.modes", lambda model, value: model.modes(value), "count"),
+    ("eigenmodes", lambda model, value: sb.eigenmodes(model.at(), value), "count"),
+    ("model.sweep", lambda model, value: model.sweep("speed", [0.0, 1.0], count=value), "count"),
+    ("sweep", lambda model, value: sb.sweep(model, "speed", [0.0, 1.0], count=value), "count"),
+    ("model.stationary_modes", lambda model, value: model.stationary_modes(value), "count"),
+    ("model.modal", lambda model, value: model.modal(value), "count"),
+    ("model.reduced", lambda model, value: model.reduced([0.0], value), "count"),
+    ("instability_onset", lambda model, value: sb.instability_onset(model, "speed", 0.0, 10.0, count=value), "count"),
+]
+
+
+@pytest.mark.parametrize("call, name", [pytest.param(f, n, id=i) for i, f, n in COUNTS])
+def test_a_count_beyond_the_models_modes_is_refused(call, name):
+    model = _rig()
+    with pytest.raises(StudyError) as info:
+        call(model, 10**9)
+    assert str(info.value) == f"{name} = 1000000000: allowed range is [1, {model.size}] (the model's modes)"
+    call(model, model.size)   # all of them: still given
+
+
+def test_a_root_locus_count_beyond_what_there_is_is_refused():
+    """Open loop: the model's modes; closed loop: the loop's eigenvalues of frequency >= 0 at the first value.
+    Before, both were cut to what there is; a fractional count was cut to a whole one (2.5 tracked 2)."""
+    from sawblade.closedloop.limits import root_locus
+
+    model = _model()
+    with pytest.raises(StudyError, match=r"^count = 1000000000: allowed range is \[1, 4\] \(the model's modes\)$"):
+        root_locus(model, "speed", [0.0, 1.0], count=10**9)
+    with pytest.raises(StudyError, match=r"^count = 2.5: must be a whole number of modes >= 1"):
+        root_locus(model, "speed", [0.0, 1.0], count=2.5)
+    K = ct.ss([[-100.0]], [[1.0]], [[100.0]], [[0.0]])
+    with pytest.raises(StudyError, match=r"^count = 1000000000: allowed range is \[1, 5\] \(the loop's eigenvalues "
+                                         r"of frequency >= 0 at speed = 0\)$"):
+        root_locus(model, "speed", [0.0, 1.0], K, count=10**9)
+    assert root_locus(model, "speed", [0.0, 1.0])["growth_rate"].shape == (2, 4)   # default 8: all 4 there are
+
+
+def test_sweep_points_bounds_its_count_before_it_allocates():
+    """Before: count = 10**9 asked numpy for 30 GB (MemoryError), and a count above what the solver gives an
+    IndexError from the tracking."""
+    from sawblade.sweep import sweep_points
+
+    def solve(value):
+        return np.array([1j, 2j, 3j]) * (1.0 + value), np.eye(3)
+
+    with pytest.raises(StudyError, match=r"^count = 1000000000: allowed range is \[1, 2500\]"):
+        sweep_points(solve, [0.0, 1.0], 10**9)
+    with pytest.raises(StudyError, match=r"^count = 4: allowed range is \[1, 3\] \(the eigenvalues solve gives"):
+        sweep_points(solve, [0.0, 1.0], 4)
+    with pytest.raises(StudyError, match=r"^workers = 2.5: must be a whole number >= 1"):
+        sweep_points(solve, [0.0, 1.0], 3, workers=2.5)
+    assert sweep_points(solve, [0.0, 1.0], 3).shape == (2, 3)
+
+
+def test_the_command_lines_modes_still_give_all_the_model_has():
+    """``--modes`` goes up to MAX_MODES whatever the model (the documented contract of the command line): the
+    studies' functions behind it give all the model's modes for more, as before."""
+    from sawblade.studies import modes_summary, sweep_study
+
+    study = sb.load_study("examples/narrow_rig.toml")
+    size = study.model().size
+    assert len(modes_summary(study.model(), 1000)[0]["eigenvalues"]) == size
+    assert sweep_study(study, "speed", [0.0, 1.0], 1000)["growth_rate"].shape == (2, size)

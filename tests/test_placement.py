@@ -146,6 +146,19 @@ def test_a_controller_named_as_the_placement_file_is_refused(name):
                                "controller")
 
 
+def test_placement_modes_beyond_the_model_are_refused_before_a_run():
+    """Before, placement.modes = 100 of a 6-term model screened the 6 there are without a word."""
+    from sawblade.study.controllers import check_mode_counts
+
+    data = _data()
+    data["placement"]["modes"] = 100
+    with pytest.raises(StudyError, match=r"^many.toml: placement.modes = 100: the model has only 6 degrees of "
+                                         r"freedom \(allowed range is \[1, 6\]\)$"):
+        check_mode_counts(sb.parse_study(data, source="many.toml"))
+    with pytest.raises(StudyError, match=r"^placement.modes = 100: allowed range is \[1, 6\]"):
+        choose_placement(sb.parse_study(data, source="many.toml"))
+
+
 def test_placement_settings_in_si():
     data = _data()
     data["placement"]["candidates"] = ["225 mm", 0.05]

@@ -60,7 +60,7 @@ import numpy as np
 from ..errors import StudyError
 from ..lti.stability import AXIS_ATOL
 from ..lti.statespace import smallest_eigenpairs
-from ..modes import eigenmodes
+from ..modes import eigenmodes, mode_count
 from .h2 import h2_curves, h2_loops
 
 __all__ = ["StabilityLimit", "spectrum", "closed_loop_abscissa", "stability_limit", "root_locus", "h2_curves",
@@ -644,7 +644,8 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
     K : control.StateSpace, optional
         Controller for ``u = -K y``; None for the open loop.
     count : int, optional
-        Tracked eigenvalues (default 8): open loop, the lowest blade modes by
+        Tracked eigenvalues (default 8, or all there are where fewer; more than there are is refused): open
+        loop, the lowest blade modes by
         frequency, as :func:`sawblade.sweep.sweep_model` tracks them (the
         transducers' own, fixed poles are left out); closed loop (and an open
         loop with voltage-driven magnets), the ``count`` eigenvalues of
@@ -675,7 +676,7 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
 
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
-    count = 8 if count is None else int(count)
+    explicit, count = count is not None, 8 if count is None else count
     abscissa = {}  # by value: tracking may solve intermediate values too
 
     def known(value):
@@ -684,7 +685,7 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         return None if found is None else found[1:3]
 
     if K is None and not _coupled_transducers(model):
-        count = min(count, model.size)
+        count = mode_count(count, model.size) if explicit else min(count, model.size)
         candidates = candidate_count(count, model.size)
         transducers = _transducer_poles(model)
 
@@ -709,7 +710,9 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
 
         first = known(values[0])
         lam0 = first[0] if first is not None else spectrum(model, K, key, values[0])
-        count = min(count, int(np.sum(lam0.imag >= 0.0)))
+        upper = int(np.sum(lam0.imag >= 0.0))
+        count = mode_count(count, upper, what=f"the loop's eigenvalues of frequency >= 0 at {key} = {values[0]:g}") \
+            if explicit else min(count, upper)
 
         def refine(value):  # between the values, for the tracking only: the smallest eigenvalues suffice
             A = _state_matrix(model, K, {key: float(value)})

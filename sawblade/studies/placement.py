@@ -157,9 +157,11 @@ def _screen_count(model, modes):
     [rad/s]."""
     from ..convergence import estimated_band
 
+    from ..modes import mode_count
+
     band = float(estimated_band(model).frequency_rad_s)
     if modes is not None:
-        return int(modes), band
+        return mode_count(modes, model.size, "placement.modes"), band
     omega = model.stationary_modes(model.size)[0]
     return max(int(np.sum(np.asarray(omega) < band)), 1), band
 

@@ -19,7 +19,7 @@ from ..bounds import brief, check_flag
 from ..progress import check_progress
 from ..convergence import ROUNDING_ERROR, convergence, error_estimate
 from ..errors import SawbladeWarning, StudyError
-from ..modes import STABILITY_NAMES, unresolved_damping
+from ..modes import STABILITY_NAMES, mode_count, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
 from ..study.tables import check_study
@@ -76,9 +76,11 @@ def modes_summary(model, count=6, with_error_estimate=False):
     Keys follow CONFIG.md: ``eigenvalues`` (``[re, im]`` pairs), ``frequencies_rad_s``,
     ``frequencies_hz``, ``damping_ratios``, ``critical_speed_m_s`` (null when
     infinite), plus ``growth_rates``, ``stability``, ``analytic_critical_speed_m_s``,
-    ``warnings`` and, if asked, ``error_estimate``.
+    ``warnings`` and, if asked, ``error_estimate``. ``count`` beyond the model's modes gives them all (the
+    command line's ``--modes`` goes up to :data:`~sawblade.bounds.MAX_MODES` whatever the model).
     """
     with_error_estimate = check_flag("with_error_estimate", with_error_estimate)
+    count = mode_count(count, model.size, clip=True)   # --modes: up to MAX_MODES, whatever the model
     modes = model.modes(count)
     critical = model.critical_speed()
     analytic = model.analytic_critical_speed()
@@ -112,7 +114,8 @@ def _finite(value):
 
 
 def sweep_study(study, parameter, values, count=6, progress=None):
-    """Eigenvalues over any numeric parameter of a study, modes tracked.
+    """Eigenvalues over any numeric parameter of a study, modes tracked (``count`` of them, all the model's where
+    it has fewer, as ``--modes`` allows).
 
     Affine parameters (speed, tension, eta, xi, load magnitudes) recombine the
     assembled matrices; any other dotted path (``blade.thickness``,
@@ -128,7 +131,7 @@ def sweep_study(study, parameter, values, count=6, progress=None):
 
     check_acting(study, parameter, "modes", where=f"sweep over {parameter}")
     model = study.model()
-    count = min(int(count), model.size)
+    count = mode_count(count, model.size, clip=True)   # --modes: up to MAX_MODES, whatever the model
     if model.is_affine(parameter):
         if reduces(model.size, np.size(values)):
             return sweep_reduced(model, parameter, values, count, progress=progress)

@@ -436,10 +436,13 @@ def controller_table(study, name=None):
 
 
 def check_mode_counts(study):
-    """The numbers of modes ``[ramp]`` and the controllers keep, against the model's coordinates: refused before
+    """The numbers of modes ``[ramp]`` and the controllers keep, and ``[placement]`` screens, against the model's
+    coordinates: refused before
     any section runs or anything is written (else the ramp or a design fails after the sections before it). The
     model is built only where a study gives such a number."""
-    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None)]
+    placement = study.data.get("placement")
+    asks = [("ramp.modes", study.ramp.modes if study.ramp is not None else None),
+            ("placement.modes", placement.get("modes") if isinstance(placement, dict) else None)]
     asks += [("controller.modes" if len(study.controllers) == 1 else f"controller[{k}].modes", table.get("modes"))
              for k, table in enumerate(study.controllers)]
     asks = [(key, count) for key, count in asks if isinstance(count, int)]

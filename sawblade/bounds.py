@@ -16,7 +16,7 @@ import numbers
 from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
-           "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
+           "MAX_ITEMS", "MAX_LIST", "MAX_TIME_STEPS", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
            "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
            "check_size", "check_number", "check_kind", "check_flag", "check_within_grid", "brief", "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
@@ -45,6 +45,9 @@ MAX_COUNT = 20001
 MAX_GRID_POINTS = 100000
 #: frequencies of a frequency response
 MAX_FREQUENCIES = 100000
+#: time steps of one simulation (a speed ramp's, a sampled loop's fine steps), refused above before anything is
+#: allocated
+MAX_TIME_STEPS = 1_000_000
 #: tables of one array section ([[load]], [[sensor]]...)
 MAX_ITEMS = 1000
 #: entries of a list in a study file (profiles, modal ratios, weights' coefficients)

@@ -9,7 +9,9 @@ import pytest
 import sawblade as sb
 from sawblade.errors import StudyError
 from sawblade.grid import Grid
-from sawblade.lti import balance, matrices, modal_balanced, modal_scaled
+from sawblade.control import simulate_sampled
+from sawblade.lti import balance, matrices, modal_balanced, modal_scaled, sweep_grid
+from sawblade.robust import chordal_distance
 from sawblade.studies import parse_range
 
 P1 = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
@@ -155,3 +157,48 @@ def test_the_command_lines_modes_still_give_all_the_model_has():
     size = study.model().size
     assert len(modes_summary(study.model(), 1000)[0]["eigenvalues"]) == size
     assert sweep_study(study, "speed", [0.0, 1.0], 1000)["growth_rate"].shape == (2, size)
+
+
+def _sampled():
+    from sawblade.control import discretise
+
+    return discretise(ct.ss([[-10.0]], [[1.0]], [[10.0]], [[0.0]]), 1000.0)
+
+
+#: (id, call, the message's start): before, each gave a raw exception or a silent number
+ARGUMENTS = [
+    # before: MemoryError (numpy asked for 7 PiB)
+    ("simulate_sampled-a-duration-of-1e12-s", lambda: simulate_sampled(
+        _model(), _sampled(), 1e12), "duration = 1e+12 s: 3000000000000000 fine steps of 0.000333333 s (allowed: at "
+                                     "most 1000000"),
+    # before: TypeError of numpy's SeedSequence
+    ("simulate_sampled-a-word-for-a-seed", lambda: simulate_sampled(
+        _model(), _sampled(), 0.01, noise_seed="x"), "noise_seed = 'x': expected an integer >= 0"),
+    # before: a distance of 0 at NaN; a ValueError for a word; an IndexError for a matrix
+    ("chordal_distance-at-nan", lambda: chordal_distance(P1, P2, [float("nan")]),
+     "omega: frequencies must be finite or +inf"),
+    ("chordal_distance-at-a-word", lambda: chordal_distance(P1, P2, "x"), "omega = 'x': expected frequencies"),
+    ("chordal_distance-at-a-matrix", lambda: chordal_distance(P1, P2, np.ones((2, 2))), "omega: shape (2, 2)"),
+    # before: 0 gave a grid of 3 points, NaN a ValueError, 10**9 a MemoryError
+    *[(f"sweep_grid-{value}-points-per-decade", lambda value=value: sweep_grid([-1.0], points_per_decade=value),
+       f"points_per_decade = {value!r}: ") for value in (0, float("nan"), 10**9)],
+]
+
+
+@pytest.mark.parametrize("call, start", [pytest.param(f, s, id=i) for i, f, s in ARGUMENTS])
+def test_bad_arguments_of_control_robust_and_lti_are_one_line_errors(call, start):
+    with pytest.raises(StudyError) as info:
+        call()
+    assert str(info.value).startswith(start) and "\n" not in str(info.value), str(info.value)
+
+
+def test_chordal_distance_still_takes_infinity_and_scalars():
+    both = chordal_distance(P1, P2, [1.0, np.inf])
+    assert both[1] == 0.0 and chordal_distance(P1, P2, 1.0) == both[0]
+
+
+def test_loop_margins_of_a_static_gain_are_those_of_its_system():
+    """Before: closed_loop_poles took K = [[1.0]], then ct.series failed on the list (a TypeError)."""
+    gain = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
+    assert sb.loop_margins(P1, [[1.0]]) == sb.loop_margins(P1, gain)
+    assert sb.loop_margins(P1, 1.0) == sb.loop_margins(P1, gain)

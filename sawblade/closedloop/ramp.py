@@ -59,7 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_COUNT, MAX_MODES, brief, check_flag, check_number
+from ..bounds import MAX_COUNT, MAX_MODES, MAX_TIME_STEPS, brief, check_flag, check_number
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
 from ..modes import check_model
@@ -70,7 +70,7 @@ from .speed_varying import speed_varying_loop
 __all__ = ["SpeedRamp", "parse_ramp", "RampResponse", "simulate_ramp", "MAX_STEPS", "MAX_SAMPLES"]
 
 #: Largest number of time steps of one simulation (refused above, before anything is allocated).
-MAX_STEPS = 1_000_000
+MAX_STEPS = MAX_TIME_STEPS
 #: Largest number of recorded samples (the steps between are used for peaks and RMS, not stored).
 MAX_SAMPLES = 20001
 #: Steps per matrix-exponential batch.

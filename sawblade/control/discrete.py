@@ -41,7 +41,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import HIGHEST_HZ, MAX_ENTRY, MAX_ORDER, brief, read_bounded
+from ..bounds import HIGHEST_HZ, MAX_ENTRY, MAX_ORDER, MAX_TIME_STEPS, brief, read_bounded
 from ..errors import SawbladeWarning, StudyError
 from ..files import check_output_file, write_text
 from ..lti.statespace import as_statespace, matrices
@@ -728,6 +728,12 @@ def simulate_sampled(model_or_plant, Kd, duration, dt_sim=None, disturbance=None
             raise StudyError(f"dt_sim = {dt_sim:g} s: must divide the sample period {T:g} s a whole number of times")
     h = T / m
     steps = periods * m
+    if steps > MAX_TIME_STEPS:   # before, duration = 1e12 s asked numpy for petabytes (a MemoryError)
+        raise StudyError(f"duration = {duration:g} s: {steps} fine steps of {h:g} s (allowed: at most "
+                         f"{MAX_TIME_STEPS}; a shorter duration, or a longer dt_sim)")
+    if not (noise_seed is None or isinstance(noise_seed, np.random.Generator)
+            or (isinstance(noise_seed, (int, np.integer)) and not isinstance(noise_seed, bool) and noise_seed >= 0)):
+        raise StudyError(f"noise_seed = {brief(noise_seed)}: expected an integer >= 0, a numpy Generator or None")
 
     # limits, units and noise
     actuator_limits = [_actuator_limit(a) for a in actuators] if actuators is not None else None

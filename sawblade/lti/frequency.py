@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_FREQUENCIES, brief
+from ..bounds import MAX_FREQUENCIES, brief, check_size
 from ..errors import StudyError
 from .cache import complex_schur, eigendecomposition
 from .scaling import balance
@@ -36,8 +36,10 @@ _CHUNK = 512  # frequencies per block in the vectorised frequency response
 _BLOCK = 64  # rows of the triangular solve per matrix product
 
 
-def check_frequencies(omega, name="omega"):
-    """``omega`` [rad/s] as a 1-D float array of finite values, at most :data:`~sawblade.bounds.MAX_FREQUENCIES`.
+def check_frequencies(omega, name="omega", infinite=False, bounded=True):
+    """``omega`` [rad/s] as a 1-D float array of finite values, at most :data:`~sawblade.bounds.MAX_FREQUENCIES`
+    (``infinite``: ``+inf`` too, where it stands for the direct feedthrough; ``bounded=False``: as many as given,
+    where the caller's array is all the evaluation allocates in proportion).
 
     Raises
     ------
@@ -51,11 +53,12 @@ def check_frequencies(omega, name="omega"):
         raise StudyError(f"{name} = {brief(omega)}: expected frequencies [rad/s], a sequence of numbers") from None
     if values.ndim != 1:
         raise StudyError(f"{name}: shape {values.shape}; expected a sequence of frequencies [rad/s]")
-    if values.size > MAX_FREQUENCIES:
+    if bounded and values.size > MAX_FREQUENCIES:
         raise StudyError(f"{name}: {values.size} frequencies; allowed: at most {MAX_FREQUENCIES}")
-    if not np.all(np.isfinite(values)):
-        raise StudyError(f"{name}: frequencies must be finite (a NaN or infinite value at index "
-                         f"{int(np.argmin(np.isfinite(values)))})")
+    allowed = np.isfinite(values) | (infinite & np.isposinf(values))
+    if not np.all(allowed):
+        raise StudyError(f"{name}: frequencies must be finite{' or +inf' if infinite else ''} (a NaN or infinite "
+                         f"value at index {int(np.argmin(allowed))})")
     return values
 
 
@@ -162,7 +165,9 @@ def characteristic_frequencies(eigs, offsets=OFFSETS):
 
 def sweep_grid(eigs, points_per_decade=30, offsets=OFFSETS):
     """A logarithmic grid over the span of ``eigs`` (two decades either side), plus 0 and the eigs' own
-    frequencies with ``offsets`` half-bandwidths either side of the lightly damped ones."""
+    frequencies with ``offsets`` half-bandwidths either side of the lightly damped ones (``points_per_decade``: a
+    whole number in [1, 1000]; before, 0 gave no logarithmic points, NaN a ValueError and 10**9 a MemoryError)."""
+    check_size("points_per_decade", points_per_decade, 1, 1000)
     eigs = np.asarray(eigs, dtype=complex).ravel()
     eigs = eigs[np.isfinite(eigs)]
     mags = np.abs(eigs)

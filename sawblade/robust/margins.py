@@ -19,7 +19,7 @@ from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
 from ..lti.norms import hinf_norm
 from ..lti.stability import is_stable
-from ..lti.statespace import matrices, statespace
+from ..lti.statespace import as_statespace, matrices, statespace
 
 __all__ = ["loop_margins", "classical_margins", "disk_margins", "stabilising_gains", "format_gain_ranges"]
 
@@ -194,6 +194,13 @@ def format_gain_ranges(ranges):
 def loop_margins(P, K):
     """Classical and disk margins of the loop ``L = K P`` broken at the plant input.
 
+    Parameters
+    ----------
+    P : control.StateSpace or control.TransferFunction
+        The plant.
+    K : control.StateSpace, control.TransferFunction or array_like
+        The controller of ``u = -K y``, or a static gain matrix.
+
     Returns
     -------
     dict
@@ -212,6 +219,8 @@ def loop_margins(P, K):
     import control as ct
 
     loop_poles = closed_loop_poles(P, K)  # first: it refuses a P or K that is not a system, or sizes that differ
+    # a static gain (K = [[1.0]], as closed_loop_poles takes it) as a system: before, ct.series failed on it
+    P, K = as_statespace(P, "P"), as_statespace(K, "K")
     loop = ct.series(P, K)  # K P: plant input to plant input
     omega = _frequency_grid(P, K)
     out = dict.fromkeys(("gain_margin", "phase_margin_deg", "disk_margin", "disk_gain_margin",

@@ -13,7 +13,7 @@ import scipy.linalg
 
 from ..bounds import check_flag
 from ..lti.cache import ArrayCache
-from ..lti.frequency import SchurResponse, frequency_model, maximise, sweep_grid
+from ..lti.frequency import SchurResponse, check_frequencies, frequency_model, maximise, sweep_grid
 from ..lti.scaling import balance
 from ..lti.stability import axis_band
 from ..lti.minimal import minimal_realization
@@ -58,7 +58,7 @@ def chordal_distance(P1, P2, omega):
         and ``P2(j omega)`` (for SISO, ``|P2 - P1| / sqrt((1 + |P1|^2)(1 + |P2|^2))``).
     """
     R1, R2 = (SchurResponse(*M) for M in same_shape(P1, P2))
-    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    w = check_frequencies(omega, infinite=True, bounded=False)   # before, NaN gave 0 and a word a ValueError
     return _kappa(R1.response(w), R2.response(w)).reshape(np.shape(omega))
 
 

@@ -174,6 +174,16 @@ ARGUMENTS = [
     # before: TypeError of numpy's SeedSequence
     ("simulate_sampled-a-word-for-a-seed", lambda: simulate_sampled(
         _model(), _sampled(), 0.01, noise_seed="x"), "noise_seed = 'x': expected an integer >= 0"),
+    # before: NaN and -1 ended the bisection at once, 0 could bisect for ever
+    *[(f"instability_onset-rtol-{value}", lambda value=value: sb.instability_onset(_model(), "speed", 0.0, 10.0,
+                                                                                 rtol=value), f"rtol = {value:g}: ")
+      for value in (float("nan"), -1.0, 0.0)],
+    # before: taken (NaN too) and left unused: the ramp's disturbance is an impulse
+    ("simulate_ramp-a-frequency-of-nan", lambda: sb.simulate_ramp(_model(), "speed=10:20:0.1", frequency=float("nan")),
+     "frequency = nan: must be a positive finite number"),
+    ("simulate_ramp-a-frequency-without-a-sinusoid", lambda: sb.simulate_ramp(_model(), "speed=10:20:0.1",
+                                                                              frequency=100.0),
+     "frequency = 100 rad/s: it forces a sinusoidal disturbance, and this ramp has none"),
     # before: a distance of 0 at NaN; a ValueError for a word; an IndexError for a matrix
     ("chordal_distance-at-nan", lambda: chordal_distance(P1, P2, [float("nan")]),
      "omega: frequencies must be finite or +inf"),

@@ -541,6 +541,7 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
         check_within_grid(controller.speeds, ramp.start, ramp.stop, f"ramp {ramp.describe()}", "controller")
     points_per_period = _check_positive("points_per_period", points_per_period)
     growth_limit = _check_positive("growth_limit", growth_limit)
+    frequency = None if frequency is None else _check_positive("frequency", frequency)
     amplitude = check_number("amplitude", amplitude)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise StudyError(f"seed = {brief(seed)}: must be an integer >= 0")
@@ -603,7 +604,9 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
             if not light.size:
                 raise StudyError("sinusoidal disturbance: the open loop has no resonance to force at; give frequency")
             frequency = float(light[0])
-        frequency = _check_positive("frequency", frequency)
+    elif frequency is not None:   # before, it was taken (NaN too) and did nothing
+        raise StudyError(f"frequency = {frequency:g} rad/s: it forces a sinusoidal disturbance, and this ramp has "
+                         "none (allowed: no frequency, or a disturbance of kind 'sinusoid')")
     for i, (at, kind) in enumerate(zip(points, kinds)):
         entry = {"at": at, "kind": kind}
         if kind == "sinusoid":

@@ -317,16 +317,15 @@ def _cmd_sweep(args, study):
 
 
 def _cmd_converge(args, study):
-    from .convergence import convergence
+    from .convergence import MAX_COMPARED_TERMS, convergence
     from .studies.run import parse_range
-
-    from .bounds import MAX_TERMS
 
     numbers = parse_range(args.terms, "--terms", integer=True)
     if len(numbers) not in (2, 3) or numbers[0] < 1 or numbers[1] < numbers[0]:
         raise StudyError(f"--terms {args.terms!r}: expected A:B[:STEP] with 1 <= A <= B")
-    if numbers[1] > MAX_TERMS:
-        raise StudyError(f"--terms {args.terms!r}: B = {numbers[1]}; allowed range is [1, {MAX_TERMS}]")
+    if numbers[1] > MAX_COMPARED_TERMS:   # the reference has about 1.5 B terms, within the bound of a model's
+        raise StudyError(f"--terms {args.terms!r}: B = {numbers[1]}; allowed range is [1, {MAX_COMPARED_TERMS}] "
+                         "(the reference model has about 1.5 B terms)")
     step = numbers[2] if len(numbers) == 3 else 1
     if step < 1:
         raise StudyError(f"--terms {args.terms!r}: STEP must be >= 1")

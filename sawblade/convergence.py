@@ -15,7 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-__all__ = ["BAND_TOLERANCE", "ROUNDING_ERROR", "ConvergedBand", "estimated_band", "convergence", "error_estimate", "match_eigenvalues", "refined_degrees", "refined_model", "refined_terms"]
+from .bounds import MAX_PLATE_TERMS, MAX_TERMS, brief
+from .errors import StudyError
+
+__all__ = ["BAND_TOLERANCE", "ROUNDING_ERROR", "ConvergedBand", "estimated_band", "convergence", "error_estimate", "match_eigenvalues", "refined_degrees", "refined_model", "refined_discretisation", "refined_terms", "MAX_COMPARED_TERMS", "check_refined"]
 
 
 def refined_terms(terms):
@@ -27,6 +30,42 @@ def refined_terms(terms):
         nx, ny = terms
         return (int(max(nx + 8, round(1.5 * nx))), int(max(ny + 4, round(1.5 * ny))))
     return int(max(terms + 8, round(1.5 * terms)))
+
+
+#: the most terms whose refined model (:func:`refined_terms`) a model may still have (at most
+#: :data:`~sawblade.bounds.MAX_TERMS`): the largest B of a convergence table, whose reference has refined_terms(B)
+MAX_COMPARED_TERMS = max(n for n in range(1, MAX_TERMS + 1) if refined_terms(n) <= MAX_TERMS)
+
+
+def check_refined(terms, refined, what):
+    """Refuse a refined model of more terms than a model may have, naming the terms it was refined from.
+
+    Before, the refined model's own check named its terms (``discretisation.terms = 451``), a number no study
+    file or option gave, for a model of 300 terms, within the allowed range.
+
+    Parameters
+    ----------
+    terms : int or (int, int)
+        The terms of the model refined (a plate's ``(terms_x, terms_y)``).
+    refined : int or (int, int)
+        The refined model's.
+    what : str
+        The refined model in messages (``"the model refined everywhere for the error estimate"``).
+
+    Raises
+    ------
+    StudyError
+        One line naming ``discretisation.terms``, its value, the refined terms and the bounds.
+    """
+    sizes = tuple(refined) if isinstance(refined, (tuple, list)) else (refined,)
+    plate = len(sizes) == 2
+    if max(sizes) <= MAX_TERMS and (not plate or sizes[0] * sizes[1] <= MAX_PLATE_TERMS):
+        return
+    shown = list(terms) if isinstance(terms, (tuple, list)) else terms
+    limit = f"each at most {MAX_TERMS}, terms_x * terms_y at most {MAX_PLATE_TERMS}" if plate else \
+        f"at most {MAX_TERMS} there, so about {MAX_COMPARED_TERMS} at most in the model"
+    raise StudyError(f"discretisation.terms = {brief(shown)}: {what} would have {brief(list(sizes) if plate else sizes[0])} "
+                     f"terms (allowed: {limit})")
 
 
 def refined_degrees(degrees):
@@ -42,16 +81,23 @@ def refined_model(model):
     as coarse as before, and the estimate would miss its error); plates also
     get :func:`refined_terms` across the width. Sines get :func:`refined_terms`.
     """
+    return model.with_discretisation(**refined_discretisation(model))
+
+
+def refined_discretisation(model):
+    """What :func:`refined_model` changes, ``{"terms": ..., "degrees": ...}`` (no degrees for sines), checked by
+    :func:`check_refined` and nothing built: a run refuses a model too large to refine before it starts."""
     terms = refined_terms(model.discretisation.terms)
     basis = getattr(model, "basis_x", model.basis)
     degrees = getattr(basis, "degrees", None)
-    if degrees is None:
-        return model.with_discretisation(terms=terms)
-    fine = refined_degrees(degrees)
-    elements, d = len(fine), basis.continuity
-    size = int(sum(p + 1 for p in fine) - getattr(basis, "constraints", 2 + (elements - 1) * (d + 1)))
-    terms = (size, terms[1]) if isinstance(terms, tuple) else size
-    return model.with_discretisation(terms=terms, degrees=fine)
+    out = {"terms": terms}
+    if degrees is not None:
+        fine = refined_degrees(degrees)
+        elements, d = len(fine), basis.continuity
+        size = int(sum(p + 1 for p in fine) - getattr(basis, "constraints", 2 + (elements - 1) * (d + 1)))
+        out = {"terms": (size, terms[1]) if isinstance(terms, tuple) else size, "degrees": fine}
+    check_refined(model.discretisation.terms, out["terms"], "the model refined everywhere for the error estimate")
+    return out
 
 
 def match_eigenvalues(eigenvalues, reference):
@@ -133,6 +179,8 @@ def convergence(model, terms, bases=("polynomial", "sine"), count=6, reference_t
     """
     terms = np.asarray(sorted(set(int(t) for t in terms)))
     ref_terms = refined_terms(terms.max()) if reference_terms is None else int(reference_terms)
+    if reference_terms is None:
+        check_refined(int(terms.max()), ref_terms, "the reference of a convergence table up to these terms")
     reference_model = model.with_discretisation(basis="polynomial", terms=ref_terms)
     reference = reference_model.modes(count, **parameters).eigenvalues
     count = reference.size  # at most the reference model's modes, as a model of n terms has n

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bounds import brief
-from ..convergence import ROUNDING_ERROR, convergence, error_estimate
+from ..convergence import ROUNDING_ERROR, convergence, error_estimate, refined_discretisation
 from ..errors import SawbladeWarning, StudyError
 from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
@@ -30,7 +30,8 @@ from .stages import Stages
 from .summary import Findings, fill_summary, operating_words, parameter_range, parameter_title, study_name
 from .trust import band_shading, band_text
 
-__all__ = ["modes_summary", "sweep_study", "parse_range", "run_study", "check_mode_counts", "SHAPE_GRID"]
+__all__ = ["modes_summary", "sweep_study", "check_sweep_terms", "parse_range", "run_study", "check_mode_counts",
+           "SHAPE_GRID"]
 
 
 def parse_range(text, name="--over", integer=False):
@@ -126,19 +127,61 @@ def sweep_study(study, parameter, values, count=6, progress=None):
     check_acting(study, parameter, "modes", where=f"sweep over {parameter}")
     model = study.model()
     count = min(int(count), model.size)
+    check_sweep_terms(study, parameter, values, count)
     if model.is_affine(parameter):
         if reduces(model.size, np.size(values)):
             return sweep_reduced(model, parameter, values, count, progress=progress)
         return model.sweep(parameter, values, count=count, progress=progress)
 
+    whole = study.canonical(parameter) == "discretisation.terms"
+
     def solve(value):
-        m = study.replace(parameter, float(value)).model()
+        # the tracking also solves between two points where a step is ambiguous: a number of terms there is whole
+        # (before, 7.5 terms between 6 and 9 was refused with a message naming a value no one gave)
+        m = study.replace(parameter, round(value) if whole else float(value)).model()
         modes = m.modes(min(m.size, count + max(4, count // 2)))
         return modes.eigenvalues, m.shape_functions(_shape_points(m.blade)) @ modes.vectors, modes.rounding_scale
 
     eigenvalues, rounding = sweep_points(solve, values, count, parameter, progress, with_rounding=True)
     units = unit_label(study.parameter_units(parameter))   # as the affine route labels it
     return modes_dataset(parameter, values, eigenvalues, units, parameter, rounding)
+
+
+def check_sweep_terms(study, parameter, values, count, where=None):
+    """Refuse a sweep over ``discretisation.terms`` whose fewest terms make a model the study file cannot make,
+    or one with fewer than the ``count`` modes it tracks (before, the tracking failed on the missing columns
+    with an ``IndexError``); other parameters pass.
+
+    Parameters
+    ----------
+    study : Study
+    parameter : str
+        The swept parameter.
+    values : sequence of float
+        Its values (numbers of terms, whole).
+    count : int
+        The modes the sweep tracks.
+    where : str, optional
+        The sweep in messages (``"analysis.sweep[0] (start = 2, stop = 30)"``; default the sweep's range).
+
+    Raises
+    ------
+    StudyError
+        One line naming the sweep, the fewest terms, the modes of their model and the modes tracked.
+    """
+    if study.canonical(parameter) != "discretisation.terms":
+        return
+    fewest = int(min(values))
+    where = where or f"sweep over discretisation.terms = {fewest}:{int(max(values))}"
+    try:
+        size = study.model(terms=fewest).size
+    except StudyError as error:
+        reason = str(error).removeprefix(f"{study.source}: ")
+        raise StudyError(f"{study.source}: {where}: {reason}") from None
+    if size < count:
+        raise StudyError(f"{study.source}: {where}: the model of {fewest} terms has {size} modes, fewer than the "
+                         f"{count} the sweep tracks (allowed: at most {size} modes, or a sweep from at least "
+                         f"{count} terms)")
 
 
 def _shape_points(blade):
@@ -188,15 +231,17 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     """
     check_mode_counts(check_study(study))
     # models the file cannot make (too few terms for its element ends) are refused before the folder is touched
-    study.model()
+    model = study.model()
+    size = model.size
+    if _needs_band(study):   # the model refined for its error estimate: too many terms refused here, not mid-run
+        try:
+            refined_discretisation(model)
+        except StudyError as error:
+            raise StudyError(f"{study.source}: {error}") from None
     for sweep in study.analysis.sweeps:   # the fewest terms a sweep over them asks for, likewise
-        if sweep.over == "discretisation.terms":
-            try:
-                study.model(terms=int(min(sweep.start, sweep.stop)))
-            except StudyError as error:
-                reason = str(error).removeprefix(f"{study.source}: ")
-                raise StudyError(f"{study.source}: {sweep.name} (start = {sweep.start:g}, stop = {sweep.stop:g}): "
-                                 f"{reason}") from None
+        check_sweep_terms(study, sweep.over, (sweep.start, sweep.stop),
+                          min(sweep.modes or study.analysis.modes, size),
+                          f"{sweep.name} (start = {sweep.start:g}, stop = {sweep.stop:g})")
     out = Path(out_dir)
     with output_lock(out):
         if report is None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..blade import BASES, LOAD_UNITS, check_range
-from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_TERMS, brief
+from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, brief
 from ..errors import StudyError
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
@@ -183,7 +183,8 @@ class ConvergeSpec:
     Parameters
     ----------
     terms : (int, int)
-        Smallest and largest number of terms, ``1 <= A < B``.
+        Smallest and largest number of terms, ``1 <= A < B <= MAX_COMPARED_TERMS`` (267: the reference has
+        about 1.5 B terms, at most :data:`~sawblade.bounds.MAX_TERMS`).
     bases : tuple of str
         Basis families to compare (``"polynomial"``, ``"sine"``).
     modes : int, optional
@@ -199,8 +200,10 @@ class ConvergeSpec:
         terms = self.terms
         if isinstance(terms, (str, bytes)) or not hasattr(terms, "__len__") or len(terms) != 2:
             raise StudyError(f"{key}.terms = {terms!r}: expected [A, B]")
-        a = integer(f"{key}.terms[0]", terms[0], 1, MAX_TERMS)
-        b = integer(f"{key}.terms[1]", terms[1], 1, MAX_TERMS)
+        from ..convergence import MAX_COMPARED_TERMS   # the reference has about 1.5 B terms, at most MAX_TERMS
+
+        a = integer(f"{key}.terms[0]", terms[0], 1, MAX_COMPARED_TERMS)
+        b = integer(f"{key}.terms[1]", terms[1], 1, MAX_COMPARED_TERMS)
         if not a < b:
             raise StudyError(f"{key}.terms = [{a}, {b}]: A must be less than B")
         object.__setattr__(self, "terms", (a, b))

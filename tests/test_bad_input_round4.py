@@ -1,0 +1,57 @@
+"""Bad input, fourth round (beside tests/test_bad_input.py and its other rounds): each case ends with exit status 2,
+one line naming the key, option or file with the value and the allowed range, and nothing written."""
+
+import json
+
+import pytest
+
+import test_bad_input as bad
+from test_bad_input import BASE, ROOT, case
+
+#: a sweep over the number of terms in BASE's study file
+TERMS_SWEEP = "\n[[analysis.sweep]]\nover = 'discretisation.terms'\nstart = {start}\nstop = 12\ncount = 3\n"
+
+CASES = [
+    # -- a sweep over the terms from fewer terms than the modes it tracks: before, the tracking failed with a
+    # traceback (IndexError: index 4 is out of bounds for axis 0 with size 4), the run after its first sections
+    case("sweep-over-terms-fewer-than-the-modes", ["sweep", "{study}", "--over", "discretisation.terms=4:12:3"],
+         ["sweep over discretisation.terms = 4:12", "the model of 4 terms has 4 modes", "fewer than the 6",
+          "allowed: at most 4 modes"]),
+    case("run-sweep-over-terms-fewer-than-the-modes", ["run", "{study}", "--out", "{tmp}/report"],
+         ["study.toml: analysis.sweep[0] (start = 4, stop = 12): the model of 4 terms has 4 modes",
+          "fewer than the 6"], extra=TERMS_SWEEP.format(start=4)),
+    # -- terms whose refined model (an error estimate's, a convergence table's reference) is beyond the bound of
+    # 400: before, refused naming that model's terms (discretisation.terms = 600 for --terms 1:400; 451 for a
+    # file's terms = 300), numbers no one gave, and run failed only after its first sections
+    case("converge-terms-beyond-the-reference-bound", ["converge", "{study}", "--terms", "4:300"],
+         ["--terms '4:300': B = 300", "allowed range is [1, 267]", "1.5 B terms"]),
+    case("converge-table-terms-beyond-the-reference-bound", ["modes", "{study}"],
+         ["analysis.converge.terms[1] = 300", "allowed range is [1, 267]"],
+         extra="\n[analysis.converge]\nterms = [4, 300]\n"),
+    case("modes-error-estimate-terms-beyond-the-refined-bound", ["modes", "{study}", "--error-estimate"],
+         ["discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
+         replace=[("terms = 12", "terms = 300")]),
+    case("run-terms-beyond-the-refined-bound", ["run", "{study}", "--out", "{tmp}/report"],
+         ["study.toml: discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
+         replace=[("terms = 12", "terms = 300")]),
+]
+
+
+@pytest.mark.parametrize("broken", CASES)
+def test_round4_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken):
+    bad.test_bad_input_exit_2_one_line_nothing_written(capsys, tmp_path, broken)
+
+
+def test_sweep_over_terms_solves_whole_numbers_of_terms_between_its_points(capsys):
+    """The tracking solves between two points where a step is ambiguous: over the terms, at a whole number of
+    them. Before, 6:30:3 was refused at 7.5 terms (``discretisation.terms = 7.5: must be an integer``), a value
+    between 6 and 18 that no one gave."""
+    from sawblade.cli import main
+
+    status = main(["sweep", str(ROOT / "examples" / "narrow_rig.toml"), "--over", "discretisation.terms=6:30:3",
+                   "--json"])
+    out, err = capsys.readouterr()
+    assert status == 0, err
+    payload = json.loads(out)
+    assert payload["values"] == [6.0, 18.0, 30.0]
+    assert len(payload["frequencies_rad_s"][0]) == 6

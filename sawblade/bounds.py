@@ -17,7 +17,7 @@ from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
+           "MAX_ENTRY", "MAX_RAMP_SECONDS", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
            "check_size", "check_number", "check_kind", "check_within_grid", "brief", "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
 
@@ -59,6 +59,9 @@ MAX_DEPTH = 16
 MAX_UNIT_TEXT = 64
 #: states of a controller read from K.json
 MAX_ORDER = 5000
+#: the longest speed ramp, and hold after it [s] (a study's [ramp], ``simulate --ramp`` and ``--hold``): far beyond
+#: any start-up, and beyond what the time step allows (refused as given, not as too many time steps)
+MAX_RAMP_SECONDS = 1e4
 #: the largest magnitude of an entry of a matrix read from K.json (its schedule's too): beyond it the closed
 #: loop's products overflow
 MAX_ENTRY = 1e100

@@ -187,11 +187,13 @@ def _cmd_init(args):
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
     check_output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
-    if target.exists():
-        raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
+    from .files import create_text
+
     try:
-        with open(target, "x", encoding="utf-8") as stream:
-            stream.write(text)
+        create_text(target, text)   # whole or not at all (a full disk leaves no half study file)
+    except FileExistsError:
+        raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another "
+                         "name)") from None
     except OSError as error:
         raise StudyError(f"--out {args.out!r}: cannot write there ({error.strerror or error})") from None
     return {"template": args.template, "out": str(target)}, f"{args.template} study written to {target}"
@@ -632,9 +634,12 @@ def _analyse_certify(args, study, K, overs):
         from .closedloop.evaluator import check_controller
 
         check_controller(K(float(K.speeds[0])) if scheduled else K, study, args.controller)
-    for name, (a, b) in intervals:
+    for text, (name, (a, b)) in zip(args.certify, intervals):
         for value in (a, b):
-            study.replace(name, value)  # every check of the study file
+            try:
+                study.replace(name, value)  # every check of the study file
+            except StudyError as error:   # before, named the file's key alone, not the option that gave it
+                raise StudyError(f"--certify {text}: {error}") from None
         if study.canonical(name) in [study.canonical(n) for n, _ in overs]:
             raise StudyError(f"--certify {name}: the same parameter is also swept by --over")
     names = [n for n, _ in overs]
@@ -679,8 +684,9 @@ def _cmd_simulate(args, study):
 
     from .closedloop.ramp import parse_ramp, simulate_ramp
 
-    if not np.isfinite(args.hold) or args.hold < 0:
-        raise StudyError(f"--hold {args.hold:g}: must be a finite number of seconds >= 0")
+    from .bounds import MAX_RAMP_SECONDS, check_number
+
+    check_number("--hold", args.hold, 0.0, MAX_RAMP_SECONDS, unit="s")
     ramp = parse_ramp(args.ramp, hold=args.hold)
     study.check_values("operation.speed", (ramp.start, ramp.stop), f"--ramp {args.ramp}")
     if args.modes is not None:

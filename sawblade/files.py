@@ -1,7 +1,8 @@
 """Output files replaced whole or not at all.
 
 Every file a command or a run writes for the user (NetCDF data, figures, the
-report, ``K.json``, C headers) goes through :func:`replacing`: the writer
+report, ``K.json``, C headers) goes through :func:`replacing` (a new file that
+must not replace one, ``sawblade init --out``'s, through :func:`create_text`): the writer
 writes a temporary file in the target's folder, which replaces the target
 (``os.replace``, atomic on one file system) only once it is complete. A writer
 that fails half way (a full disk, an interrupt, an exception) leaves the old
@@ -19,7 +20,7 @@ from pathlib import Path
 from .bounds import MAX_DATA_BYTES
 from .errors import StudyError
 
-__all__ = ["replacing", "write_text", "REPLACES", "FIGURE_MAGIC", "check_output_file", "check_output_folder",
+__all__ = ["replacing", "write_text", "create_text", "REPLACES", "FIGURE_MAGIC", "check_output_file", "check_output_folder",
            "PARTIAL_MARK"]
 
 #: in the name of every temporary file :func:`replacing` makes (``.NAME.PID.TOKEN.partial.SUFFIX``)
@@ -46,7 +47,7 @@ def replacing(path):
         Where to write.
     """
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
-    temporary = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{PARTIAL_MARK}{target.suffix}")
+    temporary = _temporary(target)
     try:
         yield temporary
         if not temporary.exists():
@@ -59,6 +60,44 @@ def replacing(path):
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         raise
+
+
+def _temporary(target):
+    """A new temporary name beside ``target``: ``.NAME.PID.TOKEN.partial.SUFFIX``."""
+    return target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{PARTIAL_MARK}{target.suffix}")
+
+
+def create_text(path, text):
+    """Write ``text`` (UTF-8) as the new file ``path``, whole or not at all, never over a file already there.
+
+    The text goes to a temporary file beside ``path`` first; only once it is complete is ``path`` made, where
+    nothing is (an exclusive create), and the temporary file put in its place. Before, ``sawblade init --out``
+    wrote the file itself, and a full disk left half a study file under the name.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists (nothing is written).
+    OSError
+        As writing raises (``path`` is not made, no temporary file is left).
+    """
+    target = Path(path)
+    temporary = _temporary(target)
+    try:
+        with open(temporary, "x", encoding="utf-8") as stream:
+            stream.write(text)
+        _sync(temporary)
+        os.close(os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))   # the name, or FileExistsError
+        try:
+            os.replace(temporary, target)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(target)   # the empty file that held the name
+            raise
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+    return path
 
 
 def write_text(path, text):

@@ -182,3 +182,23 @@ def test_command_with_a_full_disk_keeps_the_old_outputs(tmp_path, monkeypatch, c
     assert len(err.splitlines()) == 1 and "--out" in err and "No space left" in err, err
     _assert_untouched(K)
     assert _no_partial(tmp_path)
+
+
+def test_init_with_a_full_disk_leaves_no_half_study_file(tmp_path, half_text, capsys):
+    """``init --out``: before, the command wrote the file itself, and a full disk left half a study file under the
+    name; now one line naming the option, and neither the file nor a temporary one."""
+    target = tmp_path / "new.toml"
+    assert main(["init", "narrow", "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--out" in err and "No space left" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_create_text_never_replaces_a_file(tmp_path):
+    path = _old_file(tmp_path, "study.toml")
+    with pytest.raises(FileExistsError):
+        files.create_text(path, "new text")
+    _assert_untouched(path)
+    assert _no_partial(tmp_path)
+    assert files.create_text(tmp_path / "new.toml", "new text") == tmp_path / "new.toml"
+    assert (tmp_path / "new.toml").read_text() == "new text" and _no_partial(tmp_path)

@@ -2,6 +2,7 @@
 one line naming the key, option or file with the value and the allowed range, and nothing written."""
 
 import json
+import re
 
 import pytest
 
@@ -31,6 +32,15 @@ CASES = [
     case("modes-error-estimate-terms-beyond-the-refined-bound", ["modes", "{study}", "--error-estimate"],
          ["discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
          replace=[("terms = 12", "terms = 300")]),
+    # -- ramps longer than a study file's [ramp] may be (1e4 s): before, --ramp and --hold took any length, and
+    # 1e300 s was refused as 1.45e+305 time steps, naming neither option
+    case("simulate-ramp-beyond-the-longest", ["simulate", "{study}", "--ramp", "speed=0:10:1e300"],
+         ["--ramp 'speed=0:10:1e300': ramp duration = 1e+300 s", "allowed range is (0, 10000] s"]),
+    case("simulate-hold-beyond-the-longest", ["simulate", "{study}", "--ramp", "speed=0:10:1", "--hold", "1e300"],
+         ["--hold = 1e+300 s", "allowed range is [0, 10000] s"]),
+    # -- an interval the study refuses: before, named the file's key alone, not the option that gave it
+    case("certify-interval-beyond-the-range", ["analyse", "{study}", "--certify", "speed=0:1e300"],
+         ["--certify speed=0:1e300: ", "operation.speed = 1e+300 m/s", "[0, 100000] m/s"]),
     case("run-terms-beyond-the-refined-bound", ["run", "{study}", "--out", "{tmp}/report"],
          ["study.toml: discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
          replace=[("terms = 12", "terms = 300")]),
@@ -55,3 +65,15 @@ def test_sweep_over_terms_solves_whole_numbers_of_terms_between_its_points(capsy
     payload = json.loads(out)
     assert payload["values"] == [6.0, 18.0, 30.0]
     assert len(payload["frequencies_rad_s"][0]) == 6
+
+
+@pytest.mark.parametrize("duration, hold, expect", [
+    (1e300, 0.0, "ramp duration = 1e+300 s: allowed range is (0, 10000] s"),
+    (1.0, 2e4, "ramp hold = 20000 s: allowed range is [0, 10000] s")])
+def test_speed_ramp_longer_than_the_longest_refused(duration, hold, expect):
+    """The library's ramp holds the bound a study file's [ramp] has (before, only the file's parser did)."""
+    import sawblade as sb
+    from sawblade.errors import StudyError
+
+    with pytest.raises(StudyError, match=re.escape(expect)):
+        sb.SpeedRamp(0.0, 10.0, duration, hold)

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..bounds import MAX_COUNT, MAX_MODES, brief, check_number
+from ..bounds import MAX_COUNT, MAX_MODES, MAX_RAMP_SECONDS, brief, check_number
 from ..errors import SawbladeWarning, StudyError
 from ..lti.stability import right_of_axis
 from ..modes import check_model
@@ -94,9 +94,9 @@ class SpeedRamp:
     start, stop : float
         Speeds at the beginning and at the end of the ramp [m/s].
     duration : float
-        Length of the ramp [s], > 0.
+        Length of the ramp [s], in (0, :data:`~sawblade.bounds.MAX_RAMP_SECONDS`].
     hold : float
-        Time at ``stop`` after the ramp [s], >= 0.
+        Time at ``stop`` after the ramp [s], in [0, :data:`~sawblade.bounds.MAX_RAMP_SECONDS`].
     """
 
     start: float
@@ -112,10 +112,10 @@ class SpeedRamp:
             object.__setattr__(self, name, float(value))
         if self.start < 0 or self.stop < 0:
             raise StudyError(f"ramp speeds {self.start:g} and {self.stop:g} m/s: must be >= 0 (the band travels in +x)")
-        if self.duration <= 0:
-            raise StudyError(f"ramp duration = {self.duration:g} s: must be > 0")
-        if self.hold < 0:
-            raise StudyError(f"ramp hold = {self.hold:g} s: must be >= 0")
+        # before, a ramp of 1e300 s was refused only as too many time steps, and the CLI's --ramp and --hold took
+        # any length a study file's [ramp] refuses
+        check_number("ramp duration", self.duration, 0.0, MAX_RAMP_SECONDS, low_open=True, unit="s")
+        check_number("ramp hold", self.hold, 0.0, MAX_RAMP_SECONDS, unit="s")
 
     @property
     def end(self):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from ..blade import MAX_LOAD
-from ..bounds import MAX_MODES, brief, check_within_grid
+from ..bounds import MAX_MODES, MAX_RAMP_SECONDS, brief, check_within_grid
 from ..errors import StudyError
 from ..units import to_si, unit_label
 from .controllers import controller_settings
@@ -24,10 +24,6 @@ from .spec import KEYS, RAMP_DISTURBANCES, RampSpec, integer
 from .tables import bare_number, controller_names, number_of, section_table, string_of
 
 __all__ = ["parse_ramp_table"]
-
-#: The longest ramp, and hold after it [s]: far beyond any start-up, and beyond what the time step allows
-#: (refused here, before any section runs, rather than when the ramp's section is reached).
-MAX_RAMP_SECONDS = 1e4
 
 #: SI units of the three parts of ``speed``.
 _PARTS = (("START", "m/s"), ("STOP", "m/s"), ("SECONDS", "s"))

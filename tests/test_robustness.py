@@ -440,3 +440,34 @@ def test_siso_loop_gain_equals_the_general_four_block_gain():
         gain = _siso_loop_gain(P, Km, -1)
         w = np.concatenate([np.geomspace(1e-2, 1e4, 400), [30.0, np.inf]])
         np.testing.assert_allclose(gain(w), loop_sigma(P.response(w), Km.response(w), -1), rtol=1e-12)
+
+
+def test_synthesis_points_are_recomputed_when_a_design_they_start_from_changes(tmp_path, monkeypatch):
+    """An envelope design starts from another [[controller]]: a change of that one changes every design, so the
+    saved synthesis points are recomputed (before, its table was not part of their fingerprint and they were
+    reused)."""
+    import io
+
+    from sawblade.studies import grids
+
+    def fake(self, point):   # the designs themselves are not what is tested: the reuse of saved points is
+        n = len(self.values)
+        return {"stable": [1.0] * n, "h2_norm": [[1.0]] * n, "spectral_abscissa": [-1.0] * n}
+
+    monkeypatch.setattr(grids._SynthesisEvaluator, "__call__", fake)
+    data = rig_data()
+    data["controller"].append({"name": "ENV", "kind": "envelope", "order": 2, "envelope": {"speed": "30:40"},
+                               "start": "classical"})
+    path = tmp_path / "synthesis.nc"
+
+    def run(data):
+        log = io.StringIO()
+        synthesis_analysis(sb.parse_study(data, source="rig"), "ENV", "speed", [30.0, 40.0], path=path,
+                           progress=False, log=log)
+        return log.getvalue()
+
+    run(data)
+    assert run(data).startswith("reusing synthesis.nc")
+    data["controller"][0]["gain"] = 5e-3
+    said = run(data)
+    assert "controller 'classical' changed (gain)" in said and "recomputing 2 points" in said

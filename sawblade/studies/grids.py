@@ -166,6 +166,24 @@ def design_all(study, names=None, progress=None):
     return designs
 
 
+def _design_identity(study, name):
+    """What a design of the ``[[controller]]`` ``name`` depends on besides the study's physical tables: its
+    settings (``{"controller": ...}``), and those of each design it starts from, in order
+    (``{"controllers": {name: settings, ...}}``, present only where it has a ``start``: a change there is
+    named as that controller's)."""
+    from ..study.controllers import controller_settings, controller_table
+
+    settings = controller_settings(controller_table(study, name), study.source)
+    identity, starts = {"controller": settings}, {}
+    start = settings.get("start")
+    while start is not None and start not in starts and start != name:   # (a cycle is refused by the design)
+        starts[start] = controller_settings(controller_table(study, start), study.source)
+        start = starts[start].get("start")
+    if starts:
+        identity["controllers"] = starts
+    return identity
+
+
 class _SynthesisEvaluator:
     """Design at one value of a parameter, analyse at every value (picklable)."""
 
@@ -199,8 +217,8 @@ def synthesis_analysis(study, name, parameter, values, *, path=None, scheduler=N
         Its values (SI): design and analysis values alike.
     path, scheduler, progress, log
         As :func:`robustness_grid`; the saved points are tied to the
-        normalised study, the ``[[controller]]`` table, the values and the
-        package version.
+        normalised study, the ``[[controller]]`` table and those of the
+        designs it starts from (``start``), the values and the package version.
 
     Returns
     -------
@@ -209,14 +227,12 @@ def synthesis_analysis(study, name, parameter, values, *, path=None, scheduler=N
         ``stable`` and ``spectral_abscissa`` (``designed_at``, ``analysed_at``).
     """
     from ..grid import Grid, evaluate_grid
-    from ..study.controllers import controller_settings, controller_table
     from ..study.parameters import check_acting, study_identity
 
     check_acting(study, parameter, "loop", where=f"synthesis over {parameter}")
     values = [float(v) for v in values]
     evaluator = _SynthesisEvaluator(study, name, parameter, values)
-    identity = {"study": study_identity(study),
-                "controller": controller_settings(controller_table(study, name), study.source)}
+    identity = {"study": study_identity(study), **_design_identity(study, name)}
     forces = len(study.disturbances) or len(study.actuators)
     unit = unit_label(study.parameter_units(parameter))
     labels = {parameter: {"units": unit}, "analysed_at": {"units": unit}, "h2_norm": {"units": "m/(N s^0.5)"},

@@ -203,6 +203,9 @@ def test_placement_through_the_command_line(tmp_path, capsys, monkeypatch, place
     err = _run(capsys, path, out)
     assert "reusing placement.json: nothing it depends on changed (5 candidates)" in err, err
     assert designed == []
+    # the report says so too (before, only standard error did)
+    assert ("Saved results: reusing placement.json: nothing it depends on changed (5 candidates)."
+            in (out / "report.html").read_text())
     assert json.loads((out / "placement.json").read_text())["candidates"] == saved["candidates"]
 
     data["placement"]["candidates"][2] = 0.1

@@ -199,11 +199,23 @@ def test_run_writes_the_robustness_sections_and_resumes(tmp_path):
                   "Synthesis x analysis over speed (HINF1)", "robustness_0.png"):
         assert words in html
     assert (tmp_path / "out" / "robustness_0.nc").exists() and (tmp_path / "out" / "synthesis_0.nc").exists()
+    for stem in ("robustness_0", "synthesis_0"):
+        assert f"Saved results: none for {stem}.nc in the output folder; every point was computed by this run." in html
     stamp = (tmp_path / "out" / "robustness_0.nc").stat().st_mtime_ns
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sb.SawbladeWarning)
         run_study(study, tmp_path / "out", progress=False)
     assert (tmp_path / "out" / "robustness_0.nc").stat().st_mtime_ns == stamp  # read back, not recomputed
+    # the report says which results were reused (before, only standard error did)
+    html = Path(result["report"]).read_text()
+    assert "Saved results: reusing robustness_0.nc: nothing it depends on changed (6 points)." in html
+    assert "Saved results: reusing synthesis_0.nc: nothing it depends on changed (2 points)." in html
+    study = sb.parse_study(dict(data, operation=dict(data["operation"], tension=310.0)), source=study.source)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)
+        run_study(study, tmp_path / "out", progress=False)
+    html = Path(result["report"]).read_text()
+    assert "Saved results: study changed (operation.tension) since synthesis_0.nc: recomputing 2 points." in html
 
 
 def _toml(data):

@@ -3,11 +3,12 @@ its report's footer."""
 
 from __future__ import annotations
 
+import sys
 import time
 
 from ..errors import StudyError
 
-__all__ = ["save_figure", "add_figure", "output_lock", "mark_unfinished", "run_footer", "LOCK_NAME"]
+__all__ = ["save_figure", "add_figure", "output_lock", "mark_unfinished", "run_footer", "LOCK_NAME", "SavedResults"]
 
 #: the lock file a run holds in its output folder
 LOCK_NAME = ".sawblade.lock"
@@ -90,3 +91,34 @@ def add_figure(section, files, path, fig, caption):
         Its caption in the report.
     """
     section.figure(save_figure(files, path, fig), caption)
+
+
+class SavedResults:
+    """What became of a section's saved results, said on standard error and kept for its report section.
+
+    Given as the ``log`` of :func:`sawblade.grid.evaluate_grid` (or of a section that reuses saved designs), it
+    passes every message on to ``log`` (standard error at the time of writing by default) and keeps them, so
+    that the section can state them (:meth:`state`): which saved file was reused, how many points were resumed
+    from a journal, or what changed since it was saved and made it be recomputed.
+    """
+
+    def __init__(self, log=None):
+        self.log = log
+        self.lines = []
+        self._part = ""
+
+    def write(self, text):
+        (sys.stderr if self.log is None else self.log).write(text)
+        *done, self._part = (self._part + text).split("\n")
+        self.lines += [line for line in done if line.strip()]
+        return len(text)
+
+    def flush(self):
+        (sys.stderr if self.log is None else self.log).flush()
+
+    def state(self, section, what):
+        """Add to ``section`` one sentence on the saved results of ``what`` (a file name): what was said about
+        them, or that nothing was saved before (every point computed by this run)."""
+        said = self.lines + ([self._part] if self._part.strip() else [])
+        section.text("Saved results: " + ("; ".join(said) if said else f"none for {what} in the output folder; "
+                                          "every point was computed by this run") + ".")

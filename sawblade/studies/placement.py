@@ -493,13 +493,14 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
     from ..placement_plot import placement_map
     from ..study.controllers import file_stem
     from ..study.placement import placement_settings
-    from .output import add_figure
+    from .output import SavedResults, add_figure
     from .stages import bar_title
 
     settings = placement_settings(study)
     name = settings["controller"]
     path = out / "placement.json"
-    result = choose_placement(study, settings, path=path, log=log,
+    saved = SavedResults(log)
+    result = choose_placement(study, settings, path=path, log=saved,
                               progress=bar_title(study, "actuator and sensor placement",
                                                  progress=progress))
     files.append(path)
@@ -570,4 +571,5 @@ def placement_section(report, study, out, files, findings=None, progress=None, l
         files.append(K_path)
         listed.append(K_path.name)
     sec.files(listed)
+    saved.state(sec, path.name)
     return result

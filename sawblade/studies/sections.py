@@ -12,7 +12,7 @@ from .certified import DesignPointCertificates, certified_section, certify_grid
 from .envelope import envelope_section
 from .scheduled import scheduled_section
 from .grids import design_all, robustness_grid, synthesis_analysis
-from .output import save_figure
+from .output import SavedResults, save_figure
 from .stages import bar_title
 from .summary import parameter_title
 from .trust import band_flags, band_shading, plant_statement
@@ -261,10 +261,11 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     for k, grid_spec in enumerate(spec.grids):
         step()
         stem = f"robustness_{k}"
+        saved = SavedResults()
         ds = robustness_grid(study, controllers, grid_spec.grid(), path=out / f"{stem}.nc", scheduler=scheduler,
                              progress=progress, margin=spec.margin, nugap=spec.nugap, peak=spec.peak_gain,
                              settings={name: d.settings for name, d in designs.items()},
-                             description=grid_spec.title)
+                             description=grid_spec.title, log=saved)
         files.append(out / f"{stem}.nc")
         entries = None
         if spec.certify:    # certified first: the grid's figure draws the certified ranges
@@ -272,8 +273,8 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
             entries = certify_grid(study, controllers, grid_spec, certificates,
                                    progress=bar_title(study, f"{grid_spec.title}: certified stability",
                                                       progress=progress))
-        robustness_section(report, ds, grid_spec.title, out, stem, files, findings, certified=spec.certify,
-                           entries=entries)
+        saved.state(robustness_section(report, ds, grid_spec.title, out, stem, files, findings,
+                                       certified=spec.certify, entries=entries), f"{stem}.nc")
         if spec.certify:
             certified_section(report, entries, grid_spec.title, out, f"certified_{k}", files, findings)
     for k, item in enumerate(spec.limits):
@@ -283,10 +284,11 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     for k, item in enumerate(spec.synthesis):
         step()
         stem = f"synthesis_{k}"
+        saved = SavedResults()
         ds = synthesis_analysis(study, item.controller, item.over, item.values, path=out / f"{stem}.nc",
-                                scheduler=scheduler, progress=progress)
+                                scheduler=scheduler, progress=progress, log=saved)
         files.append(out / f"{stem}.nc")
-        synthesis_section(report, ds, item.title, out, stem, files)
+        saved.state(synthesis_section(report, ds, item.title, out, stem, files), f"{stem}.nc")
     return designs
 
 

@@ -298,10 +298,13 @@ def _cmd_sweep(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import estimated_band
         from .plots import campbell, save
 
+        # shaded above the band where the operating point's modes are converged, as the report's diagrams are
+        band = estimated_band(study.model(), study.analysis.band_tolerance)
         with writing("--plot", args.plot):
-            save(campbell(ds, title=f"{name} sweep"), args.plot)
+            save(campbell(ds, title=f"{name} sweep", band_hz=band.frequency_hz), args.plot)
     lam = eigenvalues_of(ds)
     key = ds.attrs["parameter"]
     payload = {
@@ -355,10 +358,11 @@ def _cmd_converge(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import ROUNDING_ERROR
         from .plots import convergence_plot, save
 
-        with writing("--plot", args.plot):
-            save(convergence_plot(ds), args.plot)
+        with writing("--plot", args.plot):   # with the tolerance below which a mode counts as converged
+            save(convergence_plot(ds, tolerance=study.analysis.band_tolerance, rounding=ROUNDING_ERROR), args.plot)
     payload = {
         "terms": ds["terms"].values.tolist(),
         "bases": list(bases),

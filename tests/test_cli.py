@@ -451,3 +451,23 @@ def test_a_campaign_that_stops_early_leaves_no_report_beside_its_figures(capsys,
     assert status == 130 and err.splitlines()[-1] == "sawblade: interrupted"
     page = (tmp_path / "out" / "report.html").read_text()
     assert "Run not finished" in page and "camp.toml" in page
+
+
+def test_sweep_and_converge_plots_show_the_converged_band(capsys, study, tmp_path, monkeypatch):
+    """``sweep --plot`` drew its Campbell diagram unshaded and ``converge --plot`` its errors without the band
+    tolerance, though the report's figures have both: a mode above the converged band looked like the blade's."""
+    from sawblade import plots
+    from sawblade.convergence import estimated_band
+    from sawblade.study import load_study
+
+    drawn = []
+    monkeypatch.setattr(plots, "save", lambda fig, path: drawn.append(fig))
+    path = study()
+    band = estimated_band(load_study(path).model())
+    assert run(capsys, "sweep", path, "--over", "speed=0:30:3", "--modes", "14", "--plot",
+               str(tmp_path / "s.png"))[0] == 0
+    spans = [p for ax in drawn[0].axes for p in ax.patches if p.get_gid() == plots.BEYOND_BAND]
+    assert spans and spans[0].get_y() == pytest.approx(band.frequency_hz)
+    assert run(capsys, "converge", path, "--terms", "8:12", "--plot", str(tmp_path / "c.png"))[0] == 0
+    assert any("band tolerance 0.001" in t.get_text() for ax in drawn[1].axes if ax.get_legend()
+               for t in ax.get_legend().get_texts())

@@ -229,3 +229,30 @@ def test_placement_through_the_command_line(tmp_path, capsys, monkeypatch, place
     assert designed == [0.675]
     final = {c["at"]: c for c in json.loads((out / "placement.json").read_text())["candidates"]}
     assert final[0.675]["value"] == rows[0.675]["value"]
+
+
+def test_saved_designs_are_not_reused_for_another_controller(tmp_path, monkeypatch):
+    """``[placement] controller`` names which [[controller]] each candidate gets: a design saved for one was
+    reused for another (its fingerprint held every controller table, not which one was designed)."""
+    import importlib
+    import io
+
+    from sawblade.lti.statespace import statespace
+
+    design_module = importlib.import_module("sawblade.studies.designs")
+
+    class Made:   # a design's result as _design_entry reads it; its value tells which controller was designed
+        def __init__(self, name):
+            self.controller = statespace([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+            self.settings = {"name": name}
+            self.details = {"limit": {"CUT": 100.0, "CUT2": 200.0}[name], "certified": True,
+                            "cutting_load_design": {"crossing": None}}
+
+    monkeypatch.setattr(design_module, "design", lambda study, name=None, _seen=(): Made(name))
+    data = _data()
+    data["controller"].append(dict(data["controller"][1], name="CUT2", grid=5))
+    path = tmp_path / "placement.json"
+    for name, value in (("CUT", 100.0), ("CUT2", 200.0)):
+        data["placement"]["controller"] = name
+        result = choose_placement(sb.parse_study(data, source="beam"), path=path, log=io.StringIO())
+        assert {c.value for c in result.candidates if not c.screened} == {value}, name

@@ -16,7 +16,7 @@ it is near a node.
 
 With ``path``, the results are written to a JSON file as each candidate
 finishes, and a saved design is reused when its fingerprint (the study with the
-pair moved, every controller table, the version) is unchanged and its content
+pair moved, the controller designed, every controller table, the version) is unchanged and its content
 matches the digest saved with it, so editing one candidate designs only that one
 again, and a design edited by hand or damaged in the file is designed again.
 """
@@ -185,12 +185,13 @@ def _header(study, settings):
     return header
 
 
-def _design_key(moved, study):
-    """The fingerprint of one candidate's design: the moved study's identity, the controllers, the version."""
+def _design_key(moved, study, name):
+    """The fingerprint of one candidate's design: the moved study's identity, the controller designed (``name``),
+    the controllers' tables, the version."""
     from ..grid import fingerprint
     from ..study.parameters import study_identity
 
-    return fingerprint({"study": study_identity(moved), **_identity(study)})
+    return fingerprint({"study": study_identity(moved), "design": name, **_identity(study)})
 
 
 def _number(value):
@@ -307,8 +308,8 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
         A JSON file of the results, written as each candidate finishes. A
         design saved there is reused when its fingerprint is this call's: the
         study with the pair at that position
-        (:func:`sawblade.study.parameters.study_identity`), every
-        ``[[controller]]`` table and the package version; the nodal screening
+        (:func:`sawblade.study.parameters.study_identity`), the controller
+        designed, every ``[[controller]]`` table and the package version; the nodal screening
         is always recomputed (it is cheap).
     progress : bool or str, optional
         A progress bar on standard error, one step per candidate (a string:
@@ -351,7 +352,7 @@ def choose_placement(study, settings=None, *, path=None, progress=None, log=None
             near = (f"on a node of stationary mode {k + 1} ({omega[k] / (2 * math.pi):.4g} Hz): |phi(x)| / max "
                     f"|phi| = {ratio[k]:.2g} < {settings['node_tolerance']:g}")
         if near is None or baseline:     # the study's own position is designed all the same: the comparison
-            key = _design_key(moved, study)
+            key = _design_key(moved, study, settings["controller"])
             entry = saved.get(key)
             reused += entry is not None
             entry = entry or _design_entry(moved, settings["controller"], larger, key)

@@ -498,7 +498,7 @@ def time_histories(panels, title=None):
     return finish(fig)
 
 
-def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True, flags=()):
+def ramp_response(datasets, labels=None, title=None, point=0, modes=None, command=True, flags=(), band_hz=None):
     """A speed ramp against time: deflection, command, speed and the frozen loop's frequencies.
 
     Parameters
@@ -518,6 +518,9 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
         Sentences naming the responses beyond a limit of the linear model, each a
         red legend entry marked ``!`` beside the deflection (handle ``gid``
         :data:`BEYOND_LIMIT`), as in :func:`time_histories`.
+    band_hz : float, optional
+        The model's converged band [Hz]: the frozen modes' frequencies above
+        it are shaded grey (:func:`shade_beyond_band`).
 
     Returns
     -------
@@ -551,6 +554,7 @@ def ramp_response(datasets, labels=None, title=None, point=0, modes=None, comman
             ax_freq.plot(ds["frozen_time"], f.isel(mode=m), lw=0.9, color=f"C{k}", ls="-" if k == 0 else "--",
                          label=names[k] if m == 0 else None)
     ax_freq.set_ylabel("frozen modes [Hz]")
+    shade_beyond_band([ax_freq], band_hz, axis="y")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     for ax in (axes[0], ax_freq) + ((axes[1],) if closed else ()):

@@ -214,3 +214,25 @@ def test_ramp_table_bad_input_is_one_line_naming_key_value_range(bad, message):
     with pytest.raises(StudyError, match=message) as error:
         sb.parse_study(data, "rig.toml")
     assert "\n" not in str(error.value)
+
+
+def test_startup_figure_shades_the_frozen_modes_above_the_converged_band(tmp_path, monkeypatch):
+    """The start-up figure's frozen-mode frequencies were drawn unshaded above the model's converged band (the
+    section was not given the band); now shaded and said in the caption, as every other frequency axis is."""
+    import types
+
+    from sawblade import plots
+    from sawblade.report import Report
+    from sawblade.studies.startup import startup_section
+
+    drawn = []
+    monkeypatch.setattr(plots, "save", lambda fig, path: drawn.append(fig))
+    data = _data(6)
+    data["ramp"].update(controllers=[], speed="0:10:0.05", modes=3)
+    study = sb.parse_study(data, "rig.toml")
+    report = Report("rig")
+    band = types.SimpleNamespace(frequency_hz=30.0)   # below the highest frozen mode drawn
+    startup_section(report, study, {}, tmp_path, [], band=band)
+    frequencies = drawn[0].axes[-1]
+    assert [p for p in frequencies.patches if p.get_gid() == plots.BEYOND_BAND]
+    assert "grey: above the converged band at the operating point (30 Hz)" in report.write(tmp_path / "r.html").read_text()

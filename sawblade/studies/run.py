@@ -207,7 +207,7 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
 def _needs_band(study):
     """Whether a run draws or judges anything the converged band bears on."""
     a = study.analysis
-    return bool(a.error_estimate or study.robustness is not None or (
+    return bool(a.error_estimate or study.robustness is not None or study.ramp is not None or (
         study.actuators and study.sensors and (a.frequency_response is not None or study.controller is not None)))
 
 
@@ -413,7 +413,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         from .startup import startup_section
 
         stages.next()
-        startup_section(report, study, designs, out, files, findings, progress=progress)
+        startup_section(report, study, designs, out, files, findings, progress=progress, band=band)
 
     # -- settings ------------------------------------------------------------
     stages.next()

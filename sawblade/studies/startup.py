@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from ..closedloop.linear_limits import actuator_limits, judge, point_limits
 from ..closedloop.ramp import simulate_ramp
 from ..errors import StudyError
@@ -15,6 +17,7 @@ from ..units import position_label
 from .grids import design_all
 from .output import add_figure
 from .stages import bar_title
+from .trust import band_shading
 
 __all__ = ["startup_section", "startup_rows"]
 
@@ -75,7 +78,7 @@ def startup_rows(model, name, result):
     return rows
 
 
-def startup_section(report, study, controllers, out, files, findings=None, progress=None):
+def startup_section(report, study, controllers, out, files, findings=None, progress=None, band=None):
     """Simulate the study's ``[ramp]`` open loop and with its controllers; figure, table and data.
 
     Parameters
@@ -93,6 +96,9 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
         Paths written are appended.
     findings : Findings, optional
         A loop whose ramp grows or whose peak passes a limit is flagged.
+    band : ConvergedBand, optional
+        The model's converged band at the operating point: the figure shades the frozen modes' frequencies
+        above it.
     """
     from .. import plots
 
@@ -136,13 +142,17 @@ def startup_section(report, study, controllers, out, files, findings=None, progr
     for name, result in results.items():
         rows += startup_rows(model, name, result)
     beyond = [row for row in rows if isinstance(row[7], float) and row[7] > 1.0]
+    histories = [r.dataset() for r in results.values()]
+    drawn = 4   # frozen modes drawn
+    band_hz, shaded = band_shading(band, max(float(np.nanmax(ds["frozen_frequency"].isel(mode=slice(0, drawn))))
+                                             for ds in histories) / (2 * math.pi))
     add_figure(sec, files, out / "startup.png",
-               plots.ramp_response([r.dataset() for r in results.values()], labels=list(results), modes=4,
-                                   command=False, title=f"{spec.title}",
-                                   flags=[f"beyond: {row[0]}, {row[7]:.3g} x the limit" for row in beyond]),
+               plots.ramp_response(histories, labels=list(results), modes=drawn, command=False, title=f"{spec.title}",
+                                   flags=[f"beyond: {row[0]}, {row[7]:.3g} x the limit" for row in beyond],
+                                   band_hz=band_hz),
                "From the top: the deflection at the sensor against time, open loop (grey, wide) and with each "
                "controller; the band speed; the frequencies of the lightly damped poles of the loop frozen at the "
-               "instantaneous speed (solid: open loop, dashed: controlled)."
+               f"instantaneous speed (solid: open loop, dashed: controlled{shaded})."
                + (" Red '!': beyond the linear model over the ramp: "
                   + "; ".join(f"{row[0]}: {row[1]} peaks at {row[7]:.3g} x the {row[5]}" for row in beyond) + "."
                   if beyond else " Every peak within the limits of the linear model (table below)."))

@@ -630,6 +630,7 @@ def _analyse_certify(args, study, K, overs):
     import itertools
 
     from .closedloop.certify import certify_stability
+    from .study.parameters import check_acting
 
     intervals = [_parse_interval(text, study) for text in args.certify]
     scheduled = K is not None and hasattr(K, "breakpoints")
@@ -637,12 +638,16 @@ def _analyse_certify(args, study, K, overs):
         from .closedloop.evaluator import check_controller
 
         check_controller(K(float(K.speeds[0])) if scheduled else K, study, args.controller)
+    names = [n for n, _ in overs]
     for name, (a, b) in intervals:
         for value in (a, b):
             study.replace(name, value)  # every check of the study file
         if study.canonical(name) in [study.canonical(n) for n, _ in overs]:
             raise StudyError(f"--certify {name}: the same parameter is also swept by --over")
-    names = [n for n, _ in overs]
+        # one that cannot change the loop's poles would be certified stable over any interval, saying nothing:
+        # the open loop's are the model's eigenvalues, and no loop's depend on where a disturbance acts
+        use = "modes" if K is None or study.canonical(name).startswith("disturbance.") else "loop"
+        check_acting(study, name, use, names, where=f"--certify {name}")
     points = list(itertools.product(*[list(map(float, v)) for _, v in overs])) or [()]
     entries, rows = [], []
     for point in points:

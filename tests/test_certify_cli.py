@@ -74,3 +74,14 @@ def test_bad_certify_arguments(capsys, argv, words):
     code, _, err = run(capsys, "analyse", RIG, *argv)
     assert code == 2
     assert words in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("interval, words", [
+    ("xi=0:1", "operation.xi changes nothing here"),          # the rig has no in-line follower load
+    ("sensor.0.at=0.1:0.8", "moves a sensor, an output of the plant, not its eigenvalues"),
+])
+def test_certify_refuses_a_parameter_that_cannot_move_the_poles(capsys, interval, words):
+    """Before, the open loop was 'certified stable' over any interval of a parameter its poles do not depend on
+    (xi without an in-line load, a sensor's position): a verdict that says nothing, given as a result."""
+    code, _, err = run(capsys, "analyse", RIG, "--certify", interval, "--json")
+    assert code == 2 and f"--certify {interval.split('=')[0]}: " in err and words in err, err

@@ -300,10 +300,13 @@ def _cmd_sweep(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import estimated_band
         from .plots import campbell, save
 
+        # shaded above the band where the operating point's modes are converged, as the report's diagrams are
+        band = estimated_band(study.model(), study.analysis.band_tolerance)
         with writing("--plot", args.plot):
-            save(campbell(ds, title=f"{name} sweep"), args.plot)
+            save(campbell(ds, title=f"{name} sweep", band_hz=band.frequency_hz), args.plot)
     lam = eigenvalues_of(ds)
     key = ds.attrs["parameter"]
     payload = {
@@ -356,10 +359,11 @@ def _cmd_converge(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import ROUNDING_ERROR
         from .plots import convergence_plot, save
 
-        with writing("--plot", args.plot):
-            save(convergence_plot(ds), args.plot)
+        with writing("--plot", args.plot):   # with the tolerance below which a mode counts as converged
+            save(convergence_plot(ds, tolerance=study.analysis.band_tolerance, rounding=ROUNDING_ERROR), args.plot)
     payload = {
         "terms": ds["terms"].values.tolist(),
         "bases": list(bases),
@@ -627,6 +631,7 @@ def _analyse_certify(args, study, K, overs):
     import itertools
 
     from .closedloop.certify import certify_stability
+    from .study.parameters import check_acting
 
     intervals = [_parse_interval(text, study) for text in args.certify]
     scheduled = K is not None and hasattr(K, "breakpoints")
@@ -634,6 +639,7 @@ def _analyse_certify(args, study, K, overs):
         from .closedloop.evaluator import check_controller
 
         check_controller(K(float(K.speeds[0])) if scheduled else K, study, args.controller)
+    names = [n for n, _ in overs]
     for text, (name, (a, b)) in zip(args.certify, intervals):
         for value in (a, b):
             try:
@@ -642,7 +648,10 @@ def _analyse_certify(args, study, K, overs):
                 raise StudyError(f"--certify {text}: {error}") from None
         if study.canonical(name) in [study.canonical(n) for n, _ in overs]:
             raise StudyError(f"--certify {name}: the same parameter is also swept by --over")
-    names = [n for n, _ in overs]
+        # one that cannot change the loop's poles would be certified stable over any interval, saying nothing:
+        # the open loop's are the model's eigenvalues, and no loop's depend on where a disturbance acts
+        use = "modes" if K is None or study.canonical(name).startswith("disturbance.") else "loop"
+        check_acting(study, name, use, names, where=f"--certify {name}")
     points = list(itertools.product(*[list(map(float, v)) for _, v in overs])) or [()]
     entries, rows = [], []
     for point in points:

@@ -35,7 +35,7 @@ The designs.
 What is reported. For each design: its order, stability at 40 m/s, the
 generalised stability margin b(P, K), gamma (loop shaping), the gain, phase
 and disk margins of the loop broken at the plant input
-(:func:`sawblade.studies.loop_margins`), the closed-loop H2 norm from the
+(:func:`sawblade.loop_margins`), the closed-loop H2 norm from the
 disturbance force to the deflection at the sensor, and, over the speeds,
 closed-loop stability, b and the largest closed-loop growth rate.
 """
@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import copy
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -120,9 +119,7 @@ def main(out_dir=None, speeds=7, names=None):
     controllers = {}
     for name in names:
         study = study_with(DESIGNS[name], base)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")   # node warnings of modes 3 and 6 (x = 0.3 m is near their nodes)
-            result = design(study)
+        result = design(study)   # warns that x = 0.3 m = l / 3 is a node of modes 3 and 6 (the rig as it is)
         K = result.controller
         controllers[name] = K
         row = {"order": result.order, "stable": bool(result.stable),
@@ -135,10 +132,8 @@ def main(out_dir=None, speeds=7, names=None):
         margins.pop("margins_note", None)      # an unstable loop: the margins are None
         row.update({k: _finite(v) for k, v in margins.items()})
         row["stabilising_gain_range"] = None if ranges is None else [[_finite(lo), _finite(hi)] for lo, hi in ranges]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sweep = analyse(study, K, "speed", values) if values else None
-            point = analyse(study, K)
+        sweep = analyse(study, K, "speed", values) if values else None
+        point = analyse(study, K)
         row["h2_norm"] = _finite(point["h2_norm"][0][0])
         if sweep is not None:
             row["stable_over_speed"] = [bool(s) for s in sweep["stable"]]

@@ -23,8 +23,8 @@ What to look for. (a) lateral only: mode 1 rises steeply to meet mode 2
 (which hardly moves), flutter at 2.56 kN/m; (b) in-line only: every frequency
 falls, mode 1 reaches zero at 259 N/m (the upstream end then in 57 N of
 compression); (c) both: divergence at 276 N/m, the lateral part delaying it a
-little and causing no flutter first. The two bases agree to 1e-5 (in-line)
-and 2e-3 (lateral): the loads are smooth along the span.
+little and causing no flutter first. The two bases agree to 7e-5 (in-line),
+1e-5 (both) and 2e-3 (lateral): the loads are smooth along the span.
 
 Steel band, span 0.8 m, 30 mm x 0.9 mm, R0 = 150 N (as in the thesis),
 stationary, xi = 1.

@@ -1,4 +1,9 @@
-"""Root loci of the moving wide blade against the cutting load on part of its cutting edge (thesis figure 3.15).
+"""Root loci of the moving wide blade against the cutting load on part of its cutting edge (thesis chapter 3).
+
+The file keeps its old name; the thesis's own figure 3.15 is the effect of a distributed cutting-edge
+stiffness on the frequencies. The cutting (follower) load's effect is the thesis's figure 3.9 (imaginary
+parts of the eigenvalues against a full-span cutting load) and, as root loci, figure 5.37 (a full-length
+follower load from 0 to 50 kN/m); here the load acts on part of the span.
 
 Physics. While the blade cuts, the timber pushes back on the teeth along the
 part of the cutting edge that is in the cut, ``x1 <= x <= x2`` at ``y = 0``,

@@ -1,5 +1,11 @@
 """Frequencies and growth rates of the wide blade against speed, strain and roll tensioning (thesis chapter 3).
 
+The file keeps its old name; the thesis's own figure 3.9 is the change of the eigenvalues' imaginary
+parts with a full-span cutting load (examples/thesis_fig3_15_cutting_load.py and the cutting case of
+examples/thesis_fig3_modes.py). Speed, strain and tensioning are the thesis's section 3.2 (its figures 3.3
+and 3.4: the end loads of tensioning, crown and tilt, and a linear stress variation across the width);
+no thesis figure holds this example's speed sweeps.
+
 Physics. The moving plate's stiffness is ``K = K_bending + (R0 / b) K_slope
 + T K_tensioning + (eta - 1) rho h c^2 K_slope`` (T the roll-tensioning
 magnitude). With fixed wheels (eta = 0) speed takes tension away: every

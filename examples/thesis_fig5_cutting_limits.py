@@ -25,7 +25,7 @@ damping):
 
 What is computed. For each blade and controller: that the design
 stabilises the loop at its design point (closed-loop spectral abscissa,
-``b(P, K)``); the largest stable cutting load (``sawblade.limits.
+``b(P, K)``); the largest stable cutting load (``sawblade.closedloop.limits.
 stability_limit``: a scan that brackets the first crossing, then
 bisection), what goes unstable there and at what frequency; root loci
 against the cutting load, open loop and under the study's controller; H2
@@ -75,7 +75,7 @@ feedback reaches 27.22 kN/m, examples/wide_blade_largest_cutting_load.py):
 the guides pin the blade across its width, so the
 cutting span's modes hardly show in the outer spans. The H2 norm at the cut
 falls by under 3 %, the energy by 1 %. Worse, the 2 x 2 loop-shaping design
-destabilises a 92.5 Hz outer-span mode for tensions from 33.2 to about
+destabilises a 92.3 Hz outer-span mode for tensions from 33.2 to about
 34.4 kN (below the 37.5 kN it was designed at) and restabilises it above:
 ``tension_limits`` finds the first loss, the H2 curve against tension shows
 the window (inf).
@@ -246,7 +246,7 @@ def main(out_dir=None, quick=False, blades=tuple(BLADES), points=None):
         Per blade: ``model_size``; ``design_load_N_m``; ``controllers`` (per
         name: ``kind``, ``order``, ``designed_at_N_m``, ``stable_at_design``,
         ``abscissa_at_design`` [1/s], ``stability_margin``); ``limits`` (per
-        loop, :meth:`sawblade.limits.StabilityLimit.summary`: ``limit`` [N/m],
+        loop, :meth:`sawblade.closedloop.limits.StabilityLimit.summary`: ``limit`` [N/m],
         ``kind``, ``frequency_hz``...); ``limit_ratio`` (to the open loop);
         ``h2_against_load`` and ``h2_against_tension`` (``values`` and per loop
         the H2 norm [m / (N s^1/2)] from the disturbance to the deflection at

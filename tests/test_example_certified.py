@@ -40,3 +40,20 @@ def test_wide_blade_cutting_limit_rises_with_control(results):
     assert opened["stable_intervals"][0][0] == 0.0 and closed["stable_intervals"][0][0] == 0.0
     assert first_open == pytest.approx(15.5e3, rel=0.02)
     assert first_closed > first_open
+
+
+def test_an_undecided_range_is_recorded_not_raised(monkeypatch):
+    """At 30 terms the classical design on fixed wheels is undecided (a 1.98 kHz mode crosses at 16.49 m/s too
+    slowly for the counts either side): the example records the reason for that range, as the report's certified
+    sections do, and goes on with the others."""
+    from example_runner import load_example
+
+    example = load_example("certified_envelope")
+
+    def undecided(*args, **kwargs):
+        raise sb.NumericalError("undecided: the direction cannot be told")
+
+    monkeypatch.setattr(sb, "certify_stability", undecided)
+    entry = example._entry(None, None, "speed", (0.0, 35.0))
+    assert entry == {"parameter": "speed", "interval": [0.0, 35.0],
+                     "undecided": "undecided: the direction cannot be told"}

@@ -94,7 +94,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -145,9 +144,7 @@ def designs(study, blade, quick=False):
         edited = dataclasses.replace(study, controller=table)
         if load is not None:
             edited = edited.replace(KEY, load)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")   # nodal warnings: reported by the design, not needed here
-            result = design(edited)
+        result = design(edited)
         out[name] = (result, float(edited.value(KEY)))
     return out
 

@@ -61,7 +61,6 @@ tests/test_example_cutload.py runs both blades on small models (6 x 3 and
 import copy
 import json
 import sys
-import warnings
 from pathlib import Path
 
 import sawblade as sb
@@ -84,9 +83,7 @@ def blade_limits(path, terms=None, iterations=20, band=True):
         data["discretisation"]["terms"] = list(terms)
     study = sb.parse_study(data, source=str(path))
     model = study.model()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        start = design(study, "rate").controller
+    start = design(study, "rate").controller
     points = [d.at for d in study.disturbances] or None
     result = design_cutting_load(model, LOAD, UPPER, start=start, structure="rate", iterations=iterations,
                                  disturbances=points)

@@ -4,7 +4,7 @@ Physics. The narrow rig of ``examples/narrow_rig_control.toml`` (0.9 m span,
 30 mm x 0.9 mm, 300 N on a counterweight, eta = 1, so the tension rises with
 rho A c^2) is run up from rest to its cutting speed of 40 m/s at a constant
 acceleration of 4 m/s^2 (MODEL.md section 7): the frozen frequencies fall as
-the speed rises (the first from 18.6 Hz at rest to 13.1 Hz at 40 m/s), and the
+the speed rises (the first from 18.62 Hz at rest to 13.05 Hz at 40 m/s), and the
 acceleration adds the term rho A c' G q to the equations of motion. A white
 force of intensity 1e-4 N^2 s at mid-span stands for the wheel and cutting
 excitation (the response is linear in it). The loop is simulated open (u = 0)

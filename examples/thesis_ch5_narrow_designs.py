@@ -13,12 +13,14 @@ The designs.
 * ``classical``: rate (velocity) feedback with a second-order roll-off,
   ``K(s) = g s w_r^2 / (s^2 + 2 zeta w_r s + w_r^2)``, g = 2e-4 A/(V/s),
   w_r = 5000 rad/s. Collocated rate feedback is a damper below w_r; a larger
-  gain (1e-3 and up) destabilises the modes near the driver and sensor
-  bandwidths (the loop's phase lag there makes the "damper" pump energy in).
+  gain (more than 1.19 times this, 2.4e-4 A/(V/s): the loop's gain margin;
+  5e-4 and 1e-3 are unstable) destabilises modes above the roll-off (the
+  loop's phase lag there makes the "damper" pump energy in).
 * ``LQG1``: LQG on the full plant, state_weight = 1e8 1/m^2 on the squared
   deflection at the sensor, control_weight = 1, process_noise = 1 N^2 s,
   sensor_noise = 1e-3 V^2 s (a deliberately pessimistic sensor: with the
-  probe's own 5e-11 V^2 s the Kalman filter is fast and b(P, K) falls to 7e-4).
+  probe's own 5e-11 V^2 s the Kalman filter is fast and b(P, K) falls from
+  0.057 to 1.1e-3).
   LQG on a 4- or 8-mode design model spills over: the full loop is unstable.
 * ``HINF1``, ``HINF2``, ``HINF3``: Glover-McFarlane loop shaping
   (``hinf_loopshaping``, gamma = 1.1 gamma_min) with the PI-like

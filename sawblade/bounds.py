@@ -159,7 +159,7 @@ def check_number(key, value, low=-math.inf, high=math.inf, *, low_open=False, hi
     above = value >= high if high_open else value > high
     if below or above:
         left = "(" if low_open else "["
-        right = ")" if high_open else "]"
+        right = ")" if high_open or high == math.inf else "]"
         reason = f" ({why})" if why else ""
         shown = f" {unit}" if unit else ""
         raise StudyError(f"{key} = {value:g}{shown}: allowed range is {left}{low:g}, {high:g}{right}{shown}{reason}")

@@ -648,6 +648,9 @@ def _analyse_certify(args, study, K, overs):
                 raise StudyError(f"--certify {text}: {error}") from None
         if study.canonical(name) in [study.canonical(n) for n, _ in overs]:
             raise StudyError(f"--certify {name}: the same parameter is also swept by --over")
+        if [study.canonical(n) for n, _ in intervals].count(study.canonical(name)) > 1:
+            raise StudyError(f"--certify {text}: {name} is certified by another --certify too (give each parameter "
+                             "once, over the whole interval wanted)")
         # one that cannot change the loop's poles would be certified stable over any interval, saying nothing:
         # the open loop's are the model's eigenvalues, and no loop's depend on where a disturbance acts
         use = "modes" if K is None or study.canonical(name).startswith("disturbance.") else "loop"

@@ -20,8 +20,8 @@ from pathlib import Path
 from .bounds import MAX_DATA_BYTES
 from .errors import StudyError
 
-__all__ = ["replacing", "write_text", "create_text", "REPLACES", "FIGURE_MAGIC", "check_output_file", "check_output_folder",
-           "PARTIAL_MARK"]
+__all__ = ["replacing", "write_text", "create_text", "REPLACES", "FIGURE_MAGIC", "NOT_NETCDF", "check_output_file",
+           "check_output_folder", "PARTIAL_MARK"]
 
 #: in the name of every temporary file :func:`replacing` makes (``.NAME.PID.TOKEN.partial.SUFFIX``)
 PARTIAL_MARK = ".partial"
@@ -159,6 +159,11 @@ REPLACES = {"netcdf": (_netcdf, "a NetCDF file"),
             "report": (_report, "a report sawblade wrote (its report.html)")}
 
 
+#: name endings that say a file is of another kind than NetCDF: results written there would mislead whoever opens it
+NOT_NETCDF = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".gif",
+              ".json", ".toml", ".html", ".htm", ".csv", ".txt", ".md", ".h", ".c", ".py")
+
+
 def _path_text(option, path, what):
     """``path`` as a non-empty string, else a StudyError saying a ``what`` (``"file"``, ``"folder"``) name is needed."""
     try:
@@ -184,7 +189,8 @@ def check_output_file(option, path, replaces=None):
     replaces : str, optional
         What the results are, a key of :data:`REPLACES` (``"netcdf"``, ``"figure"``, ``"controller"``,
         ``"header"``, ``"report"``): an existing file there must be one (at a name ending ``.nc``: NetCDF), so
-        that a user's notes under that name are never lost. None: any file is replaced.
+        that a user's notes under that name are never lost; NetCDF results are not written under a name of
+        another kind (:data:`NOT_NETCDF`: ``sweep --out x.png``). None: any file is replaced.
 
     Returns
     -------
@@ -213,6 +219,9 @@ def check_output_file(option, path, replaces=None):
         raise StudyError(f"{option} {text!r}: no such folder {str(folder)!r} (the folder must exist)")
     if not folder.is_dir():
         raise StudyError(f"{option} {text!r}: {str(folder)!r} is a file, not a folder")
+    if replaces == "netcdf" and target.suffix.lower() in NOT_NETCDF and not target.exists():
+        raise StudyError(f"{option} {text!r}: the results are NetCDF, but the name ends {target.suffix!r}, the "
+                         "ending of another kind of file; give a name ending .nc")
     try:
         if target.exists():
             with open(target, "ab"):

@@ -160,7 +160,7 @@ CASES = [
          replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1000.0")]),
     # 1e300 Hz exported a discrete A = I (the Tustin step T A_K below rounding), with exit 0
     case("sample-rate-beyond-a-gigahertz", ["design", "{study}", "--out", "{out}/K.json"],
-         ["controller.sample_rate = 1e+300", "allowed range is (0, 1e+09]"],
+         ["controller.sample_rate = 1e+300 Hz", "allowed range is [1e-06, 1e+09] Hz"],
          replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1e300")]),
     # weights, noises and gains far beyond any design: 1e300 ended in a Riccati failure or an overflow
     case("state-weight-1e300", ["design", "{study}", "--out", "{out}/K.json"],
@@ -390,7 +390,7 @@ CASES = [
                             ("analyse", ["--controller", "{K}"]))],
     case("controller-unknown-kind", ["plant", "{study}"], ["controller.kind", "'pid'", "allowed values"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "pid"')]),
-    case("controller-negative-factor", ["modes", "{study}"], ["controller.factor", "> 1"],
+    case("controller-negative-factor", ["modes", "{study}"], ["controller.factor", "allowed range is (1, 100]"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nfactor = -1')]),
     case("controller-empty-weight", ["modes", "{study}"], ["controller.W1.num", "non-empty list"],
          replace=[('kind = "rate"\ngain = 1.0', 'kind = "hinf_loopshaping"\nW1 = { num = [], den = [1.0] }')]),

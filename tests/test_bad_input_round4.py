@@ -41,6 +41,27 @@ CASES = [
     # -- an interval the study refuses: before, named the file's key alone, not the option that gave it
     case("certify-interval-beyond-the-range", ["analyse", "{study}", "--certify", "speed=0:1e300"],
          ["--certify speed=0:1e300: ", "operation.speed = 1e+300 m/s", "[0, 100000] m/s"]),
+    # -- NetCDF results under a name of another kind: before, sweep --out x.png wrote NetCDF as x.png
+    case("sweep-out-named-as-a-figure", ["sweep", "{study}", "--over", "speed=0:10:3", "--out", "{out}/x.png"],
+         ["--out", "x.png': the results are NetCDF, but the name ends '.png'", "give a name ending .nc"]),
+    # -- one parameter certified twice: before, both intervals were certified, one after the other
+    case("certify-the-same-parameter-twice", ["analyse", "{study}", "--certify", "speed=0:10", "--certify",
+                                              "speed=5:15"],
+         ["--certify speed=0:10: speed is certified by another --certify too"]),
+    # -- sample rates: before, any positive rate (1e-300 Hz) and any sample time (1e308 s) were taken, and a
+    # K.json whose dt was not the period of the sample rate its settings record was run at its dt
+    case("controller-sample-rate-below-the-slowest", ["design", "{study}"],
+         ["controller.sample_rate = 1e-300", "[1e-06, 1e+09] Hz"],
+         replace=[("gain = 1.0", "gain = 1.0\nsample_rate = 1e-300")]),
+    case("controller-file-dt-beyond-the-slowest", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: discrete.dt = 1e+308 s: allowed range is [1e-09, 1e+06] s"],
+         K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, dt=1e308))),
+    case("controller-file-dt-not-the-sample-rate", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: discrete.dt = 0.001 s, but settings.sample_rate = 500 Hz (a period of 0.002 s)"],
+         K=dict(bad.GOOD_K, settings={"sample_rate": 500.0}, discrete=bad.GOOD_KD)),
+    case("controller-file-sample-rate-not-a-number", ["analyse", "{study}", "--controller", "{K}"],
+         ["K.json: settings.sample_rate = 'fast': expected a positive number of Hz"],
+         K=dict(bad.GOOD_K, settings={"sample_rate": "fast"}, discrete=bad.GOOD_KD)),
     case("run-terms-beyond-the-refined-bound", ["run", "{study}", "--out", "{tmp}/report"],
          ["study.toml: discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
          replace=[("terms = 12", "terms = 300")]),
@@ -77,3 +98,29 @@ def test_speed_ramp_longer_than_the_longest_refused(duration, hold, expect):
 
     with pytest.raises(StudyError, match=re.escape(expect)):
         sb.SpeedRamp(0.0, 10.0, duration, hold)
+
+
+@pytest.mark.parametrize("parameter, fixed", [("xi", {}), ("eta", {"speed": 0.0})])
+def test_certifying_a_parameter_that_moves_no_pole_is_refused(parameter, fixed):
+    """The library's certificate, as analyse --certify: over xi without an in-line follower load, or eta at rest,
+    the loop's state matrix is the same at every value, and "certified stable on [0, 1]" said nothing of it
+    (before, it was returned as a certificate)."""
+    import sawblade as sb
+    from sawblade.errors import StudyError
+
+    model = sb.load_study(ROOT / "examples" / "narrow_rig.toml").model(terms=6)
+    with pytest.raises(StudyError, match=f"{parameter}: does not enter the open loop's state matrix here"):
+        sb.certify_stability(model, None, parameter, (0.0, 1.0), **fixed)
+    assert sb.certify_stability(model, None, "speed", (0.0, 10.0)).stable   # one that acts is certified
+
+
+def test_discretise_refuses_a_sample_rate_beyond_the_study_range():
+    import control as ct
+
+    import sawblade as sb
+    from sawblade.errors import StudyError
+
+    K = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    with pytest.raises(StudyError, match=re.escape("sample_rate = 1e-300 Hz: allowed range is [1e-06, 1e+09] Hz")):
+        sb.discretise(K, 1e-300)
+    assert sb.discretise(K, 1e3).dt == pytest.approx(1e-3)

@@ -79,7 +79,7 @@ def test_other_reduction_methods(capsys, rig, method):
     ('reduction = "balanced"', ["controller.reduction", "controller.order"]),
     ("order = 6\nreduction = 3", ["controller.reduction = 3", "'modal'"]),
     ('prewarp = "100 kHz"', ["controller.prewarp", "Nyquist", "157080"]),
-    ("prewarp = -3.0", ["controller.prewarp = -3", "> 0"]),
+    ("prewarp = -3.0", ["controller.prewarp = -3 rad/s", "allowed range is (0, inf) rad/s"]),
 ])
 def test_bad_order_method_or_prewarp_is_exit_2_with_one_line(capsys, rig, lines, words):
     status, out, err = run(capsys, "design", rig(lines), "--json")

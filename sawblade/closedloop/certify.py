@@ -811,7 +811,8 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     Raises
     ------
     StudyError, NumericalError
-        See :func:`state_polynomial` and :func:`certify_polynomial`.
+        See :func:`state_polynomial` and :func:`certify_polynomial`; a StudyError also for a parameter that
+        does not enter the loop's state matrix (``xi`` without an in-line follower load, ``eta`` at rest).
 
     Examples
     --------
@@ -825,6 +826,10 @@ def certify_stability(system, K=None, parameter="speed", interval=(0.0, 60.0), s
     start = time.perf_counter()
     coefficients = state_polynomial(system, K, parameter, interval, sign, **fixed)
     key, interval = system.parameter_key(parameter), tuple(float(x) for x in interval)
+    if len(coefficients) == 1:   # certified stable (or not) over any interval: it would say nothing of the value
+        raise StudyError(f"{key}: does not enter the {'open' if K is None else 'closed'} loop's state matrix here "
+                         "(the parameter acts on nothing that moves its poles), so its stability cannot change "
+                         "over the interval; certify a parameter that moves the poles")
     cert = _CERTIFICATES.get(lambda *c: certify_polynomial(c, interval, key), *coefficients, extra=(key, interval))
     return dataclasses.replace(cert, seconds=time.perf_counter() - start)
 

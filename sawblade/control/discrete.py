@@ -41,7 +41,7 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from ..bounds import HIGHEST_HZ, MAX_ENTRY, MAX_ORDER, brief, read_bounded
+from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_ENTRY, MAX_ORDER, brief, check_number, read_bounded
 from ..errors import SawbladeWarning, StudyError
 from ..files import check_output_file, write_text
 from ..lti.statespace import as_statespace, matrices
@@ -110,7 +110,7 @@ def discretise(K, sample_rate, method="tustin", prewarp=None):
     import control as ct
 
     K = as_statespace(K, "K")
-    fs = _positive("sample_rate", sample_rate)
+    fs = check_number("sample_rate", sample_rate, LOWEST_HZ, HIGHEST_HZ, unit="Hz")
     if method not in ("tustin", "zoh"):
         raise StudyError(f"method = {method!r}: must be 'tustin' or 'zoh'")
     T = 1.0 / fs
@@ -341,13 +341,27 @@ def _json_positive(where, value, unit="seconds"):
 
 
 def _json_dt(where, value):
-    """A K.json's sample time ``dt`` [s]: positive, and no shorter than the period of the fastest sample rate a
-    study may ask for (``controller.sample_rate``, :data:`~sawblade.bounds.HIGHEST_HZ`)."""
+    """A K.json's sample time ``dt`` [s]: positive, the period of a sample rate a study may ask for
+    (``controller.sample_rate`` from :data:`~sawblade.bounds.LOWEST_HZ` to :data:`~sawblade.bounds.HIGHEST_HZ`)."""
     dt = _json_positive(where, value)
-    if dt < 1.0 / HIGHEST_HZ:
-        raise StudyError(f"{where} = {dt:g} s: allowed range is [{1.0 / HIGHEST_HZ:g}, inf) s (sample rates up to "
-                         f"{HIGHEST_HZ:g} Hz)")
+    if not 1.0 / HIGHEST_HZ <= dt <= 1.0 / LOWEST_HZ:
+        raise StudyError(f"{where} = {dt:g} s: allowed range is [{1.0 / HIGHEST_HZ:g}, {1.0 / LOWEST_HZ:g}] s "
+                         f"(sample rates from {LOWEST_HZ:g} to {HIGHEST_HZ:g} Hz)")
     return dt
+
+
+def _check_sample_rate(settings, dt, where, path):
+    """A K.json's discrete ``dt`` [s] is the period of the sample rate [Hz] its settings record, where they record
+    one (an edited file whose two disagree would run the loop at a rate it was not discretised for)."""
+    rate = settings.get("sample_rate") if isinstance(settings, dict) else None
+    if rate is None:
+        return
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
+        raise StudyError(f"{path}: settings.sample_rate = {brief(rate)}: expected a positive "
+                         "number of Hz")
+    if abs(dt * rate - 1.0) > 1e-9:
+        raise StudyError(f"{where} = {dt:g} s, but settings.sample_rate = {rate:g} Hz (a period of {1.0 / rate:g} s): "
+                         "the two must agree")
 
 
 def _discrete_settings(block, where, keys=DISCRETE_KEYS):
@@ -437,6 +451,7 @@ def load_json(path):
             raise StudyError(f"{where}: D is {Dd.shape[0]} x {Dd.shape[1]}, but the continuous D is "
                              f"{D.shape[0]} x {D.shape[1]}")
         dt = _json_dt(f"{where}.dt", data["discrete"].get("dt"))
+        _check_sample_rate(data.get("settings"), dt, f"{where}.dt", path)
         data["Kd"] = ct.ss(Ad, Bd, Cd, Dd, dt, **names)
     if "schedule" in data:
         where = f"{path}: schedule"
@@ -452,6 +467,7 @@ def load_json(path):
                 raise StudyError(f"{where}.discrete: its at and rule must be the schedule's own (at = "
                                  f"{brief(data['schedule']['at'])}, the rule sawblade writes)")
             dt = _json_dt(f"{where}.discrete.dt", table.get("dt"))
+            _check_sample_rate(data.get("settings"), dt, f"{where}.discrete.dt", path)
             data["Kd_schedule"] = [ct.ss(*_read_matrices({k: table[k][i] for k in "ABCD"}, f"{where}.discrete[{i}]"),
                                          dt, **names) for i in range(data["scheduled"].speeds.size)]
     return data

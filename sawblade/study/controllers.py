@@ -9,9 +9,9 @@ import re
 
 import numpy as np
 
-from ..bounds import MAX_MODES, MAX_ORDER, brief
+from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_MODES, MAX_ORDER, brief, check_number
 from ..errors import StudyError
-from ..units import to_si
+from ..units import to_si, unit_label
 from .tables import EXTREME_DECADES, bare_number, controller_names
 
 __all__ = ["CONTROLLER_KEYS", "ENVELOPE_UNITS", "ENVELOPE_STRUCTURES", "ENVELOPE_OBJECTIVES", "SCHEDULED_DESIGNS",
@@ -64,10 +64,6 @@ _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "
 
 #: the largest gamma / gamma_min a design may ask for (beyond it the controller is practically zero)
 MAX_FACTOR = 100.0
-#: the fastest sample rate [Hz] of a discretised controller
-MAX_SAMPLE_RATE = 1e9
-
-
 def _number(table, key, low=None, *, low_open=False, required=False, kind=None, high=None):
     name = f"controller.{key}"
     if key not in table:
@@ -78,11 +74,10 @@ def _number(table, key, low=None, *, low_open=False, required=False, kind=None, 
     if isinstance(value, bool):
         raise StudyError(f"{name} = {value!r}: expected a number")
     value = to_si(value, _UNITS[key], name)
-    if low is not None and (value < low or (low_open and value == low)):
-        bound = f"> {low:g}" if low_open else f">= {low:g}"
-        raise StudyError(f"{name} = {value:g}: must be {bound}")
-    if high is not None and value > high:
-        raise StudyError(f"{name} = {value:g}: allowed range is {'(' if low_open else '['}{low:g}, {high:g}]")
+    if low is not None or high is not None:
+        unit = unit_label(_UNITS[key])
+        value = check_number(name, value, -math.inf if low is None else low, math.inf if high is None else high,
+                             low_open=low_open, unit=unit if unit != "1" else None)
     # a weight, noise or gain of 1e300 ended the design in a Riccati failure (or overflow) far from its cause
     if value != 0.0 and not 10.0 ** -EXTREME_DECADES <= abs(value) <= 10.0 ** EXTREME_DECADES:
         raise StudyError(f"{name} = {value:g}: its magnitude must lie in [1e-{EXTREME_DECADES}, "
@@ -198,7 +193,7 @@ def controller_settings(table, source="<study>"):
     else:
         out["modes"] = None
     # above a GHz a Tustin step T |A_K| of a blade controller falls towards rounding: 1e300 Hz exported A = I
-    out["sample_rate"] = _number(table, "sample_rate", 0.0, low_open=True, high=MAX_SAMPLE_RATE)
+    out["sample_rate"] = _number(table, "sample_rate", LOWEST_HZ, high=HIGHEST_HZ)
     if kind == "scheduled":
         for key in ("order", "reduction"):
             if key in table:

@@ -13,12 +13,14 @@ The designs.
 * ``classical``: rate (velocity) feedback with a second-order roll-off,
   ``K(s) = g s w_r^2 / (s^2 + 2 zeta w_r s + w_r^2)``, g = 2e-4 A/(V/s),
   w_r = 5000 rad/s. Collocated rate feedback is a damper below w_r; a larger
-  gain (1e-3 and up) destabilises the modes near the driver and sensor
-  bandwidths (the loop's phase lag there makes the "damper" pump energy in).
+  gain (more than 1.19 times this, 2.4e-4 A/(V/s): the loop's gain margin;
+  5e-4 and 1e-3 are unstable) destabilises modes above the roll-off (the
+  loop's phase lag there makes the "damper" pump energy in).
 * ``LQG1``: LQG on the full plant, state_weight = 1e8 1/m^2 on the squared
   deflection at the sensor, control_weight = 1, process_noise = 1 N^2 s,
   sensor_noise = 1e-3 V^2 s (a deliberately pessimistic sensor: with the
-  probe's own 5e-11 V^2 s the Kalman filter is fast and b(P, K) falls to 7e-4).
+  probe's own 5e-11 V^2 s the Kalman filter is fast and b(P, K) falls from
+  0.057 to 1.1e-3).
   LQG on a 4- or 8-mode design model spills over: the full loop is unstable.
 * ``HINF1``, ``HINF2``, ``HINF3``: Glover-McFarlane loop shaping
   (``hinf_loopshaping``, gamma = 1.1 gamma_min) with the PI-like
@@ -35,7 +37,7 @@ The designs.
 What is reported. For each design: its order, stability at 40 m/s, the
 generalised stability margin b(P, K), gamma (loop shaping), the gain, phase
 and disk margins of the loop broken at the plant input
-(:func:`sawblade.studies.loop_margins`), the closed-loop H2 norm from the
+(:func:`sawblade.loop_margins`), the closed-loop H2 norm from the
 disturbance force to the deflection at the sensor, and, over the speeds,
 closed-loop stability, b and the largest closed-loop growth rate.
 """
@@ -44,7 +46,6 @@ from __future__ import annotations
 
 import copy
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -120,9 +121,7 @@ def main(out_dir=None, speeds=7, names=None):
     controllers = {}
     for name in names:
         study = study_with(DESIGNS[name], base)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")   # node warnings of modes 3 and 6 (x = 0.3 m is near their nodes)
-            result = design(study)
+        result = design(study)   # warns that x = 0.3 m = l / 3 is a node of modes 3 and 6 (the rig as it is)
         K = result.controller
         controllers[name] = K
         row = {"order": result.order, "stable": bool(result.stable),
@@ -135,10 +134,8 @@ def main(out_dir=None, speeds=7, names=None):
         margins.pop("margins_note", None)      # an unstable loop: the margins are None
         row.update({k: _finite(v) for k, v in margins.items()})
         row["stabilising_gain_range"] = None if ranges is None else [[_finite(lo), _finite(hi)] for lo, hi in ranges]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sweep = analyse(study, K, "speed", values) if values else None
-            point = analyse(study, K)
+        sweep = analyse(study, K, "speed", values) if values else None
+        point = analyse(study, K)
         row["h2_norm"] = _finite(point["h2_norm"][0][0])
         if sweep is not None:
             row["stable_over_speed"] = [bool(s) for s in sweep["stable"]]

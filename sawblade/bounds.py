@@ -16,9 +16,10 @@ import numbers
 from .errors import StudyError
 
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
-           "MAX_ITEMS", "MAX_LIST", "MAX_TIME_STEPS", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT", "MAX_ORDER",
-           "MAX_ENTRY", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING", "LOWEST_HZ", "HIGHEST_HZ",
-           "check_size", "check_number", "check_kind", "check_flag", "check_within_grid", "brief", "read_prefix", "read_bounded",
+           "MAX_ITEMS", "MAX_LIST", "MAX_TIME_STEPS", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT",
+           "MAX_ORDER", "MAX_ENTRY", "MAX_RAMP_SECONDS", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING",
+           "LOWEST_HZ", "HIGHEST_HZ", "check_size", "check_number", "check_kind", "check_flag", "check_within_grid", "brief",
+           "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and
@@ -62,6 +63,9 @@ MAX_DEPTH = 16
 MAX_UNIT_TEXT = 64
 #: states of a controller read from K.json
 MAX_ORDER = 5000
+#: the longest speed ramp, and hold after it [s] (a study's [ramp], ``simulate --ramp`` and ``--hold``): far beyond
+#: any start-up, and beyond what the time step allows (refused as given, not as too many time steps)
+MAX_RAMP_SECONDS = 1e4
 #: the largest magnitude of an entry of a matrix read from K.json (its schedule's too): beyond it the closed
 #: loop's products overflow
 MAX_ENTRY = 1e100
@@ -159,7 +163,7 @@ def check_number(key, value, low=-math.inf, high=math.inf, *, low_open=False, hi
     above = value >= high if high_open else value > high
     if below or above:
         left = "(" if low_open else "["
-        right = ")" if high_open else "]"
+        right = ")" if high_open or high == math.inf else "]"
         reason = f" ({why})" if why else ""
         shown = f" {unit}" if unit else ""
         raise StudyError(f"{key} = {value:g}{shown}: allowed range is {left}{low:g}, {high:g}{right}{shown}{reason}")

@@ -187,11 +187,13 @@ def _cmd_init(args):
         return {"template": args.template, "study": text}, text.rstrip("\n")
     target = Path(args.out)
     check_output_file("--out", args.out)   # an empty name, a folder, a device: each by what it is
-    if target.exists():
-        raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another name)")
+    from .files import create_text
+
     try:
-        with open(target, "x", encoding="utf-8") as stream:
-            stream.write(text)
+        create_text(target, text)   # whole or not at all (a full disk leaves no half study file)
+    except FileExistsError:
+        raise StudyError(f"--out {args.out!r}: already exists (init never overwrites a file; choose another "
+                         "name)") from None
     except OSError as error:
         raise StudyError(f"--out {args.out!r}: cannot write there ({error.strerror or error})") from None
     return {"template": args.template, "out": str(target)}, f"{args.template} study written to {target}"
@@ -298,10 +300,13 @@ def _cmd_sweep(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import estimated_band
         from .plots import campbell, save
 
+        # shaded above the band where the operating point's modes are converged, as the report's diagrams are
+        band = estimated_band(study.model(), study.analysis.band_tolerance)
         with writing("--plot", args.plot):
-            save(campbell(ds, title=f"{name} sweep"), args.plot)
+            save(campbell(ds, title=f"{name} sweep", band_hz=band.frequency_hz), args.plot)
     lam = eigenvalues_of(ds)
     key = ds.attrs["parameter"]
     payload = {
@@ -317,16 +322,15 @@ def _cmd_sweep(args, study):
 
 
 def _cmd_converge(args, study):
-    from .convergence import convergence
+    from .convergence import MAX_COMPARED_TERMS, convergence
     from .studies.run import parse_range
-
-    from .bounds import MAX_TERMS
 
     numbers = parse_range(args.terms, "--terms", integer=True)
     if len(numbers) not in (2, 3) or numbers[0] < 1 or numbers[1] < numbers[0]:
         raise StudyError(f"--terms {args.terms!r}: expected A:B[:STEP] with 1 <= A <= B")
-    if numbers[1] > MAX_TERMS:
-        raise StudyError(f"--terms {args.terms!r}: B = {numbers[1]}; allowed range is [1, {MAX_TERMS}]")
+    if numbers[1] > MAX_COMPARED_TERMS:   # the reference has about 1.5 B terms, within the bound of a model's
+        raise StudyError(f"--terms {args.terms!r}: B = {numbers[1]}; allowed range is [1, {MAX_COMPARED_TERMS}] "
+                         "(the reference model has about 1.5 B terms)")
     step = numbers[2] if len(numbers) == 3 else 1
     if step < 1:
         raise StudyError(f"--terms {args.terms!r}: STEP must be >= 1")
@@ -355,10 +359,11 @@ def _cmd_converge(args, study):
         with writing("--out", args.out):
             write_netcdf(ds, args.out)
     if args.plot:
+        from .convergence import ROUNDING_ERROR
         from .plots import convergence_plot, save
 
-        with writing("--plot", args.plot):
-            save(convergence_plot(ds), args.plot)
+        with writing("--plot", args.plot):   # with the tolerance below which a mode counts as converged
+            save(convergence_plot(ds, tolerance=study.analysis.band_tolerance, rounding=ROUNDING_ERROR), args.plot)
     payload = {
         "terms": ds["terms"].values.tolist(),
         "bases": list(bases),
@@ -626,6 +631,7 @@ def _analyse_certify(args, study, K, overs):
     import itertools
 
     from .closedloop.certify import certify_stability
+    from .study.parameters import check_acting
 
     intervals = [_parse_interval(text, study) for text in args.certify]
     scheduled = K is not None and hasattr(K, "breakpoints")
@@ -633,12 +639,22 @@ def _analyse_certify(args, study, K, overs):
         from .closedloop.evaluator import check_controller
 
         check_controller(K(float(K.speeds[0])) if scheduled else K, study, args.controller)
-    for name, (a, b) in intervals:
+    names = [n for n, _ in overs]
+    for text, (name, (a, b)) in zip(args.certify, intervals):
         for value in (a, b):
-            study.replace(name, value)  # every check of the study file
+            try:
+                study.replace(name, value)  # every check of the study file
+            except StudyError as error:   # before, named the file's key alone, not the option that gave it
+                raise StudyError(f"--certify {text}: {error}") from None
         if study.canonical(name) in [study.canonical(n) for n, _ in overs]:
             raise StudyError(f"--certify {name}: the same parameter is also swept by --over")
-    names = [n for n, _ in overs]
+        if [study.canonical(n) for n, _ in intervals].count(study.canonical(name)) > 1:
+            raise StudyError(f"--certify {text}: {name} is certified by another --certify too (give each parameter "
+                             "once, over the whole interval wanted)")
+        # one that cannot change the loop's poles would be certified stable over any interval, saying nothing:
+        # the open loop's are the model's eigenvalues, and no loop's depend on where a disturbance acts
+        use = "modes" if K is None or study.canonical(name).startswith("disturbance.") else "loop"
+        check_acting(study, name, use, names, where=f"--certify {name}")
     points = list(itertools.product(*[list(map(float, v)) for _, v in overs])) or [()]
     entries, rows = [], []
     for point in points:
@@ -680,8 +696,9 @@ def _cmd_simulate(args, study):
 
     from .closedloop.ramp import parse_ramp, simulate_ramp
 
-    if not np.isfinite(args.hold) or args.hold < 0:
-        raise StudyError(f"--hold {args.hold:g}: must be a finite number of seconds >= 0")
+    from .bounds import MAX_RAMP_SECONDS, check_number
+
+    check_number("--hold", args.hold, 0.0, MAX_RAMP_SECONDS, unit="s")
     ramp = parse_ramp(args.ramp, hold=args.hold)
     study.check_values("operation.speed", (ramp.start, ramp.stop), f"--ramp {args.ramp}")
     if args.modes is not None:

@@ -1,7 +1,8 @@
 """Output files replaced whole or not at all.
 
 Every file a command or a run writes for the user (NetCDF data, figures, the
-report, ``K.json``, C headers) goes through :func:`replacing`: the writer
+report, ``K.json``, C headers) goes through :func:`replacing` (a new file that
+must not replace one, ``sawblade init --out``'s, through :func:`create_text`): the writer
 writes a temporary file in the target's folder, which replaces the target
 (``os.replace``, atomic on one file system) only once it is complete. A writer
 that fails half way (a full disk, an interrupt, an exception) leaves the old
@@ -19,8 +20,8 @@ from pathlib import Path
 from .bounds import MAX_DATA_BYTES
 from .errors import StudyError
 
-__all__ = ["replacing", "write_text", "REPLACES", "FIGURE_MAGIC", "check_output_file", "check_output_folder",
-           "PARTIAL_MARK"]
+__all__ = ["replacing", "write_text", "create_text", "REPLACES", "FIGURE_MAGIC", "NOT_NETCDF", "check_output_file",
+           "check_output_folder", "PARTIAL_MARK"]
 
 #: in the name of every temporary file :func:`replacing` makes (``.NAME.PID.TOKEN.partial.SUFFIX``)
 PARTIAL_MARK = ".partial"
@@ -46,7 +47,7 @@ def replacing(path):
         Where to write.
     """
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
-    temporary = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{PARTIAL_MARK}{target.suffix}")
+    temporary = _temporary(target)
     try:
         yield temporary
         if not temporary.exists():
@@ -59,6 +60,44 @@ def replacing(path):
         with contextlib.suppress(OSError):
             os.unlink(temporary)
         raise
+
+
+def _temporary(target):
+    """A new temporary name beside ``target``: ``.NAME.PID.TOKEN.partial.SUFFIX``."""
+    return target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{PARTIAL_MARK}{target.suffix}")
+
+
+def create_text(path, text):
+    """Write ``text`` (UTF-8) as the new file ``path``, whole or not at all, never over a file already there.
+
+    The text goes to a temporary file beside ``path`` first; only once it is complete is ``path`` made, where
+    nothing is (an exclusive create), and the temporary file put in its place. Before, ``sawblade init --out``
+    wrote the file itself, and a full disk left half a study file under the name.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists (nothing is written).
+    OSError
+        As writing raises (``path`` is not made, no temporary file is left).
+    """
+    target = Path(path)
+    temporary = _temporary(target)
+    try:
+        with open(temporary, "x", encoding="utf-8") as stream:
+            stream.write(text)
+        _sync(temporary)
+        os.close(os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))   # the name, or FileExistsError
+        try:
+            os.replace(temporary, target)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(target)   # the empty file that held the name
+            raise
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+    return path
 
 
 def write_text(path, text):
@@ -120,6 +159,11 @@ REPLACES = {"netcdf": (_netcdf, "a NetCDF file"),
             "report": (_report, "a report sawblade wrote (its report.html)")}
 
 
+#: name endings that say a file is of another kind than NetCDF: results written there would mislead whoever opens it
+NOT_NETCDF = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".gif",
+              ".json", ".toml", ".html", ".htm", ".csv", ".txt", ".md", ".h", ".c", ".py")
+
+
 def _path_text(option, path, what):
     """``path`` as a non-empty string, else a StudyError saying a ``what`` (``"file"``, ``"folder"``) name is needed."""
     try:
@@ -145,7 +189,8 @@ def check_output_file(option, path, replaces=None):
     replaces : str, optional
         What the results are, a key of :data:`REPLACES` (``"netcdf"``, ``"figure"``, ``"controller"``,
         ``"header"``, ``"report"``): an existing file there must be one (at a name ending ``.nc``: NetCDF), so
-        that a user's notes under that name are never lost. None: any file is replaced.
+        that a user's notes under that name are never lost; NetCDF results are not written under a name of
+        another kind (:data:`NOT_NETCDF`: ``sweep --out x.png``). None: any file is replaced.
 
     Returns
     -------
@@ -174,6 +219,9 @@ def check_output_file(option, path, replaces=None):
         raise StudyError(f"{option} {text!r}: no such folder {str(folder)!r} (the folder must exist)")
     if not folder.is_dir():
         raise StudyError(f"{option} {text!r}: {str(folder)!r} is a file, not a folder")
+    if replaces == "netcdf" and target.suffix.lower() in NOT_NETCDF and not target.exists():
+        raise StudyError(f"{option} {text!r}: the results are NetCDF, but the name ends {target.suffix!r}, the "
+                         "ending of another kind of file; give a name ending .nc")
     try:
         if target.exists():
             with open(target, "ab"):

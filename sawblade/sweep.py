@@ -28,7 +28,7 @@ from .progress import check_progress, progress_bar
 from .units import unit_label
 
 __all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table", "reduces",
-           "PARAMETER_INFO", "TRACKED_MODES", "tracked_count"]
+           "PARAMETER_INFO", "TRACKED_MODES", "tracked_count", "sweep_values"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -381,8 +381,10 @@ def _solve_chunk(solve, values, bar):
     return out
 
 
-def _sweep_values(values, key):
-    """The values of a sweep of ``key`` as a 1-D float array of at least one value."""
+def sweep_values(values, key):
+    """The values of a sweep of ``key`` (a model's, or a root locus's) as a 1-D float array of at least one value,
+    at most :data:`~sawblade.bounds.MAX_COUNT`, each within the range the model takes for ``key``, else a one-line
+    StudyError."""
     try:
         array = None if values is None or isinstance(values, (str, bytes)) else np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -425,7 +427,7 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     check_progress(progress)
     count = tracked_count(count, check_model(model).size)
     key = model.parameter_key(parameter)
-    values = _sweep_values(values, key)
+    values = sweep_values(values, key)
     _check_workers(workers)
     candidates = candidate_count(count, model.size)
     if key.startswith("end."):   # a free end's spring too stiff for its basis, at the stiffest value swept

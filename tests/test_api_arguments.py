@@ -131,6 +131,20 @@ def test_a_root_locus_count_beyond_what_there_is_is_refused():
     assert root_locus(model, "speed", [0.0, 1.0])["growth_rate"].shape == (2, 4)   # default 8: all 4 there are
 
 
+@pytest.mark.parametrize("values, start", [
+    ([], "values = [] for speed: expected a non-empty sequence"),             # before: ValueError of min()
+    ([[0.0, 1.0]], "values = [[0.0, 1.0]] for speed: expected a non-empty"),  # before: TypeError
+    (np.zeros(10**6), "values for speed: 1000000 values; allowed: at most 20001"),   # before: all solved
+    ([-1.0], "values for speed: speed = -1: allowed range is [0, "),           # as a sweep says
+])
+def test_a_root_locus_takes_the_values_a_sweep_takes(values, start):
+    from sawblade.closedloop.limits import root_locus
+
+    with pytest.raises(StudyError) as info:
+        root_locus(_model(), "speed", values)
+    assert str(info.value).startswith(start), str(info.value)
+
+
 def test_sweep_points_bounds_its_count_before_it_allocates():
     """Before: count = 10**9 asked numpy for 30 GB (MemoryError), and a count above what the solver gives an
     IndexError from the tracking."""

@@ -672,10 +672,12 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         ``values``, from every eigenvalue, not only the tracked ones).
     """
     from ..progress import progress_bar
-    from ..sweep import candidate_count, modes_dataset, parameter_info, sweep_points
+    from ..sweep import candidate_count, modes_dataset, parameter_info, sweep_points, sweep_values
 
-    values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
+    # before, no values failed in min() (a ValueError), a matrix of them in a conversion (a TypeError), and a
+    # million were solved
+    values = sweep_values(values, key)
     explicit, count = count is not None, 8 if count is None else count
     abscissa = {}  # by value: tracking may solve intermediate values too
 

@@ -18,7 +18,7 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_TIME_STEPS", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT",
            "MAX_ORDER", "MAX_ENTRY", "MAX_RAMP_SECONDS", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING",
-           "LOWEST_HZ", "HIGHEST_HZ", "check_size", "check_number", "check_kind", "check_flag", "check_within_grid", "brief",
+           "LOWEST_HZ", "HIGHEST_HZ", "check_size", "check_number", "check_kind", "check_flag", "check_bisection_tolerance", "check_within_grid", "brief",
            "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
 
@@ -168,6 +168,13 @@ def check_number(key, value, low=-math.inf, high=math.inf, *, low_open=False, hi
         shown = f" {unit}" if unit else ""
         raise StudyError(f"{key} = {value:g}{shown}: allowed range is {left}{low:g}, {high:g}{right}{shown}{reason}")
     return value
+
+
+def check_bisection_tolerance(name, value):
+    """``float(value)`` if it is a bisection's relative tolerance, a number in ``[1e-15, 0.1]``, else a one-line
+    :class:`StudyError` naming ``name``: before, NaN or a negative one ended a bisection at once (its result only to
+    the scan's spacing) and 0 could bisect for ever once the bracket's ends were neighbouring doubles."""
+    return check_number(name, value, 1e-15, 0.1)
 
 
 def check_kind(name, value, what, *markers):

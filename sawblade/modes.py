@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .bounds import MAX_COUNT, check_flag, check_kind, check_number
+from .bounds import MAX_COUNT, check_bisection_tolerance, check_flag, check_kind
 from .errors import NumericalError, SawbladeWarning, StudyError
 from .lti.stability import AXIS_ATOL, axis_band
 
@@ -708,9 +708,7 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
                          "ends, low < high")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 2 <= samples <= MAX_COUNT:
         raise StudyError(f"instability_onset: samples = {samples!r}: expected an integer >= 2 (at most {MAX_COUNT})")
-    # before, NaN or a negative rtol ended the bisection at once (the onset only to the scan's spacing), and
-    # 0 bisected for ever once the bracket's ends were neighbouring doubles
-    rtol = check_number("rtol", rtol, 1e-15, 0.1)
+    rtol = check_bisection_tolerance("rtol", rtol)
 
     def unstable(value):   # the eigenvalues alone (no mode shapes): about three times faster
         modes = eigenmodes(model.at(**{parameter: value}), count, with_vectors=False)

@@ -8,6 +8,7 @@ import pytest
 
 import sawblade as sb
 from sawblade.errors import StudyError
+from sawblade.closedloop.limits import stability_limit
 from sawblade.grid import Grid
 from sawblade.control import simulate_sampled
 from sawblade.lti import balance, matrices, modal_balanced, modal_scaled, sweep_grid
@@ -192,6 +193,13 @@ ARGUMENTS = [
     *[(f"instability_onset-rtol-{value}", lambda value=value: sb.instability_onset(_model(), "speed", 0.0, 10.0,
                                                                                  rtol=value), f"rtol = {value:g}: ")
       for value in (float("nan"), -1.0, 0.0)],
+    # before: taken without a word (margin = nan: 'stable over the range'; samples = 2.5 scanned 2 points)
+    ("stability_limit-a-tolerance-of-nan", lambda: stability_limit(
+        _model(), "speed", upper=60.0, tolerance=float("nan")), "tolerance = nan: must be a finite"),
+    ("stability_limit-a-margin-of-nan", lambda: stability_limit(
+        _model(), "speed", upper=60.0, margin=float("nan")), "margin = nan: must be a finite"),
+    ("stability_limit-2.5-samples", lambda: stability_limit(
+        _model(), "speed", upper=60.0, samples=2.5), "samples = 2.5: expected an integer in [2, "),
     # before: taken (NaN too) and left unused: the ramp's disturbance is an impulse
     ("simulate_ramp-a-frequency-of-nan", lambda: sb.simulate_ramp(_model(), "speed=10:20:0.1", frequency=float("nan")),
      "frequency = nan: must be a positive finite number"),

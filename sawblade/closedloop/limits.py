@@ -57,6 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bounds import MAX_COUNT, check_bisection_tolerance, check_number, check_size
 from ..errors import StudyError
 from ..lti.stability import AXIS_ATOL
 from ..lti.statespace import smallest_eigenpairs
@@ -404,15 +405,16 @@ def stability_limit(model, parameter, K=None, upper=None, lower=0.0, tolerance=1
     lies well inside the range and no note is added.)
     """
     if upper is None:
-        raise ValueError("stability_limit: give the upper end of the range (upper=...)")
-    lower, upper = float(lower), float(upper)
+        raise StudyError("stability_limit: give the upper end of the range (upper=...)")
+    # before, ValueErrors, and NaN or fractional values taken (margin = nan: every loop 'stable over the range')
+    lower, upper = check_number("lower", lower), check_number("upper", upper)
     if not upper > lower:
-        raise ValueError(f"stability_limit: upper = {upper:g} must exceed lower = {lower:g}")
-    if samples < 2:
-        raise ValueError("stability_limit: samples must be at least 2")
+        raise StudyError(f"stability_limit: upper = {upper:g} must exceed lower = {lower:g}")
+    samples = check_size("samples", samples, 2, MAX_COUNT)
+    tolerance = check_bisection_tolerance("tolerance", tolerance)
+    margin = check_number("margin", margin, 0.0, unit="1/s")
     key = model.parameter_key(parameter)
     loop = "open" if K is None else "closed"
-    margin = float(margin)
     judged = set()   # the values whose stability was decided (a spectrum computed or a certified one reused)
     from ..progress import progress_bar
 

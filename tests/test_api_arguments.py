@@ -234,3 +234,14 @@ def test_loop_margins_of_a_static_gain_are_those_of_its_system():
     gain = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
     assert sb.loop_margins(P1, [[1.0]]) == sb.loop_margins(P1, gain)
     assert sb.loop_margins(P1, 1.0) == sb.loop_margins(P1, gain)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: balance(A, B, C, method="x"), lambda: balance(A, B, C, method="tb01id", scaling=True),
+    lambda: __import__("sawblade.lti.norms", fromlist=["x"]).hinf_norm_matrices(A, B, C, np.zeros((2, 2)), method="x"),
+    lambda: __import__("sawblade.lti.norms", fromlist=["x"]).ContinuousLyapunov(A, method="x"),
+], ids=["balance-method", "balance-scaling-with-tb01id", "hinf_norm_matrices-method", "ContinuousLyapunov-method"])
+def test_a_methods_name_out_of_its_list_is_a_study_error(call):
+    """Before, a bare ValueError (the command line's exit 1 and traceback, not its one-line exit 2)."""
+    with pytest.raises(StudyError, match="method"):
+        call()

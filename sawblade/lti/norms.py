@@ -32,7 +32,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..bounds import check_flag, check_number
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, StudyError
 from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
 from .scaling import balance, modal_balanced, real_modal_transform
 from .stability import is_stable
@@ -190,7 +190,7 @@ def hinf_norm_matrices(A, B, C, D, tol=1e-8, method="auto", eigenvectors=None, c
     Hamiltonian test, as ever.
     """
     if method not in ("auto", "full", "modal"):
-        raise ValueError(f"hinf_norm: method = {method!r}; allowed: 'auto', 'full', 'modal'")
+        raise StudyError(f"hinf_norm: method = {method!r}; allowed: 'auto', 'full', 'modal'")
     fast = _hinf_modal(A, B, C, D, tol, eigenvectors, condition) if method != "full" else None
     if fast is not None and fast[0]:
         return fast[1], fast[2]
@@ -450,7 +450,7 @@ def lyapunov_factor(A, B, method="hammarling"):
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     if method not in ("hammarling", "eigen"):
-        raise ValueError(f"method = {method!r}: must be 'hammarling' or 'eigen'")
+        raise StudyError(f"method = {method!r}: must be 'hammarling' or 'eigen'")
     n = A.shape[0]
     if n == 0:
         return np.zeros((0, 0))
@@ -628,7 +628,7 @@ class ContinuousLyapunov:
 
     def __init__(self, A, method="trsyl", schur=None):
         if method not in ("trsyl", "blocked"):
-            raise ValueError(f"method = {method!r}: use 'trsyl' or 'blocked'")
+            raise StudyError(f"method = {method!r}: use 'trsyl' or 'blocked'")
         self.A = np.atleast_2d(np.asarray(A, dtype=float))
         self.method = method
         self._r, self._u = scipy.linalg.schur(self.A, output="real") if schur is None else schur

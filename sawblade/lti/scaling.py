@@ -13,6 +13,7 @@ import numpy as np
 import scipy.linalg
 
 from ..bounds import check_flag
+from ..errors import StudyError
 from .cache import ArrayCache, eigendecomposition
 
 __all__ = ["balance", "real_modal_transform", "modal_balanced", "modal_scaled"]
@@ -47,7 +48,7 @@ def balance(A, B, C, method="gebal", scaling=False):
         return (A, B, C, np.ones(0)) if scaling else (A, B, C)
     if method == "tb01id":
         if scaling:
-            raise ValueError("balance: scaling=True needs method = 'gebal'")
+            raise StudyError("balance: scaling=True needs method = 'gebal'")
         if m == 0 or p == 0:
             return A, B, C
         from slycot import tb01id
@@ -55,7 +56,7 @@ def balance(A, B, C, method="gebal", scaling=False):
         _, As, Bs, Cs, _ = tb01id(n, m, p, 0.0, A.copy(order="F"), B.copy(order="F"), C.copy(order="F"), job="A")
         return As, Bs, Cs
     if method != "gebal":
-        raise ValueError(f"balance: method = {method!r}; allowed: 'gebal', 'tb01id'")
+        raise StudyError(f"balance: method = {method!r}; allowed: 'gebal', 'tb01id'")
     q = max(p, m)
     M = np.zeros((n + q, n + q))
     M[:n, :n], M[:n, n:n + m], M[n:n + p, :n] = A, B, C

@@ -245,3 +245,12 @@ def test_a_methods_name_out_of_its_list_is_a_study_error(call):
     """Before, a bare ValueError (the command line's exit 1 and traceback, not its one-line exit 2)."""
     with pytest.raises(StudyError, match="method"):
         call()
+
+
+def test_stabilising_gains_of_a_mimo_loop_is_a_study_error():
+    """Before, a bare ValueError naming no size."""
+    from sawblade.robust.margins import stabilising_gains
+
+    plant = ct.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    with pytest.raises(StudyError, match=r"^stabilising_gains: P has 2 output\(s\) and 2 input\(s\), K 2 and 2: SISO"):
+        stabilising_gains(plant, ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.eye(2)))

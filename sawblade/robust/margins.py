@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, StudyError
 from ..lti.cache import poles
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
@@ -117,7 +117,8 @@ def stabilising_gains(P, K, omega=None):
         The crossing gains, ascending.
     """
     if P.ninputs != 1 or P.noutputs != 1 or K.ninputs != 1 or K.noutputs != 1:
-        raise ValueError("stabilising_gains: SISO loops only")
+        raise StudyError(f"stabilising_gains: P has {P.noutputs} output(s) and {P.ninputs} input(s), K {K.noutputs} "
+                         f"and {K.ninputs}: SISO loops only (loop_margins gives the disk margin of a MIMO loop)")
     if omega is None:
         omega = _frequency_grid(P, K)
     ranges, gains = _gain_ranges(P, K, omega)

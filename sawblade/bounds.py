@@ -18,8 +18,8 @@ from .errors import StudyError
 __all__ = ["MAX_TERMS", "MAX_PLATE_TERMS", "MAX_MODES", "MAX_COUNT", "MAX_GRID_POINTS", "MAX_FREQUENCIES",
            "MAX_ITEMS", "MAX_LIST", "MAX_TIME_STEPS", "MAX_FILE_BYTES", "MAX_DATA_BYTES", "MAX_DEPTH", "MAX_UNIT_TEXT",
            "MAX_ORDER", "MAX_ENTRY", "MAX_RAMP_SECONDS", "EXTREME_DECADES", "MIN_RATE", "MAX_RATE", "MAX_ACTUATOR_DAMPING",
-           "LOWEST_HZ", "HIGHEST_HZ", "check_size", "check_number", "check_kind", "check_flag", "check_bisection_tolerance", "check_within_grid", "brief",
-           "read_prefix", "read_bounded",
+           "LOWEST_HZ", "HIGHEST_HZ", "check_size", "check_number", "check_kind", "check_flag",
+           "check_bisection_tolerance", "check_within_grid", "brief", "read_prefix", "read_bounded",
            "CORES_VARIABLE", "usable_cores", "blas_threads", "limit_blas_threads", "in_threads"]
 
 #: a number farther than this from 1 (decades, either way) is what an overflow of the model is blamed on, and

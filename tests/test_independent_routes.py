@@ -18,6 +18,7 @@ import scipy.linalg
 import scipy.optimize
 
 import sawblade as sb
+from sawblade.closedloop.h2 import h2_curves
 from sawblade.control import hinf, loopshape, lqg, reduce_controller
 from sawblade.lti import h2_norm, lower_lft
 from sawblade.plant import generalized_plant, plant
@@ -57,9 +58,15 @@ def ab13dd(A, B, C, D):
 
 
 def ab13bd(A, B, C, D):
-    """H2 norm by SLICOT AB13BD (a Lyapunov equation in Hammarling's factored form)."""
+    """H2 norm by SLICOT AB13BD (a Lyapunov equation in Hammarling's factored form).
+
+    On the states scaled by powers of two (scipy's ``matrix_balance``: an exact similarity): on the rig's
+    loops as assembled, whose states range from 1e-4 m to 1 A, AB13BD alone is off by 5e-9, where
+    balanced it agrees with scipy's Bartels-Stewart solves and with the partial-fraction sum to 1e-12."""
+    t = scipy.linalg.matrix_balance(A, permute=False, separate=True)[1][0]
+    A, B, C = A / t[:, None] * t[None, :], B / t[:, None], C * t[None, :]
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    return float(slycot.ab13bd("C", "L", n, m, p, A.copy(), B.copy(), C.copy(), D.copy()))
+    return float(slycot.ab13bd("C", "L", n, m, p, A, B, C, D.copy()))
 
 
 def lower_loop(GP, K):
@@ -119,8 +126,8 @@ def test_hinf_design_achieved_norm_and_stability_by_ab13dd(model):
 
 def test_lqg_controller_and_h2_cost_by_scipy_riccati_and_ab13bd(model, rig):
     """lqg() against the observer-based controller from scipy's two CAREs (1e-9 on the response; measured
-    2e-11), and h2_norm of its loop against SLICOT AB13BD on the loop assembled here (1e-8; measured 6e-10:
-    both solve Lyapunov equations of a 36-state loop whose modal condition costs a few digits)."""
+    2e-11), and h2_norm of its 36-state loop against SLICOT AB13BD on the loop assembled here (1e-10;
+    measured 3e-14)."""
     GP = generalized_plant(model, speed=40.0)
     A, B, C, _ = arrays(rig)
     G = np.array(GP.system.B, dtype=float)[:, :1]              # process noise: the disturbance force at mid-span
@@ -135,7 +142,7 @@ def test_lqg_controller_and_h2_cost_by_scipy_riccati_and_ab13bd(model, rig):
     np.testing.assert_allclose(siso_response(K, omega), siso_response(reference, omega), rtol=1e-9)
     loop = lower_loop(GP, K)
     assert np.max(np.linalg.eigvals(loop[0]).real) < 0
-    assert h2_norm(lower_lft(GP, K)) == pytest.approx(ab13bd(*loop), rel=1e-8)
+    assert h2_norm(lower_lft(GP, K)) == pytest.approx(ab13bd(*loop), rel=1e-10)
 
 
 def test_loop_margins_by_crossover_root_finding_and_ab13dd(rig, shaped):
@@ -240,3 +247,23 @@ def test_balanced_reduction_error_and_bound_by_ab13dd_and_own_gramians(rig, shap
             np.block([[np.eye(ny), np.zeros((ny, nu))], [-Dk, np.zeros((nu, nu))]]))
     assert np.max(np.linalg.eigvals(four[0]).real) < 0
     assert red.margin == pytest.approx(1.0 / ab13dd(*four), rel=1e-9)
+
+
+def test_h2_curves_over_speed_by_ab13bd_on_loops_built_here(model, shaped):
+    """h2_curves() with the loop-shaping controller designed at 40 m/s, at 20, 40 and 55 m/s: the deflection
+    and energy norms from the disturbance at mid-span equal SLICOT AB13BD's on ``F_l(GP, -K)`` assembled
+    here from each speed's generalised plant (1e-10; measured 2e-13), and so do the open loop's."""
+    speeds = [20.0, 40.0, 55.0]
+    closed = h2_curves(model, "speed", speeds, shaped.K)
+    opened = h2_curves(model, "speed", speeds)
+    for i, speed in enumerate(speeds):
+        GP = generalized_plant(model, energy=True, speed=speed)
+        nd, ne = 1, GP.performance - GP.controls - 1        # the deflection at the sensor, then z_E
+        Acl, Bcl, Ccl, _ = lower_loop(GP, shaped.K)
+        assert np.max(np.linalg.eigvals(Acl).real) < 0
+        w = Bcl[:, :1]                                      # the disturbance force (not the sensor noise)
+        for name, rows in (("h2_deflection", slice(0, nd)), ("h2_energy", slice(nd, nd + ne))):
+            zero = np.zeros((rows.stop - rows.start, 1))
+            assert float(closed[name].values[i, 0]) == pytest.approx(ab13bd(Acl, w, Ccl[rows], zero), rel=1e-10)
+            A, B, C, _ = arrays(GP.system)
+            assert float(opened[name].values[i, 0]) == pytest.approx(ab13bd(A, B[:, :1], C[rows], zero), rel=1e-10)

@@ -155,7 +155,7 @@ CASES_K = [
     case("K-schedule-gains-of-another-size", ["analyse", "{study}", "--controller", "{K}"],
          ["K.json: schedule: gains of (1, 1, 1)", "do not fit 2 speeds"], K=bad._scheduled(F=[[[0.5]]])),
     case("K-discrete-dt-below-a-nanosecond", ["analyse", "{study}", "--controller", "{K}"],
-         ["K.json: discrete.dt = 1e-300 s", "[1e-09, inf) s"], K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, dt=1e-300))),
+         ["K.json: discrete.dt = 1e-300 s", "allowed range is [1e-09, 1e+06] s"], K=dict(bad.GOOD_K, discrete=dict(bad.GOOD_KD, dt=1e-300))),
 ]
 
 

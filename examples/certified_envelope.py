@@ -15,11 +15,11 @@ modes 3 and 6 (66.8 and 155.3 Hz), which they can hardly control or observe.
 
 What it gives (30 terms). Counterweight, 0-60 m/s: HINF1 and HINF3 stable throughout, classical from
 33.45 m/s up, HINF2 from 25.99 to 41.52 m/s, LQG1 from 38.78 to 40.83 m/s. Fixed wheels, 0-35 m/s:
-HINF1 to 26.66 m/s, HINF3 to 30.27 m/s, HINF2 from 15.13 to 21.09 m/s, LQG1 nowhere; the classical
-design is undecided: at 16.49 m/s a 1.98 kHz spill-over mode crosses the axis so slowly (its growth
-rate changes by about -7e-3 1/s per m/s) that the eigenvalue counts either side agree within rounding,
-while a 1.07 kHz mode stays unstable (growth rate 0.15 to 0.51 1/s), so the loop is unstable there
-either way. Tension 160-400 N at 40 m/s: classical and HINF3 throughout, HINF1 from 176.4 N, HINF2 from
+HINF1 to 26.66 m/s, HINF3 to 30.27 m/s, HINF2 from 15.13 to 21.09 m/s, LQG1 and classical nowhere
+(classical: a 1.06 kHz mode stays unstable throughout, its growth rate falling from 0.51 1/s at rest
+to 0.006 1/s at 35 m/s; a 1.98 kHz spill-over mode turns stable at 16.49 m/s so slowly, -7e-3 1/s per
+m/s, that its direction is told by its own error bound rather than the uniform rounding band; a
+divergence at 32.71 m/s). Tension 160-400 N at 40 m/s: classical and HINF3 throughout, HINF1 from 176.4 N, HINF2 from
 292.3 to 377.9 N, LQG1 from 296.6 to 322.8 N. The wide blade's cutting load, 0-60 kN/m: open loop to
 15.52 kN/m, with its loop-shaping controller to 38.13 kN/m (and again from 59.69 kN/m).
 """

@@ -3,7 +3,9 @@
 Closed forms: the divergence speed of a damped moving string and pinned
 beam (MODEL.md section 1), a two-degree-of-freedom circulatory system and a
 lagged position loop whose crossings follow from Routh-Hurwitz, a
-constructed instability window narrower than a grid step and a tangency.
+constructed instability window narrower than a grid step, a tangency and
+a slow crossing of a fast pair (direction from the eigenvalues' own error
+bounds, refused where those are too wide).
 Refusals: spurious Kronecker roots, an undamped gyroscopic string, a
 parameter that multiplies the mass matrix. Independent route: dense
 sampling of the closed loop's spectral abscissa by
@@ -228,6 +230,67 @@ def test_tangency_is_reported_and_splits_the_stable_range():
     assert touch.direction == "tangent" and abs(touch.value - 2.0) <= 1e-6 and abs(touch.frequency_rad_s - 5.0) < 1e-6
     assert not cert.stable
     assert [lo for lo, _ in cert.stable_intervals] == [0.0, touch.value]
+
+
+def _slow_fast_pair(slope, scale=1.0, p0=3.7, w0=1e4):
+    """A pair ``s(p) +- i w0`` with ``s(p) = slope (p - p0)`` in :func:`_family`'s background, its block
+    scaled by ``diag(1, scale)`` (condition number about ``scale / 2`` where ``scale >> 1``)."""
+    S, S_inv = np.diag([1.0, scale]), np.diag([1.0, 1.0 / scale])
+    return _family([S @ Bk @ S_inv for Bk in _pair([-slope * p0, slope, 0.0], w0)])
+
+
+@pytest.mark.parametrize("slope", [0.01, -0.01])
+def test_slow_crossing_of_a_fast_pair_is_decided_by_its_own_error_bound(slope):
+    """A 1e4 rad/s pair crossing at p0 = 3.7 with ``d Re lambda / dp = +-0.01`` 1/s per unit p (the narrow
+    rig's classical loop on fixed wheels has a 12461 rad/s pair crossing at 16.49 m/s with -7e-3).
+
+    On [0, 10] the largest side offset (1e-4 of the half interval, 5e-4 in p) moves it by 5e-6 1/s,
+    inside the uniform band 1e-9 |lambda| = 1e-5 1/s: the counts either side were undecided
+    ("leaves the axis within rounding on both sides"). Its own error bound, kappa 1e3 eps ||A||_F with
+    kappa <= 3 and ||A||_F ~ 3e4, is ~2e-8 1/s, so the counts tell. Independent routes: the exact
+    crossing (p0, w0) of the construction, and the unstable counts of LAPACK eigenvalues sampled at
+    p0 -+ 0.05 (real part -+5e-4 1/s, 50 bands off the axis) and at the ends. The crossing's error is
+    about eps kappa |lambda| / |slope| ~ 7e-10 in p (2e-10 relative; measured 3e-12): 1e-8 relative.
+    """
+    p0, w0, interval = 3.7, 1e4, (0.0, 10.0)
+    coefficients = _slow_fast_pair(slope)
+
+    def spectrum(p):
+        return np.linalg.eigvals(sum(p**k * Ak for k, Ak in enumerate(coefficients)))
+    for p in (p0 - 5e-4, p0 + 5e-4):      # the case the uniform band cannot decide
+        lam = spectrum(p)
+        pair = lam[np.argmin(np.abs(lam - 1j * w0))]
+        assert 0.0 < abs(pair.real) < certify.ROUNDING * abs(pair)
+    cert = certify_polynomial(coefficients, interval, "p")
+    (crossing,) = cert.crossings
+    assert cert.tangencies == ()
+    assert abs(crossing.value - p0) <= 1e-8 * p0 and abs(crossing.frequency_rad_s - w0) <= 1e-10 * w0
+    assert crossing.kind == "flutter"
+    sampled = {p: int(np.sum(spectrum(p).real > 0.0)) for p in (0.0, p0 - 0.05, p0 + 0.05, 10.0)}
+    assert crossing.eigenvalues == sampled[p0 + 0.05] - sampled[p0 - 0.05] == (2 if slope > 0 else -2)
+    assert crossing.direction == ("destabilising" if slope > 0 else "stabilising")
+    assert sampled[0.0] == sampled[p0 - 0.05] and sampled[10.0] == sampled[p0 + 0.05]
+    assert cert.stable_intervals == ([(0.0, crossing.value)] if slope > 0 else [(crossing.value, 10.0)])
+
+
+def test_slow_crossing_of_an_ill_conditioned_pair_stays_undecided():
+    """The same crossing with the pair's block scaled by diag(1, 100) (kappa ~ 50): its own error bound
+    (~6e-6 1/s) is wider than the 5e-6 1/s it moves at the largest offset, so neither band tells the
+    direction and the certificate refuses, naming what it tried."""
+    with pytest.raises(NumericalError, match=r"within rounding on both sides \(its own error bound too.*offsets "
+                                             r"tried \[t\] 0.0001 \(band 1e-05 1/s\), 0.0001 \(band 6"):
+        certify_polynomial(_slow_fast_pair(0.01, scale=100.0), (0.0, 10.0), "p")
+
+
+def test_own_error_bound_only_for_isolated_eigenvalues():
+    """``_Counter.conditioned``: a normal matrix's bands are 1e3 eps ||A||_F (kappa = 1), below the uniform
+    band; a nearly defective pair (kappa ~ 1e10) keeps the uniform band."""
+    normal = certify._Counter([np.diag([-1.0, -2.0, -1e4])])
+    lam, band = normal.conditioned(0.0)
+    assert np.allclose(band, 1e3 * np.finfo(float).eps * np.linalg.norm([1.0, 2.0, 1e4]), rtol=1e-12, atol=0.0)
+    jordan = certify._Counter([np.array([[-1.0, 1e4, 0.0], [0.0, -1.0 - 1e-6, 0.0], [0.0, 0.0, -3.0]])])
+    lam, band = jordan.conditioned(0.0)
+    assert np.array_equal(band[np.abs(lam + 1.0) < 1e-3], certify._band(lam)[np.abs(lam + 1.0) < 1e-3])
 
 
 def test_spurious_kronecker_roots_are_rejected():
@@ -549,6 +612,39 @@ def test_lqg1_window_edges_to_1e8(rig_designs):
 
 
 @pytest.mark.slow
+def test_rig_classical_on_fixed_wheels_slow_spill_over_crossing():
+    """The narrow rig at its 30 terms, classical design, fixed wheels, 0-35 m/s (was undecided: a 12461 rad/s
+    pair crosses at 16.49 m/s with d Re lambda / dc = -6.9e-3 1/s per m/s, 1.2e-5 1/s at the largest side
+    offset against a band of 1.25e-5; kappa = 2.5, its own bound 2e-7 1/s). Independent route: the loop's
+    eigenvalues by sawblade.limits (its own assembly): the pair's real part bisected (brentq) on
+    c -+ 0.05 m/s, and the unstable counts there. Location error ~ eps kappa ||A||_F / |d Re lambda / dc|
+    = 2.2e-16 * 2.5 * 3.9e5 / 6.9e-3 ~ 3e-8 m/s (2e-9 relative; measured 2e-11): 1e-8 relative."""
+    import scipy.optimize
+
+    from sawblade.studies import design
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sb.SawbladeWarning)     # transducers on nodes of modes 3 and 6
+        study = sb.load_study(ROOT / "examples" / "narrow_rig_robustness.toml").replace("operation.eta", 0.0)
+        K = design(study, name="classical").controller
+    model = study.model()
+    cert = certify_stability(model, K, "speed", (0.0, 35.0))
+    flutter, divergence = cert.crossings
+    assert (flutter.kind, flutter.direction, flutter.eigenvalues) == ("flutter", "stabilising", -2)
+    assert (divergence.kind, divergence.direction, divergence.eigenvalues) == ("divergence", "destabilising", 1)
+    assert cert.stable_intervals == [] and cert.tangencies == ()
+
+    def pair(c):
+        lam = limits.spectrum(model, K, "speed", c)
+        return lam[np.argmin(np.abs(lam - 1j * flutter.frequency_rad_s))]
+    root = scipy.optimize.brentq(lambda c: pair(c).real, flutter.value - 0.05, flutter.value + 0.05, xtol=1e-13)
+    assert abs(root - flutter.value) <= 1e-8 * root
+    assert abs(abs(pair(root).imag) - flutter.frequency_rad_s) <= 1e-8 * flutter.frequency_rad_s
+    for crossing in cert.crossings:
+        counts = [int(np.sum(limits.spectrum(model, K, "speed", crossing.value + d).real > 0.0)) for d in (-0.05, 0.05)]
+        assert counts[1] - counts[0] == crossing.eigenvalues
+
+
 def test_cutting_load_limit_equals_the_bisection():
     """The wide blade's largest stable cutting load, open loop: the certificate's first destabilising
     crossing equals :func:`sawblade.closedloop.limits.stability_limit`'s bracket (tolerance 1e-6)."""

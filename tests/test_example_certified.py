@@ -43,9 +43,8 @@ def test_wide_blade_cutting_limit_rises_with_control(results):
 
 
 def test_an_undecided_range_is_recorded_not_raised(monkeypatch):
-    """At 30 terms the classical design on fixed wheels is undecided (a 1.98 kHz mode crosses at 16.49 m/s too
-    slowly for the counts either side): the example records the reason for that range, as the report's certified
-    sections do, and goes on with the others."""
+    """A range the certificate cannot decide (here a stand-in refusal): the example records the reason for that
+    range, as the report's certified sections do, and goes on with the others."""
     from example_runner import load_example
 
     example = load_example("certified_envelope")

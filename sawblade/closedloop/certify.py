@@ -16,9 +16,12 @@ one decomposition per shift ``s``, and shift-invert Arnoldi finds the roots
 nearest each shift until the discs in which every root was found cover the
 interval. Real candidates are checked
 and refined on the eigenvalues of ``A(p)``; eigenvalue counts between the
-crossings give the stable sub-intervals. :func:`certify_polynomial` is the
-core (numpy, scipy, :mod:`sawblade.errors`); :func:`certify_stability` builds
-the polynomial of a :class:`~sawblade.model.ParametricSystem`'s loop.
+crossings give the stable sub-intervals, and the counts just either side of
+a crossing its direction (against the rounding band, or where a crossing is
+too slow for it, each eigenvalue's own first-order error bound).
+:func:`certify_polynomial` is the core (numpy, scipy,
+:mod:`sawblade.errors`); :func:`certify_stability` builds the polynomial of
+a :class:`~sawblade.model.ParametricSystem`'s loop.
 """
 
 from __future__ import annotations
@@ -135,7 +138,9 @@ class StabilityCertificate:
     its speed across the axis (1e-8 relative or better unless the crossing
     is nearly tangent); and the count of unstable eigenvalues (LAPACK) in
     the middle of every sub-interval, at ``a`` and ``b``, must equal the
-    counts just either side of the neighbouring crossings. "Up to rounding"
+    counts just either side of the neighbouring crossings (at most 1e-4 of
+    the half interval away; judged against that band or, where it cannot
+    tell, each eigenvalue's own first-order error bound). "Up to rounding"
     means: the polynomial eigenvalue problems are solved by backward-stable
     methods (QZ; Lyapunov solves with a backward error at rounding level,
     checked on each shift's modal form, ARPACK residuals below 1e-8), so a
@@ -248,7 +253,7 @@ class _Counter:
     """Eigenvalues of ``A(t)`` by LAPACK, counted, each ``t`` once (the probes, sides and refinements share them)."""
 
     def __init__(self, B):
-        self.B, self.evaluations, self._seen = B, 0, {}
+        self.B, self.evaluations, self._seen, self._bounded = B, 0, {}, {}
         self.radius = float(np.max(np.abs(self.eigenvalues(0.0))))     # spectral radius, a scale for the bands
 
     def eigenvalues(self, t):
@@ -258,12 +263,33 @@ class _Counter:
             self._seen[t] = np.linalg.eigvals(_value(self.B, t))
         return self._seen[t]
 
-    def unstable(self, t):
-        """Number of eigenvalues right of the axis, or None when one lies in the rounding band."""
-        lam = self.eigenvalues(t)
-        band = _band(lam)
+    def unstable(self, t, conditioned=False):
+        """Number of eigenvalues right of the axis, or None when one lies in its band (:func:`_band`, or
+        with ``conditioned`` those of :meth:`conditioned`)."""
+        lam, band = self.conditioned(t) if conditioned else (self.eigenvalues(t), None)
+        band = _band(lam) if band is None else band
         strict, loose = int(np.sum(lam.real > band)), int(np.sum(lam.real > -band))
         return strict if strict == loose else None
+
+    def conditioned(self, t):
+        """Eigenvalues of ``A(t)`` and bands: the smaller of :func:`_band` and the own error bound.
+
+        The own bound of eigenvalue ``j``: ``kappa_j = 1 / |y_j^H x_j|``
+        (unit eigenvectors) times ``1e3 eps ||A(t)||_F``, for an eigenvalue
+        whose disc of that radius meets no other's (see :func:`certify_polynomial`).
+        """
+        t = float(t)
+        if t not in self._bounded:
+            self.evaluations += 1
+            A = _value(self.B, t)
+            lam, left, right = scipy.linalg.eig(A, left=True, right=True)
+            with np.errstate(divide="ignore"):
+                bound = 1e3 * _EPS * np.linalg.norm(A) / np.abs(np.sum(left.conj() * right, axis=0))
+            apart = np.abs(lam[:, None] - lam[None, :]) > bound[:, None] + bound[None, :]
+            np.fill_diagonal(apart, True)
+            isolated = np.all(apart, axis=1)
+            self._bounded[t] = lam, np.where(isolated, np.minimum(bound, _band(lam)), _band(lam))
+        return self._bounded[t]
 
 
 def _refuse_degenerate(B, counter):
@@ -512,16 +538,28 @@ def _refine(B, counter, t0):
 def _side_counts(counter, t, lam, slope, limit):
     """Unstable counts at ``t -+ delta`` from the first delta (x4 steps) at which both are unambiguous.
 
-    The first delta moves the crossing eigenvalue eight rounding bands off the axis.
+    The first delta moves the crossing eigenvalue eight rounding bands off
+    the axis (:func:`_band`); where none up to ``limit`` decides, again with
+    the bands of :meth:`_Counter.conditioned` (eight of the eigenvalue's own).
+    Returns ``(left, right, delta)``, or ``(None, None, tried)``: what was tried.
     """
-    band = ROUNDING * abs(lam) + 1e3 * _EPS * counter.radius
-    delta = min(max(8.0 * band / max(abs(slope), 1e-300), 1e-10), limit)
-    while delta <= limit:
-        left, right = counter.unstable(t - delta), counter.unstable(t + delta)
-        if left is not None and right is not None:
-            return left, right, delta
-        delta *= 4.0
-    return None, None, None
+    def own_bound():                 # the crossing eigenvalue's own band at t (only where the uniform one fails)
+        lam_t, band_t = counter.conditioned(t)
+        return float(band_t[int(np.argmin(np.abs(lam_t - lam)))])
+    tried = []
+    for bound, count in ((lambda: ROUNDING * abs(lam) + 1e3 * _EPS * counter.radius, counter.unstable),
+                         (own_bound, lambda at: counter.unstable(at, conditioned=True))):
+        band = bound()
+        delta = min(max(8.0 * band / max(abs(slope), 1e-300), 1e-10), limit)
+        while delta <= limit:
+            left, right = count(t - delta), count(t + delta)
+            if left is not None and right is not None:
+                return left, right, delta
+            tried.append((delta, band))
+            delta *= 4.0
+    offsets = ", ".join(f"{d:.3g} (band {b:.3g} 1/s)" for d, b in tried)
+    return None, None, (f"offsets tried [t] {offsets}, where the eigenvalue moves by about "
+                        f"|d Re lambda / dt| = {abs(slope):.3g} 1/s per unit t")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -552,8 +590,10 @@ def certify_polynomial(coefficients, interval, parameter="p"):
         ``A(p) (+) A(p)`` singular for every ``p`` (an undamped gyroscopic
         or Hamiltonian system, an eigenvalue that stays on the axis), an
         eigenvalue on the axis within rounding where no crossing was found,
-        eigenvalue counts that disagree with the crossings (a crossing
-        missed), or Arnoldi not converging.
+        a crossing whose direction neither the rounding band nor the
+        eigenvalues' own error bounds tell (the message names the offsets
+        and bands tried), eigenvalue counts that disagree with the crossings
+        (a crossing missed), or Arnoldi not converging.
     StudyError
         For an empty interval or a degree above 2.
 
@@ -579,6 +619,21 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     rounding band; the counts of unstable eigenvalues either side give its
     direction and multiplicity (0: a tangency). Each sub-interval's count in
     its middle (and at ``a``, ``b``) must equal the counts beside its ends.
+
+    The counts either side are taken at offsets growing x4 (at most 1e-4 and
+    0.4 of the gap to the next crossing) from the one that moves the crossing
+    eigenvalue eight bands off the axis. The uniform band ``1e-9 |lambda|``
+    is wide for a high-frequency pair (at 1.2e4 rad/s moving 0.12 1/s per
+    unit ``t``: 1.2e-5 1/s at the largest offset, its band 1.25e-5); where it
+    decides no offset, each eigenvalue's own error bound is used instead:
+    LAPACK's eigenvalues are exact for ``A + E``, ``||E||_F`` a modest
+    multiple of ``eps ||A||_F`` (1e3 allowed, as in the band's floor), and a
+    simple eigenvalue moves by at most ``kappa ||E||`` to first order
+    (``kappa = 1 / |y^H x|``, unit eigenvectors), so a real part beyond
+    ``kappa 1e3 eps ||A||_F`` has its computed sign (2e-7 1/s for that pair).
+    Only for eigenvalues whose discs of that radius are disjoint (a cluster
+    keeps the uniform band), never wider than the uniform band; a crossing
+    neither decides is refused.
     """
     start = time.perf_counter()
     a, b = (float(x) for x in interval)
@@ -620,7 +675,8 @@ def certify_polynomial(coefficients, interval, parameter="p"):
         left, right, delta = _side_counts(counter, t, lam, slope, limit)
         if left is None:
             raise NumericalError(f"undecided: at {parameter} = {value(t):.10g} the eigenvalue {lam:.6g} leaves the "
-                                 "axis within rounding on both sides; the direction cannot be told")
+                                 "axis within rounding on both sides (its own error bound too, or an eigenvalue "
+                                 f"near the axis is not isolated); the direction cannot be told ({delta})")
         change = right - left
         divergence = abs(lam.imag) <= 1e-8 * counter.radius
         kind = "divergence" if divergence else "flutter"

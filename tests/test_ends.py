@@ -521,7 +521,7 @@ def test_study_end_tables_build_the_model():
     ('[[end]]\nat = 0.0\nmodel = "welded"\n', r"end\[0\]\.model = 'welded': allowed values"),
     ('[[end]]\nat = 0.0\nmodel = "clamped"\nk_T = 5.0\n', r"end\[0\]\.k_T: only an end with model = 'elastic'"),
     ('[[end]]\nat = 0.0\nmodel = "elastic"\n', r"end\[0\]: model = 'elastic' needs k_T"),
-    ('[[end]]\nat = 0.0\nmodel = "elastic"\nk_T = -5.0\n', r"end\[0\]\.k_T = -5: allowed range is \[0, inf\]"),
+    ('[[end]]\nat = 0.0\nmodel = "elastic"\nk_T = -5.0\n', r"end\[0\]\.k_T = -5: allowed range is \[0, inf\)"),
     ('[[end]]\nat = 0.0\nmodel = "elastic"\nk_R = "inf"\n', r"end\[0\]\.k_R = 'inf'"),
     ('[[end]]\nat = 0.0\nmodel = "elastic"\nk_T = "5 kg"\n', r"end\[0\]\.k_T"),
     ('[[end]]\nat = 0.0\nmodel = "clamped"\nstiffness = 1.0\n', r"unknown key 'end\[0\]\.stiffness'"),

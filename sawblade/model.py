@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,7 +51,7 @@ from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Da
                     Operation, Sensor, check_range, end_kinds)
 from .bounds import brief
 from .end_springs import end_parameters, sprung_ends, sprung_points, unheld_spring
-from .errors import SawbladeWarning, StudyError
+from .errors import SawbladeWarning, StudyError, warn
 from .lti.frequency import check_frequencies
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_terms", "check_part",
@@ -477,7 +476,7 @@ class ParametricSystem:
         for key in keys:
             warning = unheld_spring(self.ends, key, p, self.blade.bending_stiffness, self.blade.span)
             if warning:
-                warnings.warn(warning, SawbladeWarning, stacklevel=2)
+                warn(warning, SawbladeWarning, stacklevel=2)
         return p
 
     def parameter_key(self, name):

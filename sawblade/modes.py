@@ -21,15 +21,15 @@ are accurate to rounding.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from .bounds import MAX_COUNT, check_kind
-from .errors import NumericalError, SawbladeWarning, StudyError
+from .errors import NumericalError, SawbladeWarning, StudyError, warn
 from .lti.stability import AXIS_ATOL, axis_band
+from .lti.statespace import lu_factor
 
 __all__ = ["hermitian", "Modes", "mode_count", "unresolved_damping", "converged_band", "eigenmodes", "lowest_general", "critical_speed", "instability_onset", "check_model", "STABLE",
            "DIVERGENCE", "FLUTTER", "stiffness_solver", "damping_ratios"]
@@ -451,11 +451,8 @@ def stiffness_solver(stiffness):
     diagonal = np.abs(np.diag(K))
     equilibrated = np.where(diagonal > 0, 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0)), 1.0)
     for scale in (equilibrated, None):
-        with warnings.catch_warnings():
-            # an exactly singular K is expected at the critical speed: the pivot test refuses it
-            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-            lu, piv = scipy.linalg.lu_factor(K if scale is None else scale[:, None] * K * scale[None, :],
-                                             check_finite=False)
+        # an exactly singular K is expected at the critical speed: the pivot test refuses it
+        lu, piv = lu_factor(K if scale is None else scale[:, None] * K * scale[None, :])
         pivots = np.abs(np.diag(lu))
         if np.all(np.isfinite(pivots)) and pivots.min() > 1e-13 * pivots.max():
             return _scaled_solve(lu, piv, scale)
@@ -716,9 +713,9 @@ def instability_onset(model, parameter, low, high, samples=41, kind="any", count
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
     if hi - low <= 1e-6 * (high - low):
-        warnings.warn(f"{parameter}: unstable from (nearly) the lower end {low:g} of the range; an undamped "
-                      "gyroscopic system under a circulatory load flutters at any load, so add damping "
-                      "or widen the range", SawbladeWarning, stacklevel=2)
+        warn(f"{parameter}: unstable from (nearly) the lower end {low:g} of the range; an undamped "
+             "gyroscopic system under a circulatory load flutters at any load, so add damping "
+             "or widen the range", SawbladeWarning, stacklevel=2)
     # judge the kind just past the onset, where the growing eigenvalue has left the double root
     probe = model.modes(count, **{parameter: hi + rtol * max(abs(hi), 1.0) * 100}).eigenvalues
     growing = probe[probe.real > 0]

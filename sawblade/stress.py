@@ -571,9 +571,7 @@ def roll_tensioning(width):
 
 def _moments(width, function):
     """``int f``, ``int f (y - b/2)`` and ``int |f|`` over the width (adaptive quadrature)."""
-    import warnings
-
-    from scipy.integrate import IntegrationWarning, quad
+    from scipy.integrate import quad
 
     def f(t):
         value = _call_profile(function, np.array([t]))[0]
@@ -581,14 +579,14 @@ def _moments(width, function):
             raise StudyError(f"tensioning profile: f({t:g}) = {value}: must be finite")
         return value
 
-    # tolerances well inside the 1e-9 test, loose enough for QUADPACK not to stop on roundoff
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", IntegrationWarning)
-        size = quad(lambda t: abs(f(t)), 0.0, width, limit=400, epsabs=0.0, epsrel=1e-10)[0]
-        tol = 1e-12 * size
-        force = quad(f, 0.0, width, limit=400, epsabs=tol, epsrel=1e-11)[0]
-        moment = quad(lambda t: f(t) * (t - 0.5 * width), 0.0, width, limit=400,
-                      epsabs=tol * width, epsrel=1e-11)[0]
+    # tolerances well inside the 1e-9 test, loose enough for QUADPACK not to stop on roundoff; full_output: its
+    # IntegrationWarning not issued (silencing it with warnings.catch_warnings would make Python show every
+    # warning it has shown again)
+    size = quad(lambda t: abs(f(t)), 0.0, width, limit=400, epsabs=0.0, epsrel=1e-10, full_output=1)[0]
+    tol = 1e-12 * size
+    force = quad(f, 0.0, width, limit=400, epsabs=tol, epsrel=1e-11, full_output=1)[0]
+    moment = quad(lambda t: f(t) * (t - 0.5 * width), 0.0, width, limit=400,
+                  epsabs=tol * width, epsrel=1e-11, full_output=1)[0]
     return force, moment, size
 
 

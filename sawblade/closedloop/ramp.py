@@ -60,7 +60,7 @@ import numpy as np
 import scipy.linalg
 
 from ..bounds import MAX_COUNT, MAX_MODES, MAX_RAMP_SECONDS, brief, check_number
-from ..errors import SawbladeWarning, StudyError
+from ..errors import SawbladeWarning, StudyError, warn
 from ..lti.stability import right_of_axis
 from ..modes import check_model
 from ..progress import progress_bar
@@ -579,9 +579,9 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     else:
         h_max = _check_positive("step", step)
         if highest > 0 and h_max > math.pi / highest:
-            warnings.warn(f"step = {h_max:.3g} s is coarser than half the period of the highest frequency kept "
-                          f"({highest:.4g} rad/s): the changing speed's coupling of those modes aliases (pass "
-                          "modes=... to keep fewer)", SawbladeWarning, stacklevel=2)
+            warn(f"step = {h_max:.3g} s is coarser than half the period of the highest frequency kept "
+                 f"({highest:.4g} rad/s): the changing speed's coupling of those modes aliases (pass "
+                 "modes=... to keep fewer)", SawbladeWarning, stacklevel=2)
     counts = [max(1, int(math.ceil((t1 - t0) / h_max * (1 - 1e-12)))) for t0, t1 in ramp.segments]
     total = sum(counts)
     if total > max_steps:

@@ -36,13 +36,12 @@ import math
 import os
 import re
 import sys
-import warnings
 
 import numpy as np
 import scipy.linalg
 
 from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_ENTRY, MAX_ORDER, brief, check_number, read_bounded
-from ..errors import SawbladeWarning, StudyError
+from ..errors import SawbladeWarning, StudyError, warn
 from ..files import check_output_file, write_text
 from ..lti.statespace import as_statespace, matrices
 from .schedule import RULE, ScheduledController, interpolation_weights
@@ -118,9 +117,9 @@ def discretise(K, sample_rate, method="tustin", prewarp=None):
         prewarp = _check_prewarp("prewarp", _positive("prewarp", prewarp), T, method)
     poles = K.poles()
     if poles.size and np.max(np.abs(poles)) > math.pi * fs:
-        warnings.warn(f"the controller has poles up to {np.max(np.abs(poles)):.4g} rad/s, above the Nyquist "
-                      f"frequency {math.pi * fs:.4g} rad/s: the discrete controller will differ much from it",
-                      SawbladeWarning, stacklevel=2)
+        warn(f"the controller has poles up to {np.max(np.abs(poles)):.4g} rad/s, above the Nyquist "
+             f"frequency {math.pi * fs:.4g} rad/s: the discrete controller will differ much from it",
+             SawbladeWarning, stacklevel=2)
     return ct.sample_system(K, T, method="bilinear" if method == "tustin" else "zoh", prewarp_frequency=prewarp)
 
 
@@ -636,8 +635,8 @@ def _actuator_limit(actuator):
     if actuator.drive == "current":
         return min(actuator.current_limit, actuator.force_limit / k_i), "A"
     if math.isfinite(actuator.current_limit) or math.isfinite(actuator.force_limit):
-        warnings.warn(f"{actuator.name}: a voltage-driven magnet's current or force limit is not applied to its "
-                      "voltage command in simulate_sampled", SawbladeWarning, stacklevel=3)
+        warn(f"{actuator.name}: a voltage-driven magnet's current or force limit is not applied to its "
+             "voltage command in simulate_sampled", SawbladeWarning, stacklevel=3)
     return math.inf, "V"
 
 

@@ -15,13 +15,12 @@ Controllers are for ``u = -K y``.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..bounds import check_number
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, warn
 from ..lti.loops import lft_matrices
 from ..lti.norms import hinf_norm
 from ..lti.scaling import modal_balanced
@@ -175,15 +174,15 @@ def hinf(GP, factor=1.1, gamma=None, tolerance=0.02):
         chosen = target
         if result is None:
             chosen, result = first_verified(target * 1.1, step=1.1)
-            warnings.warn(f"H-infinity: gamma = {target:.6g} could not be verified (its controller does not "
-                          f"stabilise the loop or exceeds the bound); backed off to {chosen:.6g}",
-                          SawbladeWarning, stacklevel=2)
+            warn(f"H-infinity: gamma = {target:.6g} could not be verified (its controller does not "
+                 f"stabilise the loop or exceeds the bound); backed off to {chosen:.6g}",
+                 SawbladeWarning, stacklevel=2)
     gamma_min = min(gamma_min, chosen)
     K, achieved, omega, _ = result
     if reported < (1.0 - tolerance) * gamma_min:
-        warnings.warn(f"H-infinity: SLICOT reported an optimal gamma of {reported:.6g}, but its controllers only "
-                      f"verify from gamma = {gamma_min:.6g} (MODEL.md section 6); using the verified values",
-                      SawbladeWarning, stacklevel=2)
+        warn(f"H-infinity: SLICOT reported an optimal gamma of {reported:.6g}, but its controllers only "
+             f"verify from gamma = {gamma_min:.6g} (MODEL.md section 6); using the verified values",
+             SawbladeWarning, stacklevel=2)
     poles = np.linalg.eigvals(lft_matrices(At, Bt, Ct, D, nw, nz, K, -1)[0])
     poles = poles[np.argsort(np.abs(poles), kind="stable")]
     return HinfResult(K=K, gamma=float(chosen), gamma_min=float(gamma_min), gamma_reported=reported,

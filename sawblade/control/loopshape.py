@@ -90,13 +90,12 @@ which check failed.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 
-from ..errors import NumericalError, SawbladeWarning, StudyError
+from ..errors import NumericalError, SawbladeWarning, StudyError, warn
 from ..lti.loops import loop_matrices
 from ..lti.riccati import ncf_riccati, psd_sqrt
 from ..lti.scaling import modal_scaled
@@ -338,7 +337,7 @@ def loopshape(G, W1=None, W2=None, factor: float = 1.1) -> LoopShapingResult:
     poles = poles[np.argsort(np.abs(poles), kind="stable")]
     stable = bool(poles.size == 0 or np.max(poles.real) < 0)
     if not stable:
-        warnings.warn("the loop of G with K = W1 K_inf W2 is not stable although the shaped loop is; check the "
-                      "weights for pole-zero cancellations with G", SawbladeWarning, stacklevel=2)
+        warn("the loop of G with K = W1 K_inf W2 is not stable although the shaped loop is; check the "
+             "weights for pole-zero cancellations with G", SawbladeWarning, stacklevel=2)
     return LoopShapingResult(K=K, K_inf=K_inf, gamma=gamma, gamma_min=gamma_min, margin=float(margin), W1=W1,
                              W2=W2, Gs=Gs, closed_loop_poles=poles, stable=stable, X=X, Z=Z, factor=factor, transform=T)

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import functools
 import math
-import warnings
 
 import numpy as np
 import scipy.linalg
@@ -26,7 +25,7 @@ from ..bounds import MAX_FREQUENCIES, brief
 from ..errors import StudyError
 from .cache import complex_schur, eigendecomposition
 from .scaling import balance
-from .statespace import norm1
+from .statespace import lu_factor, norm1
 
 __all__ = ["check_frequencies", "SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "axis_poles", "laplace_points",
            "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION",
@@ -256,9 +255,8 @@ def conditioned_lu(V, limit):
     """``(lu, rcond, norm1)`` of an eigenvector matrix whose condition number (LAPACK's 1-norm
     estimate, ``1 / rcond``) is at most ``limit``; None otherwise (a singular ``V`` shows as rcond = 0).
     ``lu`` is as :func:`scipy.linalg.lu_factor` returns it."""
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        lu = scipy.linalg.lu_factor(V, check_finite=False)
+    with np.errstate(all="ignore"):
+        lu = lu_factor(V)
         norm1 = float(np.linalg.norm(V, 1))
         rcond, info = scipy.linalg.lapack.zgecon(lu[0], norm1)
     if info != 0 or not rcond * limit >= 1.0:

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 
-from ..errors import SawbladeWarning
+from ..errors import SawbladeWarning, warn
 from .frequency import SchurResponse, characteristic_frequencies
 
 __all__ = ["minimal_realization"]
@@ -40,7 +39,7 @@ def minimal_realization(A, B, C, D):
     ref = 1.0 + np.abs(G).max(axis=(1, 2))
     if np.all(err <= 1e-6 * ref):
         return Ar, Br, Cr
-    warnings.warn(f"nu-gap: the minimal realization (order {nr} of {n}) does not reproduce the frequency "
-                  "response; the full realization is used for the winding-number condition",
-                  SawbladeWarning, stacklevel=4)
+    warn(f"nu-gap: the minimal realization (order {nr} of {n}) does not reproduce the frequency "
+         "response; the full realization is used for the winding-number condition",
+         SawbladeWarning, stacklevel=4)
     return A, B, C

@@ -32,7 +32,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..bounds import check_number
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, warn
 from .frequency import MODAL_CONDITION, ModalResponse, SchurResponse, maximise, sweep_grid
 from .scaling import balance, modal_balanced, real_modal_transform
 from .stability import is_stable
@@ -91,8 +91,8 @@ def _hinf_hamiltonian(real, gamma_lb, w_lb, tol, max_iter=60):
             # the candidate eigenvalues were not genuine crossings of a peak above gamma
             return gamma_lb, w_lb, gamma
         gamma_lb, w_lb = float(s[k]), float(mids[k])
-    warnings.warn("the Hamiltonian iteration for the H-infinity norm did not converge; using its lower bound",
-                  SawbladeWarning, stacklevel=3)
+    warn("the Hamiltonian iteration for the H-infinity norm did not converge; using its lower bound",
+         SawbladeWarning, stacklevel=3)
     return gamma_lb, w_lb, math.inf
 
 
@@ -260,9 +260,9 @@ def _hinf_schur(A, B, C, D, tol=1e-8, start=None):
         if -res.fun > value:
             value, omega = float(-res.fun), float(res.x)
     if value > h_ub * (1.0 + 1e-6):
-        warnings.warn(f"H-infinity norm: the frequency response reaches {value * scale:.9g} at {omega:.6g} rad/s, "
-                      f"above the Hamiltonian bound {h_ub * scale:.9g}; using the larger value",
-                      SawbladeWarning, stacklevel=3)
+        warn(f"H-infinity norm: the frequency response reaches {value * scale:.9g} at {omega:.6g} rad/s, "
+             f"above the Hamiltonian bound {h_ub * scale:.9g}; using the larger value",
+             SawbladeWarning, stacklevel=3)
     return value * scale, omega
 
 
@@ -381,9 +381,9 @@ def h2_norm(sys, modal=True):
     if modal and not _traces_agree(first, second):
         first, second = _gramian_traces(*balance(A, B, C, method="tb01id"))
     if not _traces_agree(first, second):
-        warnings.warn(f"H2 norm: the controllability and observability gramians disagree "
-                      f"({math.sqrt(max(first, 0)):.6g} vs {math.sqrt(max(second, 0)):.6g}); the larger is returned",
-                      SawbladeWarning, stacklevel=2)
+        warn(f"H2 norm: the controllability and observability gramians disagree "
+             f"({math.sqrt(max(first, 0)):.6g} vs {math.sqrt(max(second, 0)):.6g}); the larger is returned",
+             SawbladeWarning, stacklevel=2)
         return math.sqrt(max(first, second, 0.0))
     return math.sqrt(max(0.5 * (first + second), 0.0))
 
@@ -493,8 +493,8 @@ def _trsyl(S, T, C):
     if info < 0:
         raise ValueError(f"TRSYL: illegal value in argument {-info}")
     if info == 1:
-        warnings.warn("schur_sylvester: S and -T have (nearly) common eigenvalues; the solution was obtained by "
-                      "perturbing them", RuntimeWarning, stacklevel=3)
+        warn("schur_sylvester: S and -T have (nearly) common eigenvalues; the solution was obtained by "
+             "perturbing them", RuntimeWarning, stacklevel=3)
     return X / scale if scale != 1.0 else X
 
 
@@ -649,8 +649,8 @@ class ContinuousLyapunov:
         if info < 0:
             raise ValueError(f"TRSYL: illegal value in argument {-info}")
         if info == 1:
-            warnings.warn("Input \"a\" has an eigenvalue pair whose sum is very close to or exactly zero. The "
-                          "solution is obtained via perturbing the coefficients.", RuntimeWarning, stacklevel=2)
+            warn("Input \"a\" has an eigenvalue pair whose sum is very close to or exactly zero. The "
+                 "solution is obtained via perturbing the coefficients.", RuntimeWarning, stacklevel=2)
         y *= scale
         return u.dot(y).dot(u.conj().T)
 

@@ -10,12 +10,12 @@ problem (the control and filter equations of loop shaping).
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import scipy.linalg
 
-from ..errors import NumericalError
+from ..errors import NumericalError, collecting
+from .frequency import conditioned_lu
+from .norms import ContinuousLyapunov
 from .statespace import format_eigenvalues
 
 __all__ = ["RICCATI_TOLERANCE", "NEWTON_TARGET", "riccati_residual", "refine_riccati", "refined_riccati",
@@ -64,9 +64,8 @@ def refine_riccati(A, G, Q, X, steps=4, target=1e-14):
             break
         R = A.T @ X + X @ A - X @ G @ X + Q
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # a failure shows in the residual
-                step = scipy.linalg.solve_continuous_lyapunov((A - G @ X).T, -R)
+            with np.errstate(all="ignore"), collecting():  # a failure shows in the residual
+                step = ContinuousLyapunov((A - G @ X).T).solve(-R)  # solve_continuous_lyapunov's numbers
         except (np.linalg.LinAlgError, ValueError):
             break
         candidate = X + 0.5 * (step + step.T)
@@ -128,13 +127,13 @@ def stabilising_pair(A, G, Q):
     if np.count_nonzero(left) != n or np.any(axis):
         return None, None
     Vs, Va = V[:, left], V[:, ~left]
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # ill conditioned: no candidate
-            X = scipy.linalg.solve(Vs[:n].T, Vs[n:].T, check_finite=False).T
-            Z = -scipy.linalg.solve(Va[n:].T, Va[:n].T, check_finite=False).T
-    except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning, ValueError):
+    # singular or ill conditioned (rcond below eps, where scipy.linalg.solve would warn): no candidate
+    first = conditioned_lu(Vs[:n].T, 1.0 / np.finfo(float).eps)
+    second = conditioned_lu(Va[n:].T, 1.0 / np.finfo(float).eps)
+    if first is None or second is None:
         return None, None
+    X = scipy.linalg.lu_solve(first[0], Vs[n:].T, check_finite=False).T
+    Z = -scipy.linalg.lu_solve(second[0], Va[:n].T, check_finite=False).T
     X, Z = X.real, Z.real
     return 0.5 * (X + X.T), 0.5 * (Z + Z.T)
 

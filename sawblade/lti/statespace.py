@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import StudyError
 
-__all__ = ["matrices", "proper", "same_shape", "norm1", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
+__all__ = ["matrices", "proper", "same_shape", "norm1", "lu_factor", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
            "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices", "block_diagonal"]
 
 
@@ -138,6 +138,37 @@ def norm1(A):
     return float(np.linalg.norm(A, 1)) if A.size else 0.0
 
 
+def lu_factor(A):
+    """LU factors ``(lu, piv)`` of a square matrix, as :func:`scipy.linalg.lu_factor` gives them, without its warning.
+
+    An exactly singular ``A`` shows as a zero on the diagonal of ``lu``; the
+    caller's pivot or condition test judges it. (``scipy.linalg.lu_factor``
+    warns then, and silencing that with :class:`warnings.catch_warnings`
+    would make Python show every warning it has shown again.)
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        Finite (not checked).
+
+    Returns
+    -------
+    lu : (n, n) ndarray
+    piv : (n,) ndarray of int32
+        0-based pivot indices, for :func:`scipy.linalg.lu_solve`.
+    """
+    import scipy.linalg
+
+    a = np.asarray(A)
+    if a.size == 0:
+        return np.empty_like(a), np.arange(0, dtype=np.int32)
+    getrf, = scipy.linalg.get_lapack_funcs(("getrf",), (a,))
+    lu, piv, info = getrf(a)
+    if info < 0:
+        raise ValueError(f"LU factorisation: illegal value in argument {-info} of getrf")
+    return lu, piv
+
+
 def static_gain(D):
     """A continuous-time ``StateSpace`` with no states and feedthrough ``D``."""
     import control as ct
@@ -237,8 +268,6 @@ def smallest_eigenpairs(A, k):
     singular, ``k`` is not well below its order, or ARPACK does not converge.
     Returns ``(eigenvalues, vectors)`` in ARPACK's order.
     """
-    import warnings
-
     import scipy.linalg
     import scipy.sparse.linalg
 
@@ -246,9 +275,7 @@ def smallest_eigenpairs(A, k):
     N = A.shape[0]
     if k < 1 or k >= N - 2:
         return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-        lu, piv = scipy.linalg.lu_factor(A, check_finite=False)
+    lu, piv = lu_factor(A)
     pivots = np.abs(np.diag(lu))
     if not (np.all(np.isfinite(pivots)) and pivots.min() > 1e-13 * pivots.max()):
         return None

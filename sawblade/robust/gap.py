@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 
-from ..errors import NumericalError, SawbladeWarning, StudyError
+from ..errors import NumericalError, SawbladeWarning, StudyError, collecting, warn
 from ..lti.norms import hinf_norm, hinf_norm_matrices
 from ..lti.riccati import inverse_sqrt, ncf_riccati, psd_sqrt, refine_riccati
 from ..lti.scaling import modal_scaled
@@ -257,14 +256,13 @@ class _ModelMatching:
             return float(hinf_norm_matrices(A, B, C, D, method="modal")[0])
         except NumericalError:
             pass
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", SawbladeWarning)
+        with collecting():
             A, B, C = minimal_realization(A, B, C, D)  # falls back to the full realization itself
-            caught.clear()
+        with collecting() as caught:
             value = float(hinf_norm(statespace(A, B, C, D))[0])
         if value > 1e-8:  # below, the norm's own cross-checks disagree at rounding level only
-            for w in caught:
-                warnings.warn(w.message, w.category, stacklevel=4)
+            for message, category in caught:
+                warn(message, category, stacklevel=4)
         return value
 
 
@@ -434,11 +432,11 @@ def _directed(symbols1, symbols2, tol, full_output, bar, label="P1 -> P2"):
             if value <= g * (1.0 + 1e-6) + 1e-9:
                 break
         if best > upper * (1.0 + 1e-3) + 1e-9:
-            warnings.warn(f"directed gap: no stable Q was certified near gamma = {upper:.9g}; returning the "
-                          f"value {best:.9g} that was", SawbladeWarning, stacklevel=3)
+            warn(f"directed gap: no stable Q was certified near gamma = {upper:.9g}; returning the "
+                 f"value {best:.9g} that was", SawbladeWarning, stacklevel=3)
     if best < lower * (1.0 - 1e-6):
-        warnings.warn(f"directed gap: ||G1 - G2 Q|| = {best:.9g} is below the lower bound {lower:.9g}",
-                      SawbladeWarning, stacklevel=3)
+        warn(f"directed gap: ||G1 - G2 Q|| = {best:.9g} is below the lower bound {lower:.9g}",
+             SawbladeWarning, stacklevel=3)
     bar.stage(f"{label}: done")
     best = float(min(max(best, 0.0), 1.0))
     if not full_output:

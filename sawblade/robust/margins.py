@@ -9,11 +9,10 @@ gain factors ``k > 0`` for which ``u = -k K y`` would be stable
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
-from ..errors import NumericalError, SawbladeWarning
+from ..errors import NumericalError, SawbladeWarning, collecting, warn
 from ..lti.cache import poles
 from ..lti.frequency import frequency_model
 from ..lti.loops import closed_loop_poles
@@ -129,8 +128,8 @@ def stabilising_gains(P, K, omega=None):
             fine = np.geomspace(omega[omega > 0].min(), omega.max(), 10 * omega.size)
             ranges, gains = _gain_ranges(P, K, np.unique(np.concatenate([omega, fine])))
             if stable != any(lo < 1.0 < hi for lo, hi in ranges):
-                warnings.warn("stabilising gain ranges: the loop at k = 1 contradicts them (a crossing of the "
-                              "imaginary axis was missed); treat them with care", SawbladeWarning, stacklevel=2)
+                warn("stabilising gain ranges: the loop at k = 1 contradicts them (a crossing of the "
+                     "imaginary axis was missed); treat them with care", SawbladeWarning, stacklevel=2)
     return ranges, gains
 
 
@@ -223,8 +222,7 @@ def loop_margins(P, K):
         with np.errstate(all="ignore"):
             ranges, _ = stabilising_gains(P, K, omega)
         out["stabilising_gain_range"] = [list(r) for r in ranges]
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with np.errstate(all="ignore"), collecting():  # silent, as before: numpy's and sawblade's warnings
         if not stable:
             out["margins_note"] = ("the closed loop is unstable: the classical and disk margins do not apply; "
                                    "stabilising_gain_range gives the gain factors k of u = -k K y that would "

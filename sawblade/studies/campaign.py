@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bounds import CORES_VARIABLE, blas_threads, usable_cores
-from ..errors import SawbladeWarning, StudyError
+from ..errors import SawbladeWarning, StudyError, warn
 from ..optional import hide
 from ..progress import progress_bar
 from ..study.campaign import REPORT_NAME, campaign_plan, campaign_workers
@@ -238,7 +238,7 @@ def _run_campaign(campaign, out, progress, scheduler, workers=None, announce=Tru
                 report.sections += sections
                 files += part_files
                 for category, message in said:
-                    warnings.warn(message, category, stacklevel=2)
+                    warn(message, category, stacklevel=2)
     report.sections = ([report.sections[0]] + [report.sections[k] for k in summaries]
                        + [s for k, s in enumerate(report.sections) if k and k not in summaries])
     report.prefix, report.folder = "", ""

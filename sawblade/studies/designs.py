@@ -9,7 +9,6 @@ judges a given controller over a parameter.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +20,7 @@ from ..control.rate import rate_feedback
 from ..control.reduce import reduce_controller
 from ..closedloop.evaluator import check_controller
 from ..control.standard import partition
-from ..errors import NumericalError, SawbladeWarning, StudyError
+from ..errors import NumericalError, SawbladeWarning, StudyError, collecting, warn
 from ..lti.loops import closed_loop_poles, lower_lft
 from ..lti.norms import h2_norm
 from ..lti.scaling import modal_balanced
@@ -115,7 +114,7 @@ def nodal_warnings(model, count=BAND_MODES, tolerance=NODE_TOLERANCE):
                 text = (f"{group}[{k}] at {where} sits on a node of stationary mode {mode + 1} ({frequency}): "
                         f"|phi(x)| / max |phi| = {ratio[mode]:.2g}, so the mode is (nearly) {role}")
                 messages.append(text)
-                warnings.warn(text, SawbladeWarning, stacklevel=2)
+                warn(text, SawbladeWarning, stacklevel=2)
     return messages
 
 
@@ -321,10 +320,10 @@ WORST_SPEED_SAMPLES = 8
 def _sampled_warning(check):
     """The sampled-loop check, with a SawbladeWarning when it fails."""
     if not check["within"]:
-        warnings.warn(f"the discretised controller's sampled loop at {check['point']} is "
-                      f"{'stable' if check['stable'] else 'UNSTABLE'} with peak gain {check['peak_gain']:.4g} m/N "
-                      f"against {check['continuous_peak_gain']:.4g} m/N continuous (allowed: {check['tolerance']:.0%});"
-                      f" raise controller.sample_rate", SawbladeWarning, stacklevel=3)
+        warn(f"the discretised controller's sampled loop at {check['point']} is "
+             f"{'stable' if check['stable'] else 'UNSTABLE'} with peak gain {check['peak_gain']:.4g} m/N "
+             f"against {check['continuous_peak_gain']:.4g} m/N continuous (allowed: {check['tolerance']:.0%});"
+             f" raise controller.sample_rate", SawbladeWarning, stacklevel=3)
     return check
 
 
@@ -498,20 +497,19 @@ def design(study, name=None, _seen=()):
     table = controller_table(check_study(study), name)
     key = fingerprint([str(study.source), study_identity(study), table, list(_seen)])
     if key not in _DESIGNS:  # a report asks for one design from several sections: made once
-        try:
-            with warnings.catch_warnings(record=True) as said:
-                warnings.simplefilter("always")
+        try:  # collecting(), not warnings.catch_warnings, whose exit makes Python show shown warnings again
+            with collecting() as said:
                 result = _design(study, table, _seen)
         except BaseException:  # a failed design still says what it noticed first (a transducer on a node...)
-            for w in said:
-                warnings.warn(w.message, w.category, stacklevel=2)
+            for message, category in said:
+                warn(message, category, stacklevel=2)
             raise
-        _DESIGNS[key] = (result, [(w.message, w.category) for w in said])
+        _DESIGNS[key] = (result, list(said))
         while len(_DESIGNS) > _DESIGNS_KEPT:
             _DESIGNS.pop(next(iter(_DESIGNS)))
     result, said = _DESIGNS[key]
     for message, category in said:  # as often as the design is asked for, as before
-        warnings.warn(message, category, stacklevel=2)
+        warn(message, category, stacklevel=2)
     return result
 
 
@@ -569,12 +567,12 @@ def _design(study, table, _seen):
     poles = closed_loop_poles(P0, K)
     stable = is_stable(poles)
     if count and not stable and is_stable(closed_loop_poles(P, K)):
-        warnings.warn(f"spillover: the controller stabilises the {count}-mode design model but not the full plant "
-                      f"(closed-loop pole at {format_eigenvalue(poles[np.argmax(poles.real)])}); keep more modes or roll the "
-                      f"controller off", SawbladeWarning, stacklevel=2)
+        warn(f"spillover: the controller stabilises the {count}-mode design model but not the full plant "
+             f"(closed-loop pole at {format_eigenvalue(poles[np.argmax(poles.real)])}); keep more modes or roll the "
+             f"controller off", SawbladeWarning, stacklevel=2)
     elif not stable:
-        warnings.warn(f"the controller does not stabilise the plant at the design point (closed-loop pole at "
-                      f"{format_eigenvalue(poles[np.argmax(poles.real)])})", SawbladeWarning, stacklevel=2)
+        warn(f"the controller does not stabilise the plant at the design point (closed-loop pole at "
+             f"{format_eigenvalue(poles[np.argmax(poles.real)])})", SawbladeWarning, stacklevel=2)
     if settings["order"] is not None:
         K, poles, stable, details["reduction_result"] = _reduce(P0, K, settings)
     full = dict(settings)
@@ -611,9 +609,9 @@ def _reduce(P0, K, settings):
     poles = closed_loop_poles(P0, Kr)
     stable = is_stable(poles)
     if not stable:
-        warnings.warn(f"the reduced controller ({method}, order {red.order} of {red.full_order}) does not stabilise "
-                      f"the plant (closed-loop pole at {format_eigenvalue(poles[np.argmax(poles.real)])}); the full "
-                      f"one does (b(P, K) = {red.margin_full:.4g})", SawbladeWarning, stacklevel=3)
+        warn(f"the reduced controller ({method}, order {red.order} of {red.full_order}) does not stabilise "
+             f"the plant (closed-loop pole at {format_eigenvalue(poles[np.argmax(poles.real)])}); the full "
+             f"one does (b(P, K) = {red.margin_full:.4g})", SawbladeWarning, stacklevel=3)
     hsv = red.hankel_singular_values
     report = {"method": method, "order": int(red.order), "full_order": int(red.full_order),
               "kept_exactly": int(red.kept_exactly),

@@ -10,14 +10,13 @@ from __future__ import annotations
 import math
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..bounds import brief
 from ..convergence import ROUNDING_ERROR, convergence, error_estimate, refined_discretisation
-from ..errors import SawbladeWarning, StudyError
+from ..errors import SawbladeWarning, StudyError, warn
 from ..modes import STABILITY_NAMES, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
@@ -85,7 +84,7 @@ def modes_summary(model, count=6, with_error_estimate=False):
     if unresolved:
         notes.append(unresolved)
     for text in notes:
-        warnings.warn(text, SawbladeWarning, stacklevel=2)
+        warn(text, SawbladeWarning, stacklevel=2)
     lam = modes.eigenvalues
     out = {
         "eigenvalues": [[float(z.real), float(z.imag)] for z in lam],
@@ -379,7 +378,7 @@ def _run_study(study, out, progress, scheduler, report, log=None):
         unresolved = unresolved_damping(eigenvalues_of(ds), ds["rounding_band"].values)
         if unresolved:
             sec.text(f"Rounding: {unresolved}.")
-            warnings.warn(f"{title} sweep: {unresolved}", SawbladeWarning, stacklevel=2)
+            warn(f"{title} sweep: {unresolved}", SawbladeWarning, stacklevel=2)
         unstable = (ds["instability"] > 0).any("mode").values
         if unstable.any():
             first = float(ds[spec.over].values[np.argmax(unstable)])

@@ -6,9 +6,8 @@ summary section, opened first, is filled at the end by :func:`fill_summary`.
 
 from __future__ import annotations
 
-import warnings
 
-from ..errors import SawbladeWarning
+from ..errors import SawbladeWarning, warn
 
 __all__ = ["Findings", "fill_summary", "parameter_title", "operating_words", "study_name", "unit_suffix", "parameter_range", "controller_name"]
 
@@ -47,7 +46,7 @@ class Findings:
         if text in target:
             return
         target.append(text)
-        warnings.warn(text, SawbladeWarning, stacklevel=2)
+        warn(text, SawbladeWarning, stacklevel=2)
 
 
 def fill_summary(section, findings):

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,7 +51,7 @@ from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Da
                     Operation, Sensor, check_range, end_kinds)
 from .bounds import brief
 from .end_springs import end_parameters, sprung_ends, sprung_points, unheld_spring
-from .errors import SawbladeWarning, StudyError
+from .errors import SawbladeWarning, StudyError, warn
 from .lti.frequency import check_frequencies
 
 __all__ = ["Term", "ParametricSystem", "SecondOrderSystem", "build_model", "end_terms", "check_part",
@@ -482,7 +481,7 @@ class ParametricSystem:
                                                                self.blade.span)
             if warning:   # once per spring: before, once per point of a scan or grid that set it
                 warned.add(key)
-                warnings.warn(warning, SawbladeWarning, stacklevel=2)
+                warn(warning, SawbladeWarning, stacklevel=2)
         return p
 
     def parameter_key(self, name):

@@ -23,7 +23,7 @@ from .files import replacing
 from .modes import check_model, mode_count
 
 __all__ = ["MeasuredResponse", "read_frequency_response", "write_frequency_response", "DampingFit",
-           "fit_modal_damping"]
+           "FITTED_MODES", "fit_modal_damping"]
 
 
 @dataclass(frozen=True)
@@ -139,7 +139,11 @@ class DampingFit:
     model_response: np.ndarray
 
 
-def fit_modal_damping(model, measured, modes=4, input=0, output=0, initial=0.01, **parameters):
+#: the stationary modes whose damping ratios :func:`fit_modal_damping` fits by default (all the model has where fewer)
+FITTED_MODES = 4
+
+
+def fit_modal_damping(model, measured, modes=None, input=0, output=0, initial=0.01, **parameters):
     """Fit the damping ratios of the lowest stationary modes to a measured response.
 
     Parameters
@@ -148,8 +152,9 @@ def fit_modal_damping(model, measured, modes=4, input=0, output=0, initial=0.01,
         The model (its other damping stays as it is).
     measured : MeasuredResponse
         The measurement, e.g. from :func:`read_frequency_response`.
-    modes : int
-        Number of stationary modes whose ratios are fitted, in ``[1, size]``.
+    modes : int, optional
+        Number of stationary modes whose ratios are fitted, in ``[1, size]`` (more are refused); by default
+        :data:`FITTED_MODES` (4), or all the model has where it has fewer.
     input, output : int
         Actuator and sensor indices.
     initial : float
@@ -167,7 +172,9 @@ def fit_modal_damping(model, measured, modes=4, input=0, output=0, initial=0.01,
     frequency, real and imaginary parts stacked, so each frequency weighs alike
     whatever the response's magnitude; bounds keep ``0 <= zeta <= 1``.
     """
-    modes = mode_count(modes, check_model(model).size, "modes")
+    size = check_model(model).size
+    # the default is cut to the model's modes (before, 4 was refused on a model with fewer); a count given is not
+    modes = min(FITTED_MODES, size) if modes is None else mode_count(modes, size, "modes")
     system = model.at(**parameters)
     omega_k, E = model.stationary_modes(modes, **parameters)
     if np.any(~np.isfinite(omega_k)):

@@ -11,7 +11,9 @@ from sawblade.errors import StudyError
 from sawblade.closedloop.limits import stability_limit
 from sawblade.grid import Grid
 from sawblade.control import simulate_sampled
-from sawblade.lti import balance, matrices, modal_balanced, modal_scaled, sweep_grid
+from sawblade.closedloop.limit_convergence import refined_limit
+from sawblade.lti import (balance, frequency_model, is_stable, matrices, maximise, modal_balanced, modal_scaled,
+                          stability_slack, statespace, sweep_grid)
 from sawblade.robust import chordal_distance
 from sawblade.studies import parse_range
 
@@ -214,6 +216,41 @@ ARGUMENTS = [
     # before: 0 gave a grid of 3 points, NaN a ValueError, 10**9 a MemoryError
     *[(f"sweep_grid-{value}-points-per-decade", lambda value=value: sweep_grid([-1.0], points_per_decade=value),
        f"points_per_decade = {value!r}: ") for value in (0, float("nan"), 10**9)],
+    # before: numpy's broadcasting ValueError or IndexError; a D of another size gave a response of its shape
+    ("frequency_model-A-not-square", lambda: frequency_model(np.ones((2, 3)), B, C, np.zeros((2, 2))),
+     "frequency_model: A is 2 x 3; expected a square matrix"),
+    ("frequency_model-B-of-3-rows", lambda: frequency_model(A, np.ones((3, 2)), C, np.zeros((2, 2))),
+     "frequency_model: B is 3 x 2; expected 2 rows"),
+    ("frequency_model-a-1-D-B", lambda: frequency_model(A, np.ones(2), C, np.zeros((2, 2))),
+     "frequency_model: B is a 1-D array of 2; expected 2 rows"),
+    ("frequency_model-C-of-3-columns", lambda: frequency_model(A, B, np.ones((2, 3)), np.zeros((2, 2))),
+     "frequency_model: C is 2 x 3; expected 2 columns"),
+    ("frequency_model-D-of-another-size", lambda: frequency_model(A, B, C, np.zeros((1, 2))),
+     "frequency_model: D is 1 x 2; expected 2 x 2 (p x m"),
+    # before: python-control's ControlDimension
+    ("statespace-A-not-square", lambda: statespace(np.ones((2, 3)), B, C, np.zeros((2, 2))),
+     "statespace: A is 2 x 3; expected a square matrix"),
+    ("statespace-D-of-another-size", lambda: statespace(A, B, C, np.zeros((3, 3))),
+     "statespace: D is 3 x 3; expected 2 x 2"),
+    # before: numpy's ValueError (zero-size array), and (nan, nan) for a NaN
+    ("maximise-an-empty-grid", lambda: maximise(np.abs, []), "grid: no frequencies"),
+    ("maximise-a-nan-in-the-grid", lambda: maximise(np.abs, [1.0, float("nan")]), "grid: frequencies must be finite"),
+    # before: numpy's ValueError (complex() arg is a malformed string)
+    ("stability_slack-a-string", lambda: stability_slack("abc"), "poles = 'abc': expected eigenvalues"),
+    ("stability_slack-a-string-scale", lambda: stability_slack([-1.0], "x"), "scale = 'x': expected a number"),
+    # before: NaN made every pole unstable, a negative scale narrowed the band past the axis (a pole at +1e-14 stable)
+    ("is_stable-a-scale-of-nan", lambda: is_stable([-1.0], float("nan")), "scale = nan: must be a finite number"),
+    ("is_stable-a-negative-scale", lambda: is_stable([1e-14], -1e6), "scale = -1e+06: allowed range is [0, inf)"),
+    ("is_stable-a-nan-among-the-scales", lambda: is_stable([-1.0, -2.0], [1.0, float("nan")]),
+     "scale: nan at index 1; allowed range is [0, inf)"),
+    # before: a bare ValueError for an infinite limit, NaN or out-of-range arguments taken
+    *[(f"refined_limit-{name}-{value}", lambda name=name, value=value: refined_limit(
+        _model(), "speed", None, **{**{"limit": 30.0, "lower": 0.0, "upper": 60.0}, name: value}),
+       f"{name} = {value:g}") for name, value in (("limit", float("inf")), ("limit", float("nan")), ("limit", 70.0),
+                                                 ("tolerance", float("nan")), ("tolerance", 0.0),
+                                                 ("margin", -1.0), ("threshold", 0.0), ("upper", float("nan")))],
+    ("refined_limit-upper-below-lower", lambda: refined_limit(_model(), "speed", None, 30.0, 60.0, 0.0),
+     "refined_limit: upper = 0 must exceed lower = 60"),
 ]
 
 
@@ -254,3 +291,35 @@ def test_stabilising_gains_of_a_mimo_loop_is_a_study_error():
     plant = ct.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)))
     with pytest.raises(StudyError, match=r"^stabilising_gains: P has 2 output\(s\) and 2 input\(s\), K 2 and 2: SISO"):
         stabilising_gains(plant, ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.eye(2)))
+
+
+def test_valid_matrices_and_scales_are_taken_as_before():
+    """python-control's leniency stays (a 1-D B or C, a scalar 0 for D); a scale per pole, numpy's too."""
+    system = statespace(-np.eye(2), np.ones(2), np.ones(2), 0)
+    assert system.B.shape == (2, 1) and system.C.shape == (1, 2) and system.D.shape == (1, 1)
+    assert frequency_model(A, B, C, np.zeros((2, 2))).response([1.0]).shape == (1, 2, 2)
+    assert maximise(lambda w: 1.0 / (1.0 + (w - 2.0) ** 2), [0.0, 1.0, 3.0, 4.0])[1] == pytest.approx(2.0)
+    assert is_stable([-1.0, -2.0], [1.0, 2.0]) and is_stable([-1.0], np.float64(3.0)) and is_stable([], 0)
+    assert is_stable([-1.0], np.asarray(2.0)) and not is_stable([0.0])
+    assert np.allclose(stability_slack([-1.0, -2.0]), [1.0 - 1e-9, 2.0 - 2e-9])
+
+
+def test_fit_modal_damping_fits_all_the_modes_of_a_model_with_fewer_than_its_default():
+    """Before, the default of 4 modes was refused on a model of 2 (modes = 4: allowed range is [1, 2])."""
+    from sawblade.validation import FITTED_MODES, MeasuredResponse, fit_modal_damping
+
+    model = sb.build_model(sb.Blade(model="beam", span=0.9, width=0.03, thickness=0.9e-3),
+                           sb.Operation(tension=300.0, speed=0.0), actuators=[sb.Actuator(0.3)],
+                           sensors=[sb.Sensor(0.3)], discretisation=sb.Discretisation(terms=2),
+                           damping=sb.Damping(modal=(0.01, 0.02)))
+    assert model.size == 2 < FITTED_MODES
+    poles = model.modes(2).frequencies_rad_s
+    omega = np.sort(np.concatenate([np.linspace(0.9 * p, 1.1 * p, 30) for p in poles]))
+    measured = MeasuredResponse(omega, model.frequency_response(omega)[:, 0, 0])
+    bare = sb.build_model(sb.Blade(model="beam", span=0.9, width=0.03, thickness=0.9e-3),
+                          sb.Operation(tension=300.0, speed=0.0), actuators=[sb.Actuator(0.3)],
+                          sensors=[sb.Sensor(0.3)], discretisation=sb.Discretisation(terms=2))
+    fit = fit_modal_damping(bare, measured)
+    assert np.allclose(fit.damping_ratios, (0.01, 0.02), rtol=1e-3)
+    with pytest.raises(StudyError, match=r"^modes = 4: allowed range is \[1, 2\]"):
+        fit_modal_damping(bare, measured, modes=4)

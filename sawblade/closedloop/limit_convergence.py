@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..bounds import in_threads
+from ..bounds import check_bisection_tolerance, check_number, in_threads
+from ..errors import StudyError
 from ..convergence import refined_model
 from .limits import stability_limit
 
@@ -100,7 +101,7 @@ def refined_limit(model, parameter, K, limit, lower, upper, tolerance=1e-4, marg
     K : control.StateSpace or None
         The fixed controller (``u = -K y``); None for the open loop.
     limit : float
-        The model's limit (:attr:`StabilityLimit.limit`), finite.
+        The model's limit (:attr:`StabilityLimit.limit`), finite, in ``[lower, upper]``.
     lower, upper : float
         The range searched [SI units of the parameter].
     tolerance : float
@@ -109,7 +110,7 @@ def refined_limit(model, parameter, K, limit, lower, upper, tolerance=1e-4, marg
     margin : float
         Decay rate required [1/s], as for the model's limit.
     threshold : float
-        Relative move below which the limit counts as converged.
+        Relative move below which the limit counts as converged, in ``(0, 1]``.
     fine : ParametricSystem, optional
         The refined model, if already built (:func:`sawblade.convergence.refined_model`).
     progress : bool or str
@@ -119,6 +120,13 @@ def refined_limit(model, parameter, K, limit, lower, upper, tolerance=1e-4, marg
     -------
     RefinedLimit
 
+    Raises
+    ------
+    StudyError
+        For a ``limit`` that is not finite or leaves ``[lower, upper]``, ``upper`` not above ``lower``, or a
+        ``tolerance``, ``margin`` or ``threshold`` out of its range (NaN included), naming the argument, the value
+        and the range, as :func:`~sawblade.closedloop.limits.stability_limit` does.
+
     Notes
     -----
     The search starts in ``limit (1 -/+ 0.05)`` (within ``[lower, upper]``)
@@ -127,13 +135,18 @@ def refined_limit(model, parameter, K, limit, lower, upper, tolerance=1e-4, marg
     refined loop far below the model's limit, behind a stable stretch, is
     not looked for: the check measures how far this limit moves.
     """
-    if not math.isfinite(limit):
-        raise ValueError("refined_limit: the model's limit must be finite (a crossing in the range)")
+    # before, a bare ValueError for an infinite limit, and NaN or out-of-range arguments taken (as in stability_limit)
+    lower, upper = check_number("lower", lower), check_number("upper", upper)
+    if not upper > lower:
+        raise StudyError(f"refined_limit: upper = {upper:g} must exceed lower = {lower:g}")
+    limit = check_number("limit", limit, lower, upper, why="the model's limit: a crossing in the range searched")
+    tolerance = check_bisection_tolerance("tolerance", tolerance)
+    margin = check_number("margin", margin, 0.0, unit="1/s")
+    threshold = check_number("threshold", threshold, 0.0, 1.0, low_open=True, why="a relative move")
     fine = refined_model(model) if fine is None else fine
-    lower, upper, limit = float(lower), float(upper), float(limit)
     width = _WINDOW * max(abs(limit), (upper - lower) * 1e-3)
     lo, hi = max(lower, limit - width), min(upper, limit + width)
-    tol = max(float(tolerance), threshold / 20.0)
+    tol = max(tolerance, threshold / 20.0)
     evaluations, found = 0, None
     for _ in range(_GROWTHS + 1):
         found = stability_limit(fine, parameter, K, upper=hi, lower=lo, tolerance=tol, samples=_SAMPLES,

@@ -25,7 +25,7 @@ from ..bounds import MAX_FREQUENCIES, brief, check_size
 from ..errors import StudyError
 from .cache import complex_schur, eigendecomposition
 from .scaling import balance
-from .statespace import lu_factor, norm1
+from .statespace import check_realisation, lu_factor, norm1
 
 __all__ = ["check_frequencies", "SchurResponse", "ModalResponse", "frequency_model", "sigma_max", "axis_poles", "laplace_points",
            "OFFSETS", "characteristic_frequencies", "sweep_grid", "maximise", "conditioned_lu", "MODAL_CONDITION",
@@ -197,8 +197,16 @@ def maximise(f, grid, jump=0.02, peaks=12, passes=10, zooms=12, prune=1e-2):
     resonance far below that, so no higher peak hides between them -- and the
     rest are narrowed at 129 points a step (a factor 64), up to ``zooms``
     steps or ~1e-12 relative width. Returns ``(value, omega)``.
+
+    Raises
+    ------
+    StudyError
+        For a ``grid`` that is empty or holds a NaN or infinite frequency (:func:`check_frequencies`); before,
+        numpy's ``ValueError`` for an empty one and ``(nan, nan)`` for a NaN, without a word.
     """
-    w = np.unique(np.asarray(grid, dtype=float))
+    w = np.unique(check_frequencies(grid, "grid", bounded=False))
+    if w.size == 0:
+        raise StudyError("grid: no frequencies; maximise needs at least one [rad/s]")
     v = np.asarray(f(w), dtype=float)
     for _ in range(passes):
         top = max(float(np.max(v)), 1e-300)
@@ -441,8 +449,13 @@ def frequency_model(A, B, C, D):
 
     Returns an object with ``.response(omega)`` (shape ``(len(omega), p, m)``) and
     ``.poles``.
+
+    Raises
+    ------
+    StudyError
+        For matrices whose sizes do not fit together (:func:`~sawblade.lti.statespace.check_realisation`).
     """
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (A, B, C, D))
+    A, B, C, D = check_realisation(A, B, C, D, "frequency_model")
     if A.shape[0]:
         Ab, Bb, Cb = balance(A, B, C)
         modal = ModalResponse.of(Ab, Bb, Cb, D)

@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ..errors import NumericalError
+from ..bounds import brief, check_number
+from ..errors import NumericalError, StudyError
 from .cache import ArrayCache
 from .statespace import describe_mode
 
@@ -31,43 +32,83 @@ AXIS_ATOL = 1e3 * np.finfo(float).eps
 AXIS_FLOOR = 1.0
 
 
+def _poles(poles):
+    """``poles`` as a complex array, else a one-line :class:`StudyError` (before, a string ended in numpy's
+    ``ValueError``: "complex() arg is a malformed string")."""
+    try:
+        if isinstance(poles, (str, bytes)):
+            raise TypeError
+        return np.asarray(poles, dtype=complex)
+    except (TypeError, ValueError):
+        raise StudyError(f"poles = {brief(poles)}: expected eigenvalues, a sequence of (complex) numbers") from None
+
+
+def _scale(scale):
+    """``scale`` as a float array if it is a 1-norm: finite and >= 0 (one number, or one per pole), else a
+    one-line :class:`StudyError` (before, NaN made every pole unstable and a negative one narrowed the band
+    below the rounding, or past the axis, without a word)."""
+    if type(scale) is float and 0.0 <= scale < np.inf:   # the usual case, at once
+        return np.asarray(scale)
+    if isinstance(scale, (str, bytes)) or np.ndim(scale) == 0:
+        value = scale.item() if isinstance(scale, np.ndarray) else scale
+        return np.asarray(check_number("scale", value, 0.0, why="the 1-norm of the matrix the poles came from"))
+    try:
+        values = np.asarray(scale, dtype=float)
+    except (TypeError, ValueError):
+        raise StudyError(f"scale = {brief(scale)}: expected a 1-norm, a number >= 0 (or one per pole)") from None
+    bad = ~(np.isfinite(values) & (values >= 0))
+    if np.any(bad):
+        raise StudyError(f"scale: {values[bad][0]:g} at index {int(np.argmax(bad))}; allowed range is [0, inf) "
+                         "(the 1-norm of the matrix each pole came from)")
+    return values
+
+
 def axis_band(poles, scale=0.0):
     """Half-width [1/s] of the band around the imaginary axis in which each of ``poles`` counts as on it.
 
     ``scale`` is the 1-norm of the matrix the poles are eigenvalues of (0 when unknown), or one such scale per
     pole (the rounding each carries, where a solver knows it: :attr:`sawblade.modes.Modes.rounding_scale`).
+
+    Raises
+    ------
+    StudyError
+        For poles that are not numbers, or a ``scale`` that is not finite and >= 0 (every function here checks
+        its arguments so).
     """
-    poles = np.asarray(poles, dtype=complex)
-    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * np.asarray(scale, dtype=float)
+    poles = _poles(poles)
+    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * _scale(scale)
 
 
 def stability_slack(poles, scale=0.0):
     """How far [1/s] each pole lies left of the imaginary-axis band (positive: the stable side)."""
-    poles = np.asarray(poles, dtype=complex)
+    poles = _poles(poles)
     return -(poles.real + axis_band(poles, scale))
 
 
 def is_stable(poles, scale=0.0):
     """All poles strictly left of the imaginary-axis band (no poles: stable)."""
-    poles = np.asarray(poles, dtype=complex)
-    return bool(poles.size == 0 or np.all(stability_slack(poles, scale) > 0))
+    poles = _poles(poles)
+    if poles.size == 0:
+        _scale(scale)
+        return True
+    return bool(np.all(stability_slack(poles, scale) > 0))
 
 
 def on_axis(poles, scale=0.0):
     """Which poles lie in the imaginary-axis band (boolean array)."""
-    poles = np.asarray(poles, dtype=complex)
+    poles = _poles(poles)
     return np.abs(poles.real) <= axis_band(poles, scale)
 
 
 def right_of_axis(poles, scale=0.0):
     """Which poles lie strictly right of the imaginary-axis band (boolean array)."""
-    poles = np.asarray(poles, dtype=complex)
+    poles = _poles(poles)
     return poles.real > axis_band(poles, scale)
 
 
 def on_or_right_of_axis(poles, scale=0.0):
     """Which poles are not stable: in the band or right of it (boolean array)."""
-    poles = np.asarray(poles, dtype=complex)
+    poles = _poles(poles)
     return poles.real >= -axis_band(poles, scale)
 
 

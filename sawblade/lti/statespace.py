@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from ..bounds import check_flag
+from ..bounds import brief, check_flag
 from ..errors import StudyError
 
-__all__ = ["matrices", "proper", "same_shape", "norm1", "lu_factor", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
+__all__ = ["matrices", "check_realisation", "proper", "same_shape", "norm1", "lu_factor", "static_gain", "as_statespace", "evaluate", "statespace", "format_eigenvalue",
            "format_eigenvalues", "describe_mode", "smallest_eigenpairs", "series_matrices", "block_diagonal"]
 
 
@@ -57,6 +57,49 @@ def matrices(sys, name="system", continuous=True):
         if not np.all(np.isfinite(M)):
             raise StudyError(f"{name} has a NaN or infinite entry in its {label} matrix; its state-space matrices "
                              "must be finite")
+    return A, B, C, D
+
+
+def check_realisation(A, B, C, D, name="system"):
+    """``(A, B, C, D)`` as 2-D float arrays if their sizes fit together, else a one-line :class:`StudyError`.
+
+    ``A`` is ``n x n``, ``B`` ``n x m``, ``C`` ``p x n`` and ``D`` ``p x m`` (``n`` may be 0). Before, a
+    matrix of the wrong size ended in a broadcasting ``ValueError`` or an ``IndexError`` of numpy's, or (a
+    ``D`` of another size) in a response of the wrong shape without a word.
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        The state-space matrices (entries not checked: see :func:`matrices`).
+    name : str
+        What they realise, in messages (``"frequency_model"``).
+
+    Raises
+    ------
+    StudyError
+        Naming ``name``, the matrix, its size and the size the others call for; or a matrix that is not numeric.
+    """
+    arrays = []
+    for label, M in zip("ABCD", (A, B, C, D)):
+        try:
+            arrays.append(np.asarray(M, dtype=float))
+        except (TypeError, ValueError):
+            raise StudyError(f"{name}: {label} = {brief(M)}: expected a matrix of numbers") from None
+    A, B, C, D = arrays
+
+    def size(M):
+        return {0: "a scalar", 1: f"a 1-D array of {M.size}"}.get(M.ndim, " x ".join(str(k) for k in M.shape))
+
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
+        raise StudyError(f"{name}: A is {size(A)}; expected a square matrix (n x n, n the states)")
+    n = A.shape[0]
+    if B.ndim != 2 or B.shape[0] != n:
+        raise StudyError(f"{name}: B is {size(B)}; expected {n} rows (n x m, A is {n} x {n})")
+    if C.ndim != 2 or C.shape[1] != n:
+        raise StudyError(f"{name}: C is {size(C)}; expected {n} columns (p x n, A is {n} x {n})")
+    if D.shape != (C.shape[0], B.shape[1]):
+        raise StudyError(f"{name}: D is {size(D)}; expected {C.shape[0]} x {B.shape[1]} (p x m: C's rows by B's "
+                         "columns)")
     return A, B, C, D
 
 
@@ -221,7 +264,15 @@ def evaluate(A, B, C, D, s):
 
 
 def statespace(A, B, C, D, like=None, name=None, **labels):
-    """``control.ss(A, B, C, D)``, with the signal names of ``like`` (a system) or ``labels``, and ``name``."""
+    """``control.ss(A, B, C, D)``, with the signal names of ``like`` (a system) or ``labels``, and ``name``.
+
+    Raises
+    ------
+    StudyError
+        For matrices whose sizes do not fit together (:func:`check_realisation`), where python-control refuses
+        them (it takes a 1-D ``B`` or ``C`` as a column or a row, and a scalar 0 for ``D``); before, its
+        ``ControlDimension``.
+    """
     import control as ct
 
     kwargs = dict(labels)
@@ -229,7 +280,12 @@ def statespace(A, B, C, D, like=None, name=None, **labels):
         kwargs = {"inputs": _names(like, "input_labels"), "outputs": _names(like, "output_labels")}
     if name is not None:
         kwargs["name"] = name
-    return ct.ss(A, B, C, D, **kwargs)
+    try:
+        return ct.ss(A, B, C, D, **kwargs)
+    except ct.ControlDimension as error:
+        if all(np.ndim(M) == 2 for M in (A, B, C, D)):
+            check_realisation(A, B, C, D, "statespace")
+        raise StudyError(f"statespace: {error}") from None
 
 
 def _names(sys, attribute):

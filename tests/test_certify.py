@@ -293,6 +293,46 @@ def test_own_error_bound_only_for_isolated_eigenvalues():
     assert np.array_equal(band[np.abs(lam + 1.0) < 1e-3], certify._band(lam)[np.abs(lam + 1.0) < 1e-3])
 
 
+@pytest.mark.parametrize("end", [1.0, -1.0])
+def test_crossing_near_an_end_takes_no_count_beyond_it(end):
+    """``s(p) = alpha (p - p1) (p2 - p)`` on [0, 2] (mirrored, p -> -p, on [-2, 0]): a window from
+    p1 = 2 - 3e-5, inside, to p2 = 2 + 3e-5, outside (not searched). The crossing moves its pair by
+    alpha 6e-5 = 1e-4 1/s per unit p, so the side offset is 8 bands / 1e-4 = 8e-5 (band ~1e-9 1/s)
+    and the old count beyond the end, at p1 + 8e-5, fell past p2: both sides stable, a tangency, and
+    the unstable sliver (p1, 2] reported stable. Exact: one destabilising pair (+2) at p1 (mirrored:
+    stabilising at -p1), stable [0, p1] only; LAPACK's counts inside the sliver (real parts >= 6e-10,
+    1e5 times their error ~ eps ||A||) are 2. The crossing's error is about eps ||A|| / 1e-4 (||A|| ~ 7):
+    2e-11; 1e-10 allowed."""
+    alpha, p1, p2, w0 = 5.0 / 3.0, 2.0 - 3e-5, 2.0 + 3e-5, 1.0
+    coefficients = _pair([-alpha * p1 * p2, end * alpha * (p1 + p2), -alpha], w0)
+    interval = (0.0, 2.0) if end > 0 else (-2.0, 0.0)
+    cert = certify_polynomial(coefficients, interval, "p")
+    (crossing,) = cert.crossings
+    assert cert.tangencies == () and crossing.kind == "flutter"
+    assert abs(crossing.value - end * p1) <= 1e-10 and abs(crossing.frequency_rad_s - w0) <= 1e-12
+    assert (crossing.direction, crossing.eigenvalues) == (("destabilising", 2) if end > 0 else ("stabilising", -2))
+    assert cert.stable_intervals == ([(0.0, crossing.value)] if end > 0 else [(crossing.value, 0.0)])
+    for p in end * np.linspace(p1, 2.0, 5)[1:]:
+        assert int(np.sum(np.linalg.eigvals(sum(p**k * Ak for k, Ak in enumerate(coefficients))).real > 0)) == 2
+
+
+def test_crossing_at_an_end_or_within_rounding_of_it():
+    """``s(p) = -(p - 1) (p - 3)``: an interval that starts (or ends) at the crossing p = 1 keeps its
+    direction (destabilising, +2, from the count beyond the end) and stable intervals. With the pair
+    at 1e4 rad/s on [1 - 1e-9, 2] the end is within the eigenvalue's own error bound of the axis
+    (real part -2e-9 1/s, bound 1e3 eps ||A||_F ~ 3e-9): the direction still comes from beyond the
+    end, but the sliver [1 - 1e-9, 1] is not reported stable (before, on that outside count alone).
+    The crossing's error is about 10 eps ||A|| / |ds/dp| = 1e-11 (measured 1.3e-13)."""
+    slow, fast = _pair([-3.0, 4.0, -1.0], 1.0), _pair([-3.0, 4.0, -1.0], 1e4)
+    for coefficients, interval, stable_intervals in ((slow, (1.0, 2.0), []), (slow, (0.0, 1.0), [(0.0, 1.0)]),
+                                                     (fast, (1.0, 2.0), []), (fast, (1.0 - 1e-9, 2.0), [])):
+        cert = certify_polynomial(coefficients, interval, "p")
+        (crossing,) = cert.crossings
+        assert abs(crossing.value - 1.0) <= 1e-11
+        assert (crossing.direction, crossing.eigenvalues) == ("destabilising", 2)
+        assert cert.stable_intervals == stable_intervals and not cert.stable
+
+
 def test_spurious_kronecker_roots_are_rejected():
     """``A(p) = diag(2 + p, -4) (+) pair``: at p = 2 the eigenvalues +-4 make ``A (+) A`` singular, off the
     axis. The pair's ``s(p) = p - 3.5`` crosses at 3.5; nothing is stable (2 + p > 0 throughout)."""

@@ -17,7 +17,7 @@ nearest each shift until the discs in which every root was found cover the
 interval. Real candidates are checked
 and refined on the eigenvalues of ``A(p)``; eigenvalue counts between the
 crossings give the stable sub-intervals, and the counts just either side of
-a crossing its direction (against the rounding band, or where a crossing is
+a crossing (inside the interval) its direction (against the rounding band, or where a crossing is
 too slow for it, each eigenvalue's own first-order error bound).
 :func:`certify_polynomial` is the core (numpy, scipy,
 :mod:`sawblade.errors`); :func:`certify_stability` builds the polynomial of
@@ -139,7 +139,7 @@ class StabilityCertificate:
     is nearly tangent); and the count of unstable eigenvalues (LAPACK) in
     the middle of every sub-interval, at ``a`` and ``b``, must equal the
     counts just either side of the neighbouring crossings (at most 1e-4 of
-    the half interval away; judged against that band or, where it cannot
+    the half interval away, never beyond ``a`` or ``b``; judged against that band or, where it cannot
     tell, each eigenvalue's own first-order error bound). "Up to rounding"
     means: the polynomial eigenvalue problems are solved by backward-stable
     methods (QZ; Lyapunov solves with a backward error at rounding level,
@@ -496,8 +496,7 @@ def _eigentriple(B, t, mu):
     n = A.shape[0]
     shift = mu + 1e-12 * (1.0 + abs(mu)) * (1 + 1j)
     lu = scipy.linalg.lu_factor(A - shift * np.eye(n), check_finite=False)
-    x = np.full(n, 1.0 + 0.5j)
-    y = x.copy()
+    x = y = np.full(n, 1.0 + 0.5j)              # both rebound, never changed in place
     for _ in range(3):
         x = scipy.linalg.lu_solve(lu, x, check_finite=False)
         y = scipy.linalg.lu_solve(lu, y, trans=2, check_finite=False)
@@ -535,14 +534,16 @@ def _refine(B, counter, t0):
     return min(max(t_best, -1.0), 1.0), lam_best, slope
 
 
-def _side_counts(counter, t, lam, slope, limit):
+def _side_counts(counter, t, lam, slope, limit, clip=True):
     """Unstable counts at ``t -+ delta`` from the first delta (x4 steps) at which both are unambiguous.
 
     The first delta moves the crossing eigenvalue eight rounding bands off
     the axis (:func:`_band`); where none up to ``limit`` decides, again with
     the bands of :meth:`_Counter.conditioned` (eight of the eigenvalue's own).
-    Returns ``(left, right, delta)``, or ``(None, None, tried)``: what was tried.
+    With ``clip``, none beyond -1 or 1 for ``t`` in (-1, 1) (at the end instead). Returns
+    ``(left, right, delta)``, or ``(None, None, tried)``: what was tried.
     """
+    inside = (lambda x: min(max(x, -1.0), 1.0)) if clip and abs(t) < 1.0 else (lambda x: x)
     def own_bound():                 # the crossing eigenvalue's own band at t (only where the uniform one fails)
         lam_t, band_t = counter.conditioned(t)
         return float(band_t[int(np.argmin(np.abs(lam_t - lam)))])
@@ -552,7 +553,7 @@ def _side_counts(counter, t, lam, slope, limit):
         band = bound()
         delta = min(max(8.0 * band / max(abs(slope), 1e-300), 1e-10), limit)
         while delta <= limit:
-            left, right = count(t - delta), count(t + delta)
+            left, right = count(inside(t - delta)), count(inside(t + delta))
             if left is not None and right is not None:
                 return left, right, delta
             tried.append((delta, band))
@@ -633,7 +634,9 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     ``kappa 1e3 eps ||A||_F`` has its computed sign (2e-7 1/s for that pair).
     Only for eigenvalues whose discs of that radius are disjoint (a cluster
     keeps the uniform band), never wider than the uniform band; a crossing
-    neither decides is refused.
+    neither decides is refused. No side count is taken beyond ``a`` or ``b`` (a crossing
+    there, not searched for, would change it): nearer an end than the offset, at the end; where the
+    end is within rounding of the axis too, as at the end (the direction from beyond it), the sliver unjudged.
     """
     start = time.perf_counter()
     a, b = (float(x) for x in interval)
@@ -668,11 +671,14 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     points.sort(key=lambda p: p[0])
 
     # direction and multiplicity of each point from the counts just either side
-    crossings, tangencies, changes, offsets = [], [], [], []
+    crossings, tangencies, changes, offsets, unjudged = [], [], [], [], set()
     for i, (t, lam, slope) in enumerate(points):
         gaps = [abs(t - points[j][0]) for j in (i - 1, i + 1) if 0 <= j < len(points)]
         limit = min([_SIDE_CAP] + [0.4 * g for g in gaps])
         left, right, delta = _side_counts(counter, t, lam, slope, limit)
+        if left is None and 1.0 - abs(t) < limit:     # the end within rounding too: the sliver is not judged
+            left, right, delta = _side_counts(counter, t, lam, slope, limit, clip=False)
+            unjudged.add(i if t < 0.0 else i + 1)
         if left is None:
             raise NumericalError(f"undecided: at {parameter} = {value(t):.10g} the eigenvalue {lam:.6g} leaves the "
                                  "axis within rounding on both sides (its own error bound too, or an eigenvalue "
@@ -692,7 +698,7 @@ def certify_polynomial(coefficients, interval, parameter="p"):
     stable_intervals = []
     for i in range(len(edges) - 1):
         lo, hi = edges[i], edges[i + 1]
-        if hi - lo <= 1e-12:
+        if hi - lo <= 1e-12 or i in unjudged:
             continue
         probes = []
         if hi - lo > 2.0 * (offsets[i] + offsets[i + 1]):      # wider than the side offsets: look inside

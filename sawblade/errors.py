@@ -28,12 +28,17 @@ class SawbladeWarning(UserWarning):
     """A result was computed but needs care (e.g. a speed above critical)."""
 
 
-_COLLECTING = []             # the lists of the open collecting() blocks, innermost last (all threads)
-_COLLECTING_LOCK = threading.Lock()
+_OPEN = threading.local()     # .blocks: the lists of this thread's open collecting() blocks, innermost last
+
+
+def _blocks():
+    if not hasattr(_OPEN, "blocks"):
+        _OPEN.blocks = []
+    return _OPEN.blocks
 
 
 def warn(message, category=SawbladeWarning, stacklevel=1):
-    """Issue a warning, or keep it in the innermost open :func:`collecting` block.
+    """Issue a warning, or keep it in this thread's innermost open :func:`collecting` block.
 
     Parameters
     ----------
@@ -44,10 +49,10 @@ def warn(message, category=SawbladeWarning, stacklevel=1):
     stacklevel : int, optional
         As for :func:`warnings.warn`: 1 is the caller of this function.
     """
-    with _COLLECTING_LOCK:
-        if _COLLECTING:
-            _COLLECTING[-1].append((message, category))
-            return
+    blocks = _blocks()
+    if blocks:
+        blocks[-1].append((message, category))
+        return
     warnings.warn(message, category, stacklevel=stacklevel + 1)
 
 
@@ -61,8 +66,10 @@ def collecting():
     shown, so that the next one is shown again although the default filter
     promises each once per location. Warnings issued by other libraries are
     not kept; numpy's floating-point ones are held by :func:`numpy.errstate`.
-    The blocks are process-wide, as ``catch_warnings`` is: a warning issued
-    by another thread while one is open goes to the innermost.
+    A block keeps only its own thread's warnings (``catch_warnings`` takes
+    every thread's): one that another thread issues meanwhile, a worker's or
+    another computation's, is issued as usual, never kept as this block's or
+    dropped with it.
 
     Yields
     ------
@@ -71,13 +78,12 @@ def collecting():
         again to issue them from the block's caller, or drop them.
     """
     said = []
-    with _COLLECTING_LOCK:
-        _COLLECTING.append(said)
+    blocks = _blocks()
+    blocks.append(said)
     try:
         yield said
     finally:
-        with _COLLECTING_LOCK:
-            for k in range(len(_COLLECTING) - 1, -1, -1):
-                if _COLLECTING[k] is said:
-                    del _COLLECTING[k]
-                    break
+        for k in range(len(blocks) - 1, -1, -1):
+            if blocks[k] is said:
+                del blocks[k]
+                break

@@ -67,6 +67,22 @@ def test_collecting_keeps_the_warnings_of_its_block_innermost_first():
     assert shown[0].filename == __file__
 
 
+def test_collecting_keeps_only_its_own_threads_warnings():
+    """Another thread's warning, issued while a block is open, is issued as usual (before, the blocks were
+    process-wide: it went into the block, was re-emitted as that block's or dropped with it)."""
+    import threading
+
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("always")
+        with collecting() as own:
+            warn("mine")
+            worker = threading.Thread(target=warn, args=("the worker's",))
+            worker.start()
+            worker.join()
+    assert own == [("mine", SawbladeWarning)]
+    assert [str(w.message) for w in shown] == ["the worker's"]
+
+
 def test_lu_factor_is_scipys_without_the_singular_warning():
     A = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [1.0, 0.0, 1.0]])
     with warnings.catch_warnings():

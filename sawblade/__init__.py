@@ -38,7 +38,7 @@ __all__ = [
 # command line start without loading python-control, matplotlib or xarray.
 _ENTRY_POINTS = {
     "certify_stability": (".closedloop.certify", "certify_stability"),
-    "StabilityCertificate": (".closedloop.certify", "StabilityCertificate"),
+    "StabilityCertificate": (".closedloop.guardian", "StabilityCertificate"),
     "simulate_ramp": (".closedloop.ramp", "simulate_ramp"),
     "SpeedRamp": (".closedloop.ramp", "SpeedRamp"),
     "certify_schedule": (".closedloop.scheduled", "certify_schedule"),

@@ -1,4 +1,4 @@
-"""Certified stability over a parameter interval (sawblade.closedloop.certify).
+"""Certified stability over a parameter interval (sawblade.closedloop.guardian and .certify).
 
 Closed forms: the divergence speed of a damped moving string and pinned
 beam (MODEL.md section 1), a two-degree-of-freedom circulatory system and a
@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 import sawblade as sb
-from sawblade.closedloop import certify, limits
+from sawblade.closedloop import certify, guardian, limits
 from sawblade.closedloop.certify import certify_polynomial, certify_stability
 from sawblade.errors import NumericalError, StudyError
 
@@ -285,12 +285,12 @@ def test_slow_crossing_of_an_ill_conditioned_pair_stays_undecided():
 def test_own_error_bound_only_for_isolated_eigenvalues():
     """``_Counter.conditioned``: a normal matrix's bands are 1e3 eps ||A||_F (kappa = 1), below the uniform
     band; a nearly defective pair (kappa ~ 1e10) keeps the uniform band."""
-    normal = certify._Counter([np.diag([-1.0, -2.0, -1e4])])
+    normal = guardian._Counter([np.diag([-1.0, -2.0, -1e4])])
     lam, band = normal.conditioned(0.0)
     assert np.allclose(band, 1e3 * np.finfo(float).eps * np.linalg.norm([1.0, 2.0, 1e4]), rtol=1e-12, atol=0.0)
-    jordan = certify._Counter([np.array([[-1.0, 1e4, 0.0], [0.0, -1.0 - 1e-6, 0.0], [0.0, 0.0, -3.0]])])
+    jordan = guardian._Counter([np.array([[-1.0, 1e4, 0.0], [0.0, -1.0 - 1e-6, 0.0], [0.0, 0.0, -3.0]])])
     lam, band = jordan.conditioned(0.0)
-    assert np.array_equal(band[np.abs(lam + 1.0) < 1e-3], certify._band(lam)[np.abs(lam + 1.0) < 1e-3])
+    assert np.array_equal(band[np.abs(lam + 1.0) < 1e-3], guardian._band(lam)[np.abs(lam + 1.0) < 1e-3])
 
 
 @pytest.mark.parametrize("end", [1.0, -1.0])
@@ -366,7 +366,7 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying, modal
     for Bk in B[1:]:
         Bk[varying:] = 0.0
     shift = 0.3
-    op = certify._ShiftInverted(B, shift, modal=modal)
+    op = guardian._ShiftInverted(B, shift, modal=modal)
     assert op.r == varying and op.size == degree * varying * n and op.route == ("modal" if modal else "schur")
     lam = np.linalg.eigvals(B[0] + shift * B[1] + (shift**2 * B[2] if degree == 2 else 0.0))
     separation = np.min(np.abs(lam[:, None] + lam[None, :])) / np.max(np.abs(lam))   # both members of each pair
@@ -392,17 +392,17 @@ def test_shift_inverted_operator_is_the_kronecker_pencils(degree, varying, modal
 
 def test_discs_cover_without_a_gap_only():
     """``_reached`` chains discs ``(shift, radius)`` rightwards from a covered point and stops at a gap."""
-    assert certify._reached([(0.0, 0.5)], -1.0) == -1.0                       # the centre alone: a gap at -1
-    assert certify._reached([(0.0, 0.5), (-1.0, 0.6)], -1.0) == 0.5            # -1 reaches the centre's disc
-    assert certify._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3)], -1.0) == 0.5   # (0.5, 0.6) uncovered
-    assert certify._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3), (0.6, 0.2)], -1.0) == 1.2
+    assert guardian._reached([(0.0, 0.5)], -1.0) == -1.0                       # the centre alone: a gap at -1
+    assert guardian._reached([(0.0, 0.5), (-1.0, 0.6)], -1.0) == 0.5            # -1 reaches the centre's disc
+    assert guardian._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3)], -1.0) == 0.5   # (0.5, 0.6) uncovered
+    assert guardian._reached([(0.0, 0.5), (-1.0, 0.6), (0.9, 0.3), (0.6, 0.2)], -1.0) == 1.2
 
 
 def test_a_missed_crossing_is_an_error_not_an_answer(monkeypatch):
     """With the flutter roots withheld, the Ziegler system's counts (2 unstable at the ends of
     [-3, 3], 0 in the middle) contradict "no crossing": the certificate must refuse."""
     coefficients, _, _ = _ziegler()
-    monkeypatch.setattr(certify, "_flutter_roots", lambda B, stats: np.zeros(0, dtype=complex))
+    monkeypatch.setattr(guardian, "_flutter_roots", lambda B, stats: np.zeros(0, dtype=complex))
     with pytest.raises(NumericalError, match="a crossing was missed"):
         certify_polynomial(coefficients, (-3.0, 3.0))
 
@@ -576,7 +576,7 @@ def test_named_designs_agree_with_ten_thousand_samples(rig_designs, name):
     study, designs = rig_designs
     model = study.model()
     cert = certify_stability(model, designs[name], "speed", (0.0, 60.0))
-    assert not cert.discs or certify._reached(cert.discs, -1.0) > 1.0     # Arnoldi discs cover [-1, 1]
+    assert not cert.discs or guardian._reached(cert.discs, -1.0) > 1.0     # Arnoldi discs cover [-1, 1]
     speeds = np.linspace(0.0, 60.0, 10_001)
     step = speeds[1] - speeds[0]
     alpha = _abscissae(model, designs[name], speeds)
@@ -607,15 +607,15 @@ def test_modal_and_schur_coordinates_give_one_certificate(rig_designs, monkeypat
     model = study.replace("operation.eta", 0.0).model()
     coefficients = certify.state_polynomial(model, designs[name], "speed", (0.0, 60.0))
     routes = []
-    original = certify._ShiftInverted.__init__
+    original = guardian._ShiftInverted.__init__
 
     def recording(self, *args, **kwargs):
         original(self, *args, **kwargs)
         routes.append(self.route)
-    monkeypatch.setattr(certify._ShiftInverted, "__init__", recording)
+    monkeypatch.setattr(guardian._ShiftInverted, "__init__", recording)
     modal = certify_polynomial(coefficients, (0.0, 60.0), "speed")
     used = set(routes)
-    monkeypatch.setattr(certify, "MODAL_CONDITION", 0.0)
+    monkeypatch.setattr(guardian, "MODAL_CONDITION", 0.0)
     routes.clear()
     schur = certify_polynomial(coefficients, (0.0, 60.0), "speed")
     assert "modal" in used and set(routes) == {"schur"}

@@ -163,7 +163,8 @@ def _lines(envelope, count):
 
 def _certify_round(model, K, envelope, count):
     """Certificates of every line; the middles of their unstable sub-intervals as new points."""
-    from .certify import StabilityCertificate, certify_stability
+    from .certify import certify_stability
+    from .guardian import StabilityCertificate
 
     certificates, lines, new = [], [], []
     for axis, fixed in _lines(envelope, count):

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..bounds import check_kind
 from ..modes import check_model
-from .certify import StabilityCertificate, certify_polynomial, parameter_interval, state_polynomial
+from .certify import parameter_interval, state_polynomial
+from .guardian import StabilityCertificate, certify_polynomial
 
 __all__ = ["certify_schedule", "frozen_controller", "frozen_peak_gains", "compare_controllers",
            "sampled_loop_check", "SAMPLED_TOLERANCE"]
@@ -66,7 +67,7 @@ def certify_schedule(system, K, interval=None, sign=-1, **fixed):
     plant's degree; the gains are affine in ``c``), checked by
     :func:`~sawblade.closedloop.certify.state_polynomial` against a direct
     evaluation, and each piece is certified by
-    :func:`~sawblade.closedloop.certify.certify_polynomial`, with its
+    :func:`~sawblade.closedloop.guardian.certify_polynomial`, with its
     guarantees. ``A_cl(c)`` is continuous across the grid speeds (the gains
     are), so the pieces' stable intervals join there. "Frozen" means at each
     constant speed: nothing is claimed here about a varying speed (see the

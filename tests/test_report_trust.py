@@ -2,6 +2,7 @@
 linear model, the summary at the top and the stage headers on standard error."""
 
 import math
+import html
 import re
 import tomllib
 import warnings
@@ -226,6 +227,25 @@ def test_titles_links_exports_and_footer(small_run):
     assert "b(P, K) of each controller on a log axis" in page
 
 
+def test_each_margin_says_which_plant_it_is_of(small_run):
+    """A loop-shaping design's b(P, K) (the plant from commands to sensor outputs, in their units) is far below its
+    own 1/gamma (the shaped design plant's): the control section gives both and says why they differ; the
+    summary and the grid section say that b(P, K) is 0 where the loop is unstable and is not 1/gamma."""
+    _, page, _ = small_run
+    text = html.unescape(page)
+    section = re.search(r'<h2 id="s\d+">Controllers for the robustness studies.*?(?=<h2)', text, flags=re.S).group(0)
+    header = re.search(r"<tr>(<th>name</th>.*?)</tr>", section).group(1)
+    assert "<th>b(W2 Pd W1, K_inf), shaped design plant</th>" in header
+    row = re.findall(r"<td[^>]*>([^<]*)</td>", re.search(r'<tr><td class="text">HINF1</td>.*?</tr>', section).group(0))
+    gamma, shaped = float(row[3]), float(row[5])
+    assert shaped >= 1 / gamma * (1 - 1e-6) and float(row[4]) < shaped
+    assert "does not by itself mean a fragile loop" in section
+    assert re.search(r'<tr><td class="text">classical</td>(<td[^>]*>[^<]*</td>){4}<td class="text"></td>', section)
+    assert "not a loop-shaping design's 1/gamma" in _summary(text)
+    assert "(0 where the loop is unstable)" in text and "min b(P, K) (0: unstable)" in text
+    assert "closed / open loop [dB] unless stated" in _summary(text)
+
+
 def test_stage_headers_and_each_warning_once(small_run):
     _, _, err = small_run
     err = re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", err).replace("\r", "\n")  # progress bars redraw with \r and escapes
@@ -276,6 +296,10 @@ def test_a_controller_that_barely_acts_is_flagged(tmp_path):
     assert re.search(r"Warning: The loop changes no resonant peak of the deflection by as much as 0.1 dB "
                      r"\(at most [0-9.e-]+ dB\)", page)
     assert "warning: the loop changes no resonant peak" in err.getvalue()
+    # its b(P, K) near 1 is of the plant in its units: the section says so beside the shaped plant's margin
+    text = html.unescape(page)
+    assert "b(W2 Pd W1, K_inf) of the shaped design plant</td>" in text
+    assert "nor a large one a robust loop" in text and "at least 1/gamma = " in text
 
 
 def test_a_report_without_the_error_estimate_says_convergence_is_unchecked(tmp_path):

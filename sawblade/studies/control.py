@@ -37,6 +37,17 @@ def measured_overlay(sec, model, spec):
     return measured, overlays
 
 
+def _shaped_margin_text(study, result):
+    """Which plant each margin of a loop-shaping design is of, and why b(P, K) may be far below 1/gamma."""
+    count = result.settings.get("modes")
+    design = f"the {count} lowest stationary modes" if count else "the full model"
+    return ("b(P, K) is the margin of the full plant P, from the actuator commands to the sensor outputs in their "
+            "units, with K = W1 K_inf W2: it changes with the units (the scale) of u and y, as the gain, phase and "
+            "disk margins do not. The design's own margin is b(W2 Pd W1, K_inf) of the shaped design plant "
+            f"(Pd: {design}), at least 1/gamma = {1 / float(result.gamma):.3g}. The weights make the two differ: "
+            "a b(P, K) far below 1/gamma does not by itself mean a fragile loop, nor a large one a robust loop.")
+
+
 def control_section(report, study, out, files, band=None, findings=None, progress=None):
     """Design the study's controller; report it, its loop and its responses.
 
@@ -67,11 +78,15 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     if findings is not None:
         findings.note(name, "margin", f"{float(result.stability_margin):.3g} at the design point")
     rows = [("kind", result.kind), ("order", result.order), ("stable", str(result.stable)),
-            ("stability margin b(P, K)", float(result.stability_margin))]
+            ("stability margin b(P, K) (P: commands to sensor outputs, in their units)",
+             float(result.stability_margin))]
     if result.gamma is not None:
         rows.append(("gamma", float(result.gamma)))
     if getattr(result, "gamma_min", None) is not None:
         rows.append(("gamma_min", float(result.gamma_min)))
+    shaped = result.details.get("shaped_margin")
+    if shaped is not None:
+        rows.append(("b(W2 Pd W1, K_inf) of the shaped design plant", shaped))
     margins = loop_margins(P, K)
     bar.update(1)
     ranges = margins.pop("stabilising_gain_range")
@@ -88,6 +103,8 @@ def control_section(report, study, out, files, band=None, findings=None, progres
             rows.append(("bound 2 sum of discarded Hankel singular values", reduced["error_bound"]))
         rows.append(("b(P, K) change by the reduction", reduced["margin_change"]))
     sec.table(["quantity", "value"], rows)
+    if shaped is not None and result.gamma is not None:
+        sec.text(_shaped_margin_text(study, result))
     if note:
         sec.text(f"Margins: {note}.", "warning")
     for k, actuator in enumerate(study.actuators):

@@ -168,7 +168,8 @@ def envelope_section(report, study, designs, out, files, findings=None, progress
                          + [row["worst_demand"] if math.isfinite(row["worst_demand"]) else "unstable everywhere"])
             if findings is not None:
                 verdict = "certified stable" if row["certified"] else "not certified stable"
-                findings.note(row["name"], "stable", f"envelope {words}: {verdict} on the {lines}-per-axis lines")
+                findings.note(row["name"], "stable", f"envelope {words}: {verdict} on the {lines}-per-axis lines "
+                                                     "(between them: at the samples only)")
                 if math.isfinite(row["worst_peak_gain"]):
                     findings.note(row["name"], "peak", f"{row['worst_peak_gain']:.3g} m/N worst over the envelope "
                                                        f"{words} (stable samples)")

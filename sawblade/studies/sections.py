@@ -50,9 +50,13 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
     sec.text(f"Controllers designed at {designed} and held fixed, in closed loop "
              f"(u = -K y) with the full plant (the converged modes plus the rest of the model, as stated above) over "
              + " x ".join(f"{ds[d].attrs.get('long_name', d)} ({ds.sizes[d]} values)" for d in dims) + "."
-             + (" b(P, K) is the generalised stability margin at each point." if "stability_margin" in ds else "")
-             + (" The nu-gap is measured from the design plant; where it is below the design margin b(P0, K), "
-                "stability is guaranteed by the nu-gap test." if "robustly_stable" in ds else ""))
+             + (" b(P, K) is the generalised stability margin at each point (0 where the loop is unstable), of the "
+                "plant from the actuator commands to the sensor outputs in their units: it changes with their "
+                "scaling, and for a loop-shaping design it is not 1/gamma, the shaped plant's."
+                if "stability_margin" in ds else "")
+             + (" The nu-gap is measured from the design plant, in the same units; where it is below the design "
+                "margin b(P0, K), stability at that point is guaranteed by the nu-gap test." if "robustly_stable" in ds
+                else ""))
     x_dim = max(dims, key=lambda d: ds.sizes[d])
     bars = _certified_rows(entries or (), x_dim)
     ranges = " x ".join(f"{ds[d].attrs.get('long_name', d)} " + (
@@ -110,7 +114,7 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
     axis = ds[x_dim].attrs.get("long_name", x_dim)
     header = ["controller"] + (["fixed"] if others else []) + [f"stable for {axis}"]
     if "stability_margin" in ds:
-        header.append("min b(P, K)")
+        header.append("min b(P, K) (0: unstable)")
         if "robustly_stable" in ds:
             header.append(f"guaranteed by delta_nu(P0, P) < b(P0, K) for {axis}")
     header.append("max H2 norm (stable points)")
@@ -236,9 +240,18 @@ def robustness_sections(report, study, out, files, scheduler=None, progress=None
     sec = report.section("Controllers for the robustness studies")
     sec.text("Each [[controller]] designed at the study's operating point (u = -K y) and checked on the full "
              "plant there. " + plant_statement(band))
-    rows = [[name, d.kind, int(d.order), "" if d.gamma is None else float(d.gamma), float(d.stability_margin),
-             "stable" if d.stable else "UNSTABLE"] for name, d in designs.items()]
-    sec.table(["name", "kind", "order", "gamma", "b(P0, K)", "loop at the design point"], rows)
+    shaped = {name: d.details.get("shaped_margin") for name, d in designs.items()}
+    rows = [[name, d.kind, int(d.order), "" if d.gamma is None else float(d.gamma), float(d.stability_margin)]
+            + (["" if shaped[name] is None else shaped[name]] if any(v is not None for v in shaped.values()) else [])
+            + ["stable" if d.stable else "UNSTABLE"] for name, d in designs.items()]
+    sec.table(["name", "kind", "order", "gamma", "b(P0, K)"]
+              + (["b(W2 Pd W1, K_inf), shaped design plant"] if any(v is not None for v in shaped.values()) else [])
+              + ["loop at the design point"], rows)
+    sec.text("b(P0, K) is of the full plant at the design point, from the actuator commands to the sensor outputs "
+             "in their units: it changes with their scale, as the gain, phase and disk margins do not."
+             + (" A loop-shaping design's own margin is that of its shaped design plant with K_inf, at least "
+                "1/gamma; its weights make b(P0, K) differ from it, so a b(P0, K) far below 1/gamma does not by "
+                "itself mean a fragile loop." if any(v is not None for v in shaped.values()) else ""))
     sec.files(_export_controllers(designs, out, files), "Controllers (continuous time, u = -K y)")
     for name, d in designs.items():
         band_flags(sec, findings, d.plant, d.controller, band, name)

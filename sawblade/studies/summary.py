@@ -13,7 +13,8 @@ __all__ = ["Findings", "fill_summary", "parameter_title", "operating_words", "st
 
 #: The columns of the summary table, after the controller: key and heading.
 COLUMNS = (("stable", "stable for (certified where stated)"), ("margin", "min b(P, K)"),
-           ("peak", "worst peak gain, closed / open loop"), ("limit", "stability limits"), ("flags", "flags"))
+           ("peak", "worst peak gain, closed / open loop [dB] unless stated"), ("limit", "stability limits"),
+           ("flags", "flags"))
 
 
 class Findings:
@@ -61,9 +62,11 @@ def fill_summary(section, findings):
     rows = [[name] + ["; ".join(entries[key]) or "-" for key, _ in COLUMNS] for name, entries in findings.loops.items()]
     if rows:
         section.table(["loop"] + [heading for _, heading in COLUMNS], rows,
-                      caption="per loop: where it is stable, its smallest generalised stability margin, its worst "
-                              "sinusoidal amplification against the open loop's, its stability limits and what the "
-                              "report flags (details in the sections below)")
+                      caption="per loop: where it is stable, its smallest generalised stability margin b(P, K) "
+                              "(0: unstable at a sample; of the plant from commands to sensor outputs in their "
+                              "units, so not a loop-shaping design's 1/gamma), its worst sinusoidal amplification "
+                              "against the open loop's (or, where stated, its closed-loop peak), its stability limits "
+                              "and what the report flags (details in the sections below)")
     return section
 
 

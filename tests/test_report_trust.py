@@ -320,3 +320,11 @@ def test_a_report_without_the_error_estimate_says_convergence_is_unchecked(tmp_p
     page = (tmp_path / "out" / "report.html").read_text()
     said = "not checked for convergence in the number of terms (analysis.error_estimate = false)"
     assert said in _summary(page) and page.count(said) == 2 and "converged up to" not in page
+
+
+def test_no_certified_stable_range_reads_stable_nowhere():
+    """Before, "speed (eta = 0): none (certified)" read as "no certificate", not "certified unstable throughout"."""
+    from sawblade.studies.certified import stable_ranges_text
+
+    assert stable_ranges_text([]) == "stable nowhere"
+    assert stable_ranges_text([(0.0, 33.4527), (40.0, 60.0)]) == "0 to 33.4527, 40 to 60"

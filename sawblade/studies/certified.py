@@ -13,8 +13,9 @@ __all__ = ["certify_grid", "certified_section", "stable_ranges_text", "DesignPoi
 
 
 def stable_ranges_text(intervals):
-    """``"0 to 33.45, 40 to 60"``: certified stable intervals in words (``"none"`` without any)."""
-    return ", ".join(f"{lo:.6g} to {hi:.6g}" for lo, hi in intervals) or "none"
+    """``"0 to 33.45, 40 to 60"``: certified stable intervals in words (``"stable nowhere"`` without any: a bare
+    "none (certified)" read as "no certificate")."""
+    return ", ".join(f"{lo:.6g} to {hi:.6g}" for lo, hi in intervals) or "stable nowhere"
 
 
 class DesignPointCertificates:

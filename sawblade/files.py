@@ -21,7 +21,7 @@ from .bounds import MAX_DATA_BYTES
 from .errors import StudyError
 
 __all__ = ["replacing", "write_text", "create_text", "REPLACES", "FIGURE_MAGIC", "NOT_NETCDF", "check_output_file",
-           "check_output_folder", "PARTIAL_MARK"]
+           "check_output_folder", "path_text", "PARTIAL_MARK"]
 
 #: in the name of every temporary file :func:`replacing` makes (``.NAME.PID.TOKEN.partial.SUFFIX``)
 PARTIAL_MARK = ".partial"
@@ -164,7 +164,7 @@ NOT_NETCDF = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", "
               ".json", ".toml", ".html", ".htm", ".csv", ".txt", ".md", ".h", ".c", ".py")
 
 
-def _path_text(option, path, what):
+def path_text(option, path, what):
     """``path`` as a non-empty string, else a StudyError saying a ``what`` (``"file"``, ``"folder"``) name is needed."""
     try:
         text = os.fspath(path)
@@ -207,7 +207,7 @@ def check_output_file(option, path, replaces=None):
 
     if path is None:
         return None
-    text = _path_text(option, path, "file")
+    text = path_text(option, path, "file")
     target = Path(text)
     if target.is_dir():
         raise StudyError(f"{option} {text!r}: is a folder; expected a file name in an existing folder")
@@ -267,7 +267,7 @@ def check_output_folder(option, path, inside="report.html", replaces="report"):
         For an empty name, a file (or a link to nothing) there, or what :func:`check_output_file` refuses of
         the folder itself or of the file ``inside`` it.
     """
-    text = _path_text(option, path, "folder")
+    text = path_text(option, path, "folder")
     target = Path(text)
     if (target.exists() or target.is_symlink()) and not target.is_dir():  # a link to nothing cannot be made a folder
         raise StudyError(f"{option} {text!r}: is a file; expected a folder (made if missing, in an existing folder)")

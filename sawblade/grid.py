@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bounds import MAX_COUNT, brief
+from .bounds import MAX_COUNT, MAX_GRID_POINTS, brief
 from .optional import write_netcdf
 from .errors import StudyError
 from .progress import check_progress
@@ -126,6 +126,35 @@ class Grid:
 
     names: tuple
     values: tuple
+
+    def __post_init__(self):
+        # built directly too (not only by from_axes): mismatched or repeated names, an empty or NaN axis and
+        # a product of millions of points ended in a traceback, a wrong dataset or an allocation far later
+        names, values = self.names, self.values
+        if isinstance(names, str) or not isinstance(names, (list, tuple)) or not names:
+            raise StudyError(f"Grid names = {brief(names)}: expected a non-empty tuple of parameter names "
+                             "(('speed', 'tension'))")
+        if isinstance(values, (str, dict)) or not isinstance(values, (list, tuple)) or len(values) != len(names):
+            raise StudyError(f"Grid values = {brief(values)}: expected a tuple of {len(names)} value list(s), one "
+                             f"for each of names = {brief(tuple(names))}")
+        for name in names:
+            if not isinstance(name, str):
+                raise StudyError(f"Grid names = {brief(tuple(names))}: {brief(name)} is not a parameter name (a str)")
+        if len(set(names)) != len(names):
+            raise StudyError(f"Grid names = {brief(tuple(names))}: a parameter is listed twice")
+        for name, axis in zip(names, values):
+            if isinstance(axis, str):
+                raise StudyError(f"{name} = {brief(axis)}: expected a list of numbers (Grid.from_axes parses "
+                                 "'START:STOP:COUNT')")
+        arrays = tuple(parse_axis(name, axis) for name, axis in zip(names, values))
+        for name, axis in zip(names, arrays):
+            if axis.size > MAX_COUNT:
+                raise StudyError(f"{name}: {axis.size} values; allowed: at most {MAX_COUNT}")
+        points = math.prod(axis.size for axis in arrays)
+        if points > MAX_GRID_POINTS:
+            raise StudyError(f"Grid: {points} points; allowed: at most {MAX_GRID_POINTS}")
+        object.__setattr__(self, "names", tuple(names))
+        object.__setattr__(self, "values", arrays)
 
     @classmethod
     def from_axes(cls, axes):

@@ -49,7 +49,7 @@ from . import operators
 from .basis import make_basis
 from .blade import (OPERATION_RANGE_UNITS, OPERATION_RANGES, Actuator, Blade, Damping, Discretisation, End, Load,
                     Operation, Sensor, check_range, end_kinds)
-from .bounds import brief
+from .bounds import MAX_TERMS, brief
 from .end_springs import end_parameters, sprung_ends, sprung_points, unheld_spring
 from .errors import SawbladeWarning, StudyError, warn
 from .lti.frequency import check_frequencies
@@ -319,6 +319,9 @@ class ParametricSystem:
         self.actuators = check_part("actuators", actuators, Actuator, many=True)
         self.sensors = check_part("sensors", sensors, Sensor, many=True)
         self.discretisation = check_part("discretisation", discretisation, Discretisation)
+        if isinstance(self.discretisation.terms, tuple):   # a plate's pair: the 1-D basis compared it with an int
+            raise StudyError(f"discretisation.terms = {list(self.discretisation.terms)}: a {blade.model} takes one "
+                             f"integer in [1, {MAX_TERMS}] ([terms_x, terms_y] is for plates)")
         self.extra_breakpoints = check_positions("breakpoints", breakpoints, blade, empty=True, along=True)
         self.damping = check_part("damping", damping, Damping)
         span = blade.span

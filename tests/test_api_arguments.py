@@ -323,3 +323,58 @@ def test_fit_modal_damping_fits_all_the_modes_of_a_model_with_fewer_than_its_def
     assert np.allclose(fit.damping_ratios, (0.01, 0.02), rtol=1e-3)
     with pytest.raises(StudyError, match=r"^modes = 4: allowed range is \[1, 2\]"):
         fit_modal_damping(bare, measured, modes=4)
+
+
+def _rig_study():
+    return sb.load_study("examples/narrow_rig_control.toml")
+
+
+#: (id, call, what the message starts with, what it names): the studies layer called directly, not through a file;
+#: before, each ended in a raw TypeError, AttributeError or OSError deep inside (or, for the grids, a wrong result)
+STUDY_CALLS = [
+    ("model-beam-terms-pair", lambda: _rig_study().model(terms=(3, 4)), None, "a beam takes one integer"),
+    ("build_model-beam-terms-pair", lambda: sb.build_model(sb.Blade(span=0.8), sb.Operation(tension=300.0),
+                                                           discretisation=sb.Discretisation(terms=(3, 4))),
+     "discretisation.terms = [3, 4]", "[terms_x, terms_y] is for plates"),
+    ("Grid-mismatched", lambda: Grid(("speed", "tension"), ([1.0],)), "Grid values = ", "one for each of names"),
+    ("Grid-empty-axis", lambda: Grid(("speed",), ([],)), "speed = []", "non-empty"),
+    ("Grid-nan", lambda: Grid(("speed",), ([float("nan")],)), "speed = [nan]", "finite"),
+    ("Grid-no-names", lambda: Grid((), ()), "Grid names = ()", "non-empty"),
+    ("Grid-str-names", lambda: Grid("speed", ([1.0],)), "Grid names = 'speed'", "tuple of parameter names"),
+    ("Grid-int-name", lambda: Grid((3,), ([1.0],)), "Grid names = (3,)", "not a parameter name"),
+    ("Grid-repeated-name", lambda: Grid(("speed", "speed"), ([1.0], [2.0])), "Grid names = ", "listed twice"),
+    ("Grid-too-many-points", lambda: Grid(("speed", "tension"), (np.arange(1000.0), np.arange(1000.0))),
+     "Grid: 1000000 points", "at most 100000"),
+    ("Grid-axis-too-long", lambda: Grid(("speed",), (np.arange(30000.0),)), "speed: 30000 values", "at most 20001"),
+    ("Grid-text-axis", lambda: Grid(("speed",), ("1:2:3",)), "speed = '1:2:3'", "Grid.from_axes"),
+    ("robustness_grid-K-list", lambda: sb.robustness_grid(_rig_study(), [ct.ss([], [], [], [[0.0]])],
+                                                          Grid(("speed",), ([10.0],))), "controllers = ", "dict"),
+    ("robustness_grid-K-empty", lambda: sb.robustness_grid(_rig_study(), {}, Grid(("speed",), ([10.0],))),
+     "controllers = {}", "non-empty dict"),
+    ("robustness_grid-K-text", lambda: sb.robustness_grid(_rig_study(), {"K": "x"}, Grid(("speed",), ([10.0],))),
+     "controller 'K' must be a state-space controller", "got str"),
+    ("robustness_grid-path-int", lambda: sb.robustness_grid(_rig_study(), {"K": ct.ss([], [], [], [[0.0]])},
+                                                            Grid(("speed",), ([10.0],)), path=3),
+     "path = 3", "a str or os.PathLike"),
+    ("run_study-out-int", lambda: sb.run_study(_rig_study(), 3), "out_dir = 3", "a str or os.PathLike"),
+    ("run_study-out-empty", lambda: sb.run_study(_rig_study(), ""), "out_dir = ''", "expected a folder name"),
+]
+
+
+@pytest.mark.parametrize("call, start, names", [pytest.param(f, s, n, id=i) for i, f, s, n in STUDY_CALLS])
+def test_the_studies_layer_called_directly_refuses_bad_arguments_in_one_line(call, start, names):
+    with pytest.raises(StudyError) as info:
+        call()
+    message = str(info.value)
+    assert "\n" not in message, message
+    if start is not None:
+        assert message.startswith(start), message
+    assert names in message, message
+
+
+def test_a_grid_built_directly_holds_arrays_and_still_runs():
+    """Lists were kept as they were given, and ``Grid.shape`` failed on them (``'list' has no attribute 'size'``)."""
+    grid = Grid(["speed"], ([10.0, 20.0],))
+    assert grid.names == ("speed",) and isinstance(grid.values[0], np.ndarray) and grid.shape == (2,)
+    ds = sb.robustness_grid(_rig_study(), {"K": ct.ss([], [], [], [[0.0]])}, grid, progress=False)
+    assert ds["stable"].shape[0] == 2

@@ -15,6 +15,7 @@ import re
 import numpy as np
 import scipy.linalg
 
+from ..bounds import brief, check_kind
 from ..errors import StudyError
 from ..lti.cache import ArrayCache, array_key
 
@@ -234,6 +235,9 @@ class ClosedLoopEvaluator:
             raise StudyError(f"{study.source}: closing a loop needs at least one [[actuator]] and one [[sensor]]")
         self.study = study
         self.model = study.model()
+        if not isinstance(controllers, dict) or not controllers:   # a list or one system failed deep inside
+            raise StudyError(f"controllers = {brief(controllers)}: expected a non-empty dict {{name: K}} of "
+                             "state-space controllers (u = -K y)")
         self.names = tuple(controllers)
         for name, K in controllers.items():
             check_controller(K, study, f"controller {name!r}")
@@ -424,6 +428,7 @@ _EVALUATIONS = ArrayCache(256)
 
 
 def check_controller(K, study, where):
+    check_kind(where, K, "a state-space controller (control.StateSpace, u = -K y)", "ninputs", "noutputs", "dt")
     m, p = len(study.actuators), len(study.sensors)
     if K.ninputs != p or K.noutputs != m:
         raise StudyError(f"{where}: the controller has {K.ninputs} input(s) and {K.noutputs} output(s), but "

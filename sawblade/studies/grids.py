@@ -23,6 +23,7 @@ from ..closedloop.evaluator import ClosedLoopEvaluator
 from ..bounds import check_flag, check_kind
 from ..progress import check_progress
 from ..errors import StudyError
+from ..files import path_text
 from ..study.tables import check_study
 from ..units import unit_label
 
@@ -90,6 +91,8 @@ def robustness_grid(study, controllers, grid, *, path=None, scheduler=None, prog
     check_kind("grid", grid, "a Grid (sawblade.grid.Grid(names, values) or Grid.from_axes(axes))", "names", "values")
     for name in grid.names:
         check_acting(study, name, "loop", grid.names, where=f"grid over {name}")
+    if path is not None:
+        path_text("path =", path, "file")   # an int failed in pathlib
     evaluator = ClosedLoopEvaluator(study, controllers, margin=margin, nugap=nugap, peak=peak)
     # derived from the identity: stored, not fingerprinted twice
     info = {"study": str(study.source), "design_point": json.dumps(_design_point(study)), "feedback": "u = -K y",

@@ -18,6 +18,7 @@ from ..bounds import brief, check_flag
 from ..progress import check_progress
 from ..convergence import ROUNDING_ERROR, convergence, error_estimate, refined_discretisation
 from ..errors import SawbladeWarning, StudyError, warn
+from ..files import path_text
 from ..modes import STABILITY_NAMES, mode_count, unresolved_damping
 from ..optional import write_netcdf
 from ..study.controllers import check_mode_counts
@@ -207,7 +208,8 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     study : Study
         A loaded study (:func:`sawblade.load_study`).
     out_dir : path
-        Folder for ``report.html``, NetCDF files and PNG figures (created).
+        Folder for ``report.html``, NetCDF files and PNG figures (created): a
+        non-empty str or os.PathLike.
     progress : bool, optional
         Progress bars on standard error.
     log : file, optional
@@ -236,6 +238,7 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
     """
     check_progress(progress)
     check_mode_counts(check_study(study))
+    path_text("out_dir =", out_dir, "folder")   # an int failed in pathlib; "" wrote into the current folder
     # models the file cannot make (too few terms for its element ends) are refused before the folder is touched
     model = study.model()
     size = model.size

@@ -88,7 +88,7 @@ def test_summary_states_certified_ranges_and_limits(campaign):
     (summary,) = _tables(sections["rig_a: Summary"])
     by = {row[0]: row for row in summary[1:]}
     assert set(by) >= {"open loop", "classical", "HINF1", "ENVELOPE"}
-    assert "(certified)" in by["classical"][1] and "envelope speed 0 to 30 m/s" in by["ENVELOPE"][1]
+    assert "(certified over " in by["classical"][1] and "envelope speed 0 to 30 m/s" in by["ENVELOPE"][1]
     assert "largest stable speed" in by["open loop"][4]
 
 

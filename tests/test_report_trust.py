@@ -206,7 +206,7 @@ def test_summary_comes_first_with_every_controller(small_run):
     rows = {name: re.search(f"<tr><td class=\"text\">{name}</td>(.*?)</tr>", summary).group(1)
             for name in ("classical", "HINF1", "open loop")}
     for name in ("classical", "HINF1", "open loop"):
-        assert "(certified)" in rows[name] and "speed" in rows[name]
+        assert "(certified over " in rows[name] and "speed" in rows[name]  # what was certified
         assert "largest stable speed" in rows[name]
     for name in ("classical", "HINF1"):
         assert re.search(r"\d\.\d+ over Speed robustness", rows[name])  # min b(P, K) over the grid
@@ -271,6 +271,8 @@ def test_time_response_captions_name_the_responses_beyond_the_limits(small_run):
     impulse = [c for c in captions if c.startswith("Impulse response from actuator 0")]
     assert impulse and all("1 A s of its command" in c and "judged on the disturbance responses" in c
                            for c in impulse)
+    # the study does not know the unit of the sensor's output: "2000 per m" named no unit
+    assert all("gain 2000 output units per m)" in c for c in impulse)
 
 
 def test_a_controller_that_barely_acts_is_flagged(tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 import tomllib
 import warnings
 from pathlib import Path
@@ -198,6 +199,9 @@ def test_run_writes_the_robustness_sections_and_resumes(tmp_path):
     for words in ("Controllers for the robustness studies", "Speed", "min b(P, K)", "guaranteed by delta_nu",
                   "Synthesis x analysis over speed (HINF1)", "robustness_0.png"):
         assert words in html
+    assert "max H2 norm [m/(N s^0.5)] (stable points)" in html
+    # a stable range read at the samples names the range sampled: "0 to 30" alone hid whether 60 was looked at
+    assert re.search(r"speed \[m/s\]: [^<]* \(at the 3 samples over 0 to 60\)", html)
     assert (tmp_path / "out" / "robustness_0.nc").exists() and (tmp_path / "out" / "synthesis_0.nc").exists()
     for stem in ("robustness_0", "synthesis_0"):
         assert f"Saved results: none for {stem}.nc in the output folder; every point was computed by this run." in html

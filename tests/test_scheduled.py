@@ -13,6 +13,7 @@ against independent norms.
 import copy
 import json
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -424,3 +425,5 @@ def test_report_section_sets_the_schedule_beside_the_fixed_design(rig, monkeypat
     (peak,) = findings.loops["SCHEDULED"]["peak"]
     assert float(peak.split(" m/N")[0]) == pytest.approx(float(np.max(gains)), rel=5e-3)  # printed to 3 digits
     assert "(certified)" in findings.loops["SCHEDULED"]["stable"][0]
+    # a fixed controller's row says where it was found stable, at the samples
+    assert re.fullmatch(r"speed 0-60 m/s frozen: stable at \d of 7 samples", findings.loops["FIXED"]["stable"][0])

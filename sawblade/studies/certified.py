@@ -158,7 +158,9 @@ def certified_section(report, entries, title, out, stem, files, findings=None):
         rows.append([e["controller"], parameter, fixed, stable_ranges_text(e["stable_intervals"]), crossings])
         if findings is not None:
             findings.note(e["controller"], "stable", f"{findings.title_of(e['parameter'])}"
-                          + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} (certified)")
+                          + (f" ({fixed})" if fixed else "") + f": {stable_ranges_text(e['stable_intervals'])} "
+                          + (f"(certified over {e['interval'][0]:g} to {e['interval'][1]:g})" if "interval" in e
+                             else "(certified)"))
     if not rows:
         sec.text("Nothing to certify here: the loop's stability does not depend on a disturbance's position, and an "
                  "axis of fewer than three values is a set of configurations, not a range.")

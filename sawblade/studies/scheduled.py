@@ -88,6 +88,11 @@ def scheduled_section(report, study, designs, findings=None):
             findings.note(name, "stable", f"speed {low:g}-{high:g} m/s frozen: "
                                           f"{_certificate_text(design.details['certified'])} (certified)")
             for row in rows:
+                if not row["scheduled"]:    # before, the summary said nothing of where a fixed one is stable
+                    findings.note(row["name"], "stable", f"speed {low:g}-{high:g} m/s frozen: stable at "
+                                                         f"{row['stable_speeds']} of {row['speeds']} samples")
                 if math.isfinite(row["worst_peak_gain"]):
-                    findings.note(row["name"], "peak", f"{row['worst_peak_gain']:.3g} m/N worst over {FROZEN_SPEEDS} "
+                    over = (f"{row['speeds']}" if row["stable_speeds"] == row["speeds"] else
+                            f"the {row['stable_speeds']} stable of {row['speeds']}")
+                    findings.note(row["name"], "peak", f"{row['worst_peak_gain']:.3g} m/N worst over {over} "
                                                        f"frozen speeds in [{low:g}, {high:g}] m/s")

@@ -105,19 +105,20 @@ def robustness_section(report, ds, title, out, stem, files, findings=None, certi
                 finite = ratio[np.isfinite(ratio)]
                 row.append(float(20 * np.log10(np.max(finite))) if finite.size else math.inf)
             rows.append(row)
-            _note_grid(findings, title, str(c), label, _in_words(findings, ds, x_dim, row[1 + bool(others)]), s, sub,
-                       certified)
+            _note_grid(findings, title, str(c), label, _in_words(findings, ds, x_dim, row[1 + bool(others)])
+                       + _sampled(ds, x_dim), s, sub, certified)
         if findings is not None and not certified and "open_loop_abscissa" in sub:
             stable = _stable_ranges(x, sub["open_loop_abscissa"].values < 0)
             findings.note("open loop", "stable", f"{title}" + (f" ({label})" if others else "") + ": "
-                          + _in_words(findings, ds, x_dim, stable) + " (at the samples)")
+                          + _in_words(findings, ds, x_dim, stable) + _sampled(ds, x_dim))
     axis = ds[x_dim].attrs.get("long_name", x_dim)
     header = ["controller"] + (["fixed"] if others else []) + [f"stable for {axis}"]
     if "stability_margin" in ds:
         header.append("min b(P, K) (0: unstable)")
         if "robustly_stable" in ds:
             header.append(f"guaranteed by delta_nu(P0, P) < b(P0, K) for {axis}")
-    header.append("max H2 norm (stable points)")
+    header.append("max H2 norm" + (f" [{ds['h2_norm'].attrs['units']}]" if ds["h2_norm"].attrs.get("units") else "")
+                  + " (stable points)")
     if "peak_gain" in ds:
         header.append("worst peak gain, closed / open loop [dB]")
     sec.table(header, rows)
@@ -143,6 +144,12 @@ def _certified_rows(entries, x_dim):
     return rows
 
 
+def _sampled(ds, x_dim):
+    """`` (at the 7 samples over 0 to 30000)``: the range a stable range read at the samples was looked for in."""
+    x = ds[x_dim].values
+    return f" (at the {x.size} samples over {float(np.min(x)):g} to {float(np.max(x)):g})"
+
+
 def _in_words(findings, ds, x_dim, ranges):
     """``cutting load (load[0]) [N/m]: 0 to 30000``: ranges of a grid axis in the study's words."""
     return f"{findings.title_of(x_dim) if findings is not None else x_dim}: {ranges}"
@@ -154,7 +161,7 @@ def _note_grid(findings, title, controller, fixed, stable, s, sub, certified):
         return
     where = f"{title}" + (f" ({fixed})" if fixed else "")
     if not certified:
-        findings.note(controller, "stable", f"{where}: {stable} (at the samples)")
+        findings.note(controller, "stable", f"{where}: {stable}")
     if "stability_margin" in s:
         findings.note(controller, "margin", f"{float(np.min(s['stability_margin'].values)):.3g} over {where}")
     if "peak_gain" in s:
@@ -406,7 +413,7 @@ def limit_section(report, study, controllers, spec, out, stem, files, findings=N
                 ranges = f"undecided ({error})"
             row.append(ranges)
             if findings is not None:
-                findings.note(name, "stable", f"{title}: {ranges} (certified)")
+                findings.note(name, "stable", f"{title}: {ranges} (certified over {spec.lower:g} to {spec.upper:g})")
         rows.append(row + [lim.note])
         if findings is not None:
             findings.note(name, "limit", _limit_text(study, spec, lim.limit))

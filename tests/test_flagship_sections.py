@@ -236,3 +236,17 @@ def test_startup_figure_shades_the_frozen_modes_above_the_converged_band(tmp_pat
     frequencies = drawn[0].axes[-1]
     assert [p for p in frequencies.patches if p.get_gid() == plots.BEYOND_BAND]
     assert "grey: above the converged band at the operating point (30 Hz)" in report.write(tmp_path / "r.html").read_text()
+
+
+def test_the_model_line_says_the_tension_is_r0_and_gives_the_running_tension(campaign):
+    """The study's tension is the static strain force R0 (MODEL.md section 1); on a counterweight (eta = 1) the
+    band runs at R0 + eta rho A c^2, 639 N for the rig's 300 N at 40 m/s. Before, "tension 300 N" alone."""
+    from sawblade.studies.run import _running_tension
+
+    _, sections, _ = campaign
+    text = html.unescape(sections["rig_a: Model and modes at the operating point"])
+    assert "tension (the static strain force R0) 300 N" in text and "running tension" not in text   # eta = 0
+    rig = sb.load_study(RIG)
+    rho_a = 7850.0 * 0.03 * 0.9e-3
+    expected = 300.0 + rho_a * 40.0 ** 2
+    assert _running_tension(rig.blade, rig.operation) == f" (running tension R0 + eta rho A c^2 = {expected:.6g} N)"

@@ -258,6 +258,12 @@ def run_study(study, out_dir, progress=None, log=None, scheduler=None, report=No
         return _run_study(study, out, progress, scheduler, report, sys.stderr if log is None else log)
 
 
+def _running_tension(blade, op):
+    """``" (running tension R0 + eta rho A c^2 = 307.5 N)"`` where the speed raises it (MODEL.md section 1), else ``""``."""
+    rise = op.eta * blade.mass_per_length * op.speed ** 2
+    return f" (running tension R0 + eta rho A c^2 = {op.tension + rise:.6g} N)" if rise > 0.0 else ""
+
+
 def _needs_band(study):
     """Whether a run draws or judges anything the converged band bears on."""
     a = study.analysis
@@ -296,7 +302,8 @@ def _run_study(study, out, progress, scheduler, report, log=None):
     sec.text(f"{b.model.capitalize()} of span {b.span:g} m, width {b.width:g} m, thickness {b.thickness:g} m; "
              + (f"{len(study.guides)} guides; " if study.guides else "")
              + "".join(f"{_end_text(end)}; " for end in study.ends)
-             + f"tension {op.tension:g} N, speed {op.speed:g} m/s, eta = {op.eta:g}, xi = {op.xi:g}; "
+             + f"tension (the static strain force R0) {op.tension:g} N, speed {op.speed:g} m/s, eta = {op.eta:g}, "
+             f"xi = {op.xi:g}{_running_tension(b, op)}; "
              f"{summary['basis']} basis with {summary['terms']} terms; {len(study.loads)} loads, "
              f"{len(study.actuators)} actuators, {len(study.sensors)} sensors.")
     crit = summary["critical_speed_m_s"]

@@ -378,3 +378,91 @@ def test_a_grid_built_directly_holds_arrays_and_still_runs():
     assert grid.names == ("speed",) and isinstance(grid.values[0], np.ndarray) and grid.shape == (2,)
     ds = sb.robustness_grid(_rig_study(), {"K": ct.ss([], [], [], [[0.0]])}, grid, progress=False)
     assert ds["stable"].shape[0] == 2
+
+
+def _limit(**fields):
+    from sawblade.study.spec import LimitSpec
+
+    return LimitSpec(**{"title": "t", "over": "load.0.value", "lower": 0.0, "upper": 10.0, **fields})
+
+
+def _ramp(**fields):
+    from sawblade.study.spec import RampSpec
+
+    return RampSpec(**{"title": "t", "start": 0.0, "stop": 40.0, "duration": 10.0, **fields})
+
+
+def _grid(**fields):
+    from sawblade.study.spec import GridSpec
+
+    return GridSpec(**{"title": "t", "names": ("speed",), "values": ([0.0, 10.0],), **fields})
+
+
+def _synthesis(**fields):
+    from sawblade.study.spec import SynthesisSpec
+
+    return SynthesisSpec(**{"title": "t", "controller": "lqg", "over": "speed", "values": (0.0, 10.0), **fields})
+
+
+def _robustness(**fields):
+    from sawblade.study.spec import Robustness
+
+    return Robustness(**fields)
+
+
+#: (id, a spec built directly with one nonsense field, words the message holds); before, each was taken as given
+#: and ended in a traceback deep inside robustness_grid, limit_section or simulate_ramp, or a silent wrong result
+SPEC_FIELDS = [
+    ("limit-tolerance-0", lambda: _limit(tolerance=0.0), "robustness.limit.tolerance = 0.0: allowed range is (0, 0.1)"),
+    ("limit-tolerance-2", lambda: _limit(tolerance=2.0), "robustness.limit.tolerance = 2.0"),
+    ("limit-tolerance-nan", lambda: _limit(tolerance=float("nan")), "robustness.limit.tolerance = nan"),
+    ("limit-samples-0", lambda: _limit(samples=0), "robustness.limit.samples = 0"),
+    ("limit-samples-float", lambda: _limit(samples=2.5), "robustness.limit.samples = 2.5: expected an integer"),
+    ("limit-locus-1", lambda: _limit(locus=1), "robustness.limit.locus = 1: a root locus needs at least 2"),
+    ("limit-locus-negative", lambda: _limit(locus=-3), "robustness.limit.locus = -3"),
+    ("limit-upper-below", lambda: _limit(upper=-1.0), "robustness.limit.upper = -1: must exceed lower = 0"),
+    ("limit-upper-nan", lambda: _limit(upper=float("nan")), "robustness.limit.upper = nan"),
+    ("limit-lower-text", lambda: _limit(lower="0"), "robustness.limit.lower = '0': expected a number"),
+    ("limit-margin-negative", lambda: _limit(margin=-1.0), "robustness.limit.margin = -1: allowed range is [0,"),
+    ("limit-over-unknown", lambda: _limit(over="blade.width"), "robustness.limit.over = 'blade.width'"),
+    ("limit-convergence-text", lambda: _limit(convergence="no"), "robustness.limit.convergence"),
+    ("limit-name", lambda: _limit(samples=1, name="robustness.limit[2]"), "robustness.limit[2].samples = 1"),
+    ("ramp-duration-0", lambda: _ramp(duration=0.0), "ramp.duration = 0"),
+    ("ramp-duration-nan", lambda: _ramp(duration=float("nan")), "ramp.duration = nan"),
+    ("ramp-start-negative", lambda: _ramp(start=-5.0), "ramp.start = -5"),
+    ("ramp-hold-negative", lambda: _ramp(hold=-1.0), "ramp.hold = -1.0: allowed range is [0, 10000] s"),
+    ("ramp-intensity-0", lambda: _ramp(intensity=0.0), "ramp.intensity = 0.0: allowed range is (0,"),
+    ("ramp-amplitude-nan", lambda: _ramp(amplitude=float("nan")), "ramp.amplitude = nan"),
+    ("ramp-disturbance", lambda: _ramp(disturbance="noise"), "ramp.disturbance = 'noise': allowed values are"),
+    ("ramp-modes-0", lambda: _ramp(modes=0), "ramp.modes = 0"),
+    ("ramp-seed-negative", lambda: _ramp(seed=-1), "ramp.seed = -1"),
+    ("ramp-controllers-text", lambda: _ramp(controllers="lqg"), "ramp.controllers = 'lqg': expected a list"),
+    ("grid-empty", lambda: _grid(values=([],)), "speed"),
+    ("grid-nan", lambda: _grid(values=([0.0, float("nan")],)), "speed"),
+    ("grid-mismatch", lambda: _grid(names=("speed", "tension")), "Grid values"),
+    ("grid-title", lambda: _grid(title=None), "robustness.grid.title = None: expected a string"),
+    ("synthesis-nan", lambda: _synthesis(values=(float("nan"),)), "robustness.synthesis.values"),
+    ("synthesis-empty", lambda: _synthesis(values=()), "robustness.synthesis.values"),
+    ("synthesis-over", lambda: _synthesis(over=3), "robustness.synthesis.over = 3: expected a string"),
+    ("robustness-flag", lambda: _robustness(margin="no"), "robustness.margin"),
+    ("robustness-controllers", lambda: _robustness(controllers="lqg"), "robustness.controllers = 'lqg'"),
+    ("robustness-limits", lambda: _robustness(limits=({"over": "speed"},)), "robustness.limits[0]"),
+    ("robustness-grids", lambda: _robustness(grids="speed"), "robustness.grids = 'speed'"),
+]
+
+
+@pytest.mark.parametrize("build, words", [case[1:] for case in SPEC_FIELDS], ids=[case[0] for case in SPEC_FIELDS])
+def test_study_specs_built_directly_refuse_nonsense_fields(build, words):
+    with pytest.raises(StudyError) as error:
+        build()
+    message = str(error.value)
+    assert words in message and "\n" not in message
+
+
+def test_study_specs_built_directly_keep_good_fields():
+    limit = _limit(tolerance=1e-3, samples=5, locus=0, margin=0.5, lower=1, upper=2)
+    assert (limit.lower, limit.upper, limit.tolerance, limit.margin) == (1.0, 2.0, 1e-3, 0.5)
+    ramp = _ramp(hold=1, controllers=["lqg"], disturbance="random", modes=4, seed=7)
+    assert ramp.controllers == ("lqg",) and ramp.hold == 1.0 and ramp.ramp().duration == 10.0
+    assert _grid().grid().names == ("speed",) and _synthesis().values == (0.0, 10.0)
+    assert _robustness(limits=[limit], controllers=["lqg"]).limits == (limit,)

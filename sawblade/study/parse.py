@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..blade import (BASES, BLADE_MODELS, LOAD_KINDS, Actuator, Blade, Damping, Discretisation, Disturbance, Guide,
                      Load, Material, Operation, Sensor, Stress, check_range, end_kinds)
-from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_RATE, MAX_TERMS, brief
+from ..bounds import MAX_COUNT, MAX_GRID_POINTS, MAX_LIST, MAX_PLATE_TERMS, MAX_TERMS, brief
 from ..errors import StudyError
 from ..units import to_si, to_si_any, unit_label
 from .read import check_depth, read_toml
@@ -41,7 +41,8 @@ from .placement import placement_settings
 from .spec import (BLADE_UNITS, KEYS, MATERIAL_UNITS, OPERATION_ALIASES, OPERATION_UNITS,
                    PLATE_EDGES, SECTIONS, STRESS_KEYS, TRANSDUCER_UNITS, Analysis, ConvergeSpec,
                    FrequencyResponseSpec, GridSpec, LimitSpec, RampSpec, Robustness, SweepSpec, SynthesisSpec, integer,
-                   check_actuator_keys, load_unit, transducer_unit)
+                   check_actuator_keys, check_limit_over, check_limit_range, check_limit_search, load_unit,
+                   transducer_unit)
 
 __all__ = ["Study", "load_study", "parse_study", "tension_si"]
 
@@ -839,36 +840,26 @@ def _parse_robustness(table, core):
         over, unit = _parameter(core, f"{name}.over", item["over"])
         values = _axis_values(core, f"{name}.values", over, item["values"], unit)
         title = _string(item, name, "title", f"Synthesis x analysis over {over} ({controller})")
-        synthesis.append(SynthesisSpec(title, controller, over, tuple(float(v) for v in values)))
+        synthesis.append(SynthesisSpec(title, controller, over, tuple(float(v) for v in values), name=name))
     limits = []
     for name, item in _sub_tables(table, "robustness", "limit"):
         if "over" not in item or "upper" not in item:
             raise StudyError(f"{name}: needs over (an affine parameter such as 'load.0.value') and upper")
         over, unit = _parameter(core, f"{name}.over", item["over"])
-        if over not in OPERATION_ALIASES and not re.fullmatch(r"load\.\d+\.value", over):
-            raise StudyError(f"{name}.over = {item['over']!r}: a stability limit is searched over a parameter that "
-                             f"enters the model affinely ({', '.join(OPERATION_ALIASES)} or load.K.value)")
+        check_limit_over(name, over, item["over"])
         lower = _number(item, name, "lower", unit, 0.0)
         upper = _number(item, name, "upper", unit)
-        if not upper > lower:
-            raise StudyError(f"{name}.upper = {upper:g}: must exceed lower = {lower:g}")
+        lower, upper = check_limit_range(name, lower, upper)
         for end, value in (("lower", lower), ("upper", upper)):
             try:
                 _parse_core(core._edited(over, value, drop_analysis=True), core.source)
             except StudyError as error:
                 raise StudyError(f"{name}.{end}: {error}") from None
-        tolerance = _number(item, name, "tolerance", "1", 1e-4)
-        if not 0.0 < tolerance < 0.1:
-            raise StudyError(f"{name}.tolerance = {tolerance!r}: allowed range is (0, 0.1) (relative)")
-        samples = integer(f"{name}.samples", item.get("samples", 21), 2, MAX_COUNT)
-        locus = integer(f"{name}.locus", item.get("locus", 41), 0, MAX_COUNT)
-        if locus == 1:
-            raise StudyError(f"{name}.locus = 1: a root locus needs at least 2 points (0 for none)")
-        margin = _number(item, name, "margin", "1/s", 0.0)
-        if not 0.0 <= margin <= MAX_RATE:  # a decay faster than the fastest pole a transducer may have: none has it
-            raise StudyError(f"{name}.margin = {margin:g}: allowed range is [0, {MAX_RATE:g}] 1/s")
+        tolerance, samples, locus, margin = check_limit_search(
+            name, _number(item, name, "tolerance", "1", 1e-4), item.get("samples", 21), item.get("locus", 41),
+            _number(item, name, "margin", "1/s", 0.0))
         title = _string(item, name, "title", f"Largest stable {over}")
         limits.append(LimitSpec(title, over, lower, upper, tolerance, samples, locus, margin,
-                                _flag(item, name, "convergence", True)))
+                                _flag(item, name, "convergence", True), name=name))
     return Robustness(controllers=names, grids=tuple(grids), synthesis=tuple(synthesis), limits=tuple(limits),
                       **flags)

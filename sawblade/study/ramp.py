@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import math
 
-from ..blade import MAX_LOAD
 from ..bounds import MAX_MODES, MAX_RAMP_SECONDS, brief, check_within_grid
 from ..errors import StudyError
-from ..units import to_si, unit_label
+from ..units import to_si
 from .controllers import controller_settings
-from .spec import KEYS, RAMP_DISTURBANCES, RampSpec, integer
+from .spec import KEYS, MAX_SEED, RAMP_AMOUNTS, RampSpec, check_ramp_amount, check_ramp_disturbance, integer
 from .tables import bare_number, controller_names, number_of, section_table, string_of
 
 __all__ = ["parse_ramp_table"]
@@ -48,13 +47,9 @@ def _speed(value):
     return start, stop, seconds
 
 
-def _non_negative(table, key, unit, default, high, open_zero=False):
-    value = number_of(table, "ramp", key, unit, default)
-    if not math.isfinite(value) or value < 0 or (open_zero and value == 0) or value > high:
-        bound = f"{'(' if open_zero else '['}0, {high:g}]"
-        raise StudyError(f"ramp.{key} = {brief(table.get(key))}: allowed range is {bound} "
-                         f"{unit_label(unit)}")
-    return value
+def _amount(table, key, default):
+    """``ramp.KEY`` (``hold``, ``intensity``, ``amplitude``) in SI, in its range of :data:`RAMP_AMOUNTS`."""
+    return check_ramp_amount(key, number_of(table, "ramp", key, RAMP_AMOUNTS[key][0], default), table.get(key))
 
 
 def parse_ramp_table(table, core):
@@ -87,9 +82,7 @@ def parse_ramp_table(table, core):
             check_within_grid(grid, start, stop, f"ramp.speed = {brief(table['speed'])}",
                               f"[[controller]] {controller['name']!r}")
     disturbance = string_of(table, "ramp", "disturbance", None)
-    if disturbance is not None and disturbance not in RAMP_DISTURBANCES:
-        raise StudyError(f"ramp.disturbance = {disturbance!r}: allowed values are "
-                         f"{', '.join(map(repr, RAMP_DISTURBANCES))}")
+    check_ramp_disturbance(disturbance)
     if not core.disturbances:
         raise StudyError("[ramp] needs a [[disturbance]] (the force applied through the ramp)")
     modes = table.get("modes")
@@ -97,11 +90,9 @@ def parse_ramp_table(table, core):
         modes = integer("ramp.modes", modes, 1, MAX_MODES)
     title = string_of(table, "ramp", "title", f"Start-up: {start:g} to {stop:g} m/s in {seconds:g} s")
     spec = RampSpec(title=title, start=start, stop=stop, duration=seconds,
-                    hold=_non_negative(table, "hold", "s", 0.0, MAX_RAMP_SECONDS), controllers=names,
-                    disturbance=disturbance,
-                    intensity=_non_negative(table, "intensity", "N**2*s", 1.0, MAX_LOAD**2, open_zero=True),
-                    amplitude=_non_negative(table, "amplitude", "N", 1.0, MAX_LOAD, open_zero=True), modes=modes,
-                    seed=integer("ramp.seed", table.get("seed", 0), 0, 2**32 - 1))
+                    hold=_amount(table, "hold", 0.0), controllers=names, disturbance=disturbance,
+                    intensity=_amount(table, "intensity", 1.0), amplitude=_amount(table, "amplitude", 1.0),
+                    modes=modes, seed=integer("ramp.seed", table.get("seed", 0), 0, MAX_SEED))
     kinds = {disturbance} if disturbance is not None else {d.kind for d in core.disturbances}
     for key, kind in (("amplitude", "sinusoid"), ("intensity", "random"), ("seed", "random")):
         if key in table and kind not in kinds:   # it would be ignored

@@ -5,15 +5,21 @@ Each is built by :mod:`.parse` from its table, with every key checked and SI uni
 
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import dataclass
 
-from ..blade import BASES, LOAD_UNITS, check_range
-from ..bounds import HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, brief
+from ..blade import BASES, LOAD_UNITS, MAX_LOAD, check_range
+from ..bounds import (HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_RAMP_SECONDS, MAX_RATE, brief,
+                      check_flag, check_number)
 from ..errors import StudyError
+from ..units import unit_label
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
            "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "RampSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",
-           "transducer_unit", "RAMP_DISTURBANCES", "ACTUATOR_MODEL_KEYS", "check_actuator_keys"]
+           "transducer_unit", "RAMP_DISTURBANCES", "ACTUATOR_MODEL_KEYS", "check_actuator_keys", "MAX_LIMIT_TOLERANCE",
+           "MAX_SEED", "RAMP_AMOUNTS", "check_limit_over", "check_limit_range", "check_limit_search",
+           "check_ramp_amount", "check_ramp_disturbance"]
 
 SECTIONS = ("blade", "material", "operation", "discretisation", "stress", "damping", "load", "guide", "end", "actuator",
             "sensor", "disturbance", "controller", "analysis", "robustness", "placement", "ramp")
@@ -316,6 +322,60 @@ class Analysis:
         object.__setattr__(self, "sweeps", tuple(self.sweeps))
 
 
+def _text(key, value):
+    """``value`` if it is a string, else a :class:`StudyError`."""
+    if not isinstance(value, str):
+        raise StudyError(f"{key} = {brief(value)}: expected a string")
+    return value
+
+
+def _texts(key, values):
+    """``tuple(values)`` if it is a list or tuple of strings, else a :class:`StudyError`."""
+    if isinstance(values, (str, dict)) or not isinstance(values, (list, tuple)):
+        raise StudyError(f"{key} = {brief(values)}: expected a list of names")
+    for k, value in enumerate(values):
+        _text(f"{key}[{k}]", value)
+    return tuple(values)
+
+
+#: ``[[robustness.limit]] tolerance``: the relative width of the bisection's final bracket lies in (0, this)
+MAX_LIMIT_TOLERANCE = 0.1
+
+
+def check_limit_over(name, over, given=None):
+    """``over`` if a stability limit may be searched over it (it enters the model affinely: an operation
+    parameter or ``load.K.value``), else a :class:`StudyError` showing ``given`` (``over`` if None)."""
+    if not isinstance(over, str) or (over not in OPERATION_ALIASES and not re.fullmatch(r"load\.\d+\.value", over)):
+        raise StudyError(f"{name}.over = {(over if given is None else given)!r}: a stability limit is searched over a "
+                         f"parameter that enters the model affinely ({', '.join(OPERATION_ALIASES)} or load.K.value)")
+    return over
+
+
+def check_limit_range(name, lower, upper):
+    """``(lower, upper)`` as floats if both are finite and ``upper > lower``, else a :class:`StudyError`."""
+    lower, upper = check_number(f"{name}.lower", lower), check_number(f"{name}.upper", upper)
+    if not upper > lower:
+        raise StudyError(f"{name}.upper = {upper:g}: must exceed lower = {lower:g}")
+    return lower, upper
+
+
+def check_limit_search(name, tolerance, samples, locus, margin):
+    """``(tolerance, samples, locus, margin)`` of a ``[[robustness.limit]]`` if each is in its range, else a
+    :class:`StudyError` naming the key: tolerance in (0, :data:`MAX_LIMIT_TOLERANCE`), samples in [2, MAX_COUNT],
+    locus 0 or in [2, MAX_COUNT], margin in [0, MAX_RATE] 1/s."""
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) \
+            or not 0.0 < tolerance < MAX_LIMIT_TOLERANCE:
+        raise StudyError(f"{name}.tolerance = {tolerance!r}: allowed range is (0, {MAX_LIMIT_TOLERANCE:g}) (relative)")
+    samples = integer(f"{name}.samples", samples, 2, MAX_COUNT)
+    locus = integer(f"{name}.locus", locus, 0, MAX_COUNT)
+    if locus == 1:
+        raise StudyError(f"{name}.locus = 1: a root locus needs at least 2 points (0 for none)")
+    margin = check_number(f"{name}.margin", margin)
+    if not 0.0 <= margin <= MAX_RATE:  # a decay faster than the fastest pole a transducer may have: none has it
+        raise StudyError(f"{name}.margin = {margin:g}: allowed range is [0, {MAX_RATE:g}] 1/s")
+    return float(tolerance), samples, locus, margin
+
+
 # -- the study ----------------------------------------------------------------
 @dataclass(frozen=True)
 class GridSpec:
@@ -335,6 +395,13 @@ class GridSpec:
     names: tuple
     values: tuple
 
+    def __post_init__(self):
+        # built directly too (robustness_grid's callers): the Grid's checks, names and values as a Grid holds them
+        _text("robustness.grid.title", self.title)
+        grid = self.grid()
+        object.__setattr__(self, "names", grid.names)
+        object.__setattr__(self, "values", grid.values)
+
     def grid(self):
         """The :class:`~sawblade.grid.Grid`."""
         from ..grid import Grid
@@ -350,6 +417,19 @@ class SynthesisSpec:
     controller: str
     over: str
     values: tuple
+    name: str = "robustness.synthesis"
+
+    def __post_init__(self):
+        from ..grid import parse_axis
+
+        for key in ("title", "controller", "over"):
+            _text(f"{self.name}.{key}", getattr(self, key))
+        if isinstance(self.values, str):
+            raise StudyError(f"{self.name}.values = {brief(self.values)}: expected a list of numbers")
+        values = parse_axis(f"{self.name}.values", self.values)
+        if values.size > MAX_COUNT:
+            raise StudyError(f"{self.name}.values: {values.size} values; allowed: at most {MAX_COUNT}")
+        object.__setattr__(self, "values", tuple(float(v) for v in values))
 
 
 @dataclass(frozen=True)
@@ -387,6 +467,18 @@ class LimitSpec:
     locus: int = 41
     margin: float = 0.0
     convergence: bool = True
+    name: str = "robustness.limit"
+
+    def __post_init__(self):
+        name = self.name
+        _text(f"{name}.title", self.title)
+        check_limit_over(name, self.over)
+        lower, upper = check_limit_range(name, self.lower, self.upper)
+        tolerance, samples, locus, margin = check_limit_search(name, self.tolerance, self.samples, self.locus,
+                                                               self.margin)
+        for key, value in (("lower", lower), ("upper", upper), ("tolerance", tolerance), ("margin", margin),
+                           ("convergence", check_flag(f"{name}.convergence", self.convergence))):
+            object.__setattr__(self, key, value)
 
 
 @dataclass(frozen=True)
@@ -418,9 +510,48 @@ class Robustness:
     synthesis: tuple = ()
     limits: tuple = ()
 
+    def __post_init__(self):
+        key = "robustness"
+        if self.controllers is not None:
+            object.__setattr__(self, "controllers", _texts(f"{key}.controllers", self.controllers))
+        for flag in ("margin", "nugap", "peak_gain", "certify"):
+            object.__setattr__(self, flag, check_flag(f"{key}.{flag}", getattr(self, flag)))
+        for field, kind in (("grids", GridSpec), ("synthesis", SynthesisSpec), ("limits", LimitSpec)):
+            items = getattr(self, field)
+            if isinstance(items, (str, dict)) or not isinstance(items, (list, tuple)):
+                raise StudyError(f"{key}.{field} = {brief(items)}: expected a tuple of {kind.__name__}")
+            for k, item in enumerate(items):
+                if not isinstance(item, kind):
+                    raise StudyError(f"{key}.{field}[{k}] = {brief(item)}: expected a {kind.__name__}")
+            object.__setattr__(self, field, tuple(items))
+
 
 #: ``[ramp] disturbance``: the force applied at the study's disturbance points through the ramp.
 RAMP_DISTURBANCES = ("impulse", "sinusoid", "random")
+#: ``[ramp] hold``, ``intensity`` and ``amplitude``: (SI unit, largest value, whether 0 is refused)
+RAMP_AMOUNTS = {"hold": ("s", MAX_RAMP_SECONDS, False), "intensity": ("N**2*s", MAX_LOAD**2, True),
+                "amplitude": ("N", MAX_LOAD, True)}
+#: ``[ramp] seed``: the largest seed of the random forces (numpy's seeds are 32-bit)
+MAX_SEED = 2**32 - 1
+
+
+def check_ramp_amount(key, value, given=None):
+    """``float(value)`` if it is a finite ``ramp.KEY`` (``hold``, ``intensity``, ``amplitude``) in its range of
+    :data:`RAMP_AMOUNTS`, else a :class:`StudyError` showing ``given`` (the value as written; ``value`` if None)."""
+    unit, high, open_zero = RAMP_AMOUNTS[key]
+    good = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not good or value < 0 or (open_zero and value == 0) or value > high:
+        bound = f"{'(' if open_zero else '['}0, {high:g}]"
+        raise StudyError(f"ramp.{key} = {brief(value if given is None else given)}: allowed range is {bound} "
+                         f"{unit_label(unit)}")
+    return float(value)
+
+
+def check_ramp_disturbance(value):
+    """``value`` if it is None or one of :data:`RAMP_DISTURBANCES`, else a :class:`StudyError`."""
+    if value is not None and value not in RAMP_DISTURBANCES:
+        raise StudyError(f"ramp.disturbance = {value!r}: allowed values are {', '.join(map(repr, RAMP_DISTURBANCES))}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -461,6 +592,22 @@ class RampSpec:
     amplitude: float = 1.0
     modes: int | None = None
     seed: int = 0
+
+    def __post_init__(self):
+        # the file's ramp.speed START:STOP:SECONDS are these three: built directly, each named by its field
+        _text("ramp.title", self.title)
+        for key in ("start", "stop"):
+            object.__setattr__(self, key, check_number(f"ramp.{key}", getattr(self, key), 0.0, unit="m/s",
+                                                       why="the band travels in +x"))
+        object.__setattr__(self, "duration", check_number("ramp.duration", self.duration, 0.0, MAX_RAMP_SECONDS,
+                                                          low_open=True, unit="s"))
+        for key in RAMP_AMOUNTS:
+            object.__setattr__(self, key, check_ramp_amount(key, getattr(self, key)))
+        object.__setattr__(self, "controllers", _texts("ramp.controllers", self.controllers))
+        check_ramp_disturbance(self.disturbance)
+        if self.modes is not None:
+            integer("ramp.modes", self.modes, 1, MAX_MODES)
+        integer("ramp.seed", self.seed, 0, MAX_SEED)
 
     def ramp(self):
         """The :class:`~sawblade.closedloop.ramp.SpeedRamp`."""

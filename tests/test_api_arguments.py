@@ -413,8 +413,11 @@ def _robustness(**fields):
 #: (id, a spec built directly with one nonsense field, words the message holds); before, each was taken as given
 #: and ended in a traceback deep inside robustness_grid, limit_section or simulate_ramp, or a silent wrong result
 SPEC_FIELDS = [
-    ("limit-tolerance-0", lambda: _limit(tolerance=0.0), "robustness.limit.tolerance = 0.0: allowed range is (0, 0.1)"),
-    ("limit-tolerance-2", lambda: _limit(tolerance=2.0), "robustness.limit.tolerance = 2.0"),
+    ("limit-tolerance-0", lambda: _limit(tolerance=0.0), "robustness.limit.tolerance = 0: allowed range is [1e-15, 0.1]"),
+    # below 1e-15 the narrowed bracket reaches neighbouring doubles and never meets its width: before, accepted
+    ("limit-tolerance-below-rounding", lambda: _limit(tolerance=1e-300),
+     "robustness.limit.tolerance = 1e-300: allowed range is [1e-15, 0.1]"),
+    ("limit-tolerance-2", lambda: _limit(tolerance=2.0), "robustness.limit.tolerance = 2: allowed range"),
     ("limit-tolerance-nan", lambda: _limit(tolerance=float("nan")), "robustness.limit.tolerance = nan"),
     ("limit-samples-0", lambda: _limit(samples=0), "robustness.limit.samples = 0"),
     ("limit-samples-float", lambda: _limit(samples=2.5), "robustness.limit.samples = 2.5: expected an integer"),

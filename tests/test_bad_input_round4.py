@@ -62,6 +62,11 @@ CASES = [
     case("controller-file-sample-rate-not-a-number", ["analyse", "{study}", "--controller", "{K}"],
          ["K.json: settings.sample_rate = 'fast': expected a positive number of Hz"],
          K=dict(bad.GOOD_K, settings={"sample_rate": "fast"}, discrete=bad.GOOD_KD)),
+    # -- a limit's tolerance below rounding: before, taken by the file and refused mid-run as "tolerance = 1e-300",
+    # naming no key, after the report's first sections
+    case("limit-tolerance-below-rounding", ["run", "{study}", "--out", "{tmp}/report"],
+         ["study.toml: robustness.limit[0].tolerance = 1e-300: allowed range is [1e-15, 0.1]"],
+         extra="\n[[robustness.limit]]\ntitle = 'x'\nover = 'speed'\nupper = '60 m/s'\ntolerance = 1e-300\n"),
     case("run-terms-beyond-the-refined-bound", ["run", "{study}", "--out", "{tmp}/report"],
          ["study.toml: discretisation.terms = 300", "refined everywhere for the error estimate", "at most 400"],
          replace=[("terms = 12", "terms = 300")]),

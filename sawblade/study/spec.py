@@ -11,13 +11,13 @@ from dataclasses import dataclass
 
 from ..blade import BASES, LOAD_UNITS, MAX_LOAD, check_range
 from ..bounds import (HIGHEST_HZ, LOWEST_HZ, MAX_COUNT, MAX_FREQUENCIES, MAX_MODES, MAX_RAMP_SECONDS, MAX_RATE, brief,
-                      check_flag, check_number)
+                      check_bisection_tolerance, check_flag, check_number)
 from ..errors import StudyError
 from ..units import unit_label
 
 __all__ = ["Analysis", "SweepSpec", "ConvergeSpec", "FrequencyResponseSpec", "load_unit", "integer", "Robustness",
            "Campaign", "GridSpec", "SynthesisSpec", "LimitSpec", "RampSpec", "KEYS", "SECTIONS", "ARRAY_SECTIONS",
-           "transducer_unit", "RAMP_DISTURBANCES", "ACTUATOR_MODEL_KEYS", "check_actuator_keys", "MAX_LIMIT_TOLERANCE",
+           "transducer_unit", "RAMP_DISTURBANCES", "ACTUATOR_MODEL_KEYS", "check_actuator_keys",
            "MAX_SEED", "RAMP_AMOUNTS", "check_limit_over", "check_limit_range", "check_limit_search",
            "check_ramp_amount", "check_ramp_disturbance"]
 
@@ -339,9 +339,6 @@ def _texts(key, values):
 
 
 #: ``[[robustness.limit]] tolerance``: the relative width of the bisection's final bracket lies in (0, this)
-MAX_LIMIT_TOLERANCE = 0.1
-
-
 def check_limit_over(name, over, given=None):
     """``over`` if a stability limit may be searched over it (it enters the model affinely: an operation
     parameter or ``load.K.value``), else a :class:`StudyError` showing ``given`` (``over`` if None)."""
@@ -361,11 +358,10 @@ def check_limit_range(name, lower, upper):
 
 def check_limit_search(name, tolerance, samples, locus, margin):
     """``(tolerance, samples, locus, margin)`` of a ``[[robustness.limit]]`` if each is in its range, else a
-    :class:`StudyError` naming the key: tolerance in (0, :data:`MAX_LIMIT_TOLERANCE`), samples in [2, MAX_COUNT],
+    :class:`StudyError` naming the key: tolerance in [1e-15, 0.1] (:func:`~sawblade.bounds.check_bisection_tolerance`:
+    below, the bracket would reach neighbouring doubles and never narrow further), samples in [2, MAX_COUNT],
     locus 0 or in [2, MAX_COUNT], margin in [0, MAX_RATE] 1/s."""
-    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) \
-            or not 0.0 < tolerance < MAX_LIMIT_TOLERANCE:
-        raise StudyError(f"{name}.tolerance = {tolerance!r}: allowed range is (0, {MAX_LIMIT_TOLERANCE:g}) (relative)")
+    tolerance = check_bisection_tolerance(f"{name}.tolerance", tolerance)   # the narrowing's own range
     samples = integer(f"{name}.samples", samples, 2, MAX_COUNT)
     locus = integer(f"{name}.locus", locus, 0, MAX_COUNT)
     if locus == 1:

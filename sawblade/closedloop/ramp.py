@@ -523,8 +523,6 @@ def simulate_ramp(model, ramp, controller=None, disturbances=None, performance=N
     """
     keep_states = check_flag("keep_states", keep_states)
     check_progress(progress)
-    import warnings
-
     if hasattr(model, "model") and hasattr(model, "disturbances") and callable(model.model):
         study = model
         model = study.model()

@@ -338,7 +338,6 @@ def _texts(key, values):
     return tuple(values)
 
 
-#: ``[[robustness.limit]] tolerance``: the relative width of the bisection's final bracket lies in (0, this)
 def check_limit_over(name, over, given=None):
     """``over`` if a stability limit may be searched over it (it enters the model affinely: an operation
     parameter or ``load.K.value``), else a :class:`StudyError` showing ``given`` (``over`` if None)."""
@@ -422,9 +421,7 @@ class SynthesisSpec:
             _text(f"{self.name}.{key}", getattr(self, key))
         if isinstance(self.values, str):
             raise StudyError(f"{self.name}.values = {brief(self.values)}: expected a list of numbers")
-        values = parse_axis(f"{self.name}.values", self.values)
-        if values.size > MAX_COUNT:
-            raise StudyError(f"{self.name}.values: {values.size} values; allowed: at most {MAX_COUNT}")
+        values = parse_axis(f"{self.name}.values", self.values)   # at most MAX_COUNT
         object.__setattr__(self, "values", tuple(float(v) for v in values))
 
 

@@ -96,12 +96,12 @@ def parse_axis(name, spec):
                              "a number)")
         values = np.linspace(start, stop, count)
     else:
-        if isinstance(spec, (list, tuple)) and len(spec) > MAX_COUNT:
-            raise StudyError(f"{name}: {len(spec)} values; allowed: at most {MAX_COUNT}")
         try:
             values = np.atleast_1d(np.asarray(spec, dtype=float))
         except (TypeError, ValueError):
             raise StudyError(f"{name} = {brief(spec)}: expected 'START:STOP:COUNT' or a list of numbers") from None
+        if values.size > MAX_COUNT:   # a list's or an array's
+            raise StudyError(f"{name}: {values.size} values; allowed: at most {MAX_COUNT}")
     if values.ndim != 1 or values.size == 0:
         raise StudyError(f"{name} = {brief(spec)}: expected a non-empty list of numbers")
     if not np.all(np.isfinite(values)):
@@ -146,10 +146,7 @@ class Grid:
             if isinstance(axis, str):
                 raise StudyError(f"{name} = {brief(axis)}: expected a list of numbers (Grid.from_axes parses "
                                  "'START:STOP:COUNT')")
-        arrays = tuple(parse_axis(name, axis) for name, axis in zip(names, values))
-        for name, axis in zip(names, arrays):
-            if axis.size > MAX_COUNT:
-                raise StudyError(f"{name}: {axis.size} values; allowed: at most {MAX_COUNT}")
+        arrays = tuple(parse_axis(name, axis) for name, axis in zip(names, values))   # each at most MAX_COUNT
         points = math.prod(axis.size for axis in arrays)
         if points > MAX_GRID_POINTS:
             raise StudyError(f"Grid: {points} points; allowed: at most {MAX_GRID_POINTS}")

@@ -63,6 +63,11 @@ def _scale(scale):
     return values
 
 
+def _band(poles, scale):
+    """:func:`axis_band` of poles and a scale already checked (:func:`_poles`, :func:`_scale`)."""
+    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * scale
+
+
 def axis_band(poles, scale=0.0):
     """Half-width [1/s] of the band around the imaginary axis in which each of ``poles`` counts as on it.
 
@@ -75,41 +80,37 @@ def axis_band(poles, scale=0.0):
         For poles that are not numbers, or a ``scale`` that is not finite and >= 0 (every function here checks
         its arguments so).
     """
-    poles = _poles(poles)
-    return AXIS_RTOL * np.maximum(np.abs(poles), AXIS_FLOOR) + AXIS_ATOL * _scale(scale)
+    return _band(_poles(poles), _scale(scale))
 
 
 def stability_slack(poles, scale=0.0):
     """How far [1/s] each pole lies left of the imaginary-axis band (positive: the stable side)."""
     poles = _poles(poles)
-    return -(poles.real + axis_band(poles, scale))
+    return -(poles.real + _band(poles, _scale(scale)))
 
 
 def is_stable(poles, scale=0.0):
     """All poles strictly left of the imaginary-axis band (no poles: stable)."""
-    poles = _poles(poles)
-    if poles.size == 0:
-        _scale(scale)
-        return True
-    return bool(np.all(stability_slack(poles, scale) > 0))
+    poles, scale = _poles(poles), _scale(scale)
+    return bool(poles.size == 0 or np.all(-(poles.real + _band(poles, scale)) > 0))
 
 
 def on_axis(poles, scale=0.0):
     """Which poles lie in the imaginary-axis band (boolean array)."""
     poles = _poles(poles)
-    return np.abs(poles.real) <= axis_band(poles, scale)
+    return np.abs(poles.real) <= _band(poles, _scale(scale))
 
 
 def right_of_axis(poles, scale=0.0):
     """Which poles lie strictly right of the imaginary-axis band (boolean array)."""
     poles = _poles(poles)
-    return poles.real > axis_band(poles, scale)
+    return poles.real > _band(poles, _scale(scale))
 
 
 def on_or_right_of_axis(poles, scale=0.0):
     """Which poles are not stable: in the band or right of it (boolean array)."""
     poles = _poles(poles)
-    return poles.real >= -axis_band(poles, scale)
+    return poles.real >= -_band(poles, _scale(scale))
 
 
 #: the left and right eigenvectors of the plants tested (a plant is tested from its inputs and its outputs,

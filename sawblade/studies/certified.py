@@ -26,7 +26,7 @@ class DesignPointCertificates:
     nested intervals (the cutting load 0-30 kN/m of the H2 grid inside the
     0-60 kN/m of the limit): the widest interval asked for (:meth:`plan`) is
     certified and the others are read off it
-    (:meth:`sawblade.closedloop.certify.StabilityCertificate.restricted`).
+    (:meth:`sawblade.closedloop.guardian.StabilityCertificate.restricted`).
 
     Parameters
     ----------

@@ -64,6 +64,8 @@ _DEFAULTS = {"damping_ratio": 0.7, "state_weight": 1e8, "control_weight": 1.0, "
 
 #: the largest gamma / gamma_min a design may ask for (beyond it the controller is practically zero)
 MAX_FACTOR = 100.0
+
+
 def _number(table, key, low=None, *, low_open=False, required=False, kind=None, high=None):
     name = f"controller.{key}"
     if key not in table:

@@ -158,13 +158,13 @@ def control_section(report, study, out, files, band=None, findings=None, progres
     sensor = study.sensors[0]
     measured = "m" if sensor.measures == "position" else "m/s"
     # a sensor's output unit is not part of a study: the measured unit at gain 1, else "output units"
-    scale = measured if sensor.gain == 1.0 else f"{sensor.gain:g} output units per {measured}"
     fig = plots.time_histories([{"ylabel": f"sensor 0 output\n[{measured if sensor.gain == 1.0 else 'output units'}]",
                                  "curves": [(t, y_open, "open loop"), (t, y_closed, "closed loop")]}],
                                title=f"{name}: impulse of 1 {unit} s at actuator 0")
     figure = save_figure(files, out / "control_impulse.png", fig)
     sec.figure(figure, f"Impulse response from actuator 0 (1 {unit} s of its command) to sensor 0 (its output, "
-                       + (f"in {measured}" if sensor.gain == 1.0 else f"gain {scale}") + "), open loop (grey, wide) "
+                       + (f"in {measured}" if sensor.gain == 1.0 else f"gain {sensor.gain:g} output units per {measured}")
+                       + "), open loop (grey, wide) "
                        "and closed loop (the loop u = -K y with the impulse added to u); linear, so its size scales "
                        "with the impulse's: the limits of the linear model are judged on the disturbance responses "
                        "below.")

@@ -163,8 +163,8 @@ def control_section(report, study, out, files, band=None, findings=None, progres
                                title=f"{name}: impulse of 1 {unit} s at actuator 0")
     figure = save_figure(files, out / "control_impulse.png", fig)
     sec.figure(figure, f"Impulse response from actuator 0 (1 {unit} s of its command) to sensor 0 (its output, "
-                       + (f"in {measured}" if sensor.gain == 1.0 else f"gain {sensor.gain:g} output units per {measured}")
-                       + "), open loop (grey, wide) "
+                       + (f"in {measured}" if sensor.gain == 1.0 else f"gain {sensor.gain:g} output units per "
+                                                                         f"{measured}") + "), open loop (grey, wide) "
                        "and closed loop (the loop u = -K y with the impulse added to u); linear, so its size scales "
                        "with the impulse's: the limits of the linear model are judged on the disturbance responses "
                        "below.")

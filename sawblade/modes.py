@@ -183,8 +183,8 @@ def classify(eigenvalues, scale=0.0):
     return codes
 
 
-def mode_count(count, size, name="count", clip=False, what="the model's modes"):
-    """``count`` modes of a system of ``size`` modes: a whole number in ``[1, size]`` (None: all of them).
+def mode_count(count, size, name="count", clip=False, what="the model's modes", default=None):
+    """``count`` modes of a system of ``size`` modes: a whole number in ``[1, size]`` (None: ``default``).
 
     Parameters
     ----------
@@ -199,6 +199,8 @@ def mode_count(count, size, name="count", clip=False, what="the model's modes"):
         ``model.modes(10**9)`` gave all the model's modes without a word.
     what : str
         What ``size`` counts, in messages.
+    default : int, optional
+        The modes a ``count`` of None stands for, all the system has where it has fewer (None: all of them).
 
     Raises
     ------
@@ -207,7 +209,7 @@ def mode_count(count, size, name="count", clip=False, what="the model's modes"):
         ``size``, naming ``name``, the value and the allowed range.
     """
     if count is None:
-        return size
+        return size if default is None else min(default, size)
     whole = isinstance(count, (int, np.integer)) or (isinstance(count, (float, np.floating))
                                                      and math.isfinite(count) and float(count).is_integer())
     if isinstance(count, (bool, np.bool_)) or not whole or count < 1:

@@ -28,7 +28,7 @@ from .progress import check_progress, progress_bar
 from .units import unit_label
 
 __all__ = ["candidate_count", "track", "sweep_model", "sweep_points", "modes_dataset", "sweep_table", "reduces",
-           "PARAMETER_INFO", "TRACKED_MODES", "tracked_count", "sweep_values"]
+           "PARAMETER_INFO", "TRACKED_MODES", "sweep_values"]
 
 #: units and long names of the affine parameters
 PARAMETER_INFO = {
@@ -357,13 +357,6 @@ _worker = threading.local()
 TRACKED_MODES = 6
 
 
-def tracked_count(count, size):
-    """The modes a sweep of a model of ``size`` modes tracks: ``count`` in ``[1, size]``
-    (:func:`~sawblade.modes.mode_count`), or by default (None) :data:`TRACKED_MODES`, all there are where
-    fewer."""
-    return min(TRACKED_MODES, size) if count is None else mode_count(count, size)
-
-
 def _check_workers(workers):
     """``workers`` if it is a whole number >= 1, else a one-line StudyError (before, ``int(workers)`` took 2.5 as
     2 and failed on ``"x"`` with a ValueError)."""
@@ -412,8 +405,8 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
     values : array_like
         The values [SI units of the parameter].
     count : int, optional
-        Modes to track (:func:`tracked_count`: default 6, or all the model has where fewer; more than it has
-        are refused).
+        Modes to track (:func:`~sawblade.modes.mode_count`: default :data:`TRACKED_MODES`, 6, or all the model
+        has where fewer; more than it has are refused).
     progress : bool, optional
         Progress bar on standard error.
     workers : int
@@ -425,7 +418,7 @@ def sweep_model(model, parameter, values, count=None, progress=None, workers=1):
         See :func:`modes_dataset`.
     """
     check_progress(progress)
-    count = tracked_count(count, check_model(model).size)
+    count = mode_count(count, check_model(model).size, default=TRACKED_MODES)
     key = model.parameter_key(parameter)
     values = sweep_values(values, key)
     _check_workers(workers)
@@ -736,7 +729,7 @@ def sweep_reduced(model, parameter, values, count=None, tolerance=1e-8, progress
         As :func:`sweep_model`, with attributes ``reduced_size`` and
         ``reduction_error`` (the largest relative error found at the checks).
     """
-    count = tracked_count(count, check_model(model).size)
+    count = mode_count(count, check_model(model).size, default=TRACKED_MODES)
     values = np.asarray(values, dtype=float)
     key = model.parameter_key(parameter)
     keep = min(model.size, max(12, 2 * count))

@@ -174,7 +174,7 @@ def fit_modal_damping(model, measured, modes=None, input=0, output=0, initial=0.
     """
     size = check_model(model).size
     # the default is cut to the model's modes (before, 4 was refused on a model with fewer); a count given is not
-    modes = min(FITTED_MODES, size) if modes is None else mode_count(modes, size, "modes")
+    modes = mode_count(modes, size, "modes", default=FITTED_MODES)
     system = model.at(**parameters)
     omega_k, E = model.stationary_modes(modes, **parameters)
     if np.any(~np.isfinite(omega_k)):

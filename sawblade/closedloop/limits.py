@@ -680,7 +680,6 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
     # before, no values failed in min() (a ValueError), a matrix of them in a conversion (a TypeError), and a
     # million were solved
     values = sweep_values(values, key)
-    explicit, count = count is not None, 8 if count is None else count
     abscissa = {}  # by value: tracking may solve intermediate values too
 
     def known(value):
@@ -689,7 +688,7 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         return None if found is None else found[1:3]
 
     if K is None and not _coupled_transducers(model):
-        count = mode_count(count, model.size) if explicit else min(count, model.size)
+        count = mode_count(count, model.size, default=8)   # None: 8, or all there are
         candidates = candidate_count(count, model.size)
         transducers = _transducer_poles(model)
 
@@ -715,8 +714,8 @@ def root_locus(model, parameter, values, K=None, count=None, progress=False, spe
         first = known(values[0])
         lam0 = first[0] if first is not None else spectrum(model, K, key, values[0])
         upper = int(np.sum(lam0.imag >= 0.0))
-        count = mode_count(count, upper, what=f"the loop's eigenvalues of frequency >= 0 at {key} = {values[0]:g}") \
-            if explicit else min(count, upper)
+        count = mode_count(count, upper, what=f"the loop's eigenvalues of frequency >= 0 at {key} = {values[0]:g}",
+                           default=8)
 
         def refine(value):  # between the values, for the tracking only: the smallest eigenvalues suffice
             A = _state_matrix(model, K, {key: float(value)})
